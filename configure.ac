@@ -1,0 +1,74 @@
+# spincam: flicker meter and compressive high-speed camera from a spinning grating.
+AC_PREREQ([2.69])
+AC_INIT([spincam], [0.1.0], [], [spincam])
+AC_CONFIG_SRCDIR([src/cli/main.c])
+AC_CONFIG_AUX_DIR([build-aux])
+AC_CONFIG_MACRO_DIR([m4])
+AC_CONFIG_HEADERS([config.h])
+AM_INIT_AUTOMAKE([1.16 foreign subdir-objects -Wall -Wno-portability parallel-tests color-tests])
+AM_SILENT_RULES([yes])
+AC_PROG_CC
+AM_PROG_AR
+LT_INIT([disable-static])
+AC_PATH_PROG([AVR_GCC], [avr-gcc], [])
+AC_PATH_PROG([SIMAVR_RUN], [simavr], [])
+
+# Library versions: the oldest that provide every call we use (Debian bookworm ships newer).
+m4_define([need_pkg], [PKG_CHECK_MODULES([$1], [$2], [],
+  [AC_MSG_ERROR([$2 not found: install the Debian package $3 (apt-get install $3) and run configure again])])])
+need_pkg([FFTW3], [fftw3 >= 3.3.5], [libfftw3-dev])
+need_pkg([FFTW3F], [fftw3f >= 3.3.5], [libfftw3-dev])
+need_pkg([TIFF], [libtiff-4 >= 4.1.0], [libtiff-dev])
+need_pkg([GSL], [gsl >= 2.5], [libgsl-dev])
+need_pkg([SERIALPORT], [libserialport >= 0.1.1], [libserialport-dev])
+need_pkg([CJSON], [libcjson >= 1.7.10], [libcjson-dev])
+# FFTW's threads libraries have no pkg-config file of their own.
+AC_CHECK_LIB([fftw3_threads], [fftw_init_threads], [FFTW3_LIBS="-lfftw3_threads $FFTW3_LIBS"],
+  [AC_MSG_ERROR([libfftw3_threads not found: install the Debian package libfftw3-dev])], [$FFTW3_LIBS -lpthread])
+AC_CHECK_LIB([fftw3f_threads], [fftwf_init_threads], [FFTW3F_LIBS="-lfftw3f_threads $FFTW3F_LIBS"],
+  [AC_MSG_ERROR([libfftw3f_threads not found: install the Debian package libfftw3-dev])], [$FFTW3F_LIBS -lpthread])
+AC_SEARCH_LIBS([cos], [m])
+
+# cairo draws the --plot figures; without it spincam still builds and says how to get plots.
+AC_ARG_WITH([cairo], [AS_HELP_STRING([--without-cairo], [build without PNG plots (cairo)])],
+  [], [with_cairo=check])
+have_cairo=no
+AS_IF([test "x$with_cairo" != xno], [
+  PKG_CHECK_MODULES([CAIRO], [cairo >= 1.14], [have_cairo=yes],
+    [AS_IF([test "x$with_cairo" = xyes],
+      [AC_MSG_ERROR([cairo not found: install the Debian package libcairo2-dev])])])])
+AS_IF([test $have_cairo = yes], [AC_DEFINE([HAVE_CAIRO], [1], [Define if cairo is available for plots])])
+AM_CONDITIONAL([HAVE_CAIRO], [test $have_cairo = yes])
+
+AC_ARG_ENABLE([werror], [AS_HELP_STRING([--enable-werror], [treat compiler warnings as errors])],
+  [], [enable_werror=no])
+AC_ARG_ENABLE([sanitizers], [AS_HELP_STRING([--enable-sanitizers], [build with AddressSanitizer and UBSan])],
+  [], [enable_sanitizers=no])
+
+WARN_CFLAGS="-Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wvla -Wpointer-arith -Wformat=2 -Wundef -Wcast-align -Wwrite-strings -Wno-unused-parameter -Wno-format-truncation"
+AS_IF([test "x$enable_werror" = xyes], [WARN_CFLAGS="$WARN_CFLAGS -Werror"])
+AC_SUBST([WARN_CFLAGS])
+SAN_CFLAGS=""
+SAN_LDFLAGS=""
+AS_IF([test "x$enable_sanitizers" = xyes], [
+  SAN_CFLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+  SAN_LDFLAGS="-fsanitize=address,undefined"])
+AC_SUBST([SAN_CFLAGS])
+AC_SUBST([SAN_LDFLAGS])
+AM_CONDITIONAL([HAVE_AVR], [test -n "$AVR_GCC"])
+
+AC_CONFIG_FILES([Makefile spincam.pc])
+AC_OUTPUT
+
+AC_MSG_NOTICE([
+  spincam $VERSION configured
+    compiler:        $CC $CFLAGS
+    warnings:        $WARN_CFLAGS
+    sanitizers:      $enable_sanitizers
+    fftw3 / fftw3f:  yes (with threads)
+    libtiff, gsl, libserialport, cJSON: yes
+    PNG plots (cairo): $have_cairo
+    AVR firmware (avr-gcc): ${AVR_GCC:-no, firmware and rig simulation tests are skipped}
+    simavr:          ${SIMAVR_RUN:-no}
+    prefix:          $prefix
+])

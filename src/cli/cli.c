@@ -1,0 +1,74 @@
+#include "cli.h"
+#include "config.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+int cli_usage_error(const char *cmd, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(stderr, "spincam %s: ", cmd);
+    vfprintf(stderr, fmt, ap);
+    fprintf(stderr, "\nTry 'spincam %s --help'.\n", cmd);
+    va_end(ap);
+    return EXIT_USAGE;
+}
+
+int cli_data_error(const char *cmd, const sc_error *err)
+{
+    fprintf(stderr, "spincam %s: %s\n", cmd, err && err->message[0] ? err->message : "failed");
+    return EXIT_DATA;
+}
+
+void cli_warn(const char *cmd, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(stderr, "spincam %s: warning: ", cmd);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+}
+
+int cli_version(const char *cmd)
+{
+    if (cmd)
+        printf("spincam %s %s\n", cmd, PACKAGE_VERSION);
+    else
+        printf("spincam %s\n", PACKAGE_VERSION);
+    return EXIT_OK;
+}
+
+int cli_quantity(const char *cmd, const char *option, const char *text, sc_unit_kind kind,
+                 sc_sign_rule sign, double *value)
+{
+    sc_error err;
+    if (sc_units_parse(text, kind, sign, option, value, &err) != SC_OK) {
+        cli_usage_error(cmd, "%s", err.message);
+        return 1;
+    }
+    return 0;
+}
+
+int cli_integer(const char *cmd, const char *option, const char *text, long min, long max, long *value)
+{
+    char *end = NULL;
+    errno = 0;
+    long v = strtol(text, &end, 10);
+    if (!text[0] || *end || errno == ERANGE || v < min || v > max) {
+        cli_usage_error(cmd, "%s: '%s': expected an integer from %ld to %ld", option, text, min, max);
+        return 1;
+    }
+    *value = v;
+    return 0;
+}
+
+int cli_stderr_is_tty(void)
+{
+    return isatty(STDERR_FILENO);
+}

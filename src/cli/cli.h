@@ -1,0 +1,36 @@
+/* What every subcommand of the spincam program shares: exit codes, messages, and
+ * parsing helpers for options with units. Only the CLI prints; the library returns. */
+#ifndef SPINCAM_CLI_H
+#define SPINCAM_CLI_H
+
+#include <spincam/error.h>
+#include <spincam/units.h>
+
+enum { EXIT_OK = 0, EXIT_DATA = 1, EXIT_USAGE = 2 };
+
+/* A subcommand: argv[0] is its name. Returns the process exit status. */
+typedef int (*sc_cli_command_fn)(int argc, char **argv);
+
+int sc_cli_calibrate(int argc, char **argv);
+int sc_cli_flicker(int argc, char **argv);
+int sc_cli_reconstruct(int argc, char **argv);
+int sc_cli_simulate(int argc, char **argv);
+int sc_cli_rig(int argc, char **argv);
+
+/* "spincam CMD: message" on stderr, then "Try 'spincam CMD --help'."; returns EXIT_USAGE. */
+int cli_usage_error(const char *cmd, const char *fmt, ...) SC_PRINTF(2, 3);
+/* "spincam CMD: <err->message>" on stderr; returns EXIT_DATA. */
+int cli_data_error(const char *cmd, const sc_error *err);
+/* "spincam CMD: warning: text" on stderr. */
+void cli_warn(const char *cmd, const char *fmt, ...) SC_PRINTF(2, 3);
+/* Prints "spincam CMD VERSION" on stdout; returns EXIT_OK. */
+int cli_version(const char *cmd);
+/* Parses an option value with units; on error prints a usage error and returns non-zero. */
+int cli_quantity(const char *cmd, const char *option, const char *text, sc_unit_kind kind,
+                 sc_sign_rule sign, double *value);
+/* Parses a non-negative integer option within [min, max]. */
+int cli_integer(const char *cmd, const char *option, const char *text, long min, long max, long *value);
+/* True when stderr is a terminal (progress displays only then). */
+int cli_stderr_is_tty(void);
+
+#endif

@@ -1,0 +1,53 @@
+/* spincam: git-style dispatch to one subcommand per file. */
+#include "cli.h"
+#include "config.h"
+
+#include <stdio.h>
+#include <string.h>
+
+typedef struct command {
+    const char *name;
+    sc_cli_command_fn run;
+    const char *summary;
+} command;
+
+static const command commands[] = {
+    {"calibrate", sc_cli_calibrate, "calibrate the PSF from a stationary point-source image"},
+    {"flicker", sc_cli_flicker, "flicker report of each point source in a frame (the main job)"},
+    {"reconstruct", sc_cli_reconstruct, "high-speed video from one frame (full 2D solver)"},
+    {"simulate", sc_cli_simulate, "render a frame, calibration image and truth from a scene file"},
+    {"rig", sc_cli_rig, "drive the Arduino LED rig over a serial port; temporal-resolution sweep"},
+};
+
+static void print_help(void)
+{
+    printf("Usage: spincam COMMAND [OPTIONS] [ARGS]\n"
+           "       spincam --help | --version\n\n"
+           "A flicker meter and compressive high-speed camera from one frame of a camera\n"
+           "with a spinning diffraction grating in front of its lens.\n\n"
+           "Commands:\n");
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        printf("  %-12s %s\n", commands[i].name, commands[i].summary);
+    printf("\nEach command takes --help and --version. Exit status: 0 ok, 1 the data could\n"
+           "not be analysed, 2 bad usage. See spincam(1) and spincam-COMMAND(1).\n");
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fprintf(stderr, "spincam: no command given\nTry 'spincam --help'.\n");
+        return EXIT_USAGE;
+    }
+    const char *name = argv[1];
+    if (strcmp(name, "--help") == 0 || strcmp(name, "-h") == 0 || strcmp(name, "help") == 0) {
+        print_help();
+        return EXIT_OK;
+    }
+    if (strcmp(name, "--version") == 0 || strcmp(name, "-V") == 0)
+        return cli_version(NULL);
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (strcmp(name, commands[i].name) == 0)
+            return commands[i].run(argc - 1, argv + 1);
+    fprintf(stderr, "spincam: '%s' is not a spincam command\nTry 'spincam --help'.\n", name);
+    return EXIT_USAGE;
+}

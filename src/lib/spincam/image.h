@@ -1,0 +1,67 @@
+/* Images: TIFF in and out, and the in-memory image type.
+ *
+ * Pixel (x, y) = (column, row), 0-based, stored row-major at data[y * width + x].
+ * Values are the file's own numbers (DN for integer TIFFs, unscaled), held as float:
+ * exact for 8- and 16-bit integers and for float32.
+ *
+ * Reading accepts 8/16-bit unsigned and 32-bit IEEE float samples, one sample per pixel
+ * or RGB/RGBA (reduced to luminance 0.2126 R + 0.7152 G + 0.0722 B unless a channel is
+ * chosen), strips or tiles, any page of a multi-page file and any compression libtiff
+ * decodes. Palette, bilevel, signed and other layouts are refused with a message.
+ * Header dimensions are checked against max_pixels before anything is allocated.
+ * Float images holding NaN or Inf are rejected, naming the first such pixel: a
+ * non-finite value in a camera frame means a broken pipeline upstream, and masking it
+ * would hide that.
+ *
+ * Writing makes 16-bit unsigned (values rounded and clamped to 0..65535) or float32
+ * TIFFs, one or several pages, deflate-compressed, atomically (temporary + rename). */
+#ifndef SPINCAM_IMAGE_H
+#define SPINCAM_IMAGE_H
+
+#include <stddef.h>
+#include <spincam/error.h>
+
+/* Default pixel limit per page: 2^28 (about 16384 x 16384). */
+#define SC_IMAGE_DEFAULT_MAX_PIXELS ((size_t)1 << 28)
+
+typedef struct sc_image {
+    size_t width, height;
+    float *data;        /* width * height values, malloc'd, owned by the image */
+    int bits_per_sample; /* of the source file: 8, 16 or 32 (0 for images made in memory) */
+    int is_float;        /* 1 when the source file held float samples */
+} sc_image;
+
+typedef enum sc_channel {
+    SC_CHANNEL_LUMINANCE = -1, /* RGB -> luminance; mono images unaffected */
+    SC_CHANNEL_RED = 0,
+    SC_CHANNEL_GREEN = 1,
+    SC_CHANNEL_BLUE = 2
+} sc_channel;
+
+typedef struct sc_image_read_options {
+    sc_channel channel;  /* which channel of an RGB image; ignored for mono */
+    size_t max_pixels;   /* 0 = SC_IMAGE_DEFAULT_MAX_PIXELS */
+} sc_image_read_options;
+
+typedef enum sc_sample_format { SC_SAMPLE_UINT16, SC_SAMPLE_FLOAT32 } sc_sample_format;
+
+/* Default options: luminance, default pixel limit. */
+void sc_image_read_options_init(sc_image_read_options *opts);
+
+/* Allocates a zeroed width x height image. */
+sc_status sc_image_alloc(sc_image *img, size_t width, size_t height, sc_error *err);
+void sc_image_free(sc_image *img);
+
+/* Number of pages (directories) in a TIFF file. */
+sc_status sc_image_count_pages(const char *path, size_t *pages, sc_error *err);
+/* Reads page `page` (0-based) into *out (caller frees with sc_image_free). opts may be NULL. */
+sc_status sc_image_read(const char *path, const sc_image_read_options *opts, size_t page,
+                        sc_image *out, sc_error *err);
+/* Reads every page; *pages is a malloc'd array of *count images (free each, then the array). */
+sc_status sc_image_read_all(const char *path, const sc_image_read_options *opts,
+                            sc_image **pages, size_t *count, sc_error *err);
+/* Writes count pages (all the same size not required) atomically. */
+sc_status sc_image_write(const char *path, const sc_image *pages, size_t count,
+                         sc_sample_format format, sc_error *err);
+
+#endif
