@@ -1,0 +1,65 @@
+/* PSF calibration from a stationary point-source image (grating at angle 0).
+ *
+ * The calibration image may hold one or several point sources, be a full frame or a crop,
+ * have an unsaturated DC spot with faint lobes (several exposures averaged) or a saturated
+ * DC spot with well-exposed lobes. Each source found becomes one sc_psf. */
+#ifndef SPINCAM_PSF_H
+#define SPINCAM_PSF_H
+
+#include <stddef.h>
+#include <spincam/error.h>
+#include <spincam/image.h>
+
+#define SC_PSF_MAX_LOBES 8
+
+/* One calibrated point source. Positions in pixels of the calibration image, levels in
+ * the image's DN after background subtraction. */
+typedef struct sc_psf {
+    double x, y;              /* DC spot centre, sub-pixel */
+    double background_dn;     /* background level that was subtracted */
+    double noise_dn;          /* per-pixel noise sigma of the background-subtracted image */
+    double dc_peak_dn;        /* brightest DC-spot pixel above background */
+    int dc_saturated;         /* the DC spot holds saturated pixels (masked out) */
+    size_t saturated_pixels;  /* pixels at the image's saturation level near this source */
+    double period_deg;        /* rotational period of the PSF: 90 for a double-axis grating */
+    size_t lobe_count;        /* first-order lobes found */
+    double lobe_angle_deg[SC_PSF_MAX_LOBES];  /* their display angles at grating angle 0 */
+    double lobe_radius_px[SC_PSF_MAX_LOBES];  /* radius of each lobe's intensity peak */
+    double r_min_px, r_max_px;                /* usable radial range (lobes above noise) */
+    double angular_fwhm_deg;  /* angular width of the lobes at their peak radius */
+    double lobe_snr;          /* peak lobe level over noise_dn */
+    sc_image kernel;          /* background-subtracted crop centred on the source, lobes sum
+                                 to 1 (saturated pixels set to 0), float */
+    double kernel_cx, kernel_cy; /* the DC spot centre inside the kernel image */
+} sc_psf;
+
+typedef struct sc_calibration {
+    size_t count;             /* number of sources */
+    sc_psf *psfs;
+    size_t image_width, image_height; /* of the calibration image */
+    double saturation_dn;     /* level treated as saturated (0 = unknown) */
+    sc_notes notes;           /* warnings (lobes cut by the border, saturation...) */
+} sc_calibration;
+
+typedef struct sc_calibrate_options {
+    double saturation_dn;     /* <= 0: the image's maximum, if it forms a plateau */
+    size_t max_sources;       /* 0 = no limit */
+    double min_lobe_snr;      /* lobes weaker than this over the noise are not lobes (default 3) */
+} sc_calibrate_options;
+
+void sc_calibrate_options_init(sc_calibrate_options *opts);
+/* Calibrates every source in image (dark may be NULL; when given it is subtracted first).
+ * `name` names the image in messages. SC_ERR_NODATA when no source with lobes is found. */
+sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *name,
+                       const sc_calibrate_options *opts, sc_calibration *out, sc_error *err);
+/* Writes calib.json and, beside it, one float32 kernel TIFF per source
+ * ("<json without .json>.kernel<i>.tif"), all atomically. */
+sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, sc_error *err);
+/* Reads what sc_calibration_save wrote (kernel paths relative to the JSON's directory). */
+sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_error *err);
+/* The calibration to use for a source at (x, y) of a frame: the nearest calibrated
+ * source, or the only one. */
+const sc_psf *sc_calibration_for(const sc_calibration *cal, double x, double y);
+void sc_calibration_free(sc_calibration *cal);
+
+#endif

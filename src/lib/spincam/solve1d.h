@@ -1,0 +1,70 @@
+/* Point-source time-signal recovery: the 1D (polar) specialisation of the full solver.
+ *
+ * Around a source's DC spot a grating rotation is a shift in angle, so each radius of the
+ * frame is a circular convolution of the calibrated polar PSF with the time signal placed
+ * on the sweep window; the normal operator is diagonal in angular frequency. Methods:
+ * direct (read along the lobe arcs, weighted over radii and lobes), wiener (closed form,
+ * regulariser from the noise), tv (non-negative, optional l1, exact 1D TV prox; default). */
+#ifndef SPINCAM_SOLVE1D_H
+#define SPINCAM_SOLVE1D_H
+
+#include <stddef.h>
+#include <spincam/error.h>
+#include <spincam/image.h>
+#include <spincam/psf.h>
+#include <spincam/rotation.h>
+
+typedef enum sc_method { SC_METHOD_DIRECT, SC_METHOD_WIENER, SC_METHOD_TV } sc_method;
+
+typedef struct sc_recover_options {
+    sc_method method;
+    size_t samples;           /* signal samples over the exposure; 0 = auto */
+    double lambda_tv;         /* TV weight; < 0 = from the noise (default) */
+    double lambda_l1;         /* l1 weight (default 0) */
+    size_t max_iterations;    /* tv: iteration cap (default 200) */
+    double tolerance;         /* tv: stop when relative change < tolerance (default 1e-5) */
+    int start_angle_given;    /* 1: use rotation->start_angle_deg, else estimate it */
+} sc_recover_options;
+
+typedef struct sc_point {
+    double x, y;
+} sc_point;
+
+/* A recovered time signal. Values are frame DN per sample carried by the calibrated
+ * lobes (the kernel's lobes sum to 1): an absolute scale that depends on the sample
+ * count, so metrics use ratios (modulation, relative harmonics) only. */
+typedef struct sc_signal {
+    double x, y;              /* source DC spot in the frame, pixels */
+    size_t n;
+    double *t_s;              /* n sample times, seconds from exposure start */
+    double *value;            /* n samples, >= 0 for tv */
+    double sample_rate_hz;
+    double sweep_deg;
+    double start_angle_deg;
+    int start_angle_estimated;
+    double usable_fraction;   /* fraction of the sweep read on-sensor */
+    double noise_sigma;       /* estimated noise std of one sample, same units as value */
+    size_t impulse_n;         /* temporal impulse response, sampled at sample_rate_hz, */
+    double *impulse;          /* peak at index impulse_n / 2, unit sum */
+    double impulse_fwhm_s;
+    size_t iterations;
+    double relative_change;
+    double objective;
+    const char *stop_reason;  /* static string: "converged", "iteration limit", "closed form" */
+    sc_notes notes;           /* warnings: ambiguous sweep, arc off the sensor, overlap... */
+} sc_signal;
+
+void sc_recover_options_init(sc_recover_options *opts);
+/* Every DC spot in the frame that has lobes (positions in frame pixels, malloc'd). */
+sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_point **points,
+                          size_t *count, sc_error *err);
+/* Recovers the signal of the source at (x, y). */
+sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
+                            const sc_rotation *rotation, const sc_recover_options *opts,
+                            sc_signal *out, sc_error *err);
+void sc_signal_free(sc_signal *sig);
+/* "direct" / "wiener" / "tv". */
+const char *sc_method_name(sc_method m);
+sc_status sc_method_parse(const char *text, sc_method *out, sc_error *err);
+
+#endif
