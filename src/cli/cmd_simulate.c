@@ -1,26 +1,136 @@
-/* spincam simulate: placeholder until its issue lands; answers --help and --version. */
+/* spincam simulate: scene file -> frame, calibration image and ground truth. */
 #include "cli.h"
+
+#include <spincam/scene.h>
+#include <spincam/simulate.h>
 
 #include <getopt.h>
 #include <stdio.h>
+#include <string.h>
+
+static void usage(void)
+{
+    printf("Usage: spincam simulate SCENE.json -o FRAME.tif [--psf-out PSF.tif] [--truth TRUTH.json]\n"
+           "                        [--seed N] [--time-model continuous|discrete] [--time-steps N]\n\n"
+           "Renders the frame a camera with a spinning diffraction grating records of the scene,\n"
+           "with only the effects the scene names (noise, saturation, quantisation, blur...).\n\n"
+           "Options:\n"
+           "  -o, --output FILE      the frame (uint16 DN when the scene quantises, else float32)\n"
+           "      --psf-out FILE     the stationary calibration image (grating at angle 0)\n"
+           "      --truth FILE       ground truth JSON (and FILE.video.tif for video scenes)\n"
+           "      --seed N           random seed of the noise (default 1)\n"
+           "      --time-model M     continuous (the scene's default) or discrete (N_E steps)\n"
+           "      --time-steps N     N_E for the discrete model\n"
+           "  -v, --verbose          print the number of sub-steps and splats\n"
+           "  -h, --help             this help\n"
+           "  -V, --version          the version\n\n"
+           "The scene format is described in spincam-scene(5).\n");
+}
 
 int sc_cli_simulate(int argc, char **argv)
 {
-    static const struct option longopts[] = {
-        {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
-    int c;
+    static const char *cmd = "simulate";
+    static const struct option longopts[] = {{"output", required_argument, NULL, 'o'},
+                                             {"psf-out", required_argument, NULL, 'p'},
+                                             {"truth", required_argument, NULL, 't'},
+                                             {"seed", required_argument, NULL, 's'},
+                                             {"time-model", required_argument, NULL, 'm'},
+                                             {"time-steps", required_argument, NULL, 'n'},
+                                             {"verbose", no_argument, NULL, 'v'},
+                                             {"help", no_argument, NULL, 'h'},
+                                             {"version", no_argument, NULL, 'V'},
+                                             {NULL, 0, NULL, 0}};
+    const char *out_path = NULL, *psf_path = NULL, *truth_path = NULL;
+    sc_simulate_options opts;
+    sc_simulate_options_init(&opts);
+    int verbose = 0, c;
+    long v;
     opterr = 0;
-    while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:vhV", longopts, NULL)) != -1) {
         switch (c) {
+        case 'o':
+            out_path = optarg;
+            break;
+        case 'p':
+            psf_path = optarg;
+            break;
+        case 't':
+            truth_path = optarg;
+            break;
+        case 's':
+            if (cli_integer(cmd, "--seed", optarg, 0, 4294967295L, &v))
+                return EXIT_USAGE;
+            opts.seed = (unsigned long)v;
+            break;
+        case 'm':
+            if (strcmp(optarg, "continuous") == 0)
+                opts.time_model = SC_TIME_CONTINUOUS;
+            else if (strcmp(optarg, "discrete") == 0)
+                opts.time_model = SC_TIME_DISCRETE;
+            else
+                return cli_usage_error(cmd, "--time-model: '%s': expected continuous or discrete", optarg);
+            break;
+        case 'n':
+            if (cli_integer(cmd, "--time-steps", optarg, 1, 1000000, &v))
+                return EXIT_USAGE;
+            opts.time_steps = (size_t)v;
+            break;
+        case 'v':
+            verbose = 1;
+            break;
         case 'h':
-            printf("Usage: spincam simulate [OPTIONS]\n\nThis build does not include 'simulate' yet.\n");
+            usage();
             return EXIT_OK;
         case 'V':
-            return cli_version("simulate");
+            return cli_version(cmd);
         default:
-            return cli_usage_error("simulate", "unknown option '%s'", argv[optind - 1]);
+            if (optopt)
+                return cli_usage_error(cmd, "option '-%c' needs a value or is unknown", optopt);
+            return cli_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
         }
     }
-    fprintf(stderr, "spincam simulate: this build does not include 'simulate' yet\n");
-    return EXIT_DATA;
+    if (optind >= argc)
+        return cli_usage_error(cmd, "no scene file given");
+    if (optind + 1 < argc)
+        return cli_usage_error(cmd, "one scene file expected, got '%s' too", argv[optind + 1]);
+    if (!out_path)
+        return cli_usage_error(cmd, "no output frame given (-o FRAME.tif)");
+    const char *scene_path = argv[optind];
+
+    sc_error err = {0};
+    sc_notes notes = {0};
+    sc_scene scene;
+    if (sc_scene_load(scene_path, &scene, &notes, &err) != SC_OK) {
+        sc_notes_free(&notes);
+        return cli_data_error(cmd, &err);
+    }
+    int status = EXIT_OK;
+    sc_image frame = {0}, psf = {0};
+    sc_render_info info, pinfo;
+    if (sc_simulate_frame(&scene, &opts, &frame, &info, &notes, &err) != SC_OK ||
+        sc_image_write(out_path, &frame, 1, info.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &err) != SC_OK) {
+        status = cli_data_error(cmd, &err);
+        goto done;
+    }
+    if (verbose)
+        fprintf(stderr, "spincam simulate: %zu time steps (%zu lit), %zu PSF samples placed, %.6g electrons\n",
+                info.substeps, info.lit_substeps, info.splats, info.energy_e);
+    if (psf_path && (sc_simulate_calibration(&scene, &opts, &psf, &pinfo, &err) != SC_OK ||
+                     sc_image_write(psf_path, &psf, 1, pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &err) != SC_OK)) {
+        status = cli_data_error(cmd, &err);
+        goto done;
+    }
+    if (truth_path && sc_simulate_write_truth(&scene, &opts, truth_path, &err) != SC_OK) {
+        status = cli_data_error(cmd, &err);
+        goto done;
+    }
+done:
+    for (size_t i = 0; i < notes.count; i++)
+        cli_warn(cmd, "%s", notes.items[i]);
+    sc_notes_free(&notes);
+    sc_image_free(&frame);
+    sc_image_free(&psf);
+    sc_scene_free(&scene);
+    return status;
 }

@@ -1,0 +1,320 @@
+/* Ground truth of a simulated frame: waveform samples and metrics, the rotation, where
+ * each source and its lobes are, and for video scenes a truth video. */
+#include "simulate_render.h"
+
+#include <spincam/json.h>
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SC_TRUTH_SCHEMA "spincam-simulate-truth/1"
+/* Samples per period for the flicker index; its error is at most 1 / this. */
+#define SC_METRIC_SAMPLES 65536
+
+void sc_waveform_metrics(const sc_waveform *w, double E, sc_wave_metrics *m)
+{
+    memset(m, 0, sizeof *m);
+    m->fundamental_hz = sc_waveform_fundamental_hz(w);
+    m->duty = w->kind == SC_WAVE_SQUARE ? w->duty : NAN;
+    /* Whole periods when there are any, else the exposure. */
+    double span = E;
+    if (m->fundamental_hz > 0 && E * m->fundamental_hz >= 1)
+        span = 1.0 / m->fundamental_hz;
+    double sum = 0, above = 0, dt = span / SC_METRIC_SAMPLES;
+    double *v = malloc(SC_METRIC_SAMPLES * sizeof *v);
+    m->min = INFINITY;
+    m->max = -INFINITY;
+    for (int i = 0; i < SC_METRIC_SAMPLES; i++) {
+        double x = sc_waveform_value(w, (i + 0.5) * dt);
+        if (v)
+            v[i] = x;
+        sum += x;
+    }
+    m->mean = sum / SC_METRIC_SAMPLES;
+    for (int i = 0; v && i < SC_METRIC_SAMPLES; i++) {
+        if (v[i] > m->mean)
+            above += v[i] - m->mean;
+        m->min = fmin(m->min, v[i]);
+        m->max = fmax(m->max, v[i]);
+    }
+    free(v);
+    /* Closed forms where the waveform has them, so edges between samples do not count. */
+    if (w->kind == SC_WAVE_SQUARE) {
+        m->min = fmin(w->low, w->high);
+        m->max = fmax(w->low, w->high);
+        m->mean = w->low + (w->high - w->low) * w->duty;
+        above = (w->high - m->mean) * w->duty * SC_METRIC_SAMPLES;
+        sum = m->mean * SC_METRIC_SAMPLES;
+    } else if (w->kind == SC_WAVE_SINE) {
+        m->min = w->mean * (1 - w->depth);
+        m->max = w->mean * (1 + w->depth);
+    }
+    m->percent_flicker = m->max + m->min > 0 ? 100 * (m->max - m->min) / (m->max + m->min) : 0;
+    m->flicker_index = sum > 0 ? above / sum : 0;
+}
+
+static cJSON *waveform_json(const sc_waveform *w)
+{
+    static const char *const names[] = {"dc", "sine", "square", "mains", "table", "strobe", "sum"};
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "type", names[w->kind]);
+    switch (w->kind) {
+    case SC_WAVE_DC:
+        sc_json_add_number(o, "level", w->level);
+        break;
+    case SC_WAVE_SINE:
+        sc_json_add_number(o, "mean", w->mean);
+        sc_json_add_number(o, "depth", w->depth);
+        sc_json_add_number(o, "frequency_hz", w->freq_hz);
+        sc_json_add_number(o, "phase_cycles", w->phase_cycles);
+        break;
+    case SC_WAVE_SQUARE:
+        sc_json_add_number(o, "frequency_hz", w->freq_hz);
+        sc_json_add_number(o, "duty", w->duty);
+        sc_json_add_number(o, "low", w->low);
+        sc_json_add_number(o, "high", w->high);
+        sc_json_add_number(o, "phase_cycles", w->phase_cycles);
+        break;
+    case SC_WAVE_MAINS:
+        sc_json_add_number(o, "line_frequency_hz", w->freq_hz);
+        sc_json_add_number(o, "amplitude", w->amplitude);
+        sc_json_add_number(o, "floor", w->floor);
+        sc_json_add_number(o, "phase_cycles", w->phase_cycles);
+        break;
+    case SC_WAVE_TABLE:
+        cJSON_AddNumberToObject(o, "samples", (double)w->count);
+        cJSON_AddBoolToObject(o, "periodic", w->periodic);
+        break;
+    case SC_WAVE_STROBE: {
+        cJSON *fl = cJSON_AddArrayToObject(o, "flashes");
+        for (size_t i = 0; i < w->count; i++) {
+            double v[2] = {w->flash_start_s[i], w->flash_width_s[i]};
+            cJSON_AddItemToArray(fl, cJSON_CreateDoubleArray(v, 2));
+        }
+        sc_json_add_number(o, "high", w->high);
+        sc_json_add_number(o, "low", w->low);
+        break;
+    }
+    case SC_WAVE_SUM: {
+        cJSON *t = cJSON_AddArrayToObject(o, "terms");
+        for (size_t i = 0; i < w->count; i++)
+            cJSON_AddItemToArray(t, waveform_json(&w->terms[i]));
+        break;
+    }
+    }
+    return o;
+}
+
+static void add_metrics(cJSON *o, const sc_wave_metrics *m)
+{
+    sc_json_add_number(o, "fundamental_hz", m->fundamental_hz > 0 ? m->fundamental_hz : NAN);
+    sc_json_add_number(o, "percent_flicker", m->percent_flicker);
+    sc_json_add_number(o, "flicker_index", m->flicker_index);
+    sc_json_add_number(o, "duty", m->duty);
+    sc_json_add_number(o, "mean_level", m->mean);
+    sc_json_add_number(o, "min_level", m->min);
+    sc_json_add_number(o, "max_level", m->max);
+}
+
+/* Share of the order's arc (at its peak radius, over the sweep) that lies on the sensor. */
+static double arc_on_sensor(const sc_scene *sc, double x, double y, double r, double a0, double a1)
+{
+    const int n = 2000;
+    int in = 0;
+    double W = (double)sc->sensor.width - 1, H = (double)sc->sensor.height - 1;
+    for (int i = 0; i <= n; i++) {
+        double a = (a0 + (a1 - a0) * i / n) * M_PI / 180;
+        double px = x + r * cos(a), py = y - r * sin(a);
+        in += px >= 0 && py >= 0 && px <= W && py <= H;
+    }
+    return (double)in / (n + 1);
+}
+
+static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *rs)
+{
+    static const char *const kinds[] = {"point", "disk", "sprite"};
+    const sc_source *s = &sc->sources[i];
+    const sc_rotation *rot = &sc->rotation.schedule;
+    double E = rot->exposure_s;
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddNumberToObject(o, "index", (double)i);
+    if (s->name)
+        cJSON_AddStringToObject(o, "name", s->name);
+    cJSON_AddStringToObject(o, "type", kinds[s->kind]);
+    double x = s->path.start[0], y = s->path.start[1];
+    sc_json_add_number(o, "x", x);
+    sc_json_add_number(o, "y", y);
+    cJSON_AddBoolToObject(o, "moving", s->path.kind != SC_PATH_STATIC);
+    cJSON_AddBoolToObject(o, "on_sensor", x >= -0.5 && y >= -0.5 && x <= (double)sc->sensor.width - 0.5 &&
+                                              y <= (double)sc->sensor.height - 0.5);
+    sc_json_add_number(o, "photons", s->photons);
+    if (sc->optics.kind == SC_PSF_GRATING)
+        sc_json_add_number(o, "spectrum_peak_nm", sc_spectrum_peak_nm(&s->spectrum));
+    cJSON_AddItemToObject(o, "waveform", waveform_json(&s->waveform));
+    sc_wave_metrics m;
+    sc_waveform_metrics(&s->waveform, E, &m);
+    add_metrics(o, &m);
+    double electrons = s->photons * sc->sensor.quantum_efficiency * sc_waveform_integral(&s->waveform, 0, E) / E;
+    sc_json_add_number(o, "electrons_before_grating", electrons);
+    /* Orders and their arcs. */
+    double th0 = sc_scene_angle_at(&sc->rotation, 0), th1 = sc_scene_angle_at(&sc->rotation, E);
+    double first = NAN;
+    cJSON *orders = cJSON_AddArrayToObject(o, "orders");
+    cJSON *full = cJSON_AddArrayToObject(o, "first_orders_fully_on_sensor");
+    for (size_t k = 0; k < rs->psf.order_count; k++) {
+        const sc_order_info *oi = &rs->psf.orders[k];
+        if (!(oi->efficiency > 0) || !isfinite(oi->radius_px))
+            continue;
+        cJSON *e = cJSON_CreateObject();
+        int ord[2] = {oi->m, oi->n};
+        cJSON_AddItemToObject(e, "order", cJSON_CreateIntArray(ord, 2));
+        sc_json_add_number(e, "efficiency", oi->efficiency);
+        sc_json_add_number(e, "radius_px", oi->radius_px);
+        if (oi->radius_px > 0) {
+            sc_json_add_number(e, "radius_range_px_lo", oi->r_lo_px);
+            sc_json_add_number(e, "radius_range_px_hi", oi->r_hi_px);
+            double a0 = oi->angle0_deg + th0, a1 = oi->angle0_deg + th1;
+            double frac = arc_on_sensor(sc, x, y, oi->radius_px, a0, a1);
+            sc_json_add_number(e, "display_angle_start_deg", a0);
+            sc_json_add_number(e, "display_angle_end_deg", a1);
+            sc_json_add_number(e, "arc_fraction_on_sensor", frac);
+            int is_first = abs(oi->m) + abs(oi->n) == 1 || (sc->optics.kind == SC_PSF_STAR);
+            if (is_first && !isfinite(first))
+                first = oi->radius_px;
+            if (is_first && frac == 1.0)
+                cJSON_AddItemToArray(full, cJSON_Duplicate(e, 1));
+        } else {
+            double in = x >= 0 && y >= 0 && x <= (double)sc->sensor.width - 1 && y <= (double)sc->sensor.height - 1;
+            sc_json_add_number(e, "arc_fraction_on_sensor", in);
+        }
+        cJSON_AddItemToArray(orders, e);
+    }
+    sc_json_add_number(o, "first_order_peak_radius_px", first);
+    /* The waveform on a fine grid: at least 32 samples per period of its bandwidth. */
+    double bw = sc_waveform_bandwidth_hz(&s->waveform);
+    double want = ceil(32 * E * bw) + 1;
+    size_t n = want < 1001 ? 1001 : want > 100001 ? 100001 : (size_t)want;
+    double *t = malloc(n * sizeof *t), *v = malloc(n * sizeof *v);
+    if (t && v) {
+        for (size_t j = 0; j < n; j++) {
+            t[j] = E * (double)j / (double)(n - 1);
+            v[j] = sc_waveform_value(&s->waveform, t[j]);
+        }
+        cJSON_AddItemToObject(o, "t_s", cJSON_CreateDoubleArray(t, (int)n));
+        cJSON_AddItemToObject(o, "value", cJSON_CreateDoubleArray(v, (int)n));
+    }
+    free(t);
+    free(v);
+    return o;
+}
+
+static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, size_t frames, const char *path,
+                             sc_error *err)
+{
+    size_t W = sc->sensor.width, H = sc->sensor.height, n = W * H;
+    sc_image *pages = calloc(frames, sizeof *pages);
+    double *acc = malloc(n * sizeof *acc);
+    sc_status st = pages && acc ? SC_OK : sc_error_set(err, SC_ERR_NOMEM, "out of memory for the truth video");
+    double E = sc->rotation.schedule.exposure_s, dt = E / (double)frames;
+    for (size_t p = 0; p < frames && st == SC_OK; p++) {
+        memset(acc, 0, n * sizeof *acc);
+        double t0 = (double)p * dt, tm = t0 + 0.5 * dt;
+        for (size_t i = 0; i < sc->source_count; i++) {
+            const sc_source *s = &sc->sources[i];
+            double e = s->photons * sc->sensor.quantum_efficiency * sc_waveform_integral(&s->waveform, t0, t0 + dt) / E;
+            double x, y;
+            sc_path_position(&s->path, tm, &x, &y);
+            if (e > 0)
+                sc_render_object(acc, W, H, &rs[i], x, y, e);
+        }
+        st = sc_image_alloc(&pages[p], W, H, err);
+        for (size_t j = 0; j < n && st == SC_OK; j++)
+            pages[p].data[j] = (float)acc[j];
+    }
+    if (st == SC_OK)
+        st = sc_image_write(path, pages, frames, SC_SAMPLE_FLOAT32, err);
+    for (size_t p = 0; pages && p < frames; p++)
+        sc_image_free(&pages[p]);
+    free(pages);
+    free(acc);
+    return st;
+}
+
+sc_status sc_simulate_write_truth(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
+                                  sc_error *err)
+{
+    sc_render_source *rs = NULL;
+    sc_status st = sc_render_sources_prepare(sc, &rs, err);
+    if (st != SC_OK)
+        return st;
+    const sc_rotation *rot = &sc->rotation.schedule;
+    double E = rot->exposure_s;
+    int model = opts && opts->time_model >= 0 ? opts->time_model : (int)sc->time_model;
+    cJSON *root = cJSON_CreateObject();
+    cJSON_AddStringToObject(root, "schema", SC_TRUTH_SCHEMA);
+    cJSON_AddStringToObject(root, "scene", sc->path);
+    cJSON_AddNumberToObject(root, "seed", opts ? (double)opts->seed : 1);
+    cJSON_AddStringToObject(root, "conventions",
+                            "(x, y) = (column, row), y down, pixel centres at integers; angles in degrees, "
+                            "positive = counter-clockwise as displayed; order (m, n) at display angle "
+                            "atan2(-n, m) + theta; t = 0 at the start of the exposure");
+    cJSON_AddStringToObject(root, "brightness_unit",
+                            "photons: sent by a source over the exposure at waveform level 1, before the grating");
+    cJSON_AddStringToObject(root, "time_model", model == SC_TIME_DISCRETE ? "discrete" : "continuous");
+    size_t steps = model == SC_TIME_DISCRETE ? (opts && opts->time_steps ? opts->time_steps : sc->time_steps)
+                                             : sc_simulate_substeps(sc);
+    cJSON_AddNumberToObject(root, "time_steps", (double)steps);
+    sc_json_add_number(root, "exposure_s", E);
+    sc_json_add_number(root, "rpm", rot->rpm);
+    cJSON_AddStringToObject(root, "direction", rot->direction == SC_CCW ? "ccw" : "cw");
+    sc_json_add_number(root, "start_angle_deg", sc_scene_angle_at(&sc->rotation, 0));
+    sc_json_add_number(root, "end_angle_deg", sc_scene_angle_at(&sc->rotation, E));
+    sc_json_add_number(root, "deg_per_s", sc_rotation_speed_deg_s(rot));
+    sc_json_add_number(root, "sweep_deg", sc_rotation_sweep_deg(rot));
+    sc_json_add_number(root, "speed_drift", rot->drift);
+    sc_json_add_number(root, "wobble_amplitude_deg", sc->rotation.wobble_amplitude_deg);
+    sc_json_add_number(root, "wobble_hz", sc->rotation.wobble_hz);
+    cJSON_AddNumberToObject(root, "image_width", (double)sc->sensor.width);
+    cJSON_AddNumberToObject(root, "image_height", (double)sc->sensor.height);
+    sc_json_add_number(root, "pixel_pitch_um", sc->sensor.pixel_pitch_m * 1e6);
+    sc_json_add_number(root, "blur_sigma_px", sc->optics.blur_sigma_px);
+    if (sc->optics.kind == SC_PSF_GRATING) {
+        sc_json_add_number(root, "focal_length_mm", sc->optics.focal_length_m * 1e3);
+        sc_json_add_number(root, "grating_lines_per_mm", sc->optics.lines_per_mm);
+    }
+    cJSON *arr = cJSON_AddArrayToObject(root, "sources");
+    for (size_t i = 0; i < sc->source_count; i++)
+        cJSON_AddItemToArray(arr, source_json(sc, i, &rs[i]));
+    /* The first source's metrics at the top level, as the samples' truth files have them. */
+    sc_wave_metrics m;
+    sc_waveform_metrics(&sc->sources[0].waveform, E, &m);
+    add_metrics(root, &m);
+    double xy[2] = {sc->sources[0].path.start[0], sc->sources[0].path.start[1]};
+    cJSON_AddItemToObject(root, "source_xy", cJSON_CreateDoubleArray(xy, 2));
+    if (sc_scene_is_video(sc)) {
+        size_t frames = sc->video_frames;
+        size_t len = strlen(json_path);
+        char *video = malloc(len + 16);
+        if (!video) {
+            st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        } else {
+            memcpy(video, json_path, len + 1);
+            if (len > 5 && strcmp(video + len - 5, ".json") == 0)
+                video[len - 5] = '\0';
+            strcat(video, ".video.tif");
+            st = write_video(sc, rs, frames, video, err);
+            const char *base = strrchr(video, '/');
+            cJSON *v = cJSON_AddObjectToObject(root, "video");
+            cJSON_AddStringToObject(v, "file", base ? base + 1 : video);
+            cJSON_AddNumberToObject(v, "frames", (double)frames);
+            cJSON_AddStringToObject(v, "unit", "electrons per frame before the grating (page k covers [k, k+1) E / frames)");
+            free(video);
+        }
+    }
+    if (st == SC_OK)
+        st = sc_json_write_file(json_path, root, err);
+    cJSON_Delete(root);
+    sc_render_sources_free(sc, rs);
+    return st;
+}

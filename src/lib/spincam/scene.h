@@ -1,0 +1,220 @@
+/* Scene files for the simulator: what is in front of the spinning grating, and how the
+ * camera records it. The JSON format is described in spincam-scene(5).
+ *
+ * Units: positions and sizes in pixels of the sensor, angles in degrees, times in
+ * seconds, wavelengths in nanometres, lengths in metres. A source's brightness is
+ * `photons`: the photons it sends to the sensor over the whole exposure when its waveform
+ * is at level 1 throughout, counted before the grating (the grating's order efficiencies
+ * and the sensor's quantum efficiency then decide how many electrons each pixel gets).
+ * With the default quantum efficiency 1 and gain 1 e-/DN a noise-free float frame is in
+ * electrons and sums to photons x mean level x (efficiencies of the orders that land).
+ *
+ * Effects are opt-in: a scene that does not name noise, saturation, quantisation, blur,
+ * background, drift or wobble gets none of them (sensor presets only supply values).
+ *
+ * Ownership: sc_scene_load fills a sc_scene that owns every array in it; release it
+ * with sc_scene_free. */
+#ifndef SPINCAM_SCENE_H
+#define SPINCAM_SCENE_H
+
+#include <stddef.h>
+#include <spincam/error.h>
+#include <spincam/image.h>
+#include <spincam/rotation.h>
+
+#define SC_SCENE_MAX_ORDER_EFF 8
+
+/* ---- Brightness waveforms L(t) >= 0, t in seconds from the start of the exposure ---- */
+typedef enum sc_wave_kind {
+    SC_WAVE_DC,     /* L = level */
+    SC_WAVE_SINE,   /* L = mean (1 + depth sin(2 pi (f t + phase))) */
+    SC_WAVE_SQUARE, /* L = high while frac(f t + phase) < duty, else low (PWM) */
+    SC_WAVE_MAINS,  /* L = floor + amplitude |sin(2 pi (f t + phase))|, f = line frequency */
+    SC_WAVE_TABLE,  /* L = interpolated (t_s, value) table; held at the end values outside
+                       unless periodic (then repeated with period = last t - first t) */
+    SC_WAVE_STROBE, /* L = high during flashes [start, start + width), else low */
+    SC_WAVE_SUM     /* L = sum of terms */
+} sc_wave_kind;
+
+typedef enum sc_interp_kind { SC_INTERP_LINEAR, SC_INTERP_STEFFEN, SC_INTERP_CUBIC } sc_interp_kind;
+
+typedef struct sc_waveform {
+    sc_wave_kind kind;
+    double level;               /* dc */
+    double mean, depth;         /* sine; depth = (max - min) / (max + min), in [0, 1] */
+    double freq_hz;             /* sine, square; line frequency for mains */
+    double phase_cycles;        /* sine, square, mains: phase in cycles of freq_hz */
+    double duty, low, high;     /* square; strobe uses low, high */
+    double amplitude, floor;    /* mains */
+    size_t count;               /* table: samples; strobe: flashes; sum: terms */
+    double *t_s, *values;       /* table samples (t strictly increasing) */
+    int periodic;               /* table */
+    sc_interp_kind interp;      /* table */
+    void *interp_state;         /* table: gsl_interp (opaque here) */
+    double *flash_start_s, *flash_width_s; /* strobe */
+    struct sc_waveform *terms;  /* sum */
+} sc_waveform;
+
+/* L(t). */
+double sc_waveform_value(const sc_waveform *w, double t_s);
+/* Integral of L over [a, b] (closed form except table, which integrates its interpolant
+ * exactly, piece by piece). */
+double sc_waveform_integral(const sc_waveform *w, double a_s, double b_s);
+/* The highest frequency the sub-step rule must follow (0 for dc); see spincam-scene(5). */
+double sc_waveform_bandwidth_hz(const sc_waveform *w);
+/* The fundamental frequency, 0 when the waveform is not periodic (dc, strobe, table not
+ * periodic, sums of incommensurate terms). */
+double sc_waveform_fundamental_hz(const sc_waveform *w);
+void sc_waveform_free(sc_waveform *w);
+
+/* ---- Emission spectra (for the physical grating) ---- */
+typedef enum sc_spectrum_kind { SC_SPEC_NARROWBAND, SC_SPEC_WHITE_LED, SC_SPEC_TABLE } sc_spectrum_kind;
+
+typedef struct sc_spectrum {
+    sc_spectrum_kind kind;
+    double centre_nm, fwhm_nm;           /* narrowband: Gaussian; white: the blue peak */
+    double phosphor_nm, phosphor_fwhm_nm; /* white LED phosphor (Gaussian) */
+    double phosphor_ratio;               /* phosphor power / blue power */
+    size_t count;                        /* table */
+    double *nm, *values;                 /* table, nm strictly increasing, linear between */
+} sc_spectrum;
+
+/* Relative spectral power density at lambda (any scale). */
+double sc_spectrum_density(const sc_spectrum *s, double nm);
+/* Wavelength range holding the spectrum's power (Gaussians to +-4 sigma). */
+void sc_spectrum_range(const sc_spectrum *s, double *lo_nm, double *hi_nm);
+/* The wavelength of the strongest peak (the blue peak of a white LED). */
+double sc_spectrum_peak_nm(const sc_spectrum *s);
+
+/* ---- Optics ---- */
+typedef enum sc_psf_kind {
+    SC_PSF_GRATING,  /* physical double-axis grating */
+    SC_PSF_MEASURED, /* pixels of a TIFF above a threshold */
+    SC_PSF_POINT,    /* DC only */
+    SC_PSF_LINE,     /* a uniform line through the source, along display angle 0 at theta 0 */
+    SC_PSF_STAR      /* DC spot plus n Gaussian lobes at a radius */
+} sc_psf_kind;
+
+typedef struct sc_optics {
+    sc_psf_kind kind;
+    /* grating */
+    double lines_per_mm;
+    double focal_length_m;
+    size_t eff_count;                        /* efficiencies of |order| 0, 1, 2... */
+    double eff[SC_SCENE_MAX_ORDER_EFF];      /* per axis: e(m, n) = eff[|m|] eff[|n|] */
+    int max_order;                           /* orders |m|, |n| <= max_order */
+    /* measured */
+    char *psf_path;                          /* resolved against the scene's folder */
+    double threshold;                        /* fraction of the PSF's maximum */
+    double centre[2];                        /* DC position in the TIFF; NaN = brightest pixel */
+    double efficiency;                       /* total efficiency of analytic/measured PSFs */
+    /* line, star */
+    double length_px;                        /* line */
+    int lobes;                               /* star */
+    double radius_px, width_px;              /* star: lobe radius and Gaussian sigma */
+    double dc_fraction;                      /* star: share of the light in the DC spot */
+    double angle_offset_deg;                 /* star: display angle of lobe 0 at theta 0 */
+    double blur_sigma_px;                    /* lens blur; 0 = none (opt-in) */
+} sc_optics;
+
+/* ---- Rotation ---- */
+typedef struct sc_scene_rotation {
+    sc_rotation schedule;           /* rpm, exposure, direction, theta0, drift (opt-in) */
+    double wobble_amplitude_deg;    /* theta += A sin(2 pi (f t) + phase); 0 = none */
+    double wobble_hz, wobble_phase_deg;
+} sc_scene_rotation;
+
+typedef enum sc_time_model { SC_TIME_CONTINUOUS, SC_TIME_DISCRETE } sc_time_model;
+
+/* ---- Sources ---- */
+typedef enum sc_source_kind { SC_SRC_POINT, SC_SRC_DISK, SC_SRC_SPRITE } sc_source_kind;
+typedef enum sc_path_kind { SC_PATH_STATIC, SC_PATH_LINEAR, SC_PATH_BOUNCE, SC_PATH_CIRCLE } sc_path_kind;
+
+/* Where a source is at time t: static at start; linear start + v t; bouncing inside
+ * box [x0, y0, x1, y1] (mirror reflections); circle about centre, radius, period. */
+typedef struct sc_path {
+    sc_path_kind kind;
+    double start[2];
+    double velocity[2];   /* px/s */
+    double box[4];        /* bounce: x0, y0, x1, y1 */
+    double centre[2], radius_px, period_s, phase_deg; /* circle; phase = display angle at t 0 */
+} sc_path;
+
+typedef struct sc_source {
+    sc_source_kind kind;
+    sc_path path;
+    double photons;          /* at level 1 over the whole exposure, see top */
+    sc_spectrum spectrum;
+    sc_waveform waveform;
+    double radius_px;        /* disk */
+    sc_image sprite;         /* sprite: pixel values as relative weights */
+    char *name;              /* optional label (copied) */
+} sc_source;
+
+/* ---- Sensor ---- */
+enum {
+    SC_EFFECT_SHOT_NOISE = 1 << 0,
+    SC_EFFECT_READ_NOISE = 1 << 1,
+    SC_EFFECT_DARK_OFFSET = 1 << 2,
+    SC_EFFECT_QUANTISATION = 1 << 3,
+    SC_EFFECT_SATURATION = 1 << 4
+};
+
+typedef struct sc_sensor {
+    size_t width, height;
+    double pixel_pitch_m;
+    int bit_depth;           /* for quantisation */
+    double gain_e_per_dn;    /* electrons per DN (default 1) */
+    double full_well_e;      /* saturation level */
+    double read_noise_e;     /* Gaussian sigma */
+    double dark_offset_dn;   /* black level */
+    double quantum_efficiency;
+    unsigned effects;        /* SC_EFFECT_* named in the scene */
+} sc_sensor;
+
+/* How --psf-out exposes the calibration image. */
+typedef enum sc_calib_exposure {
+    SC_CALIB_SCALE,         /* photons x scale (default scale 1) */
+    SC_CALIB_PEAK_FRACTION, /* brightest pixel at `fraction` of full scale */
+    SC_CALIB_LOBE_FRACTION  /* brightest lobe pixel (outside the DC spot) at `fraction`:
+                               the DC spot saturates when the scene has saturation */
+} sc_calib_exposure;
+
+typedef struct sc_calibration_spec {
+    sc_calib_exposure exposure;
+    double value;            /* the scale or the fraction */
+    size_t frames_averaged;  /* noisy frames averaged (1 = none) */
+} sc_calibration_spec;
+
+typedef struct sc_scene {
+    char *path;              /* the scene file (copied), for messages */
+    sc_optics optics;
+    sc_scene_rotation rotation;
+    sc_time_model time_model;
+    size_t time_steps;       /* N_E for the discrete model (and truth video pages) */
+    size_t source_count;
+    sc_source *sources;
+    sc_sensor sensor;
+    double background_e;     /* uniform electrons per pixel over the exposure; 0 = none */
+    sc_calibration_spec calibration;
+    double substep_px;       /* sub-step rule: max motion per sub-step (default 0.5 px) */
+    size_t video_frames;     /* truth video pages for extended scenes */
+} sc_scene;
+
+/* Sensor presets by name ("canon-5d3-iso800", "mv-2056x1542"); SC_ERR_INVALID if unknown.
+ * Presets fill values only; effects stay off. */
+sc_status sc_sensor_preset(const char *name, sc_sensor *out, sc_error *err);
+
+/* Reads and checks a scene file. Errors name the file and the field path. Notes (a
+ * source off the sensor whose lobes land on it...) are appended to notes (may be NULL). */
+sc_status sc_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
+void sc_scene_free(sc_scene *scene);
+
+/* Position of a source's path at time t. */
+void sc_path_position(const sc_path *p, double t_s, double *x, double *y);
+/* Grating angle including wobble, degrees. */
+double sc_scene_angle_at(const sc_scene_rotation *r, double t_s);
+/* 1 when the scene has extended or moving sources (then a truth video is written). */
+int sc_scene_is_video(const sc_scene *scene);
+
+#endif
