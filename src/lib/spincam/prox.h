@@ -10,8 +10,9 @@
 
 /* f(x) = lambda * sum_i |x[i+1] - x[i]|, lambda >= 0. */
 void sc_prox_tv1d(const double *in, size_t n, double lambda, double *out);
-/* The same on float data with a stride (a line of a 3D volume); computes in double. */
-void sc_prox_tv1d_strided_f(float *data, size_t n, ptrdiff_t stride, double lambda);
+/* The same in place on float data with a stride (a line of a 3D volume); computes in
+ * double in `work` (n doubles, caller-provided so threads can each own one). */
+void sc_prox_tv1d_strided_f(float *data, size_t n, ptrdiff_t stride, double lambda, double *work);
 /* f = mu ||x||_1: soft threshold. */
 void sc_prox_l1(const double *in, size_t n, double mu, double *out);
 /* f = indicator of x >= 0. */
