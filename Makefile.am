@@ -1,7 +1,7 @@
 # Non-recursive build. Each library module, CLI subcommand and test group adds itself
 # in its own fragment (*.am) so that parallel work does not collide in one file.
 ACLOCAL_AMFLAGS = -I m4
-AM_CPPFLAGS = -D_POSIX_C_SOURCE=200809L -I$(top_srcdir)/src/lib -I$(top_builddir)
+AM_CPPFLAGS = -D_XOPEN_SOURCE=700 -I$(top_srcdir)/src/lib -I$(top_builddir)
 AM_CFLAGS = -std=c11 $(WARN_CFLAGS) $(SAN_CFLAGS)
 AM_LDFLAGS = $(SAN_LDFLAGS)
 DEP_CFLAGS = $(FFTW3_CFLAGS) $(FFTW3F_CFLAGS) $(TIFF_CFLAGS) $(GSL_CFLAGS) \

@@ -25,6 +25,8 @@ typedef struct sc_psf {
     size_t lobe_count;        /* first-order lobes found */
     double lobe_angle_deg[SC_PSF_MAX_LOBES];  /* their display angles at grating angle 0 */
     double lobe_radius_px[SC_PSF_MAX_LOBES];  /* radius of each lobe's intensity peak */
+    int lobe_measured[SC_PSF_MAX_LOBES];      /* 1: on the image; 0: off it, angle inferred
+                                                 from the period, shape taken from another */
     double r_min_px, r_max_px;                /* usable radial range (lobes above noise) */
     double angular_fwhm_deg;  /* angular width of the lobes at their peak radius */
     double lobe_snr;          /* peak lobe level over noise_dn */

@@ -1,0 +1,251 @@
+/* PSF calibration: find each point source's DC spot in a stationary image, measure its
+ * lobes (angles, radial band, angular width, SNR), and cut out a normalised kernel. */
+#include <spincam/psf.h>
+
+#include <gsl/gsl_sort.h>
+#include <gsl/gsl_statistics_double.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "calib_internal.h"
+#include "polar.h"
+
+#define MAX_CANDIDATES 64
+
+void sc_calibrate_options_init(sc_calibrate_options *opts)
+{
+    opts->saturation_dn = 0;
+    opts->max_sources = 0;
+    opts->min_lobe_snr = 3.0;
+}
+
+sc_status sc_image_background(const sc_image *img, double *median, double *sigma, sc_error *err)
+{
+    size_t n = img->width * img->height;
+    size_t step = n > 400000 ? n / 400000 : 1;
+    size_t m = (n + step - 1) / step;
+    double *buf = malloc(m * sizeof *buf);
+    if (!buf)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    size_t k = 0;
+    for (size_t i = 0; i < n && k < m; i += step)
+        buf[k++] = img->data[i];
+    gsl_sort(buf, 1, k);
+    double med = gsl_stats_median_from_sorted_data(buf, 1, k);
+    for (size_t i = 0; i < k; i++)
+        buf[i] = fabs(buf[i] - med);
+    gsl_sort(buf, 1, k);
+    /* 1.4826 MAD estimates a Gaussian sigma; the sources occupy few pixels. */
+    double mad = gsl_stats_median_from_sorted_data(buf, 1, k);
+    *median = med;
+    *sigma = 1.4826 * mad;
+    free(buf);
+    return SC_OK;
+}
+
+double sc_image_saturation_level(const sc_image *img, double requested, double background,
+                                 double sigma, size_t *count)
+{
+    size_t n = img->width * img->height;
+    float maxv = -INFINITY;
+    for (size_t i = 0; i < n; i++)
+        if (img->data[i] > maxv)
+            maxv = img->data[i];
+    double level = requested;
+    if (!(level > 0)) {
+        /* A plateau of several pixels at exactly the maximum, well above the noise, is
+         * clipping: a real optical peak is never flat to the last bit. */
+        size_t at = 0;
+        for (size_t i = 0; i < n; i++)
+            at += img->data[i] == maxv;
+        level = (at >= 3 && maxv > background + 50.0 * sigma + 1e-9) ? maxv : 0;
+    }
+    size_t c = 0;
+    if (level > 0)
+        for (size_t i = 0; i < n; i++)
+            c += img->data[i] >= level;
+    *count = c;
+    return level;
+}
+
+/* Brightest pixel not masked. */
+static int brightest(const sc_image *img, const unsigned char *mask, size_t *px, size_t *py)
+{
+    float best = -INFINITY;
+    size_t bi = (size_t)-1, n = img->width * img->height;
+    for (size_t i = 0; i < n; i++)
+        if (!mask[i] && img->data[i] > best) {
+            best = img->data[i];
+            bi = i;
+        }
+    if (bi == (size_t)-1)
+        return 0;
+    *px = bi % img->width;
+    *py = bi / img->width;
+    return 1;
+}
+
+static void mask_disk(unsigned char *mask, size_t w, size_t h, double cx, double cy, double r)
+{
+    long x0 = (long)floor(cx - r), x1 = (long)ceil(cx + r);
+    long y0 = (long)floor(cy - r), y1 = (long)ceil(cy + r);
+    for (long y = y0 < 0 ? 0 : y0; y <= y1 && y < (long)h; y++)
+        for (long x = x0 < 0 ? 0 : x0; x <= x1 && x < (long)w; x++)
+            if ((x - cx) * (x - cx) + (y - cy) * (y - cy) <= r * r)
+                mask[(size_t)y * w + (size_t)x] = 1;
+}
+
+void sc_spot_centroid(const sc_image *img, size_t px, size_t py, double background,
+                      double *cx, double *cy, double *half_radius)
+{
+    /* Centroid of the pixels above half the peak within a window: sub-pixel for a
+     * blurred spot, and the plateau's centre for a saturated one. */
+    double peak = img->data[py * img->width + px] - background;
+    double half = background + 0.5 * peak;
+    const long win = 24;
+    double sw = 0, sx = 0, sy = 0;
+    size_t count = 0;
+    for (long y = (long)py - win; y <= (long)py + win; y++) {
+        if (y < 0 || y >= (long)img->height)
+            continue;
+        for (long x = (long)px - win; x <= (long)px + win; x++) {
+            if (x < 0 || x >= (long)img->width)
+                continue;
+            double v = img->data[(size_t)y * img->width + (size_t)x];
+            if (v > half) {
+                double wgt = v - half;
+                sw += wgt;
+                sx += wgt * (double)x;
+                sy += wgt * (double)y;
+                count++;
+            }
+        }
+    }
+    *cx = sw > 0 ? sx / sw : (double)px;
+    *cy = sw > 0 ? sy / sw : (double)py;
+    *half_radius = sqrt((double)count / M_PI);
+}
+
+/* Is (x, y) where a grating order of an accepted source would land? */
+static int is_order_of(const sc_psf *s, double x, double y)
+{
+    double dx = x - s->x, dy = y - s->y, r = hypot(dx, dy);
+    if (r < 0.4 * s->r_min_px || r > 2.6 * s->r_max_px)
+        return 0;
+    double a = atan2(-dy, dx) * 180.0 / M_PI - s->lobe_angle_deg[0];
+    double rem = fmod(fmod(a, 45.0) + 45.0, 45.0);
+    return rem < 8.0 || rem > 37.0;
+}
+
+sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *name,
+                       const sc_calibrate_options *opts, sc_calibration *out, sc_error *err)
+{
+    sc_calibrate_options defaults;
+    if (!opts) {
+        sc_calibrate_options_init(&defaults);
+        opts = &defaults;
+    }
+    memset(out, 0, sizeof *out);
+    if (!name)
+        name = "calibration image";
+    if (image->width < 8 || image->height < 8)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: image is too small (%zux%zu) to hold a PSF",
+                            name, image->width, image->height);
+    sc_image work = {0};
+    sc_status st = sc_image_alloc(&work, image->width, image->height, err);
+    if (st)
+        return st;
+    size_t n = image->width * image->height;
+    if (dark) {
+        if (dark->width != image->width || dark->height != image->height) {
+            sc_image_free(&work);
+            return sc_error_set(err, SC_ERR_INVALID, "%s: dark frame is %zux%zu, image is %zux%zu",
+                                name, dark->width, dark->height, image->width, image->height);
+        }
+        for (size_t i = 0; i < n; i++)
+            work.data[i] = image->data[i] - dark->data[i];
+    } else {
+        memcpy(work.data, image->data, n * sizeof *work.data);
+    }
+    double bg, sigma;
+    if ((st = sc_image_background(&work, &bg, &sigma, err))) {
+        sc_image_free(&work);
+        return st;
+    }
+    size_t nsat = 0;
+    /* Saturation is a property of the raw image, before any dark subtraction. */
+    double sat = sc_image_saturation_level(image, opts->saturation_dn, bg, sigma, &nsat);
+    out->saturation_dn = sat;
+    out->image_width = image->width;
+    out->image_height = image->height;
+
+    unsigned char *mask = calloc(n, 1);
+    out->psfs = calloc(MAX_CANDIDATES, sizeof *out->psfs);
+    if (!mask || !out->psfs) {
+        free(mask);
+        sc_image_free(&work);
+        sc_calibration_free(out);
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
+    }
+    float global_max = -INFINITY;
+    for (size_t i = 0; i < n; i++)
+        if (work.data[i] > global_max)
+            global_max = work.data[i];
+    double floor_sigma = fmax(sigma, 1e-6 * fabs(global_max - bg) + 1e-30);
+    size_t max_sources = opts->max_sources ? opts->max_sources : MAX_CANDIDATES;
+    size_t rejected_no_lobes = 0;
+    for (int cand = 0; cand < MAX_CANDIDATES && out->count < max_sources; cand++) {
+        size_t px, py;
+        if (!brightest(&work, mask, &px, &py))
+            break;
+        double peak = work.data[py * work.width + px];
+        if (peak - bg < 30.0 * floor_sigma)
+            break;
+        double cx, cy, hr;
+        sc_spot_centroid(&work, px, py, bg, &cx, &cy, &hr);
+        int explained = 0;
+        for (size_t s = 0; s < out->count; s++)
+            explained |= is_order_of(&out->psfs[s], cx, cy);
+        if (explained) {
+            mask_disk(mask, work.width, work.height, cx, cy, 3.0 * hr + 6.0);
+            continue;
+        }
+        sc_psf *p = &out->psfs[out->count];
+        memset(p, 0, sizeof *p);
+        p->x = cx;
+        p->y = cy;
+        p->background_dn = bg;
+        p->noise_dn = sigma;
+        p->dc_peak_dn = peak - bg;
+        double edge = fmin(fmin(cx, cy), fmin((double)image->width - 1 - cx, (double)image->height - 1 - cy));
+        sc_status lst = sc_psf_measure_lobes(&work, image, cx, cy, hr, floor_sigma, sat, opts, p, name, err);
+        mask_disk(mask, work.width, work.height, cx, cy, 3.0 * hr + 6.0);
+        if (lst == SC_ERR_NODATA) {
+            rejected_no_lobes++;
+            continue;
+        }
+        if (lst) {
+            free(mask);
+            sc_image_free(&work);
+            sc_calibration_free(out);
+            return lst;
+        }
+        if (edge < hr + 2.0)
+            sc_notes_add(&out->notes, "source at (%.1f, %.1f): its DC spot touches the image border; "
+                         "its centre may be biased", cx, cy);
+        out->count++;
+    }
+    free(mask);
+    sc_image_free(&work);
+    if (out->count == 0) {
+        sc_calibration_free(out);
+        if (rejected_no_lobes)
+            return sc_error_set(err, SC_ERR_NODATA,
+                                "%s: the point source has no diffraction lobes above the noise "
+                                "(a point PSF carries no time information)", name);
+        return sc_error_set(err, SC_ERR_NODATA, "%s: no point source found (nothing rises 30 sigma "
+                            "above the background %.4g +- %.3g)", name, bg, sigma);
+    }
+    return SC_OK;
+}

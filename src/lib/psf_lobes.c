@@ -1,0 +1,237 @@
+/* Lobe measurement and kernel extraction for one calibrated source. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "calib_internal.h"
+#include "polar.h"
+
+#define NPHI 1440 /* 0.25 deg bins for the coarse search */
+
+static double wrap180(double a)
+{
+    a = fmod(a + 180.0, 360.0);
+    if (a < 0)
+        a += 360.0;
+    return a - 180.0;
+}
+
+/* Fine angular centroid and FWHM of the lobe near angle phi at radius r. */
+static void fine_lobe(const sc_image *work, double bg, double cx, double cy, double r, double phi,
+                      double *angle, double *fwhm)
+{
+    enum { NF = 601 };
+    double v[NF], step = 0.01, maxv = -INFINITY;
+    for (int j = 0; j < NF; j++) {
+        double a = (phi + (j - NF / 2) * step) * M_PI / 180.0, s = 0, t;
+        /* average over 5 radii to follow a streak's core */
+        for (int dr = -2; dr <= 2; dr++) {
+            sc_polar_sample_point(work, cx + (r + dr) * cos(a), cy - (r + dr) * sin(a), &t);
+            s += t - bg;
+        }
+        v[j] = s / 5.0;
+        if (v[j] > maxv)
+            maxv = v[j];
+    }
+    double half = 0.5 * maxv, sw = 0, sa = 0;
+    int lo = NF, hi = -1;
+    for (int j = 0; j < NF; j++)
+        if (v[j] > half) {
+            sw += v[j] - half;
+            sa += (v[j] - half) * (phi + (j - NF / 2) * step);
+            if (j < lo)
+                lo = j;
+            hi = j;
+        }
+    *angle = sw > 0 ? sa / sw : phi;
+    *fwhm = hi >= lo ? (double)(hi - lo + 1) * step : 0;
+}
+
+sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double cx, double cy,
+                               double hr, double sigma, double sat,
+                               const sc_calibrate_options *opts, sc_psf *p, const char *name,
+                               sc_error *err)
+{
+    double bg = p->background_dn;
+    double r_in = fmax(6.0, 3.0 * hr + 4.0);
+    double W = (double)work->width - 1, H = (double)work->height - 1;
+    double r_out = fmax(fmax(hypot(cx, cy), hypot(W - cx, cy)), fmax(hypot(cx, H - cy), hypot(W - cx, H - cy)));
+    r_out = fmin(r_out, 6000.0);
+    if (r_out <= r_in + 4)
+        return SC_ERR_NODATA;
+    size_t nr = (size_t)(r_out - r_in);
+    double *P = malloc(nr * NPHI * sizeof *P);
+    unsigned char *valid = malloc(nr * NPHI);
+    double *A = calloc(NPHI, sizeof *A);
+    if (!P || !valid || !A) {
+        free(P);
+        free(valid);
+        free(A);
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
+    }
+    sc_polar_resample(work, cx, cy, r_in, 1.0, nr, 0.0, 360.0 / NPHI, NPHI, P, valid);
+    double thr = 3.0 * sigma;
+    for (size_t i = 0; i < nr; i++)
+        for (size_t j = 0; j < NPHI; j++) {
+            double v = P[i * NPHI + j] - bg;
+            P[i * NPHI + j] = valid[i * NPHI + j] ? v : 0;
+            if (valid[i * NPHI + j] && v > thr)
+                A[j] += v - thr;
+        }
+    size_t j1 = 0;
+    for (size_t j = 1; j < NPHI; j++)
+        if (A[j] > A[j1])
+            j1 = j;
+    sc_status result = SC_OK;
+    if (!(A[j1] > 0)) {
+        result = SC_ERR_NODATA;
+        goto done;
+    }
+    double phi1 = (double)j1 * 360.0 / NPHI;
+    /* The first-order lobes of a double-axis grating sit 90 deg apart. */
+    size_t measured = 0;
+    double offset_sum = 0, best_snr = 0;
+    for (int k = 0; k < 4; k++) {
+        double phi = phi1 + 90.0 * k;
+        int jc = (int)lround(phi / (360.0 / NPHI));
+        /* Radial profile of this direction, +-2 deg. */
+        double best = -INFINITY;
+        size_t ipk = 0, nvalid = 0, ntot = 0;
+        double *R = calloc(nr, sizeof *R);
+        if (!R) {
+            result = sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
+            goto done;
+        }
+        for (size_t i = 0; i < nr; i++) {
+            double s = 0;
+            int c = 0;
+            for (int dj = -8; dj <= 8; dj++) {
+                size_t j = (size_t)((jc + dj) % NPHI + NPHI) % NPHI;
+                ntot++;
+                if (valid[i * NPHI + j]) {
+                    s += P[i * NPHI + j];
+                    c++;
+                    nvalid++;
+                }
+            }
+            R[i] = c ? s / c : 0;
+            if (R[i] > best) {
+                best = R[i];
+                ipk = i;
+            }
+        }
+        double noise_mean = 3.0 * sigma / sqrt(17.0);
+        double floor_level = fmax(0.03 * best, noise_mean);
+        size_t lo = ipk, hi = ipk;
+        double rpk = r_in + (double)ipk;
+        while (lo > 0 && R[lo - 1] > floor_level && r_in + (double)(lo - 1) > 0.55 * rpk)
+            lo--;
+        while (hi + 1 < nr && R[hi + 1] > floor_level && r_in + (double)(hi + 1) < 1.75 * rpk)
+            hi++;
+        /* Peak pixel over noise inside the lobe band. */
+        double peakpix = 0;
+        size_t band_valid = 0, band_total = 0;
+        for (size_t i = lo; i <= hi; i++)
+            for (int dj = -8; dj <= 8; dj++) {
+                size_t j = (size_t)((jc + dj) % NPHI + NPHI) % NPHI;
+                band_total++;
+                if (valid[i * NPHI + j]) {
+                    band_valid++;
+                    if (P[i * NPHI + j] > peakpix)
+                        peakpix = P[i * NPHI + j];
+                }
+            }
+        free(R);
+        double snr = peakpix / fmax(sigma, 1e-30);
+        int on_image = band_total && (double)band_valid >= 0.98 * (double)band_total && nvalid > 0;
+        int present = on_image && snr >= opts->min_lobe_snr && best > noise_mean;
+        p->lobe_measured[k] = present;
+        p->lobe_angle_deg[k] = wrap180(phi);
+        p->lobe_radius_px[k] = rpk;
+        if (present) {
+            double ang, fwhm;
+            fine_lobe(work, bg, cx, cy, rpk, phi, &ang, &fwhm);
+            p->lobe_angle_deg[k] = wrap180(ang);
+            offset_sum += wrap180(ang - 90.0 * k - phi1);
+            if (measured == 0 || snr > best_snr)
+                p->angular_fwhm_deg = fwhm;
+            if (snr > best_snr)
+                best_snr = snr;
+            double rlo = r_in + (double)lo, rhi = r_in + (double)hi;
+            if (measured == 0 || rlo < p->r_min_px)
+                p->r_min_px = rlo;
+            if (measured == 0 || rhi > p->r_max_px)
+                p->r_max_px = rhi;
+            measured++;
+        }
+    }
+    if (measured == 0) {
+        result = SC_ERR_NODATA;
+        goto done;
+    }
+    p->lobe_count = 4;
+    p->period_deg = 90.0;
+    p->lobe_snr = best_snr;
+    double off = offset_sum / (double)measured;
+    for (int k = 0; k < 4; k++)
+        if (!p->lobe_measured[k]) {
+            p->lobe_angle_deg[k] = wrap180(phi1 + off + 90.0 * k);
+            p->lobe_radius_px[k] = 0;
+        }
+    for (int k = 0; k < 4; k++)
+        if (!p->lobe_measured[k])
+            for (int q = 0; q < 4; q++)
+                if (p->lobe_measured[q]) {
+                    p->lobe_radius_px[k] = p->lobe_radius_px[q];
+                    break;
+                }
+    /* Kernel: background-subtracted crop, saturated pixels zeroed, band sum 1. */
+    {
+        double R = p->r_max_px + 8.0;
+        long x0 = (long)floor(cx - R), x1 = (long)ceil(cx + R);
+        long y0 = (long)floor(cy - R), y1 = (long)ceil(cy + R);
+        if (x0 < 0)
+            x0 = 0;
+        if (y0 < 0)
+            y0 = 0;
+        if (x1 > (long)work->width - 1)
+            x1 = (long)work->width - 1;
+        if (y1 > (long)work->height - 1)
+            y1 = (long)work->height - 1;
+        size_t kw = (size_t)(x1 - x0 + 1), kh = (size_t)(y1 - y0 + 1);
+        if ((result = sc_image_alloc(&p->kernel, kw, kh, err)))
+            goto done;
+        p->kernel_cx = cx - (double)x0;
+        p->kernel_cy = cy - (double)y0;
+        double band_sum = 0;
+        size_t nsat = 0;
+        for (size_t y = 0; y < kh; y++)
+            for (size_t x = 0; x < kw; x++) {
+                size_t src = (y + (size_t)y0) * work->width + x + (size_t)x0;
+                double v = work->data[src] - bg;
+                if (sat > 0 && raw->data[src] >= sat) {
+                    v = 0;
+                    nsat++;
+                    if (hypot((double)x - p->kernel_cx, (double)y - p->kernel_cy) <= 3.0 * hr + 4.0)
+                        p->dc_saturated = 1;
+                }
+                p->kernel.data[y * kw + x] = (float)v;
+                double r = hypot((double)x - p->kernel_cx, (double)y - p->kernel_cy);
+                if (r >= p->r_min_px && r <= p->r_max_px && v > 0)
+                    band_sum += v;
+            }
+        p->saturated_pixels = nsat;
+        if (!(band_sum > 0)) {
+            sc_image_free(&p->kernel);
+            result = SC_ERR_NODATA;
+            goto done;
+        }
+        for (size_t i = 0; i < kw * kh; i++)
+            p->kernel.data[i] = (float)(p->kernel.data[i] / band_sum);
+    }
+done:
+    free(P);
+    free(valid);
+    free(A);
+    return result;
+}
