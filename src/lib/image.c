@@ -1,0 +1,619 @@
+/* TIFF reading and writing on libtiff, and the in-memory image.
+ *
+ * libtiff reports problems through process-wide handlers that print to stderr by
+ * default. libspincam replaces them once (first TIFF call) with handlers that keep the
+ * first error message of the current call in a thread-local buffer; it becomes the tail
+ * of our own message. Warnings are dropped: everything we rely on is checked here. */
+#include <config.h>
+#include <spincam/image.h>
+
+#include <errno.h>
+#include <inttypes.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <tiffio.h>
+#include <spincam/fileio.h>
+
+/* ---- libtiff message capture ---- */
+
+typedef struct tiff_capture {
+    char error[512]; /* first libtiff error of the current call, "" if none */
+} tiff_capture;
+
+static _Thread_local tiff_capture *capture_now;
+static pthread_once_t handlers_once = PTHREAD_ONCE_INIT;
+
+static void on_tiff_error(const char *module, const char *fmt, va_list ap)
+{
+    (void)module; /* libtiff's module is a function name or the file name: noise here */
+    if (!capture_now || capture_now->error[0])
+        return;
+    vsnprintf(capture_now->error, sizeof capture_now->error, fmt, ap);
+}
+
+static void on_tiff_warning(const char *module, const char *fmt, va_list ap)
+{
+    (void)module;
+    (void)fmt;
+    (void)ap;
+}
+
+static void install_handlers(void)
+{
+    TIFFSetErrorHandler(on_tiff_error);
+    TIFFSetWarningHandler(on_tiff_warning);
+}
+
+static void capture_begin(tiff_capture *cap)
+{
+    pthread_once(&handlers_once, install_handlers);
+    cap->error[0] = '\0';
+    capture_now = cap;
+}
+
+static void capture_end(void)
+{
+    capture_now = NULL;
+}
+
+/* "CONTEXT: what (libtiff: detail)" */
+static sc_status tiff_fail(sc_error *err, sc_status st, const tiff_capture *cap, const char *context,
+                           const char *what)
+{
+    if (cap->error[0])
+        return sc_error_set(err, st, "%s: %s (libtiff: %s)", context, what, cap->error);
+    return sc_error_set(err, st, "%s: %s", context, what);
+}
+
+/* ---- in-memory images ---- */
+
+void sc_image_read_options_init(sc_image_read_options *opts)
+{
+    opts->channel = SC_CHANNEL_LUMINANCE;
+    opts->max_pixels = 0;
+}
+
+sc_status sc_image_alloc(sc_image *img, size_t width, size_t height, sc_error *err)
+{
+    memset(img, 0, sizeof *img);
+    if (width == 0 || height == 0)
+        return sc_error_set(err, SC_ERR_INVALID, "image size %zux%zu: width and height must be positive",
+                            width, height);
+    if (width > SIZE_MAX / sizeof(float) / height)
+        return sc_error_set(err, SC_ERR_LIMIT, "image size %zux%zu is too large", width, height);
+    img->data = calloc(width * height, sizeof(float));
+    if (!img->data)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for a %zux%zu image", width, height);
+    img->width = width;
+    img->height = height;
+    return SC_OK;
+}
+
+void sc_image_free(sc_image *img)
+{
+    if (!img)
+        return;
+    free(img->data);
+    memset(img, 0, sizeof *img);
+}
+
+/* ---- reading ---- */
+
+typedef struct tiff_reader {
+    const char *path;
+    TIFF *tif;
+    uint64_t file_size;
+    tdir_t pages;
+    tiff_capture cap;
+} tiff_reader;
+
+static void reader_close(tiff_reader *r)
+{
+    if (r->tif)
+        TIFFClose(r->tif);
+    r->tif = NULL;
+    capture_end();
+}
+
+/* Checks the file itself (exists, regular, TIFF signature) before libtiff sees it, so
+ * the common mistakes get a plain message, then opens it. */
+static sc_status reader_open(tiff_reader *r, const char *path, sc_error *err)
+{
+    memset(r, 0, sizeof *r);
+    r->path = path;
+    struct stat sb;
+    if (stat(path, &sb) != 0)
+        return sc_error_set(err, SC_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    if (S_ISDIR(sb.st_mode))
+        return sc_error_set(err, SC_ERR_IO, "%s: is a directory, not a TIFF file", path);
+    FILE *fp = fopen(path, "rb");
+    if (!fp)
+        return sc_error_set(err, SC_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    unsigned char magic[4];
+    size_t got = fread(magic, 1, sizeof magic, fp);
+    fclose(fp);
+    if (got < sizeof magic)
+        return sc_error_set(err, SC_ERR_FORMAT, "%s: not a TIFF file (only %zu bytes long)", path, got);
+    int le = magic[0] == 'I' && magic[1] == 'I' && (magic[2] == 42 || magic[2] == 43) && magic[3] == 0;
+    int be = magic[0] == 'M' && magic[1] == 'M' && magic[2] == 0 && (magic[3] == 42 || magic[3] == 43);
+    if (!le && !be)
+        return sc_error_set(err, SC_ERR_FORMAT,
+                            "%s: not a TIFF file (it does not start with the TIFF signature II*/MM*)", path);
+    r->file_size = (uint64_t)sb.st_size;
+    capture_begin(&r->cap);
+    r->tif = TIFFOpen(path, "r");
+    if (!r->tif) {
+        sc_status st = tiff_fail(err, SC_ERR_FORMAT, &r->cap, path, "truncated or damaged TIFF file");
+        capture_end();
+        return st;
+    }
+    r->pages = TIFFNumberOfDirectories(r->tif);
+    return SC_OK;
+}
+
+/* The layout of the page being decoded. */
+typedef struct page_layout {
+    uint32_t width, height;
+    uint16_t bits, samples, format, photometric, planar;
+    int tiled;
+    uint32_t block_w, block_h; /* tile size, or (width, rows per strip) */
+    double weight[4];          /* contribution of samples 0..3 to the output value */
+} page_layout;
+
+static const char *photometric_name(uint16_t p)
+{
+    switch (p) {
+    case PHOTOMETRIC_MINISWHITE: return "min-is-white grayscale";
+    case PHOTOMETRIC_PALETTE: return "palette";
+    case PHOTOMETRIC_MASK: return "transparency mask";
+    case PHOTOMETRIC_SEPARATED: return "separated (CMYK)";
+    case PHOTOMETRIC_YCBCR: return "YCbCr";
+    case PHOTOMETRIC_CIELAB: return "CIE L*a*b*";
+    case PHOTOMETRIC_LOGL: return "LogL";
+    case PHOTOMETRIC_LOGLUV: return "LogLuv";
+    default: return "unknown";
+    }
+}
+
+/* Reads and checks the tags of the current directory; nothing is allocated. */
+static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_read_options *opts,
+                             page_layout *L, sc_error *err)
+{
+    TIFF *tif = r->tif;
+    memset(L, 0, sizeof *L);
+    if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &L->width) || !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &L->height))
+        return sc_error_set(err, SC_ERR_FORMAT, "%s: the image size tags are missing", ctx);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &L->bits);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &L->samples);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLEFORMAT, &L->format);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_PLANARCONFIG, &L->planar);
+    if (!TIFFGetField(tif, TIFFTAG_PHOTOMETRIC, &L->photometric))
+        L->photometric = L->samples >= 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK;
+    if (L->width == 0 || L->height == 0)
+        return sc_error_set(err, SC_ERR_FORMAT, "%s: image has zero size (%" PRIu32 "x%" PRIu32 ")", ctx,
+                            L->width, L->height);
+    if (L->photometric == PHOTOMETRIC_PALETTE)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED,
+                            "%s: palette (indexed colour) images are not supported; convert to grayscale", ctx);
+    if (L->bits == 1)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED, "%s: bilevel (1-bit) images are not supported", ctx);
+    if (L->photometric != PHOTOMETRIC_MINISBLACK && L->photometric != PHOTOMETRIC_RGB)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED,
+                            "%s: %s images are not supported (expected min-is-black grayscale or RGB)", ctx,
+                            photometric_name(L->photometric));
+    if (L->format == SAMPLEFORMAT_INT)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED,
+                            "%s: signed integer samples are not supported (expected unsigned 8/16-bit or 32-bit float)",
+                            ctx);
+    int ok_uint = L->format == SAMPLEFORMAT_UINT && (L->bits == 8 || L->bits == 16);
+    int ok_float = L->format == SAMPLEFORMAT_IEEEFP && L->bits == 32;
+    if (!ok_uint && !ok_float)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED,
+                            "%s: %u-bit %s samples are not supported (expected unsigned 8/16-bit or 32-bit float)",
+                            ctx, (unsigned)L->bits,
+                            L->format == SAMPLEFORMAT_IEEEFP ? "float"
+                            : L->format == SAMPLEFORMAT_UINT ? "unsigned" : "untyped or complex");
+    if (L->samples == 0 || (L->photometric == PHOTOMETRIC_RGB && L->samples < 3))
+        return sc_error_set(err, SC_ERR_FORMAT, "%s: %u samples per pixel do not fit a %s image", ctx,
+                            (unsigned)L->samples, L->photometric == PHOTOMETRIC_RGB ? "RGB" : "grayscale");
+    if (L->planar != PLANARCONFIG_CONTIG && L->planar != PLANARCONFIG_SEPARATE)
+        return sc_error_set(err, SC_ERR_FORMAT, "%s: unknown planar configuration %u", ctx, (unsigned)L->planar);
+
+    /* The pixel limit, before any allocation; the product of two uint32 fits uint64. */
+    size_t max = opts->max_pixels ? opts->max_pixels : SC_IMAGE_DEFAULT_MAX_PIXELS;
+    uint64_t npix = (uint64_t)L->width * L->height;
+    if (npix > (uint64_t)max)
+        return sc_error_set(err, SC_ERR_LIMIT,
+                            "%s: image is %" PRIu32 "x%" PRIu32 " = %" PRIu64
+                            " pixels, over the limit of %zu pixels (--max-pixels raises it)",
+                            ctx, L->width, L->height, npix, max);
+
+    L->tiled = TIFFIsTiled(tif);
+    if (L->tiled) {
+        if (!TIFFGetField(tif, TIFFTAG_TILEWIDTH, &L->block_w) || !TIFFGetField(tif, TIFFTAG_TILELENGTH, &L->block_h)
+            || L->block_w == 0 || L->block_h == 0)
+            return sc_error_set(err, SC_ERR_FORMAT, "%s: tiled image without a valid tile size", ctx);
+        /* A tile may exceed the image, but not absurdly: it is one buffer. */
+        uint64_t tile_px = (uint64_t)L->block_w * L->block_h;
+        uint64_t room = (((uint64_t)L->width + 15) / 16 * 16) * (((uint64_t)L->height + 15) / 16 * 16);
+        if (tile_px > (uint64_t)max || (tile_px > room && tile_px > 65536))
+            return sc_error_set(err, SC_ERR_FORMAT, "%s: tile size %" PRIu32 "x%" PRIu32
+                                " is absurd for a %" PRIu32 "x%" PRIu32 " image", ctx, L->block_w,
+                                L->block_h, L->width, L->height);
+    } else {
+        uint32_t rps = 0;
+        TIFFGetFieldDefaulted(tif, TIFFTAG_ROWSPERSTRIP, &rps);
+        if (rps == 0)
+            return sc_error_set(err, SC_ERR_FORMAT, "%s: RowsPerStrip is 0", ctx);
+        L->block_w = L->width;
+        L->block_h = rps < L->height ? rps : L->height;
+    }
+
+    if (L->photometric == PHOTOMETRIC_MINISBLACK) {
+        L->weight[0] = 1;
+    } else if (opts->channel == SC_CHANNEL_LUMINANCE) {
+        L->weight[0] = 0.2126;
+        L->weight[1] = 0.7152;
+        L->weight[2] = 0.0722;
+    } else {
+        L->weight[opts->channel] = 1;
+    }
+    return SC_OK;
+}
+
+static double sample_value(const unsigned char *p, const page_layout *L)
+{
+    if (L->bits == 8)
+        return p[0];
+    if (L->bits == 16) {
+        uint16_t v;
+        memcpy(&v, p, sizeof v);
+        return v;
+    }
+    float f;
+    memcpy(&f, p, sizeof f);
+    return f;
+}
+
+/* Decodes one strip or tile (index `block`, top-left (x0, y0), of plane `plane` when
+ * separate) into out. buf holds at least `expected` bytes. */
+static sc_status decode_block(tiff_reader *r, const char *ctx, const page_layout *L, uint32_t block,
+                              uint32_t x0, uint32_t y0, int plane, unsigned char *buf, tmsize_t expected,
+                              float *out, sc_error *err)
+{
+    const char *kind = L->tiled ? "tile" : "strip";
+    uint64_t count = TIFFGetStrileByteCount(r->tif, block);
+    uint64_t offset = TIFFGetStrileOffset(r->tif, block);
+    char what[160];
+    if (count == 0) {
+        snprintf(what, sizeof what, "%s %" PRIu32 " is empty (byte count 0)", kind, block);
+        return tiff_fail(err, SC_ERR_FORMAT, &r->cap, ctx, what);
+    }
+    if (offset > r->file_size || count > r->file_size - offset)
+        return sc_error_set(err, SC_ERR_FORMAT,
+                            "%s: file is truncated (%s %" PRIu32 " needs bytes up to %" PRIu64
+                            ", the file has %" PRIu64 ")",
+                            ctx, kind, block, offset + count, r->file_size);
+    tmsize_t got = L->tiled ? TIFFReadEncodedTile(r->tif, block, buf, expected)
+                            : TIFFReadEncodedStrip(r->tif, block, buf, expected);
+    if (got != expected) {
+        if (got < 0)
+            snprintf(what, sizeof what, "cannot decode %s %" PRIu32, kind, block);
+        else
+            snprintf(what, sizeof what, "%s %" PRIu32 " decodes to %lld bytes, expected %lld", kind, block,
+                     (long long)got, (long long)expected);
+        return tiff_fail(err, SC_ERR_FORMAT, &r->cap, ctx, what);
+    }
+
+    size_t bytes = L->bits / 8;
+    size_t per_pixel = L->planar == PLANARCONFIG_CONTIG ? L->samples : 1;
+    size_t row_bytes = (size_t)L->block_w * per_pixel * bytes;
+    uint32_t rows = L->block_h, cols = L->block_w;
+    if (rows > L->height - y0)
+        rows = L->height - y0;
+    if (cols > L->width - x0)
+        cols = L->width - x0;
+    size_t used = per_pixel < 4 ? per_pixel : 4; /* samples past RGBA never carry weight */
+    for (uint32_t j = 0; j < rows; j++) {
+        const unsigned char *row = buf + (size_t)j * row_bytes;
+        float *dst = out + (size_t)(y0 + j) * L->width + x0;
+        for (uint32_t i = 0; i < cols; i++) {
+            const unsigned char *px = row + (size_t)i * per_pixel * bytes;
+            if (L->planar == PLANARCONFIG_CONTIG) {
+                double acc = 0;
+                for (size_t k = 0; k < used; k++)
+                    if (L->weight[k] != 0)
+                        acc += L->weight[k] * sample_value(px + k * bytes, L);
+                dst[i] = (float)acc;
+            } else {
+                dst[i] += (float)(L->weight[plane] * sample_value(px, L));
+            }
+        }
+    }
+    return SC_OK;
+}
+
+static sc_status decode_page(tiff_reader *r, const char *ctx, const page_layout *L, float *out, sc_error *err)
+{
+    int separate = L->planar == PLANARCONFIG_SEPARATE;
+    tmsize_t block_size = L->tiled ? TIFFTileSize(r->tif) : TIFFStripSize(r->tif);
+    size_t per_pixel = separate ? 1 : L->samples;
+    uint64_t want = (uint64_t)L->block_w * L->block_h * per_pixel * (L->bits / 8);
+    if (block_size <= 0 || (uint64_t)block_size != want)
+        return tiff_fail(err, SC_ERR_FORMAT, &r->cap, ctx, "inconsistent strip or tile size");
+    unsigned char *buf = malloc((size_t)block_size);
+    if (!buf)
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", ctx);
+    sc_status st = SC_OK;
+    int planes = separate ? L->samples : 1;
+    for (int plane = 0; plane < planes && !st; plane++) {
+        if (separate && (plane >= 4 || L->weight[plane] == 0))
+            continue;
+        for (uint32_t y0 = 0; y0 < L->height && !st; y0 += L->block_h) {
+            if (!L->tiled) {
+                uint32_t strip = TIFFComputeStrip(r->tif, y0, (uint16_t)plane);
+                uint32_t rows = L->height - y0 < L->block_h ? L->height - y0 : L->block_h;
+                tmsize_t expected = TIFFVStripSize(r->tif, rows);
+                st = decode_block(r, ctx, L, strip, 0, y0, plane, buf, expected, out, err);
+                continue;
+            }
+            for (uint32_t x0 = 0; x0 < L->width && !st; x0 += L->block_w) {
+                uint32_t tile = TIFFComputeTile(r->tif, x0, y0, 0, (uint16_t)plane);
+                st = decode_block(r, ctx, L, tile, x0, y0, plane, buf, block_size, out, err);
+            }
+        }
+    }
+    free(buf);
+    return st;
+}
+
+static sc_status read_page(tiff_reader *r, const sc_image_read_options *opts, size_t page, sc_image *out,
+                           sc_error *err)
+{
+    memset(out, 0, sizeof *out);
+    if (page >= r->pages)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: page %zu does not exist (the file has %lu page%s, numbered from 0)",
+                            r->path, page, (unsigned long)r->pages, r->pages == 1 ? "" : "s");
+    char ctx[4200];
+    if (r->pages > 1)
+        snprintf(ctx, sizeof ctx, "%s: page %zu", r->path, page);
+    else
+        snprintf(ctx, sizeof ctx, "%s", r->path);
+    r->cap.error[0] = '\0';
+    if (!TIFFSetDirectory(r->tif, (tdir_t)page))
+        return tiff_fail(err, SC_ERR_FORMAT, &r->cap, ctx, "cannot read the image directory");
+    page_layout L;
+    sc_status st = read_layout(r, ctx, opts, &L, err);
+    if (st)
+        return st;
+    st = sc_image_alloc(out, L.width, L.height, err);
+    if (st) {
+        sc_error_prefix(err, "%s", ctx);
+        return st;
+    }
+    st = decode_page(r, ctx, &L, out->data, err);
+    if (st) {
+        sc_image_free(out);
+        return st;
+    }
+    out->bits_per_sample = L.bits;
+    out->is_float = L.format == SAMPLEFORMAT_IEEEFP;
+    if (out->is_float) {
+        size_t n = out->width * out->height;
+        for (size_t i = 0; i < n; i++)
+            if (!isfinite(out->data[i])) {
+                float v = out->data[i];
+                sc_image_free(out);
+                return sc_error_set(err, SC_ERR_INVALID,
+                                    "%s: page %zu, pixel (x=%zu, y=%zu) is %s; float images must hold finite values",
+                                    r->path, page, i % L.width, i / L.width,
+                                    isnan(v) ? "NaN" : v > 0 ? "+Inf" : "-Inf");
+            }
+    }
+    return SC_OK;
+}
+
+static sc_status check_options(const char *path, const sc_image_read_options *opts, sc_error *err)
+{
+    if (opts->channel < SC_CHANNEL_LUMINANCE || opts->channel > SC_CHANNEL_BLUE)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: invalid channel %d", path, (int)opts->channel);
+    return SC_OK;
+}
+
+sc_status sc_image_count_pages(const char *path, size_t *pages, sc_error *err)
+{
+    tiff_reader r;
+    sc_status st = reader_open(&r, path, err);
+    if (st)
+        return st;
+    *pages = r.pages;
+    reader_close(&r);
+    return SC_OK;
+}
+
+sc_status sc_image_read(const char *path, const sc_image_read_options *opts, size_t page, sc_image *out,
+                        sc_error *err)
+{
+    sc_image_read_options defaults;
+    sc_image_read_options_init(&defaults);
+    if (!opts)
+        opts = &defaults;
+    memset(out, 0, sizeof *out);
+    sc_status st = check_options(path, opts, err);
+    if (st)
+        return st;
+    tiff_reader r;
+    st = reader_open(&r, path, err);
+    if (st)
+        return st;
+    st = read_page(&r, opts, page, out, err);
+    reader_close(&r);
+    return st;
+}
+
+sc_status sc_image_read_all(const char *path, const sc_image_read_options *opts, sc_image **pages, size_t *count,
+                            sc_error *err)
+{
+    sc_image_read_options defaults;
+    sc_image_read_options_init(&defaults);
+    if (!opts)
+        opts = &defaults;
+    *pages = NULL;
+    *count = 0;
+    sc_status st = check_options(path, opts, err);
+    if (st)
+        return st;
+    tiff_reader r;
+    st = reader_open(&r, path, err);
+    if (st)
+        return st;
+    sc_image *all = calloc(r.pages ? r.pages : 1, sizeof *all);
+    if (!all) {
+        reader_close(&r);
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", path);
+    }
+    size_t n = 0;
+    for (; n < r.pages && !st; n++)
+        st = read_page(&r, opts, n, &all[n], err);
+    reader_close(&r);
+    if (st) {
+        for (size_t i = 0; i < n; i++)
+            sc_image_free(&all[i]);
+        free(all);
+        return st;
+    }
+    *pages = all;
+    *count = n;
+    return SC_OK;
+}
+
+/* ---- writing ---- */
+
+/* Rounds half up and clamps to the uint16 range. */
+static uint16_t to_uint16(float v)
+{
+    if (!(v > 0))
+        return 0;
+    if (v >= 65535.0f)
+        return 65535;
+    return (uint16_t)floor((double)v + 0.5);
+}
+
+static sc_status check_pages(const char *path, const sc_image *pages, size_t count, sc_error *err)
+{
+    if (count == 0)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: no pages to write", path);
+    for (size_t p = 0; p < count; p++) {
+        const sc_image *img = &pages[p];
+        if (!img->data || img->width == 0 || img->height == 0 || img->width > UINT32_MAX || img->height > UINT32_MAX)
+            return sc_error_set(err, SC_ERR_INVALID, "%s: page %zu has an invalid size %zux%zu", path, p,
+                                img->width, img->height);
+        size_t n = img->width * img->height;
+        for (size_t i = 0; i < n; i++)
+            if (!isfinite(img->data[i]))
+                return sc_error_set(err, SC_ERR_INVALID,
+                                    "%s: page %zu, pixel (x=%zu, y=%zu) is not finite; refusing to write it",
+                                    path, p, i % img->width, i / img->width);
+    }
+    return SC_OK;
+}
+
+static sc_status write_page(TIFF *tif, const tiff_capture *cap, const char *path, const sc_image *img, size_t page,
+                            size_t count, sc_sample_format format, sc_error *err)
+{
+    int is_float = format == SC_SAMPLE_FLOAT32;
+    size_t bytes = is_float ? 4 : 2;
+    uint32_t w = (uint32_t)img->width, h = (uint32_t)img->height;
+    /* Strips of about 64 KiB: large enough for deflate to work well, small enough to stream. */
+    size_t row_bytes = (size_t)w * bytes;
+    uint32_t rps = row_bytes >= 65536 ? 1 : (uint32_t)(65536 / row_bytes);
+    if (rps > h)
+        rps = h;
+    TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, w);
+    TIFFSetField(tif, TIFFTAG_IMAGELENGTH, h);
+    TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, (uint16_t)(bytes * 8));
+    TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, (uint16_t)1);
+    TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT, (uint16_t)(is_float ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT));
+    TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, (uint16_t)PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(tif, TIFFTAG_PLANARCONFIG, (uint16_t)PLANARCONFIG_CONTIG);
+    TIFFSetField(tif, TIFFTAG_COMPRESSION, (uint16_t)COMPRESSION_ADOBE_DEFLATE);
+    /* Differencing neighbours makes smooth images compress far better. */
+    TIFFSetField(tif, TIFFTAG_PREDICTOR, (uint16_t)(is_float ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL));
+    TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, rps);
+    TIFFSetField(tif, TIFFTAG_SOFTWARE, PACKAGE_STRING);
+    if (count > 1) {
+        TIFFSetField(tif, TIFFTAG_SUBFILETYPE, (uint32_t)FILETYPE_PAGE);
+        if (count <= UINT16_MAX)
+            TIFFSetField(tif, TIFFTAG_PAGENUMBER, (uint16_t)page, (uint16_t)count);
+    }
+    unsigned char *buf = malloc((size_t)rps * row_bytes);
+    if (!buf)
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", path);
+    sc_status st = SC_OK;
+    for (uint32_t y0 = 0, strip = 0; y0 < h && !st; y0 += rps, strip++) {
+        uint32_t rows = h - y0 < rps ? h - y0 : rps;
+        const float *src = img->data + (size_t)y0 * w;
+        size_t n = (size_t)rows * w;
+        if (is_float) {
+            memcpy(buf, src, n * sizeof(float));
+        } else {
+            for (size_t i = 0; i < n; i++) {
+                uint16_t v = to_uint16(src[i]);
+                memcpy(buf + 2 * i, &v, 2);
+            }
+        }
+        if (TIFFWriteEncodedStrip(tif, strip, buf, (tmsize_t)(n * bytes)) < 0)
+            st = tiff_fail(err, SC_ERR_IO, cap, path, "cannot write image data");
+    }
+    free(buf);
+    if (!st && !TIFFWriteDirectory(tif))
+        st = tiff_fail(err, SC_ERR_IO, cap, path, "cannot write the TIFF directory");
+    return st;
+}
+
+sc_status sc_image_write(const char *path, const sc_image *pages, size_t count, sc_sample_format format,
+                         sc_error *err)
+{
+    if (format != SC_SAMPLE_UINT16 && format != SC_SAMPLE_FLOAT32)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: unknown sample format %d", path, (int)format);
+    sc_status st = check_pages(path, pages, count, err);
+    if (st)
+        return st;
+    sc_atomic_file af;
+    st = sc_atomic_begin(&af, path, err);
+    if (st)
+        return st;
+    /* libtiff writes through its own descriptor; the temporary only reserves the name. */
+    fclose(af.fp);
+    af.fp = NULL;
+    uint64_t total = 0;
+    for (size_t p = 0; p < count; p++)
+        total += (uint64_t)pages[p].width * pages[p].height * (format == SC_SAMPLE_FLOAT32 ? 4 : 2);
+    tiff_capture cap;
+    capture_begin(&cap);
+    /* Classic TIFF offsets are 32-bit; BigTIFF when the raw data could approach 4 GiB. */
+    TIFF *tif = TIFFOpen(af.tmp_path, total > ((uint64_t)3 << 30) ? "w8" : "w");
+    if (!tif) {
+        st = tiff_fail(err, SC_ERR_IO, &cap, path, "cannot create the TIFF file");
+        capture_end();
+        sc_atomic_abort(&af);
+        return st;
+    }
+    for (size_t p = 0; p < count && !st; p++)
+        st = write_page(tif, &cap, path, &pages[p], p, count, format, err);
+    TIFFClose(tif);
+    if (!st && cap.error[0])
+        st = tiff_fail(err, SC_ERR_IO, &cap, path, "error while writing");
+    capture_end();
+    if (st) {
+        sc_atomic_abort(&af);
+        return st;
+    }
+    return sc_atomic_commit(&af, err);
+}
