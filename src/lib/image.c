@@ -24,6 +24,9 @@
 
 typedef struct tiff_capture {
     char error[512]; /* first libtiff error of the current call, "" if none */
+    /* libtiff "repairs" missing or zero strip byte counts by guessing them from the
+     * image size and only warns; spincam refuses such files instead of trusting a guess. */
+    char repaired[256];
 } tiff_capture;
 
 static _Thread_local tiff_capture *capture_now;
@@ -40,8 +43,12 @@ static void on_tiff_error(const char *module, const char *fmt, va_list ap)
 static void on_tiff_warning(const char *module, const char *fmt, va_list ap)
 {
     (void)module;
-    (void)fmt;
-    (void)ap;
+    if (!capture_now || capture_now->repaired[0])
+        return;
+    char msg[sizeof capture_now->repaired];
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    if (strstr(msg, "ByteCounts"))
+        memcpy(capture_now->repaired, msg, sizeof msg);
 }
 
 static void install_handlers(void)
@@ -54,6 +61,7 @@ static void capture_begin(tiff_capture *cap)
 {
     pthread_once(&handlers_once, install_handlers);
     cap->error[0] = '\0';
+    cap->repaired[0] = '\0';
     capture_now = cap;
 }
 
@@ -135,10 +143,10 @@ static sc_status reader_open(tiff_reader *r, const char *path, sc_error *err)
     FILE *fp = fopen(path, "rb");
     if (!fp)
         return sc_error_set(err, SC_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
-    unsigned char magic[4];
+    unsigned char magic[16] = { 0 };
     size_t got = fread(magic, 1, sizeof magic, fp);
     fclose(fp);
-    if (got < sizeof magic)
+    if (got < 4)
         return sc_error_set(err, SC_ERR_FORMAT, "%s: not a TIFF file (only %zu bytes long)", path, got);
     int le = magic[0] == 'I' && magic[1] == 'I' && (magic[2] == 42 || magic[2] == 43) && magic[3] == 0;
     int be = magic[0] == 'M' && magic[1] == 'M' && magic[2] == 0 && (magic[3] == 42 || magic[3] == 43);
@@ -146,6 +154,19 @@ static sc_status reader_open(tiff_reader *r, const char *path, sc_error *err)
         return sc_error_set(err, SC_ERR_FORMAT,
                             "%s: not a TIFF file (it does not start with the TIFF signature II*/MM*)", path);
     r->file_size = (uint64_t)sb.st_size;
+    /* Where the first directory starts (classic: 4 bytes at 4; BigTIFF: 8 bytes at 8):
+     * past the end means the file was cut, which deserves a plain word. */
+    int big = magic[2] == 43 || magic[3] == 43;
+    uint64_t ifd = 0;
+    for (int i = 0; i < (big ? 8 : 4); i++) {
+        int k = le ? (big ? 8 : 4) + i : (big ? 15 : 7) - i;
+        ifd |= (uint64_t)magic[k] << (8 * i);
+    }
+    if (got < (big ? 16u : 8u) || ifd >= r->file_size)
+        return sc_error_set(err, SC_ERR_FORMAT,
+                            "%s: file is truncated (the image directory should start at byte %" PRIu64
+                            ", the file has %" PRIu64 " bytes)",
+                            path, ifd, r->file_size);
     capture_begin(&r->cap);
     r->tif = TIFFOpen(path, "r");
     if (!r->tif) {
@@ -386,12 +407,17 @@ static sc_status read_page(tiff_reader *r, const sc_image_read_options *opts, si
     else
         snprintf(ctx, sizeof ctx, "%s", r->path);
     r->cap.error[0] = '\0';
+    r->cap.repaired[0] = '\0';
     if (!TIFFSetDirectory(r->tif, (tdir_t)page))
         return tiff_fail(err, SC_ERR_FORMAT, &r->cap, ctx, "cannot read the image directory");
     page_layout L;
     sc_status st = read_layout(r, ctx, opts, &L, err);
     if (st)
         return st;
+    /* After the layout checks, which say more about a hopeless header. */
+    if (r->cap.repaired[0])
+        return sc_error_set(err, SC_ERR_FORMAT, "%s: strip or tile byte counts are missing or wrong (libtiff: %s)",
+                            ctx, r->cap.repaired);
     st = sc_image_alloc(out, L.width, L.height, err);
     if (st) {
         sc_error_prefix(err, "%s", ctx);
