@@ -143,19 +143,24 @@ size_t sc_simulate_substeps(const sc_scene *sc)
     return n;
 }
 
-/* The sensor: electrons in acc -> the values written (DN, or electrons / gain). */
-static void apply_sensor(const sc_sensor *s, const double *acc, float *out, size_t n, gsl_rng *rng)
+/* The sensor: electrons in acc -> the values written (DN, or electrons / gain). With
+ * frames > 1 it gives the average of that many exposures, drawn directly: a sum of N
+ * Poisson counts of mean e is a Poisson count of mean N e, and N read noises add to a
+ * Gaussian of sigma sqrt(N) sigma_read; saturation and quantisation act on the average. */
+static void apply_sensor(const sc_sensor *s, const double *acc, float *out, size_t n, size_t frames, gsl_rng *rng)
 {
     unsigned fx = s->effects;
-    double dn_max = ldexp(1.0, s->bit_depth) - 1;
+    double dn_max = ldexp(1.0, s->bit_depth) - 1, N = (double)frames;
+    double read_sigma = s->read_noise_e / sqrt(N);
     for (size_t i = 0; i < n; i++) {
         double e = acc[i];
         if ((fx & SC_EFFECT_SHOT_NOISE) && e > 0) {
             /* Poisson counts; beyond 1e8 electrons the Gaussian limit is exact to 1e-4. */
-            e = e < 1e8 ? (double)gsl_ran_poisson(rng, e) : e + sqrt(e) * gsl_ran_ugaussian(rng);
+            double mu = N * e;
+            e = (mu < 1e8 ? (double)gsl_ran_poisson(rng, mu) : mu + sqrt(mu) * gsl_ran_ugaussian(rng)) / N;
         }
         if (fx & SC_EFFECT_READ_NOISE)
-            e += gsl_ran_gaussian(rng, s->read_noise_e);
+            e += gsl_ran_gaussian(rng, read_sigma);
         if ((fx & SC_EFFECT_SATURATION) && e > s->full_well_e)
             e = s->full_well_e;
         double v = e / s->gain_e_per_dn;
@@ -213,7 +218,7 @@ static sc_status finish(const sc_scene *sc, double *acc, gsl_rng *rng, sc_image 
         info->energy_e = energy;
         info->is_uint16 = (sc->sensor.effects & SC_EFFECT_QUANTISATION) != 0;
     }
-    apply_sensor(&sc->sensor, acc, out->data, n, rng);
+    apply_sensor(&sc->sensor, acc, out->data, n, 1, rng);
     return SC_OK;
 }
 
@@ -334,9 +339,8 @@ sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options 
     if (st != SC_OK)
         return st;
     size_t n = sc->sensor.width * sc->sensor.height;
-    double *acc = NULL, *work = NULL, *sum = NULL;
+    double *acc = NULL;
     gsl_rng *rng = NULL;
-    float *frame = NULL;
     if ((st = alloc_acc(sc, &acc, err)) != SC_OK)
         goto done;
     double E = sc->rotation.schedule.exposure_s;
@@ -367,26 +371,14 @@ sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options 
     if ((st = sc_image_alloc(out, sc->sensor.width, sc->sensor.height, err)) != SC_OK)
         goto done;
     rng = gsl_rng_alloc(gsl_rng_mt19937);
-    sum = calloc(n, sizeof *sum);
-    frame = malloc(n * sizeof *frame);
-    if (!rng || !sum || !frame) {
+    if (!rng) {
         st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
     }
     /* A stream of its own, so the calibration's noise is independent of the frame's. */
     gsl_rng_set(rng, opts->seed ^ 0x9e3779b9UL);
-    unsigned noisy = sc->sensor.effects & (SC_EFFECT_SHOT_NOISE | SC_EFFECT_READ_NOISE);
-    size_t frames = noisy ? sc->calibration.frames_averaged : 1;
-    for (size_t f = 0; f < frames; f++) {
-        apply_sensor(&sc->sensor, acc, frame, n, rng);
-        for (size_t i = 0; i < n; i++)
-            sum[i] += frame[i];
-    }
+    apply_sensor(&sc->sensor, acc, out->data, n, sc->calibration.frames_averaged, rng);
     int quantised = (sc->sensor.effects & SC_EFFECT_QUANTISATION) != 0;
-    for (size_t i = 0; i < n; i++) {
-        double v = sum[i] / (double)frames;
-        out->data[i] = (float)(quantised ? nearbyint(v) : v);
-    }
     info->substeps = 1;
     info->lit_substeps = 1;
     info->is_uint16 = quantised;
@@ -397,9 +389,6 @@ done:
     if (st != SC_OK)
         sc_image_free(out);
     gsl_rng_free(rng);
-    free(frame);
-    free(sum);
-    free(work);
     free(acc);
     sc_render_sources_free(sc, rs);
     return st;

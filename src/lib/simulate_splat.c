@@ -72,7 +72,7 @@ sc_status sc_render_blur(double *acc, size_t W, size_t H, double sigma, sc_error
     int r = (int)ceil(4 * sigma);
     double *k = malloc((size_t)(2 * r + 1) * sizeof *k);
     size_t nmax = W > H ? W : H;
-    double *line = malloc(nmax * sizeof *line), *tmp = malloc(nmax * sizeof *tmp);
+    double *line = calloc(nmax, sizeof *line), *tmp = calloc(nmax, sizeof *tmp);
     if (!k || !line || !tmp) {
         free(k);
         free(line);
