@@ -104,16 +104,32 @@ static sc_status grating_samples(const sc_scene *sc, const sc_spectrum *spec, sa
                 return st;
             if (wb <= wa)
                 continue;
-            size_t nb = (size_t)ceil((wb - wa) / 0.5);
+            /* Raw bin weights over the order up to the window's outer radius, then scaled
+             * so they carry exactly that part's share of the spectrum: the PSF sums to the
+             * listed efficiencies, and what lies beyond the window never lands. */
+            double rc = fmin(rb, b->r_hi), lc = rc / hypot(F, rc) / q, share_c = 0;
+            for (int i = 0; i < nq; i++) {
+                double lam = lo + (i + 0.5) * dq;
+                if (lam < lc)
+                    share_c += sc_spectrum_density(spec, lam) * dq;
+            }
+            rb = rc;
+            size_t nb = (size_t)ceil((rb - ra) / 0.5);
             if (nb > 1000000)
                 return sc_error_set(err, SC_ERR_LIMIT, "%s: order (%d, %d) would need %zu PSF samples", sc->path, m, n, nb);
-            double dr = (wb - wa) / (double)nb;
+            double dr = (rb - ra) / (double)nb, raw = 0;
             for (size_t i = 0; i < nb; i++) {
-                double r0 = wa + i * dr, r1 = r0 + dr, rm = r0 + 0.5 * dr;
+                double r0 = ra + (double)i * dr, r1 = r0 + dr, rm = r0 + 0.5 * dr;
                 /* lambda(r) = sin(atan(r / F)) / q */
-                double l0 = r0 / hypot(F, r0) / q, l1b = r1 / hypot(F, r1) / q, lm = rm / hypot(F, rm) / q;
-                double w = e * sc_spectrum_density(spec, lm) * (l1b - l0) / power;
-                st = push(b, rm * ux, rm * uy, w, err);
+                raw += sc_spectrum_density(spec, rm / hypot(F, rm) / q) * (r1 / hypot(F, r1) - r0 / hypot(F, r0)) / q;
+            }
+            double scale = raw > 0 ? e * share_c / power / raw : 0;
+            for (size_t i = 0; i < nb; i++) {
+                double r0 = ra + (double)i * dr, r1 = r0 + dr, rm = r0 + 0.5 * dr;
+                if (r1 < wa || r0 > wb)
+                    continue;
+                double w = sc_spectrum_density(spec, rm / hypot(F, rm) / q) * (r1 / hypot(F, r1) - r0 / hypot(F, r0)) / q;
+                st = push(b, rm * ux, rm * uy, w * scale, err);
                 if (st != SC_OK)
                     return st;
             }

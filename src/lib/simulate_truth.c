@@ -49,6 +49,9 @@ void sc_waveform_metrics(const sc_waveform *w, double E, sc_wave_metrics *m)
     } else if (w->kind == SC_WAVE_SINE) {
         m->min = w->mean * (1 - w->depth);
         m->max = w->mean * (1 + w->depth);
+    } else if (w->kind == SC_WAVE_MAINS) {
+        m->min = w->floor;
+        m->max = w->floor + w->amplitude;
     }
     m->percent_flicker = m->max + m->min > 0 ? 100 * (m->max - m->min) / (m->max + m->min) : 0;
     m->flicker_index = sum > 0 ? above / sum : 0;

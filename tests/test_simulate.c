@@ -1,0 +1,241 @@
+/* The simulator's physics: energy conservation, the rotation convention, determinism,
+ * noise statistics, the opt-in rule and the time-step convergence. */
+#include "sim_testutil.h"
+#include "testutil.h"
+
+#include <math.h>
+
+/* A star PSF well inside a small sensor: every lobe lands whatever the angle. */
+#define STAR_SCENE(extra_sensor, extra_optics, extra_rot, wave, extra_top)                       \
+    "{\"sensor\": {\"width\": 200, \"height\": 150" extra_sensor "},"                             \
+    "\"optics\": {\"psf\": \"star\", \"lobes\": 4, \"radius_px\": 40, \"width_px\": 1.5,"         \
+    "\"dc_fraction\": 0.4" extra_optics "},"                                                     \
+    "\"rotation\": {\"rpm\": 15000, \"exposure\": \"0.95ms\", \"start_angle\": \"10deg\"" extra_rot "}," \
+    "\"sources\": [{\"position\": [100.3, 74.6], \"photons\": 1e6, \"waveform\": " wave "}]" extra_top "}"
+
+#define SQUARE_WAVE "{\"type\": \"square\", \"frequency\": \"20kHz\", \"duty\": 0.3, \"phase_cycles\": 0.1}"
+
+static void test_energy(void)
+{
+    sc_render_info info;
+    /* 0.95 ms of a 20 kHz square wave is 19 whole periods: mean level = duty = 0.3. */
+    sc_image a = render_text(STAR_SCENE("", "", "", SQUARE_WAVE, ""), 1, &info);
+    CHECK_NEAR(image_sum(&a) / (1e6 * 0.3), 1.0, 1e-6, "star: frame sum / (photons x mean level)");
+    sc_image_free(&a);
+    sc_image b = render_text(STAR_SCENE("", ", \"blur_sigma_px\": 2", "", SQUARE_WAVE, ""), 1, &info);
+    CHECK_NEAR(image_sum(&b) / (1e6 * 0.3), 1.0, 1e-6, "blurred star: frame sum / (photons x mean level)");
+    sc_image_free(&b);
+
+    /* Physical grating, orders up to 1 only, all on the sensor (f = 2 mm, blue LED at the
+     * centre of a 600x600 sensor): sum = photons x mean x (e0 + 2 e1)^2. */
+    const char *grating =
+        "{\"sensor\": {\"width\": 600, \"height\": 600, \"pixel_pitch\": \"3.45um\"},"
+        "\"optics\": {\"psf\": \"grating\", \"lines_per_mm\": 531, \"focal_length\": \"2mm\","
+        "\"order_efficiency\": [0.25, 0.12], \"max_order\": 1},"
+        "\"rotation\": {\"rpm\": 15000, \"exposure\": \"0.95ms\"},"
+        "\"sources\": [{\"position\": [300, 300], \"photons\": 1e7, \"spectrum\": \"blue\","
+        "\"waveform\": {\"type\": \"sine\", \"frequency\": \"1kHz\", \"depth\": 0.3}}]}";
+    sc_scene s;
+    load_scene_text(grating, &s);
+    sc_image g = render_scene(&s, 1, &info);
+    double E = 0.95e-3, mean = sc_waveform_integral(&s.sources[0].waveform, 0, E) / E;
+    double want = 1e7 * mean * pow(0.25 + 2 * 0.12, 2);
+    CHECK_NEAR(image_sum(&g) / want, 1.0, 1e-6, "grating: frame sum / (photons x mean x sum of efficiencies)");
+    /* The mean of a 1 kHz sine over 0.95 ms, in closed form. */
+    double closed = 1 - 0.3 * (cos(2 * M_PI * 1e3 * E) - 1) / (2 * M_PI * 1e3 * E);
+    CHECK_NEAR(mean, closed, 1e-12, "sine mean over the exposure");
+    sc_image_free(&g);
+    sc_scene_free(&s);
+}
+
+/* Centroid of the light within radius w of (x, y). */
+static void centroid(const sc_image *im, double x, double y, double w, double *cx, double *cy)
+{
+    double s = 0, sx = 0, sy = 0;
+    for (long j = (long)(y - w); j <= (long)(y + w) + 1; j++)
+        for (long i = (long)(x - w); i <= (long)(x + w) + 1; i++) {
+            if (i < 0 || j < 0 || i >= (long)im->width || j >= (long)im->height || hypot(i - x, j - y) > w)
+                continue;
+            double v = im->data[(size_t)j * im->width + (size_t)i];
+            s += v;
+            sx += v * i;
+            sy += v * j;
+        }
+    *cx = s > 0 ? sx / s : NAN;
+    *cy = s > 0 ? sy / s : NAN;
+}
+
+static void test_rotation_convention(void)
+{
+    /* Grating with a short exposure (0.006 deg sweep) at theta0 = 30 deg: order (1,0) at
+     * display angle 30, i.e. (x + r cos 30, y - r sin 30); order (0,1) at -60 (below). */
+#define ROT_FMT \
+        "{\"sensor\": {\"width\": 800, \"height\": 800}," \
+        "\"optics\": {\"psf\": \"grating\", \"lines_per_mm\": 531, \"focal_length\": \"3mm\"," \
+        "\"order_efficiency\": [0.5, 0.25], \"max_order\": 1}," \
+        "\"rotation\": {\"rpm\": 100, \"exposure\": \"10us\", \"direction\": \"%s\", \"start_angle\": \"30deg\"}," \
+        "\"sources\": [{\"position\": [400, 400], \"photons\": 1e6," \
+        "\"spectrum\": {\"type\": \"narrowband\", \"centre_nm\": 600, \"fwhm_nm\": 0.5}}]}"
+    double F = 3e-3 / 3.45e-6, a = 600e-9 * 531e3, r = F * a / sqrt(1 - a * a);
+    for (int d = 0; d < 2; d++) {
+        char text[2048];
+        snprintf(text, sizeof text, ROT_FMT, d ? "cw" : "ccw");
+        sc_image im = render_text(text, 1, NULL);
+        double cx, cy, ex = 400 + r * cos(M_PI / 6), ey = 400 - r * sin(M_PI / 6);
+        centroid(&im, ex, ey, 4, &cx, &cy);
+        CHECK_NEAR(cx, ex, 0.05, "order (1,0) x at theta0 30");
+        CHECK_NEAR(cy, ey, 0.05, "order (1,0) y at theta0 30");
+        ex = 400 + r * cos(-M_PI / 3);
+        ey = 400 - r * sin(-M_PI / 3);
+        centroid(&im, ex, ey, 4, &cx, &cy);
+        CHECK_NEAR(cx, ex, 0.05, "order (0,1) x at theta0 30");
+        CHECK_NEAR(cy, ey, 0.05, "order (0,1) y at theta0 30 (below the source)");
+        sc_image_free(&im);
+    }
+    /* A one-lobe star swept 20 deg from theta0 = 30: the light's mean display angle is
+     * 40 deg for ccw and 20 deg for cw. */
+#define STAR_FMT \
+        "{\"sensor\": {\"width\": 200, \"height\": 200}," \
+        "\"optics\": {\"psf\": \"star\", \"lobes\": 1, \"radius_px\": 60, \"width_px\": 1, \"dc_fraction\": 0}," \
+        "\"rotation\": {\"rpm\": 1000, \"exposure\": \"%gs\", \"direction\": \"%s\", \"start_angle\": \"30deg\"}," \
+        "\"sources\": [{\"position\": [100, 100], \"photons\": 1e6}]}"
+    for (int d = 0; d < 2; d++) {
+        char text[2048];
+        snprintf(text, sizeof text, STAR_FMT, 20.0 / 6000.0, d ? "cw" : "ccw");
+        sc_image im = render_text(text, 1, NULL);
+        double sc = 0, ss = 0;
+        for (size_t j = 0; j < im.height; j++)
+            for (size_t i = 0; i < im.width; i++) {
+                double v = im.data[j * im.width + i], ang = atan2(-((double)j - 100), (double)i - 100);
+                sc += v * cos(ang);
+                ss += v * sin(ang);
+            }
+        CHECK_NEAR(atan2(ss, sc) * 180 / M_PI, d ? 20.0 : 40.0, 0.05, d ? "cw mean lobe angle" : "ccw mean lobe angle");
+        sc_image_free(&im);
+    }
+}
+
+#define NOISY_SENSOR ", \"preset\": \"mv-2056x1542\", \"effects\": [\"all\"]"
+
+static void test_determinism(void)
+{
+    sc_image a = render_text(STAR_SCENE("", "", "", SQUARE_WAVE, ""), 1, NULL);
+    sc_image b = render_text(STAR_SCENE("", "", "", SQUARE_WAVE, ""), 2, NULL);
+    CHECK(images_identical(&a, &b), "a scene without noise must not depend on the seed");
+    sc_image c = render_text(STAR_SCENE(NOISY_SENSOR, "", "", SQUARE_WAVE, ""), 7, NULL);
+    sc_image d = render_text(STAR_SCENE(NOISY_SENSOR, "", "", SQUARE_WAVE, ""), 7, NULL);
+    sc_image e = render_text(STAR_SCENE(NOISY_SENSOR, "", "", SQUARE_WAVE, ""), 8, NULL);
+    CHECK(images_identical(&c, &d), "the same seed must give the same noisy frame");
+    CHECK(!images_identical(&c, &e), "another seed must give other noise");
+    sc_image_free(&a);
+    sc_image_free(&b);
+    sc_image_free(&c);
+    sc_image_free(&d);
+    sc_image_free(&e);
+}
+
+static void test_noise_statistics(void)
+{
+    /* A flat 1000 e- background with shot and read noise (5 e-), gain 2 e-/DN, offset
+     * 100 DN: per pixel mean 600 DN, variance (1000 + 25) / 4 DN^2. Over 300x300 pixels
+     * the sample mean has sigma 0.05 DN and the variance sigma 1.2 DN^2: tolerances 5 sigma. */
+    const char *flat =
+        "{\"sensor\": {\"width\": 300, \"height\": 300, \"gain_e_per_dn\": 2, \"read_noise_e\": 5,"
+        "\"dark_offset_dn\": 100, \"effects\": [\"shot_noise\", \"read_noise\", \"dark_offset\"]},"
+        "\"optics\": {\"psf\": \"point\"}, \"rotation\": {\"rpm\": 100, \"exposure\": \"1ms\"},"
+        "\"background_e\": 1000, \"sources\": [{\"position\": [10, 10], \"photons\": 0}]}";
+    sc_image im = render_text(flat, 3, NULL);
+    size_t n = im.width * im.height;
+    double s = 0, s2 = 0;
+    for (size_t i = 0; i < n; i++)
+        s += im.data[i];
+    double mean = s / (double)n;
+    for (size_t i = 0; i < n; i++)
+        s2 += (im.data[i] - mean) * (im.data[i] - mean);
+    double var = s2 / (double)(n - 1);
+    CHECK_NEAR(mean, 600.0, 0.25, "mean DN of a flat 1000 e- field");
+    CHECK_NEAR(var, 1025.0 / 4, 6.0, "variance DN^2 of shot + read noise");
+    sc_image_free(&im);
+}
+
+static void test_opt_in(void)
+{
+    /* The sensor carries every value an effect would need; only named effects act. */
+    const char *base_s = ", \"gain_e_per_dn\": 1, \"full_well_e\": 50, \"read_noise_e\": 3, \"dark_offset_dn\": 10, \"bit_depth\": 12";
+    char base[4096];
+    snprintf(base, sizeof base, STAR_SCENE("%s", "", "", SQUARE_WAVE, ""), base_s);
+    sc_image ref = render_text(base, 1, NULL);
+    sc_image plain = render_text(STAR_SCENE("", "", "", SQUARE_WAVE, ""), 1, NULL);
+    CHECK(images_identical(&ref, &plain), "sensor values without named effects must change nothing");
+    static const char *const effects[] = {"shot_noise", "read_noise", "dark_offset", "quantisation", "saturation"};
+    for (int k = 0; k < 5; k++) {
+        char sensor[512], text[4096];
+        snprintf(sensor, sizeof sensor, "%s, \"effects\": [\"%s\"]", base_s, effects[k]);
+        snprintf(text, sizeof text, STAR_SCENE("%s", "", "", SQUARE_WAVE, ""), sensor);
+        sc_image im = render_text(text, 1, NULL);
+        CHECK(!images_identical(&im, &ref), "effect %s must change the frame", effects[k]);
+        sc_image_free(&im);
+    }
+    struct {
+        const char *what, *text;
+    } others[] = {
+        {"blur", STAR_SCENE("", ", \"blur_sigma_px\": 1", "", SQUARE_WAVE, "")},
+        {"background", STAR_SCENE("", "", "", SQUARE_WAVE, ", \"background_e\": 2")},
+        {"drift", STAR_SCENE("", "", ", \"drift\": 0.01", SQUARE_WAVE, "")},
+        {"wobble", STAR_SCENE("", "", ", \"wobble\": {\"amplitude\": \"0.5deg\", \"frequency\": \"3kHz\"}", SQUARE_WAVE, "")},
+    };
+    for (size_t k = 0; k < sizeof others / sizeof others[0]; k++) {
+        sc_image im = render_text(others[k].text, 1, NULL);
+        CHECK(!images_identical(&im, &ref), "%s must change the frame", others[k].what);
+        sc_image_free(&im);
+    }
+    sc_image_free(&ref);
+    sc_image_free(&plain);
+}
+
+static double rel_l2(const sc_image *a, const sc_image *b)
+{
+    double d = 0, n = 0;
+    for (size_t i = 0; i < a->width * a->height; i++) {
+        d += (a->data[i] - b->data[i]) * (a->data[i] - b->data[i]);
+        n += b->data[i] * b->data[i];
+    }
+    return sqrt(d / n);
+}
+
+static void test_convergence(void)
+{
+    /* Against a reference with 0.125 px sub-steps, the default rule (0.5 px, 8 sub-steps
+     * per period) is within 0.1 % (relative L2) on a 20 kHz square wave, and the error
+     * falls at least in proportion to the step (first order, 20 % slack). */
+    sc_render_info i1, i2, i3;
+    sc_image a = render_text(STAR_SCENE("", "", "", SQUARE_WAVE, ""), 1, &i1);
+    sc_image b = render_text(STAR_SCENE("", "", "", SQUARE_WAVE, ", \"substep_px\": 0.25"), 1, &i2);
+    sc_image c = render_text(STAR_SCENE("", "", "", SQUARE_WAVE, ", \"substep_px\": 0.125"), 1, &i3);
+    CHECK(i2.substeps > i1.substeps && i3.substeps > i2.substeps, "smaller substep_px, more sub-steps (%zu, %zu, %zu)",
+          i1.substeps, i2.substeps, i3.substeps);
+    double d1 = rel_l2(&a, &c), d2 = rel_l2(&b, &c);
+    fprintf(stderr, "convergence: %zu sub-steps: %.3g, %zu: %.3g (vs %zu)\n", i1.substeps, d1, i2.substeps, d2, i3.substeps);
+    CHECK(d1 < 1e-3, "default sub-steps within 0.1 %% of 0.125 px ones: %g", d1);
+    CHECK(d2 < 1.2 * d1 * (double)i1.substeps / (double)i2.substeps, "first-order convergence: %g vs %g", d2, d1);
+    sc_image_free(&a);
+    sc_image_free(&b);
+    sc_image_free(&c);
+    /* The discrete model with many steps tends to the continuous one. */
+    sc_image cont = render_text(STAR_SCENE("", "", "", SQUARE_WAVE, ""), 1, NULL);
+    sc_image disc = render_text(STAR_SCENE("", "", "", SQUARE_WAVE, ", \"time_model\": \"discrete\", \"time_steps\": 20000"), 1, NULL);
+    CHECK(rel_l2(&disc, &cont) < 0.01, "discrete N_E = 20000 vs continuous: %g", rel_l2(&disc, &cont));
+    sc_image_free(&cont);
+    sc_image_free(&disc);
+}
+
+int main(void)
+{
+    test_energy();
+    test_rotation_convention();
+    test_determinism();
+    test_noise_statistics();
+    test_opt_in();
+    test_convergence();
+    return test_report("test_simulate");
+}
