@@ -114,8 +114,9 @@ int sc_cli_simulate(int argc, char **argv)
         goto done;
     }
     if (verbose)
-        fprintf(stderr, "spincam simulate: %zu time steps (%zu lit), %zu PSF samples placed, %.6g electrons\n",
-                info.substeps, info.lit_substeps, info.splats, info.energy_e);
+        fprintf(stderr, "spincam simulate: %zu time steps (%zu lit), %zu PSF samples placed, %.6g electrons, "
+                "brightest lobe pixel %.6g electrons\n",
+                info.substeps, info.lit_substeps, info.splats, info.energy_e, info.peak_lobe_e);
     if (psf_path && (sc_simulate_calibration(&scene, &opts, &psf, &pinfo, &err) != SC_OK ||
                      sc_image_write(psf_path, &psf, 1, pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &err) != SC_OK)) {
         status = cli_data_error(cmd, &err);

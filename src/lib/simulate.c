@@ -198,6 +198,28 @@ static sc_status alloc_acc(const sc_scene *sc, double **acc, sc_error *err)
     return *acc ? SC_OK : sc_error_set(err, SC_ERR_NOMEM, "out of memory for a %zux%zu frame", sc->sensor.width, sc->sensor.height);
 }
 
+/* Brightest value of acc farther than `guard` px from every source (all of it if guard 0). */
+static double peak_outside(const sc_scene *sc, const double *acc, double guard)
+{
+    double best = 0;
+    size_t W = sc->sensor.width, H = sc->sensor.height;
+    for (size_t y = 0; y < H; y++)
+        for (size_t x = 0; x < W; x++) {
+            double v = acc[y * W + x];
+            if (v <= best)
+                continue;
+            int near = 0;
+            for (size_t i = 0; i < sc->source_count && guard > 0 && !near; i++)
+                near = hypot((double)x - sc->sources[i].path.start[0], (double)y - sc->sources[i].path.start[1]) < guard;
+            if (!near)
+                best = v;
+        }
+    return best;
+}
+
+/* The DC spot's radius excluded when the calibration is exposed on its lobes. */
+#define SC_CALIB_DC_GUARD_PX 12.0
+
 /* Blur, background, then the sensor into out. */
 static sc_status finish(const sc_scene *sc, double *acc, gsl_rng *rng, sc_image *out, sc_render_info *info,
                         sc_error *err)
@@ -216,6 +238,7 @@ static sc_status finish(const sc_scene *sc, double *acc, gsl_rng *rng, sc_image 
         energy += acc[i];
     if (info) {
         info->energy_e = energy;
+        info->peak_lobe_e = peak_outside(sc, acc, SC_CALIB_DC_GUARD_PX);
         info->is_uint16 = (sc->sensor.effects & SC_EFFECT_QUANTISATION) != 0;
     }
     apply_sensor(&sc->sensor, acc, out->data, n, 1, rng);
@@ -298,28 +321,6 @@ done:
     sc_render_sources_free(sc, rs);
     return st;
 }
-
-/* Brightest value of acc farther than `guard` px from every source (all of it if guard 0). */
-static double peak_outside(const sc_scene *sc, const double *acc, double guard)
-{
-    double best = 0;
-    size_t W = sc->sensor.width, H = sc->sensor.height;
-    for (size_t y = 0; y < H; y++)
-        for (size_t x = 0; x < W; x++) {
-            double v = acc[y * W + x];
-            if (v <= best)
-                continue;
-            int near = 0;
-            for (size_t i = 0; i < sc->source_count && guard > 0 && !near; i++)
-                near = hypot((double)x - sc->sources[i].path.start[0], (double)y - sc->sources[i].path.start[1]) < guard;
-            if (!near)
-                best = v;
-        }
-    return best;
-}
-
-/* The DC spot's radius excluded when the calibration is exposed on its lobes. */
-#define SC_CALIB_DC_GUARD_PX 12.0
 
 sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options *opts, sc_image *out,
                                   sc_render_info *info, sc_error *err)

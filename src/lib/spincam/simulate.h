@@ -61,6 +61,8 @@ typedef struct sc_render_info {
     size_t lit_substeps;      /* of which rendered (not dark) */
     size_t splats;            /* PSF samples placed */
     double energy_e;          /* electrons that landed before the sensor model */
+    double peak_lobe_e;       /* brightest noise-free pixel farther than 12 px from every
+                                 source's DC spot (its lobes), electrons */
     int is_uint16;            /* the image holds DN to be written as uint16 */
 } sc_render_info;
 
