@@ -229,8 +229,79 @@ static void test_convergence(void)
     sc_image_free(&disc);
 }
 
+static void test_extended(void)
+{
+    /* A sprite: its pixels are point sources; on the sensor, all its light lands. */
+    sc_image sprite;
+    sc_error err = {0};
+    CHECK(sc_image_alloc(&sprite, 5, 4, &err) == SC_OK, "sprite alloc");
+    for (size_t i = 0; i < 20; i++)
+        sprite.data[i] = (float)(i % 3);
+    CHECK(sc_image_write("/tmp/spincam-test-sprite.tif", &sprite, 1, SC_SAMPLE_FLOAT32, &err) == SC_OK, "%s", err.message);
+    sc_image_free(&sprite);
+    sc_image a = render_text(
+        "{\"sensor\": {\"width\": 200, \"height\": 150},"
+        "\"optics\": {\"psf\": \"star\", \"radius_px\": 30},"
+        "\"rotation\": {\"rpm\": 15000, \"exposure\": \"0.95ms\"},"
+        "\"sources\": [{\"type\": \"sprite\", \"image\": \"/tmp/spincam-test-sprite.tif\", \"photons\": 1e5,"
+        "\"path\": {\"type\": \"linear\", \"start\": [90, 70], \"velocity_px_s\": [20000, 0]}}]}", 1, NULL);
+    CHECK_NEAR(image_sum(&a) / 1e5, 1.0, 1e-6, "moving sprite: frame sum / photons");
+    sc_image_free(&a);
+    remove("/tmp/spincam-test-sprite.tif");
+
+    /* A measured PSF from the stationary image of the star scene: efficiency 0.5 of it lands. */
+    sc_scene s;
+    load_scene_text(STAR_SCENE("", "", "", SQUARE_WAVE, ""), &s);
+    sc_image cal;
+    CHECK(sc_simulate_calibration(&s, NULL, &cal, NULL, &err) == SC_OK, "%s", err.message);
+    CHECK_NEAR(image_sum(&cal) / (1e6 * 0.3), 1.0, 1e-6, "calibration image: sum / (photons x mean level)");
+    CHECK(sc_image_write("/tmp/spincam-test-mpsf.tif", &cal, 1, SC_SAMPLE_FLOAT32, &err) == SC_OK, "%s", err.message);
+    sc_image_free(&cal);
+    sc_scene_free(&s);
+    sc_image m = render_text(
+        "{\"sensor\": {\"width\": 200, \"height\": 150},"
+        "\"optics\": {\"psf\": \"measured\", \"file\": \"/tmp/spincam-test-mpsf.tif\", \"threshold\": 0,"
+        "\"centre\": [100.3, 74.6], \"efficiency\": 0.5},"
+        "\"rotation\": {\"rpm\": 15000, \"exposure\": \"0.95ms\"},"
+        "\"sources\": [{\"position\": [99, 77], \"photons\": 1e6}]}", 1, NULL);
+    CHECK_NEAR(image_sum(&m) / 0.5e6, 1.0, 1e-6, "measured PSF: frame sum / (photons x efficiency)");
+    sc_image_free(&m);
+    remove("/tmp/spincam-test-mpsf.tif");
+
+    /* The truth video of a bouncing disk: 16 pages holding all its light, page k centred
+     * on the path position at the page's middle time. */
+    load_scene_text("{\"sensor\": {\"width\": 256, \"height\": 192},"
+                    "\"optics\": {\"psf\": \"star\", \"radius_px\": 30},"
+                    "\"rotation\": {\"rpm\": 15000, \"exposure\": \"0.95ms\"}, \"video_frames\": 16,"
+                    "\"sources\": [{\"type\": \"disk\", \"radius_px\": 5, \"photons\": 1e6,"
+                    "\"waveform\": {\"type\": \"sine\", \"frequency\": \"3kHz\", \"depth\": 0.5},"
+                    "\"path\": {\"type\": \"bounce\", \"start\": [90, 70], \"velocity_px_s\": [90000, 60000],"
+                    "\"box\": [70, 60, 186, 132]}}]}", &s);
+    CHECK(sc_simulate_write_truth(&s, NULL, "/tmp/spincam-test-truth.json", &err) == SC_OK, "%s", err.message);
+    sc_image *pages = NULL;
+    size_t count = 0;
+    CHECK(sc_image_read_all("/tmp/spincam-test-truth.video.tif", NULL, &pages, &count, &err) == SC_OK, "%s", err.message);
+    CHECK(count == 16, "truth video pages: %zu", count);
+    double total = 0, E = 0.95e-3;
+    for (size_t k = 0; k < count; k++) {
+        total += image_sum(&pages[k]);
+        double cx, cy, px, py, t = (k + 0.5) * E / 16;
+        sc_path_position(&s.sources[0].path, t, &px, &py);
+        centroid(&pages[k], px, py, 8, &cx, &cy);
+        CHECK(hypot(cx - px, cy - py) < 0.05, "page %zu centroid (%g, %g) vs path (%g, %g)", k, cx, cy, px, py);
+        sc_image_free(&pages[k]);
+    }
+    free(pages);
+    double want = 1e6 * sc_waveform_integral(&s.sources[0].waveform, 0, E) / E;
+    CHECK_NEAR(total / want, 1.0, 1e-6, "truth video: total / (photons x mean level)");
+    remove("/tmp/spincam-test-truth.json");
+    remove("/tmp/spincam-test-truth.video.tif");
+    sc_scene_free(&s);
+}
+
 int main(void)
 {
+    test_extended();
     test_energy();
     test_rotation_convention();
     test_determinism();

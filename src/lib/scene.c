@@ -362,10 +362,20 @@ sc_status sc_scene_load(const char *path, sc_scene *s, sc_notes *notes, sc_error
     sc_status st = parse_scene(&top, dir, s, err);
     free(dir);
     cJSON_Delete(root);
-    if (st != SC_OK)
+    if (st != SC_OK) {
         sc_scene_free(s);
-    (void)notes;
-    return st;
+        return st;
+    }
+    /* The double-axis PSF repeats every 90 deg (a star every 360/lobes): a longer sweep
+     * makes the encoding ambiguous. */
+    double period = s->optics.kind == SC_PSF_GRATING ? 90.0
+                    : s->optics.kind == SC_PSF_STAR   ? 360.0 / s->optics.lobes
+                                                      : 360.0;
+    double sweep = sc_rotation_sweep_deg(&s->rotation.schedule);
+    if (notes && sweep > period)
+        sc_notes_add(notes, "%s: the sweep (%.4g deg) exceeds the PSF's %.4g deg period: the frame's time encoding is ambiguous",
+                     path, sweep, period);
+    return SC_OK;
 }
 
 void sc_scene_free(sc_scene *s)

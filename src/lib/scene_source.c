@@ -184,7 +184,7 @@ static sc_status spectrum_preset(const sc_json_field *f, const char *name, sc_sp
     s->kind = SC_SPEC_NARROWBAND;
     if (strcmp(name, "red") == 0) {
         s->centre_nm = 625;
-        s->fwhm_nm = 18;
+        s->fwhm_nm = 20;
     } else if (strcmp(name, "green") == 0) {
         s->centre_nm = 525;
         s->fwhm_nm = 30;

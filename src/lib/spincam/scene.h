@@ -205,8 +205,8 @@ typedef struct sc_scene {
  * Presets fill values only; effects stay off. */
 sc_status sc_sensor_preset(const char *name, sc_sensor *out, sc_error *err);
 
-/* Reads and checks a scene file. Errors name the file and the field path. Notes (a
- * source off the sensor whose lobes land on it...) are appended to notes (may be NULL). */
+/* Reads and checks a scene file. Errors name the file and the field path. Notes (a sweep
+ * longer than the PSF's rotational period) are appended to notes (may be NULL). */
 sc_status sc_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
 void sc_scene_free(sc_scene *scene);
 
