@@ -91,6 +91,18 @@ int main(int argc, char **argv)
     printf("render (median of %d): %.3f s wall, %.3f s CPU; TIFF write (%s): %.3f s wall\n\n", runs, render,
            last_cpu, info.is_uint16 ? "uint16 deflate" : "float32 deflate", median(tw, runs));
 
+    /* The same without sensor effects and blur: the cost of placing the PSF alone. */
+    unsigned effects = s.sensor.effects;
+    double blur = s.optics.blur_sigma_px;
+    s.sensor.effects = 0;
+    s.optics.blur_sigma_px = 0;
+    double bare = time_render(&s, runs, &info, NULL);
+    printf("without noise, saturation, quantisation and blur: %.3f s wall, %.3f s CPU\n", bare, last_cpu);
+    s.optics.blur_sigma_px = blur;
+    double blurred = time_render(&s, runs, &info, NULL);
+    printf("with blur only: %.3f s wall, %.3f s CPU\n\n", blurred, last_cpu);
+    s.sensor.effects = effects;
+
     /* Cost against the number of sources: copies of the first source along a diagonal. */
     printf("| sources | sub-steps | splats | render s (wall) | render s (CPU) |\n|---|---|---|---|---|\n");
     sc_source *orig = s.sources;

@@ -160,7 +160,7 @@ static void apply_sensor(const sc_sensor *s, const double *acc, float *out, size
             e = (mu < 1e8 ? (double)gsl_ran_poisson(rng, mu) : mu + sqrt(mu) * gsl_ran_ugaussian(rng)) / N;
         }
         if (fx & SC_EFFECT_READ_NOISE)
-            e += gsl_ran_gaussian(rng, read_sigma);
+            e += gsl_ran_gaussian_ziggurat(rng, read_sigma);
         if ((fx & SC_EFFECT_SATURATION) && e > s->full_well_e)
             e = s->full_well_e;
         double v = e / s->gain_e_per_dn;
