@@ -85,9 +85,7 @@ int sc_cli_simulate(int argc, char **argv)
         case 'V':
             return cli_version(cmd);
         default:
-            if (optopt)
-                return cli_usage_error(cmd, "option '-%c' needs a value or is unknown", optopt);
-            return cli_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
+            return cli_usage_error(cmd, "option '%s' is unknown or lacks its value", argv[optind - 1]);
         }
     }
     if (optind >= argc)

@@ -198,21 +198,55 @@ static sc_status star_samples(const sc_optics *o, sample_buf *b, sc_error *err)
     return st;
 }
 
-/* Radii a static source's PSF samples must have to touch the sensor (one pixel margin for
- * the bilinear splat); a moving source keeps everything within reach of its path. */
+/* The box [x0, x1] x [y0, y1] a source's path stays in during the exposure. */
+static void path_box(const sc_path *p, double E, double b[4])
+{
+    switch (p->kind) {
+    case SC_PATH_STATIC:
+        b[0] = b[2] = p->start[0];
+        b[1] = b[3] = p->start[1];
+        return;
+    case SC_PATH_LINEAR: {
+        double x1 = p->start[0] + p->velocity[0] * E, y1 = p->start[1] + p->velocity[1] * E;
+        b[0] = fmin(p->start[0], x1);
+        b[2] = fmax(p->start[0], x1);
+        b[1] = fmin(p->start[1], y1);
+        b[3] = fmax(p->start[1], y1);
+        return;
+    }
+    case SC_PATH_BOUNCE:
+        memcpy(b, p->box, 4 * sizeof *b);
+        return;
+    case SC_PATH_CIRCLE:
+        b[0] = p->centre[0] - p->radius_px;
+        b[2] = p->centre[0] + p->radius_px;
+        b[1] = p->centre[1] - p->radius_px;
+        b[3] = p->centre[1] + p->radius_px;
+        return;
+    }
+}
+
+/* Radii a source's PSF samples must have to touch the sensor from somewhere on its path
+ * (one pixel margin for the bilinear splat, plus the extent of an extended object). */
 static void radius_window(const sc_scene *sc, const sc_source *src, double *lo, double *hi)
 {
     double W = (double)sc->sensor.width, H = (double)sc->sensor.height;
-    if (src->path.kind != SC_PATH_STATIC) {
-        *lo = 0;
-        *hi = 2 * hypot(W, H) + 2 * hypot(src->path.start[0], src->path.start[1]) + 1e4;
-        return;
-    }
-    double x = src->path.start[0], y = src->path.start[1];
+    double b[4];
+    path_box(&src->path, sc->rotation.schedule.exposure_s, b);
+    double ext = 0;
+    if (src->kind == SC_SRC_DISK)
+        ext = src->radius_px;
+    else if (src->kind == SC_SRC_SPRITE)
+        ext = 0.5 * hypot((double)src->sprite.width, (double)src->sprite.height);
+    b[0] -= ext;
+    b[1] -= ext;
+    b[2] += ext;
+    b[3] += ext;
     double x0 = -1, y0 = -1, x1 = W, y1 = H;
-    double ddx = fmax(fmax(x0 - x, 0), x - x1), ddy = fmax(fmax(y0 - y, 0), y - y1);
-    *lo = hypot(ddx, ddy) - 1;
-    *hi = hypot(fmax(fabs(x - x0), fabs(x - x1)), fmax(fabs(y - y0), fabs(y - y1))) + 1;
+    /* Nearest: the gap between the two boxes; farthest: the widest corner-to-corner span. */
+    double gx = fmax(0, fmax(x0 - b[2], b[0] - x1)), gy = fmax(0, fmax(y0 - b[3], b[1] - y1));
+    *lo = hypot(gx, gy) - 1;
+    *hi = hypot(fmax(x1 - b[0], b[2] - x0), fmax(y1 - b[1], b[3] - y0)) + 1;
 }
 
 sc_status sc_simulate_psf_samples(const sc_scene *sc, size_t index, sc_psf_samples *out, sc_error *err)
