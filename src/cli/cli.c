@@ -6,6 +6,7 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <unistd.h>
 
 int cli_usage_error(const char *cmd, const char *fmt, ...)
@@ -71,4 +72,25 @@ int cli_integer(const char *cmd, const char *option, const char *text, long min,
 int cli_stderr_is_tty(void)
 {
     return isatty(STDERR_FILENO);
+}
+
+int cli_channel(const char *cmd, const char *text, sc_image_read_options *opts)
+{
+    static const char *const names[] = {"luminance", "red", "green", "blue"};
+    for (int i = 0; i < 4; i++)
+        if (strcmp(text, names[i]) == 0) {
+            opts->channel = (sc_channel)(i - 1);
+            return 0;
+        }
+    cli_usage_error(cmd, "--channel: '%s': expected luminance, red, green or blue", text);
+    return 1;
+}
+
+int cli_max_pixels(const char *cmd, const char *text, sc_image_read_options *opts)
+{
+    long v;
+    if (cli_integer(cmd, "--max-pixels", text, 1, LONG_MAX, &v))
+        return 1;
+    opts->max_pixels = (size_t)v;
+    return 0;
 }

@@ -33,4 +33,13 @@ int cli_integer(const char *cmd, const char *option, const char *text, long min,
 /* True when stderr is a terminal (progress displays only then). */
 int cli_stderr_is_tty(void);
 
+#include <spincam/image.h>
+/* --channel luminance|red|green|blue and --max-pixels N, shared by every command that
+ * reads images. Return non-zero after printing a usage error. */
+int cli_channel(const char *cmd, const char *text, sc_image_read_options *opts);
+int cli_max_pixels(const char *cmd, const char *text, sc_image_read_options *opts);
+#define CLI_IMAGE_OPTIONS_HELP                                                              \
+    "      --channel C      RGB images: luminance (default), red, green or blue\n"           \
+    "      --max-pixels N   refuse image pages larger than N pixels (default 268435456)\n"
+
 #endif

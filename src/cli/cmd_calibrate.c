@@ -1,26 +1,135 @@
-/* spincam calibrate: placeholder until its issue lands; answers --help and --version. */
+/* spincam calibrate: stationary point-source image -> calib.json + kernel TIFFs. */
 #include "cli.h"
 
 #include <getopt.h>
+#include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <spincam/psf.h>
+
+static const char *const CMD = "calibrate";
+
+static void usage(void)
+{
+    printf("Usage: spincam calibrate PSF.tif [--dark DARK.tif] [-o calib.json]\n\n"
+           "Calibrates the PSF from a stationary image of one or more point sources seen\n"
+           "through the grating at angle 0: finds each DC spot to sub-pixel accuracy,\n"
+           "subtracts the background, detects saturated pixels (kept out of the model),\n"
+           "measures the lobes (angles, radial band, angular width, SNR) and the noise,\n"
+           "and writes calib.json plus one float32 kernel TIFF per source beside it\n"
+           "(calib.kernel0.tif, ...). Prints a short summary.\n\n"
+           "Options:\n"
+           "  -o, --output FILE    calibration file to write (default calib.json)\n"
+           "      --dark FILE      dark frame subtracted before calibrating\n"
+           "      --saturation DN  level treated as saturated (default: a plateau at the\n"
+           "                       image maximum)\n"
+           "      --min-snr X      weakest lobe peak over the noise that counts (default 3)\n"
+           "      --max-sources N  calibrate at most N sources\n"
+           "  -q, --quiet          no summary\n"
+           CLI_IMAGE_OPTIONS_HELP
+           "  -h, --help           this help\n"
+           "  -V, --version        version\n\n"
+           "Exit status: 0 ok, 1 the image could not be calibrated, 2 bad usage.\n");
+}
+
+static void summary(const sc_calibration *cal, const char *path)
+{
+    printf("%s: %zu source%s (image %zux%zu", path, cal->count, cal->count == 1 ? "" : "s",
+           cal->image_width, cal->image_height);
+    if (cal->saturation_dn > 0)
+        printf(", saturation at %.6g DN", cal->saturation_dn);
+    printf(")\n");
+    for (size_t i = 0; i < cal->count; i++) {
+        const sc_psf *p = &cal->psfs[i];
+        printf("  source %zu at (%.2f, %.2f): DC peak %.4g DN%s, background %.4g DN, noise %.3g DN\n",
+               i, p->x, p->y, p->dc_peak_dn, p->dc_saturated ? " (saturated)" : "", p->background_dn,
+               p->noise_dn);
+        printf("    period %.0f deg; lobes at", p->period_deg);
+        for (size_t k = 0; k < p->lobe_count; k++)
+            printf(" %.2f%s", p->lobe_angle_deg[k], p->lobe_measured[k] ? "" : "(off image)");
+        printf(" deg; radial band %.0f-%.0f px; angular FWHM %.3f deg; lobe SNR %.1f\n",
+               p->r_min_px, p->r_max_px, p->angular_fwhm_deg, p->lobe_snr);
+    }
+}
 
 int sc_cli_calibrate(int argc, char **argv)
 {
     static const struct option longopts[] = {
+        {"output", required_argument, NULL, 'o'}, {"dark", required_argument, NULL, 'd'},
+        {"saturation", required_argument, NULL, 's'}, {"min-snr", required_argument, NULL, 'm'},
+        {"max-sources", required_argument, NULL, 'n'}, {"quiet", no_argument, NULL, 'q'},
+        {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'P'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
+    const char *output = "calib.json", *dark_path = NULL;
+    int quiet = 0;
+    sc_calibrate_options copts;
+    sc_calibrate_options_init(&copts);
+    sc_image_read_options ropts;
+    sc_image_read_options_init(&ropts);
     int c;
+    long lv;
     opterr = 0;
-    while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
+    optind = 1;
+    while ((c = getopt_long(argc, argv, ":o:qhV", longopts, NULL)) != -1) {
         switch (c) {
-        case 'h':
-            printf("Usage: spincam calibrate [OPTIONS]\n\nThis build does not include 'calibrate' yet.\n");
-            return EXIT_OK;
-        case 'V':
-            return cli_version("calibrate");
-        default:
-            return cli_usage_error("calibrate", "unknown option '%s'", argv[optind - 1]);
+        case 'o': output = optarg; break;
+        case 'd': dark_path = optarg; break;
+        case 's':
+            if (cli_quantity(CMD, "--saturation", optarg, SC_UNIT_NONE, SC_POSITIVE, &copts.saturation_dn))
+                return EXIT_USAGE;
+            break;
+        case 'm':
+            if (cli_quantity(CMD, "--min-snr", optarg, SC_UNIT_NONE, SC_POSITIVE, &copts.min_lobe_snr))
+                return EXIT_USAGE;
+            break;
+        case 'n':
+            if (cli_integer(CMD, "--max-sources", optarg, 1, 64, &lv))
+                return EXIT_USAGE;
+            copts.max_sources = (size_t)lv;
+            break;
+        case 'q': quiet = 1; break;
+        case 'c':
+            if (cli_channel(CMD, optarg, &ropts))
+                return EXIT_USAGE;
+            break;
+        case 'P':
+            if (cli_max_pixels(CMD, optarg, &ropts))
+                return EXIT_USAGE;
+            break;
+        case 'h': usage(); return EXIT_OK;
+        case 'V': return cli_version(CMD);
+        case ':': return cli_usage_error(CMD, "option '%s' needs a value", argv[optind - 1]);
+        default: return cli_usage_error(CMD, "unknown option '%s'", argv[optind - 1]);
         }
     }
-    fprintf(stderr, "spincam calibrate: this build does not include 'calibrate' yet\n");
-    return EXIT_DATA;
+    if (optind != argc - 1)
+        return cli_usage_error(CMD, optind == argc ? "no calibration image given" : "expected one calibration image");
+    const char *path = argv[optind];
+    sc_error err;
+    sc_image img = {0}, dark = {0};
+    if (sc_image_read(path, &ropts, 0, &img, &err))
+        return cli_data_error(CMD, &err);
+    if (dark_path && sc_image_read(dark_path, &ropts, 0, &dark, &err)) {
+        sc_image_free(&img);
+        return cli_data_error(CMD, &err);
+    }
+    sc_calibration cal;
+    sc_status st = sc_calibrate(&img, dark_path ? &dark : NULL, path, &copts, &cal, &err);
+    sc_image_free(&img);
+    sc_image_free(&dark);
+    if (st)
+        return cli_data_error(CMD, &err);
+    for (size_t i = 0; i < cal.notes.count; i++)
+        cli_warn(CMD, "%s: %s", path, cal.notes.items[i]);
+    st = sc_calibration_save(&cal, output, &err);
+    if (st) {
+        sc_calibration_free(&cal);
+        return cli_data_error(CMD, &err);
+    }
+    if (!quiet)
+        summary(&cal, path);
+    sc_calibration_free(&cal);
+    return EXIT_OK;
 }

@@ -23,7 +23,8 @@ void sc_calibrate_options_init(sc_calibrate_options *opts)
 sc_status sc_image_background(const sc_image *img, double *median, double *sigma, sc_error *err)
 {
     size_t n = img->width * img->height;
-    size_t step = n > 400000 ? n / 400000 : 1;
+    /* 2^16 samples give the median to well under a DN and keep this off the hot path. */
+    size_t step = n > 65536 ? n / 65536 : 1;
     size_t m = (n + step - 1) / step;
     double *buf = malloc(m * sizeof *buf);
     if (!buf)
@@ -38,8 +39,32 @@ sc_status sc_image_background(const sc_image *img, double *median, double *sigma
     gsl_sort(buf, 1, k);
     /* 1.4826 MAD estimates a Gaussian sigma; the sources occupy few pixels. */
     double mad = gsl_stats_median_from_sorted_data(buf, 1, k);
+    double sig = 1.4826 * mad;
+    if (!(sig > 0)) {
+        /* Averaged or quantised images can have more than half their pixels at one value
+         * (MAD = 0): fall back to the sigma-clipped standard deviation about the median. */
+        size_t kk = 0;
+        for (size_t i = 0; i < n && kk < m; i += step)
+            buf[kk++] = img->data[i];
+        double clip = INFINITY;
+        for (int pass = 0; pass < 5; pass++) {
+            double s2 = 0;
+            size_t c = 0;
+            for (size_t i = 0; i < kk; i++) {
+                double d = buf[i] - med;
+                if (fabs(d) <= clip) {
+                    s2 += d * d;
+                    c++;
+                }
+            }
+            sig = c > 1 ? sqrt(s2 / (double)(c - 1)) : 0;
+            clip = 3.0 * sig;
+            if (!(sig > 0))
+                break;
+        }
+    }
     *median = med;
-    *sigma = 1.4826 * mad;
+    *sigma = sig;
     free(buf);
     return SC_OK;
 }
@@ -192,7 +217,11 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
     for (size_t i = 0; i < n; i++)
         if (work.data[i] > global_max)
             global_max = work.data[i];
-    double floor_sigma = fmax(sigma, 1e-6 * fabs(global_max - bg) + 1e-30);
+    /* Noise below the quantisation step (averaged integer images) still leaves the
+     * step's own uniform noise, 1/sqrt(12) DN; noise-free float images get a floor
+     * relative to the peak so thresholds stay meaningful. */
+    double quant = (!image->is_float && image->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
+    double floor_sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(global_max - bg) + 1e-30);
     size_t max_sources = opts->max_sources ? opts->max_sources : MAX_CANDIDATES;
     size_t rejected_no_lobes = 0;
     for (int cand = 0; cand < MAX_CANDIDATES && out->count < max_sources; cand++) {
@@ -207,6 +236,8 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         int explained = 0;
         for (size_t s = 0; s < out->count; s++)
             explained |= is_order_of(&out->psfs[s], cx, cy);
+        /* Mask the peak itself too: a centroid can land away from a lone hot pixel. */
+        mask_disk(mask, work.width, work.height, (double)px, (double)py, 3.0 * hr + 6.0);
         if (explained) {
             mask_disk(mask, work.width, work.height, cx, cy, 3.0 * hr + 6.0);
             continue;
@@ -216,7 +247,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         p->x = cx;
         p->y = cy;
         p->background_dn = bg;
-        p->noise_dn = sigma;
+        p->noise_dn = floor_sigma;
         p->dc_peak_dn = peak - bg;
         double edge = fmin(fmin(cx, cy), fmin((double)image->width - 1 - cx, (double)image->height - 1 - cy));
         sc_status lst = sc_psf_measure_lobes(&work, image, cx, cy, hr, floor_sigma, sat, opts, p, name, err);

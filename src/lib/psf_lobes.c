@@ -6,7 +6,8 @@
 #include "calib_internal.h"
 #include "polar.h"
 
-#define NPHI 1440 /* 0.25 deg bins for the coarse search */
+#define NPHI 720 /* 0.5 deg bins for the coarse search */
+#define DR 2.0   /* radial step of the coarse search, px */
 
 static double wrap180(double a)
 {
@@ -59,7 +60,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
     r_out = fmin(r_out, 6000.0);
     if (r_out <= r_in + 4)
         return SC_ERR_NODATA;
-    size_t nr = (size_t)(r_out - r_in);
+    size_t nr = (size_t)((r_out - r_in) / DR);
     double *P = malloc(nr * NPHI * sizeof *P);
     unsigned char *valid = malloc(nr * NPHI);
     double *A = calloc(NPHI, sizeof *A);
@@ -69,7 +70,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         free(A);
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
     }
-    sc_polar_resample(work, cx, cy, r_in, 1.0, nr, 0.0, 360.0 / NPHI, NPHI, P, valid);
+    sc_polar_resample(work, cx, cy, r_in, DR, nr, 0.0, 360.0 / NPHI, NPHI, P, valid);
     double thr = 3.0 * sigma;
     for (size_t i = 0; i < nr; i++)
         for (size_t j = 0; j < NPHI; j++) {
@@ -105,7 +106,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         for (size_t i = 0; i < nr; i++) {
             double s = 0;
             int c = 0;
-            for (int dj = -8; dj <= 8; dj++) {
+            for (int dj = -4; dj <= 4; dj++) {
                 size_t j = (size_t)((jc + dj) % NPHI + NPHI) % NPHI;
                 ntot++;
                 if (valid[i * NPHI + j]) {
@@ -120,19 +121,19 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
                 ipk = i;
             }
         }
-        double noise_mean = 3.0 * sigma / sqrt(17.0);
+        double noise_mean = 3.0 * sigma / sqrt(9.0);
         double floor_level = fmax(0.03 * best, noise_mean);
         size_t lo = ipk, hi = ipk;
-        double rpk = r_in + (double)ipk;
-        while (lo > 0 && R[lo - 1] > floor_level && r_in + (double)(lo - 1) > 0.55 * rpk)
+        double rpk = r_in + DR * (double)ipk;
+        while (lo > 0 && R[lo - 1] > floor_level && r_in + DR * (double)(lo - 1) > 0.55 * rpk)
             lo--;
-        while (hi + 1 < nr && R[hi + 1] > floor_level && r_in + (double)(hi + 1) < 1.75 * rpk)
+        while (hi + 1 < nr && R[hi + 1] > floor_level && r_in + DR * (double)(hi + 1) < 1.75 * rpk)
             hi++;
         /* Peak pixel over noise inside the lobe band. */
         double peakpix = 0;
         size_t band_valid = 0, band_total = 0;
         for (size_t i = lo; i <= hi; i++)
-            for (int dj = -8; dj <= 8; dj++) {
+            for (int dj = -4; dj <= 4; dj++) {
                 size_t j = (size_t)((jc + dj) % NPHI + NPHI) % NPHI;
                 band_total++;
                 if (valid[i * NPHI + j]) {
@@ -157,7 +158,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
                 p->angular_fwhm_deg = fwhm;
             if (snr > best_snr)
                 best_snr = snr;
-            double rlo = r_in + (double)lo, rhi = r_in + (double)hi;
+            double rlo = r_in + DR * (double)lo, rhi = r_in + DR * (double)hi;
             if (measured == 0 || rlo < p->r_min_px)
                 p->r_min_px = rlo;
             if (measured == 0 || rhi > p->r_max_px)

@@ -1,0 +1,217 @@
+/* calib.json and its kernel TIFFs. */
+#include <spincam/json.h>
+#include <spincam/psf.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define CALIB_SCHEMA "spincam-calibration/1"
+
+/* "dir/calib.json" + i -> "dir/calib.kernel<i>.tif" (full path) and its base name. */
+static void kernel_path(const char *json_path, size_t i, char *full, size_t size, const char **base)
+{
+    size_t n = strlen(json_path);
+    if (n > 5 && strcmp(json_path + n - 5, ".json") == 0)
+        n -= 5;
+    snprintf(full, size, "%.*s.kernel%zu.tif", (int)n, json_path, i);
+    const char *slash = strrchr(full, '/');
+    *base = slash ? slash + 1 : full;
+}
+
+sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, sc_error *err)
+{
+    cJSON *root = cJSON_CreateObject();
+    cJSON_AddStringToObject(root, "schema", CALIB_SCHEMA);
+    sc_json_add_number(root, "image_width", (double)cal->image_width);
+    sc_json_add_number(root, "image_height", (double)cal->image_height);
+    sc_json_add_number(root, "saturation_dn", cal->saturation_dn);
+    cJSON *srcs = cJSON_AddArrayToObject(root, "sources");
+    char path[4096];
+    for (size_t i = 0; i < cal->count; i++) {
+        const sc_psf *p = &cal->psfs[i];
+        const char *base;
+        kernel_path(json_path, i, path, sizeof path, &base);
+        sc_status st = sc_image_write(path, &p->kernel, 1, SC_SAMPLE_FLOAT32, err);
+        if (st) {
+            cJSON_Delete(root);
+            return st;
+        }
+        cJSON *s = cJSON_CreateObject();
+        sc_json_add_number(s, "x", p->x);
+        sc_json_add_number(s, "y", p->y);
+        sc_json_add_number(s, "background_dn", p->background_dn);
+        sc_json_add_number(s, "noise_dn", p->noise_dn);
+        sc_json_add_number(s, "dc_peak_dn", p->dc_peak_dn);
+        cJSON_AddBoolToObject(s, "dc_saturated", p->dc_saturated);
+        sc_json_add_number(s, "saturated_pixels", (double)p->saturated_pixels);
+        sc_json_add_number(s, "period_deg", p->period_deg);
+        cJSON *lobes = cJSON_AddArrayToObject(s, "lobes");
+        for (size_t k = 0; k < p->lobe_count; k++) {
+            cJSON *l = cJSON_CreateObject();
+            sc_json_add_number(l, "angle_deg", p->lobe_angle_deg[k]);
+            sc_json_add_number(l, "radius_px", p->lobe_radius_px[k]);
+            cJSON_AddBoolToObject(l, "measured", p->lobe_measured[k]);
+            cJSON_AddItemToArray(lobes, l);
+        }
+        sc_json_add_number(s, "r_min_px", p->r_min_px);
+        sc_json_add_number(s, "r_max_px", p->r_max_px);
+        sc_json_add_number(s, "angular_fwhm_deg", p->angular_fwhm_deg);
+        sc_json_add_number(s, "lobe_snr", p->lobe_snr);
+        cJSON_AddStringToObject(s, "kernel", base);
+        sc_json_add_number(s, "kernel_cx", p->kernel_cx);
+        sc_json_add_number(s, "kernel_cy", p->kernel_cy);
+        cJSON_AddItemToArray(srcs, s);
+    }
+    cJSON *notes = cJSON_AddArrayToObject(root, "notes");
+    for (size_t i = 0; i < cal->notes.count; i++)
+        cJSON_AddItemToArray(notes, cJSON_CreateString(cal->notes.items[i]));
+    sc_status st = sc_json_write_file(json_path, root, err);
+    cJSON_Delete(root);
+    return st;
+}
+
+static sc_status load_source(const sc_json_field *f, const char *json_path, size_t index, sc_psf *p,
+                             sc_error *err)
+{
+    static const char *const keys[] = {"x", "y", "background_dn", "noise_dn", "dc_peak_dn",
+        "dc_saturated", "saturated_pixels", "period_deg", "lobes", "r_min_px", "r_max_px",
+        "angular_fwhm_deg", "lobe_snr", "kernel", "kernel_cx", "kernel_cy", NULL};
+    static const char *const lobe_keys[] = {"angle_deg", "radius_px", "measured", NULL};
+    sc_status st;
+    sc_json_field m;
+    if ((st = sc_json_check_object(f, keys, err)))
+        return st;
+    struct { const char *key; double *dst; double lo, hi; } nums[] = {
+        {"x", &p->x, -1e7, 1e7}, {"y", &p->y, -1e7, 1e7},
+        {"background_dn", &p->background_dn, -1e30, 1e30}, {"noise_dn", &p->noise_dn, 0, 1e30},
+        {"dc_peak_dn", &p->dc_peak_dn, -1e30, 1e30}, {"period_deg", &p->period_deg, 1, 360},
+        {"r_min_px", &p->r_min_px, 0, 1e6}, {"r_max_px", &p->r_max_px, 0, 1e6},
+        {"angular_fwhm_deg", &p->angular_fwhm_deg, 0, 360}, {"lobe_snr", &p->lobe_snr, 0, 1e30},
+        {"kernel_cx", &p->kernel_cx, -1e7, 1e7}, {"kernel_cy", &p->kernel_cy, -1e7, 1e7}};
+    for (size_t i = 0; i < sizeof nums / sizeof nums[0]; i++) {
+        if ((st = sc_json_member(f, nums[i].key, 1, &m, err)) ||
+            (st = sc_json_number_in(&m, nums[i].lo, 0, nums[i].hi, 0, nums[i].dst, err)))
+            return st;
+    }
+    if (!(p->r_max_px > p->r_min_px))
+        return sc_error_set(err, SC_ERR_INVALID, "%s: sources[%zu]: r_max_px must exceed r_min_px",
+                            json_path, index);
+    if ((st = sc_json_member(f, "dc_saturated", 1, &m, err)) || (st = sc_json_bool(&m, &p->dc_saturated, err)))
+        return st;
+    if ((st = sc_json_member(f, "saturated_pixels", 1, &m, err)) ||
+        (st = sc_json_size(&m, (size_t)1 << 40, &p->saturated_pixels, err)))
+        return st;
+    size_t nl;
+    if ((st = sc_json_member(f, "lobes", 1, &m, err)) || (st = sc_json_array(&m, &nl, err)))
+        return st;
+    if (nl == 0 || nl > SC_PSF_MAX_LOBES)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: %s: must hold 1 to %d lobes", json_path, m.path,
+                            SC_PSF_MAX_LOBES);
+    p->lobe_count = nl;
+    for (size_t k = 0; k < nl; k++) {
+        sc_json_field l, v;
+        sc_json_element(&m, k, &l);
+        if ((st = sc_json_check_object(&l, lobe_keys, err)) ||
+            (st = sc_json_member(&l, "angle_deg", 1, &v, err)) ||
+            (st = sc_json_number_in(&v, -360, 0, 360, 0, &p->lobe_angle_deg[k], err)) ||
+            (st = sc_json_member(&l, "radius_px", 1, &v, err)) ||
+            (st = sc_json_number_in(&v, 0, 0, 1e6, 0, &p->lobe_radius_px[k], err)) ||
+            (st = sc_json_member(&l, "measured", 1, &v, err)) ||
+            (st = sc_json_bool(&v, &p->lobe_measured[k], err)))
+            return st;
+    }
+    const char *kname;
+    if ((st = sc_json_member(f, "kernel", 1, &m, err)) || (st = sc_json_string(&m, &kname, err)))
+        return st;
+    char path[4096];
+    const char *slash = strrchr(json_path, '/');
+    if (kname[0] == '/' || !slash)
+        snprintf(path, sizeof path, "%s", kname);
+    else
+        snprintf(path, sizeof path, "%.*s/%s", (int)(slash - json_path), json_path, kname);
+    if ((st = sc_image_read(path, NULL, 0, &p->kernel, err)))
+        return st;
+    if (!(p->kernel_cx >= 0 && p->kernel_cy >= 0 && p->kernel_cx <= (double)p->kernel.width - 1 &&
+          p->kernel_cy <= (double)p->kernel.height - 1))
+        return sc_error_set(err, SC_ERR_INVALID, "%s: sources[%zu]: kernel centre lies outside %s",
+                            json_path, index, path);
+    return SC_OK;
+}
+
+sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_error *err)
+{
+    static const char *const keys[] = {"schema", "image_width", "image_height", "saturation_dn",
+                                       "sources", "notes", NULL};
+    memset(cal, 0, sizeof *cal);
+    cJSON *root;
+    sc_status st = sc_json_read_file(json_path, &root, err);
+    if (st)
+        return st;
+    sc_json_field r, m;
+    sc_json_root(&r, json_path, root);
+    const char *schema;
+    double v;
+    size_t n = 0;
+    if ((st = sc_json_check_object(&r, keys, err)) || (st = sc_json_member(&r, "schema", 1, &m, err)) ||
+        (st = sc_json_string(&m, &schema, err)))
+        goto fail;
+    if (strcmp(schema, CALIB_SCHEMA) != 0) {
+        st = sc_error_set(err, SC_ERR_FORMAT, "%s: schema: '%s' is not %s", json_path, schema, CALIB_SCHEMA);
+        goto fail;
+    }
+    if ((st = sc_json_member(&r, "image_width", 1, &m, err)) || (st = sc_json_size(&m, 1 << 20, &cal->image_width, err)) ||
+        (st = sc_json_member(&r, "image_height", 1, &m, err)) || (st = sc_json_size(&m, 1 << 20, &cal->image_height, err)) ||
+        (st = sc_json_member(&r, "saturation_dn", 1, &m, err)) || (st = sc_json_number(&m, &v, err)))
+        goto fail;
+    cal->saturation_dn = v;
+    if ((st = sc_json_member(&r, "sources", 1, &m, err)) || (st = sc_json_array(&m, &n, err)))
+        goto fail;
+    if (n == 0) {
+        st = sc_error_set(err, SC_ERR_NODATA, "%s: sources: empty", json_path);
+        goto fail;
+    }
+    cal->psfs = calloc(n, sizeof *cal->psfs);
+    if (!cal->psfs) {
+        st = sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", json_path);
+        goto fail;
+    }
+    for (size_t i = 0; i < n; i++) {
+        sc_json_field s;
+        sc_json_element(&m, i, &s);
+        cal->count = i + 1;
+        if ((st = load_source(&s, json_path, i, &cal->psfs[i], err)))
+            goto fail;
+    }
+    cJSON_Delete(root);
+    return SC_OK;
+fail:
+    cJSON_Delete(root);
+    sc_calibration_free(cal);
+    return st;
+}
+
+const sc_psf *sc_calibration_for(const sc_calibration *cal, double x, double y)
+{
+    const sc_psf *best = NULL;
+    double bd = INFINITY;
+    for (size_t i = 0; i < cal->count; i++) {
+        double d = hypot(cal->psfs[i].x - x, cal->psfs[i].y - y);
+        if (d < bd) {
+            bd = d;
+            best = &cal->psfs[i];
+        }
+    }
+    return best;
+}
+
+void sc_calibration_free(sc_calibration *cal)
+{
+    if (cal->psfs)
+        for (size_t i = 0; i < cal->count; i++)
+            sc_image_free(&cal->psfs[i].kernel);
+    free(cal->psfs);
+    sc_notes_free(&cal->notes);
+    memset(cal, 0, sizeof *cal);
+}
