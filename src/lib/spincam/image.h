@@ -7,14 +7,21 @@
  * Reading accepts 8/16-bit unsigned and 32-bit IEEE float samples, one sample per pixel
  * or RGB/RGBA (reduced to luminance 0.2126 R + 0.7152 G + 0.0722 B unless a channel is
  * chosen), strips or tiles, any page of a multi-page file and any compression libtiff
- * decodes. Palette, bilevel, signed and other layouts are refused with a message.
+ * decodes. Palette, bilevel, min-is-white, signed and other layouts are refused with a
+ * message, as are files libtiff would only read by guessing lost strip byte counts.
  * Header dimensions are checked against max_pixels before anything is allocated.
  * Float images holding NaN or Inf are rejected, naming the first such pixel: a
  * non-finite value in a camera frame means a broken pipeline upstream, and masking it
  * would hide that.
  *
  * Writing makes 16-bit unsigned (values rounded and clamped to 0..65535) or float32
- * TIFFs, one or several pages, deflate-compressed, atomically (temporary + rename). */
+ * TIFFs, one or several pages, deflate-compressed with a predictor, atomically
+ * (temporary + rename); non-finite values are refused. Multi-page files carry the
+ * page tags (SubfileType page, PageNumber).
+ *
+ * libtiff's error and warning handlers are replaced process-wide on first use: its
+ * messages never reach stderr; the first error of a call ends our message as
+ * "(libtiff: ...)". */
 #ifndef SPINCAM_IMAGE_H
 #define SPINCAM_IMAGE_H
 
