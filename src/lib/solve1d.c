@@ -1,0 +1,299 @@
+/* Point-source time-signal recovery: direct, Wiener and TV on the polar problem. */
+#include <spincam/prox.h>
+#include <spincam/solve1d.h>
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "calib_internal.h"
+#include "solve1d_setup.h"
+
+void sc_recover_options_init(sc_recover_options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->method = SC_METHOD_TV;
+    o->lambda_tv = -1;
+    o->lambda_l1 = 0;
+    o->max_iterations = 200;
+    o->tolerance = 1e-5;
+}
+
+const char *sc_method_name(sc_method m)
+{
+    switch (m) {
+    case SC_METHOD_DIRECT: return "direct";
+    case SC_METHOD_WIENER: return "wiener";
+    case SC_METHOD_TV: return "tv";
+    }
+    return "?";
+}
+
+sc_status sc_method_parse(const char *text, sc_method *out, sc_error *err)
+{
+    static const sc_method all[] = {SC_METHOD_DIRECT, SC_METHOD_WIENER, SC_METHOD_TV};
+    for (size_t i = 0; i < 3; i++)
+        if (strcmp(text, sc_method_name(all[i])) == 0) {
+            *out = all[i];
+            return SC_OK;
+        }
+    return sc_error_set(err, SC_ERR_INVALID, "method '%s': expected direct, wiener or tv", text);
+}
+
+void sc_signal_free(sc_signal *s)
+{
+    free(s->t_s);
+    free(s->value);
+    free(s->impulse);
+    sc_notes_free(&s->notes);
+    memset(s, 0, sizeof *s);
+}
+
+/* var(x_j) = 1/n sum_m |H(m)|^2 G(m) over the full spectrum (r2c half counted twice). */
+static double filtered_noise_var(const polar_problem *p, const double *H)
+{
+    double s = 0;
+    for (size_t m = 0; m < p->nf; m++) {
+        double mult = (m == 0 || (p->n % 2 == 0 && m == p->nf - 1)) ? 1.0 : 2.0;
+        s += mult * H[m] * H[m] * p->G[m];
+    }
+    return s / (double)p->n;
+}
+
+static double window_objective(polar_problem *p, const double *x, const double *beta, double *ax,
+                               double lambda_tv, double lambda_l1)
+{
+    polar_apply_normal(p, x, ax);
+    double f = 0;
+    for (size_t j = 0; j < p->n; j++)
+        f += 0.5 * x[j] * ax[j] - beta[j] * x[j];
+    for (size_t j = p->win0; j + 1 < p->win0 + p->nwin; j++)
+        f += lambda_tv * fabs(x[j + 1] - x[j]);
+    for (size_t j = p->win0; j < p->win0 + p->nwin; j++)
+        f += lambda_l1 * fabs(x[j]);
+    return f;
+}
+
+/* FISTA on 1/2 x'Ax - beta'x + lambda_tv TV + lambda_l1 |x|_1 + [x >= 0], x = 0 outside the
+ * window, with the exact Lipschitz constant max G and monotone restarts. */
+static void solve_tv(polar_problem *p, const double *beta, double lambda_tv, double lambda_l1,
+                     const sc_recover_options *o, double *x, sc_signal *out)
+{
+    size_t n = p->n;
+    double L = 0;
+    for (size_t m = 0; m < p->nf; m++)
+        L = fmax(L, p->G[m]); /* the eigenvalues of A are G(m) */
+    double *y = calloc(n, sizeof *y), *xo = calloc(n, sizeof *xo), *g = calloc(n, sizeof *g),
+           *v = calloc(p->nwin, sizeof *v);
+    double t = 1, fprev = INFINITY, change = 0;
+    size_t it = 0;
+    memcpy(y, x, n * sizeof *x);
+    out->stop_reason = "iteration limit";
+    for (it = 0; it < o->max_iterations; it++) {
+        polar_apply_normal(p, y, g);
+        memcpy(xo, x, n * sizeof *x);
+        for (size_t j = 0; j < p->nwin; j++) {
+            size_t k = p->win0 + j;
+            v[j] = y[k] - (g[k] - beta[k]) / L;
+        }
+        sc_prox_tv1d_l1_nonneg(v, p->nwin, lambda_tv / L, lambda_l1 / L, v);
+        for (size_t j = 0; j < p->nwin; j++)
+            x[p->win0 + j] = v[j];
+        double f = window_objective(p, x, beta, g, lambda_tv, lambda_l1);
+        double dn = 0, xn = 0;
+        for (size_t j = 0; j < n; j++) {
+            dn += (x[j] - xo[j]) * (x[j] - xo[j]);
+            xn += x[j] * x[j];
+        }
+        change = sqrt(dn / fmax(xn, 1e-300));
+        double tn = 0.5 * (1 + sqrt(1 + 4 * t * t));
+        if (f > fprev) {
+            /* Restart: momentum carried the iterate uphill. */
+            tn = 1;
+            memcpy(y, x, n * sizeof *x);
+        } else {
+            for (size_t j = 0; j < n; j++)
+                y[j] = x[j] + (t - 1) / tn * (x[j] - xo[j]);
+        }
+        t = tn;
+        fprev = fmin(f, fprev);
+        out->objective = f;
+        if (change < o->tolerance && it > 2) {
+            out->stop_reason = "converged";
+            it++;
+            break;
+        }
+    }
+    out->iterations = it;
+    out->relative_change = change;
+    free(y);
+    free(xo);
+    free(g);
+    free(v);
+}
+
+sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
+                            const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
+                            sc_error *err)
+{
+    sc_recover_options defaults;
+    if (!opts) {
+        sc_recover_options_init(&defaults);
+        opts = &defaults;
+    }
+    memset(out, 0, sizeof *out);
+    sc_status st = sc_rotation_check(rot, err);
+    if (st)
+        return st;
+    if (!cal || cal->count == 0)
+        return sc_error_set(err, SC_ERR_INVALID, "no calibration");
+    if (opts->samples == 1 || opts->samples > (1u << 22))
+        return sc_error_set(err, SC_ERR_INVALID, "samples must be from 2 to %u", 1u << 22);
+    const sc_psf *psf = sc_calibration_for(cal, x, y);
+    if (!(x >= 0 && y >= 0 && x <= (double)frame->width - 1 && y <= (double)frame->height - 1))
+        return sc_error_set(err, SC_ERR_INVALID, "source (%.1f, %.1f) lies outside the %zux%zu frame",
+                            x, y, frame->width, frame->height);
+    double bg, sigma;
+    if ((st = sc_image_background(frame, &bg, &sigma, err)))
+        return st;
+    double quant = (!frame->is_float && frame->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
+    sigma = fmax(sigma, quant);
+    if (!(sigma > 0))
+        sigma = 1.0; /* noise-free frame: any positive weight gives the same solution */
+    polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma)};
+    polar_problem p;
+    polar_setup_info info;
+    if ((st = polar_problem_build(frame, x, y, psf, rot, &so, &p, &info, err)))
+        return st;
+    out->x = x;
+    out->y = y;
+    out->sweep_deg = sc_rotation_sweep_deg(rot);
+    out->start_angle_estimated = !opts->start_angle_given;
+    out->start_angle_deg = opts->start_angle_given ? rot->start_angle_deg : info.start_angle_deg;
+    double w = sc_rotation_speed_deg_s(rot);
+    out->sample_rate_hz = w / p.dphi_deg;
+    if (info.sweep_exceeds_period)
+        sc_notes_add(&out->notes, "the sweep (%.1f deg) exceeds the PSF's period (%.0f deg): the "
+                     "first and last %.1f deg of the exposure overlap and cannot be told apart; "
+                     "only one period is recovered", out->sweep_deg, psf->period_deg,
+                     out->sweep_deg - psf->period_deg);
+    if (p.rows == 0) {
+        double frac = info.best_lobe_valid_fraction;
+        polar_problem_free(&p);
+        return sc_error_set(err, SC_ERR_NODATA,
+                            "source (%.1f, %.1f): no lobe arc lies wholly on the sensor (at best "
+                            "%.0f %% of the sweep); move the source or the camera so that one lobe's "
+                            "arc stays on the frame", x, y, 100.0 * frac);
+    }
+    double G0 = p.G[0];
+    if (!(G0 > 0)) {
+        polar_problem_free(&p);
+        return sc_error_set(err, SC_ERR_NODATA, "the calibrated lobes carry no light at the radii used");
+    }
+    size_t n = p.n;
+    double *beta = calloc(n, sizeof *beta), *xs = calloc(n, sizeof *xs), *H = calloc(p.nf, sizeof *H);
+    if (!beta || !xs || !H) {
+        free(beta);
+        free(xs);
+        free(H);
+        polar_problem_free(&p);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    polar_filter_b(&p, NULL, beta);
+    /* Direct reading: the matched filter normalised at DC, so a steady source reads its
+     * own level. */
+    for (size_t m = 0; m < p.nf; m++)
+        H[m] = 1.0 / G0;
+    double direct_var = filtered_noise_var(&p, H);
+    double mean = 0, var = 0;
+    for (size_t j = 0; j < p.nwin; j++)
+        mean += beta[p.win0 + j] / G0;
+    mean /= (double)p.nwin;
+    for (size_t j = 0; j < p.nwin; j++) {
+        double d = beta[p.win0 + j] / G0 - mean;
+        var += d * d;
+    }
+    var /= (double)p.nwin;
+    /* Wiener: a flat signal prior whose variance is what the direct reading shows beyond
+     * its noise; the regulariser is the inverse of that prior variance. */
+    double prior = fmax(var - direct_var, 1e-6 * fmax(var, mean * mean) + 1e-300);
+    double lambda = 1.0 / prior;
+    if (opts->method == SC_METHOD_DIRECT) {
+        for (size_t j = 0; j < n; j++)
+            xs[j] = beta[j] / G0;
+        out->stop_reason = "closed form";
+        out->noise_sigma = sqrt(direct_var);
+    } else {
+        for (size_t m = 0; m < p.nf; m++)
+            H[m] = 1.0 / (p.G[m] + lambda);
+        polar_filter_b(&p, H, xs);
+        out->noise_sigma = sqrt(filtered_noise_var(&p, H));
+        out->stop_reason = "closed form";
+        if (opts->method == SC_METHOD_TV) {
+            /* Auto weight: with A ~ G0 I the TV step denoises the least-squares signal,
+             * whose per-sample noise is 1/sqrt(G0), at half that level. */
+            double lam_tv = opts->lambda_tv >= 0 ? opts->lambda_tv : 0.5 * sqrt(G0);
+            for (size_t j = 0; j < n; j++) {
+                int in = j >= p.win0 && j < p.win0 + p.nwin;
+                xs[j] = in && xs[j] > 0 ? xs[j] : 0;
+            }
+            solve_tv(&p, beta, lam_tv, opts->lambda_l1, opts, xs, out);
+        }
+    }
+    /* Impulse response: what the method leaves of a delta, H(m) G(m). */
+    size_t half = (size_t)ceil(4.0 * psf->angular_fwhm_deg / p.dphi_deg) + 4;
+    if (2 * half + 1 > n)
+        half = (n - 1) / 2;
+    for (size_t m = 0; m < p.nf; m++) {
+        double hm = opts->method == SC_METHOD_DIRECT ? 1.0 / G0 : 1.0 / (p.G[m] + lambda);
+        p.spec[m] = hm * p.G[m] / (double)n;
+    }
+    fftw_execute_dft_c2r(p.inv, p.spec, p.buf);
+    out->impulse_n = 2 * half + 1;
+    out->impulse = malloc(out->impulse_n * sizeof *out->impulse);
+    out->n = p.nwin;
+    out->t_s = malloc(p.nwin * sizeof *out->t_s);
+    out->value = malloc(p.nwin * sizeof *out->value);
+    if (!out->impulse || !out->t_s || !out->value) {
+        free(beta);
+        free(xs);
+        free(H);
+        polar_problem_free(&p);
+        sc_signal_free(out);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    double isum = 0, ipk = 0;
+    for (size_t k = 0; k < out->impulse_n; k++) {
+        long d = (long)k - (long)half;
+        out->impulse[k] = p.buf[(size_t)((d % (long)n + (long)n) % (long)n)];
+        isum += out->impulse[k];
+        ipk = fmax(ipk, out->impulse[k]);
+    }
+    size_t above = 0;
+    for (size_t k = 0; k < out->impulse_n; k++) {
+        if (isum != 0)
+            out->impulse[k] /= isum;
+        above += out->impulse[k] * isum >= 0.5 * ipk;
+    }
+    out->impulse_fwhm_s = (double)above / out->sample_rate_hz;
+    /* Samples in time order: ccw turns through increasing angle. */
+    sc_rotation r = *rot;
+    double a_lo = p.psi_ref_deg + (double)p.win0 * p.dphi_deg;
+    double th0 = rot->direction == SC_CCW ? a_lo : a_lo + (double)p.nwin * p.dphi_deg;
+    r.start_angle_deg = th0;
+    for (size_t k = 0; k < p.nwin; k++) {
+        size_t j = rot->direction == SC_CCW ? p.win0 + k : p.win0 + p.nwin - 1 - k;
+        double ang = p.psi_ref_deg + ((double)j + 0.5) * p.dphi_deg;
+        out->t_s[k] = sc_rotation_time_at(&r, ang);
+        double v = xs[j];
+        out->value[k] = isfinite(v) ? v : 0;
+    }
+    if (info.arc_contrast <= 3.0 * sigma / sqrt((double)p.rows + 1.0))
+        sc_notes_add(&out->notes, "no lit arc stands out of the noise around (%.1f, %.1f): the "
+                     "start angle estimate is unreliable", x, y);
+    free(beta);
+    free(xs);
+    free(H);
+    polar_problem_free(&p);
+    return SC_OK;
+}

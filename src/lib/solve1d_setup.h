@@ -1,0 +1,29 @@
+/* Construction of the polar problem (internal). */
+#ifndef SPINCAM_SOLVE1D_SETUP_H
+#define SPINCAM_SOLVE1D_SETUP_H
+
+#include <spincam/solve1d.h>
+
+#include "solve1d_internal.h"
+
+typedef struct polar_setup_options {
+    size_t samples;        /* 0 = one per pixel of arc */
+    int start_angle_given;
+    double background;     /* frame background level, DN */
+    double row_weight;     /* 1 / noise variance of one frame sample */
+} polar_setup_options;
+
+typedef struct polar_setup_info {
+    double start_angle_deg;          /* theta0 modulo the period */
+    double arc_contrast;             /* mean profile inside the window minus outside, DN */
+    size_t lobes_used;
+    double best_lobe_valid_fraction; /* of the window on the sensor, best lobe */
+    int sweep_exceeds_period;
+} polar_setup_info;
+
+sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const sc_psf *psf,
+                              const sc_rotation *rot, const polar_setup_options *o,
+                              polar_problem *p, polar_setup_info *info, sc_error *err);
+void polar_problem_free(polar_problem *p);
+
+#endif
