@@ -89,6 +89,8 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         goto done;
     }
     double phi1 = (double)j1 * 360.0 / NPHI;
+    /* Lobe 0 is order (1, 0): the first-order lobe within 45 deg of display angle 0. */
+    phi1 -= 90.0 * floor(phi1 / 90.0 + 0.5);
     /* The first-order lobes of a double-axis grating sit 90 deg apart. */
     size_t measured = 0;
     double offset_sum = 0, best_snr = 0;

@@ -157,9 +157,13 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     if ((st = sc_image_background(frame, &bg, &sigma, err)))
         return st;
     double quant = (!frame->is_float && frame->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
-    sigma = fmax(sigma, quant);
+    float fmaxv = -INFINITY;
+    for (size_t i = 0; i < frame->width * frame->height; i++)
+        fmaxv = fmaxf(fmaxv, frame->data[i]);
+    /* A noise-free frame still needs a finite weight: a floor relative to its peak. */
+    sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(fmaxv - bg));
     if (!(sigma > 0))
-        sigma = 1.0; /* noise-free frame: any positive weight gives the same solution */
+        sigma = 1.0; /* an all-constant frame: any positive weight gives the same solution */
     polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma)};
     polar_problem p;
     polar_setup_info info;
@@ -232,7 +236,7 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
         if (opts->method == SC_METHOD_TV) {
             /* Auto weight: with A ~ G0 I the TV step denoises the least-squares signal,
              * whose per-sample noise is 1/sqrt(G0), at half that level. */
-            double lam_tv = opts->lambda_tv >= 0 ? opts->lambda_tv : 0.5 * sqrt(G0);
+            double lam_tv = (opts->lambda_tv >= 0 ? opts->lambda_tv : 1.0) * 0.5 * sqrt(G0);
             for (size_t j = 0; j < n; j++) {
                 int in = j >= p.win0 && j < p.win0 + p.nwin;
                 xs[j] = in && xs[j] > 0 ? xs[j] : 0;

@@ -85,8 +85,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     /* Default angular step: one pixel of arc at the lobes' peak radius. */
     double dphi = o->samples ? sweep / (double)o->samples : (180.0 / M_PI) / rpk;
     size_t n = (size_t)lround(P / dphi);
-    if (n < 16)
-        n = 16;
+    if (n < 8)
+        n = 8;
     n += n & 1;
     dphi = P / (double)n;
     size_t nwin = (size_t)lround(fmin(sweep, P) / dphi);
@@ -152,10 +152,16 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     }
     info->arc_contrast = inside / (double)nwin - (n > nwin ? outside / (double)(n - nwin) : 0);
 
-    /* Put the window in the middle of the circle: x[0] sits at psi_ref. */
-    long shift = (long)win0 - (long)((n - nwin) / 2);
+    /* Put the window in the middle of the circle, its edges on sample boundaries: x[m]
+     * is the light of the bin [psi_ref + m dphi, psi_ref + (m + 1) dphi), and the frame is
+     * read again at the bin centres. */
+    if (o->start_angle_given)
+        lo_deg = rot->direction == SC_CCW ? rot->start_angle_deg : rot->start_angle_deg - (double)nwin * dphi;
     p->win0 = (n - nwin) / 2;
-    p->psi_ref_deg = (double)shift * dphi;
+    p->psi_ref_deg = lo_deg - (double)p->win0 * dphi;
+    sc_polar_resample(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
+    for (size_t i = 0; i < nr * nfull; i++)
+        F[i] = Fv[i] ? F[i] - o->background : 0;
 
     p->G = calloc(p->nf, sizeof *p->G);
     p->h = calloc(n, sizeof *p->h);
@@ -196,12 +202,12 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                           kc - (double)(n / 2) * dphi, dphi, n, K, Kv);
         int any_row = 0;
         for (size_t i = 0; i < nr; i++) {
-            /* Frame row: sector q, circle index j at full index q n + shift + j. */
+            /* Frame row: sector q, circle index j at full index q n + j. */
             const double *Fr = F + i * nfull;
             const unsigned char *Fvr = Fv + i * nfull;
             size_t bad = 0;
             for (size_t j = 0; j < nwin + 2 * margin; j++) {
-                size_t jj = wrap_index((long)(q * n) + shift + (long)p->win0 - (long)margin + (long)j, nfull);
+                size_t jj = wrap_index((long)(q * n) + (long)p->win0 - (long)margin + (long)j, nfull);
                 bad += !Fvr[jj];
             }
             if (bad)
@@ -216,7 +222,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             if (!(ksum > 0))
                 continue;
             for (size_t j = 0; j < n; j++) {
-                size_t jj = wrap_index((long)(q * n) + shift + (long)j, nfull);
+                size_t jj = wrap_index((long)(q * n) + (long)j, nfull);
                 p->buf[j] = Fr[jj];
             }
             double w = o->row_weight;
@@ -239,7 +245,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             size_t ipk = (size_t)fmax(0.0, fmin((double)nr - 1, psf->lobe_radius_px[qk] - (double)r0));
             size_t ok = 0;
             for (size_t j = 0; j < nwin; j++)
-                ok += Fv[ipk * nfull + wrap_index((long)(q * n) + shift + (long)p->win0 + (long)j, nfull)];
+                ok += Fv[ipk * nfull + wrap_index((long)(q * n) + (long)p->win0 + (long)j, nfull)];
             double frac = (double)ok / (double)nwin;
             if (frac > info->best_lobe_valid_fraction)
                 info->best_lobe_valid_fraction = frac;

@@ -19,8 +19,9 @@ typedef enum sc_method { SC_METHOD_DIRECT, SC_METHOD_WIENER, SC_METHOD_TV } sc_m
 typedef struct sc_recover_options {
     sc_method method;
     size_t samples;           /* signal samples over the exposure; 0 = auto */
-    double lambda_tv;         /* TV weight; < 0 = from the noise (default) */
-    double lambda_l1;         /* l1 weight (default 0) */
+    double lambda_tv;         /* TV weight as a multiple of the noise-derived one (half the
+                                 per-sample noise of the least-squares signal); < 0 = 1 */
+    double lambda_l1;         /* l1 weight, absolute (default 0) */
     size_t max_iterations;    /* tv: iteration cap (default 200) */
     double tolerance;         /* tv: stop when relative change < tolerance (default 1e-5) */
     int start_angle_given;    /* 1: use rotation->start_angle_deg, else estimate it */
