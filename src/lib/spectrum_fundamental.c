@@ -1,0 +1,310 @@
+/* Fundamental frequency: coarse peak of the padded Hann spectrum, refined by a
+ * least-squares fit of a DC + K-harmonic model minimised over f (exact ML in white
+ * Gaussian noise), with the Cramer-Rao bound of that model as its uncertainty. */
+/* M_PI and M_LN2 are X/Open. */
+#define _XOPEN_SOURCE 700
+#include <spincam/spectrum.h>
+
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_linalg.h>
+#include <gsl/gsl_min.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Least-squares workspace for one model order. */
+typedef struct harmonic_fit {
+    const double *x;
+    size_t n;
+    double fs;
+    size_t order;          /* K */
+    const double *sqrt_w;  /* NULL or n row weights' square roots (weighted fit) */
+    gsl_matrix *design;    /* n x (2K+1) */
+    gsl_vector *tau, *y, *coef, *resid;
+    size_t evaluations;
+    int failed;
+} harmonic_fit;
+
+static int fit_init(harmonic_fit *w, const double *x, size_t n, double fs, size_t order)
+{
+    memset(w, 0, sizeof *w);
+    size_t p = 2 * order + 1;
+    w->x = x;
+    w->n = n;
+    w->fs = fs;
+    w->order = order;
+    w->design = gsl_matrix_alloc(n, p);
+    w->tau = gsl_vector_alloc(p);
+    w->y = gsl_vector_alloc(n);
+    w->coef = gsl_vector_alloc(p);
+    w->resid = gsl_vector_alloc(n);
+    return w->design && w->tau && w->y && w->coef && w->resid;
+}
+
+static void fit_free(harmonic_fit *w)
+{
+    if (w->design)
+        gsl_matrix_free(w->design);
+    if (w->tau)
+        gsl_vector_free(w->tau);
+    if (w->y)
+        gsl_vector_free(w->y);
+    if (w->coef)
+        gsl_vector_free(w->coef);
+    if (w->resid)
+        gsl_vector_free(w->resid);
+}
+
+/* Residual sum of squares of the best DC + K harmonics model at fundamental f. */
+static double fit_rss(double f, void *param)
+{
+    harmonic_fit *w = param;
+    w->evaluations++;
+    double step = 2.0 * M_PI * f / w->fs;
+    for (size_t i = 0; i < w->n; i++) {
+        double r = w->sqrt_w ? w->sqrt_w[i] : 1.0;
+        gsl_matrix_set(w->design, i, 0, r);
+        for (size_t h = 1; h <= w->order; h++) {
+            double ph = step * (double)h * (double)i;
+            gsl_matrix_set(w->design, i, 2 * h - 1, r * cos(ph));
+            gsl_matrix_set(w->design, i, 2 * h, r * sin(ph));
+        }
+        gsl_vector_set(w->y, i, r * w->x[i]);
+    }
+    if (gsl_linalg_QR_decomp(w->design, w->tau) != GSL_SUCCESS ||
+        gsl_linalg_QR_lssolve(w->design, w->tau, w->y, w->coef, w->resid) != GSL_SUCCESS) {
+        w->failed = 1;
+        return HUGE_VAL;
+    }
+    double rss = 0;
+    for (size_t i = 0; i < w->n; i++) {
+        double r = gsl_vector_get(w->resid, i);
+        rss += r * r;
+    }
+    return isfinite(rss) ? rss : HUGE_VAL;
+}
+
+/* Minimises the RSS over [f0 - half, f0 + half]: a 17-point grid finds the basin (the
+ * RSS of high orders has side minima about 1/(K T) apart), Brent polishes it. */
+static double fit_minimise(harmonic_fit *w, double f0, double half)
+{
+    enum { GRID = 17 };
+    double lo = f0 - half, hi = f0 + half;
+    double floor_f = 0.5 * w->fs / (double)w->n;
+    if (lo < floor_f)
+        lo = floor_f;
+    if (hi > 0.5 * w->fs / (double)w->order)
+        hi = 0.5 * w->fs / (double)w->order;
+    if (!(hi > lo))
+        return f0;
+    double fg[GRID], rg[GRID];
+    size_t best = 0;
+    for (size_t i = 0; i < GRID; i++) {
+        fg[i] = lo + (hi - lo) * (double)i / (GRID - 1);
+        rg[i] = fit_rss(fg[i], w);
+        if (rg[i] < rg[best])
+            best = i;
+    }
+    if (best == 0 || best == GRID - 1)
+        return fg[best];
+    gsl_function fn = {fit_rss, w};
+    gsl_min_fminimizer *m = gsl_min_fminimizer_alloc(gsl_min_fminimizer_brent);
+    if (!m)
+        return fg[best];
+    double f = fg[best];
+    if (gsl_min_fminimizer_set_with_values(m, &fn, fg[best], rg[best], fg[best - 1], rg[best - 1],
+                                           fg[best + 1], rg[best + 1]) == GSL_SUCCESS) {
+        for (int it = 0; it < 60; it++) {
+            if (gsl_min_fminimizer_iterate(m) != GSL_SUCCESS)
+                break;
+            double a = gsl_min_fminimizer_x_lower(m), b = gsl_min_fminimizer_x_upper(m);
+            f = gsl_min_fminimizer_x_minimum(m);
+            /* 1e-7 of a bin: far below any CRB the data can reach. */
+            if (gsl_min_test_interval(a, b, 1e-7 * w->fs / (double)w->n, 0) == GSL_SUCCESS)
+                break;
+        }
+    }
+    gsl_min_fminimizer_free(m);
+    return f;
+}
+
+/* Largest padded-spectrum amplitude within +-PAD/2 bins of f, and its bin. */
+static double local_peak(const sc_spectrum *s, double f, size_t *bin)
+{
+    long c = lround(f / s->bin_hz), half = SC_SPECTRUM_PAD / 2;
+    double best = -1;
+    for (long k = c - half; k <= c + half; k++) {
+        if (k < 1 || (size_t)k >= s->bins)
+            continue;
+        if (s->amplitude[k] > best) {
+            best = s->amplitude[k];
+            *bin = (size_t)k;
+        }
+    }
+    return best;
+}
+
+static int bin_detected(const sc_spectrum *s, size_t k)
+{
+    double a = s->amplitude[k];
+    if (!(s->noise_power[k] > 0))
+        return a > 1e-4 * fabs(s->mean) && a > 0;
+    return a * a / s->noise_power[k] >= s->detect_threshold && a > 1e-4 * fabs(s->mean);
+}
+
+static sc_status fundamental(const double *x, size_t n, double fs, const sc_spectrum *spec,
+                             double f_max_hz, sc_fundamental *out, sc_error *err)
+{
+    memset(out, 0, sizeof *out);
+    out->frequency_hz = NAN;
+    out->sigma_hz = NAN;
+    out->residual_sigma = NAN;
+    out->model_mean = spec->mean;
+    if (!(f_max_hz > 0) || f_max_hz > 0.5 * fs)
+        f_max_hz = 0.5 * fs;
+    size_t k_lo = (size_t)ceil(0.75 * SC_SPECTRUM_PAD);
+    size_t peak = 0;
+    double peak_amp = -1;
+    for (size_t k = k_lo; k < spec->bins; k++) {
+        if (spec->amplitude[k] > peak_amp && bin_detected(spec, k)) {
+            peak_amp = spec->amplitude[k];
+            peak = k;
+        }
+    }
+    if (peak == 0)
+        return SC_OK; /* nothing above the noise */
+    out->detected = 1;
+    out->peak_snr = spec->noise_power[peak] > 0 ? peak_amp * peak_amp / spec->noise_power[peak]
+                                                : HUGE_VAL;
+    double f = (double)peak * spec->bin_hz;
+    /* A weaker, real sub-harmonic is the true fundamental (e.g. 50 Hz under a strong
+     * 100 Hz line). */
+    for (unsigned d = 3; d >= 2; d--) {
+        double fc = f / d;
+        if (fc < 0.75 * fs / (double)n)
+            continue;
+        size_t kb = 0;
+        double a = local_peak(spec, fc, &kb);
+        if (a >= 0.2 * peak_amp && kb && bin_detected(spec, kb)) {
+            f = (double)kb * spec->bin_hz;
+            break;
+        }
+    }
+    /* Stage 1: single-tone ML (unweighted) around the coarse peak: +-1 bin holds the
+     * true frequency even when a peak of few periods is pulled by its DC-side image. */
+    double bin = fs / (double)n;
+    harmonic_fit w;
+    if (!fit_init(&w, x, n, fs, 1)) {
+        fit_free(&w);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the frequency fit");
+    }
+    f = fit_minimise(&w, f, bin);
+    size_t evals = w.evaluations;
+    fit_free(&w);
+
+    /* Stage 2: which harmonics are real. Fit every candidate order at f and test each
+     * amplitude against the noise of an LS amplitude estimate (E|a + ib|^2 = 4 s^2 / N). */
+    size_t cand = 1;
+    while (cand < SC_SPECTRUM_MAX_HARMONICS && (double)(cand + 1) * f < f_max_hz &&
+           2 * (cand + 1) + 1 <= n / 4)
+        cand++;
+    size_t order = 1;
+    int significant[SC_SPECTRUM_MAX_HARMONICS + 1] = {0};
+    significant[1] = 1;
+    double *sqrt_w = NULL;
+    if (cand > 1) {
+        if (!fit_init(&w, x, n, fs, cand)) {
+            fit_free(&w);
+            return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the frequency fit");
+        }
+        double rss = fit_rss(f, &w);
+        evals++;
+        double s2 = n > 2 * cand + 1 ? rss / (double)(n - 2 * cand - 1) : 0;
+        if (spec->noise_sigma * spec->noise_sigma > s2)
+            s2 = spec->noise_sigma * spec->noise_sigma;
+        double c0 = fabs(gsl_vector_get(w.coef, 0));
+        for (size_t h = 2; h <= cand; h++) {
+            double a = gsl_vector_get(w.coef, 2 * h - 1), b = gsl_vector_get(w.coef, 2 * h);
+            double p2 = a * a + b * b;
+            if (p2 > 1e-8 * c0 * c0 && p2 * (double)n / (4.0 * s2) >= spec->detect_threshold) {
+                significant[h] = 1;
+                order = h;
+            }
+        }
+        fit_free(&w);
+    }
+
+    /* Stage 3: the fit with the K significant harmonics. Harmonics beyond K (square
+     * waves have many) leak into a rectangular-window fit and bias f; with K > 1 the fit
+     * is weighted by a Tukey window (cosine tapers over 25 % at each end) whose leakage
+     * falls much faster, for a small loss of variance. A single tone keeps the exact,
+     * unweighted ML fit. */
+    if (order > 1) {
+        sqrt_w = malloc(n * sizeof *sqrt_w);
+        if (!sqrt_w)
+            return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the frequency fit");
+        for (size_t i = 0; i < n; i++) {
+            double u = (double)i / (double)(n - 1), wt = 1.0;
+            if (u < 0.25)
+                wt = 0.5 - 0.5 * cos(M_PI * u / 0.25);
+            else if (u > 0.75)
+                wt = 0.5 - 0.5 * cos(M_PI * (1.0 - u) / 0.25);
+            sqrt_w[i] = sqrt(wt);
+        }
+    }
+    if (!fit_init(&w, x, n, fs, order)) {
+        fit_free(&w);
+        free(sqrt_w);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the frequency fit");
+    }
+    w.sqrt_w = sqrt_w;
+    if (order > 1)
+        f = fit_minimise(&w, f, 0.5 * bin);
+    evals += w.evaluations;
+    /* Coefficients and residual of the final (unweighted) model at f. */
+    w.sqrt_w = NULL;
+    free(sqrt_w);
+    double rss = fit_rss(f, &w);
+    evals++;
+    if (w.failed || !isfinite(rss)) {
+        fit_free(&w);
+        return sc_error_set(err, SC_ERR_NUMERIC, "the harmonic fit of the fundamental did not converge");
+    }
+    size_t p = 2 * order + 1;
+    double sigma = n > p ? sqrt(rss / (double)(n - p)) : 0;
+    double c0 = gsl_vector_get(w.coef, 0);
+    double fisher = 0; /* sum_h h^2 A_h^2 / 2 */
+    out->harmonic_count = order;
+    for (size_t h = 1; h <= order; h++) {
+        double a = gsl_vector_get(w.coef, 2 * h - 1), b = gsl_vector_get(w.coef, 2 * h);
+        sc_harmonic *hh = &out->harmonics[h - 1];
+        hh->order = (unsigned)h;
+        hh->frequency_hz = (double)h * f;
+        hh->amplitude = hypot(a, b);
+        hh->relative_amplitude = c0 != 0 ? hh->amplitude / fabs(c0) : NAN;
+        hh->phase_deg = atan2(-b, a) * 180.0 / M_PI;
+        hh->significant = significant[h];
+        if (significant[h])
+            fisher += (double)(h * h) * hh->amplitude * hh->amplitude / 2.0;
+    }
+    fit_free(&w);
+    double nn = (double)n;
+    out->frequency_hz = f;
+    out->residual_sigma = sigma;
+    out->model_mean = c0;
+    out->sigma_hz = fisher > 0 ? fs * sqrt(12.0 * sigma * sigma /
+                                            (4.0 * M_PI * M_PI * nn * (nn * nn - 1.0) * fisher))
+                               : NAN;
+    out->evaluations = evals;
+    return SC_OK;
+}
+
+sc_status sc_spectrum_fundamental(const double *x, size_t n, double fs, const sc_spectrum *spec,
+                                  double f_max_hz, sc_fundamental *out, sc_error *err)
+{
+    /* GSL's default handler aborts the process; a library must return instead. */
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    sc_status st = fundamental(x, n, fs, spec, f_max_hz, out, err);
+    gsl_set_error_handler(old);
+    return st;
+}
