@@ -1,26 +1,366 @@
-/* spincam flicker: placeholder until its issue lands; answers --help and --version. */
+/* spincam flicker: frame(s) + calibration + exposure + rpm -> flicker report per source. */
 #include "cli.h"
+#include "config.h"
+#include "plot.h"
 
 #include <getopt.h>
+#include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <spincam/flicker.h>
+#include <spincam/psf.h>
+#include <spincam/report.h>
+#include <spincam/solve1d.h>
+
+static const char *const CMD = "flicker";
+
+#define MAX_SOURCES 64
+/* Longer than 10 s or faster than 1e6 rpm is not a spinning-grating capture. */
+#define MAX_EXPOSURE_S 10.0
+#define MAX_RPM 1e6
+
+static void usage(void)
+{
+    printf("Usage: spincam flicker FRAME.tif... (--psf PSF.tif | --calib calib.json)\n"
+           "                       --exposure T --rpm R [OPTIONS]\n\n"
+           "Recovers the light signal of every point source in each frame from the lobes'\n"
+           "arcs and reports its flicker: fundamental frequency with its uncertainty,\n"
+           "harmonics, percent flicker, flicker index, IEEE 1789-2015 verdict, SVM estimate,\n"
+           "JA10 band-limited percent flicker, duty cycle, the resolvable frequency limit.\n\n"
+           "Options:\n"
+           "      --psf FILE          stationary point-source image to calibrate from\n"
+           "      --calib FILE        calibration written by 'spincam calibrate'\n"
+           "      --exposure T        exposure time (0.95ms, 950us, 0.00095)\n"
+           "      --rpm R             grating speed (15000, 15000rpm, 250rps)\n"
+           "      --direction D       ccw (default) or cw, as seen in the image\n"
+           "      --source X,Y        analyse the source at X,Y (repeatable; default: all)\n"
+           "      --start-angle DEG   grating angle at exposure start (default: from the arc)\n"
+           "      --method M          direct, wiener or tv (default tv)\n"
+           "      --samples N         signal samples over the exposure (default: auto)\n"
+           "      --accuracy A        fast, balanced (default) or best (tv iteration budget)\n"
+           "      --json FILE         write the report as JSON (schema spincam-flicker/1)\n"
+           "      --csv FILE          write signals and spectra as CSV\n"
+           "      --plot FILE         write waveform, spectrum and IEEE 1789 chart as PNG\n"
+           "  -q, --quiet             no text report on stdout\n"
+           CLI_IMAGE_OPTIONS_HELP
+           "  -h, --help              this help\n"
+           "  -V, --version           version\n\n"
+           "Exit status: 0 ok, 1 the data could not be analysed, 2 bad usage.\n");
+}
+
+typedef struct flicker_args {
+    const char *psf, *calib, *json, *csv, *plot;
+    double exposure_s, rpm, start_angle_deg;
+    int have_exposure, have_rpm, have_start, quiet;
+    sc_direction direction;
+    sc_point sources[MAX_SOURCES];
+    size_t source_count;
+    sc_recover_options recover;
+    sc_image_read_options read;
+} flicker_args;
+
+static int parse_point(const char *text, sc_point *p)
+{
+    char *end;
+    p->x = strtod(text, &end);
+    if (end == text || *end != ',')
+        return -1;
+    const char *s = end + 1;
+    p->y = strtod(s, &end);
+    return end == s || *end || !isfinite(p->x) || !isfinite(p->y) ? -1 : 0;
+}
+
+static int parse_args(int argc, char **argv, flicker_args *a, int *done)
+{
+    static const struct option longopts[] = {
+        {"psf", required_argument, NULL, 'p'}, {"calib", required_argument, NULL, 'C'},
+        {"exposure", required_argument, NULL, 'e'}, {"rpm", required_argument, NULL, 'r'},
+        {"direction", required_argument, NULL, 'd'}, {"source", required_argument, NULL, 's'},
+        {"start-angle", required_argument, NULL, 'a'}, {"method", required_argument, NULL, 'm'},
+        {"samples", required_argument, NULL, 'n'}, {"accuracy", required_argument, NULL, 'A'},
+        {"json", required_argument, NULL, 'j'}, {"csv", required_argument, NULL, 'v'},
+        {"plot", required_argument, NULL, 'P'}, {"quiet", no_argument, NULL, 'q'},
+        {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'X'},
+        {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
+    int c;
+    long lv;
+    sc_error err;
+    *done = 0;
+    opterr = 0;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, ":qhV", longopts, NULL)) != -1) {
+        switch (c) {
+        case 'p': a->psf = optarg; break;
+        case 'C': a->calib = optarg; break;
+        case 'e':
+            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &a->exposure_s))
+                return EXIT_USAGE;
+            a->have_exposure = 1;
+            break;
+        case 'r':
+            if (cli_quantity(CMD, "--rpm", optarg, SC_UNIT_SPEED, SC_POSITIVE, &a->rpm))
+                return EXIT_USAGE;
+            a->have_rpm = 1;
+            break;
+        case 'd':
+            if (sc_direction_parse(optarg, &a->direction, &err))
+                return cli_usage_error(CMD, "--direction: %s", err.message);
+            break;
+        case 's':
+            if (a->source_count == MAX_SOURCES)
+                return cli_usage_error(CMD, "at most %d --source options", MAX_SOURCES);
+            if (parse_point(optarg, &a->sources[a->source_count]))
+                return cli_usage_error(CMD, "--source: '%s': expected X,Y in pixels", optarg);
+            a->source_count++;
+            break;
+        case 'a':
+            if (cli_quantity(CMD, "--start-angle", optarg, SC_UNIT_ANGLE, SC_ANY_SIGN, &a->start_angle_deg))
+                return EXIT_USAGE;
+            a->have_start = 1;
+            break;
+        case 'm':
+            if (sc_method_parse(optarg, &a->recover.method, &err))
+                return cli_usage_error(CMD, "--method: %s", err.message);
+            break;
+        case 'n':
+            if (cli_integer(CMD, "--samples", optarg, 8, 1 << 20, &lv))
+                return EXIT_USAGE;
+            a->recover.samples = (size_t)lv;
+            break;
+        case 'A':
+            /* Iteration budgets of the tv solver. */
+            if (!strcmp(optarg, "fast")) {
+                a->recover.max_iterations = 50;
+                a->recover.tolerance = 1e-3;
+            } else if (!strcmp(optarg, "balanced")) {
+                a->recover.max_iterations = 200;
+                a->recover.tolerance = 1e-5;
+            } else if (!strcmp(optarg, "best")) {
+                a->recover.max_iterations = 2000;
+                a->recover.tolerance = 1e-7;
+            } else {
+                return cli_usage_error(CMD, "--accuracy: '%s': expected fast, balanced or best", optarg);
+            }
+            break;
+        case 'j': a->json = optarg; break;
+        case 'v': a->csv = optarg; break;
+        case 'P': a->plot = optarg; break;
+        case 'q': a->quiet = 1; break;
+        case 'c':
+            if (cli_channel(CMD, optarg, &a->read))
+                return EXIT_USAGE;
+            break;
+        case 'X':
+            if (cli_max_pixels(CMD, optarg, &a->read))
+                return EXIT_USAGE;
+            break;
+        case 'h': usage(); *done = 1; return EXIT_OK;
+        case 'V': *done = 1; return cli_version(CMD);
+        case ':': return cli_usage_error(CMD, "option '%s' needs a value", argv[optind - 1]);
+        default: return cli_usage_error(CMD, "unknown option '%s'", argv[optind - 1]);
+        }
+    }
+    if (optind == argc)
+        return cli_usage_error(CMD, "no frame given");
+    if (!a->psf == !a->calib)
+        return cli_usage_error(CMD, "give exactly one of --psf PSF.tif or --calib calib.json");
+    if (!a->have_exposure)
+        return cli_usage_error(CMD, "--exposure is required (e.g. --exposure 0.95ms)");
+    if (!a->have_rpm)
+        return cli_usage_error(CMD, "--rpm is required (e.g. --rpm 15000)");
+    if (a->exposure_s > MAX_EXPOSURE_S)
+        return cli_usage_error(CMD, "--exposure: %g s is absurd for a spinning-grating frame (at most %g s)",
+                               a->exposure_s, MAX_EXPOSURE_S);
+    if (a->rpm > MAX_RPM)
+        return cli_usage_error(CMD, "--rpm: %g rpm is absurd (at most %g)", a->rpm, MAX_RPM);
+#ifndef HAVE_CAIRO
+    if (a->plot)
+        return cli_usage_error(CMD, "--plot: spincam was built without cairo: install libcairo2-dev and "
+                                    "configure again");
+#endif
+    return EXIT_OK;
+}
+
+static int load_calibration(const flicker_args *a, sc_calibration *cal)
+{
+    sc_error err;
+    if (a->calib) {
+        if (sc_calibration_load(a->calib, cal, &err))
+            return cli_data_error(CMD, &err);
+        return EXIT_OK;
+    }
+    sc_image img = {0};
+    if (sc_image_read(a->psf, &a->read, 0, &img, &err))
+        return cli_data_error(CMD, &err);
+    sc_calibrate_options copts;
+    sc_calibrate_options_init(&copts);
+    sc_status st = sc_calibrate(&img, NULL, a->psf, &copts, cal, &err);
+    sc_image_free(&img);
+    if (st)
+        return cli_data_error(CMD, &err);
+    for (size_t i = 0; i < cal->notes.count; i++)
+        cli_warn(CMD, "%s: %s", a->psf, cal->notes.items[i]);
+    return EXIT_OK;
+}
+
+/* Analysed sources of all frames. */
+typedef struct results {
+    sc_flicker_report *reports;
+    sc_report_entry *entries;
+    size_t count, cap;
+} results;
+
+static int results_grow(results *r)
+{
+    if (r->count < r->cap)
+        return 0;
+    size_t cap = r->cap ? 2 * r->cap : 8;
+    sc_flicker_report *rep = realloc(r->reports, cap * sizeof *rep);
+    if (!rep)
+        return -1;
+    r->reports = rep;
+    sc_report_entry *ent = realloc(r->entries, cap * sizeof *ent);
+    if (!ent)
+        return -1;
+    r->entries = ent;
+    r->cap = cap;
+    return 0;
+}
+
+/* Recovers and analyses every source of one frame; returns the number that failed. */
+static size_t analyse_frame(const char *path, const flicker_args *a, const sc_calibration *cal,
+                            sc_spectrum_context *ctx, results *res, int *fatal)
+{
+    sc_error err;
+    sc_image frame = {0};
+    if (sc_image_read(path, &a->read, 0, &frame, &err)) {
+        cli_data_error(CMD, &err);
+        return 1;
+    }
+    sc_point *points = NULL;
+    size_t count = a->source_count;
+    if (count == 0) {
+        if (sc_sources_find(&frame, cal, &points, &count, &err)) {
+            sc_error_prefix(&err, "%s", path);
+            cli_data_error(CMD, &err);
+            sc_image_free(&frame);
+            return 1;
+        }
+    }
+    const sc_point *pts = points ? points : a->sources;
+    sc_rotation rot = {a->rpm, a->exposure_s, a->direction, a->have_start ? a->start_angle_deg : 0, 0};
+    sc_recover_options ro = a->recover;
+    ro.start_angle_given = a->have_start;
+    sc_flicker_options fo;
+    sc_flicker_options_init(&fo);
+    fo.exposure_s = a->exposure_s;
+    size_t failed = 0;
+    for (size_t i = 0; i < count; i++) {
+        sc_signal sig;
+        memset(&sig, 0, sizeof sig);
+        if (sc_recover_signal(&frame, cal, pts[i].x, pts[i].y, &rot, &ro, &sig, &err)) {
+            sc_error_prefix(&err, "%s: source at (%.1f, %.1f)", path, pts[i].x, pts[i].y);
+            cli_data_error(CMD, &err);
+            failed++;
+            continue;
+        }
+        if (results_grow(res)) {
+            sc_signal_free(&sig);
+            *fatal = 1;
+            break;
+        }
+        sc_status st = sc_flicker_analyze(ctx, &sig, sc_method_name(ro.method), &fo,
+                                          &res->reports[res->count], &err);
+        sc_signal_free(&sig);
+        if (st) {
+            sc_error_prefix(&err, "%s: source at (%.1f, %.1f)", path, pts[i].x, pts[i].y);
+            cli_data_error(CMD, &err);
+            failed++;
+            continue;
+        }
+        res->entries[res->count] = (sc_report_entry){path, i, &res->reports[res->count]};
+        res->count++;
+    }
+    free(points);
+    sc_image_free(&frame);
+    return failed;
+}
+
+static int write_outputs(const flicker_args *a, const results *res, size_t frames)
+{
+    sc_error err;
+    /* Entries point into the reports array, which may have moved while growing. */
+    for (size_t i = 0; i < res->count; i++)
+        res->entries[i].report = &res->reports[i];
+    if (!a->quiet) {
+        for (size_t i = 0; i < res->count; i++) {
+            if (i)
+                putchar('\n');
+            sc_report_text(stdout, &res->entries[i], &err);
+        }
+        if (res->count > 1 || frames > 1) {
+            putchar('\n');
+            sc_report_summary(stdout, res->entries, res->count, &err);
+        }
+    }
+    if (a->json && sc_report_write_json(a->json, res->entries, res->count, &err))
+        return cli_data_error(CMD, &err);
+    if (a->csv && sc_report_write_csv(a->csv, res->entries, res->count, &err))
+        return cli_data_error(CMD, &err);
+    if (a->plot && res->count && plot_flicker_png(a->plot, res->entries, res->count, &err))
+        return cli_data_error(CMD, &err);
+    return EXIT_OK;
+}
 
 int sc_cli_flicker(int argc, char **argv)
 {
-    static const struct option longopts[] = {
-        {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
-    int c;
-    opterr = 0;
-    while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
-        switch (c) {
-        case 'h':
-            printf("Usage: spincam flicker [OPTIONS]\n\nThis build does not include 'flicker' yet.\n");
-            return EXIT_OK;
-        case 'V':
-            return cli_version("flicker");
-        default:
-            return cli_usage_error("flicker", "unknown option '%s'", argv[optind - 1]);
-        }
+    flicker_args a;
+    memset(&a, 0, sizeof a);
+    a.direction = SC_CCW;
+    sc_recover_options_init(&a.recover);
+    sc_image_read_options_init(&a.read);
+    int done, rc = parse_args(argc, argv, &a, &done);
+    if (rc != EXIT_OK || done)
+        return rc;
+    sc_calibration cal;
+    memset(&cal, 0, sizeof cal);
+    if ((rc = load_calibration(&a, &cal)) != EXIT_OK)
+        return rc;
+    sc_spectrum_context *ctx = NULL;
+    sc_error err;
+    if (sc_spectrum_context_new(&ctx, &err)) {
+        sc_calibration_free(&cal);
+        return cli_data_error(CMD, &err);
     }
-    fprintf(stderr, "spincam flicker: this build does not include 'flicker' yet\n");
-    return EXIT_DATA;
+    results res = {0};
+    size_t failed = 0;
+    int fatal = 0;
+    size_t frames = (size_t)(argc - optind);
+    char **paths = argv + optind;
+    for (size_t f = 0; f < frames && !fatal; f++)
+        failed += analyse_frame(paths[f], &a, &cal, ctx, &res, &fatal);
+    if (fatal) {
+        sc_error_set(&err, SC_ERR_NOMEM, "out of memory for the reports");
+        rc = cli_data_error(CMD, &err);
+    } else if (res.count == 0) {
+        if (!failed) {
+            sc_error_set(&err, SC_ERR_NODATA, "no point source with lobes found in %s",
+                         frames == 1 ? paths[0] : "the frames");
+            cli_data_error(CMD, &err);
+        }
+        rc = EXIT_DATA;
+    } else {
+        rc = write_outputs(&a, &res, frames);
+        if (rc == EXIT_OK && failed)
+            rc = EXIT_DATA;
+    }
+    for (size_t i = 0; i < res.count; i++)
+        sc_flicker_report_free(&res.reports[i]);
+    free(res.reports);
+    free(res.entries);
+    sc_spectrum_context_free(ctx);
+    sc_calibration_free(&cal);
+    return rc;
 }

@@ -1,0 +1,127 @@
+/* The JSON report: {"schema": "spincam-flicker/1", "sources": [ ... ]}. Numbers that are
+ * not available are null with a "<name>_na" string saying why; NaN is never written. */
+#include <spincam/report.h>
+#include <spincam/json.h>
+
+#include <math.h>
+
+static void add_metric(cJSON *o, const char *name, const sc_metric *m)
+{
+    sc_json_add_number(o, name, m->available ? m->value : NAN);
+    if (!m->available) {
+        char key[64];
+        snprintf(key, sizeof key, "%s_na", name);
+        cJSON_AddStringToObject(o, key, m->reason);
+    }
+}
+
+static cJSON *ieee_object(const sc_ieee1789 *v)
+{
+    cJSON *o = cJSON_CreateObject();
+    if (!o)
+        return NULL;
+    sc_json_add_number(o, "frequency_hz", v->frequency_hz);
+    sc_json_add_number(o, "percent_flicker", v->percent_flicker);
+    sc_json_add_number(o, "no_effect_limit_percent", v->no_effect_limit_percent);
+    sc_json_add_number(o, "low_risk_limit_percent", v->low_risk_limit_percent);
+    sc_json_add_number(o, "margin_percent", v->margin_percent);
+    if (v->reason[0])
+        cJSON_AddStringToObject(o, "remark", v->reason);
+    return o;
+}
+
+cJSON *sc_report_json_source(const sc_report_entry *e)
+{
+    const sc_flicker_report *r = e->report;
+    const sc_fundamental *f = &r->fundamental;
+    cJSON *o = cJSON_CreateObject();
+    if (!o)
+        return NULL;
+    cJSON_AddStringToObject(o, "frame", e->frame ? e->frame : "");
+    cJSON_AddNumberToObject(o, "source", (double)e->source);
+    sc_json_add_number(o, "x", r->x);
+    sc_json_add_number(o, "y", r->y);
+    sc_json_add_number(o, "sample_rate_hz", r->sample_rate_hz);
+    sc_json_add_number(o, "exposure_s", r->exposure_s);
+    sc_json_add_number(o, "record_s", r->record_s);
+    sc_json_add_number(o, "sweep_deg", r->sweep_deg);
+    cJSON_AddNumberToObject(o, "samples", (double)r->samples);
+    cJSON_AddBoolToObject(o, "flicker_detected", r->flicker_detected);
+    sc_json_add_number(o, "fundamental_hz", r->flicker_detected ? f->frequency_hz : NAN);
+    sc_json_add_number(o, "fundamental_sigma_hz", r->flicker_detected ? f->sigma_hz : NAN);
+    sc_json_add_number(o, "periods", r->periods);
+    cJSON_AddNumberToObject(o, "whole_periods", (double)r->whole_periods);
+    sc_json_add_number(o, "resolvable_hz", r->resolvable_hz);
+    sc_json_add_number(o, "resolvable_factor", r->resolvable_factor);
+    cJSON_AddBoolToObject(o, "aliasing_warning", r->aliasing_warning);
+    sc_json_add_number(o, "noise_sigma", r->noise_sigma);
+    sc_json_add_number(o, "min", r->min);
+    sc_json_add_number(o, "mean", r->mean);
+    sc_json_add_number(o, "max", r->max);
+    sc_json_add_number(o, "robust_min", r->robust_low);
+    sc_json_add_number(o, "robust_max", r->robust_high);
+    add_metric(o, "percent_flicker", &r->percent_flicker);
+    add_metric(o, "flicker_index", &r->flicker_index);
+    cJSON_AddStringToObject(o, "ieee1789", sc_ieee1789_name(r->ieee1789.verdict));
+    cJSON_AddItemToObject(o, "ieee1789_detail", ieee_object(&r->ieee1789));
+    add_metric(o, "svm", &r->svm);
+    add_metric(o, "pstlm", &r->pstlm);
+    add_metric(o, "duty_cycle", &r->duty_cycle);
+    cJSON *ja = cJSON_AddArrayToObject(o, "ja10");
+    for (size_t b = 0; ja && b < SC_JA10_BANDS; b++) {
+        cJSON *band = cJSON_CreateObject();
+        if (!band)
+            break;
+        sc_json_add_number(band, "cutoff_hz", sc_ja10_cutoff_hz[b]);
+        add_metric(band, "percent_flicker", &r->ja10[b]);
+        cJSON_AddItemToArray(ja, band);
+    }
+    cJSON *harm = cJSON_AddArrayToObject(o, "harmonics");
+    for (size_t h = 0; harm && r->flicker_detected && h < f->harmonic_count; h++) {
+        const sc_harmonic *hh = &f->harmonics[h];
+        cJSON *ho = cJSON_CreateObject();
+        if (!ho)
+            break;
+        cJSON_AddNumberToObject(ho, "order", hh->order);
+        sc_json_add_number(ho, "frequency_hz", hh->frequency_hz);
+        sc_json_add_number(ho, "relative_amplitude", hh->relative_amplitude);
+        sc_json_add_number(ho, "phase_deg", hh->phase_deg);
+        cJSON_AddBoolToObject(ho, "significant", hh->significant);
+        cJSON_AddItemToArray(harm, ho);
+    }
+    cJSON *solver = cJSON_AddObjectToObject(o, "solver");
+    if (solver) {
+        cJSON_AddStringToObject(solver, "method", r->method ? r->method : "");
+        cJSON_AddStringToObject(solver, "stop_reason", r->stop_reason ? r->stop_reason : "");
+        cJSON_AddNumberToObject(solver, "iterations", (double)r->iterations);
+        sc_json_add_number(solver, "relative_change", r->relative_change);
+        sc_json_add_number(solver, "objective", r->objective);
+        cJSON_AddNumberToObject(solver, "frequency_fit_evaluations", (double)f->evaluations);
+    }
+    cJSON *notes = cJSON_AddArrayToObject(o, "notes");
+    for (size_t i = 0; notes && i < r->notes.count; i++)
+        cJSON_AddItemToArray(notes, cJSON_CreateString(r->notes.items[i]));
+    return o;
+}
+
+sc_status sc_report_write_json(const char *path, const sc_report_entry *entries, size_t n,
+                               sc_error *err)
+{
+    cJSON *root = cJSON_CreateObject();
+    cJSON *arr = root ? cJSON_AddArrayToObject(root, "sources") : NULL;
+    if (!root || !cJSON_AddStringToObject(root, "schema", SC_REPORT_SCHEMA) || !arr) {
+        cJSON_Delete(root);
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory for the JSON report", path);
+    }
+    for (size_t i = 0; i < n; i++) {
+        cJSON *s = sc_report_json_source(&entries[i]);
+        if (!s) {
+            cJSON_Delete(root);
+            return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory for the JSON report", path);
+        }
+        cJSON_AddItemToArray(arr, s);
+    }
+    sc_status st = sc_json_write_file(path, root, err);
+    cJSON_Delete(root);
+    return st;
+}
