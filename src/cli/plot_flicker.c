@@ -1,4 +1,6 @@
 /* The --plot figure of spincam flicker, drawn with cairo. */
+/* M_PI is X/Open. */
+#define _XOPEN_SOURCE 700
 #include "plot.h"
 #include "config.h"
 

@@ -68,7 +68,8 @@ sc_status sc_flicker_percent(const double *x, size_t n, double *percent, double 
 static size_t whole_period_samples(size_t n, double fs, double f0, size_t *periods)
 {
     double per = (double)n * f0 / fs;
-    size_t k = (size_t)floor(per + 1e-9);
+    /* A period that ends within one sample of the record end counts as whole. */
+    size_t k = (size_t)floor(per + f0 / fs);
     *periods = k;
     if (k == 0)
         return 0;

@@ -183,7 +183,7 @@ static void periodic_metrics(sc_flicker_report *r)
     }
     double f0 = r->fundamental.frequency_hz, fs = r->sample_rate_hz;
     r->periods = (double)r->samples * f0 / fs;
-    r->whole_periods = (size_t)floor(r->periods + 1e-9);
+    r->whole_periods = (size_t)floor(r->periods + f0 / fs);
     sc_flicker_index(r->value, r->samples, fs, f0, &r->flicker_index);
     sc_ieee1789_assess(f0, mod, &r->ieee1789);
     sc_flicker_duty(r->value, r->samples, fs, f0, r->robust_low, r->robust_high, &r->duty_cycle);

@@ -7,7 +7,7 @@
 static void metric_line(FILE *fp, const char *name, const sc_metric *m, int digits,
                         double scale, const char *unit)
 {
-    fprintf(fp, "  %-28s ", name);
+    fprintf(fp, "  %-30s ", name);
     if (m->available) {
         fprintf(fp, "%.*f%s\n", digits, m->value * scale, unit);
     } else {
@@ -20,19 +20,19 @@ sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
     const sc_flicker_report *r = e->report;
     const sc_fundamental *f = &r->fundamental;
     fprintf(fp, "%s, source %zu at (%.2f, %.2f)\n", e->frame ? e->frame : "signal", e->source, r->x, r->y);
-    fprintf(fp, "  %-28s %.6g S/s\n", "sample rate", r->sample_rate_hz);
-    fprintf(fp, "  %-28s %.6g ms (%zu samples, sweep %.2f deg)\n", "exposure", r->exposure_s * 1e3,
+    fprintf(fp, "  %-30s %.6g S/s\n", "sample rate", r->sample_rate_hz);
+    fprintf(fp, "  %-30s %.6g ms (%zu samples, sweep %.2f deg)\n", "exposure", r->exposure_s * 1e3,
             r->samples, r->sweep_deg);
-    fprintf(fp, "  %-28s %.6g Hz (fs/2 = %.6g Hz)\n", "resolvable limit", r->resolvable_hz,
+    fprintf(fp, "  %-30s %.6g Hz (fs/2 = %.6g Hz)\n", "resolvable limit", r->resolvable_hz,
             0.5 * r->sample_rate_hz);
-    fprintf(fp, "  %-28s %.6g / %.6g / %.6g\n", "min / mean / max", r->min, r->mean, r->max);
+    fprintf(fp, "  %-30s %.6g / %.6g / %.6g\n", "min / mean / max", r->min, r->mean, r->max);
     if (!r->flicker_detected) {
-        fprintf(fp, "  %-28s no flicker: nothing rises above the noise\n", "fundamental");
+        fprintf(fp, "  %-30s no flicker: nothing rises above the noise\n", "fundamental");
     } else {
-        fprintf(fp, "  %-28s %.6f Hz +- %.2g Hz (1 sigma, Cramer-Rao)\n", "fundamental",
+        fprintf(fp, "  %-30s %.6f Hz +- %.2g Hz (1 sigma, Cramer-Rao)\n", "fundamental",
                 f->frequency_hz, f->sigma_hz);
-        fprintf(fp, "  %-28s %.2f (%zu whole)\n", "periods captured", r->periods, r->whole_periods);
-        fprintf(fp, "  %-28s", "harmonics (amplitude/mean)");
+        fprintf(fp, "  %-30s %.2f (%zu whole)\n", "periods captured", r->periods, r->whole_periods);
+        fprintf(fp, "  %-30s", "harmonics (amplitude/mean)");
         for (size_t h = 0; h < f->harmonic_count; h++)
             if (f->harmonics[h].significant)
                 fprintf(fp, " %u: %.4g", f->harmonics[h].order, f->harmonics[h].relative_amplitude);
@@ -40,7 +40,7 @@ sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
     }
     metric_line(fp, "percent flicker", &r->percent_flicker, 3, 1, " %");
     metric_line(fp, "flicker index", &r->flicker_index, 4, 1, "");
-    fprintf(fp, "  %-28s %s", "IEEE 1789-2015", sc_ieee1789_name(r->ieee1789.verdict));
+    fprintf(fp, "  %-30s %s", "IEEE 1789-2015", sc_ieee1789_name(r->ieee1789.verdict));
     if (r->ieee1789.verdict == SC_IEEE1789_NA) {
         fprintf(fp, ": %s\n", r->ieee1789.reason);
     } else {
@@ -64,7 +64,7 @@ sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
         metric_line(fp, name, &r->ja10[b], 3, 1, " %");
     }
     metric_line(fp, "duty cycle", &r->duty_cycle, 2, 100, " %");
-    fprintf(fp, "  %-28s %s", "recovery", r->method ? r->method : "?");
+    fprintf(fp, "  %-30s %s", "recovery", r->method ? r->method : "?");
     if (r->stop_reason)
         fprintf(fp, ", %s after %zu iterations", r->stop_reason, r->iterations);
     fprintf(fp, "\n");
