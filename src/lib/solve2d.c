@@ -1,0 +1,212 @@
+/* The video solver's entry point: parameters, memory budget, objective, dispatch. */
+#include "solve2d_internal.h"
+#include "solve2d_solvers.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <spincam/prox3d.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Below this share of the kernel energy varying with angle, the frames are indistinguishable. */
+#define SC_MIN_TEMPORAL_SPREAD 1e-6
+
+void sc_solve2d_params_init(sc_solve2d_params *p)
+{
+    memset(p, 0, sizeof *p);
+    p->solver = SC_SOLVER_ADMM;
+    p->lambda_x = p->lambda_y = p->lambda_t = 1e-3;
+    p->check_every = 10;
+    p->threads = 1;
+    p->tolerance = 0;
+}
+
+const char *sc_solver_name(sc_solver s)
+{
+    return s == SC_SOLVER_FISTA ? "fista" : "admm";
+}
+
+sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err)
+{
+    if (strcmp(text, "admm") == 0) *out = SC_SOLVER_ADMM;
+    else if (strcmp(text, "fista") == 0) *out = SC_SOLVER_FISTA;
+    else return sc_error_set(err, SC_ERR_INVALID, "solver '%s': must be admm or fista", text);
+    return SC_OK;
+}
+
+size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *dict, sc_solver solver)
+{
+    size_t r = dict->radius, n = dict->count;
+    size_t wp = sc_solve2d_good_size(width + (r < width ? r : width - 1));
+    size_t hp = sc_solve2d_good_size(height + (r < height ? r : height - 1));
+    double pf = (double)hp * (double)(2 * (wp / 2 + 1)); /* floats per padded frame */
+    double s = (double)width * (double)height;
+    double fl = sizeof(float);
+    double op = 2 * n * pf * fl + 4 * pf * fl;          /* table + work + frame buffers */
+    double extra = solver == SC_SOLVER_FISTA ? 4 * n * s * fl  /* x, x_prev, y, gradient */
+                                             : 2 * n * pf * fl + 4 * n * s * fl; /* x, dw; 3 duals + w */
+    double total = op + extra + 2.0 * (double)n * (double)dict->size * (double)dict->size * fl;
+    return total > (double)SIZE_MAX ? SIZE_MAX : (size_t)total;
+}
+
+double sc_solve2d_regulariser(const sc_solve2d_params *p, const float *x, size_t w, size_t h,
+                              size_t n)
+{
+    double l1 = 0;
+    if (p->lambda_l1 > 0)
+        for (size_t i = 0; i < w * h * n; i++) l1 += fabs((double)x[i]);
+    return p->lambda_l1 * l1 + sc_tv3d_value_f(x, w, h, n, p->lambda_x, p->lambda_y, p->lambda_t);
+}
+
+double sc_solve2d_eval(sc_video_op *op, const float *frame, const float *x,
+                       const sc_solve2d_params *p, float *mx, double *data_term)
+{
+    sc_video_op_forward(op, x, mx);
+    double d = 0;
+    for (size_t i = 0; i < op->w * op->h; i++) {
+        double r = (double)frame[i] - mx[i];
+        d += r * r;
+    }
+    if (data_term) *data_term = d;
+    return d + sc_solve2d_regulariser(p, x, op->w, op->h, op->n);
+}
+
+sc_status sc_solve2d_trace_push(sc_solve2d_result *r, size_t it, double obj, double data,
+                                double t0, sc_error *err)
+{
+    if ((r->trace_count & (r->trace_count - 1)) == 0) {
+        size_t cap = r->trace_count ? 2 * r->trace_count : 1;
+        sc_solve2d_trace *t = realloc(r->trace, cap * sizeof *t);
+        if (!t) return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        r->trace = t;
+    }
+    double s = (double)(r->width * r->height);
+    r->trace[r->trace_count++] =
+        (sc_solve2d_trace){it, obj, data, sqrt(data / s), sc_now_seconds() - t0};
+    r->objective = obj;
+    r->data_term = data;
+    r->residual_rms = sqrt(data / s);
+    return SC_OK;
+}
+
+int sc_solve2d_should_stop(const sc_solve2d_params *p, sc_solve2d_result *r, double prev_obj,
+                           double obj, size_t it, double t0)
+{
+    if (p->progress && p->progress(p->progress_data, it, p->max_iterations, obj,
+                                   sc_now_seconds() - t0)) {
+        r->stop_reason = "cancelled";
+        return 1;
+    }
+    if (p->tolerance > 0 && isfinite(prev_obj) &&
+        fabs(prev_obj - obj) <= p->tolerance * fmax(fabs(obj), 1e-300)) {
+        r->stop_reason = "tolerance";
+        return 1;
+    }
+    return 0;
+}
+
+static sc_status check_inputs(const sc_image *frame, const sc_psfdict *dict, const sc_solve2d_params *p,
+                              sc_error *err)
+{
+    if (!frame || !frame->data || frame->width < 1 || frame->height < 1)
+        return sc_error_set(err, SC_ERR_INVALID, "empty frame");
+    if (!dict || dict->count < 1 || !dict->kernels)
+        return sc_error_set(err, SC_ERR_INVALID, "empty PSF dictionary");
+    double lams[4] = {p->lambda_l1, p->lambda_x, p->lambda_y, p->lambda_t};
+    for (int i = 0; i < 4; i++)
+        if (!(lams[i] >= 0) || !isfinite(lams[i]))
+            return sc_error_set(err, SC_ERR_INVALID, "regularisation weights must be finite and >= 0");
+    if (!(p->rho >= 0) || !isfinite(p->rho))
+        return sc_error_set(err, SC_ERR_INVALID, "ADMM penalty rho must be finite and >= 0");
+    for (size_t i = 0; i < frame->width * frame->height; i++)
+        if (!isfinite(frame->data[i]))
+            return sc_error_set(err, SC_ERR_INVALID, "frame pixel (%zu, %zu) is not finite",
+                                i % frame->width, i / frame->width);
+    return SC_OK;
+}
+
+sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_solve2d_params *pin,
+                     sc_solve2d_result *out, sc_error *err)
+{
+    memset(out, 0, sizeof *out);
+    sc_solve2d_params p = *pin;
+    if (p.max_iterations == 0) p.max_iterations = p.solver == SC_SOLVER_FISTA ? 2000 : 200;
+    if (p.check_every == 0) p.check_every = 10;
+    if (p.threads == 0) p.threads = 1;
+    sc_status st = check_inputs(frame, dict, &p, err);
+    if (st) return st;
+    size_t need = sc_solve2d_memory_bytes(frame->width, frame->height, dict, p.solver);
+    if (p.max_memory_bytes && need > p.max_memory_bytes)
+        return sc_error_set(err, SC_ERR_LIMIT,
+                            "%zu x %zu x %zu frames needs %.0f MiB with the %s solver, over the "
+                            "limit of %.0f MiB: downsample, use fewer frames or raise the limit",
+                            frame->width, frame->height, dict->count, (double)need / 1048576.0,
+                            sc_solver_name(p.solver), (double)p.max_memory_bytes / 1048576.0);
+    double t0 = sc_now_seconds();
+    out->width = frame->width;
+    out->height = frame->height;
+    out->frames = dict->count;
+    out->memory_bytes = need;
+    out->stop_reason = "iterations";
+    sc_video_op *op = NULL;
+    st = sc_video_op_create(frame->width, frame->height, dict, p.threads, &op, err);
+    if (st) return st;
+    out->lipschitz = op->lipschitz;
+    if (dict->count > 1 && op->temporal_spread < SC_MIN_TEMPORAL_SPREAD) {
+        sc_video_op_free(op);
+        return sc_error_set(err, SC_ERR_NODATA,
+                            "the PSF looks the same at every angle (a single DC spot?): the frame "
+                            "holds no temporal information to split it into %zu frames",
+                            dict->count);
+    }
+    if (!(op->lipschitz > 0) || !isfinite(op->lipschitz)) {
+        sc_video_op_free(op);
+        return sc_error_set(err, SC_ERR_NODATA, "the PSF dictionary holds no light");
+    }
+    out->video = calloc(frame->width * frame->height * dict->count, sizeof(float));
+    if (!out->video) {
+        sc_video_op_free(op);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the %zu-frame video", dict->count);
+    }
+    if (p.solver == SC_SOLVER_FISTA) st = sc_solve2d_fista(op, frame->data, &p, out, t0, err);
+    else st = sc_solve2d_admm(op, frame->data, &p, out, t0, err);
+    sc_video_op_free(op);
+    out->seconds = sc_now_seconds() - t0;
+    if (st == SC_OK) {
+        for (size_t i = 0; i < frame->width * frame->height * dict->count; i++)
+            if (!isfinite(out->video[i])) {
+                st = sc_error_set(err, SC_ERR_NUMERIC, "the %s solver diverged (non-finite voxel)",
+                                  sc_solver_name(p.solver));
+                break;
+            }
+    }
+    if (st) sc_solve2d_result_free(out);
+    return st;
+}
+
+sc_status sc_solve2d_objective(const sc_image *frame, const sc_psfdict *dict,
+                               const sc_solve2d_params *p, const float *x, double *objective,
+                               double *data_term, sc_error *err)
+{
+    sc_video_op *op = NULL;
+    sc_status st = sc_video_op_create(frame->width, frame->height, dict, 1, &op, err);
+    if (st) return st;
+    float *mx = malloc(frame->width * frame->height * sizeof *mx);
+    if (!mx) {
+        sc_video_op_free(op);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    *objective = sc_solve2d_eval(op, frame->data, x, p, mx, data_term);
+    free(mx);
+    sc_video_op_free(op);
+    return SC_OK;
+}
+
+void sc_solve2d_result_free(sc_solve2d_result *r)
+{
+    if (!r) return;
+    free(r->video);
+    free(r->trace);
+    sc_notes_free(&r->notes);
+    memset(r, 0, sizeof *r);
+}

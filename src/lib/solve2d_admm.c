@@ -1,0 +1,327 @@
+/* ADMM for Eq. 4 with an exact, closed-form x-update.
+ *
+ * Splits (scaled form, x on the padded grid P x N):
+ *   u = M_P x     data: ||I - C u||^2, C the crop to the sensor          penalty rho_u
+ *   w = x         [w >= 0] + l1 ||w||_1 + [w = 0 off the sensor]          penalty rho_w
+ *   z_a = D_a x   a = x, y (circular on P), t (forward, no wrap)          penalty rho_d
+ * with weight lambda_a on differences joining two sensor voxels and 0 on the others, so
+ * the objective is exactly Eq. 4 on the sensor grid. The x-update solves
+ *   (rho_u M^T M + rho_w I + rho_d sum_a D_a^T D_a) x = rhs,
+ * which a DCT-II along t and an FFT in space turn, per spatial frequency, into
+ * diag(rho_w + rho_d (Lx + Ly + Lt_j)) + rho_u u u^H with u the DCT of conj(H_k):
+ * Sherman-Morrison in O(N).
+ *
+ * Memory: only the duals are stored. For a split z = prox(v), v = D x + d, the new dual
+ * is d' = v - z = clip(v) and the x-update needs z - d' = v - 2 clip(v), which is folded
+ * into the right-hand side while the dual is updated. Differences of weight 0 keep a zero
+ * dual and contribute D x, so their duals are not stored: x, y and t duals live on the
+ * sensor grid only. */
+#include "solve2d_solvers.h"
+
+#include <complex.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SC_PI 3.14159265358979323846
+
+typedef struct admm {
+    sc_video_op *op;
+    const sc_solve2d_params *p;
+    const float *image;        /* sensor frame */
+    float *x;                  /* padded volume, current x */
+    float *dw;                 /* padded volume, dual of w = x */
+    float *dx, *dy, *dt;       /* sensor volumes, duals of the TV splits */
+    float *u, *eta;            /* padded frames: data split and its dual */
+    float *mx;                 /* padded frame: M x */
+    double rho_u, rho_w, rho_d;
+    double *lxy;               /* fc: 4 sin^2(pi fx / wp) + 4 sin^2(pi fy / hp) */
+    double *lt;                /* n: 4 sin^2(pi j / 2n) */
+} admm;
+
+static inline float clampf(float v, float t)
+{
+    return v > t ? t : (v < -t ? -t : v);
+}
+
+/* rhs = rho_w (w - dw') + rho_d (Dx^T qx + Dy^T qy) for frames [k0, k1), duals updated. */
+static void rhs_space(size_t k0, size_t k1, void *data)
+{
+    admm *a = data;
+    const sc_video_op *op = a->op;
+    size_t w = op->w, h = op->h, wp = op->wp, hp = op->hp, wr = op->wr;
+    float rw = (float)a->rho_w, rd = (float)a->rho_d, mu = (float)(a->p->lambda_l1 / a->rho_w);
+    float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
+    float *qprev = malloc(2 * wr * sizeof(float)), *qrow = qprev + wr;
+    if (!qprev) return; /* cannot happen for sane sizes; the caller checks for NaN */
+    for (size_t k = k0; k < k1; k++) {
+        const float *x = a->x + k * op->frame_floats;
+        float *dw = a->dw + k * op->frame_floats;
+        float *rhs = op->work + k * op->frame_floats;
+        /* y edges: the wrap edge (hp-1 -> 0) lies off the sensor: q = D x */
+        for (size_t i = 0; i < wp; i++) qprev[i] = x[i] - x[(hp - 1) * wr + i];
+        for (size_t y = 0; y < hp; y++) {
+            const float *xr = x + y * wr, *xn = x + ((y + 1) % hp) * wr;
+            float *rr = rhs + y * wr, *dwr = dw + y * wr;
+            int row_in = y < h;
+            /* w split */
+            for (size_t i = 0; i < wp; i++) {
+                float v = xr[i] + dwr[i];
+                float z = (row_in && i < w) ? (v - mu > 0 ? v - mu : 0.0f) : 0.0f;
+                dwr[i] = v - z;
+                rr[i] = rw * (z - dwr[i]);
+            }
+            rr[wp] = 0;
+            if (wr > wp + 1) rr[wp + 1] = 0;
+            /* x edges along the row, circular */
+            float *dxr = row_in ? a->dx + (k * h + y) * w : NULL;
+            float qlast = xr[0] - xr[wp - 1];
+            float qp = qlast;
+            for (size_t i = 0; i < wp; i++) {
+                float q;
+                if (row_in && i + 1 < w) {
+                    float v = xr[i + 1] - xr[i] + dxr[i];
+                    float d = clampf(v, tx);
+                    dxr[i] = d;
+                    q = v - 2 * d;
+                } else {
+                    q = xr[(i + 1) % wp] - xr[i];
+                }
+                rr[i] += rd * (qp - q);
+                qp = q;
+            }
+            /* y edges from this row to the next */
+            int edge_in = y + 1 < h;
+            float *dyr = edge_in ? a->dy + (k * h + y) * w : NULL;
+            for (size_t i = 0; i < wp; i++) {
+                float q;
+                if (edge_in && i < w) {
+                    float v = xn[i] - xr[i] + dyr[i];
+                    float d = clampf(v, ty);
+                    dyr[i] = d;
+                    q = v - 2 * d;
+                } else {
+                    q = xn[i] - xr[i];
+                }
+                qrow[i] = q;
+                rr[i] += rd * (qprev[i] - q);
+            }
+            float *tmp = qprev;
+            qprev = qrow;
+            qrow = tmp;
+        }
+    }
+    free(qprev < qrow ? qprev : qrow);
+}
+
+/* rhs += rho_d Dt^T qt over padded rows [y0, y1), t duals updated. */
+static void rhs_time(size_t y0, size_t y1, void *data)
+{
+    admm *a = data;
+    const sc_video_op *op = a->op;
+    size_t w = op->w, h = op->h, wp = op->wp, n = op->n, ff = op->frame_floats;
+    float rd = (float)a->rho_d, tt = (float)(a->p->lambda_t / a->rho_d);
+    float *qprev = malloc(wp * sizeof(float));
+    if (!qprev) return;
+    for (size_t y = y0; y < y1; y++) {
+        memset(qprev, 0, wp * sizeof(float));
+        int row_in = y < h;
+        for (size_t k = 0; k < n; k++) {
+            const float *x = a->x + k * ff + y * op->wr;
+            float *rhs = op->work + k * ff + y * op->wr;
+            if (k + 1 == n) {
+                for (size_t i = 0; i < wp; i++) rhs[i] += rd * qprev[i];
+                break;
+            }
+            const float *xn = x + ff;
+            float *dtr = row_in ? a->dt + (k * h + y) * w : NULL;
+            for (size_t i = 0; i < wp; i++) {
+                float q;
+                if (row_in && i < w) {
+                    float v = xn[i] - x[i] + dtr[i];
+                    float d = clampf(v, tt);
+                    dtr[i] = d;
+                    q = v - 2 * d;
+                } else {
+                    q = xn[i] - x[i];
+                }
+                rhs[i] += rd * (qprev[i] - q);
+                qprev[i] = q;
+            }
+        }
+    }
+    free(qprev);
+}
+
+enum { FBLOCK = 64 };
+
+/* Per-frequency Sherman-Morrison solve over frequencies [f0, f1). */
+static void solve_range(size_t f0, size_t f1, void *data)
+{
+    admm *a = data;
+    sc_video_op *op = a->op;
+    size_t n = op->n, ff = op->frame_floats;
+    double P = (double)op->wp * (double)op->hp;
+    double ru = a->rho_u, ruP = ru * P, ruP2 = ru * P * P;
+    float *rhat = op->frame;
+    double s1r[FBLOCK], s1i[FBLOCK], s2[FBLOCK], base[FBLOCK];
+    for (size_t fb = f0; fb < f1; fb += FBLOCK) {
+        size_t m = f1 - fb < FBLOCK ? f1 - fb : FBLOCK;
+        for (size_t q = 0; q < m; q++) {
+            s1r[q] = s1i[q] = s2[q] = 0;
+            base[q] = a->rho_w + a->rho_d * a->lxy[fb + q];
+        }
+        for (size_t j = 0; j < n; j++) {
+            const float *uj = op->table + j * ff + 2 * fb;
+            float *bj = op->work + j * ff + 2 * fb;
+            const float *rh = rhat + 2 * fb;
+            double c = op->dct_fwd_scale[j], ltj = a->rho_d * a->lt[j];
+            for (size_t q = 0; q < m; q++) {
+                double ur = uj[2 * q], ui = uj[2 * q + 1];
+                double br = c * bj[2 * q] + ruP * (ur * rh[2 * q] - ui * rh[2 * q + 1]);
+                double bi = c * bj[2 * q + 1] + ruP * (ur * rh[2 * q + 1] + ui * rh[2 * q]);
+                bj[2 * q] = (float)br;
+                bj[2 * q + 1] = (float)bi;
+                double inv = 1.0 / (base[q] + ltj);
+                s1r[q] += (ur * br + ui * bi) * inv; /* conj(u) b / D */
+                s1i[q] += (ur * bi - ui * br) * inv;
+                s2[q] += (ur * ur + ui * ui) * inv;
+            }
+        }
+        for (size_t q = 0; q < m; q++) {
+            double den = 1.0 + ruP2 * s2[q];
+            s1r[q] /= den;
+            s1i[q] /= den;
+            /* M x spectrum, scaled for the c2r */
+            rhat[2 * (fb + q)] = (float)s1r[q];
+            rhat[2 * (fb + q) + 1] = (float)s1i[q];
+        }
+        for (size_t j = 0; j < n; j++) {
+            const float *uj = op->table + j * ff + 2 * fb;
+            float *bj = op->work + j * ff + 2 * fb;
+            double sc = op->dct_inv_scale[j] / P, ltj = a->rho_d * a->lt[j];
+            for (size_t q = 0; q < m; q++) {
+                double ur = uj[2 * q], ui = uj[2 * q + 1];
+                double gr = ruP2 * s1r[q], gi = ruP2 * s1i[q];
+                double inv = sc / (base[q] + ltj);
+                bj[2 * q] = (float)((bj[2 * q] - (ur * gr - ui * gi)) * inv);
+                bj[2 * q + 1] = (float)((bj[2 * q + 1] - (ur * gi + ui * gr)) * inv);
+            }
+        }
+    }
+}
+
+/* w = prox(x + dw) on the sensor grid, without touching the duals. */
+static void current_w(const admm *a, float *out)
+{
+    const sc_video_op *op = a->op;
+    float mu = (float)(a->p->lambda_l1 / a->rho_w);
+    for (size_t k = 0; k < op->n; k++)
+        for (size_t y = 0; y < op->h; y++) {
+            const float *x = a->x + k * op->frame_floats + y * op->wr;
+            const float *d = a->dw + k * op->frame_floats + y * op->wr;
+            float *o = out + (k * op->h + y) * op->w;
+            for (size_t i = 0; i < op->w; i++) {
+                float v = x[i] + d[i] - mu;
+                o[i] = v > 0 ? v : 0.0f;
+            }
+        }
+}
+
+static void data_update(admm *a)
+{
+    const sc_video_op *op = a->op;
+    double ru = a->rho_u;
+    for (size_t y = 0; y < op->hp; y++)
+        for (size_t i = 0; i < op->wp; i++) {
+            size_t idx = y * op->wr + i;
+            double v = (double)a->mx[idx] + a->eta[idx];
+            double u = (y < op->h && i < op->w) ? (2.0 * a->image[y * op->w + i] + ru * v) / (2.0 + ru)
+                                                 : v;
+            a->u[idx] = (float)u;
+            a->eta[idx] = (float)(v - u);
+        }
+}
+
+sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
+                          sc_solve2d_result *out, double t0, sc_error *err)
+{
+    size_t n = op->n, s = op->w * op->h, ff = op->frame_floats;
+    admm a = {.op = op, .p = p, .image = frame};
+    a.x = fftwf_malloc(n * ff * sizeof(float));
+    a.dw = calloc(n * ff, sizeof(float));
+    a.dx = calloc(3 * n * s, sizeof(float));
+    a.u = calloc(3 * ff, sizeof(float));
+    a.lxy = malloc(op->fc * sizeof(double));
+    a.lt = malloc(n * sizeof(double));
+    float *mframe = malloc(s * sizeof(float));
+    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.lt || !mframe) {
+        fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(mframe);
+        return sc_error_set(err, SC_ERR_NOMEM, "ADMM: out of memory");
+    }
+    memset(a.x, 0, n * ff * sizeof(float));
+    a.dy = a.dx + n * s;
+    a.dt = a.dy + n * s;
+    a.eta = a.u + ff;
+    a.mx = a.eta + ff;
+    size_t wc = op->wp / 2 + 1;
+    for (size_t f = 0; f < op->fc; f++) {
+        double sx = sin(SC_PI * (double)(f % wc) / (double)op->wp);
+        double sy = sin(SC_PI * (double)(f / wc) / (double)op->hp);
+        a.lxy[f] = 4 * (sx * sx + sy * sy);
+    }
+    for (size_t j = 0; j < n; j++) {
+        double st = sin(SC_PI * (double)j / (2.0 * (double)n));
+        a.lt[j] = 4 * st * st;
+    }
+    /* Penalties: rho_u matches the data term's curvature (2); rho_w and rho_d match the
+     * mean per-frame share of M^T M's largest eigenvalue, L / (2N). */
+    double scale = p->rho > 0 ? p->rho : 1.0;
+    a.rho_u = 2.0 * scale;
+    a.rho_w = a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
+    out->rho = a.rho_w;
+    sc_video_op_to_dct(op);
+    for (size_t y = 0; y < op->h; y++)
+        for (size_t i = 0; i < op->w; i++) a.u[y * op->wr + i] = frame[y * op->w + i];
+
+    double prev_obj = INFINITY, data = 0, obj;
+    sc_status st = SC_OK;
+    current_w(&a, out->video);
+    obj = sc_solve2d_eval(op, frame, out->video, p, mframe, &data);
+    st = sc_solve2d_trace_push(out, 0, obj, data, t0, err);
+    prev_obj = obj;
+    size_t it = 0;
+    while (st == SC_OK && it < p->max_iterations) {
+        it++;
+        sc_parallel_for(op->threads, n, rhs_space, &a);
+        sc_parallel_for(op->threads, op->hp, rhs_time, &a);
+        fftwf_execute_r2r(op->dct_work, op->work, op->work);
+        fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
+        for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
+        fftwf_execute(op->r2c_frame);
+        sc_parallel_for(op->threads, op->fc, solve_range, &a);
+        fftwf_execute(op->c2r_frame);
+        memcpy(a.mx, op->frame, ff * sizeof(float));
+        fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
+        fftwf_execute_r2r(op->idct_work, op->work, op->work);
+        float *tmp = a.x;
+        a.x = op->work;
+        op->work = tmp;
+        data_update(&a);
+        if (it % p->check_every == 0 || it == p->max_iterations) {
+            current_w(&a, out->video);
+            obj = sc_solve2d_eval(op, frame, out->video, p, mframe, &data);
+            st = sc_solve2d_trace_push(out, it, obj, data, t0, err);
+            if (st == SC_OK && sc_solve2d_should_stop(p, out, prev_obj, obj, it, t0)) break;
+            prev_obj = obj;
+        }
+    }
+    out->iterations = it;
+    if (st == SC_OK && out->trace[out->trace_count - 1].iteration != it) {
+        current_w(&a, out->video);
+        obj = sc_solve2d_eval(op, frame, out->video, p, mframe, &data);
+        st = sc_solve2d_trace_push(out, it, obj, data, t0, err);
+    }
+    fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(mframe);
+    return st;
+}

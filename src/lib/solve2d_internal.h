@@ -1,0 +1,51 @@
+/* Internals shared by the video solver's files (not installed). */
+#ifndef SPINCAM_SOLVE2D_INTERNAL_H
+#define SPINCAM_SOLVE2D_INTERNAL_H
+
+#include <fftw3.h>
+#include <stddef.h>
+#include <spincam/solve2d.h>
+
+/* The FFT form of M on a padded grid. A padded volume holds n frames of hp rows of
+ * wr = 2 (wp / 2 + 1) floats (the layout of FFTW's in-place r2c); the sensor occupies
+ * rows 0..h-1, columns 0..w-1. The spectrum of frame k is the same memory read as
+ * hp x (wp / 2 + 1) complex numbers.
+ *
+ * table: in plain mode the kernel spectra H_k / (wp hp) (so c2r(H X) is the
+ * convolution); in DCT mode (ADMM) u_j = orthonormal DCT-II along k of conj(H_k), so
+ * that M x = sum_j conj(u_j) X~_j with X~ the DCT-II along t of the spatial spectra. */
+struct sc_video_op {
+    size_t w, h, n;         /* sensor width, height, frames */
+    size_t wp, hp, wr, fc;  /* padded width, height, row stride (floats), complex per frame */
+    size_t frame_floats;    /* hp * wr */
+    size_t threads;
+    float *table;           /* n * frame_floats */
+    float *work;            /* n * frame_floats */
+    float *frame;           /* frame_floats: one padded frame */
+    double *dct_fwd_scale;  /* n: orthonormal DCT-II factors c_j */
+    double *dct_inv_scale;  /* n: factors before FFTW's REDFT01 for the orthonormal inverse */
+    int dct_mode;
+    double lipschitz;       /* 2 max_w sum_k |H_k(w)|^2 */
+    double temporal_spread; /* max_w of the share of sum_k |H_k|^2 not explained by the mean kernel */
+    fftwf_plan r2c_many, c2r_many, r2c_frame, c2r_frame, dct_work, idct_work, dct_table;
+};
+
+/* Padded size for m sensor pixels and kernel reach r: smallest 2^a 3^b 5^c 7^d >= m + r. */
+size_t sc_solve2d_good_size(size_t m);
+/* Switches the table to DCT mode (irreversible). */
+void sc_video_op_to_dct(sc_video_op *op);
+/* Zero-pads n sensor frames into a padded volume (whole volume written). */
+void sc_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n);
+/* Copies the sensor part of n padded frames out, multiplied by scale. */
+void sc_video_crop(const sc_video_op *op, const float *vol, float *x, size_t n, float scale);
+/* op->frame (padded, real) = M applied to the spectra in op->work (already transformed:
+ * spatial r2c, and DCT-II along t in DCT mode); the frame is left in real form. */
+void sc_video_op_apply_spectra(sc_video_op *op);
+/* Runs fn(begin, end, data) over [0, count) split into op->threads contiguous parts. */
+void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data);
+/* FFTW's planner is not thread-safe: every plan is made under this lock. */
+void sc_fftw_lock(void);
+void sc_fftw_unlock(void);
+double sc_now_seconds(void);
+
+#endif

@@ -1,0 +1,350 @@
+/* The forward operator M of the video model in FFT form: batched r2c/c2r plans over the
+ * N frames, made once per operator and reused. */
+#include "solve2d_internal.h"
+
+#include <complex.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static pthread_mutex_t fftw_mutex = PTHREAD_MUTEX_INITIALIZER;
+static pthread_once_t fftw_threads_once = PTHREAD_ONCE_INIT;
+static int fftw_threads_ok = 0;
+
+static void init_fftw_threads(void)
+{
+    fftw_threads_ok = fftwf_init_threads();
+}
+
+void sc_fftw_lock(void)
+{
+    pthread_mutex_lock(&fftw_mutex);
+}
+
+void sc_fftw_unlock(void)
+{
+    pthread_mutex_unlock(&fftw_mutex);
+}
+
+double sc_now_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+size_t sc_solve2d_good_size(size_t m)
+{
+    for (size_t n = m < 2 ? 2 : m;; n++) {
+        size_t r = n;
+        while (r % 2 == 0) r /= 2;
+        while (r % 3 == 0) r /= 3;
+        while (r % 5 == 0) r /= 5;
+        while (r % 7 == 0) r /= 7;
+        if (r == 1) return n;
+    }
+}
+
+typedef struct par_job {
+    void (*fn)(size_t, size_t, void *);
+    void *data;
+    size_t begin, end;
+} par_job;
+
+static void *par_run(void *arg)
+{
+    par_job *j = arg;
+    j->fn(j->begin, j->end, j->data);
+    return NULL;
+}
+
+void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data)
+{
+    enum { MAX_THREADS = 64 };
+    if (threads > MAX_THREADS) threads = MAX_THREADS;
+    if (threads <= 1 || count < 2 * threads) {
+        fn(0, count, data);
+        return;
+    }
+    pthread_t tid[MAX_THREADS];
+    par_job jobs[MAX_THREADS];
+    size_t started = 0;
+    for (size_t i = 0; i < threads; i++) {
+        jobs[i] = (par_job){fn, data, count * i / threads, count * (i + 1) / threads};
+        if (i == 0) continue;
+        if (pthread_create(&tid[i], NULL, par_run, &jobs[i]) != 0) {
+            fn(jobs[i].begin, jobs[i].end, data); /* run it here when a thread cannot start */
+            jobs[i].fn = NULL;
+        }
+        started++;
+    }
+    fn(jobs[0].begin, jobs[0].end, data);
+    for (size_t i = 1; i < threads; i++)
+        if (jobs[i].fn) pthread_join(tid[i], NULL);
+    (void)started;
+}
+
+void sc_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n)
+{
+    for (size_t k = 0; k < n; k++) {
+        float *f = vol + k * op->frame_floats;
+        memset(f, 0, op->frame_floats * sizeof *f);
+        for (size_t y = 0; y < op->h; y++)
+            memcpy(f + y * op->wr, x + (k * op->h + y) * op->w, op->w * sizeof *f);
+    }
+}
+
+void sc_video_crop(const sc_video_op *op, const float *vol, float *x, size_t n, float scale)
+{
+    for (size_t k = 0; k < n; k++) {
+        const float *f = vol + k * op->frame_floats;
+        for (size_t y = 0; y < op->h; y++) {
+            float *dst = x + (k * op->h + y) * op->w;
+            const float *src = f + y * op->wr;
+            for (size_t i = 0; i < op->w; i++) dst[i] = scale * src[i];
+        }
+    }
+}
+
+/* Places kernel k, centre at the origin, into a padded frame (circularly). Offsets that
+ * cannot join two sensor pixels are dropped: kept, they would wrap onto valid ones. */
+static void place_kernel(const sc_video_op *op, const sc_psfdict *d, size_t k, float *f)
+{
+    long r = (long)d->radius, s = (long)d->size;
+    long wmax = (long)op->w - 1, hmax = (long)op->h - 1;
+    const float *kern = d->kernels + k * d->size * d->size;
+    memset(f, 0, op->frame_floats * sizeof *f);
+    for (long j = 0; j < s; j++) {
+        long dy = j - r;
+        if (dy > hmax || -dy > hmax) continue;
+        size_t py = (size_t)((dy + (long)op->hp) % (long)op->hp);
+        for (long i = 0; i < s; i++) {
+            long dx = i - r;
+            if (dx > wmax || -dx > wmax) continue;
+            size_t px = (size_t)((dx + (long)op->wp) % (long)op->wp);
+            f[py * op->wr + px] += kern[j * s + i];
+        }
+    }
+}
+
+static fftwf_plan plan_many(sc_video_op *op, float *buf, int howmany, int forward, unsigned flags)
+{
+    int n[2] = {(int)op->hp, (int)op->wp};
+    int rembed[2] = {(int)op->hp, (int)op->wr};
+    int cembed[2] = {(int)op->hp, (int)(op->wp / 2 + 1)};
+    int rdist = (int)op->frame_floats, cdist = (int)op->fc;
+    if (forward)
+        return fftwf_plan_many_dft_r2c(2, n, howmany, buf, rembed, 1, rdist, (fftwf_complex *)buf,
+                                       cembed, 1, cdist, flags);
+    return fftwf_plan_many_dft_c2r(2, n, howmany, (fftwf_complex *)buf, cembed, 1, cdist, buf,
+                                   rembed, 1, rdist, flags);
+}
+
+static fftwf_plan plan_dct(sc_video_op *op, float *buf, fftwf_r2r_kind kind, unsigned flags)
+{
+    int n = (int)op->n;
+    return fftwf_plan_many_r2r(1, &n, (int)op->frame_floats, buf, NULL, (int)op->frame_floats, 1,
+                               buf, NULL, (int)op->frame_floats, 1, &kind, flags);
+}
+
+sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict, size_t threads,
+                             sc_video_op **out, sc_error *err)
+{
+    *out = NULL;
+    if (width < 1 || height < 1 || !dict || dict->count < 1 || !dict->kernels)
+        return sc_error_set(err, SC_ERR_INVALID, "video operator: empty frame or dictionary");
+    if (width > 1 << 15 || height > 1 << 15 || dict->count > 1 << 16)
+        return sc_error_set(err, SC_ERR_LIMIT, "video operator: %zu x %zu x %zu is too large",
+                            width, height, dict->count);
+    sc_video_op *op = calloc(1, sizeof *op);
+    if (!op) return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    size_t r = dict->radius;
+    op->w = width;
+    op->h = height;
+    op->n = dict->count;
+    op->threads = threads < 1 ? 1 : threads;
+    op->wp = sc_solve2d_good_size(width + (r < width ? r : width - 1));
+    op->hp = sc_solve2d_good_size(height + (r < height ? r : height - 1));
+    op->wr = 2 * (op->wp / 2 + 1);
+    op->fc = op->hp * (op->wp / 2 + 1);
+    op->frame_floats = op->hp * op->wr;
+    size_t vol = op->n * op->frame_floats;
+    op->table = fftwf_malloc(vol * sizeof(float));
+    op->work = fftwf_malloc(vol * sizeof(float));
+    op->frame = fftwf_malloc(op->frame_floats * sizeof(float));
+    op->dct_fwd_scale = malloc(op->n * sizeof(double));
+    op->dct_inv_scale = malloc(op->n * sizeof(double));
+    if (!op->table || !op->work || !op->frame || !op->dct_fwd_scale || !op->dct_inv_scale) {
+        sc_video_op_free(op);
+        return sc_error_set(err, SC_ERR_NOMEM, "video operator: cannot allocate %zu MB",
+                            (2 * vol * sizeof(float)) >> 20);
+    }
+    for (size_t j = 0; j < op->n; j++) {
+        op->dct_fwd_scale[j] = sqrt(1.0 / ((j == 0 ? 4.0 : 2.0) * (double)op->n));
+        op->dct_inv_scale[j] = j == 0 ? 2.0 * op->dct_fwd_scale[0] : op->dct_fwd_scale[j];
+    }
+    pthread_once(&fftw_threads_once, init_fftw_threads);
+    sc_fftw_lock();
+    if (fftw_threads_ok) fftwf_plan_with_nthreads((int)op->threads);
+    unsigned flags = FFTW_ESTIMATE;
+    op->r2c_many = plan_many(op, op->work, (int)op->n, 1, flags);
+    op->c2r_many = plan_many(op, op->work, (int)op->n, 0, flags);
+    op->dct_work = plan_dct(op, op->work, FFTW_REDFT10, flags);
+    op->idct_work = plan_dct(op, op->work, FFTW_REDFT01, flags);
+    op->dct_table = plan_dct(op, op->table, FFTW_REDFT10, flags);
+    fftwf_plan r2c_table = plan_many(op, op->table, (int)op->n, 1, flags);
+    op->r2c_frame = plan_many(op, op->frame, 1, 1, flags);
+    op->c2r_frame = plan_many(op, op->frame, 1, 0, flags);
+    if (fftw_threads_ok) fftwf_plan_with_nthreads(1);
+    sc_fftw_unlock();
+    if (!op->r2c_many || !op->c2r_many || !op->dct_work || !op->idct_work || !op->dct_table ||
+        !r2c_table || !op->r2c_frame || !op->c2r_frame) {
+        if (r2c_table) fftwf_destroy_plan(r2c_table);
+        sc_video_op_free(op);
+        return sc_error_set(err, SC_ERR_NUMERIC, "video operator: FFTW could not make a plan");
+    }
+    for (size_t k = 0; k < op->n; k++) place_kernel(op, dict, k, op->table + k * op->frame_floats);
+    fftwf_execute(r2c_table);
+    sc_fftw_lock();
+    fftwf_destroy_plan(r2c_table);
+    sc_fftw_unlock();
+    /* Scale so that c2r(H X) is the convolution, and find L and the temporal spread. */
+    float scale = (float)(1.0 / ((double)op->wp * (double)op->hp));
+    for (size_t i = 0; i < vol; i++) op->table[i] *= scale;
+    double lmax = 0, spread = 0, pp = (double)op->wp * (double)op->hp;
+    for (size_t f = 0; f < op->fc; f++) {
+        double sum2 = 0;
+        double complex mean = 0;
+        for (size_t k = 0; k < op->n; k++) {
+            const float *c = op->table + k * op->frame_floats + 2 * f;
+            double complex hk = c[0] + I * c[1];
+            sum2 += creal(hk * conj(hk));
+            mean += hk;
+        }
+        mean /= (double)op->n;
+        double var = sum2 - (double)op->n * creal(mean * conj(mean));
+        if (sum2 * pp * pp > lmax) lmax = sum2 * pp * pp;
+        if (sum2 > 0 && var / sum2 > spread) spread = var / sum2;
+    }
+    op->lipschitz = 2.0 * lmax;
+    op->temporal_spread = spread;
+    *out = op;
+    return SC_OK;
+}
+
+void sc_video_op_to_dct(sc_video_op *op)
+{
+    if (op->dct_mode) return;
+    size_t vol = op->n * op->frame_floats;
+    for (size_t i = 1; i < vol; i += 2) op->table[i] = -op->table[i]; /* conj */
+    fftwf_execute(op->dct_table);
+    for (size_t j = 0; j < op->n; j++) {
+        float c = (float)op->dct_fwd_scale[j];
+        float *t = op->table + j * op->frame_floats;
+        for (size_t i = 0; i < op->frame_floats; i++) t[i] *= c;
+    }
+    op->dct_mode = 1;
+}
+
+typedef struct apply_job {
+    sc_video_op *op;
+} apply_job;
+
+/* acc(w) = sum_k H_k X_k (plain) or sum_j conj(u_j) c_j Y_j (DCT mode, Y = REDFT10). */
+static void apply_range(size_t begin, size_t end, void *data)
+{
+    sc_video_op *op = ((apply_job *)data)->op;
+    float *acc = op->frame;
+    for (size_t f = begin; f < end; f++) acc[2 * f] = acc[2 * f + 1] = 0;
+    for (size_t k = 0; k < op->n; k++) {
+        const float *t = op->table + k * op->frame_floats;
+        const float *x = op->work + k * op->frame_floats;
+        if (!op->dct_mode) {
+            for (size_t f = begin; f < end; f++) {
+                float hr = t[2 * f], hi = t[2 * f + 1], xr = x[2 * f], xi = x[2 * f + 1];
+                acc[2 * f] += hr * xr - hi * xi;
+                acc[2 * f + 1] += hr * xi + hi * xr;
+            }
+        } else {
+            float c = (float)op->dct_fwd_scale[k];
+            for (size_t f = begin; f < end; f++) {
+                float hr = t[2 * f], hi = -t[2 * f + 1], xr = c * x[2 * f], xi = c * x[2 * f + 1];
+                acc[2 * f] += hr * xr - hi * xi;
+                acc[2 * f + 1] += hr * xi + hi * xr;
+            }
+        }
+    }
+}
+
+void sc_video_op_apply_spectra(sc_video_op *op)
+{
+    apply_job job = {op};
+    sc_parallel_for(op->threads, op->fc, apply_range, &job);
+    fftwf_execute(op->c2r_frame);
+}
+
+void sc_video_op_forward(sc_video_op *op, const float *x, float *frame)
+{
+    sc_video_pad(op, x, op->work, op->n);
+    if (op->dct_mode) fftwf_execute_r2r(op->dct_work, op->work, op->work);
+    fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
+    sc_video_op_apply_spectra(op);
+    sc_video_crop(op, op->frame, frame, 1, 1.0f);
+}
+
+typedef struct adjoint_job {
+    sc_video_op *op;
+} adjoint_job;
+
+/* X_k = conj(H_k) R (plain) or Z_j = s_j u_j R (DCT mode, s_j the REDFT01 pre-scale). */
+static void adjoint_range(size_t begin, size_t end, void *data)
+{
+    sc_video_op *op = ((adjoint_job *)data)->op;
+    const float *r = op->frame;
+    for (size_t k = 0; k < op->n; k++) {
+        const float *t = op->table + k * op->frame_floats;
+        float *x = op->work + k * op->frame_floats;
+        float sgn = op->dct_mode ? 1.0f : -1.0f;
+        float c = op->dct_mode ? (float)op->dct_inv_scale[k] : 1.0f;
+        for (size_t f = begin; f < end; f++) {
+            float hr = c * t[2 * f], hi = c * sgn * t[2 * f + 1], rr = r[2 * f], ri = r[2 * f + 1];
+            x[2 * f] = hr * rr - hi * ri;
+            x[2 * f + 1] = hr * ri + hi * rr;
+        }
+    }
+}
+
+void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x)
+{
+    sc_video_pad(op, frame, op->frame, 1);
+    fftwf_execute(op->r2c_frame);
+    adjoint_job job = {op};
+    sc_parallel_for(op->threads, op->fc, adjoint_range, &job);
+    fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
+    if (op->dct_mode) fftwf_execute_r2r(op->idct_work, op->work, op->work);
+    sc_video_crop(op, op->work, x, op->n, 1.0f);
+}
+
+double sc_video_op_lipschitz(const sc_video_op *op)
+{
+    return op->lipschitz;
+}
+
+void sc_video_op_free(sc_video_op *op)
+{
+    if (!op) return;
+    sc_fftw_lock();
+    fftwf_plan plans[] = {op->r2c_many, op->c2r_many, op->r2c_frame, op->c2r_frame,
+                          op->dct_work, op->idct_work, op->dct_table};
+    for (size_t i = 0; i < sizeof plans / sizeof plans[0]; i++)
+        if (plans[i]) fftwf_destroy_plan(plans[i]);
+    sc_fftw_unlock();
+    fftwf_free(op->table);
+    fftwf_free(op->work);
+    fftwf_free(op->frame);
+    free(op->dct_fwd_scale);
+    free(op->dct_inv_scale);
+    free(op);
+}

@@ -1,0 +1,130 @@
+/* The full video solver: one frame -> N frames (paper Eq. 4).
+ *
+ *   min_x ||I - M x||^2 + [x >= 0] + l1 ||x||_1 + lx ||Dx x||_1 + ly ||Dy x||_1 + lt ||Dt x||_1
+ *
+ * M x = sum_k C_k x_k, C_k the linear (zero-padded, cropped) convolution with kernel k of
+ * a sc_psfdict. x lives on the sensor grid (width x height x N, frame-major:
+ * x[k * height * width + y * width + x]); light from outside the sensor is not modelled.
+ * Dx, Dy, Dt are forward differences without wrap (Neumann), so the objective is the
+ * paper's exactly; both solvers minimise the same function.
+ *
+ * Solvers:
+ *  - SC_SOLVER_FISTA, "as the paper": FISTA with step 1/L, L = 2 max_w sum_k |H_k(w)|^2
+ *    computed from the kernel spectra, and the approximate anisotropic TV prox of
+ *    Kamilov (sc_prox3d_tv_haar_f) followed by the l1 soft threshold and clamp to 0.
+ *    Momentum restarts when it points uphill (O'Donoghue-Candes gradient test); with
+ *    `monotone` a step that raises the objective is rejected instead (costs one more
+ *    forward operator per iteration).
+ *  - SC_SOLVER_ADMM (default): splits u = Mx (data), w = x (>= 0, l1, support), and
+ *    z = Dx x, Dy x, Dt x. The x-update is exact: a DCT-II along t and an FFT in space
+ *    make the normal matrix diagonal plus rank one per (spatial frequency), solved by
+ *    Sherman-Morrison in O(N). The answer returned is w (feasible: >= 0 exactly).
+ *
+ * Memory (float32, P = padded frame pixels (width + 2r)(height + 2r) rounded up to an
+ * FFT-friendly size, S = width * height, N frames; see sc_solve2d_memory_bytes):
+ *   FISTA: 8 P N + 16 S N bytes;  ADMM: 16 P N + 12 S N bytes (plus O(P) per-frame buffers). */
+#ifndef SPINCAM_SOLVE2D_H
+#define SPINCAM_SOLVE2D_H
+
+#include <stddef.h>
+#include <spincam/error.h>
+#include <spincam/image.h>
+#include <spincam/psfdict.h>
+
+typedef enum sc_solver { SC_SOLVER_ADMM = 0, SC_SOLVER_FISTA = 1 } sc_solver;
+
+/* Called after each iteration where the objective was evaluated; returning non-zero stops
+ * the solver (the result so far is kept, stop_reason "cancelled"). */
+typedef int (*sc_solve2d_progress_fn)(void *data, size_t iteration, size_t max_iterations,
+                                      double objective, double seconds);
+
+typedef struct sc_solve2d_params {
+    sc_solver solver;
+    double lambda_l1;        /* l1 weight (DN per frame) */
+    double lambda_x, lambda_y, lambda_t; /* TV weights */
+    size_t max_iterations;   /* default 200 (ADMM) / 2000 (FISTA) when 0 */
+    double tolerance;        /* stop when the objective changes by less than this, relative,
+                                between two evaluations; 0 = run max_iterations */
+    size_t check_every;      /* objective evaluated every this many iterations (default 10) */
+    double rho;              /* ADMM penalty scale; 0 = automatic (1) */
+    int monotone;            /* FISTA: reject uphill steps (objective every iteration) */
+    size_t threads;          /* worker threads (FFTW + frequency loops), >= 1 */
+    size_t max_memory_bytes; /* refuse before allocating above this; 0 = no limit */
+    sc_solve2d_progress_fn progress;
+    void *progress_data;
+} sc_solve2d_params;
+
+/* One objective evaluation: objective = data + regularisers, residual = ||I - Mx|| / sqrt(S). */
+typedef struct sc_solve2d_trace {
+    size_t iteration;
+    double objective, data_term, residual_rms, seconds;
+} sc_solve2d_trace;
+
+typedef struct sc_solve2d_result {
+    size_t width, height, frames;
+    float *video;            /* frames * height * width, malloc'd, owned */
+    size_t iterations;
+    double objective, data_term, residual_rms; /* at the returned video */
+    double seconds;          /* wall time of the solve (plans included) */
+    double lipschitz;        /* L of the data gradient (FISTA step 1/L) */
+    double rho;              /* ADMM penalty used */
+    size_t memory_bytes;     /* what sc_solve2d_memory_bytes predicted */
+    const char *stop_reason; /* "iterations", "tolerance", "cancelled" (static string) */
+    size_t trace_count;
+    sc_solve2d_trace *trace; /* malloc'd, owned */
+    sc_notes notes;          /* warnings (no temporal information...) */
+} sc_solve2d_result;
+
+void sc_solve2d_params_init(sc_solve2d_params *p);
+/* Name for logs: "admm" / "fista"; parse the same names. */
+const char *sc_solver_name(sc_solver s);
+sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err);
+
+/* Bytes the solver will allocate for this problem (all large arrays). */
+size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *dict, sc_solver solver);
+
+/* Solves Eq. 4 for `frame` with the dictionary's N kernels (frame k <-> kernel k).
+ * SC_ERR_LIMIT (before allocating) when the memory estimate exceeds max_memory_bytes;
+ * SC_ERR_NODATA when the kernels carry no temporal information (all N identical, e.g.
+ * a single DC spot): the video would be any split of the frame over time. On success
+ * out owns video and trace (free with sc_solve2d_result_free). */
+sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_solve2d_params *p,
+                     sc_solve2d_result *out, sc_error *err);
+void sc_solve2d_result_free(sc_solve2d_result *r);
+
+/* The objective of Eq. 4 at x (sensor grid, frame-major), computed with the FFT operator.
+ * data_term (may be NULL) receives ||I - Mx||^2. */
+sc_status sc_solve2d_objective(const sc_image *frame, const sc_psfdict *dict,
+                               const sc_solve2d_params *p, const float *x, double *objective,
+                               double *data_term, sc_error *err);
+
+/* The forward operator alone, for tests and tools. Opaque; made once, reused. */
+typedef struct sc_video_op sc_video_op;
+sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict, size_t threads,
+                             sc_video_op **out, sc_error *err);
+/* frame (height * width) = M x */
+void sc_video_op_forward(sc_video_op *op, const float *x, float *frame);
+/* x (N * height * width) = M^T frame */
+void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x);
+/* L = 2 max_w sum_k |H_k(w)|^2 */
+double sc_video_op_lipschitz(const sc_video_op *op);
+void sc_video_op_free(sc_video_op *op);
+
+/* Sweep window search (paper Sec. 5): a coarse reconstruction over 360 degrees with
+ * `coarse_count` kernels (angles i * 360 / coarse_count), then the start angle of the
+ * window of width sweep_deg (signed by direction: +1 ccw, -1 cw) holding the most
+ * reconstructed light. The caller passes a (downsampled) frame and the kernel. */
+typedef struct sc_window_search {
+    double start_angle_deg;  /* theta0 in [0, 360) */
+    double window_fraction;  /* share of the coarse video's light inside the window */
+    size_t coarse_count;
+    double *energy;          /* coarse_count values: light per coarse angle, malloc'd */
+} sc_window_search;
+
+sc_status sc_solve2d_find_window(const sc_image *frame, const sc_image *kernel, double cx, double cy,
+                                 size_t scale, double sweep_deg, int direction, size_t coarse_count,
+                                 size_t iterations, const sc_solve2d_params *p,
+                                 sc_window_search *out, sc_error *err);
+void sc_window_search_free(sc_window_search *w);
+
+#endif
