@@ -92,7 +92,11 @@ int main(void)
     CHECK(memcmp(v, xa, sizeof v) == 0, "lambda 0 must copy");
     sc_prox3d_tv_haar_f(v, xa, nx, ny, nz, 1e30, 1e30, 1e30);
     double mv = 0, ma = 0;
-    for (size_t i = 0; i < n; i++) mv += v[i], ma += xa[i], CHECK(isfinite(xa[i]), "finite");
+    for (size_t i = 0; i < n; i++) {
+        mv += v[i];
+        ma += xa[i];
+        CHECK(isfinite(xa[i]), "finite voxel %zu", i);
+    }
     CHECK_NEAR(ma, mv, 1e-3, "huge lambda keeps the mean");
 
     float w[4] = {-1.0f, 0.2f, 0.5f, 3.0f};

@@ -49,16 +49,16 @@ static void test_against_direct(int dct)
     sc_video_op_adjoint(op, y, xt);
     vt_forward_direct(&d, w, h, xd, fd);
     vt_adjoint_direct(&d, w, h, yd, xtd);
-    double emax = 0, fmax = 0, amax = 0, gmax = 0;
+    double emax = 0, fbig = 0, amax = 0, gmax = 0;
     for (size_t i = 0; i < w * h; i++) {
         emax = fmax(emax, fabs(mx[i] - fd[i]));
-        fmax = fmax(fmax, fabs(fd[i]));
+        fbig = fmax(fbig, fabs(fd[i]));
     }
     for (size_t i = 0; i < vol; i++) {
         amax = fmax(amax, fabs(xt[i] - xtd[i]));
         gmax = fmax(gmax, fabs(xtd[i]));
     }
-    CHECK(emax <= 1e-5 * fmax, "forward (dct %d) vs direct: max error %g of %g", dct, emax, fmax);
+    CHECK(emax <= 1e-5 * fbig, "forward (dct %d) vs direct: max error %g of %g", dct, emax, fbig);
     CHECK(amax <= 1e-5 * gmax, "adjoint (dct %d) vs direct: max error %g of %g", dct, amax, gmax);
     double lhs = dotf(mx, y, w * h), rhs = dotf(x, xt, vol);
     CHECK(fabs(lhs - rhs) <= 1e-5 * fabs(lhs), "float adjoint (dct %d): %.9g vs %.9g", dct, lhs, rhs);
