@@ -9,7 +9,7 @@
 #include <string.h>
 
 /* Below this share of the kernel energy varying with angle, the frames are indistinguishable. */
-#define SC_MIN_TEMPORAL_SPREAD 1e-6
+#define SC_MIN_TEMPORAL_SPREAD 1e-2
 
 void sc_solve2d_params_init(sc_solve2d_params *p)
 {
@@ -152,6 +152,7 @@ sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_sol
     st = sc_video_op_create(frame->width, frame->height, dict, p.threads, &op, err);
     if (st) return st;
     out->lipschitz = op->lipschitz;
+    out->temporal_spread = op->temporal_spread;
     if (dict->count > 1 && op->temporal_spread < SC_MIN_TEMPORAL_SPREAD) {
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NODATA,

@@ -26,7 +26,7 @@ struct sc_video_op {
     double *dct_inv_scale;  /* n: factors before FFTW's REDFT01 for the orthonormal inverse */
     int dct_mode;
     double lipschitz;       /* 2 max_w sum_k |H_k(w)|^2 */
-    double temporal_spread; /* max_w of the share of sum_k |H_k|^2 not explained by the mean kernel */
+    double temporal_spread; /* share of the kernels' spectral energy that varies with angle */
     fftwf_plan r2c_many, c2r_many, r2c_frame, c2r_frame, dct_work, idct_work, dct_table;
 };
 

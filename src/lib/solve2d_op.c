@@ -213,7 +213,7 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     /* Scale so that c2r(H X) is the convolution, and find L and the temporal spread. */
     float scale = (float)(1.0 / ((double)op->wp * (double)op->hp));
     for (size_t i = 0; i < vol; i++) op->table[i] *= scale;
-    double lmax = 0, spread = 0, pp = (double)op->wp * (double)op->hp;
+    double lmax = 0, var_sum = 0, energy = 0, pp = (double)op->wp * (double)op->hp;
     for (size_t f = 0; f < op->fc; f++) {
         double sum2 = 0;
         double complex mean = 0;
@@ -226,10 +226,11 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
         mean /= (double)op->n;
         double var = sum2 - (double)op->n * creal(mean * conj(mean));
         if (sum2 * pp * pp > lmax) lmax = sum2 * pp * pp;
-        if (sum2 > 0 && var / sum2 > spread) spread = var / sum2;
+        var_sum += var;
+        energy += sum2;
     }
     op->lipschitz = 2.0 * lmax;
-    op->temporal_spread = spread;
+    op->temporal_spread = energy > 0 ? var_sum / energy : 0;
     *out = op;
     return SC_OK;
 }

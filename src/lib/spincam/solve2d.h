@@ -69,6 +69,8 @@ typedef struct sc_solve2d_result {
     double seconds;          /* wall time of the solve (plans included) */
     double lipschitz;        /* L of the data gradient (FISTA step 1/L) */
     double rho;              /* ADMM penalty used */
+    double temporal_spread;  /* share of the kernels' spectral energy that changes with angle:
+                                0 = no temporal information; below 1e-2 is refused */
     size_t memory_bytes;     /* what sc_solve2d_memory_bytes predicted */
     const char *stop_reason; /* "iterations", "tolerance", "cancelled" (static string) */
     size_t trace_count;
