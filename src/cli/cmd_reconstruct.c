@@ -1,26 +1,338 @@
-/* spincam reconstruct: placeholder until its issue lands; answers --help and --version. */
+/* spincam reconstruct: one frame + the calibrated PSF -> a high-speed video (paper Eq. 4). */
 #include "cli.h"
+#include "cmd_reconstruct.h"
 
 #include <getopt.h>
+#include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <time.h>
+
+#include <spincam/image.h>
+#include <spincam/psf.h>
+#include <spincam/rotation.h>
+
+static const char *const CMD = "reconstruct";
+
+static void usage(void)
+{
+    printf("Usage: spincam reconstruct FRAME.tif (--psf PSF.tif | --calib calib.json) --exposure T\n"
+           "         --rpm R --frames N [OPTIONS] -o VIDEO.tif\n\n"
+           "Recovers N frames from one exposure taken through the spinning grating by solving\n"
+           "  min ||I - M x||^2 + [x >= 0] + l1 ||x||_1 + tv (||Dx x||_1 + ||Dy x||_1) + t ||Dt x||_1\n"
+           "(SpinCam, ICCV 2023, Eq. 4), frame k seen through the PSF rotated to the grating angle\n"
+           "at the centre of its time bin. Writes an N-page float32 TIFF.\n\n"
+           "Options:\n"
+           "  -o, --output FILE      video to write (multi-page float32 TIFF), required\n"
+           "      --psf FILE         stationary point-source image (calibrated on the fly)\n"
+           "      --calib FILE       calibration from 'spincam calibrate'\n"
+           "      --exposure T       exposure time (950us, 22.178ms, 0.02)\n"
+           "      --rpm R            motor speed (15000rpm or a plain number)\n"
+           "      --frames N         frames to recover (2..4096)\n"
+           "      --start-angle DEG  grating angle at the start of the exposure; default: found\n"
+           "                         by a coarse 360-degree reconstruction (sweep window search)\n"
+           "      --direction D      ccw (default) or cw, as seen in the image\n"
+           "      --solver S         admm (default, fast) or fista (as the paper)\n"
+           "      --iterations N     iterations (default 200 admm, 2000 fista)\n"
+           "      --tolerance X      stop when the objective changes by less than X (relative)\n"
+           "      --lambda-tv X      spatial TV weight (default 1e-3)\n"
+           "      --lambda-t X       temporal TV weight (default 1e-3)\n"
+           "      --lambda-l1 X      sparsity weight (default 0)\n"
+           "      --rho X            ADMM penalty scale (default 0.1)\n"
+           "      --downsample K     bin the frame and the PSF by K first (default 1)\n"
+           "      --threads N        worker threads (default 1)\n"
+           "      --max-memory B     refuse problems needing more (bytes, or K/M/G suffix;\n"
+           "                         default 2G)\n"
+           "      --log FILE         JSON log (iterations, objective, residual, seconds, memory)\n"
+           "      --time-image FILE  colour-coded time image (PNG, red = first frame, blue = last)\n"
+           "  -q, --quiet            no progress or summary\n"
+           CLI_IMAGE_OPTIONS_HELP
+           "  -h, --help             this help\n"
+           "  -V, --version          version\n\n"
+           "Memory: admm 16 bytes per padded voxel + 16 per sensor voxel, fista 8 + 16.\n"
+           "Exit status: 0 ok, 1 the data could not be reconstructed, 2 bad usage.\n");
+}
+
+typedef struct progress_state {
+    int active;
+    double t_start;
+} progress_state;
+
+static int progress_cb(void *data, size_t it, size_t max_it, double obj, double seconds)
+{
+    progress_state *ps = data;
+    if (!ps->active) return 0;
+    double eta = it > 0 ? seconds * (double)(max_it - it) / (double)it : 0;
+    fprintf(stderr, "\rspincam reconstruct: iteration %zu/%zu  objective %.6g  ETA %.0f s   ", it, max_it,
+            obj, eta);
+    fflush(stderr);
+    return 0;
+}
+
+static int parse_bytes(const char *text, size_t *out)
+{
+    char *end;
+    double v = strtod(text, &end);
+    double mul = 1;
+    if (*end == 'K' || *end == 'k') mul = 1024.0, end++;
+    else if (*end == 'M' || *end == 'm') mul = 1048576.0, end++;
+    else if (*end == 'G' || *end == 'g') mul = 1073741824.0, end++;
+    if (*end == 'i' && end[1] == 'B') end += 2;
+    else if (*end == 'B') end++;
+    if (end == text || *end || !(v > 0) || !isfinite(v * mul)) return -1;
+    *out = (size_t)(v * mul);
+    return 0;
+}
+
+/* Mean over K x K blocks (the partial blocks at the right and bottom are dropped). */
+static sc_status bin_image(const sc_image *in, size_t k, sc_image *out, sc_error *err)
+{
+    size_t w = in->width / k, h = in->height / k;
+    if (w < 2 || h < 2)
+        return sc_error_set(err, SC_ERR_INVALID, "downsampling %zux%zu by %zu leaves nothing", in->width,
+                            in->height, k);
+    sc_status st = sc_image_alloc(out, w, h, err);
+    if (st) return st;
+    for (size_t y = 0; y < h * k; y++)
+        for (size_t x = 0; x < w * k; x++) out->data[(y / k) * w + x / k] += in->data[y * in->width + x];
+    for (size_t i = 0; i < w * h; i++) out->data[i] /= (float)(k * k);
+    return SC_OK;
+}
+
+typedef struct recon_opts {
+    const char *output, *psf, *calib, *log, *time_image;
+    double exposure, rpm, start_angle;
+    int have_start, have_exposure, have_rpm, quiet;
+    long frames, downsample;
+    sc_direction direction;
+    sc_solve2d_params p;
+    sc_image_read_options ropts;
+} recon_opts;
+
+static int parse(int argc, char **argv, recon_opts *o)
+{
+    enum { O_PSF = 256, O_CALIB, O_EXP, O_RPM, O_FRAMES, O_START, O_DIR, O_SOLVER, O_ITER, O_TOL, O_LTV,
+           O_LT, O_LL1, O_RHO, O_DOWN, O_THREADS, O_MEM, O_LOG, O_TIME, O_CHAN, O_MAXPIX };
+    static const struct option longopts[] = {
+        {"output", required_argument, NULL, 'o'}, {"psf", required_argument, NULL, O_PSF},
+        {"calib", required_argument, NULL, O_CALIB}, {"exposure", required_argument, NULL, O_EXP},
+        {"rpm", required_argument, NULL, O_RPM}, {"frames", required_argument, NULL, O_FRAMES},
+        {"start-angle", required_argument, NULL, O_START}, {"direction", required_argument, NULL, O_DIR},
+        {"solver", required_argument, NULL, O_SOLVER}, {"iterations", required_argument, NULL, O_ITER},
+        {"tolerance", required_argument, NULL, O_TOL}, {"lambda-tv", required_argument, NULL, O_LTV},
+        {"lambda-t", required_argument, NULL, O_LT}, {"lambda-l1", required_argument, NULL, O_LL1},
+        {"rho", required_argument, NULL, O_RHO}, {"downsample", required_argument, NULL, O_DOWN},
+        {"threads", required_argument, NULL, O_THREADS}, {"max-memory", required_argument, NULL, O_MEM},
+        {"log", required_argument, NULL, O_LOG}, {"time-image", required_argument, NULL, O_TIME},
+        {"channel", required_argument, NULL, O_CHAN}, {"max-pixels", required_argument, NULL, O_MAXPIX},
+        {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'},
+        {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
+    int c;
+    long lv;
+    double dv;
+    sc_error err;
+    opterr = 0;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, ":o:qhV", longopts, NULL)) != -1) {
+        switch (c) {
+        case 'o': o->output = optarg; break;
+        case O_PSF: o->psf = optarg; break;
+        case O_CALIB: o->calib = optarg; break;
+        case O_EXP:
+            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &o->exposure)) return EXIT_USAGE;
+            o->have_exposure = 1;
+            break;
+        case O_RPM:
+            if (cli_quantity(CMD, "--rpm", optarg, SC_UNIT_SPEED, SC_POSITIVE, &o->rpm)) return EXIT_USAGE;
+            o->have_rpm = 1;
+            break;
+        case O_FRAMES:
+            if (cli_integer(CMD, "--frames", optarg, 2, 4096, &o->frames)) return EXIT_USAGE;
+            break;
+        case O_START:
+            if (cli_quantity(CMD, "--start-angle", optarg, SC_UNIT_ANGLE, SC_ANY_SIGN, &o->start_angle)) return EXIT_USAGE;
+            o->have_start = 1;
+            break;
+        case O_DIR:
+            if (sc_direction_parse(optarg, &o->direction, &err)) return cli_usage_error(CMD, "--direction: %s", err.message);
+            break;
+        case O_SOLVER:
+            if (sc_solver_parse(optarg, &o->p.solver, &err)) return cli_usage_error(CMD, "--solver: %s", err.message);
+            break;
+        case O_ITER:
+            if (cli_integer(CMD, "--iterations", optarg, 1, 1000000, &lv)) return EXIT_USAGE;
+            o->p.max_iterations = (size_t)lv;
+            break;
+        case O_TOL:
+            if (cli_quantity(CMD, "--tolerance", optarg, SC_UNIT_NONE, SC_NONNEGATIVE, &o->p.tolerance)) return EXIT_USAGE;
+            break;
+        case O_LTV:
+            if (cli_quantity(CMD, "--lambda-tv", optarg, SC_UNIT_NONE, SC_NONNEGATIVE, &dv)) return EXIT_USAGE;
+            o->p.lambda_x = o->p.lambda_y = dv;
+            break;
+        case O_LT:
+            if (cli_quantity(CMD, "--lambda-t", optarg, SC_UNIT_NONE, SC_NONNEGATIVE, &o->p.lambda_t)) return EXIT_USAGE;
+            break;
+        case O_LL1:
+            if (cli_quantity(CMD, "--lambda-l1", optarg, SC_UNIT_NONE, SC_NONNEGATIVE, &o->p.lambda_l1)) return EXIT_USAGE;
+            break;
+        case O_RHO:
+            if (cli_quantity(CMD, "--rho", optarg, SC_UNIT_NONE, SC_POSITIVE, &o->p.rho)) return EXIT_USAGE;
+            break;
+        case O_DOWN:
+            if (cli_integer(CMD, "--downsample", optarg, 1, 64, &o->downsample)) return EXIT_USAGE;
+            break;
+        case O_THREADS:
+            if (cli_integer(CMD, "--threads", optarg, 1, 64, &lv)) return EXIT_USAGE;
+            o->p.threads = (size_t)lv;
+            break;
+        case O_MEM:
+            if (parse_bytes(optarg, &o->p.max_memory_bytes))
+                return cli_usage_error(CMD, "--max-memory '%s': expected bytes, e.g. 2G or 512M", optarg);
+            break;
+        case O_LOG: o->log = optarg; break;
+        case O_TIME: o->time_image = optarg; break;
+        case O_CHAN:
+            if (cli_channel(CMD, optarg, &o->ropts)) return EXIT_USAGE;
+            break;
+        case O_MAXPIX:
+            if (cli_max_pixels(CMD, optarg, &o->ropts)) return EXIT_USAGE;
+            break;
+        case 'q': o->quiet = 1; break;
+        case 'h': usage(); return -1;
+        case 'V': return -2;
+        case ':': return cli_usage_error(CMD, "option '%s' needs a value", argv[optind - 1]);
+        default: return cli_usage_error(CMD, "unknown option '%s'", argv[optind - 1]);
+        }
+    }
+    if (optind != argc - 1)
+        return cli_usage_error(CMD, optind == argc ? "no frame given" : "expected one frame");
+    if (!o->psf == !o->calib) return cli_usage_error(CMD, "give exactly one of --psf and --calib");
+    if (!o->have_exposure) return cli_usage_error(CMD, "--exposure is required");
+    if (!o->have_rpm) return cli_usage_error(CMD, "--rpm is required");
+    if (!o->frames) return cli_usage_error(CMD, "--frames is required");
+    if (!o->output) return cli_usage_error(CMD, "-o VIDEO.tif is required");
+    return 0;
+}
 
 int sc_cli_reconstruct(int argc, char **argv)
 {
-    static const struct option longopts[] = {
-        {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
-    int c;
-    opterr = 0;
-    while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
-        switch (c) {
-        case 'h':
-            printf("Usage: spincam reconstruct [OPTIONS]\n\nThis build does not include 'reconstruct' yet.\n");
-            return EXIT_OK;
-        case 'V':
-            return cli_version("reconstruct");
-        default:
-            return cli_usage_error("reconstruct", "unknown option '%s'", argv[optind - 1]);
-        }
+    recon_opts o = {0};
+    o.direction = SC_CCW;
+    o.downsample = 1;
+    o.p.max_memory_bytes = (size_t)2 << 30;
+    sc_solve2d_params_init(&o.p);
+    o.p.max_memory_bytes = (size_t)2 << 30;
+    sc_image_read_options_init(&o.ropts);
+    int rc = parse(argc, argv, &o);
+    if (rc == -1) return EXIT_OK;
+    if (rc == -2) return cli_version(CMD);
+    if (rc) return rc;
+    const char *frame_path = argv[optind];
+    sc_error err;
+    sc_image raw = {0}, frame = {0};
+    sc_calibration cal = {0};
+    sc_psfdict dict = {0};
+    sc_solve2d_result res = {0};
+    double *angles = NULL;
+    int status = EXIT_DATA;
+    sc_rotation rot = {o.rpm, o.exposure, o.direction, 0, 0};
+    if (sc_rotation_check(&rot, &err)) {
+        status = cli_usage_error(CMD, "%s", err.message);
+        goto done;
     }
-    fprintf(stderr, "spincam reconstruct: this build does not include 'reconstruct' yet\n");
-    return EXIT_DATA;
+    if (sc_image_read(frame_path, &o.ropts, 0, &raw, &err)) goto fail;
+    if (o.downsample > 1) {
+        if (bin_image(&raw, (size_t)o.downsample, &frame, &err)) {
+            sc_error_prefix(&err, "%s", frame_path);
+            goto fail;
+        }
+        sc_image_free(&raw);
+    } else {
+        frame = raw;
+        raw = (sc_image){0};
+    }
+    if (o.calib) {
+        if (sc_calibration_load(o.calib, &cal, &err)) goto fail;
+    } else {
+        sc_image psf_img = {0};
+        sc_calibrate_options copts;
+        sc_calibrate_options_init(&copts);
+        if (sc_image_read(o.psf, &o.ropts, 0, &psf_img, &err)) goto fail;
+        sc_status st = sc_calibrate(&psf_img, NULL, o.psf, &copts, &cal, &err);
+        sc_image_free(&psf_img);
+        if (st) goto fail;
+    }
+    for (size_t i = 0; i < cal.notes.count; i++) cli_warn(CMD, "%s", cal.notes.items[i]);
+    const sc_psf *psf = sc_calibration_for(&cal, (double)frame.width * o.downsample / 2.0,
+                                           (double)frame.height * o.downsample / 2.0);
+    double sweep = sc_rotation_sweep_deg(&rot);
+    if (sweep > 1.05 * psf->period_deg && psf->period_deg > 0)
+        cli_warn(CMD, "the sweep (%.1f deg) exceeds the PSF's %.0f-degree period: frames a period apart "
+                 "look alike and cannot be told apart", sweep, psf->period_deg);
+    progress_state ps = {!o.quiet && cli_stderr_is_tty(), 0};
+    o.p.progress = progress_cb;
+    o.p.progress_data = &ps;
+    recon_info info = {frame_path, o.psf, o.calib, frame.width, frame.height, (size_t)o.downsample,
+                       o.exposure, o.rpm, 0, sweep, o.direction, 0, 0, 0};
+    if (o.have_start) {
+        rot.start_angle_deg = o.start_angle;
+    } else {
+        sc_window_search ws;
+        size_t coarse = (size_t)ceil(360.0 / fmax(sweep / 6.0, 2.0));
+        if (coarse < 24) coarse = 24;
+        if (sc_solve2d_find_window(&frame, &psf->kernel, psf->kernel_cx, psf->kernel_cy, (size_t)o.downsample,
+                                   sweep, o.direction, coarse, 40, &o.p, &ws, &err))
+            goto fail;
+        rot.start_angle_deg = ws.start_angle_deg;
+        info.start_angle_searched = 1;
+        info.window_fraction = ws.window_fraction;
+        if (!o.quiet)
+            fprintf(stderr, "spincam reconstruct: start angle %.1f deg from the window search (%.0f%% of the "
+                    "coarse light in the window)\n", ws.start_angle_deg, 100 * ws.window_fraction);
+        sc_window_search_free(&ws);
+    }
+    info.start_angle_deg = rot.start_angle_deg;
+    angles = malloc((size_t)o.frames * sizeof(double));
+    if (!angles) {
+        sc_error_set(&err, SC_ERR_NOMEM, "out of memory");
+        goto fail;
+    }
+    for (long k = 0; k < o.frames; k++)
+        angles[k] = sc_rotation_angle_at(&rot, ((double)k + 0.5) * o.exposure / (double)o.frames);
+    if (sc_psfdict_build(&psf->kernel, psf->kernel_cx, psf->kernel_cy, angles, (size_t)o.frames,
+                         (size_t)o.downsample, 4, 0, &dict, &err))
+        goto fail;
+    if (sc_solve2d(&frame, &dict, &o.p, &res, &err)) {
+        if (ps.active) fputc('\n', stderr);
+        goto fail;
+    }
+    if (ps.active) fputc('\n', stderr);
+    struct rusage ru;
+    if (getrusage(RUSAGE_SELF, &ru) == 0) info.peak_rss_kib = ru.ru_maxrss;
+    for (size_t i = 0; i < res.notes.count; i++) cli_warn(CMD, "%s", res.notes.items[i]);
+    if (recon_write_video(o.output, &res, &err)) goto fail;
+    if (o.time_image && recon_write_time_image(o.time_image, &res, &err)) {
+        if (err.status != SC_ERR_UNSUPPORTED) goto fail;
+        cli_warn(CMD, "%s", err.message);
+    }
+    if (o.log && recon_write_log(o.log, &info, &o.p, &dict, &res, &err)) goto fail;
+    if (!o.quiet)
+        fprintf(stderr, "spincam reconstruct: %zu frames of %zux%zu, %s, %zu iterations, objective %.6g, "
+                "residual %.3g DN rms, %.2f s\n", res.frames, res.width, res.height,
+                sc_solver_name(o.p.solver), res.iterations, res.objective, res.residual_rms, res.seconds);
+    status = EXIT_OK;
+    goto done;
+fail:
+    status = cli_data_error(CMD, &err);
+done:
+    free(angles);
+    sc_solve2d_result_free(&res);
+    sc_psfdict_free(&dict);
+    sc_calibration_free(&cal);
+    sc_image_free(&frame);
+    sc_image_free(&raw);
+    return status;
 }

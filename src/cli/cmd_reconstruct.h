@@ -1,0 +1,26 @@
+/* spincam reconstruct: what its two files share (options parsing + outputs). */
+#ifndef SPINCAM_CMD_RECONSTRUCT_H
+#define SPINCAM_CMD_RECONSTRUCT_H
+
+#include <spincam/psfdict.h>
+#include <spincam/solve2d.h>
+
+/* What went into the solve, for the JSON log. */
+typedef struct recon_info {
+    const char *frame_path, *psf_path, *calib_path;
+    size_t width, height, downsample;
+    double exposure_s, rpm, start_angle_deg, sweep_deg;
+    int direction;
+    int start_angle_searched;
+    double window_fraction;
+    long peak_rss_kib;
+} recon_info;
+
+/* Writes the N-page float32 TIFF. */
+sc_status recon_write_video(const char *path, const sc_solve2d_result *r, sc_error *err);
+/* Colour-coded time image (hue = time, brightness = light); SC_ERR_UNSUPPORTED without cairo. */
+sc_status recon_write_time_image(const char *path, const sc_solve2d_result *r, sc_error *err);
+sc_status recon_write_log(const char *path, const recon_info *info, const sc_solve2d_params *p,
+                          const sc_psfdict *dict, const sc_solve2d_result *r, sc_error *err);
+
+#endif

@@ -1,0 +1,159 @@
+/* spincam reconstruct outputs: the video TIFF, the colour-coded time image, the JSON log. */
+#include "cmd_reconstruct.h"
+
+#include <config.h>
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <spincam/fileio.h>
+#include <spincam/image.h>
+#include <spincam/json.h>
+
+#ifdef HAVE_CAIRO
+#include <cairo.h>
+#endif
+
+sc_status recon_write_video(const char *path, const sc_solve2d_result *r, sc_error *err)
+{
+    sc_image *pages = calloc(r->frames, sizeof *pages);
+    if (!pages) return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    for (size_t k = 0; k < r->frames; k++)
+        pages[k] = (sc_image){r->width, r->height, r->video + k * r->width * r->height, 32, 1};
+    sc_status st = sc_image_write(path, pages, r->frames, SC_SAMPLE_FLOAT32, err);
+    free(pages);
+    return st;
+}
+
+#ifdef HAVE_CAIRO
+/* Hue from red (first frame) through green to blue (last), as in the paper's figures. */
+static void time_colour(double u, double rgb[3])
+{
+    double h = 4.0 * u; /* 0..4 over red, yellow, green, cyan, blue */
+    double r = h < 1 ? 1 : (h < 2 ? 2 - h : 0);
+    double g = h < 1 ? h : (h < 3 ? 1 : 4 - h);
+    double b = h < 2 ? 0 : (h < 3 ? h - 2 : 1);
+    rgb[0] = r, rgb[1] = g, rgb[2] = b;
+}
+
+static cairo_status_t write_stream(void *closure, const unsigned char *data, unsigned int length)
+{
+    return fwrite(data, 1, length, (FILE *)closure) == length ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
+}
+#endif
+
+sc_status recon_write_time_image(const char *path, const sc_solve2d_result *r, sc_error *err)
+{
+#ifdef HAVE_CAIRO
+    size_t w = r->width, h = r->height, s = w * h;
+    double *acc = calloc(3 * s, sizeof(double));
+    if (!acc) return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    double peak = 0;
+    for (size_t k = 0; k < r->frames; k++) {
+        double rgb[3];
+        time_colour(r->frames > 1 ? (double)k / (double)(r->frames - 1) : 0, rgb);
+        const float *f = r->video + k * s;
+        for (size_t i = 0; i < s; i++)
+            for (int c = 0; c < 3; c++) acc[3 * i + c] += rgb[c] * f[i];
+    }
+    for (size_t i = 0; i < 3 * s; i++) peak = fmax(peak, acc[i]);
+    cairo_surface_t *surf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, (int)w, (int)h);
+    if (cairo_surface_status(surf) != CAIRO_STATUS_SUCCESS) {
+        free(acc);
+        cairo_surface_destroy(surf);
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: cannot make a %zux%zu image", path, w, h);
+    }
+    cairo_surface_flush(surf);
+    unsigned char *px = cairo_image_surface_get_data(surf);
+    int stride = cairo_image_surface_get_stride(surf);
+    for (size_t y = 0; y < h; y++) {
+        uint32_t *row = (uint32_t *)(void *)(px + (size_t)stride * y);
+        for (size_t x = 0; x < w; x++) {
+            uint32_t v = 0;
+            for (int c = 0; c < 3; c++) {
+                double a = peak > 0 ? acc[3 * (y * w + x) + c] / peak : 0;
+                unsigned q = (unsigned)lround(255.0 * sqrt(fmin(fmax(a, 0), 1))); /* gamma for faint light */
+                v |= (uint32_t)q << (16 - 8 * c);
+            }
+            row[x] = v;
+        }
+    }
+    cairo_surface_mark_dirty(surf);
+    free(acc);
+    sc_atomic_file af;
+    sc_status st = sc_atomic_begin(&af, path, err);
+    if (st == SC_OK) {
+        if (cairo_surface_write_to_png_stream(surf, write_stream, af.fp) != CAIRO_STATUS_SUCCESS) {
+            sc_atomic_abort(&af);
+            st = sc_error_set(err, SC_ERR_IO, "%s: cannot write the PNG", path);
+        } else {
+            st = sc_atomic_commit(&af, err);
+        }
+    }
+    cairo_surface_destroy(surf);
+    return st;
+#else
+    (void)r;
+    return sc_error_set(err, SC_ERR_UNSUPPORTED,
+                        "%s: rebuilt without cairo, no time image: install libcairo2-dev and "
+                        "configure again", path);
+#endif
+}
+
+sc_status recon_write_log(const char *path, const recon_info *in, const sc_solve2d_params *p,
+                          const sc_psfdict *dict, const sc_solve2d_result *r, sc_error *err)
+{
+    cJSON *root = cJSON_CreateObject();
+    cJSON_AddStringToObject(root, "schema", "spincam-reconstruct-log/1");
+    cJSON_AddStringToObject(root, "frame", in->frame_path);
+    if (in->psf_path) cJSON_AddStringToObject(root, "psf", in->psf_path);
+    if (in->calib_path) cJSON_AddStringToObject(root, "calib", in->calib_path);
+    cJSON_AddStringToObject(root, "solver", sc_solver_name(p->solver));
+    cJSON_AddNumberToObject(root, "width", (double)r->width);
+    cJSON_AddNumberToObject(root, "height", (double)r->height);
+    cJSON_AddNumberToObject(root, "frames", (double)r->frames);
+    cJSON_AddNumberToObject(root, "downsample", (double)in->downsample);
+    cJSON_AddNumberToObject(root, "exposure_s", in->exposure_s);
+    cJSON_AddNumberToObject(root, "rpm", in->rpm);
+    cJSON_AddStringToObject(root, "direction", in->direction > 0 ? "ccw" : "cw");
+    cJSON_AddNumberToObject(root, "sweep_deg", in->sweep_deg);
+    cJSON_AddNumberToObject(root, "start_angle_deg", in->start_angle_deg);
+    cJSON_AddBoolToObject(root, "start_angle_searched", in->start_angle_searched);
+    if (in->start_angle_searched) cJSON_AddNumberToObject(root, "window_light_fraction", in->window_fraction);
+    cJSON_AddNumberToObject(root, "frame_rate_hz", (double)r->frames / in->exposure_s);
+    cJSON_AddNumberToObject(root, "psf_radius_px", (double)dict->radius);
+    cJSON *lam = cJSON_AddObjectToObject(root, "lambdas");
+    cJSON_AddNumberToObject(lam, "l1", p->lambda_l1);
+    cJSON_AddNumberToObject(lam, "tv_x", p->lambda_x);
+    cJSON_AddNumberToObject(lam, "tv_y", p->lambda_y);
+    cJSON_AddNumberToObject(lam, "tv_t", p->lambda_t);
+    cJSON_AddNumberToObject(root, "iterations", (double)r->iterations);
+    cJSON_AddStringToObject(root, "stop_reason", r->stop_reason ? r->stop_reason : "iterations");
+    cJSON_AddNumberToObject(root, "objective", r->objective);
+    cJSON_AddNumberToObject(root, "data_term", r->data_term);
+    cJSON_AddNumberToObject(root, "residual_rms_dn", r->residual_rms);
+    cJSON_AddNumberToObject(root, "seconds", r->seconds);
+    cJSON_AddNumberToObject(root, "lipschitz", r->lipschitz);
+    if (p->solver == SC_SOLVER_ADMM) cJSON_AddNumberToObject(root, "rho", r->rho);
+    cJSON_AddNumberToObject(root, "temporal_spread", r->temporal_spread);
+    cJSON_AddNumberToObject(root, "threads", (double)p->threads);
+    cJSON_AddNumberToObject(root, "memory_estimate_bytes", (double)r->memory_bytes);
+    cJSON_AddNumberToObject(root, "peak_rss_bytes", 1024.0 * (double)in->peak_rss_kib);
+    cJSON *tr = cJSON_AddArrayToObject(root, "trace");
+    for (size_t i = 0; i < r->trace_count; i++) {
+        cJSON *e = cJSON_CreateObject();
+        cJSON_AddNumberToObject(e, "iteration", (double)r->trace[i].iteration);
+        cJSON_AddNumberToObject(e, "objective", r->trace[i].objective);
+        cJSON_AddNumberToObject(e, "residual_rms_dn", r->trace[i].residual_rms);
+        cJSON_AddNumberToObject(e, "seconds", r->trace[i].seconds);
+        cJSON_AddItemToArray(tr, e);
+    }
+    cJSON *notes = cJSON_AddArrayToObject(root, "notes");
+    for (size_t i = 0; i < r->notes.count; i++) cJSON_AddItemToArray(notes, cJSON_CreateString(r->notes.items[i]));
+    sc_status st = sc_json_write_file(path, root, err);
+    cJSON_Delete(root);
+    return st;
+}
