@@ -92,7 +92,7 @@ sc_status sc_psfdict_build(const sc_image *kernel, double cx, double cy, const d
                 sum += v;
             }
         float *dst = out->kernels + k * px;
-        double norm = sum > 0 ? total / sum : 0;
+        double norm = sum > 0 ? 1.0 / sum : 0;
         for (size_t i = 0; i < px; i++) dst[i] = (float)(acc[i] * norm);
     }
     free(acc);

@@ -5,8 +5,9 @@
  * kernel by bilinear interpolation at the inversely rotated position. Averaging over
  * the output pixel's footprint is what keeps the fine lobes from aliasing when they
  * cross the pixel grid at an angle (plain bilinear rotation drops or doubles lobe
- * pixels depending on the angle). Every rotated kernel is rescaled to the source
- * kernel's sum, so no angle gains or loses light. */
+ * pixels depending on the angle). Every rotated kernel is rescaled to sum 1, so no
+ * angle gains or loses light and a video's sum over its frames is the frame's light
+ * (the calibration's own scale, lobes summing to 1, says nothing about the scene). */
 #ifndef SPINCAM_PSFDICT_H
 #define SPINCAM_PSFDICT_H
 
