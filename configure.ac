@@ -12,6 +12,14 @@ AM_PROG_AR
 LT_INIT([disable-static])
 AC_PATH_PROG([AVR_GCC], [avr-gcc], [])
 AC_PATH_PROG([SIMAVR_RUN], [simavr], [])
+AC_PATH_PROG([AVR_OBJCOPY], [avr-objcopy], [])
+# libsimavr runs the rig firmware in the rig tests (a simulated Arduino on a pty).
+# Its pkg-config file requires libelf.pc, which Debian's libelf1 does not ship, so
+# look for the header and the library directly.
+have_simavr=no
+AC_CHECK_HEADER([simavr/sim_avr.h],
+  [AC_CHECK_LIB([simavr], [avr_make_mcu_by_name], [have_simavr=yes; SIMAVR_LIBS=-lsimavr])])
+AC_SUBST([SIMAVR_LIBS])
 
 # Library versions: the oldest that provide every call we use (Debian bookworm ships newer).
 m4_define([need_pkg], [PKG_CHECK_MODULES([$1], [$2], [],
@@ -55,7 +63,8 @@ AS_IF([test "x$enable_sanitizers" = xyes], [
   SAN_LDFLAGS="-fsanitize=address,undefined"])
 AC_SUBST([SAN_CFLAGS])
 AC_SUBST([SAN_LDFLAGS])
-AM_CONDITIONAL([HAVE_AVR], [test -n "$AVR_GCC"])
+AM_CONDITIONAL([HAVE_AVR], [test -n "$AVR_GCC" && test -n "$AVR_OBJCOPY"])
+AM_CONDITIONAL([HAVE_SIMAVR], [test -n "$AVR_GCC" && test -n "$AVR_OBJCOPY" && test $have_simavr = yes])
 
 AC_CONFIG_FILES([Makefile spincam.pc])
 AC_OUTPUT
@@ -69,6 +78,6 @@ AC_MSG_NOTICE([
     libtiff, gsl, libserialport, cJSON: yes
     PNG plots (cairo): $have_cairo
     AVR firmware (avr-gcc): ${AVR_GCC:-no, firmware and rig simulation tests are skipped}
-    simavr:          ${SIMAVR_RUN:-no}
+    simavr:          ${SIMAVR_RUN:-no} (libsimavr for the simulated-board tests: $have_simavr)
     prefix:          $prefix
 ])

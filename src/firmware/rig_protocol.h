@@ -1,0 +1,23 @@
+/* Fixed texts of the LED rig line protocol, shared by the firmware and the host
+ * (spincam-rig(1) documents the protocol). */
+#ifndef SPINCAM_RIG_PROTOCOL_H
+#define SPINCAM_RIG_PROTOCOL_H
+
+/* Identification line, also sent once at every reset: name, protocol version, MCU,
+ * CPU clock in Hz. */
+#define RIG_BANNER_PREFIX "SPINCAM-RIG"
+#define RIG_PROTOCOL_VERSION 1
+#define RIG_BANNER "SPINCAM-RIG 1 atmega328p 16000000"
+
+#define RIG_ERR_FREQ_RANGE "frequency out of range: 0.238419..8000000 Hz"
+#define RIG_ERR_DUTY_RANGE "duty out of range: 0 < duty < 1 (MODE ON / MODE OFF for steady light)"
+#define RIG_ERR_BURST_OFF "burst needs an off time of at least 200 CPU cycles per period"
+
+/* The compare-match interrupt that gates bursts must finish within the off time. */
+#define RIG_BURST_MIN_OFF_CYCLES 200UL
+
+/* State after reset: LED off, 1 kHz at 50 % prepared. */
+#define RIG_DEFAULT_UHZ 1000000000ULL
+#define RIG_DEFAULT_PPM 500000UL
+
+#endif
