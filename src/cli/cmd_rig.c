@@ -1,26 +1,237 @@
-/* spincam rig: placeholder until its issue lands; answers --help and --version. */
+/* spincam rig: drive the Arduino LED rig (spincam-rig firmware) over a serial port. */
 #include "cli.h"
+#include "cmd_rig.h"
 
 #include <getopt.h>
+#include <math.h>
 #include <stdio.h>
+#include <string.h>
+
+static void print_help(void)
+{
+    printf("Usage: spincam rig list\n"
+           "       spincam rig id     --port PORT [--baud B] [--timeout T]\n"
+           "       spincam rig status --port PORT [--baud B] [--timeout T]\n"
+           "       spincam rig set    --port PORT [--freq F] [--duty D]\n"
+           "                          [--mode square|on|off|burst] [--count N] [--every M]\n"
+           "       spincam rig trigger --port PORT\n"
+           "       spincam rig sweep  --port PORT --freqs LIST (--capture CMD | --watch DIR) ...\n"
+           "                          (see 'spincam rig sweep --help')\n\n"
+           "Drive the Arduino LED rig: an Arduino Uno running the spincam-rig firmware\n"
+           "(LED on pin 9, camera trigger on pin 10), protocol in spincam-rig(1).\n\n"
+           "  --port PORT      serial device of the Arduino (e.g. /dev/ttyACM0)\n"
+           "  --baud B         baud rate (default 115200, the firmware's)\n"
+           "  --timeout T      patience per reply (default 1s; units s, ms)\n"
+           "  --freq F         LED frequency (Hz, kHz, MHz); the timer makes the nearest it can\n"
+           "  --duty D         fraction of the period the LED is on, 0 < D < 1\n"
+           "  --mode M         square (default after --freq), on, off, burst\n"
+           "  --count N        burst: pulses per burst\n"
+           "  --every M        burst: periods per burst cycle (repeat); 0 = one burst\n"
+           "  -h, --help       this help;  -V, --version  the version\n\n"
+           "set and status print the waveform the timer really makes: its frequency is\n"
+           "16 MHz / (prescaler x period ticks), e.g. 95808.383234 Hz for 96 kHz.\n"
+           "Exit status: 0 ok, 1 the rig could not be reached or refused, 2 bad usage.\n");
+}
+
+int rig_connection_option(rig_connection *conn, const char *cmd, int c, const char *arg)
+{
+    long v;
+    double t;
+    switch (c) {
+    case 'p':
+        conn->port = arg;
+        return 1;
+    case 'b':
+        if (cli_integer(cmd, "--baud", arg, 50, 4000000, &v))
+            return -1;
+        conn->opt.baud = (int)v;
+        return 1;
+    case 't':
+        if (cli_quantity(cmd, "--timeout", arg, SC_UNIT_TIME, SC_POSITIVE, &t))
+            return -1;
+        if (t < 0.01 || t > 600) {
+            cli_usage_error(cmd, "--timeout: '%s': expected 10ms to 600s", arg);
+            return -1;
+        }
+        conn->opt.timeout_ms = (unsigned)(t * 1000 + 0.5);
+        conn->opt.boot_ms = conn->opt.timeout_ms * 2 < 2500 ? conn->opt.timeout_ms * 2 : 2500;
+        return 1;
+    default:
+        return 0;
+    }
+}
+
+sc_status rig_connect(const rig_connection *conn, const char *cmd, sc_serial_rig **rig, sc_serial_rig_info *info)
+{
+    sc_error err;
+    sc_status st = sc_serial_rig_open(conn->port, &conn->opt, rig, info, &err);
+    if (st != SC_OK)
+        cli_data_error(cmd, &err);
+    return st;
+}
+
+void rig_print_state(const sc_serial_rig_state *s)
+{
+    printf("mode: %s\n", sc_serial_rig_mode_name(s->mode));
+    printf("frequency: %.6f Hz (period %lu cycles = prescaler %u x %u ticks)\n", s->freq_hz, s->period_cycles,
+           s->prescaler, s->top + 1);
+    printf("duty: %.6f (high %lu of %lu cycles)\n", s->duty, s->high_cycles, s->period_cycles);
+    if (s->mode == SC_SERIAL_RIG_BURST) {
+        if (s->burst_every)
+            printf("burst: %u pulses every %u periods (%.6f Hz)%s\n", s->burst_count, s->burst_every,
+                   s->freq_hz / s->burst_every, "");
+        else
+            printf("burst: %u pulses, once%s\n", s->burst_count, s->burst_done ? " (done)" : "");
+    }
+}
+
+static int cmd_list(int argc, char **argv)
+{
+    if (argc > 1)
+        return cli_usage_error("rig list", "unexpected argument '%s'", argv[1]);
+    sc_serial_port_info *ports;
+    size_t n;
+    sc_error err;
+    if (sc_serial_port_list(&ports, &n, &err) != SC_OK)
+        return cli_data_error("rig list", &err);
+    for (size_t i = 0; i < n; i++)
+        printf("%s%s%s\n", ports[i].name, ports[i].description[0] ? "\t" : "", ports[i].description);
+    if (n == 0)
+        fprintf(stderr, "spincam rig list: no serial ports found (is the Arduino plugged in?)\n");
+    sc_serial_port_list_free(ports, n);
+    return EXIT_OK;
+}
+
+static int parse_mode(const char *text, sc_serial_rig_mode *mode)
+{
+    static const char *const names[] = {"off", "on", "square", "burst"};
+    for (int i = 0; i < 4; i++)
+        if (strcmp(text, names[i]) == 0) {
+            *mode = (sc_serial_rig_mode)i;
+            return 0;
+        }
+    return -1;
+}
+
+/* id, status, set, trigger: one connection, one or two commands. */
+static int cmd_device(const char *sub, int argc, char **argv)
+{
+    char cmd[32];
+    snprintf(cmd, sizeof cmd, "rig %s", sub);
+    int is_set = strcmp(sub, "set") == 0;
+    static const struct option longopts[] = {
+        {"port", required_argument, NULL, 'p'}, {"baud", required_argument, NULL, 'b'},
+        {"timeout", required_argument, NULL, 't'}, {"freq", required_argument, NULL, 'f'},
+        {"duty", required_argument, NULL, 'd'}, {"mode", required_argument, NULL, 'm'},
+        {"count", required_argument, NULL, 'n'}, {"every", required_argument, NULL, 'e'},
+        {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
+    rig_connection conn = {0};
+    double freq = NAN, duty = NAN;
+    sc_serial_rig_mode mode = SC_SERIAL_RIG_SQUARE;
+    int have_mode = 0;
+    long count = 0, every = 0;
+    int c;
+    opterr = 0;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, ":hV", longopts, NULL)) != -1) {
+        int r = rig_connection_option(&conn, cmd, c, optarg);
+        if (r < 0)
+            return EXIT_USAGE;
+        if (r > 0)
+            continue;
+        if (!is_set && strchr("fdmne", c))
+            return cli_usage_error(cmd, "option '%s' is for 'spincam rig set'", argv[optind - 1]);
+        switch (c) {
+        case 'f':
+            if (cli_quantity(cmd, "--freq", optarg, SC_UNIT_FREQUENCY, SC_POSITIVE, &freq))
+                return EXIT_USAGE;
+            break;
+        case 'd':
+            if (cli_quantity(cmd, "--duty", optarg, SC_UNIT_NONE, SC_POSITIVE, &duty))
+                return EXIT_USAGE;
+            if (duty >= 1)
+                return cli_usage_error(cmd, "--duty: '%s': must be in (0,1) (use --mode on for steady light)",
+                                       optarg);
+            break;
+        case 'm':
+            if (parse_mode(optarg, &mode))
+                return cli_usage_error(cmd, "--mode: '%s': expected square, on, off or burst", optarg);
+            have_mode = 1;
+            break;
+        case 'n':
+            if (cli_integer(cmd, "--count", optarg, 1, 60000, &count))
+                return EXIT_USAGE;
+            break;
+        case 'e':
+            if (cli_integer(cmd, "--every", optarg, 0, 60000, &every))
+                return EXIT_USAGE;
+            break;
+        case 'h':
+            print_help();
+            return EXIT_OK;
+        case 'V':
+            return cli_version(cmd);
+        case ':':
+            return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
+        default:
+            return cli_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
+        }
+    }
+    if (optind < argc)
+        return cli_usage_error(cmd, "unexpected argument '%s'", argv[optind]);
+    if (!conn.port)
+        return cli_usage_error(cmd, "--port is required (see 'spincam rig list')");
+    if (is_set && isnan(freq) && isnan(duty) && !have_mode)
+        return cli_usage_error(cmd, "nothing to set: give --freq, --duty or --mode");
+    if (mode == SC_SERIAL_RIG_BURST && count == 0)
+        return cli_usage_error(cmd, "--mode burst needs --count N");
+    if (mode == SC_SERIAL_RIG_BURST && every && every <= count)
+        return cli_usage_error(cmd, "--every must exceed --count (periods per burst cycle)");
+
+    sc_serial_rig *rig;
+    sc_serial_rig_info info;
+    if (rig_connect(&conn, cmd, &rig, &info) != SC_OK)
+        return EXIT_DATA;
+    sc_error err;
+    sc_serial_rig_state state;
+    sc_status st = SC_OK;
+    if (strcmp(sub, "id") == 0) {
+        printf("%s\n", info.banner);
+    } else if (strcmp(sub, "status") == 0) {
+        if ((st = sc_serial_rig_status(rig, &state, &err)) == SC_OK)
+            rig_print_state(&state);
+    } else if (strcmp(sub, "trigger") == 0) {
+        st = sc_serial_rig_trigger(rig, &err);
+    } else {
+        if (!isnan(freq) || !isnan(duty))
+            st = sc_serial_rig_set(rig, freq, duty, &state, &err);
+        if (st == SC_OK && (have_mode || !isnan(freq)))
+            st = sc_serial_rig_set_mode(rig, mode, (unsigned)count, (unsigned)every, &state, &err);
+        if (st == SC_OK)
+            rig_print_state(&state);
+    }
+    sc_serial_rig_close(rig);
+    return st == SC_OK ? EXIT_OK : cli_data_error(cmd, &err);
+}
 
 int sc_cli_rig(int argc, char **argv)
 {
-    static const struct option longopts[] = {
-        {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
-    int c;
-    opterr = 0;
-    while ((c = getopt_long(argc, argv, "hV", longopts, NULL)) != -1) {
-        switch (c) {
-        case 'h':
-            printf("Usage: spincam rig [OPTIONS]\n\nThis build does not include 'rig' yet.\n");
-            return EXIT_OK;
-        case 'V':
-            return cli_version("rig");
-        default:
-            return cli_usage_error("rig", "unknown option '%s'", argv[optind - 1]);
-        }
+    if (argc < 2) {
+        return cli_usage_error("rig", "no action given (list, id, status, set, trigger, sweep)");
     }
-    fprintf(stderr, "spincam rig: this build does not include 'rig' yet\n");
-    return EXIT_DATA;
+    const char *sub = argv[1];
+    if (strcmp(sub, "--help") == 0 || strcmp(sub, "-h") == 0) {
+        print_help();
+        return EXIT_OK;
+    }
+    if (strcmp(sub, "--version") == 0 || strcmp(sub, "-V") == 0)
+        return cli_version("rig");
+    if (strcmp(sub, "list") == 0)
+        return cmd_list(argc - 1, argv + 1);
+    if (strcmp(sub, "sweep") == 0)
+        return rig_sweep_main(argc - 1, argv + 1);
+    if (strcmp(sub, "id") == 0 || strcmp(sub, "status") == 0 || strcmp(sub, "set") == 0 ||
+        strcmp(sub, "trigger") == 0)
+        return cmd_device(sub, argc - 1, argv + 1);
+    return cli_usage_error("rig", "unknown action '%s' (list, id, status, set, trigger, sweep)", sub);
 }

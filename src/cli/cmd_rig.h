@@ -1,0 +1,23 @@
+/* Shared parts of `spincam rig`: the connection options every subcommand takes. */
+#ifndef SPINCAM_CMD_RIG_H
+#define SPINCAM_CMD_RIG_H
+
+#include <spincam/serial.h>
+
+/* --port, --baud, --timeout as given on the command line. */
+typedef struct rig_connection {
+    const char *port;
+    sc_serial_rig_options opt;
+} rig_connection;
+
+/* Handles --port/--baud/--timeout (c = 'p', 'b', 't'); returns 1 when consumed,
+ * 0 when c is not one of them, -1 after a usage error was printed. */
+int rig_connection_option(rig_connection *conn, const char *cmd, int c, const char *arg);
+/* Opens the rig; prints the error (exit status 1) or returns SC_OK. */
+sc_status rig_connect(const rig_connection *conn, const char *cmd, sc_serial_rig **rig, sc_serial_rig_info *info);
+/* "mode square, 95808.383234 Hz (period 167 cycles = prescaler 1 x 167), duty 0.502994 ..." */
+void rig_print_state(const sc_serial_rig_state *s);
+
+int rig_sweep_main(int argc, char **argv);
+
+#endif

@@ -1,0 +1,123 @@
+/* PNG plot of a rig sweep (cairo): measured against achieved frequency on log axes,
+ * with the tolerance band, and the amplitude response below. */
+#include "cmd_rig_sweep.h"
+#include "config.h"
+
+#include <math.h>
+#include <stdio.h>
+
+#ifdef HAVE_CAIRO
+#include <cairo.h>
+#include <spincam/fileio.h>
+
+static cairo_status_t write_png(void *closure, const unsigned char *data, unsigned int length)
+{
+    return fwrite(data, 1, length, closure) == length ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
+}
+
+enum { W = 800, H = 600, M = 60 };
+
+typedef struct axes {
+    double x0, y0, w, h;      /* panel in pixels */
+    double lx0, lx1, ly0, ly1; /* data range (log10 for x; log10 or linear for y) */
+} axes;
+
+static double px(const axes *a, double lx)
+{
+    return a->x0 + (lx - a->lx0) / (a->lx1 - a->lx0) * a->w;
+}
+
+static double py(const axes *a, double ly)
+{
+    return a->y0 + a->h - (ly - a->ly0) / (a->ly1 - a->ly0) * a->h;
+}
+
+static void frame(cairo_t *cr, const axes *a, const char *title)
+{
+    cairo_set_source_rgb(cr, 0, 0, 0);
+    cairo_set_line_width(cr, 1);
+    cairo_rectangle(cr, a->x0, a->y0, a->w, a->h);
+    cairo_stroke(cr);
+    cairo_move_to(cr, a->x0, a->y0 - 8);
+    cairo_show_text(cr, title);
+    for (double d = ceil(a->lx0); d <= a->lx1; d++) {
+        char label[32];
+        snprintf(label, sizeof label, "%g Hz", pow(10, d));
+        cairo_move_to(cr, px(a, d), a->y0 + a->h);
+        cairo_line_to(cr, px(a, d), a->y0 + a->h + 5);
+        cairo_stroke(cr);
+        cairo_move_to(cr, px(a, d) - 15, a->y0 + a->h + 18);
+        cairo_show_text(cr, label);
+    }
+}
+
+sc_status sweep_plot(const sweep_row *rows, size_t n, double tolerance, const char *png_path, sc_error *err)
+{
+    double lo = INFINITY, hi = -INFINITY, amax = 1.2;
+    for (size_t i = 0; i < n; i++) {
+        lo = fmin(lo, rows[i].achieved_hz);
+        hi = fmax(hi, rows[i].achieved_hz);
+        if (isfinite(rows[i].measured_hz)) {
+            lo = fmin(lo, rows[i].measured_hz);
+            hi = fmax(hi, rows[i].measured_hz);
+        }
+        if (isfinite(rows[i].amplitude))
+            amax = fmax(amax, rows[i].amplitude * 1.1);
+    }
+    if (!(lo > 0) || !isfinite(hi))
+        return sc_error_set(err, SC_ERR_NODATA, "%s: nothing to plot", png_path);
+    double l0 = floor(log10(lo) - 0.05), l1 = ceil(log10(hi) + 0.05);
+    cairo_surface_t *surf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, W, H);
+    cairo_t *cr = cairo_create(surf);
+    cairo_set_source_rgb(cr, 1, 1, 1);
+    cairo_paint(cr);
+    cairo_set_font_size(cr, 12);
+    axes top = {M, 40, W - 2 * M, 300, l0, l1, l0, l1};
+    axes bottom = {M, 400, W - 2 * M, 150, l0, l1, 0, amax};
+    frame(cr, &top, "measured vs achieved frequency (grey: tolerance band)");
+    frame(cr, &bottom, "amplitude response (relative to the lowest step)");
+    cairo_set_source_rgba(cr, 0.5, 0.5, 0.5, 0.5);
+    cairo_set_line_width(cr, 4);
+    cairo_move_to(cr, px(&top, l0), py(&top, l0 + log10(1 + tolerance)));
+    cairo_line_to(cr, px(&top, l1), py(&top, l1 + log10(1 + tolerance)));
+    cairo_stroke(cr);
+    for (size_t i = 0; i < n; i++) {
+        double lx = log10(rows[i].achieved_hz);
+        if (isfinite(rows[i].measured_hz) && rows[i].measured_hz > 0) {
+            if (rows[i].within)
+                cairo_set_source_rgb(cr, 0, 0.5, 0);
+            else
+                cairo_set_source_rgb(cr, 0.8, 0, 0);
+            cairo_arc(cr, px(&top, lx), py(&top, log10(rows[i].measured_hz)), 4, 0, 6.283185307179586);
+            cairo_fill(cr);
+        }
+        if (isfinite(rows[i].amplitude)) {
+            cairo_set_source_rgb(cr, 0, 0, 0.7);
+            cairo_arc(cr, px(&bottom, lx), py(&bottom, rows[i].amplitude), 3, 0, 6.283185307179586);
+            cairo_fill(cr);
+        }
+    }
+    cairo_destroy(cr);
+    sc_atomic_file f;
+    sc_status st = sc_atomic_begin(&f, png_path, err);
+    if (st == SC_OK) {
+        cairo_status_t cs = cairo_surface_write_to_png_stream(surf, write_png, f.fp);
+        if (cs != CAIRO_STATUS_SUCCESS) {
+            sc_atomic_abort(&f);
+            st = sc_error_set(err, SC_ERR_IO, "%s: cannot write the plot: %s", png_path, cairo_status_to_string(cs));
+        } else {
+            st = sc_atomic_commit(&f, err);
+        }
+    }
+    cairo_surface_destroy(surf);
+    return st;
+}
+#else
+sc_status sweep_plot(const sweep_row *rows, size_t n, double tolerance, const char *png_path, sc_error *err)
+{
+    (void)rows, (void)n, (void)tolerance;
+    return sc_error_set(err, SC_ERR_UNSUPPORTED,
+                        "%s: this spincam was built without cairo: install libcairo2-dev and configure again for plots",
+                        png_path);
+}
+#endif

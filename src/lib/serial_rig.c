@@ -1,0 +1,313 @@
+/* The spincam-rig firmware's line protocol (spincam-rig(1)) on a serial port. */
+#include <spincam/serial.h>
+
+#include "../firmware/rig_protocol.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+struct sc_serial_rig {
+    sc_serial_port *port;
+    sc_serial_rig_options opt;
+    unsigned long f_cpu_hz;
+    int reset_seen;
+};
+
+static const char *const mode_names[] = {"OFF", "ON", "SQUARE", "BURST"};
+
+const char *sc_serial_rig_mode_name(sc_serial_rig_mode mode)
+{
+    return (unsigned)mode < 4 ? mode_names[mode] : "?";
+}
+
+static int is_banner(const char *line)
+{
+    return strncmp(line, RIG_BANNER_PREFIX " ", strlen(RIG_BANNER_PREFIX) + 1) == 0;
+}
+
+sc_status sc_serial_rig_parse_banner(const char *line, sc_serial_rig_info *info, sc_error *err)
+{
+    sc_serial_rig_info tmp;
+    memset(&tmp, 0, sizeof tmp);
+    char name[16];
+    int used = 0;
+    if (sscanf(line, "%15s %d %31s %lu%n", name, &tmp.protocol, tmp.mcu, &tmp.f_cpu_hz, &used) != 4 ||
+        strcmp(name, RIG_BANNER_PREFIX) != 0 || line[used] != 0)
+        return sc_error_set(err, SC_ERR_FORMAT, "not a spincam rig: it answered '%.80s' to ID", line);
+    if (tmp.protocol != RIG_PROTOCOL_VERSION)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED,
+                            "the rig speaks protocol %d, this spincam speaks %d: flash the firmware of this spincam",
+                            tmp.protocol, RIG_PROTOCOL_VERSION);
+    if (tmp.f_cpu_hz < 1000000UL || tmp.f_cpu_hz > 100000000UL)
+        return sc_error_set(err, SC_ERR_FORMAT, "the rig reports a CPU clock of %lu Hz", tmp.f_cpu_hz);
+    snprintf(tmp.banner, sizeof tmp.banner, "%s", line);
+    if (info)
+        *info = tmp;
+    return SC_OK;
+}
+
+static int key_is(const char *a, const char *b)
+{
+    return strcasecmp(a, b) == 0;
+}
+
+sc_status sc_serial_rig_parse_state(const char *line, unsigned long f_cpu_hz, sc_serial_rig_state *state,
+                                    sc_error *err)
+{
+    sc_serial_rig_state s;
+    memset(&s, 0, sizeof s);
+    char copy[SC_SERIAL_RIG_LINE_MAX];
+    snprintf(copy, sizeof copy, "%s", line);
+    char *save = NULL;
+    char *w = strtok_r(copy, " ", &save);
+    if (!w || strcmp(w, "OK") != 0)
+        return sc_error_set(err, SC_ERR_FORMAT, "expected a state line 'OK MODE ...', got '%.80s'", line);
+    unsigned seen = 0;
+    while ((w = strtok_r(NULL, " ", &save))) {
+        char *v = strtok_r(NULL, " ", &save);
+        if (!v)
+            return sc_error_set(err, SC_ERR_FORMAT, "state line: '%s' has no value in '%.80s'", w, line);
+        char *end = NULL;
+        if (key_is(w, "MODE")) {
+            int m = -1;
+            for (int i = 0; i < 4; i++)
+                if (strcmp(v, mode_names[i]) == 0)
+                    m = i;
+            if (m < 0)
+                return sc_error_set(err, SC_ERR_FORMAT, "state line: unknown mode '%s'", v);
+            s.mode = (sc_serial_rig_mode)m;
+            seen |= 1;
+            continue;
+        }
+        double x = strtod(v, &end);
+        if (!*v || *end || !isfinite(x) || x < 0)
+            return sc_error_set(err, SC_ERR_FORMAT, "state line: %s '%s' is not a number", w, v);
+        if (key_is(w, "FREQ"))
+            s.reported_freq_hz = x, seen |= 2;
+        else if (key_is(w, "DUTY"))
+            s.reported_duty = x, seen |= 4;
+        else if (key_is(w, "PRESCALER"))
+            s.prescaler = (unsigned)x, seen |= 8;
+        else if (key_is(w, "TOP"))
+            s.top = (unsigned)x, seen |= 16;
+        else if (key_is(w, "OCR"))
+            s.ocr = (unsigned)x, seen |= 32;
+        else if (key_is(w, "PERIOD"))
+            s.period_cycles = (unsigned long)x, seen |= 64;
+        else if (key_is(w, "HIGH"))
+            s.high_cycles = (unsigned long)x, seen |= 128;
+        else if (key_is(w, "BURST"))
+            s.burst_count = (unsigned)x;
+        else if (key_is(w, "EVERY"))
+            s.burst_every = (unsigned)x;
+        else if (key_is(w, "DONE"))
+            s.burst_done = x != 0;
+        /* other keys: a newer firmware may add fields; ignore them */
+    }
+    if (seen != 255)
+        return sc_error_set(err, SC_ERR_FORMAT, "state line lacks MODE, FREQ, DUTY, PRESCALER, TOP, OCR, PERIOD or HIGH: '%.80s'",
+                            line);
+    if (s.prescaler == 0 || s.period_cycles != (unsigned long)s.prescaler * (s.top + 1UL) ||
+        s.high_cycles != (unsigned long)s.prescaler * (s.ocr + 1UL) || s.high_cycles >= s.period_cycles)
+        return sc_error_set(err, SC_ERR_FORMAT, "state line is inconsistent (PERIOD != PRESCALER*(TOP+1) or HIGH != PRESCALER*(OCR+1)): '%.80s'",
+                            line);
+    s.freq_hz = (double)f_cpu_hz / (double)s.period_cycles;
+    s.duty = (double)s.high_cycles / (double)s.period_cycles;
+    if (fabs(s.freq_hz - s.reported_freq_hz) > 1e-6 + 1e-9 * s.freq_hz || fabs(s.duty - s.reported_duty) > 1e-6)
+        return sc_error_set(err, SC_ERR_FORMAT, "state line: FREQ %.6f / DUTY %.6f disagree with the timer (%.6f Hz, %.6f)",
+                            s.reported_freq_hz, s.reported_duty, s.freq_hz, s.duty);
+    if (state)
+        *state = s;
+    return SC_OK;
+}
+
+/* Reads reply lines until one that is not an unasked banner; banners mark a reset. */
+static sc_status read_reply(sc_serial_rig *rig, int want_banner, char *reply, size_t size, sc_error *err)
+{
+    for (int lines = 0; lines < 8; lines++) {
+        sc_status st = sc_serial_port_read_line(rig->port, reply, size, rig->opt.timeout_ms, err);
+        if (st != SC_OK)
+            return st;
+        if (!reply[0])
+            continue;
+        if (is_banner(reply) && !want_banner) {
+            rig->reset_seen = 1;
+            continue;
+        }
+        return SC_OK;
+    }
+    return sc_error_set(err, SC_ERR_FORMAT, "%s: the device keeps sending lines that answer nothing",
+                        sc_serial_port_name(rig->port));
+}
+
+static sc_status exchange(sc_serial_rig *rig, const char *line, int want_banner, char *reply, size_t size,
+                          sc_error *err)
+{
+    sc_status st = SC_OK;
+    for (unsigned attempt = 0; attempt < rig->opt.attempts; attempt++) {
+        st = sc_serial_port_write_line(rig->port, line, rig->opt.timeout_ms, err);
+        if (st != SC_OK)
+            return st;
+        st = read_reply(rig, want_banner, reply, size, err);
+        if (st == SC_OK || st != SC_ERR_IO)
+            break;
+        /* a silent device may be rebooting: try again (it resets when the port opens) */
+    }
+    if (st == SC_ERR_FORMAT)
+        sc_serial_port_discard(rig->port, 50, 500);
+    if (st != SC_OK)
+        sc_error_prefix(err, "'%s'", line);
+    return st;
+}
+
+sc_status sc_serial_rig_command(sc_serial_rig *rig, const char *line, char *reply, size_t size, sc_error *err)
+{
+    return exchange(rig, line, !strcasecmp(line, "ID"), reply, size, err);
+}
+
+static sc_status refused(sc_serial_rig *rig, const char *cmd, const char *reply, sc_error *err)
+{
+    if (strncmp(reply, "ERR", 3) == 0)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: the rig refused '%s': %s", sc_serial_port_name(rig->port),
+                            cmd, reply[3] ? reply + 4 : "no reason given");
+    return SC_OK;
+}
+
+static sc_status state_command(sc_serial_rig *rig, const char *cmd, sc_serial_rig_state *state, sc_error *err)
+{
+    char reply[SC_SERIAL_RIG_LINE_MAX];
+    sc_status st = exchange(rig, cmd, 0, reply, sizeof reply, err);
+    if (st != SC_OK)
+        return st;
+    if ((st = refused(rig, cmd, reply, err)) != SC_OK)
+        return st;
+    st = sc_serial_rig_parse_state(reply, rig->f_cpu_hz, state, err);
+    if (st != SC_OK)
+        sc_error_prefix(err, "%s: '%s'", sc_serial_port_name(rig->port), cmd);
+    return st;
+}
+
+sc_status sc_serial_rig_identify(sc_serial_rig *rig, sc_serial_rig_info *info, sc_error *err)
+{
+    char reply[SC_SERIAL_RIG_LINE_MAX];
+    sc_status st = exchange(rig, "ID", 1, reply, sizeof reply, err);
+    if (st != SC_OK)
+        return st;
+    sc_serial_rig_info tmp;
+    if ((st = sc_serial_rig_parse_banner(reply, &tmp, err)) != SC_OK) {
+        sc_error_prefix(err, "%s", sc_serial_port_name(rig->port));
+        return st;
+    }
+    rig->f_cpu_hz = tmp.f_cpu_hz;
+    if (info)
+        *info = tmp;
+    return SC_OK;
+}
+
+sc_status sc_serial_rig_open(const char *path, const sc_serial_rig_options *opt, sc_serial_rig **out,
+                             sc_serial_rig_info *info, sc_error *err)
+{
+    *out = NULL;
+    sc_serial_rig *rig = calloc(1, sizeof *rig);
+    if (!rig)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory opening %s", path);
+    if (opt)
+        rig->opt = *opt;
+    if (!rig->opt.baud)
+        rig->opt.baud = SC_SERIAL_RIG_BAUD;
+    if (!rig->opt.timeout_ms)
+        rig->opt.timeout_ms = 1000;
+    if (!rig->opt.boot_ms)
+        rig->opt.boot_ms = 2500;
+    if (!rig->opt.attempts)
+        rig->opt.attempts = 3;
+    sc_status st = sc_serial_port_open(path, rig->opt.baud, &rig->port, err);
+    if (st != SC_OK) {
+        free(rig);
+        return st;
+    }
+    /* A real Uno reboots when the port opens and answers nothing for ~1.6 s, then
+     * prints its banner; a board that does not reboot answers ID at once. Ask with
+     * short patience until the boot time is over. */
+    sc_serial_rig_options saved = rig->opt;
+    rig->opt.attempts = 1 + rig->opt.boot_ms / rig->opt.timeout_ms;
+    st = sc_serial_rig_identify(rig, info, err);
+    rig->opt = saved;
+    if (st != SC_OK) {
+        sc_serial_rig_close(rig);
+        return st;
+    }
+    rig->reset_seen = 0;
+    *out = rig;
+    return SC_OK;
+}
+
+void sc_serial_rig_close(sc_serial_rig *rig)
+{
+    if (!rig)
+        return;
+    sc_serial_port_close(rig->port);
+    free(rig);
+}
+
+sc_status sc_serial_rig_set(sc_serial_rig *rig, double freq_hz, double duty, sc_serial_rig_state *state,
+                            sc_error *err)
+{
+    char cmd[96] = "SET";
+    size_t n = 3;
+    if (!isnan(freq_hz)) {
+        if (!isfinite(freq_hz) || freq_hz <= 0 || freq_hz >= 1e8)
+            return sc_error_set(err, SC_ERR_INVALID, "frequency %g Hz: must be positive and below 100 MHz", freq_hz);
+        n += (size_t)snprintf(cmd + n, sizeof cmd - n, " FREQ %.6f", freq_hz);
+    }
+    if (!isnan(duty)) {
+        if (!isfinite(duty) || duty <= 0 || duty >= 1)
+            return sc_error_set(err, SC_ERR_INVALID, "duty %g: must be in (0,1)", duty);
+        snprintf(cmd + n, sizeof cmd - n, " DUTY %.6f", duty);
+    }
+    return state_command(rig, cmd, state, err);
+}
+
+sc_status sc_serial_rig_set_mode(sc_serial_rig *rig, sc_serial_rig_mode mode, unsigned count, unsigned every,
+                             sc_serial_rig_state *state, sc_error *err)
+{
+    char cmd[64];
+    if (mode == SC_SERIAL_RIG_BURST) {
+        if (every)
+            snprintf(cmd, sizeof cmd, "MODE BURST %u %u", count, every);
+        else
+            snprintf(cmd, sizeof cmd, "MODE BURST %u", count);
+    } else {
+        snprintf(cmd, sizeof cmd, "MODE %s", sc_serial_rig_mode_name(mode));
+    }
+    return state_command(rig, cmd, state, err);
+}
+
+sc_status sc_serial_rig_status(sc_serial_rig *rig, sc_serial_rig_state *state, sc_error *err)
+{
+    return state_command(rig, "STATUS", state, err);
+}
+
+sc_status sc_serial_rig_trigger(sc_serial_rig *rig, sc_error *err)
+{
+    char reply[SC_SERIAL_RIG_LINE_MAX];
+    sc_status st = exchange(rig, "TRIGGER", 0, reply, sizeof reply, err);
+    if (st != SC_OK)
+        return st;
+    if ((st = refused(rig, "TRIGGER", reply, err)) != SC_OK)
+        return st;
+    if (strcmp(reply, "OK TRIGGER") != 0)
+        return sc_error_set(err, SC_ERR_FORMAT, "%s: 'TRIGGER': unexpected reply '%.80s'",
+                            sc_serial_port_name(rig->port), reply);
+    return SC_OK;
+}
+
+int sc_serial_rig_reset_seen(sc_serial_rig *rig)
+{
+    int r = rig->reset_seen;
+    rig->reset_seen = 0;
+    return r;
+}
