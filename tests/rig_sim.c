@@ -10,10 +10,11 @@
  *                 "B k CYCLE"                      block k starts at CYCLE
  *                 "E k CYCLE PIN VALUE SLEEPING"   an edge (PIN 1 = LED, 2 = trigger)
  *                 "X k"                            block k is complete
- *               An edge made while the CPU sleeps has SLEEPING = 1; its CYCLE is then
- *               the timer event's cycle + 1 (simavr's sleep step), the same offset for
- *               every such edge, so differences are exact. An edge made while an
- *               instruction runs is late by up to that instruction's length.
+ *               An edge made in a simulation step that began with the CPU asleep has
+ *               SLEEPING = 1; its CYCLE is then the timer event's cycle + 1 (simavr's
+ *               sleep step), the same offset for every such edge, so differences are
+ *               exact. An edge made after an instruction ran is late by up to that
+ *               instruction's length.
  * --speed X     simulated seconds per real second (default 1: a real board's pace)
  * SIGUSR1 resets the AVR (as a DTR pulse would); SIGUSR2 starts an edge block;
  * SIGTERM/SIGINT end it. */
@@ -48,6 +49,8 @@ typedef struct bridge {
     long block;            /* edges still to log in the current block */
     long block_size;
     long blocks;           /* edge blocks started so far (SIGUSR2 count) */
+    int asleep;            /* the CPU slept at the start of this avr_run step, so no
+                              instruction delayed the timer events it processes */
     unsigned char out[OUT_MAX];
     size_t out_len;
     avr_cycle_count_t next_rx;
@@ -83,7 +86,7 @@ static void pin_edge(struct avr_irq_t *irq, uint32_t value, void *param)
     if (!b->edges || b->block <= 0 || (irq->value != 0) == (value != 0))
         return;
     fprintf(b->edges, "E %ld %llu %u %u %d\n", b->blocks, (unsigned long long)b->avr->cycle, w->pin,
-            value ? 1u : 0u, b->avr->state == cpu_Sleeping);
+            value ? 1u : 0u, b->asleep);
     if (--b->block == 0) {
         fprintf(b->edges, "X %ld\n", b->blocks);
         fflush(b->edges);
@@ -240,6 +243,7 @@ int main(int argc, char **argv)
         /* run 100 us of AVR time, then serve the pty */
         avr_cycle_count_t until = avr->cycle + 1600;
         while (avr->cycle < until) {
+            b.asleep = avr->state == cpu_Sleeping;
             int state = avr_run(avr);
             if (state == cpu_Done || state == cpu_Crashed) {
                 fprintf(stderr, "rig_sim: the AVR stopped (state %d) at cycle %llu\n", state,
