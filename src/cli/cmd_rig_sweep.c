@@ -48,7 +48,7 @@ static void print_help(void)
            "'spincam flicker', and append a row to the CSV (flushed to disk at once, so an\n"
            "unplug or crash loses nothing measured). Then report the highest frequency\n"
            "measured within tolerance and the amplitude response.\n\n"
-           "  --freqs LIST       '100,1k,10kHz' or 'START:STOP:N' (N log-spaced steps);\n"
+           "  --freqs LIST       '100,1kHz,10kHz' or 'START:STOP:N' (N log-spaced steps);\n"
            "                     the sweep runs from the lowest frequency up\n"
            "  --capture COMMAND  shell command run per step; placeholders {freq} (commanded),\n"
            "                     {achieved}, {duty}, {period} (CPU cycles), {step}, {out}\n"

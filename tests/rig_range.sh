@@ -1,0 +1,20 @@
+# A frequency out of range is refused by the firmware on the simulated board, which
+# names its range; an achievable one reports what the timer really makes.
+. "$top_srcdir/tests/prelude.sh"
+elf="$top_builddir/src/firmware/spincam-rig.elf"
+"$top_builddir/tests/rig_sim" "$elf" --link "$tmp/tty" >/dev/null 2>&1 &
+sim=$!
+trap 'kill $sim 2>/dev/null || true; rm -rf "$tmp"' EXIT
+i=0
+while [ ! -e "$tmp/tty" ] && [ $i -lt 200 ]; do sleep 0.05; i=$((i + 1)); done
+expect_status 1 timeout 10 "$SPINCAM" rig set --port "$tmp/tty" --freq 0.1Hz
+expect_err "frequency out of range: 0.238419..8000000 Hz"
+expect_status 1 timeout 10 "$SPINCAM" rig set --port "$tmp/tty" --freq 9MHz
+expect_err "frequency out of range: 0.238419..8000000 Hz"
+expect_status 0 timeout 10 "$SPINCAM" rig set --port "$tmp/tty" --freq 96kHz --duty 0.5
+expect_out "frequency: 95808.383234 Hz (period 167 cycles = prescaler 1 x 167 ticks)"
+expect_out "duty: 0.502994 (high 84 of 167 cycles)"
+expect_status 0 timeout 10 "$SPINCAM" rig status --port "$tmp/tty"
+expect_out "mode: SQUARE"
+expect_status 0 timeout 10 "$SPINCAM" rig id --port "$tmp/tty"
+expect_out "SPINCAM-RIG 1 atmega328p 16000000"

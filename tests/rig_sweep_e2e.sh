@@ -1,0 +1,33 @@
+# End to end: a sweep whose capture is `spincam simulate` of a point source blinking
+# with the waveform the simulated firmware reports, analysed by `spincam flicker`;
+# the report must recover each frequency within 0.5 %.
+. "$top_srcdir/tests/prelude.sh"
+for cmd in simulate flicker; do
+    if ! "$SPINCAM" $cmd --help >"$tmp/help" 2>&1 || grep -q "This build does not include" "$tmp/help"; then
+        echo "SKIP: 'spincam $cmd' is not in this build yet (placeholder); this test runs once it is merged"
+        exit 77
+    fi
+done
+elf="$top_builddir/src/firmware/spincam-rig.elf"
+"$top_builddir/tests/rig_sim" "$elf" --link "$tmp/tty" >/dev/null 2>&1 &
+sim=$!
+trap 'kill $sim 2>/dev/null || true; rm -rf "$tmp"' EXIT
+i=0
+while [ ! -e "$tmp/tty" ] && [ $i -lt 200 ]; do sleep 0.05; i=$((i + 1)); done
+# The scene format belongs to `spincam simulate` (spincam-scene(5)); this scene holds
+# one point source with a square wave of the achieved frequency and duty.
+cat > "$tmp/capture" <<EOS
+#!/bin/sh
+cat > "\$3.json" <<EOJ
+{"schema": "spincam-scene/1",
+ "camera": {"width": 256, "height": 256, "exposure": "2ms"},
+ "grating": {"rpm": 15000, "direction": "ccw"},
+ "sources": [{"position": [128, 128], "waveform": {"type": "square", "frequency_hz": \$1, "duty": \$2}}]}
+EOJ
+"$SPINCAM" simulate "\$3.json" -o "\$3" --psf-out "$tmp/psf.tif" --seed 1
+EOS
+chmod +x "$tmp/capture"
+expect_status 0 timeout 120 "$SPINCAM" rig sweep --port "$tmp/tty" --freqs 200,500,1kHz,2kHz \
+    --capture "$tmp/capture {achieved} {duty} {out}" --psf "$tmp/psf.tif" --exposure 2ms --rpm 15000 \
+    --csv "$tmp/e2e.csv" --json "$tmp/e2e.json" --tolerance 0.5%
+expect_out "highest frequency measured within 0.5 %: 2000.000000 Hz (every step up to 2000.000000 Hz)"
