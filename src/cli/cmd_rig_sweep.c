@@ -33,6 +33,7 @@ typedef struct sweep_opts {
     double duty;
     const char *capture, *watch, *csv, *json, *plot, *frames, *flicker;
     const char *psf, *calib, *exposure, *rpm, *direction;
+    const char *start_angle; /* NULL: flicker finds it from the lit arc */
     double tolerance, settle_s, step_timeout_s;
 } sweep_opts;
 
@@ -55,7 +56,8 @@ static void print_help(void)
            "                     (the TIFF it must write: FRAMES/step-NNN.tif)\n"
            "  --watch DIR        instead, wait for a new *.tif in DIR after each setting\n"
            "  --frames DIR       where {out} frames go (default: the CSV's directory)\n"
-           "  --psf, --calib, --exposure, --rpm, --direction   passed to 'spincam flicker'\n"
+           "  --psf, --calib, --exposure, --rpm, --direction, --start-angle\n"
+           "                       passed to 'spincam flicker'\n"
            "  --duty D           LED duty (default 0.5)\n"
            "  --tolerance X      measured vs achieved, fraction or percent (default 0.5%%)\n"
            "  --settle T         wait after setting the LED (default 0)\n"
@@ -274,6 +276,12 @@ static int analyse(const sweep_opts *o, const char *self, const char *frame, con
     args[n++] = o->rpm;
     args[n++] = "--direction";
     args[n++] = o->direction;
+    if (o->start_angle) {
+        /* A triggered rig knows where the grating is when the exposure starts; a square
+         * wave that is dark at the window's ends cannot show it. */
+        args[n++] = "--start-angle";
+        args[n++] = o->start_angle;
+    }
     args[n++] = "--json";
     args[n++] = json_tmp;
     char *argv[16];
@@ -381,6 +389,7 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         {"psf", required_argument, NULL, 's'}, {"calib", required_argument, NULL, 'L'},
         {"exposure", required_argument, NULL, 'x'}, {"rpm", required_argument, NULL, 'r'},
         {"direction", required_argument, NULL, 'D'}, {"tolerance", required_argument, NULL, 'T'},
+        {"start-angle", required_argument, NULL, 'A'},
         {"settle", required_argument, NULL, 'S'}, {"step-timeout", required_argument, NULL, 'O'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
@@ -422,6 +431,11 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
             if (cli_quantity(CMD, "--rpm", optarg, SC_UNIT_SPEED, SC_POSITIVE, &v))
                 return EXIT_USAGE;
             o->rpm = optarg;
+            break;
+        case 'A':
+            if (cli_quantity(CMD, "--start-angle", optarg, SC_UNIT_ANGLE, SC_ANY_SIGN, &v))
+                return EXIT_USAGE;
+            o->start_angle = optarg;
             break;
         case 'D':
             if (strcmp(optarg, "ccw") && strcmp(optarg, "cw"))
