@@ -229,6 +229,58 @@ static void test_convergence(void)
     sc_image_free(&disc);
 }
 
+static double image_max(const sc_image *im)
+{
+    double m = -INFINITY;
+    for (size_t i = 0; i < im->width * im->height; i++)
+        m = fmax(m, im->data[i]);
+    return m;
+}
+
+static void test_calibration(void)
+{
+    sc_error err = {0};
+    sc_scene s;
+    sc_image cal;
+    /* Brightest pixel at 85 % of a 1000 e- full well, gain 2 e-/DN: 425 DN. */
+    load_scene_text(STAR_SCENE(", \"full_well_e\": 1000, \"gain_e_per_dn\": 2", "", "", SQUARE_WAVE,
+                               ", \"calibration\": {\"peak_fraction\": 0.85}"), &s);
+    CHECK(sc_simulate_calibration(&s, NULL, &cal, NULL, &err) == SC_OK, "%s", err.message);
+    CHECK_NEAR(image_max(&cal), 425.0, 1e-3, "calibration peak_fraction 0.85: brightest pixel (DN)");
+    sc_image_free(&cal);
+    sc_scene_free(&s);
+    /* Lobes at 85 %: the brightest pixel farther than 12 px from the source reads 850 e-,
+     * and with saturation named the DC spot clips at the full well. */
+    load_scene_text(STAR_SCENE(", \"full_well_e\": 1000, \"effects\": [\"saturation\"]", "", "", SQUARE_WAVE,
+                               ", \"calibration\": {\"lobe_peak_fraction\": 0.85}"), &s);
+    CHECK(sc_simulate_calibration(&s, NULL, &cal, NULL, &err) == SC_OK, "%s", err.message);
+    double lobe = 0;
+    for (size_t j = 0; j < cal.height; j++)
+        for (size_t i = 0; i < cal.width; i++)
+            if (hypot((double)i - 100.3, (double)j - 74.6) > 12)
+                lobe = fmax(lobe, cal.data[j * cal.width + i]);
+    CHECK_NEAR(lobe, 850.0, 1e-3, "calibration lobe_peak_fraction 0.85: brightest lobe pixel (e-)");
+    CHECK_NEAR(image_max(&cal), 1000.0, 1e-9, "calibration: the DC spot saturates at the full well");
+    sc_image_free(&cal);
+    sc_scene_free(&s);
+    /* Averaging 16 exposures of a flat 1000 e- field with 5 e- read noise: per-pixel
+     * variance (1000 + 25) / 16; over 300x300 pixels its sigma is 0.3: tolerance 5 sigma. */
+    load_scene_text("{\"sensor\": {\"width\": 300, \"height\": 300, \"read_noise_e\": 5,"
+                    "\"effects\": [\"shot_noise\", \"read_noise\"]},"
+                    "\"optics\": {\"psf\": \"point\"}, \"rotation\": {\"rpm\": 100, \"exposure\": \"1ms\"},"
+                    "\"background_e\": 1000, \"calibration\": {\"frames_averaged\": 16},"
+                    "\"sources\": [{\"position\": [10, 10], \"photons\": 0}]}", &s);
+    CHECK(sc_simulate_calibration(&s, NULL, &cal, NULL, &err) == SC_OK, "%s", err.message);
+    size_t n = cal.width * cal.height;
+    double mean = image_sum(&cal) / (double)n, s2 = 0;
+    for (size_t i = 0; i < n; i++)
+        s2 += (cal.data[i] - mean) * (cal.data[i] - mean);
+    CHECK_NEAR(mean, 1000.0, 0.1, "averaged calibration: mean");
+    CHECK_NEAR(s2 / (double)(n - 1), 1025.0 / 16, 1.5, "averaged calibration: variance of 16 averaged exposures");
+    sc_image_free(&cal);
+    sc_scene_free(&s);
+}
+
 static void test_extended(void)
 {
     /* A sprite: its pixels are point sources; on the sensor, all its light lands. */
@@ -302,6 +354,7 @@ static void test_extended(void)
 int main(void)
 {
     test_extended();
+    test_calibration();
     test_energy();
     test_rotation_convention();
     test_determinism();

@@ -26,7 +26,7 @@ typedef struct sc_psf_sample {
 
 /* A grating order (or a lobe of an analytic star) as the truth reports it. */
 typedef struct sc_order_info {
-    int m, n;           /* grating order; star lobe k is (k, 0), the DC spot (0, 0) */
+    int m, n;           /* grating order; star lobe k = 1..lobes is (k, 0); the DC spot (0, 0) */
     double angle0_deg;  /* display angle at grating angle 0: atan2(-n, m) for a grating */
     double radius_px;   /* of the peak wavelength (lobe centre for a star); 0 for DC */
     double r_lo_px, r_hi_px; /* radial extent of the samples */
