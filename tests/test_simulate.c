@@ -115,6 +115,29 @@ static void test_rotation_convention(void)
     }
 }
 
+static void test_discrete_model(void)
+{
+    /* N_E = 2 over a 20 deg ccw sweep from 30 deg: the one-lobe star is placed at the two
+     * step-centre angles 35 and 45 deg, each with half the light (brightness at the step
+     * centres: the square wave is on at t = E/4 and off at 3E/4, so only 35 deg is lit). */
+    char text[2048];
+    snprintf(text, sizeof text,
+             "{\"sensor\": {\"width\": 200, \"height\": 200},"
+             "\"optics\": {\"psf\": \"star\", \"lobes\": 1, \"radius_px\": 60, \"width_px\": 1, \"dc_fraction\": 0},"
+             "\"rotation\": {\"rpm\": 1000, \"exposure\": \"%gs\", \"start_angle\": \"30deg\"},"
+             "\"time_model\": \"discrete\", \"time_steps\": 2,"
+             "\"sources\": [{\"position\": [100, 100], \"photons\": 1e6,"
+             "\"waveform\": {\"type\": \"square\", \"frequency\": %g, \"duty\": 0.5}}]}",
+             20.0 / 6000.0, 6000.0 / 20.0);
+    sc_image im = render_text(text, 1, NULL);
+    double cx, cy, ex = 100 + 60 * cos(35 * M_PI / 180), ey = 100 - 60 * sin(35 * M_PI / 180);
+    centroid(&im, ex, ey, 5, &cx, &cy);
+    CHECK_NEAR(cx, ex, 0.02, "discrete step 1: lobe x at 35 deg");
+    CHECK_NEAR(cy, ey, 0.02, "discrete step 1: lobe y at 35 deg");
+    CHECK_NEAR(image_sum(&im), 0.5e6, 1e-6 * 0.5e6, "discrete: L(E/4) x E/2 of the light, nothing from the dark step");
+    sc_image_free(&im);
+}
+
 #define NOISY_SENSOR ", \"preset\": \"mv-2056x1542\", \"effects\": [\"all\"]"
 
 static void test_determinism(void)
@@ -357,6 +380,7 @@ int main(void)
     test_calibration();
     test_energy();
     test_rotation_convention();
+    test_discrete_model();
     test_determinism();
     test_noise_statistics();
     test_opt_in();
