@@ -304,6 +304,35 @@ static void test_calibration(void)
     sc_scene_free(&s);
 }
 
+static void test_text(void)
+{
+    /* "TEST" in the 5x7 font with 1 px dots at an integer position: 11 + 18 + 15 + 11 = 55
+     * lit pixels in the truth video, and all the light in the frame. */
+    sc_scene s;
+    sc_error err = {0};
+    load_scene_text("{\"sensor\": {\"width\": 200, \"height\": 150},"
+                    "\"optics\": {\"psf\": \"star\", \"radius_px\": 30}, \"video_frames\": 2,"
+                    "\"rotation\": {\"rpm\": 15000, \"exposure\": \"0.95ms\"},"
+                    "\"sources\": [{\"type\": \"text\", \"text\": \"Test\", \"dot_px\": 1,"
+                    "\"position\": [100, 75], \"photons\": 1e5}]}", &s);
+    sc_image f = render_scene(&s, 1, NULL);
+    CHECK_NEAR(image_sum(&f) / 1e5, 1.0, 1e-6, "text: frame sum / photons");
+    sc_image_free(&f);
+    CHECK(sc_simulate_write_truth(&s, NULL, "/tmp/spincam-test-text.json", &err) == SC_OK, "%s", err.message);
+    sc_image page;
+    CHECK(sc_image_read("/tmp/spincam-test-text.video.tif", NULL, 0, &page, &err) == SC_OK, "%s", err.message);
+    size_t lit = 0;
+    for (size_t i = 0; i < page.width * page.height; i++)
+        lit += page.data[i] > 0;
+    CHECK(lit == 55, "TEST has 55 lit dots, got %zu", lit);
+    /* The T's top-left dot: column 100 - 11, row 75 - 3. */
+    CHECK(page.data[72 * page.width + 89] > 0, "the first dot of the T at (89, 72)");
+    sc_image_free(&page);
+    remove("/tmp/spincam-test-text.json");
+    remove("/tmp/spincam-test-text.video.tif");
+    sc_scene_free(&s);
+}
+
 static void test_extended(void)
 {
     /* A sprite: its pixels are point sources; on the sensor, all its light lands. */
@@ -377,6 +406,7 @@ static void test_extended(void)
 int main(void)
 {
     test_extended();
+    test_text();
     test_calibration();
     test_energy();
     test_rotation_convention();

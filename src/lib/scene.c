@@ -388,6 +388,7 @@ void sc_scene_free(sc_scene *s)
         free(src->spectrum.nm);
         free(src->spectrum.values);
         sc_image_free(&src->sprite);
+        free(src->text);
         free(src->name);
     }
     free(s->sources);

@@ -1,5 +1,6 @@
 /* Scene files: sources, their spectra, waveforms and paths. */
 #include "scene_parse.h"
+#include "simulate_render.h"
 
 #include <gsl/gsl_interp.h>
 #include <math.h>
@@ -339,9 +340,9 @@ void sc_path_position(const sc_path *p, double t, double *x, double *y)
 
 static sc_status parse_source(const sc_json_field *f, const char *dir, sc_source *src, sc_error *err)
 {
-    static const char *const kinds[] = {"point", "disk", "sprite", NULL};
+    static const char *const kinds[] = {"point", "disk", "sprite", "text", NULL};
     static const char *const keys[] = {"type", "name", "position", "path", "photons", "spectrum", "waveform",
-                                       "radius_px", "image", NULL};
+                                       "radius_px", "image", "text", "dot_px", NULL};
     sc_json_field g;
     SC_TRY(sc_json_check_object(f, keys, err));
     int kind = 0;
@@ -405,6 +406,29 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, sc_source
             sum += src->sprite.data[i];
         if (!(sum > 0))
             return sc_scene_fail(err, &g, "the sprite image is black");
+    }
+    SC_TRY(sc_json_member(f, "text", src->kind == SC_SRC_TEXT, &g, err));
+    if (g.node) {
+        const char *text;
+        char bad = 0;
+        if (src->kind != SC_SRC_TEXT)
+            return sc_scene_fail(err, &g, "only a text source has a text");
+        SC_TRY(sc_json_string(&g, &text, err));
+        if (!text[0] || strlen(text) > 256)
+            return sc_scene_fail(err, &g, "must hold 1 to 256 characters");
+        if (strspn(text, " ") == strlen(text))
+            return sc_scene_fail(err, &g, "holds no visible character");
+        if (!sc_text_supported(text, &bad))
+            return sc_scene_fail(err, &g, "the built-in font has no '%c' (letters, digits, space, - . +)", bad);
+        if (!(src->text = strdup(text)))
+            return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    src->dot_px = 2;
+    SC_TRY(sc_json_member(f, "dot_px", 0, &g, err));
+    if (g.node) {
+        if (src->kind != SC_SRC_TEXT)
+            return sc_scene_fail(err, &g, "only a text source has dot_px");
+        SC_TRY(sc_json_number_in(&g, 0, 1, 100, 0, &src->dot_px, err));
     }
     return SC_OK;
 }

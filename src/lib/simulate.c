@@ -21,6 +21,12 @@ void sc_simulate_options_init(sc_simulate_options *o)
 
 static sc_status object_points(const sc_source *src, sc_render_source *rs, sc_error *err)
 {
+    if (src->kind == SC_SRC_TEXT) {
+        sc_status st = sc_text_points(src->text, src->dot_px, &rs->points, &rs->point_count, err);
+        for (size_t i = 0; st == SC_OK && i < rs->point_count; i++)
+            rs->points[3 * i + 2] = (float)(1.0 / (double)rs->point_count);
+        return st;
+    }
     size_t cap = 1;
     if (src->kind == SC_SRC_DISK) {
         double h = fmin(1.0, src->radius_px / 4);

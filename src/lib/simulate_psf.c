@@ -238,6 +238,8 @@ static void radius_window(const sc_scene *sc, const sc_source *src, double *lo, 
         ext = src->radius_px;
     else if (src->kind == SC_SRC_SPRITE)
         ext = 0.5 * hypot((double)src->sprite.width, (double)src->sprite.height);
+    else if (src->kind == SC_SRC_TEXT)
+        ext = 0.5 * hypot(6.0 * (double)strlen(src->text), 7.0) * src->dot_px;
     b[0] -= ext;
     b[1] -= ext;
     b[2] += ext;

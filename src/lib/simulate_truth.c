@@ -136,7 +136,7 @@ static double arc_on_sensor(const sc_scene *sc, double x, double y, double r, do
 
 static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *rs)
 {
-    static const char *const kinds[] = {"point", "disk", "sprite"};
+    static const char *const kinds[] = {"point", "disk", "sprite", "text"};
     const sc_source *s = &sc->sources[i];
     const sc_rotation *rot = &sc->rotation.schedule;
     double E = rot->exposure_s;

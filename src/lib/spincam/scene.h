@@ -127,7 +127,7 @@ typedef struct sc_scene_rotation {
 typedef enum sc_time_model { SC_TIME_CONTINUOUS, SC_TIME_DISCRETE } sc_time_model;
 
 /* ---- Sources ---- */
-typedef enum sc_source_kind { SC_SRC_POINT, SC_SRC_DISK, SC_SRC_SPRITE } sc_source_kind;
+typedef enum sc_source_kind { SC_SRC_POINT, SC_SRC_DISK, SC_SRC_SPRITE, SC_SRC_TEXT } sc_source_kind;
 typedef enum sc_path_kind { SC_PATH_STATIC, SC_PATH_LINEAR, SC_PATH_BOUNCE, SC_PATH_CIRCLE } sc_path_kind;
 
 /* Where a source is at time t: static at start; linear start + v t; bouncing inside
@@ -148,6 +148,8 @@ typedef struct sc_source {
     sc_waveform waveform;
     double radius_px;        /* disk */
     sc_image sprite;         /* sprite: pixel values as relative weights */
+    char *text;              /* text: the characters (built-in 5x7 font), copied */
+    double dot_px;           /* text: size of one font dot, pixels */
     char *name;              /* optional label (copied) */
 } sc_source;
 
