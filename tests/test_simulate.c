@@ -46,6 +46,17 @@ static void test_energy(void)
     CHECK_NEAR(mean, closed, 1e-12, "sine mean over the exposure");
     sc_image_free(&g);
     sc_scene_free(&s);
+
+    /* peak_lobe_electrons instead of photons: the brightest pixel > 12 px from the source. */
+    sc_render_info pi;
+    sc_image p = render_text(
+        "{\"sensor\": {\"width\": 200, \"height\": 150},"
+        "\"optics\": {\"psf\": \"star\", \"lobes\": 4, \"radius_px\": 40, \"width_px\": 1.5, \"dc_fraction\": 0.4},"
+        "\"rotation\": {\"rpm\": 15000, \"exposure\": \"0.95ms\"},"
+        "\"sources\": [{\"position\": [100.3, 74.6], \"peak_lobe_electrons\": 500, \"waveform\": " SQUARE_WAVE "}]}",
+        1, &pi);
+    CHECK_NEAR(pi.peak_lobe_e, 500.0, 1e-6 * 500, "peak_lobe_electrons: brightest lobe pixel");
+    sc_image_free(&p);
 }
 
 /* Centroid of the light within radius w of (x, y). */

@@ -342,7 +342,7 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, sc_source
 {
     static const char *const kinds[] = {"point", "disk", "sprite", "text", NULL};
     static const char *const keys[] = {"type", "name", "position", "path", "photons", "spectrum", "waveform",
-                                       "radius_px", "image", "text", "dot_px", NULL};
+                                       "radius_px", "image", "text", "dot_px", "peak_lobe_electrons", NULL};
     sc_json_field g;
     SC_TRY(sc_json_check_object(f, keys, err));
     int kind = 0;
@@ -368,8 +368,15 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, sc_source
     } else {
         SC_TRY(parse_path(&path, &src->path, err));
     }
-    SC_TRY(sc_json_member(f, "photons", 1, &g, err));
-    SC_TRY(sc_json_number_in(&g, 0, 0, 1e18, 0, &src->photons, err));
+    sc_json_field peak;
+    SC_TRY(sc_json_member(f, "photons", 0, &g, err));
+    SC_TRY(sc_json_member(f, "peak_lobe_electrons", 0, &peak, err));
+    if (!!g.node == !!peak.node)
+        return sc_scene_fail(err, f, "give either photons or peak_lobe_electrons");
+    if (g.node)
+        SC_TRY(sc_json_number_in(&g, 0, 0, 1e18, 0, &src->photons, err));
+    else
+        SC_TRY(sc_json_number_in(&peak, 0, 1, 1e15, 0, &src->peak_lobe_e, err));
     SC_TRY(sc_json_member(f, "spectrum", 0, &g, err));
     if (g.node)
         SC_TRY(parse_spectrum(&g, &src->spectrum, err));

@@ -152,6 +152,8 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
     cJSON_AddBoolToObject(o, "on_sensor", x >= -0.5 && y >= -0.5 && x <= (double)sc->sensor.width - 0.5 &&
                                               y <= (double)sc->sensor.height - 0.5);
     sc_json_add_number(o, "photons", s->photons);
+    if (s->peak_lobe_e > 0)
+        sc_json_add_number(o, "peak_lobe_electrons", s->peak_lobe_e);
     if (sc->optics.kind == SC_PSF_GRATING)
         sc_json_add_number(o, "spectrum_peak_nm", sc_spectrum_peak_nm(&s->spectrum));
     cJSON_AddItemToObject(o, "waveform", waveform_json(&s->waveform));
@@ -194,6 +196,12 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
         cJSON_AddItemToArray(orders, e);
     }
     sc_json_add_number(o, "first_order_peak_radius_px", first);
+    /* How the waveform lies on the arc: degrees and pixels (at the peak radius) per period. */
+    double deg_s = sc_rotation_speed_deg_s(rot);
+    double dpp = m.fundamental_hz > 0 ? deg_s / m.fundamental_hz : NAN;
+    sc_json_add_number(o, "deg_per_period", dpp);
+    sc_json_add_number(o, "px_per_period_at_peak_radius", first * dpp * M_PI / 180);
+    sc_json_add_number(o, "periods_in_exposure", m.fundamental_hz > 0 ? E * m.fundamental_hz : NAN);
     /* The waveform on a fine grid: at least 32 samples per period of its bandwidth. */
     double bw = sc_waveform_bandwidth_hz(&s->waveform);
     double want = ceil(32 * E * bw) + 1;
@@ -268,6 +276,7 @@ sc_status sc_simulate_write_truth(const sc_scene *sc, const sc_simulate_options 
     size_t steps = model == SC_TIME_DISCRETE ? (opts && opts->time_steps ? opts->time_steps : sc->time_steps)
                                              : sc_simulate_substeps(sc);
     cJSON_AddNumberToObject(root, "time_steps", (double)steps);
+    sc_json_add_number(root, "rotation_per_step_deg", steps ? sc_rotation_sweep_deg(rot) / (double)steps : NAN);
     sc_json_add_number(root, "exposure_s", E);
     sc_json_add_number(root, "rpm", rot->rpm);
     cJSON_AddStringToObject(root, "direction", rot->direction == SC_CCW ? "ccw" : "cw");

@@ -12,6 +12,10 @@
  * Effects are opt-in: a scene that does not name noise, saturation, quantisation, blur,
  * background, drift or wobble gets none of them (sensor presets only supply values).
  *
+ * A source may instead give `peak_lobe_electrons`, the level of its brightest noise-free
+ * pixel farther than 12 px from it (its lobes), as the sample captures do; sc_scene_load
+ * then renders it alone once and sets photons to match (the image is linear in photons).
+ *
  * Ownership: sc_scene_load fills a sc_scene that owns every array in it; release it
  * with sc_scene_free. */
 #ifndef SPINCAM_SCENE_H
@@ -144,6 +148,9 @@ typedef struct sc_source {
     sc_source_kind kind;
     sc_path path;
     double photons;          /* at level 1 over the whole exposure, see top */
+    double peak_lobe_e;      /* > 0: the scene gave the brightest noise-free lobe pixel
+                                (electrons, > 12 px from the source) instead of photons;
+                                sc_scene_load has turned it into photons */
     sc_spectrum spectrum;
     sc_waveform waveform;
     double radius_px;        /* disk */
