@@ -23,3 +23,6 @@ expect_status 2 "$SPINCAM"
 expect_err "no command"
 expect_status 2 "$SPINCAM" frobnicate
 expect_err "'frobnicate' is not a spincam command"
+# Sub-subcommands answer --help too.
+expect_status 0 "$SPINCAM" rig list --help
+expect_out "Usage: spincam rig list"

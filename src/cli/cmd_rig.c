@@ -87,6 +87,12 @@ void rig_print_state(const sc_serial_rig_state *s)
 
 static int cmd_list(int argc, char **argv)
 {
+    if (argc == 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
+        printf("Usage: spincam rig list\n\nLists the serial ports (name and description), one a line.\n");
+        return EXIT_OK;
+    }
+    if (argc == 2 && (strcmp(argv[1], "--version") == 0 || strcmp(argv[1], "-V") == 0))
+        return cli_version("rig list");
     if (argc > 1)
         return cli_usage_error("rig list", "unexpected argument '%s'", argv[1]);
     sc_serial_port_info *ports;
