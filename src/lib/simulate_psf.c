@@ -231,7 +231,7 @@ static void path_box(const sc_path *p, double E, double b[4])
 static void radius_window(const sc_scene *sc, const sc_source *src, double *lo, double *hi)
 {
     double W = (double)sc->sensor.width, H = (double)sc->sensor.height;
-    double b[4];
+    double b[4] = {0, 0, 0, 0};
     path_box(&src->path, sc->rotation.schedule.exposure_s, b);
     double ext = 0;
     if (src->kind == SC_SRC_DISK)
