@@ -191,9 +191,11 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     unsigned flags = FFTW_ESTIMATE;
     op->r2c_many = plan_many(op, op->work, (int)op->n, 1, flags);
     op->c2r_many = plan_many(op, op->work, (int)op->n, 0, flags);
-    op->dct_work = plan_dct(op, op->work, FFTW_REDFT10, flags);
-    op->idct_work = plan_dct(op, op->work, FFTW_REDFT01, flags);
-    op->dct_table = plan_dct(op, op->table, FFTW_REDFT10, flags);
+    /* The DCTs along t run over strided data; FFTW's estimate picks a cache-hostile
+     * algorithm there, so these are measured (the arrays are not filled yet). */
+    op->dct_work = plan_dct(op, op->work, FFTW_REDFT10, FFTW_MEASURE);
+    op->idct_work = plan_dct(op, op->work, FFTW_REDFT01, FFTW_MEASURE);
+    op->dct_table = plan_dct(op, op->table, FFTW_REDFT10, FFTW_MEASURE);
     fftwf_plan r2c_table = plan_many(op, op->table, (int)op->n, 1, flags);
     op->r2c_frame = plan_many(op, op->frame, 1, 1, flags);
     op->c2r_frame = plan_many(op, op->frame, 1, 0, flags);

@@ -1,0 +1,236 @@
+/* Accuracy vs time of the video solvers (analysis/video.md is made from its output).
+ *   bench_video scene PLOT.png   PSNR and objective vs seconds, ADMM and FISTA, + threads
+ *   bench_video paper            the paper's 400x300x146 problem: time and peak RSS (ADMM) */
+#include <config.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+
+#include "../tests/video_scenes.h"
+#include <spincam/solve2d.h>
+
+#ifdef HAVE_CAIRO
+#include <cairo.h>
+#endif
+
+typedef struct point {
+    int solver;
+    size_t iterations;
+    double seconds, psnr, objective;
+} point;
+
+static size_t W = 160, H = 120, N = 32;
+
+static void render(sc_image *frame, float *truth, sc_psfdict *dict)
+{
+    sc_image k;
+    vt_star_kernel(&k, 49, 20.0, 0.25, 5.0);
+    size_t sub = 4;
+    double sweep = 85;
+    double *ang = malloc(N * sub * sizeof(double));
+    for (size_t i = 0; i < N * sub; i++) ang[i] = sweep * ((double)i + 0.5) / (double)(N * sub);
+    sc_psfdict fine;
+    sc_error err;
+    sc_psfdict_build(&k, 24, 24, ang, N * sub, 1, 4, 0, &fine, &err);
+    /* fine-time rendering with the FFT operator on the sub-step dictionary */
+    float *x = calloc(W * H * N * sub, sizeof(float));
+    memset(truth, 0, W * H * N * sizeof(float));
+    for (size_t kk = 0; kk < N; kk++)
+        for (size_t s = 0; s < sub; s++)
+            for (size_t y = 0; y < H; y++)
+                for (size_t i = 0; i < W; i++) {
+                    double v = vt_scene_value(VT_BALL, W, H, N, kk, ((double)s + 0.5) / (double)sub, i, y);
+                    x[((kk * sub + s) * H + y) * W + i] = (float)(v / (double)sub);
+                    truth[(kk * H + y) * W + i] += (float)(v / (double)sub);
+                }
+    sc_video_op *op;
+    sc_video_op_create(W, H, &fine, 1, &op, &err);
+    frame->width = W, frame->height = H, frame->bits_per_sample = 32, frame->is_float = 1;
+    frame->data = malloc(W * H * sizeof(float));
+    sc_video_op_forward(op, x, frame->data);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    for (size_t i = 0; i < W * H; i++) frame->data[i] += (float)gsl_ran_gaussian(rng, 0.002);
+    gsl_rng_free(rng);
+    sc_video_op_free(op);
+    for (size_t i = 0; i < N; i++) ang[i] = sweep * ((double)i + 0.5) / (double)N;
+    sc_psfdict_build(&k, 24, 24, ang, N, 1, 4, 0, dict, &err);
+    sc_psfdict_free(&fine);
+    free(ang), free(x), free(k.data);
+}
+
+static point solve(const sc_image *frame, const sc_psfdict *dict, const float *truth, sc_solver s,
+                   size_t iters, size_t threads)
+{
+    sc_solve2d_params p;
+    sc_solve2d_params_init(&p);
+    p.solver = s;
+    p.max_iterations = iters;
+    p.check_every = iters; /* objective only at the end: time the solver, not the bookkeeping */
+    p.threads = threads;
+    sc_solve2d_result r;
+    sc_error err;
+    if (sc_solve2d(frame, dict, &p, &r, &err)) {
+        fprintf(stderr, "bench_video: %s\n", err.message);
+        exit(1);
+    }
+    point pt = {(int)s, iters, r.seconds, vt_psnr(r.video, truth, W * H * N), r.objective};
+    sc_solve2d_result_free(&r);
+    return pt;
+}
+
+static int cmpd(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static void plot(const char *path, const point *pts, size_t n)
+{
+#ifdef HAVE_CAIRO
+    int w = 640, h = 420, l = 60, r = 20, t = 30, b = 50;
+    cairo_surface_t *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h);
+    cairo_t *cr = cairo_create(s);
+    cairo_set_source_rgb(cr, 1, 1, 1);
+    cairo_paint(cr);
+    double tmin = 1e30, tmax = 0, pmin = 1e30, pmax = -1e30;
+    for (size_t i = 0; i < n; i++) {
+        tmin = fmin(tmin, pts[i].seconds), tmax = fmax(tmax, pts[i].seconds);
+        pmin = fmin(pmin, pts[i].psnr), pmax = fmax(pmax, pts[i].psnr);
+    }
+    double lt0 = floor(log10(tmin)), lt1 = ceil(log10(tmax));
+    pmin = floor(pmin) - 1, pmax = ceil(pmax) + 1;
+#define PX(tt) (l + (w - l - r) * (log10(tt) - lt0) / (lt1 - lt0))
+#define PY(pp) (h - b - (h - t - b) * ((pp) - pmin) / (pmax - pmin))
+    cairo_set_source_rgb(cr, 0, 0, 0);
+    cairo_set_line_width(cr, 1);
+    cairo_rectangle(cr, l, t, w - l - r, h - t - b);
+    cairo_stroke(cr);
+    cairo_set_font_size(cr, 12);
+    char lab[64];
+    for (double e = lt0; e <= lt1; e++) {
+        snprintf(lab, sizeof lab, "%g s", pow(10, e));
+        cairo_move_to(cr, PX(pow(10, e)) - 10, h - b + 16);
+        cairo_show_text(cr, lab);
+    }
+    for (double p = pmin; p <= pmax; p += 2) {
+        snprintf(lab, sizeof lab, "%.0f", p);
+        cairo_move_to(cr, 25, PY(p) + 4);
+        cairo_show_text(cr, lab);
+    }
+    cairo_move_to(cr, w / 2 - 60, h - 12);
+    cairo_show_text(cr, "wall time (log)");
+    cairo_move_to(cr, l, 20);
+    cairo_show_text(cr, "PSNR (dB) vs seconds: ADMM (blue), FISTA as the paper (red)");
+    for (int sv = 0; sv < 2; sv++) {
+        cairo_set_source_rgb(cr, sv ? 0.8 : 0.1, 0.1, sv ? 0.1 : 0.8);
+        cairo_set_line_width(cr, 2);
+        int first = 1;
+        for (size_t i = 0; i < n; i++) {
+            if (pts[i].solver != sv) continue;
+            if (first) cairo_move_to(cr, PX(pts[i].seconds), PY(pts[i].psnr));
+            else cairo_line_to(cr, PX(pts[i].seconds), PY(pts[i].psnr));
+            first = 0;
+        }
+        cairo_stroke(cr);
+        for (size_t i = 0; i < n; i++)
+            if (pts[i].solver == sv) {
+                cairo_arc(cr, PX(pts[i].seconds), PY(pts[i].psnr), 3, 0, 6.3);
+                cairo_fill(cr);
+            }
+    }
+    cairo_surface_write_to_png(s, path);
+    cairo_destroy(cr);
+    cairo_surface_destroy(s);
+#else
+    (void)pts, (void)n;
+    fprintf(stderr, "bench_video: rebuilt without cairo, no plot %s\n", path);
+#endif
+}
+
+static int scene(const char *png)
+{
+    sc_image frame;
+    float *truth = malloc(W * H * N * sizeof(float));
+    sc_psfdict dict;
+    render(&frame, truth, &dict);
+    size_t ai[] = {10, 20, 50, 100, 200}, fi[] = {50, 100, 200, 500, 1000, 2000};
+    point pts[16];
+    size_t np = 0;
+    printf("| solver | iterations | seconds | PSNR (dB) | objective |\n|---|---:|---:|---:|---:|\n");
+    for (size_t i = 0; i < 5; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
+    for (size_t i = 0; i < 6; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
+    for (size_t i = 0; i < np; i++)
+        printf("| %s | %zu | %.3f | %.2f | %.6g |\n", pts[i].solver ? "fista" : "admm", pts[i].iterations,
+               pts[i].seconds, pts[i].psnr, pts[i].objective);
+    /* fastest ADMM run reaching FISTA-2000's PSNR */
+    point f2000 = pts[np - 1];
+    double t_admm = -1;
+    for (size_t i = 0; i < 5; i++)
+        if (pts[i].psnr >= f2000.psnr - 0.05 && t_admm < 0) t_admm = pts[i].seconds;
+    printf("\nFISTA 2000 iterations: %.2f dB in %.2f s. ", f2000.psnr, f2000.seconds);
+    if (t_admm > 0)
+        printf("ADMM reaches it (within 0.05 dB) in %.3f s: %.1fx sooner.\n", t_admm, f2000.seconds / t_admm);
+    else
+        printf("ADMM does not reach it within 200 iterations.\n");
+    /* threads: medians of 5 runs of ADMM 50 iterations, 1 and 2 workers interleaved */
+    double t1[5], t2[5];
+    for (int rep = 0; rep < 5; rep++) {
+        t1[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 1).seconds;
+        t2[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 2).seconds;
+    }
+    qsort(t1, 5, sizeof(double), cmpd);
+    qsort(t2, 5, sizeof(double), cmpd);
+    printf("\nThreads (ADMM, 50 iterations, median of 5): 1 worker %.3f s, 2 workers %.3f s, speed-up %.2fx.\n",
+           t1[2], t2[2], t1[2] / t2[2]);
+    plot(png, pts, np);
+    free(truth), free(frame.data);
+    sc_psfdict_free(&dict);
+    return 0;
+}
+
+static int paper(void)
+{
+    W = 400, H = 300, N = 146;
+    sc_image k;
+    vt_star_kernel(&k, 201, 80.0, 0.25, 5.0);
+    double *ang = malloc(N * sizeof(double));
+    for (size_t i = 0; i < N; i++) ang[i] = 90.0 * ((double)i + 0.5) / (double)N;
+    sc_psfdict dict;
+    sc_error err;
+    sc_psfdict_build(&k, 100, 100, ang, N, 1, 1, 0, &dict, &err);
+    sc_image frame = {W, H, calloc(W * H, sizeof(float)), 32, 1};
+    for (size_t y = 100; y < 200; y++)
+        for (size_t x = 150; x < 250; x++) frame.data[y * W + x] = 1.0f;
+    sc_solve2d_params p;
+    sc_solve2d_params_init(&p);
+    p.max_iterations = 20;
+    p.check_every = 20;
+    p.max_memory_bytes = (size_t)2 << 30;
+    p.threads = 2;
+    sc_solve2d_result r;
+    if (sc_solve2d(&frame, &dict, &p, &r, &err)) {
+        fprintf(stderr, "bench_video: %s\n", err.message);
+        return 1;
+    }
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    printf("Paper size %zux%zux%zu, PSF radius %zu: ADMM estimate %.0f MiB, peak RSS %.0f MiB, "
+           "%.2f s per iteration (2 threads); FISTA estimate %.0f MiB.\n",
+           W, H, N, dict.radius, (double)r.memory_bytes / 1048576.0, (double)ru.ru_maxrss / 1024.0,
+           r.seconds / 20.0, (double)sc_solve2d_memory_bytes(W, H, &dict, SC_SOLVER_FISTA) / 1048576.0);
+    sc_solve2d_result_free(&r);
+    sc_psfdict_free(&dict);
+    free(ang), free(k.data), free(frame.data);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc == 3 && strcmp(argv[1], "scene") == 0) return scene(argv[2]);
+    if (argc == 2 && strcmp(argv[1], "paper") == 0) return paper();
+    fprintf(stderr, "usage: bench_video scene PLOT.png | bench_video paper\n");
+    return 2;
+}

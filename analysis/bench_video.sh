@@ -1,0 +1,23 @@
+#!/bin/sh
+# Regenerates analysis/video.md and analysis/video-psnr-time.png:
+#   sh analysis/bench_video.sh [BUILD_DIR]   (default _build; builds analysis/bench_video)
+set -eu
+here=$(cd "$(dirname "$0")" && pwd)
+build=${1:-$here/../_build}
+make -C "$build" analysis/bench_video >/dev/null
+bench="$build/analysis/bench_video"
+out="$here/video.md"
+tmp="$out.tmp"
+{
+    sed -n '1,/^<!-- results -->$/p' "$here/video.md.in"
+    echo
+    echo "Machine: $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')), $(date -u +%Y-%m-%d)."
+    echo
+    "$bench" scene "$here/video-psnr-time.png"
+    echo
+    "$bench" paper
+    echo
+    sed -n '/^<!-- end -->$/,$p' "$here/video.md.in"
+} >"$tmp"
+mv "$tmp" "$out"
+echo "wrote $out and $here/video-psnr-time.png"
