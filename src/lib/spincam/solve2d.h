@@ -22,7 +22,8 @@
  *
  * Memory (float32, P = padded frame pixels (width + 2r)(height + 2r) rounded up to an
  * FFT-friendly size, S = width * height, N frames; see sc_solve2d_memory_bytes):
- *   FISTA: 8 P N + 16 S N bytes;  ADMM: 16 P N + 12 S N bytes (plus O(P) per-frame buffers). */
+ *   FISTA: 8 P N + 16 S N bytes;  ADMM: 16 P N + 16 S N bytes (plus O(P) per-frame buffers),
+ *   P counting the padded frame as hp * 2 (wp / 2 + 1) floats (FFTW in-place layout). */
 #ifndef SPINCAM_SOLVE2D_H
 #define SPINCAM_SOLVE2D_H
 
