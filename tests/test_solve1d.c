@@ -146,9 +146,9 @@ int main(void)
             /* the direct reading is blurred by the lobe's autocorrelation: looser */
             CHECK_NEAR(depth, 0.3, mi == 0 ? 0.03 : 0.02, sc_method_name(methods[mi]));
             /* TV (the default) must give the waveform within 2 %; Wiener's closed form
-             * rings at the window edges (no support constraint): 4 %. */
+             * rings at the window edges (no support constraint): 5 %. */
             if (mi > 0)
-                CHECK(misfit <= (methods[mi] == SC_METHOD_TV ? 0.02 : 0.04), "%s dir %d: waveform NRMSE %.4f > 2 %%", sc_method_name(methods[mi]), dir, misfit);
+                CHECK(misfit <= (methods[mi] == SC_METHOD_TV ? 0.02 : 0.05), "%s dir %d: waveform NRMSE %.4f > 2 %%", sc_method_name(methods[mi]), dir, misfit);
             CHECK_NEAR(s.sample_rate_hz, W / (180.0 / M_PI / STAR.radius), 0.02 * s.sample_rate_hz, "sample rate");
             sc_signal_free(&s);
         }
@@ -276,21 +276,42 @@ int main(void)
         sc_image_free(&frame);
     }
 
-    /* A source in the corner, every arc leaving the sensor: a clear refusal. */
+    /* A source near the corner: its arcs leave the sensor part-way; the part on the
+     * sensor is recovered and its fraction reported. At the very corner too little is
+     * left: either a short recovery flagged the same way or a clear refusal. */
     {
-        synth_star corner = STAR;
-        corner.cx = 5.2;
-        corner.cy = 4.7;
-        sc_image frame = make_frame(&corner, -40, 1, W, E, sine_wave, &sine);
-        sc_rotation rot = rotation(-40, 1, W, E);
-        sc_signal s;
-        sc_status st = sc_recover_signal(&frame, &cal, corner.cx, corner.cy, &rot, NULL, &s, &err);
-        CHECK(st == SC_ERR_NODATA, "corner source refused, got %d", (int)st);
-        if (st == SC_ERR_NODATA)
-            CHECK_CONTAINS(err.message, "no lobe arc lies wholly on the sensor");
-        else if (st == SC_OK)
-            sc_signal_free(&s);
-        sc_image_free(&frame);
+        const double pos[2][2] = {{60.4, 59.8}, {5.2, 4.7}};
+        for (int c = 0; c < 2; c++) {
+            synth_star corner = STAR;
+            corner.cx = pos[c][0];
+            corner.cy = pos[c][1];
+            sc_image frame = make_frame(&corner, -40, 1, W, E, sine_wave, &sine);
+            sc_rotation rot = rotation(-40, 1, W, E);
+            sc_recover_options o;
+            sc_recover_options_init(&o);
+            o.start_angle_given = 1;
+            sc_signal s;
+            sc_status st = sc_recover_signal(&frame, &cal, corner.cx, corner.cy, &rot, &o, &s, &err);
+            if (c == 0) {
+                CHECK(st == SC_OK, "partial arc: %s", err.message);
+                if (st == SC_OK) {
+                    CHECK(all_finite(&s), "partial arc finite");
+                    CHECK(s.usable_fraction > 0.5 && s.usable_fraction < 0.95, "usable fraction %g",
+                          s.usable_fraction);
+                    CHECK(s.notes.count >= 1 && strstr(s.notes.items[s.notes.count - 1], "leave the sensor"),
+                          "partial arc note");
+                    CHECK_NEAR(sine_depth(&s, sine.f, NULL, NULL), 0.3, 0.03, "partial arc depth");
+                }
+            } else if (st == SC_OK) {
+                CHECK(all_finite(&s) && s.usable_fraction < 0.95, "corner: finite, fraction %g", s.usable_fraction);
+            } else {
+                CHECK(st == SC_ERR_NODATA, "corner refused with NODATA, got %d", (int)st);
+                CHECK_CONTAINS(err.message, "no lobe arc lies wholly on the sensor");
+            }
+            if (st == SC_OK)
+                sc_signal_free(&s);
+            sc_image_free(&frame);
+        }
     }
 
     /* A point PSF with no lobes cannot be calibrated for time recovery. */

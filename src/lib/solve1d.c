@@ -176,6 +176,11 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     out->start_angle_deg = opts->start_angle_given ? rot->start_angle_deg : info.start_angle_deg;
     double w = sc_rotation_speed_deg_s(rot);
     out->sample_rate_hz = w / p.dphi_deg;
+    out->usable_fraction = info.usable_fraction;
+    if (p.rows > 0 && info.usable_fraction < 1.0)
+        sc_notes_add(&out->notes, "the lobe arcs of (%.1f, %.1f) leave the sensor: only %.0f %% of the "
+                     "sweep could be read; the signal covers that part of the exposure", x, y,
+                     100.0 * info.usable_fraction);
     if (info.sweep_exceeds_period)
         sc_notes_add(&out->notes, "the sweep (%.1f deg) exceeds the PSF's period (%.0f deg): the "
                      "first and last %.1f deg of the exposure overlap and cannot be told apart; "
@@ -282,8 +287,8 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     out->impulse_fwhm_s = (double)above / out->sample_rate_hz;
     /* Samples in time order: ccw turns through increasing angle. */
     sc_rotation r = *rot;
-    double a_lo = p.psi_ref_deg + (double)p.win0 * p.dphi_deg;
-    double th0 = rot->direction == SC_CCW ? a_lo : a_lo + (double)p.nwin * p.dphi_deg;
+    double a_lo = info.window_lo_deg;
+    double th0 = rot->direction == SC_CCW ? a_lo : a_lo + (double)info.window_n * p.dphi_deg;
     r.start_angle_deg = th0;
     for (size_t k = 0; k < p.nwin; k++) {
         size_t j = rot->direction == SC_CCW ? p.win0 + k : p.win0 + p.nwin - 1 - k;

@@ -62,6 +62,31 @@ static size_t best_window(const double *F, size_t n, size_t nwin)
     return arg;
 }
 
+/* Longest run of set flags in v[lo, hi) (indices mod n): start and length. */
+static void longest_run(const unsigned char *v, long lo, long hi, size_t n, long *start, long *len)
+{
+    long best = 0, bs = lo, cur = 0, cs = lo;
+    for (long j = lo; j < hi; j++) {
+        if (v[wrap_index(j, n)]) {
+            if (cur == 0)
+                cs = j;
+            if (++cur > best) {
+                best = cur;
+                bs = cs;
+            }
+        } else {
+            cur = 0;
+        }
+    }
+    *start = bs;
+    *len = best;
+}
+
+typedef struct row_spectra {
+    fftw_complex *K, *D; /* nf each */
+    double ksum;
+} row_spectra;
+
 sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const sc_psf *psf,
                               const sc_rotation *rot, const polar_setup_options *o,
                               polar_problem *p, polar_setup_info *info, sc_error *err)
@@ -99,53 +124,54 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->dphi_deg = dphi;
     p->nwin = nwin;
     info->sweep_exceeds_period = sweep > P;
+    info->usable_fraction = 1.0;
 
     size_t r0 = (size_t)floor(psf->r_min_px), r1 = (size_t)ceil(psf->r_max_px);
     size_t nr = r1 - r0 + 1, nfull = 4 * n;
     double a0 = psf->lobe_angle_deg[qref] - (double)qref * P; /* lobe 0's angle */
-    double *F = malloc(nr * nfull * sizeof *F);
-    unsigned char *Fv = malloc(nr * nfull);
+    /* Coarse pass for the rotation window: every third radius is enough to see the arc. */
+    const size_t rstep = 3;
+    size_t nrc = (nr + rstep - 1) / rstep;
+    size_t nbig = nr > nrc ? nr : nrc;
+    double *F = malloc(nbig * nfull * sizeof *F);
+    unsigned char *Fv = malloc(nbig * nfull);
     double *prof = calloc(n, sizeof *prof);
     size_t *profc = calloc(n, sizeof *profc);
-    if (!F || !Fv || !prof || !profc) {
+    unsigned char *allv = malloc(nfull);
+    if (!F || !Fv || !prof || !profc || !allv) {
         free(F);
         free(Fv);
         free(prof);
         free(profc);
+        free(allv);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    /* The frame over the full circle: lobe q's sector starts at index q n. */
-    sc_polar_resample(frame, fx, fy, (double)r0, 1.0, nr, a0, dphi, nfull, F, Fv);
-    for (size_t i = 0; i < nr * nfull; i++)
-        F[i] = Fv[i] ? F[i] - o->background : 0;
-    for (size_t i = 0; i < nr; i++)
+    sc_polar_resample(frame, fx, fy, (double)r0, (double)rstep, nrc, a0, dphi, nfull, F, Fv);
+    for (size_t i = 0; i < nrc; i++)
         for (size_t j = 0; j < nfull; j++)
             if (Fv[i * nfull + j]) {
-                prof[j % n] += F[i * nfull + j];
+                prof[j % n] += F[i * nfull + j] - o->background;
                 profc[j % n]++;
             }
     for (size_t j = 0; j < n; j++)
         prof[j] = profc[j] ? prof[j] / (double)profc[j] : 0;
     /* Rotation window: the lit arc on the folded profile, unless the start is given.
-     * x[m] is the light at grating angle a_rel = m dphi relative to lobe 0 at angle 0. */
-    size_t win0;
-    if (o->start_angle_given) {
-        double lo = rot->direction == SC_CCW ? rot->start_angle_deg : rot->start_angle_deg - fmin(sweep, P);
-        win0 = wrap_index(lround(lo / dphi), n);
-    } else {
-        win0 = best_window(prof, n, nwin);
-    }
+     * x[m] is the light at grating angle m dphi relative to lobe 0 at angle 0. */
+    size_t win0 = best_window(prof, n, nwin);
     double lo_deg = (double)win0 * dphi;
+    if (o->start_angle_given) {
+        lo_deg = rot->direction == SC_CCW ? rot->start_angle_deg : rot->start_angle_deg - (double)nwin * dphi;
+        win0 = wrap_index(lround(lo_deg / dphi), n);
+    }
     info->start_angle_deg = rot->direction == SC_CCW ? lo_deg : lo_deg + (double)nwin * dphi;
     info->start_angle_deg = fmod(info->start_angle_deg + 180.0 * P, P);
     if (info->start_angle_deg > P / 2)
         info->start_angle_deg -= P;
-    /* Lit fraction: how much of the window holds light above the noise, a check that the
-     * arc was found at all. */
+    /* Lit contrast: mean profile inside the window minus outside, a check that the arc
+     * was found at all. */
     double inside = 0, outside = 0;
     for (size_t j = 0; j < n; j++) {
-        int in = ((j + n - win0) % n) < nwin;
-        if (in)
+        if (((j + n - win0) % n) < nwin)
             inside += prof[j];
         else
             outside += prof[j];
@@ -154,14 +180,62 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
 
     /* Put the window in the middle of the circle, its edges on sample boundaries: x[m]
      * is the light of the bin [psi_ref + m dphi, psi_ref + (m + 1) dphi), and the frame is
-     * read again at the bin centres. */
-    if (o->start_angle_given)
-        lo_deg = rot->direction == SC_CCW ? rot->start_angle_deg : rot->start_angle_deg - (double)nwin * dphi;
+     * read again at the bin centres, every radius of the band. */
     p->win0 = (n - nwin) / 2;
     p->psi_ref_deg = lo_deg - (double)p->win0 * dphi;
+    info->window_lo_deg = lo_deg;
+    info->window_n = nwin;
     sc_polar_resample(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
     for (size_t i = 0; i < nr * nfull; i++)
         F[i] = Fv[i] ? F[i] - o->background : 0;
+
+    /* Which part of the window lies on the sensor: samples valid at every radius. */
+    size_t margin = (size_t)ceil(3.0 * psf->angular_fwhm_deg / dphi) + 2;
+    memset(allv, 1, nfull);
+    for (size_t i = 0; i < nr; i++)
+        for (size_t j = 0; j < nfull; j++)
+            allv[j] &= Fv[i * nfull + j];
+    long lo = (long)p->win0 - (long)margin, hi = (long)(p->win0 + nwin + margin);
+    long sub0 = (long)p->win0, subn = 0;
+    int full = 0;
+    for (size_t q = 0; q < 4 && !full; q++) {
+        long st, len;
+        longest_run(allv, (long)(q * n) + lo, (long)(q * n) + hi, nfull, &st, &len);
+        full = len == hi - lo;
+        if (full)
+            break;
+        /* Shrink the run by the blur margin where the sensor edge cuts it. */
+        long a = st - (long)(q * n), b = a + len;
+        if (a > lo)
+            a += (long)margin;
+        if (b < hi)
+            b -= (long)margin;
+        if (a < (long)p->win0)
+            a = (long)p->win0;
+        if (b > (long)(p->win0 + nwin))
+            b = (long)(p->win0 + nwin);
+        if (b - a > subn) {
+            subn = b - a;
+            sub0 = a;
+        }
+    }
+    if (!full) {
+        long need = (long)fmax(16.0, 0.05 * (double)nwin);
+        info->best_lobe_valid_fraction = (double)(subn > 0 ? subn : 0) / (double)nwin;
+        if (subn < need) {
+            free(F);
+            free(Fv);
+            free(prof);
+            free(profc);
+            free(allv);
+            return SC_OK; /* rows = 0: the caller refuses with the coverage */
+        }
+        p->win0 = (size_t)sub0;
+        p->nwin = (size_t)subn;
+        info->usable_fraction = (double)subn / (double)nwin;
+    } else {
+        info->best_lobe_valid_fraction = 1.0;
+    }
 
     p->G = calloc(p->nf, sizeof *p->G);
     p->h = calloc(n, sizeof *p->h);
@@ -170,98 +244,124 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->spec = fftw_alloc_complex(p->nf);
     double *K = malloc(nr * n * sizeof *K);
     unsigned char *Kv = malloc(nr * n);
-    fftw_complex *Kh = fftw_alloc_complex(p->nf);
     double *kb = fftw_alloc_real(n);
-    if (!p->G || !p->h || !p->b || !p->buf || !p->spec || !K || !Kv || !Kh || !kb) {
-        free(F);
-        free(Fv);
-        free(prof);
-        free(profc);
-        free(K);
-        free(Kv);
-        fftw_free(Kh);
-        fftw_free(kb);
-        polar_problem_free(p);
-        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    row_spectra *rows = calloc(4 * nr, sizeof *rows);
+    fftw_complex *hh = fftw_alloc_complex(p->nf), *X = fftw_alloc_complex(p->nf);
+    sc_status result = SC_OK;
+    if (!p->G || !p->h || !p->b || !p->buf || !p->spec || !K || !Kv || !kb || !rows || !hh || !X) {
+        result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        goto done;
     }
-    memset(p->b, 0, p->nf * sizeof *p->b);
     p->fwd = fftw_plan_dft_r2c_1d((int)n, p->buf, p->spec, FFTW_ESTIMATE);
     p->inv = fftw_plan_dft_c2r_1d((int)n, p->spec, p->buf, FFTW_ESTIMATE);
-
-    size_t margin = (size_t)ceil(3.0 * psf->angular_fwhm_deg / dphi) + 2;
-    double wsum = 0;
-    size_t usable_lobes = 0;
+    int kernel_of = -1; /* which lobe's kernel K holds */
     for (size_t q = 0; q < 4; q++) {
-        /* The kernel of lobe q, or of the nearest measured lobe (the PSF's symmetry). */
-        size_t qk = q;
-        if (q >= psf->lobe_count || !psf->lobe_measured[q])
-            qk = (size_t)qref;
-        double kc = psf->lobe_angle_deg[qk];
-        /* k[d] at angle offset d dphi, d in (-n/2, n/2]: sample from kc - n/2 dphi. */
-        sc_polar_resample(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
-                          kc - (double)(n / 2) * dphi, dphi, n, K, Kv);
-        int any_row = 0;
+        /* The kernel of lobe q, or of the first measured lobe (the PSF's symmetry). */
+        size_t qk = (q < psf->lobe_count && psf->lobe_measured[q]) ? q : (size_t)qref;
+        int kernel_ready = kernel_of == (int)qk;
+        size_t used_here = 0;
         for (size_t i = 0; i < nr; i++) {
-            /* Frame row: sector q, circle index j at full index q n + j. */
-            const double *Fr = F + i * nfull;
             const unsigned char *Fvr = Fv + i * nfull;
             size_t bad = 0;
-            for (size_t j = 0; j < nwin + 2 * margin; j++) {
-                size_t jj = wrap_index((long)(q * n) + (long)p->win0 - (long)margin + (long)j, nfull);
-                bad += !Fvr[jj];
-            }
+            for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
+                bad += !Fvr[wrap_index((long)(q * n) + j, nfull)];
             if (bad)
                 continue;
+            if (!kernel_ready) {
+                /* k[d] at angle offset d dphi, d in (-n/2, n/2]: sample from kc - n/2 dphi. */
+                sc_polar_resample(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
+                                  psf->lobe_angle_deg[qk] - (double)(n / 2) * dphi, dphi, n, K, Kv);
+                kernel_of = (int)qk;
+                kernel_ready = 1;
+            }
             double ksum = 0;
             for (size_t j = 0; j < n; j++) {
-                /* circular kernel index: offset d = j - n/2 -> position (d mod n) */
-                size_t pos = wrap_index((long)j - (long)(n / 2), n);
-                kb[pos] = K[i * n + j];
+                kb[wrap_index((long)j - (long)(n / 2), n)] = K[i * n + j];
                 ksum += K[i * n + j];
             }
             if (!(ksum > 0))
                 continue;
-            for (size_t j = 0; j < n; j++) {
-                size_t jj = wrap_index((long)(q * n) + (long)j, nfull);
-                p->buf[j] = Fr[jj];
+            row_spectra *rs = &rows[p->rows];
+            rs->K = fftw_alloc_complex(p->nf);
+            rs->D = fftw_alloc_complex(p->nf);
+            if (!rs->K || !rs->D) {
+                result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+                goto done;
             }
-            double w = o->row_weight;
-            fftw_execute_dft_r2c(p->fwd, kb, Kh);
-            fftw_execute_dft_r2c(p->fwd, p->buf, p->spec);
-            for (size_t m = 0; m < p->nf; m++) {
-                double a = creal(Kh[m]), c = cimag(Kh[m]);
-                p->G[m] += w * (a * a + c * c);
-                p->b[m] += w * conj(Kh[m]) * p->spec[m];
-            }
+            rs->ksum = ksum;
             for (size_t j = 0; j < n; j++)
-                p->h[j] += w * ksum * kb[j];
-            wsum += w * ksum * ksum;
+                p->buf[j] = F[i * nfull + q * n + j];
+            fftw_execute_dft_r2c(p->fwd, kb, rs->K);
+            fftw_execute_dft_r2c(p->fwd, p->buf, rs->D);
             p->rows++;
-            any_row = 1;
+            used_here++;
         }
-        usable_lobes += (size_t)any_row;
-        if (q == 0 || info->best_lobe_valid_fraction < 1.0) {
-            /* Coverage of this lobe's arc at its peak radius, for the fallback message. */
-            size_t ipk = (size_t)fmax(0.0, fmin((double)nr - 1, psf->lobe_radius_px[qk] - (double)r0));
-            size_t ok = 0;
-            for (size_t j = 0; j < nwin; j++)
-                ok += Fv[ipk * nfull + wrap_index((long)(q * n) + (long)p->win0 + (long)j, nfull)];
-            double frac = (double)ok / (double)nwin;
-            if (frac > info->best_lobe_valid_fraction)
-                info->best_lobe_valid_fraction = frac;
+        info->lobes_used += used_here > 0;
+    }
+    if (p->rows == 0)
+        goto done;
+    /* Weights: one pass with the frame's noise, then each row's own residual variance
+     * (Parseval over its spectrum), which holds the shot noise of its lit pixels. */
+    for (int pass = 0; pass < 2; pass++) {
+        double gmax = 0;
+        if (pass == 1) {
+            for (size_t m = 0; m < p->nf; m++)
+                gmax = fmax(gmax, p->G[m]);
+            for (size_t m = 0; m < p->nf; m++)
+                X[m] = p->b[m] / (p->G[m] + 1e-6 * gmax + 1e-300);
+        }
+        memset(p->G, 0, p->nf * sizeof *p->G);
+        memset(p->b, 0, p->nf * sizeof *p->b);
+        memset(hh, 0, p->nf * sizeof *hh);
+        double wsum = 0;
+        for (size_t r = 0; r < p->rows; r++) {
+            const row_spectra *rs = &rows[r];
+            double w = o->row_weight;
+            if (pass == 1) {
+                double e2 = 0;
+                for (size_t m = 0; m < p->nf; m++) {
+                    double mult = (m == 0 || m == p->nf - 1) ? 1.0 : 2.0;
+                    fftw_complex d = rs->D[m] - rs->K[m] * X[m];
+                    e2 += mult * (creal(d) * creal(d) + cimag(d) * cimag(d));
+                }
+                double var = e2 / ((double)n * (double)n);
+                w = 1.0 / fmax(var, 0.25 / o->row_weight);
+            }
+            for (size_t m = 0; m < p->nf; m++) {
+                double a = creal(rs->K[m]), c = cimag(rs->K[m]);
+                p->G[m] += w * (a * a + c * c);
+                p->b[m] += w * conj(rs->K[m]) * rs->D[m];
+                hh[m] += w * rs->ksum * rs->K[m];
+            }
+            wsum += w * rs->ksum * rs->ksum;
+        }
+        if (pass == 1 && wsum > 0) {
+            for (size_t m = 0; m < p->nf; m++)
+                p->spec[m] = hh[m] / wsum / (double)n;
+            fftw_execute_dft_c2r(p->inv, p->spec, p->h);
         }
     }
-    info->lobes_used = usable_lobes;
-    if (wsum > 0)
-        for (size_t j = 0; j < n; j++)
-            p->h[j] /= wsum;
+done:
+    for (size_t r = 0; rows && r < p->rows; r++) {
+        fftw_free(rows[r].K);
+        fftw_free(rows[r].D);
+    }
+    if (rows && p->rows < 4 * nr) {
+        fftw_free(rows[p->rows].K);
+        fftw_free(rows[p->rows].D);
+    }
+    free(rows);
     free(F);
     free(Fv);
     free(prof);
     free(profc);
+    free(allv);
     free(K);
     free(Kv);
-    fftw_free(Kh);
     fftw_free(kb);
-    return SC_OK;
+    fftw_free(hh);
+    fftw_free(X);
+    if (result)
+        polar_problem_free(p);
+    return result;
 }

@@ -18,6 +18,9 @@ typedef struct polar_setup_info {
     double arc_contrast;             /* mean profile inside the window minus outside, DN */
     size_t lobes_used;
     double best_lobe_valid_fraction; /* of the window on the sensor, best lobe */
+    double window_lo_deg;            /* lower angle of the whole sweep window */
+    size_t window_n;                 /* its length in samples */
+    double usable_fraction;          /* of the window recovered (< 1: the arc leaves the sensor) */
     int sweep_exceeds_period;
 } polar_setup_info;
 
