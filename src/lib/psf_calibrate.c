@@ -177,25 +177,24 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
     if (image->width < 8 || image->height < 8)
         return sc_error_set(err, SC_ERR_INVALID, "%s: image is too small (%zux%zu) to hold a PSF",
                             name, image->width, image->height);
-    sc_image work = {0};
-    sc_status st = sc_image_alloc(&work, image->width, image->height, err);
-    if (st)
-        return st;
+    /* Only a dark frame needs a working copy; otherwise read the image in place. */
+    sc_image owned = {0};
+    const sc_image *wk = image;
     size_t n = image->width * image->height;
+    sc_status st;
     if (dark) {
-        if (dark->width != image->width || dark->height != image->height) {
-            sc_image_free(&work);
+        if (dark->width != image->width || dark->height != image->height)
             return sc_error_set(err, SC_ERR_INVALID, "%s: dark frame is %zux%zu, image is %zux%zu",
                                 name, dark->width, dark->height, image->width, image->height);
-        }
+        if ((st = sc_image_alloc(&owned, image->width, image->height, err)))
+            return st;
         for (size_t i = 0; i < n; i++)
-            work.data[i] = image->data[i] - dark->data[i];
-    } else {
-        memcpy(work.data, image->data, n * sizeof *work.data);
+            owned.data[i] = image->data[i] - dark->data[i];
+        wk = &owned;
     }
     double bg, sigma;
-    if ((st = sc_image_background(&work, &bg, &sigma, err))) {
-        sc_image_free(&work);
+    if ((st = sc_image_background(wk, &bg, &sigma, err))) {
+        sc_image_free(&owned);
         return st;
     }
     size_t nsat = 0;
@@ -209,14 +208,14 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
     out->psfs = calloc(MAX_CANDIDATES, sizeof *out->psfs);
     if (!mask || !out->psfs) {
         free(mask);
-        sc_image_free(&work);
+        sc_image_free(&owned);
         sc_calibration_free(out);
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
     }
     float global_max = -INFINITY;
     for (size_t i = 0; i < n; i++)
-        if (work.data[i] > global_max)
-            global_max = work.data[i];
+        if (wk->data[i] > global_max)
+            global_max = wk->data[i];
     /* Noise below the quantisation step (averaged integer images) still leaves the
      * step's own uniform noise, 1/sqrt(12) DN; noise-free float images get a floor
      * relative to the peak so thresholds stay meaningful. */
@@ -226,20 +225,20 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
     size_t rejected_no_lobes = 0;
     for (int cand = 0; cand < MAX_CANDIDATES && out->count < max_sources; cand++) {
         size_t px, py;
-        if (!brightest(&work, mask, &px, &py))
+        if (!brightest(wk, mask, &px, &py))
             break;
-        double peak = work.data[py * work.width + px];
+        double peak = wk->data[py * wk->width + px];
         if (peak - bg < 30.0 * floor_sigma)
             break;
         double cx, cy, hr;
-        sc_spot_centroid(&work, px, py, bg, &cx, &cy, &hr);
+        sc_spot_centroid(wk, px, py, bg, &cx, &cy, &hr);
         int explained = 0;
         for (size_t s = 0; s < out->count; s++)
             explained |= is_order_of(&out->psfs[s], cx, cy);
         /* Mask the peak itself too: a centroid can land away from a lone hot pixel. */
-        mask_disk(mask, work.width, work.height, (double)px, (double)py, 3.0 * hr + 6.0);
+        mask_disk(mask, wk->width, wk->height, (double)px, (double)py, 3.0 * hr + 6.0);
         if (explained) {
-            mask_disk(mask, work.width, work.height, cx, cy, 3.0 * hr + 6.0);
+            mask_disk(mask, wk->width, wk->height, cx, cy, 3.0 * hr + 6.0);
             continue;
         }
         sc_psf *p = &out->psfs[out->count];
@@ -250,15 +249,15 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         p->noise_dn = floor_sigma;
         p->dc_peak_dn = peak - bg;
         double edge = fmin(fmin(cx, cy), fmin((double)image->width - 1 - cx, (double)image->height - 1 - cy));
-        sc_status lst = sc_psf_measure_lobes(&work, image, cx, cy, hr, floor_sigma, sat, opts, p, name, err);
-        mask_disk(mask, work.width, work.height, cx, cy, 3.0 * hr + 6.0);
+        sc_status lst = sc_psf_measure_lobes(wk, image, cx, cy, hr, floor_sigma, sat, opts, p, name, err);
+        mask_disk(mask, wk->width, wk->height, cx, cy, 3.0 * hr + 6.0);
         if (lst == SC_ERR_NODATA) {
             rejected_no_lobes++;
             continue;
         }
         if (lst) {
             free(mask);
-            sc_image_free(&work);
+            sc_image_free(&owned);
             sc_calibration_free(out);
             return lst;
         }
@@ -268,7 +267,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         out->count++;
     }
     free(mask);
-    sc_image_free(&work);
+    sc_image_free(&owned);
     if (out->count == 0) {
         sc_calibration_free(out);
         if (rejected_no_lobes)

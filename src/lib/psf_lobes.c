@@ -208,6 +208,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         p->kernel_cy = cy - (double)y0;
         double band_sum = 0;
         size_t nsat = 0;
+        const double rmin2 = p->r_min_px * p->r_min_px, rmax2 = p->r_max_px * p->r_max_px;
         for (size_t y = 0; y < kh; y++)
             for (size_t x = 0; x < kw; x++) {
                 size_t src = (y + (size_t)y0) * work->width + x + (size_t)x0;
@@ -219,8 +220,9 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
                         p->dc_saturated = 1;
                 }
                 p->kernel.data[y * kw + x] = (float)v;
-                double r = hypot((double)x - p->kernel_cx, (double)y - p->kernel_cy);
-                if (r >= p->r_min_px && r <= p->r_max_px && v > 0)
+                double ddx = (double)x - p->kernel_cx, ddy = (double)y - p->kernel_cy;
+                double r2 = ddx * ddx + ddy * ddy;
+                if (v > 0 && r2 >= rmin2 && r2 <= rmax2)
                     band_sum += v;
             }
         p->saturated_pixels = nsat;
