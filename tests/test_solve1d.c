@@ -314,6 +314,34 @@ int main(void)
         }
     }
 
+    /* Two sources whose arcs cross: the recovery of the first says so. */
+    {
+        synth_star other = STAR;
+        other.cx = STAR.cx + STAR.radius;
+        other.cy = STAR.cy;
+        sc_image frame = make_frame(&STAR, -40, 1, W, E, sine_wave, &sine);
+        synth_expose(&frame, &other, -40, W, 1, E, 64, steady_wave, NULL);
+        sc_point pts[2] = {{STAR.cx, STAR.cy}, {other.cx, other.cy}};
+        sc_rotation rot = rotation(-40, 1, W, E);
+        sc_recover_options o;
+        sc_recover_options_init(&o);
+        o.others = pts;
+        o.n_others = 2;
+        sc_signal s;
+        CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &rot, &o, &s, &err) == SC_OK, "%s", err.message);
+        int flagged = 0;
+        for (size_t i = 0; i < s.notes.count; i++)
+            flagged |= strstr(s.notes.items[i], "cross the light of the source") != NULL;
+        CHECK(flagged, "overlap note");
+        sc_signal_free(&s);
+        o.n_others = 1; /* only itself: no note */
+        CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &rot, &o, &s, &err) == SC_OK, "%s", err.message);
+        for (size_t i = 0; i < s.notes.count; i++)
+            CHECK(strstr(s.notes.items[i], "cross the light") == NULL, "no overlap note for itself");
+        sc_signal_free(&s);
+        sc_image_free(&frame);
+    }
+
     /* A point PSF with no lobes cannot be calibrated for time recovery. */
     {
         synth_star point = STAR;

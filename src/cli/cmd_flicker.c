@@ -253,6 +253,8 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
     sc_rotation rot = {a->rpm, a->exposure_s, a->direction, a->have_start ? a->start_angle_deg : 0, 0};
     sc_recover_options ro = a->recover;
     ro.start_angle_given = a->have_start;
+    ro.others = pts;
+    ro.n_others = count;
     sc_flicker_options fo;
     sc_flicker_options_init(&fo);
     fo.exposure_s = a->exposure_s;

@@ -16,6 +16,10 @@
 
 typedef enum sc_method { SC_METHOD_DIRECT, SC_METHOD_WIENER, SC_METHOD_TV } sc_method;
 
+typedef struct sc_point {
+    double x, y;
+} sc_point;
+
 typedef struct sc_recover_options {
     sc_method method;
     size_t samples;           /* signal samples over the exposure; 0 = auto */
@@ -25,11 +29,9 @@ typedef struct sc_recover_options {
     size_t max_iterations;    /* tv: iteration cap (default 200) */
     double tolerance;         /* tv: stop when relative change < tolerance (default 1e-5) */
     int start_angle_given;    /* 1: use rotation->start_angle_deg, else estimate it */
+    const struct sc_point *others; /* the frame's other sources (may include this one), */
+    size_t n_others;               /* to warn when their arcs cross this source's */
 } sc_recover_options;
-
-typedef struct sc_point {
-    double x, y;
-} sc_point;
 
 /* A recovered time signal. Values are frame DN per sample carried by the calibrated
  * lobes (the kernel's lobes sum to 1): an absolute scale that depends on the sample
