@@ -261,6 +261,25 @@ int main(void)
         sc_image_free(&tiny);
     }
 
+    /* The lit arc is measured on the frame; a wrong --rpm (arc longer than the sweep it
+     * implies) is flagged. */
+    {
+        sc_image frame = make_frame(&STAR, -40, 1, W, E, steady_wave, NULL);
+        sc_rotation rot = rotation(-40, 1, W, E);
+        sc_signal s;
+        CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &rot, NULL, &s, &err) == SC_OK, "%s", err.message);
+        CHECK_NEAR(s.lit_arc_deg, 85.0, 1.5, "lit arc of a steady source");
+        sc_signal_free(&s);
+        sc_rotation slow = rotation(-40, 1, 0.8 * W, E);
+        CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &slow, NULL, &s, &err) == SC_OK, "%s", err.message);
+        int flagged = 0;
+        for (size_t i = 0; i < s.notes.count; i++)
+            flagged |= strstr(s.notes.items[i], "more than the sweep") != NULL;
+        CHECK(flagged, "rpm mismatch note");
+        sc_signal_free(&s);
+        sc_image_free(&frame);
+    }
+
     /* A sweep over the period is flagged as ambiguous. */
     {
         double e = 100.0 / W;

@@ -214,6 +214,11 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     double w = sc_rotation_speed_deg_s(rot);
     out->sample_rate_hz = w / p.dphi_deg;
     out->usable_fraction = info.usable_fraction;
+    out->lit_arc_deg = info.lit_arc_deg;
+    if (info.lit_arc_deg > out->sweep_deg * 1.02 + 3 * p.dphi_deg && !info.sweep_exceeds_period)
+        sc_notes_add(&out->notes, "the lit arc spans %.2f deg, more than the sweep %.2f deg that "
+                     "--rpm and --exposure give: check them (or the motor speed)",
+                     info.lit_arc_deg, out->sweep_deg);
     if (p.rows > 0 && info.usable_fraction < 1.0)
         sc_notes_add(&out->notes, "the lobe arcs of (%.1f, %.1f) leave the sensor: only %.0f %% of the "
                      "sweep could be read; the signal covers that part of the exposure", x, y,

@@ -177,6 +177,22 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             outside += prof[j];
     }
     info->arc_contrast = inside / (double)nwin - (n > nwin ? outside / (double)(n - nwin) : 0);
+    /* The lit arc's own extent: the period minus the longest dark run of the folded
+     * profile (dark = below a tenth of the window's mean level). */
+    if (info->arc_contrast > 0) {
+        unsigned char *dark = malloc(n);
+        if (dark) {
+            double thr = 0.1 * inside / (double)nwin;
+            for (size_t j = 0; j < n; j++)
+                dark[j] = prof[j] < thr;
+            long st, len;
+            longest_run(dark, 0, (long)(2 * n), n, &st, &len);
+            if (len > (long)n)
+                len = (long)n;
+            info->lit_arc_deg = (double)((long)n - len) * dphi;
+            free(dark);
+        }
+    }
 
     /* Put the window in the middle of the circle, its edges on sample boundaries: x[m]
      * is the light of the bin [psi_ref + m dphi, psi_ref + (m + 1) dphi), and the frame is

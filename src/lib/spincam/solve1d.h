@@ -42,8 +42,10 @@ typedef struct sc_signal {
     double *t_s;              /* n sample times, seconds from exposure start */
     double *value;            /* n samples, >= 0 for tv */
     double sample_rate_hz;
-    double sweep_deg;
-    double start_angle_deg;
+    double sweep_deg;         /* nominal: rpm x 6 x exposure (the time axis uses it) */
+    double lit_arc_deg;       /* the lit arc's extent measured on the frame (0: none seen);
+                                 shorter than the sweep when the light is off at an end */
+    double start_angle_deg;   /* theta0, modulo the PSF's period */
     int start_angle_estimated;
     double usable_fraction;   /* fraction of the sweep read on-sensor */
     double noise_sigma;       /* estimated noise std of one sample, same units as value */
