@@ -63,6 +63,13 @@ sc_status sc_image_background(const sc_image *img, double *median, double *sigma
                 break;
         }
     }
+    /* An image of whole numbers (quantised DN, whatever container it came in) carries
+     * at least the quantisation step's own noise, 1/sqrt(12) DN. */
+    int integral = 1;
+    for (size_t i = 0; i < n && integral; i += step)
+        integral = img->data[i] == floorf(img->data[i]);
+    if (integral)
+        sig = fmax(sig, 1.0 / sqrt(12.0));
     *median = med;
     *sigma = sig;
     free(buf);

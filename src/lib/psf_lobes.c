@@ -93,7 +93,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
     phi1 -= 90.0 * floor(phi1 / 90.0 + 0.5);
     /* The first-order lobes of a double-axis grating sit 90 deg apart. */
     size_t measured = 0;
-    double offset_sum = 0, best_snr = 0;
+    double offset_sum = 0, best_snr = 0, r_ref = 0;
     for (int k = 0; k < 4; k++) {
         double phi = phi1 + 90.0 * k;
         int jc = (int)lround(phi / (360.0 / NPHI));
@@ -104,6 +104,17 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         if (!R) {
             result = sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
             goto done;
+        }
+        /* The first lobe (the strongest direction) sets the first-order radius; the
+         * others, of the same order, are searched within 25 % of it so that the DC
+         * spot's wings or another source's light cannot pose as a lobe. */
+        size_t ilo = 0, ihi = nr;
+        if (k > 0 && r_ref > 0) {
+            double a = (0.75 * r_ref - r_in) / DR, b = (1.25 * r_ref - r_in) / DR;
+            ilo = a > 0 ? (size_t)a : 0;
+            ihi = b < (double)nr ? (size_t)b : nr;
+            if (ihi <= ilo)
+                ihi = ilo + 1 < nr ? ilo + 1 : nr;
         }
         for (size_t i = 0; i < nr; i++) {
             double s = 0;
@@ -118,7 +129,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
                 }
             }
             R[i] = c ? s / c : 0;
-            if (R[i] > best) {
+            if (i >= ilo && i < ihi && R[i] > best) {
                 best = R[i];
                 ipk = i;
             }
@@ -127,6 +138,8 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         double floor_level = fmax(0.03 * best, noise_mean);
         size_t lo = ipk, hi = ipk;
         double rpk = r_in + DR * (double)ipk;
+        if (k == 0)
+            r_ref = rpk;
         while (lo > 0 && R[lo - 1] > floor_level && r_in + DR * (double)(lo - 1) > 0.55 * rpk)
             lo--;
         while (hi + 1 < nr && R[hi + 1] > floor_level && r_in + DR * (double)(hi + 1) < 1.75 * rpk)
