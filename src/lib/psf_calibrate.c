@@ -159,15 +159,21 @@ void sc_spot_centroid(const sc_image *img, size_t px, size_t py, double backgrou
     *half_radius = sqrt((double)count / M_PI);
 }
 
-/* Is (x, y) where a grating order of an accepted source would land? */
+/* Is (x, y) where a grating order of an accepted source would land? Orders (m, n) up to
+ * |m|, |n| <= 2 sit at atan2(n, m) from the first order: 0, 26.57, 45, 63.43 deg mod 90. */
 static int is_order_of(const sc_psf *s, double x, double y)
 {
     double dx = x - s->x, dy = y - s->y, r = hypot(dx, dy);
-    if (r < 0.4 * s->r_min_px || r > 2.6 * s->r_max_px)
+    /* out to the (2, 2) orders at 2.83 r, with margin for a spectrum's spread */
+    if (r < 0.4 * s->r_min_px || r > 3.2 * s->r_max_px)
         return 0;
     double a = atan2(-dy, dx) * 180.0 / M_PI - s->lobe_angle_deg[0];
-    double rem = fmod(fmod(a, 45.0) + 45.0, 45.0);
-    return rem < 8.0 || rem > 37.0;
+    double rem = fmod(fmod(a, 90.0) + 90.0, 90.0);
+    static const double dirs[] = {0.0, 26.565, 45.0, 63.435, 90.0};
+    for (size_t i = 0; i < sizeof dirs / sizeof dirs[0]; i++)
+        if (fabs(rem - dirs[i]) < 6.0)
+            return 1;
+    return 0;
 }
 
 sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *name,

@@ -90,11 +90,15 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
     }
     double phi1 = (double)j1 * 360.0 / NPHI;
     /* Lobe 0 is order (1, 0): the first-order lobe within 45 deg of display angle 0. */
+    double phi_strong = phi1;
     phi1 -= 90.0 * floor(phi1 / 90.0 + 0.5);
+    /* Measure the strongest lobe first: it sets the radius the others are sought at. */
+    int k_strong = (int)(((long)lround((phi_strong - phi1) / 90.0) % 4 + 4) % 4);
     /* The first-order lobes of a double-axis grating sit 90 deg apart. */
     size_t measured = 0;
     double offset_sum = 0, best_snr = 0, r_ref = 0;
-    for (int k = 0; k < 4; k++) {
+    for (int pass = 0; pass < 4; pass++) {
+        int k = (k_strong + pass) % 4;
         double phi = phi1 + 90.0 * k;
         int jc = (int)lround(phi / (360.0 / NPHI));
         /* Radial profile of this direction, +-2 deg. */
@@ -109,7 +113,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
          * others, of the same order, are searched within 25 % of it so that the DC
          * spot's wings or another source's light cannot pose as a lobe. */
         size_t ilo = 0, ihi = nr;
-        if (k > 0 && r_ref > 0) {
+        if (pass > 0 && r_ref > 0) {
             double a = (0.75 * r_ref - r_in) / DR, b = (1.25 * r_ref - r_in) / DR;
             ilo = a > 0 ? (size_t)a : 0;
             ihi = b < (double)nr ? (size_t)b : nr;
@@ -138,7 +142,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         double floor_level = fmax(0.03 * best, noise_mean);
         size_t lo = ipk, hi = ipk;
         double rpk = r_in + DR * (double)ipk;
-        if (k == 0)
+        if (pass == 0)
             r_ref = rpk;
         while (lo > 0 && R[lo - 1] > floor_level && r_in + DR * (double)(lo - 1) > 0.55 * rpk)
             lo--;
