@@ -302,9 +302,15 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     fftw_execute_dft_c2r(p.inv, p.spec, p.buf);
     out->impulse_n = 2 * half + 1;
     out->impulse = malloc(out->impulse_n * sizeof *out->impulse);
-    out->n = p.nwin;
-    out->t_s = malloc(p.nwin * sizeof *out->t_s);
-    out->value = malloc(p.nwin * sizeof *out->value);
+    /* The first and last samples, within the lobe blur of the window's ends, mix the
+     * sweep's edge with the blur: leave them out rather than report an edge as flicker. */
+    size_t trim = (size_t)ceil(psf->angular_fwhm_deg / p.dphi_deg) + 1;
+    if (trim > p.nwin / 8)
+        trim = p.nwin / 8;
+    size_t nout = p.nwin - 2 * trim;
+    out->n = nout;
+    out->t_s = malloc(nout * sizeof *out->t_s);
+    out->value = malloc(nout * sizeof *out->value);
     if (!out->impulse || !out->t_s || !out->value) {
         free(beta);
         free(xs);
@@ -332,8 +338,8 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     double a_lo = info.window_lo_deg;
     double th0 = rot->direction == SC_CCW ? a_lo : a_lo + (double)info.window_n * p.dphi_deg;
     r.start_angle_deg = th0;
-    for (size_t k = 0; k < p.nwin; k++) {
-        size_t j = rot->direction == SC_CCW ? p.win0 + k : p.win0 + p.nwin - 1 - k;
+    for (size_t k = 0; k < nout; k++) {
+        size_t j = rot->direction == SC_CCW ? p.win0 + trim + k : p.win0 + p.nwin - 1 - trim - k;
         double ang = p.psi_ref_deg + ((double)j + 0.5) * p.dphi_deg;
         out->t_s[k] = sc_rotation_time_at(&r, ang);
         double v = xs[j];

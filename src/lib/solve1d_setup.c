@@ -158,7 +158,21 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     /* Rotation window: the lit arc on the folded profile, unless the start is given.
      * x[m] is the light at grating angle m dphi relative to lobe 0 at angle 0. */
     size_t win0 = best_window(prof, n, nwin);
-    double lo_deg = (double)win0 * dphi;
+    /* Sub-sample position: a parabola through the window energy at win0 - 1, win0, win0 + 1
+     * (clamped to half a sample: a plateau, as with a waveform dark at the ends, gives no
+     * better). Profile sample j is the bin centred at j dphi, so the window's edge sits
+     * half a sample before its first sample. */
+    double e[3];
+    for (int d = -1; d <= 1; d++) {
+        double sum = 0;
+        for (size_t j = 0; j < nwin; j++)
+            sum += prof[wrap_index((long)win0 + d + (long)j, n)];
+        e[d + 1] = sum;
+    }
+    double curv = e[0] - 2 * e[1] + e[2], frac = 0;
+    if (curv < 0)
+        frac = fmax(-0.5, fmin(0.5, 0.5 * (e[0] - e[2]) / curv));
+    double lo_deg = ((double)win0 + frac - 0.5) * dphi;
     if (o->start_angle_given) {
         lo_deg = rot->direction == SC_CCW ? rot->start_angle_deg : rot->start_angle_deg - (double)nwin * dphi;
         win0 = wrap_index(lround(lo_deg / dphi), n);

@@ -38,7 +38,8 @@ typedef struct sc_recover_options {
  * count, so metrics use ratios (modulation, relative harmonics) only. */
 typedef struct sc_signal {
     double x, y;              /* source DC spot in the frame, pixels */
-    size_t n;
+    size_t n;                 /* samples: the sweep less a few at each end, within the
+                                 lobe blur of its edges */
     double *t_s;              /* n sample times, seconds from exposure start */
     double *value;            /* n samples, >= 0 for tv */
     double sample_rate_hz;
