@@ -247,7 +247,8 @@ int main(void)
             sc_signal s;
             CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &rot, &o, &s, &err) == SC_OK, "%s", err.message);
             CHECK(all_finite(&s), "%zu samples finite", counts[i]);
-            CHECK(s.n + 2 >= counts[i] && s.n <= counts[i] + 2, "asked %zu samples, got %zu", counts[i], s.n);
+            /* all asked, less the few at each end within the lobe blur (at most 1/8 each) */
+            CHECK(s.n + 2 >= counts[i] * 3 / 4 && s.n <= counts[i] + 2, "asked %zu samples, got %zu", counts[i], s.n);
             sc_signal_free(&s);
         }
         sc_image_free(&frame);

@@ -3,6 +3,7 @@
 #include <spincam/solve1d.h>
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -211,11 +212,16 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     out->sweep_deg = sc_rotation_sweep_deg(rot);
     out->start_angle_estimated = !opts->start_angle_given;
     out->start_angle_deg = opts->start_angle_given ? rot->start_angle_deg : info.start_angle_deg;
-    double w = sc_rotation_speed_deg_s(rot);
+    double w = sc_rotation_speed_deg_s(rot) * info.speed_scale;
     out->sample_rate_hz = w / p.dphi_deg;
+    if (info.speed_scale != 1.0)
+        sc_notes_add(&out->notes, "the lit arc (%.2f deg) is longer than the nominal sweep (%.2f deg): "
+                     "the motor ran %.2f %% faster on average; the time axis uses the measured arc",
+                     info.lit_arc_deg, sc_rotation_sweep_deg(rot), 100.0 * (info.speed_scale - 1.0));
     out->usable_fraction = info.usable_fraction;
     out->lit_arc_deg = info.lit_arc_deg;
-    if (info.lit_arc_deg > out->sweep_deg * 1.02 + 3 * p.dphi_deg && !info.sweep_exceeds_period)
+    out->sweep_deg *= info.speed_scale;
+    if (info.lit_arc_deg >= out->sweep_deg * 1.03 && !info.sweep_exceeds_period)
         sc_notes_add(&out->notes, "the lit arc spans %.2f deg, more than the sweep %.2f deg that "
                      "--rpm and --exposure give: check them (or the motor speed)",
                      info.lit_arc_deg, out->sweep_deg);
@@ -335,6 +341,7 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     out->impulse_fwhm_s = (double)above / out->sample_rate_hz;
     /* Samples in time order: ccw turns through increasing angle. */
     sc_rotation r = *rot;
+    r.rpm *= info.speed_scale;
     double a_lo = info.window_lo_deg;
     double th0 = rot->direction == SC_CCW ? a_lo : a_lo + (double)info.window_n * p.dphi_deg;
     r.start_angle_deg = th0;

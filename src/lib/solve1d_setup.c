@@ -191,21 +191,46 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             outside += prof[j];
     }
     info->arc_contrast = inside / (double)nwin - (n > nwin ? outside / (double)(n - nwin) : 0);
-    /* The lit arc's own extent: the period minus the longest dark run of the folded
-     * profile (dark = below a tenth of the window's mean level). */
+    /* The lit arc's own extent, between the half-level crossings that bound the longest
+     * dark run of the folded profile (sub-sample by linear interpolation; the lobe blur is
+     * symmetric, so half-level crossings sit on the arc's true ends). */
+    double lit_lo = 0;
     if (info->arc_contrast > 0) {
         unsigned char *dark = malloc(n);
         if (dark) {
-            double thr = 0.1 * inside / (double)nwin;
+            double level = 0.5 * inside / (double)nwin;
             for (size_t j = 0; j < n; j++)
-                dark[j] = prof[j] < thr;
+                dark[j] = prof[j] < level;
             long st, len;
             longest_run(dark, 0, (long)(2 * n), n, &st, &len);
-            if (len > (long)n)
-                len = (long)n;
-            info->lit_arc_deg = (double)((long)n - len) * dphi;
+            if (len > 0 && len < (long)n) {
+                double pf = prof[wrap_index(st - 1, n)], pd = prof[wrap_index(st, n)];
+                double x_fall = (double)(st - 1) + (pf - level) / fmax(pf - pd, 1e-300);
+                long last = st + len - 1; /* last dark sample */
+                double qd = prof[wrap_index(last, n)], ql = prof[wrap_index(last + 1, n)];
+                double x_rise = (double)last + (level - qd) / fmax(ql - qd, 1e-300);
+                double arc = x_fall - x_rise;
+                arc = fmod(fmod(arc, (double)n) + (double)n, (double)n);
+                info->lit_arc_deg = arc * dphi;
+                lit_lo = x_rise * dphi;
+            }
             free(dark);
         }
+    }
+    /* A motor a little faster than --rpm says (slow drift) lights an arc longer than the
+     * nominal sweep, and that arc is then the measured sweep: use it for the window and
+     * the time axis. A shorter lit arc proves nothing (the light may be off at an end). */
+    info->speed_scale = 1.0;
+    if (!o->start_angle_given && info->lit_arc_deg > sweep + 1.5 * dphi &&
+        info->lit_arc_deg < 1.03 * sweep && info->lit_arc_deg < P - 2 * dphi) {
+        info->speed_scale = info->lit_arc_deg / sweep;
+        nwin = (size_t)lround(info->lit_arc_deg / dphi);
+        p->nwin = nwin;
+        lo_deg = lit_lo;
+        info->start_angle_deg = rot->direction == SC_CCW ? lo_deg : lo_deg + (double)nwin * dphi;
+        info->start_angle_deg = fmod(info->start_angle_deg + 180.0 * P, P);
+        if (info->start_angle_deg > P / 2)
+            info->start_angle_deg -= P;
     }
 
     /* Put the window in the middle of the circle, its edges on sample boundaries: x[m]
