@@ -203,7 +203,11 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 dark[j] = prof[j] < level;
             long st, len;
             longest_run(dark, 0, (long)(2 * n), n, &st, &len);
-            if (len > 0 && len < (long)n) {
+            /* the dark run must hold the gap between the sweep's ends, not an off phase
+             * of the light inside the arc */
+            long gap_mid = (long)win0 + (long)nwin + (long)(n - nwin) / 2;
+            int holds_gap = len > 0 && ((gap_mid - st) % (long)n + (long)n) % (long)n < len;
+            if (holds_gap && len < (long)n) {
                 double pf = prof[wrap_index(st - 1, n)], pd = prof[wrap_index(st, n)];
                 double x_fall = (double)(st - 1) + (pf - level) / fmax(pf - pd, 1e-300);
                 long last = st + len - 1; /* last dark sample */
