@@ -126,7 +126,10 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     info->sweep_exceeds_period = sweep > P;
     info->usable_fraction = 1.0;
 
-    size_t r0 = (size_t)floor(psf->r_min_px), r1 = (size_t)ceil(psf->r_max_px);
+    /* A broadband source's first orders span a wide band; beyond sqrt(2) r_min its
+     * (1, 1) orders, 45 deg away, share the radii: stop just short of them. */
+    size_t r0 = (size_t)floor(psf->r_min_px);
+    size_t r1 = (size_t)ceil(fmin(psf->r_max_px, 1.38 * psf->r_min_px));
     size_t nr = r1 - r0 + 1, nfull = 4 * n;
     double a0 = psf->lobe_angle_deg[qref] - (double)qref * P; /* lobe 0's angle */
     /* Coarse pass for the rotation window: every third radius is enough to see the arc. */
