@@ -352,6 +352,10 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
         double v = xs[j];
         out->value[k] = isfinite(v) ? v : 0;
     }
+    if (info.start_ambiguous)
+        sc_notes_add(&out->notes, "the start angle is ambiguous: the light is off inside the arc for "
+                     "as long as the gap between the sweep's ends; give --start-angle (the signal may "
+                     "be shifted in time)");
     if (opts->n_others)
         note_overlaps(cal, psf, x, y, opts, info.window_lo_deg, out->sweep_deg, out);
     if (info.arc_contrast <= 3.0 * sigma / sqrt((double)p.rows + 1.0))

@@ -1,6 +1,8 @@
 /* Building the polar problem of one source: resampling the frame and the calibrated
  * kernel about their DC spots, estimating the rotation window from the lit arc, and
  * accumulating the diagonal normal equations over the usable (lobe, radius) rows. */
+#include <gsl/gsl_sort.h>
+#include <gsl/gsl_statistics_double.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -201,9 +203,25 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     if (info->arc_contrast > 0) {
         unsigned char *dark = malloc(n);
         if (dark) {
-            double level = 0.5 * inside / (double)nwin;
+            /* half the bright level (90th percentile inside the window): a waveform's
+             * mean would put the crossings out in the blur tails of a low-duty wave */
+            double *w = malloc(nwin * sizeof *w);
+            double bright = inside / (double)nwin;
+            if (w) {
+                for (size_t j = 0; j < nwin; j++)
+                    w[j] = prof[wrap_index((long)win0 + (long)j, n)];
+                gsl_sort(w, 1, nwin);
+                bright = gsl_stats_quantile_from_sorted_data(w, 1, nwin, 0.9);
+                free(w);
+            }
+            double level = 0.5 * bright;
             for (size_t j = 0; j < n; j++)
                 dark[j] = prof[j] < level;
+            /* Dark runs inside the window as long as the gap between the sweep's ends
+             * make the window's position ambiguous. */
+            long ist, ilen;
+            longest_run(dark, (long)win0 + 2, (long)(win0 + nwin) - 2, n, &ist, &ilen);
+            info->start_ambiguous = !o->start_angle_given && (double)ilen >= 0.8 * (double)(n - nwin);
             long st, len;
             longest_run(dark, 0, (long)(2 * n), n, &st, &len);
             /* the dark run must hold the gap between the sweep's ends, not an off phase
@@ -228,7 +246,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
      * nominal sweep, and that arc is then the measured sweep: use it for the window and
      * the time axis. A shorter lit arc proves nothing (the light may be off at an end). */
     info->speed_scale = 1.0;
-    if (!o->start_angle_given && info->lit_arc_deg > sweep + 1.5 * dphi &&
+    double fwhm = psf->angular_fwhm_deg;
+    if (!o->start_angle_given && info->lit_arc_deg > sweep + fmax(1.5 * dphi, 0.5 * fwhm) &&
         info->lit_arc_deg < 1.03 * sweep && info->lit_arc_deg < P - 2 * dphi) {
         info->speed_scale = info->lit_arc_deg / sweep;
         nwin = (size_t)lround(info->lit_arc_deg / dphi);

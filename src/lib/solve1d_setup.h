@@ -17,6 +17,8 @@ typedef struct polar_setup_info {
     double start_angle_deg;          /* theta0 modulo the period */
     double arc_contrast;             /* mean profile inside the window minus outside, DN */
     double lit_arc_deg;              /* extent of the lit arc on the frame (0: none seen) */
+    int start_ambiguous;             /* the light is off inside the arc for as long as the
+                                        gap between the sweep's ends */
     double speed_scale;              /* measured mean speed / nominal (1 unless the lit arc
                                         shows a faster motor) */
     size_t lobes_used;
