@@ -1,5 +1,6 @@
 /* Finding the point sources of a frame: compact DC spots that are not the light of an
- * already-found source's lobes. */
+ * already-found source's lobes. One pass collects the local maxima above the detection
+ * threshold; they are then taken brightest first. */
 #include <spincam/solve1d.h>
 
 #include <math.h>
@@ -9,6 +10,18 @@
 #include "calib_internal.h"
 
 #define MAX_SOURCES 32
+#define MAX_PEAKS 4096
+
+typedef struct peak {
+    float v;
+    size_t i;
+} peak;
+
+static int by_value_desc(const void *a, const void *b)
+{
+    float x = ((const peak *)a)->v, y = ((const peak *)b)->v;
+    return (x < y) - (x > y);
+}
 
 static int in_lobe_bands(const sc_psf *psf, double dx, double dy)
 {
@@ -29,51 +42,76 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
     sc_status st = sc_image_background(frame, &bg, &sigma, err);
     if (st)
         return st;
-    size_t n = frame->width * frame->height;
+    size_t w = frame->width, h = frame->height, n = w * h;
+    const float *d = frame->data;
     float maxv = -INFINITY;
     for (size_t i = 0; i < n; i++)
-        if (frame->data[i] > maxv)
-            maxv = frame->data[i];
-    double quant = (!frame->is_float && frame->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
-    double floor_sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(maxv - bg) + 1e-30);
-    unsigned char *mask = calloc(n, 1);
+        if (d[i] > maxv)
+            maxv = d[i];
+    double floor_sigma = fmax(sigma, 1e-6 * fabs(maxv - bg) + 1e-30);
+    float thr = (float)(bg + 30.0 * floor_sigma);
+    peak *pk = malloc(MAX_PEAKS * sizeof *pk);
     sc_point *pts = calloc(MAX_SOURCES, sizeof *pts);
-    if (!mask || !pts) {
-        free(mask);
+    double *seen = malloc(3 * MAX_PEAKS * sizeof *seen); /* x, y, radius of handled spots */
+    if (!pk || !pts || !seen) {
+        free(pk);
         free(pts);
+        free(seen);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    size_t found = 0;
-    for (int cand = 0; cand < 4 * MAX_SOURCES && found < MAX_SOURCES; cand++) {
-        float best = -INFINITY;
-        size_t bi = (size_t)-1;
-        for (size_t i = 0; i < n; i++)
-            if (!mask[i] && frame->data[i] > best) {
-                best = frame->data[i];
-                bi = i;
+    /* Local maxima (>= their 8 neighbours, so a saturated plateau yields candidates). When
+     * the list is full the weakest entry is replaced: keep the brightest MAX_PEAKS. */
+    size_t np = 0, weakest = 0;
+    for (size_t y = 1; y + 1 < h; y++)
+        for (size_t x = 1; x + 1 < w; x++) {
+            size_t i = y * w + x;
+            float v = d[i];
+            if (v < thr || v < d[i - 1] || v < d[i + 1] || v < d[i - w] || v < d[i + w] ||
+                v < d[i - w - 1] || v < d[i - w + 1] || v < d[i + w - 1] || v < d[i + w + 1])
+                continue;
+            if (np < MAX_PEAKS) {
+                pk[np++] = (peak){v, i};
+                if (np == MAX_PEAKS)
+                    for (size_t k = 0; k < np; k++)
+                        if (pk[k].v < pk[weakest].v)
+                            weakest = k;
+            } else if (v > pk[weakest].v) {
+                pk[weakest] = (peak){v, i};
+                for (size_t k = 0; k < np; k++)
+                    if (pk[k].v < pk[weakest].v)
+                        weakest = k;
             }
-        if (bi == (size_t)-1 || best - bg < 30.0 * floor_sigma)
-            break;
-        size_t px = bi % frame->width, py = bi / frame->width;
+        }
+    qsort(pk, np, sizeof *pk, by_value_desc);
+    size_t found = 0, nseen = 0;
+    for (size_t c = 0; c < np && found < MAX_SOURCES; c++) {
+        size_t px = pk[c].i % w, py = pk[c].i / w;
+        int near = 0;
+        for (size_t s = 0; s < nseen && !near; s++)
+            near = hypot((double)px - seen[3 * s], (double)py - seen[3 * s + 1]) <= seen[3 * s + 2];
+        if (near)
+            continue;
         double cx, cy, hr;
         sc_spot_centroid(frame, px, py, bg, &cx, &cy, &hr);
+        seen[3 * nseen] = (double)px;
+        seen[3 * nseen + 1] = (double)py;
+        seen[3 * nseen + 2] = 3.0 * hr + 6.0;
+        nseen++;
         int lobe = 0;
         for (size_t s = 0; s < found; s++) {
             const sc_psf *psf = sc_calibration_for(cal, pts[s].x, pts[s].y);
             lobe |= in_lobe_bands(psf, cx - pts[s].x, cy - pts[s].y);
         }
-        double r = 3.0 * hr + 6.0;
-        for (long y = (long)(py - (py > (size_t)r ? (size_t)r : py)); y <= (long)py + (long)r && y < (long)frame->height; y++)
-            for (long x = (long)px - (long)r; x <= (long)px + (long)r; x++)
-                if (x >= 0 && x < (long)frame->width)
-                    mask[(size_t)y * frame->width + (size_t)x] = 1;
-        if (lobe || hr > 20.0)
+        /* A DC spot is compact; a clipped one may be a wide plateau. */
+        int clipped = pk[c].v >= maxv;
+        if (lobe || hr > (clipped ? 60.0 : 20.0))
             continue;
         pts[found].x = cx;
         pts[found].y = cy;
         found++;
     }
-    free(mask);
+    free(pk);
+    free(seen);
     if (found == 0) {
         free(pts);
         return sc_error_set(err, SC_ERR_NODATA, "no point source found (nothing rises 30 sigma above "
