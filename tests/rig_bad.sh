@@ -2,6 +2,7 @@
 # (wrong baud rate), one answering other text, a silent one, a refused frequency.
 # None may hang: every call runs under a hard `timeout`.
 . "$top_srcdir/tests/prelude.sh"
+. "$top_srcdir/tests/rig_ttyport.sh"
 fake="$top_builddir/tests/rig_fake"
 
 # no device: exit 1, the message names the port

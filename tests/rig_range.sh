@@ -1,6 +1,7 @@
 # A frequency out of range is refused by the firmware on the simulated board, which
 # names its range; an achievable one reports what the timer really makes.
 . "$top_srcdir/tests/prelude.sh"
+. "$top_srcdir/tests/rig_ttyport.sh"
 elf="$top_builddir/src/firmware/spincam-rig.elf"
 "$top_builddir/tests/rig_sim" "$elf" --link "$tmp/tty" >/dev/null 2>&1 &
 sim=$!
@@ -18,3 +19,8 @@ expect_status 0 timeout 10 "$SPINCAM" rig status --port "$tmp/tty"
 expect_out "mode: SQUARE"
 expect_status 0 timeout 10 "$SPINCAM" rig id --port "$tmp/tty"
 expect_out "SPINCAM-RIG 1 atmega328p 16000000"
+expect_out "port: $tmp/tty (libserialport)"
+# without the preload, libserialport 0.1.1 refuses the pty: the termios fallback
+expect_status 0 timeout 10 env -u LD_PRELOAD "$SPINCAM" rig id --port "$tmp/tty"
+expect_out "SPINCAM-RIG 1 atmega328p 16000000"
+expect_out "port: $tmp/tty (termios)"

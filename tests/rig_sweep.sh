@@ -6,6 +6,7 @@
 # again and capture again. Then the board vanishes mid-sweep: the rows measured so far
 # must be on disk.
 . "$top_srcdir/tests/prelude.sh"
+. "$top_srcdir/tests/rig_ttyport.sh"
 elf="$top_builddir/src/firmware/spincam-rig.elf"
 start_board() {
     rm -f "$tmp/tty"

@@ -2,6 +2,7 @@
 # with the waveform the simulated firmware reports, analysed by `spincam flicker`;
 # the report must recover each frequency within 0.5 %.
 . "$top_srcdir/tests/prelude.sh"
+. "$top_srcdir/tests/rig_ttyport.sh"
 for cmd in simulate flicker; do
     if ! "$SPINCAM" $cmd --help >"$tmp/help" 2>&1 || grep -q "This build does not include" "$tmp/help"; then
         echo "SKIP: 'spincam $cmd' is not in this build yet (placeholder); this test runs once it is merged"

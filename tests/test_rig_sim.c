@@ -74,6 +74,9 @@ int main(int argc, char **argv)
         rig_board_stop(&board);
         return test_report("test_rig_sim");
     }
+    /* the bytes go through libserialport (tests/rig_ttyport.sh preloads the pty shim) */
+    CHECK(strcmp(sc_serial_rig_driver(rig), "libserialport") == 0, "driver %s, want libserialport",
+          sc_serial_rig_driver(rig));
     CHECK(info.protocol == 1 && info.f_cpu_hz == 16000000UL, "ID: '%s'", info.banner);
     CHECK(strcmp(info.mcu, "atmega328p") == 0, "ID mcu '%s'", info.mcu);
 

@@ -203,6 +203,7 @@ static int cmd_device(const char *sub, int argc, char **argv)
     sc_status st = SC_OK;
     if (strcmp(sub, "id") == 0) {
         printf("%s\n", info.banner);
+        printf("port: %s (%s)\n", conn.port, sc_serial_rig_driver(rig));
     } else if (strcmp(sub, "status") == 0) {
         if ((st = sc_serial_rig_status(rig, &state, &err)) == SC_OK)
             rig_print_state(&state);

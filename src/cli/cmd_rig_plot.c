@@ -51,7 +51,7 @@ static void frame(cairo_t *cr, const axes *a, const char *title)
     }
 }
 
-sc_status sweep_plot(const sweep_row *rows, size_t n, double tolerance, const char *png_path, sc_error *err)
+sc_status sweep_plot(const sc_rigsweep_row *rows, size_t n, double tolerance, const char *png_path, sc_error *err)
 {
     double lo = INFINITY, hi = -INFINITY, amax = 1.2;
     for (size_t i = 0; i < n; i++) {
@@ -113,7 +113,7 @@ sc_status sweep_plot(const sweep_row *rows, size_t n, double tolerance, const ch
     return st;
 }
 #else
-sc_status sweep_plot(const sweep_row *rows, size_t n, double tolerance, const char *png_path, sc_error *err)
+sc_status sweep_plot(const sc_rigsweep_row *rows, size_t n, double tolerance, const char *png_path, sc_error *err)
 {
     (void)rows, (void)n, (void)tolerance;
     return sc_error_set(err, SC_ERR_UNSUPPORTED,

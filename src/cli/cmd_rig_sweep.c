@@ -20,7 +20,6 @@
 #include <time.h>
 #include <unistd.h>
 
-#include <cjson/cJSON.h>
 #include <spincam/fileio.h>
 
 #define CMD "rig sweep"
@@ -35,6 +34,7 @@ typedef struct sweep_opts {
     const char *psf, *calib, *exposure, *rpm, *direction;
     const char *start_angle; /* NULL: flicker finds it from the lit arc */
     double tolerance, settle_s, step_timeout_s;
+    double source_x, source_y; /* --source: the LED's position in the frame (NaN: unknown) */
 } sweep_opts;
 
 static void print_help(void)
@@ -42,7 +42,7 @@ static void print_help(void)
     printf("Usage: spincam rig sweep --port PORT --freqs LIST --csv FILE\n"
            "           (--capture 'COMMAND' | --watch DIR)\n"
            "           (--psf PSF.tif | --calib calib.json) --exposure T --rpm R [--direction ccw|cw]\n"
-           "           [--duty D] [--tolerance 0.5%%] [--json FILE] [--plot FILE.png] [--frames DIR]\n"
+           "           [--duty D] [--source X,Y] [--tolerance 0.5%%] [--json FILE] [--plot FILE.png] [--frames DIR]\n"
            "           [--settle T] [--step-timeout T] [--flicker PROGRAM] [--baud B] [--timeout T]\n\n"
            "Measure the temporal resolution of the rig: for each frequency, set the LED,\n"
            "read back the frequency its timer really makes, capture a frame, analyse it with\n"
@@ -58,6 +58,9 @@ static void print_help(void)
            "  --frames DIR       where {out} frames go (default: the CSV's directory)\n"
            "  --psf, --calib, --exposure, --rpm, --direction, --start-angle\n"
            "                       passed to 'spincam flicker'\n"
+           "  --source X,Y       the LED's position in the frame (pixels); by default the\n"
+           "                     first step takes the source flickering most; every later\n"
+           "                     step takes the source nearest the previous step's choice\n"
            "  --duty D           LED duty (default 0.5)\n"
            "  --tolerance X      measured vs achieved, fraction or percent (default 0.5%%)\n"
            "  --settle T         wait after setting the LED (default 0)\n"
@@ -159,7 +162,7 @@ static int run_child(char *const argv[], double timeout_s, char *why, size_t why
 }
 
 /* Copies template into out with {freq} {achieved} {duty} {period} {step} {out} replaced. */
-static int expand(const char *tmpl, const sweep_row *row, size_t step, const char *frame, char *out, size_t size)
+static int expand(const char *tmpl, const sc_rigsweep_row *row, size_t step, const char *frame, char *out, size_t size)
 {
     size_t n = 0;
     for (const char *p = tmpl; *p;) {
@@ -257,9 +260,10 @@ static int watch_frame(const sweep_opts *o, double since, char *frame, size_t si
     return -1;
 }
 
-/* Runs `spincam flicker` on frame and takes the first source's numbers. */
-static int analyse(const sweep_opts *o, const char *self, const char *frame, const char *json_tmp, sweep_row *row,
-                   char *why, size_t why_size)
+/* Runs `spincam flicker` on frame and takes the LED's numbers from its report (which
+ * source is the LED: spincam/rigsweep.h). */
+static int analyse(const sweep_opts *o, const char *self, const char *frame, const char *json_tmp,
+                   sc_rigsweep *sweep, sc_rigsweep_row *row, char *why, size_t why_size)
 {
     /* execv wants char *const[]: the strings are copied into one writable buffer */
     static char buf[8 * PATH_MAX];
@@ -311,27 +315,16 @@ static int analyse(const sweep_opts *o, const char *self, const char *frame, con
         snprintf(why, why_size, "flicker report: %s", err.message);
         return -1;
     }
-    cJSON *root = cJSON_Parse(text);
+    sc_status st = sc_rigsweep_take_flicker(sweep, text, frame, row, &err);
     free(text);
-    if (!root) {
-        snprintf(why, why_size, "the flicker report of %s is not JSON", frame);
+    if (st != SC_OK) {
+        snprintf(why, why_size, "%s", err.message);
         return -1;
     }
-    const cJSON *src = cJSON_GetArrayItem(cJSON_GetObjectItemCaseSensitive(root, "sources"), 0);
-    if (!src) {
-        snprintf(why, why_size, "%s: 'spincam flicker' found no source in the frame", frame);
-        cJSON_Delete(root);
-        return -1;
-    }
-    const cJSON *f = cJSON_GetObjectItemCaseSensitive(src, "fundamental_hz");
-    const cJSON *pf = cJSON_GetObjectItemCaseSensitive(src, "percent_flicker");
-    row->measured_hz = cJSON_IsNumber(f) ? f->valuedouble : NAN;
-    row->percent_flicker = cJSON_IsNumber(pf) ? pf->valuedouble : NAN;
-    cJSON_Delete(root);
     return 0;
 }
 
-static int write_row(FILE *csv, size_t step, const sweep_row *r, const char *frame)
+static int write_row(FILE *csv, size_t step, const sc_rigsweep_row *r, const char *frame)
 {
     fprintf(csv, "%zu,%.6f,%.9f,%lu,%.6f,", step, r->commanded_hz, r->achieved_hz, r->period_cycles, r->duty);
     if (isnan(r->measured_hz))
@@ -346,13 +339,18 @@ static int write_row(FILE *csv, size_t step, const sweep_row *r, const char *fra
         fprintf(csv, ",");
     else
         fprintf(csv, "%.6g,", r->amplitude);
-    fprintf(csv, "%d,%s\n", r->within, frame);
+    fprintf(csv, "%d,", r->within);
+    if (isfinite(r->source_x) && isfinite(r->source_y))
+        fprintf(csv, "%.6g,%.6g,", r->source_x, r->source_y);
+    else
+        fprintf(csv, ",,");
+    fprintf(csv, "%s\n", frame);
     /* each step reaches the disk before the next one starts */
     return (fflush(csv) == 0 && fsync(fileno(csv)) == 0) ? 0 : -1;
 }
 
 /* Sets the LED for row->commanded_hz (mode SQUARE) and fills the achieved fields. */
-static sc_status set_led(sc_serial_rig *rig, const sweep_opts *o, sweep_row *row, sc_error *err)
+static sc_status set_led(sc_serial_rig *rig, const sweep_opts *o, sc_rigsweep_row *row, sc_error *err)
 {
     sc_serial_rig_state s;
     sc_status st = sc_serial_rig_set(rig, row->commanded_hz, o->duty, &s, err);
@@ -367,7 +365,7 @@ static sc_status set_led(sc_serial_rig *rig, const sweep_opts *o, sweep_row *row
 }
 
 /* After a capture: is the LED still doing what was set? 1 yes, 0 the rig reset, -1 error. */
-static int still_set(sc_serial_rig *rig, const sweep_row *row, sc_error *err)
+static int still_set(sc_serial_rig *rig, const sc_rigsweep_row *row, sc_error *err)
 {
     sc_serial_rig_state s;
     if (sc_serial_rig_status(rig, &s, err) != SC_OK)
@@ -389,7 +387,7 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         {"psf", required_argument, NULL, 's'}, {"calib", required_argument, NULL, 'L'},
         {"exposure", required_argument, NULL, 'x'}, {"rpm", required_argument, NULL, 'r'},
         {"direction", required_argument, NULL, 'D'}, {"tolerance", required_argument, NULL, 'T'},
-        {"start-angle", required_argument, NULL, 'A'},
+        {"start-angle", required_argument, NULL, 'A'}, {"source", required_argument, NULL, 'X'},
         {"settle", required_argument, NULL, 'S'}, {"step-timeout", required_argument, NULL, 'O'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
@@ -457,6 +455,17 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
                 return cli_usage_error(CMD, "--tolerance: '%s': must be below 100%%", optarg);
             break;
         }
+        case 'X': {
+            char *end;
+            o->source_x = strtod(optarg, &end);
+            if (end == optarg || *end != ',')
+                return cli_usage_error(CMD, "--source: '%s': expected X,Y in pixels", optarg);
+            const char *ys = end + 1;
+            o->source_y = strtod(ys, &end);
+            if (end == ys || *end || !isfinite(o->source_x) || !isfinite(o->source_y))
+                return cli_usage_error(CMD, "--source: '%s': expected X,Y in pixels", optarg);
+            break;
+        }
         case 'S':
             if (cli_quantity(CMD, "--settle", optarg, SC_UNIT_TIME, SC_NONNEGATIVE, &o->settle_s))
                 return EXIT_USAGE;
@@ -502,6 +511,7 @@ int rig_sweep_main(int argc, char **argv)
     o.tolerance = 0.005;
     o.step_timeout_s = 60;
     o.direction = "ccw";
+    o.source_x = o.source_y = NAN;
     int r = parse_args(&o, argc, argv);
     if (r)
         return r < 0 ? EXIT_OK : r;
@@ -541,18 +551,22 @@ int rig_sweep_main(int argc, char **argv)
         return EXIT_DATA;
     }
     fprintf(csv, "step,commanded_hz,achieved_hz,period_cycles,duty,measured_hz,relative_error,"
-                 "percent_flicker,amplitude_response,within_tolerance,frame\n");
+                 "percent_flicker,amplitude_response,within_tolerance,source_x,source_y,frame\n");
     fflush(csv);
 
-    static sweep_row rows[MAX_STEPS];
+    static sc_rigsweep_row rows[MAX_STEPS];
     size_t nrows = 0;
     int status = EXIT_OK;
-    double reference = NAN;
+    sc_rigsweep sweep;
+    sc_error init_err;
+    if (sc_rigsweep_init(&sweep, o.tolerance, o.source_x, o.source_y, &init_err) != SC_OK) {
+        fclose(csv);
+        sc_serial_rig_close(rig);
+        return cli_data_error(CMD, &init_err);
+    }
     for (size_t i = 0; i < o.nfreqs && status == EXIT_OK; i++) {
-        sweep_row *row = &rows[nrows];
-        memset(row, 0, sizeof *row);
-        row->commanded_hz = o.freqs[i];
-        row->measured_hz = row->percent_flicker = row->amplitude = row->rel_error = NAN;
+        sc_rigsweep_row *row = &rows[nrows];
+        sc_rigsweep_row_init(row, o.freqs[i]);
         char frame[PATH_MAX], why[PATH_MAX + 128];
         sc_error err;
         int done = 0;
@@ -617,19 +631,11 @@ int rig_sweep_main(int argc, char **argv)
         }
         if (!done)
             break;
-        if (analyse(&o, self, frame, json_tmp, row, why, sizeof why) != 0) {
+        if (analyse(&o, self, frame, json_tmp, &sweep, row, why, sizeof why) != 0) {
             fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): %s\n", i, row->commanded_hz, why);
             status = EXIT_DATA;
             break;
         }
-        if (isfinite(row->measured_hz)) {
-            row->rel_error = row->measured_hz / row->achieved_hz - 1;
-            row->within = fabs(row->rel_error) <= o.tolerance;
-        }
-        if (isnan(reference) && isfinite(row->percent_flicker) && row->percent_flicker > 0)
-            reference = row->percent_flicker;
-        if (isfinite(reference) && isfinite(row->percent_flicker))
-            row->amplitude = row->percent_flicker / reference;
         if (write_row(csv, i, row, frame) != 0) {
             fprintf(stderr, "spincam " CMD ": %s: cannot write: %s\n", o.csv, strerror(errno));
             status = EXIT_DATA;

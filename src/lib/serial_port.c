@@ -1,10 +1,13 @@
 /* Serial ports on libserialport, line by line, every read and write with a deadline.
  *
- * libserialport 0.1.1 (Debian bookworm) refuses pseudo-terminals: it looks every port
- * up in /sys/class/tty, where ptys have no entry. Virtual ports (socat, simavr, the
- * simulated board of the tests) are ptys, so a port that libserialport refuses and
- * that is a pty is driven through termios directly; everything above the byte level
- * is the same code. */
+ * libserialport 0.1.1 (Debian bookworm) refuses pseudo-terminals twice: its lookup
+ * wants a /sys/class/tty entry (ptys have none) and sp_open wants the modem-control
+ * ioctl TIOCMGET (the kernel's pty driver has none). tests/test_serial_pty.c asserts
+ * both. Virtual ports (socat, simavr) are ptys, so a port that libserialport refuses
+ * and that is a pty is driven through termios directly; everything above the byte
+ * level is the same code. The tests run the simulated board through libserialport
+ * (tests/ttyport_preload.c answers those two questions for ptys) and check that it
+ * was libserialport that carried the bytes (sc_serial_port_driver). */
 /* realpath, cfmakeraw, flock */
 #define _DEFAULT_SOURCE
 #include <spincam/serial.h>
@@ -160,7 +163,11 @@ sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, 
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory opening %s", path);
     }
     p->pty_fd = -1;
-    if (sp_get_port_by_name(path, &p->sp) != SP_OK) {
+    /* 0.1.1 derives the sysfs name from the path as given: a symlink such as
+     * /dev/serial/by-id/usb-Arduino... must be resolved first (later versions do it). */
+    char real[4096];
+    const char *sp_name = realpath(path, real) ? real : path;
+    if (sp_get_port_by_name(sp_name, &p->sp) != SP_OK) {
         p->sp = NULL;
         sc_status st = open_pty(p, path, baud, err);
         if (st != SC_OK)
@@ -217,6 +224,11 @@ const char *sc_serial_port_name(const sc_serial_port *port)
     return port->name;
 }
 
+const char *sc_serial_port_driver(const sc_serial_port *port)
+{
+    return port->sp ? "libserialport" : "termios";
+}
+
 sc_status sc_serial_port_write_line(sc_serial_port *port, const char *line, unsigned timeout_ms, sc_error *err)
 {
     size_t n = strlen(line);
@@ -264,10 +276,17 @@ static int fill(sc_serial_port *port, double deadline)
         return 1;
     int r;
     if (port->sp) {
-        r = sp_blocking_read_next(port->sp, port->rx + port->rx_len, RX_BUFFER - port->rx_len,
-                                  (unsigned)(left + 0.5) ? (unsigned)(left + 0.5) : 1);
+        /* wait for one byte, then take whatever else has arrived */
+        unsigned wait = (unsigned)(left + 0.5);
+        r = sp_blocking_read(port->sp, port->rx + port->rx_len, 1, wait ? wait : 1);
         if (r < 0)
             return -1;
+        if (r > 0 && port->rx_len + 1 < RX_BUFFER) {
+            int more = sp_nonblocking_read(port->sp, port->rx + port->rx_len + 1, RX_BUFFER - port->rx_len - 1);
+            if (more < 0)
+                return -1;
+            r += more;
+        }
     } else {
         struct pollfd pfd = {.fd = port->pty_fd, .events = POLLIN};
         int pr = poll(&pfd, 1, (int)(left + 0.5));

@@ -311,3 +311,8 @@ int sc_serial_rig_reset_seen(sc_serial_rig *rig)
     rig->reset_seen = 0;
     return r;
 }
+
+const char *sc_serial_rig_driver(const sc_serial_rig *rig)
+{
+    return sc_serial_port_driver(rig->port);
+}

@@ -41,6 +41,9 @@ sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, 
 void sc_serial_port_close(sc_serial_port *port);
 /* The path the port was opened with. */
 const char *sc_serial_port_name(const sc_serial_port *port);
+/* What carries the bytes: "libserialport", or "termios" for a pseudo-terminal that
+ * libserialport 0.1.1 refuses (see spincam-rig(1), PSEUDO-TERMINALS). */
+const char *sc_serial_port_driver(const sc_serial_port *port);
 /* Writes line followed by "\n" within timeout_ms. */
 sc_status sc_serial_port_write_line(sc_serial_port *port, const char *line, unsigned timeout_ms, sc_error *err);
 /* Reads one line (without its "\r\n") into buf within timeout_ms. A line longer than
@@ -121,6 +124,8 @@ sc_status sc_serial_rig_command(sc_serial_rig *rig, const char *line, char *repl
  * (its banner arrived unasked); the call clears the flag. */
 int sc_serial_rig_reset_seen(sc_serial_rig *rig);
 const char *sc_serial_rig_mode_name(sc_serial_rig_mode mode);
+/* sc_serial_port_driver of the rig's port. */
+const char *sc_serial_rig_driver(const sc_serial_rig *rig);
 
 /* Parsers of the device's lines, for tests and fake devices. */
 sc_status sc_serial_rig_parse_banner(const char *line, sc_serial_rig_info *info, sc_error *err);

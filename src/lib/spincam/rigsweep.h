@@ -1,0 +1,85 @@
+/* The analysis of a temporal-resolution sweep of the LED rig (`spincam rig sweep`).
+ *
+ * Per step the rig is set to a commanded frequency, reports the frequency its timer
+ * really makes (achieved), and a flicker report of the captured frame gives what the
+ * camera measured. This module turns those into rows (relative error, within the
+ * tolerance or not, amplitude response) and the sweep's report: the highest frequency
+ * measured within tolerance and the amplitude response curve. Process spawning, files
+ * and printing stay in the CLI.
+ *
+ * Which source of a flicker report is the LED: the first step takes the source with
+ * the largest percent flicker (the rig's LED is the modulated light; a steady lamp or
+ * a reflection flickers less), or the one nearest a position the caller gives; every
+ * later step takes the source nearest the position chosen at the previous step, so the
+ * sweep follows the LED and never jumps to another light. */
+#ifndef SPINCAM_RIGSWEEP_H
+#define SPINCAM_RIGSWEEP_H
+
+#include <stddef.h>
+#include <spincam/error.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define SC_RIGSWEEP_SCHEMA "spincam-rig-sweep/1"
+
+/* One sweep step. Frequencies in Hz, positions in pixels (x column, y row); NaN where
+ * nothing was measured. */
+typedef struct sc_rigsweep_row {
+    double commanded_hz;         /* what the sweep asked for */
+    double achieved_hz;          /* what the rig's timer makes (its STATUS) */
+    unsigned long period_cycles; /* CPU cycles per LED period */
+    double duty;                 /* achieved duty, 0..1 */
+    double measured_hz;          /* the chosen source's fundamental (NaN: no flicker found) */
+    double percent_flicker;      /* its modulation, % */
+    double source_x, source_y;   /* the chosen source's position */
+    size_t sources;              /* how many sources the flicker report had */
+    size_t source_index;         /* which of them was chosen */
+    double amplitude;            /* percent_flicker / that of the first step with flicker */
+    double rel_error;            /* measured / achieved - 1 */
+    int within;                  /* |rel_error| <= tolerance */
+} sc_rigsweep_row;
+
+/* The running state of a sweep's analysis. */
+typedef struct sc_rigsweep {
+    double tolerance;         /* largest |measured / achieved - 1| that counts, e.g. 0.005 */
+    double reference_percent; /* percent flicker of the first step with flicker (NaN before) */
+    double track_x, track_y;  /* where the LED was last (NaN: not yet known) */
+} sc_rigsweep;
+
+/* The report of a sweep. */
+typedef struct sc_rigsweep_summary {
+    size_t steps;                   /* rows */
+    size_t measured;                /* rows with a measured frequency */
+    size_t within;                  /* rows within tolerance */
+    double highest_within_hz;       /* highest achieved frequency measured within tolerance */
+    double contiguous_within_hz;    /* highest below which every step was within tolerance */
+    double amplitude_at_highest;    /* amplitude response at highest_within_hz */
+} sc_rigsweep_summary;
+
+/* tolerance in (0, 1); x, y: the LED's position if known, else NaN. */
+sc_status sc_rigsweep_init(sc_rigsweep *sweep, double tolerance, double x, double y, sc_error *err);
+/* A row for commanded_hz with everything measured set to NaN / 0. */
+void sc_rigsweep_row_init(sc_rigsweep_row *row, double commanded_hz);
+/* Takes the measurement of a step from a flicker report ("spincam-flicker/1" JSON text;
+ * name is used in messages): chooses the source as the header says and fills
+ * measured_hz, percent_flicker, source_*. A report without sources, or not a flicker
+ * report, is SC_ERR_FORMAT. The row's achieved_hz must be set; the row is scored
+ * (sc_rigsweep_score) and the tracked position moves to the chosen source. */
+sc_status sc_rigsweep_take_flicker(sc_rigsweep *sweep, const char *json_text, const char *name,
+                                   sc_rigsweep_row *row, sc_error *err);
+/* From measured and achieved: rel_error, within, amplitude (the first step with
+ * flicker becomes the amplitude reference). */
+void sc_rigsweep_score(sc_rigsweep *sweep, sc_rigsweep_row *row);
+/* The report of n rows, in sweep order (lowest frequency first). */
+void sc_rigsweep_summarize(const sc_rigsweep_row *rows, size_t n, sc_rigsweep_summary *out);
+/* The report as JSON text (schema SC_RIGSWEEP_SCHEMA; null for what is not known);
+ * *text is freed by the caller with free(). */
+sc_status sc_rigsweep_report_json(const sc_rigsweep_row *rows, size_t n, double tolerance, char **text,
+                                  sc_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

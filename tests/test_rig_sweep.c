@@ -1,0 +1,129 @@
+/* The sweep analysis (spincam/rigsweep.h) on synthetic steps: which source is the LED,
+ * relative error and tolerance, amplitude response, the summary and the JSON report. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <cjson/cJSON.h>
+#include <spincam/rigsweep.h>
+
+#include "testutil.h"
+
+/* A flicker report with the LED at (lx, ly) and a steadier lamp at (50, 40) flickering
+ * 8 % at 100 Hz; a third source (a reflection, flickering more than the LED) when
+ * reflection is set. f_led NaN: no flicker found at the LED. */
+static void report(char *out, size_t size, double lx, double ly, double f_led, double pf_led, int reflection)
+{
+    char led[256];
+    if (isnan(f_led))
+        snprintf(led, sizeof led, "{\"x\": %g, \"y\": %g, \"fundamental_hz\": null, \"percent_flicker\": null}", lx, ly);
+    else
+        snprintf(led, sizeof led, "{\"x\": %g, \"y\": %g, \"fundamental_hz\": %.9f, \"percent_flicker\": %g}", lx, ly,
+                 f_led, pf_led);
+    snprintf(out, size,
+             "{\"schema\": \"spincam-flicker/1\", \"sources\": ["
+             "{\"x\": 50, \"y\": 40, \"fundamental_hz\": 100.0, \"percent_flicker\": 8}, %s%s]}",
+             led, reflection ? ", {\"x\": 400, \"y\": 300, \"fundamental_hz\": 777.0, \"percent_flicker\": 99}" : "");
+}
+
+static double json_number(const cJSON *o, const char *key)
+{
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, key);
+    return cJSON_IsNumber(v) ? v->valuedouble : NAN;
+}
+
+int main(void)
+{
+    sc_error err;
+    sc_rigsweep sweep;
+    CHECK(sc_rigsweep_init(&sweep, 0, NAN, NAN, &err) == SC_ERR_INVALID, "tolerance 0 refused");
+    CHECK(sc_rigsweep_init(&sweep, 1.5, NAN, NAN, &err) == SC_ERR_INVALID, "tolerance 1.5 refused");
+    CHECK(sc_rigsweep_init(&sweep, 0.01, 3, NAN, &err) == SC_ERR_INVALID, "half a position refused");
+    CHECK(sc_rigsweep_init(&sweep, 0.005, NAN, NAN, &err) == SC_OK, "init: %s", err.message);
+
+    /* Five steps. The LED drifts by a pixel per step (the sweep follows it); step 2 is
+     * measured 1 % off (outside 0.5 %), step 3 has a reflection flickering more than
+     * the LED (ignored: it is far from the LED), step 4 finds no flicker at the LED. */
+    const double achieved[5] = {100.0, 1000.0, 2000.0, 10000.0, 95808.383233532934};
+    const double measured[5] = {100.0 * 1.0004, 1000.0 * 0.9990, 2000.0 * 1.01, 10000.0 * 0.998, NAN};
+    const double pf[5] = {80.0, 76.0, 60.0, 20.0, NAN};
+    sc_rigsweep_row rows[5];
+    char text[1024];
+    for (int i = 0; i < 5; i++) {
+        sc_rigsweep_row_init(&rows[i], achieved[i] * 1.001);
+        rows[i].achieved_hz = achieved[i];
+        report(text, sizeof text, 160 + i, 150 + i, measured[i], pf[i], i == 3);
+        CHECK(sc_rigsweep_take_flicker(&sweep, text, "step.json", &rows[i], &err) == SC_OK, "step %d: %s", i,
+              err.message);
+        CHECK(rows[i].sources == (i == 3 ? 3u : 2u), "step %d: %zu sources", i, rows[i].sources);
+        CHECK(rows[i].source_index == 1, "step %d: chose source %zu, want the LED (1)", i, rows[i].source_index);
+        CHECK_NEAR(rows[i].source_x, 160 + i, 0, "LED x");
+        CHECK_NEAR(rows[i].source_y, 150 + i, 0, "LED y");
+    }
+    for (int i = 0; i < 4; i++) {
+        CHECK_NEAR(rows[i].measured_hz, measured[i], 1e-9, "measured");
+        CHECK_NEAR(rows[i].rel_error, measured[i] / achieved[i] - 1, 1e-12, "relative error");
+        CHECK_NEAR(rows[i].amplitude, pf[i] / pf[0], 1e-12, "amplitude response vs the first step");
+    }
+    CHECK(rows[0].within && rows[1].within && !rows[2].within && rows[3].within && !rows[4].within,
+          "within: %d %d %d %d %d", rows[0].within, rows[1].within, rows[2].within, rows[3].within, rows[4].within);
+    CHECK(isnan(rows[4].measured_hz) && isnan(rows[4].rel_error) && isnan(rows[4].amplitude),
+          "no flicker: measured %g", rows[4].measured_hz);
+
+    sc_rigsweep_summary sum;
+    sc_rigsweep_summarize(rows, 5, &sum);
+    CHECK(sum.steps == 5 && sum.measured == 4 && sum.within == 3, "summary counts %zu %zu %zu", sum.steps,
+          sum.measured, sum.within);
+    CHECK_NEAR(sum.highest_within_hz, 10000.0, 0, "highest within tolerance (step 3, past the failed step 2)");
+    CHECK_NEAR(sum.contiguous_within_hz, 1000.0, 0, "every step within tolerance up to");
+    CHECK_NEAR(sum.amplitude_at_highest, 20.0 / 80.0, 1e-12, "amplitude at the highest");
+
+    /* the report as JSON: numbers, nulls for what is unknown, never NaN */
+    char *json = NULL;
+    CHECK(sc_rigsweep_report_json(rows, 5, 0.005, &json, &err) == SC_OK, "report: %s", err.message);
+    cJSON *root = json ? cJSON_Parse(json) : NULL;
+    CHECK(root != NULL, "the report parses");
+    if (root) {
+        const cJSON *schema = cJSON_GetObjectItemCaseSensitive(root, "schema");
+        CHECK(cJSON_IsString(schema) && strcmp(schema->valuestring, SC_RIGSWEEP_SCHEMA) == 0, "schema");
+        CHECK_NEAR(json_number(root, "highest_within_tolerance_hz"), 10000.0, 0, "JSON highest");
+        CHECK_NEAR(json_number(root, "contiguous_within_tolerance_hz"), 1000.0, 0, "JSON contiguous");
+        const cJSON *steps = cJSON_GetObjectItemCaseSensitive(root, "steps");
+        CHECK(cJSON_GetArraySize(steps) == 5, "5 steps");
+        const cJSON *s2 = cJSON_GetArrayItem(steps, 2), *s4 = cJSON_GetArrayItem(steps, 4);
+        CHECK_NEAR(json_number(s2, "relative_error"), 0.01, 1e-12, "JSON step 2 error");
+        CHECK(cJSON_IsFalse(cJSON_GetObjectItemCaseSensitive(s2, "within_tolerance")), "JSON step 2 outside");
+        CHECK(cJSON_IsNull(cJSON_GetObjectItemCaseSensitive(s4, "measured_hz")), "JSON step 4 measured null");
+        CHECK(cJSON_IsNull(cJSON_GetObjectItemCaseSensitive(s4, "amplitude_response")), "JSON step 4 amplitude null");
+        CHECK_NEAR(json_number(s4, "achieved_hz"), 95808.383233532934, 1e-6, "JSON step 4 achieved");
+    }
+    CHECK(json && !strstr(json, "nan") && !strstr(json, "NaN"), "no NaN in the report");
+    cJSON_Delete(root);
+    free(json);
+
+    /* the first step takes the source flickering most, unless a position is given */
+    sc_rigsweep_init(&sweep, 0.005, NAN, NAN, &err);
+    sc_rigsweep_row row;
+    sc_rigsweep_row_init(&row, 777);
+    row.achieved_hz = 777;
+    report(text, sizeof text, 160, 150, 777, 30, 1);
+    CHECK(sc_rigsweep_take_flicker(&sweep, text, "r.json", &row, &err) == SC_OK, "reflection: %s", err.message);
+    CHECK(row.source_index == 2 && row.within, "no position: the most flickering source (2), got %zu", row.source_index);
+    sc_rigsweep_init(&sweep, 0.005, 55, 45, &err);
+    CHECK(sc_rigsweep_take_flicker(&sweep, text, "r.json", &row, &err) == SC_OK, "lamp: %s", err.message);
+    CHECK(row.source_index == 0 && !row.within, "--source 55,45: the lamp (0), got %zu", row.source_index);
+    CHECK_NEAR(row.rel_error, 100.0 / 777.0 - 1, 1e-12, "the lamp's error");
+
+    /* reports that are not usable */
+    sc_rigsweep_init(&sweep, 0.005, NAN, NAN, &err);
+    CHECK(sc_rigsweep_take_flicker(&sweep, "{\"schema\": ", "bad.json", &row, &err) == SC_ERR_FORMAT, "not JSON");
+    CHECK_CONTAINS(err.message, "bad.json: the flicker report is not JSON");
+    CHECK(sc_rigsweep_take_flicker(&sweep, "{\"schema\": \"spincam-scene/1\", \"sources\": []}", "s.json", &row,
+                                   &err) == SC_ERR_FORMAT,
+          "another schema");
+    CHECK_CONTAINS(err.message, "s.json: not a flicker report");
+    CHECK(sc_rigsweep_take_flicker(&sweep, "{\"schema\": \"spincam-flicker/1\", \"sources\": []}", "e.json", &row,
+                                   &err) == SC_ERR_NODATA,
+          "no source");
+    CHECK_CONTAINS(err.message, "e.json: the flicker analysis found no source");
+    return test_report("test_rig_sweep");
+}
