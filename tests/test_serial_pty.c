@@ -59,6 +59,34 @@ static void bare(const char *slave)
     CHECK(ir == -1 && ie == ENOTTY, "TIOCMGET on %s: %d (%s), want -1 ENOTTY", slave, ir, strerror(ie));
     close(fd);
 
+    /* A device node of the pty's major:minor made elsewhere (for a private /dev that
+     * libserialport would accept) is no way round: the kernel refuses to open a pty
+     * slave outside its devpts instance (EIO), and where it does open, it is the same
+     * pty driver (ENOTTY). Making a node needs CAP_MKNOD; without it this check cannot
+     * be made and says so. */
+    struct stat st;
+    char node[] = "/tmp/spincam-ptynode.XXXXXX";
+    int nfd = mkstemp(node);
+    if (nfd >= 0) {
+        close(nfd);
+        unlink(node);
+    }
+    if (nfd >= 0 && stat(slave, &st) == 0 && mknod(node, S_IFCHR | 0600, st.st_rdev) == 0) {
+        fd = open(node, O_RDWR | O_NOCTTY);
+        int oe = errno;
+        errno = 0;
+        ir = fd >= 0 ? ioctl(fd, TIOCMGET, &bits) : -1;
+        ie = errno;
+        CHECK((fd < 0 && oe == EIO) || (fd >= 0 && ir == -1 && ie == ENOTTY),
+              "a node of %s: open %s, TIOCMGET %d (%s); want open EIO or TIOCMGET ENOTTY", slave,
+              fd < 0 ? strerror(oe) : "ok", ir, strerror(ie));
+        if (fd >= 0)
+            close(fd);
+        unlink(node);
+    } else {
+        fprintf(stderr, "note: cannot make a device node here (%s): the node check was not made\n", strerror(errno));
+    }
+
     /* and through libserialport, with the lookup passed: 0.1.1 strips "/dev/" and looks
      * the rest up under /sys/class/tty/ without canonicalising, so a name climbing out
      * of /dev to a symlink (which lstat and readlink accept) reaches sp_open. */
