@@ -24,3 +24,6 @@ expect_out "port: $tmp/tty (libserialport)"
 expect_status 0 timeout 10 env -u LD_PRELOAD "$SPINCAM" rig id --port "$tmp/tty"
 expect_out "SPINCAM-RIG 1 atmega328p 16000000"
 expect_out "port: $tmp/tty (termios)"
+# found by libserialport but refused at sp_open (TIOCMGET): the same fallback
+expect_status 0 timeout 10 env SPINCAM_TTYPORT_SYSFS_ONLY=1 "$SPINCAM" rig id --port "$tmp/tty"
+expect_out "port: $tmp/tty (termios)"

@@ -14,7 +14,9 @@
  *  - TIOCMGET / TIOCMSET / TIOCMBIS / TIOCMBIC on a pty slave that the kernel refuses
  *    keep DTR and RTS per descriptor and report CTS, DSR and CD asserted, as a USB
  *    CDC-ACM Arduino does.
- * Every other call (open, termios, select, read, write, flush) reaches the kernel pty. */
+ * Every other call (open, termios, select, read, write, flush) reaches the kernel pty.
+ * With SPINCAM_TTYPORT_SYSFS_ONLY set, only the lookup is answered (a libserialport
+ * that finds ptys but still refuses them at TIOCMGET). */
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <errno.h>
@@ -159,7 +161,7 @@ int ioctl(int fd, unsigned long request, ...)
     }
     int r = next(fd, request, arg);
     int is_modem = request == TIOCMGET || request == TIOCMSET || request == TIOCMBIS || request == TIOCMBIC;
-    if (r < 0 && errno == ENOTTY && is_modem && fd_is_pty_slave(fd))
+    if (r < 0 && errno == ENOTTY && is_modem && fd_is_pty_slave(fd) && !getenv("SPINCAM_TTYPORT_SYSFS_ONLY"))
         return modem_ioctl(fd, request, arg);
     return r;
 }

@@ -178,6 +178,17 @@ sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, 
     }
     if (sp_open(p->sp, SP_MODE_READ_WRITE) != SP_OK) {
         int e = errno;
+        if (e == ENOTTY && is_pty_path(path)) {
+            /* found (a libserialport that knows ptys) but refused at TIOCMGET */
+            sp_free_port(p->sp);
+            p->sp = NULL;
+            sc_status st = open_pty(p, path, baud, err);
+            if (st != SC_OK)
+                sc_serial_port_close(p);
+            else
+                *out = p;
+            return st;
+        }
         sc_status st = (e == EBUSY || e == EACCES)
                            ? sc_error_set(err, SC_ERR_IO, "%s: cannot open: %s", path,
                                           e == EBUSY ? "the port is busy (another program has it open)"
