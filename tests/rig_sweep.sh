@@ -53,6 +53,23 @@ grep -q '"highest_within_tolerance_hz":[[:space:]]*2000' "$tmp/sweep.json" || { 
 # amplitude response relative to the lowest step: (1 + 100/2000) / (1 + 2000/2000) = 0.525
 grep -q '^2,2000.000000,.*,0.525,1,' "$tmp/sweep.csv" || { cat "$tmp/sweep.csv"; fail "amplitude response"; }
 
+# a flicker report without sources: the step fails with the frame named, exit 1
+cat > "$tmp/flicker0" <<'EOS'
+#!/bin/sh
+while [ $# -gt 1 ]; do [ "$1" = --json ] && json=$2; shift; done
+echo '{"schema": "spincam-flicker/1", "sources": []}' > "$json"
+EOS
+chmod +x "$tmp/flicker0"
+expect_status 1 timeout 60 "$SPINCAM" rig sweep --port "$tmp/tty" --timeout 500ms --freqs 100 \
+    --capture "$tmp/capture {step} {achieved} {out}" --flicker "$tmp/flicker0" \
+    --psf psf.tif --exposure 1ms --rpm 15000 --csv "$tmp/none.csv"
+expect_err "step 0 (100.000000 Hz): $tmp/step-000.tif: the flicker analysis found no source in the frame"
+expect_err "0 of 1 steps measured and kept in $tmp/none.csv"
+# --source must be X,Y
+expect_status 2 "$SPINCAM" rig sweep --port "$tmp/tty" --freqs 100 --capture true --psf psf.tif \
+    --exposure 1ms --rpm 15000 --csv "$tmp/x.csv" --source 12
+expect_err "--source: '12': expected X,Y in pixels"
+
 # the board disappears during step 2: exit 1, rows 0 and 1 kept
 cat > "$tmp/capture2" <<EOS
 #!/bin/sh
