@@ -21,6 +21,8 @@ typedef struct harmonic_fit {
     const double *sqrt_w;  /* NULL or n row weights' square roots (weighted fit) */
     gsl_matrix *design;    /* n x (2K+1) */
     gsl_vector *tau, *y, *coef, *resid;
+    gsl_matrix *gram;      /* (2K+1)^2 normal equations */
+    double *sums;          /* weighted sums of cos / sin (k phi) and of x cos / sin (h phi) */
     size_t evaluations;
     int failed;
 } harmonic_fit;
@@ -38,7 +40,9 @@ static int fit_init(harmonic_fit *w, const double *x, size_t n, double fs, size_
     w->y = gsl_vector_alloc(n);
     w->coef = gsl_vector_alloc(p);
     w->resid = gsl_vector_alloc(n);
-    return w->design && w->tau && w->y && w->coef && w->resid;
+    w->gram = gsl_matrix_alloc(p, p);
+    w->sums = malloc((2 * p + 2 * (order + 1)) * sizeof *w->sums);
+    return w->design && w->tau && w->y && w->coef && w->resid && w->gram && w->sums;
 }
 
 static void fit_free(harmonic_fit *w)
@@ -53,13 +57,15 @@ static void fit_free(harmonic_fit *w)
         gsl_vector_free(w->coef);
     if (w->resid)
         gsl_vector_free(w->resid);
+    if (w->gram)
+        gsl_matrix_free(w->gram);
+    free(w->sums);
 }
 
-/* Residual sum of squares of the best DC + K harmonics model at fundamental f. */
-static double fit_rss(double f, void *param)
+/* The RSS by QR of the n x (2K+1) design matrix: O(n K^2) per frequency, but stable
+ * however few periods the record holds. */
+static double fit_rss_qr(double f, harmonic_fit *w)
 {
-    harmonic_fit *w = param;
-    w->evaluations++;
     double step = 2.0 * M_PI * f / w->fs;
     for (size_t i = 0; i < w->n; i++) {
         double r = w->sqrt_w ? w->sqrt_w[i] : 1.0;
@@ -82,6 +88,90 @@ static double fit_rss(double f, void *param)
         rss += r * r;
     }
     return isfinite(rss) ? rss : HUGE_VAL;
+}
+
+/* The RSS by the normal equations, built in O(n K): every Gram entry of the harmonic basis
+ * is a weighted sum of cos(k phi_i) or sin(k phi_i) for k = |h - g| or h + g, so 4K + 2
+ * such sums (plus the 2K + 1 projections of x) give the whole (2K+1)^2 matrix; Cholesky
+ * solves it. Returns NAN when the matrix is not positive definite (the caller falls back
+ * to QR). */
+static double fit_rss_gram(double f, harmonic_fit *w)
+{
+    size_t K = w->order, p = 2 * K + 1;
+    double *sc = w->sums, *ss = w->sums + (2 * K + 1), *bc = w->sums + 2 * (2 * K + 1),
+           *bs = w->sums + 2 * (2 * K + 1) + (K + 1);
+    memset(w->sums, 0, (2 * (2 * K + 1) + 2 * (K + 1)) * sizeof *w->sums);
+    double step = 2.0 * M_PI * f / w->fs;
+    for (size_t i = 0; i < w->n; i++) {
+        double wt = w->sqrt_w ? w->sqrt_w[i] * w->sqrt_w[i] : 1.0, xi = w->x[i];
+        double c1 = cos(step * (double)i), s1 = sin(step * (double)i), c = 1, s = 0;
+        for (size_t k = 0; k <= 2 * K; k++) {
+            sc[k] += wt * c;
+            ss[k] += wt * s;
+            if (k <= K) {
+                bc[k] += wt * xi * c;
+                bs[k] += wt * xi * s;
+            }
+            double cn = c * c1 - s * s1; /* (c + i s) e^{i phi}: exact to ~k eps */
+            s = s * c1 + c * s1;
+            c = cn;
+        }
+    }
+    gsl_matrix *G = w->gram;
+    gsl_matrix_set(G, 0, 0, sc[0]);
+    gsl_vector_set(w->coef, 0, bc[0]);
+    for (size_t h = 1; h <= K; h++) {
+        gsl_matrix_set(G, 0, 2 * h - 1, sc[h]);
+        gsl_matrix_set(G, 0, 2 * h, ss[h]);
+        gsl_vector_set(w->coef, 2 * h - 1, bc[h]);
+        gsl_vector_set(w->coef, 2 * h, bs[h]);
+        for (size_t g = 1; g <= h; g++) {
+            double cm = sc[h - g], cp = sc[h + g], sm = ss[h - g], sp = ss[h + g];
+            gsl_matrix_set(G, 2 * h - 1, 2 * g - 1, 0.5 * (cm + cp)); /* cos h . cos g */
+            gsl_matrix_set(G, 2 * h, 2 * g, 0.5 * (cm - cp));         /* sin h . sin g */
+            gsl_matrix_set(G, 2 * h - 1, 2 * g, 0.5 * (sp - sm));     /* cos h . sin g */
+            gsl_matrix_set(G, 2 * h, 2 * g - 1, 0.5 * (sp + sm));     /* sin h . cos g */
+        }
+    }
+    /* Symmetric fill of the upper triangle from the lower (and the first row). */
+    for (size_t i = 1; i < p; i++) {
+        gsl_matrix_set(G, i, 0, gsl_matrix_get(G, 0, i));
+        for (size_t j = i + 1; j < p; j++)
+            gsl_matrix_set(G, i, j, gsl_matrix_get(G, j, i));
+    }
+    if (gsl_linalg_cholesky_decomp1(G) != GSL_SUCCESS ||
+        gsl_linalg_cholesky_svx(G, w->coef) != GSL_SUCCESS)
+        return NAN;
+    /* The residual summed directly (sum w x^2 - b'c would cancel to ~1e-16 of sum w x^2,
+     * enough to move the minimum of a noise-free fit by 1e-7 of a bin). */
+    double rss = 0, c0 = gsl_vector_get(w->coef, 0);
+    for (size_t i = 0; i < w->n; i++) {
+        double c1 = cos(step * (double)i), s1 = sin(step * (double)i), c = c1, s = s1, model = c0;
+        for (size_t h = 1; h <= K; h++) {
+            model += gsl_vector_get(w->coef, 2 * h - 1) * c + gsl_vector_get(w->coef, 2 * h) * s;
+            double cn = c * c1 - s * s1;
+            s = s * c1 + c * s1;
+            c = cn;
+        }
+        double d = w->x[i] - model, wt = w->sqrt_w ? w->sqrt_w[i] * w->sqrt_w[i] : 1.0;
+        rss += wt * d * d;
+    }
+    return isfinite(rss) ? rss : NAN;
+}
+
+/* Residual sum of squares of the best DC + K harmonics model at fundamental f. The O(n K)
+ * normal equations when the record holds at least two periods of f (the basis is then
+ * well conditioned), else, or if Cholesky fails, QR. */
+static double fit_rss(double f, void *param)
+{
+    harmonic_fit *w = param;
+    w->evaluations++;
+    if (f * (double)w->n / w->fs >= 2.0) {
+        double rss = fit_rss_gram(f, w);
+        if (!isnan(rss))
+            return rss;
+    }
+    return fit_rss_qr(f, w);
 }
 
 /* Minimises the RSS over [f0 - half, f0 + half]: a 17-point grid finds the basin (the
