@@ -6,7 +6,7 @@
  * sc_simulate_frame and one calibration image with sc_simulate_calibration (bright: the
  * calibration is a separate, well-exposed capture), calibrates once, then for every
  * method x sample count x tv iteration count times recover + analyse (median over
- * RUNS x SEEDS runs) and scores against the simulator's truth:
+ * RUNS x SEEDS runs; frames pass through a TIFF file as in spincam) and scores against the simulator's truth:
  *   frequency error   |f - f_true| / f_true (relative; "miss" when nothing was detected);
  *   percent flicker   |Mod% - Mod%_true| in points;
  *   waveform NRMSE    rms(x / a - g) / (max g - min g), g the truth waveform averaged over
@@ -28,6 +28,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #ifdef HAVE_CAIRO
 #include <cairo.h>
@@ -51,16 +52,18 @@ typedef struct result {
     config cfg;
     size_t n;             /* samples the recovery produced */
     double ms;            /* median wall time of recover + analyse */
+    double cpu_ms;        /* median CPU time of this thread for the same (what the wall
+                             time is on an idle core; the machine is shared) */
     double freq_rel;      /* mean relative frequency error over detected seeds */
     int misses;           /* seeds where no flicker was detected */
     double pf_err;        /* mean |Mod% error|, points */
     double nrmse;         /* mean */
 } result;
 
-static double now(void)
+static double clock_s(clockid_t id)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(id, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -68,6 +71,26 @@ static void fail(const char *what, const sc_error *err)
 {
     fprintf(stderr, "bench_accuracy: %s: %s\n", what, err->message);
     exit(1);
+}
+
+/* Writes img as spincam simulate would (uint16 DN or float32) and reads it back, so the
+ * recovery sees exactly what it sees from files. */
+static void tiff_round_trip(sc_image *img, int is_uint16)
+{
+    char path[] = "/tmp/bench-accuracy-XXXXXX";
+    int fd = mkstemp(path);
+    sc_error err;
+    if (fd < 0) {
+        perror("mkstemp");
+        exit(1);
+    }
+    close(fd);
+    if (sc_image_write(path, img, 1, is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &err))
+        fail(path, &err);
+    sc_image_free(img);
+    if (sc_image_read(path, NULL, 0, img, &err))
+        fail(path, &err);
+    unlink(path);
 }
 
 static double waveform_nrmse(const sc_signal *s, const sc_waveform *w)
@@ -122,8 +145,10 @@ static size_t study_scene(const char *path, int runs, int seeds, const config *c
     sc_simulate_options_init(&so);
     so.seed = 1;
     sc_image calimg;
-    if (sc_simulate_calibration(&scene, &so, &calimg, NULL, &err))
+    sc_render_info info;
+    if (sc_simulate_calibration(&scene, &so, &calimg, &info, &err))
         fail(path, &err);
+    tiff_round_trip(&calimg, info.is_uint16);
     sc_calibration cal;
     if (sc_calibrate(&calimg, NULL, path, NULL, &cal, &err))
         fail(path, &err);
@@ -141,8 +166,9 @@ static size_t study_scene(const char *path, int runs, int seeds, const config *c
         sc_image *frames = calloc((size_t)seeds, sizeof *frames);
         for (int s = 0; s < seeds; s++) {
             so.seed = 100 + (unsigned long)s;
-            if (sc_simulate_frame(&scene, &so, &frames[s], NULL, NULL, &err))
+            if (sc_simulate_frame(&scene, &so, &frames[s], &info, NULL, &err))
                 fail(path, &err);
+            tiff_round_trip(&frames[s], info.is_uint16);
         }
         double sx, sy;
         sc_path_position(&src->path, 0, &sx, &sy);
@@ -161,17 +187,18 @@ static size_t study_scene(const char *path, int runs, int seeds, const config *c
                 o.tolerance = 0;
             }
             size_t total = (size_t)runs * (size_t)seeds, k = 0, detected = 0;
-            double *t = malloc(total * sizeof *t);
+            double *t = malloc(total * sizeof *t), *tc = malloc(total * sizeof *tc);
             for (int s = 0; s < seeds; s++)
                 for (int rr = 0; rr < runs; rr++) {
                     sc_signal sig;
                     bench_outcome rep;
-                    double t0 = now();
+                    double t0 = clock_s(CLOCK_MONOTONIC), c0 = clock_s(CLOCK_THREAD_CPUTIME_ID);
                     if (sc_recover_signal(&frames[s], &cal, sx, sy, &rot, &o, &sig, &err))
                         fail(path, &err);
                     if (bench_analyse(ctx, &sig, rot.exposure_s, &rep))
                         exit(1);
-                    t[k++] = now() - t0;
+                    tc[k] = clock_s(CLOCK_THREAD_CPUTIME_ID) - c0;
+                    t[k++] = clock_s(CLOCK_MONOTONIC) - t0;
                     if (rr == 0) {
                         r->n = sig.n;
                         if (rep.detected && truth.fundamental_hz > 0) {
@@ -190,12 +217,15 @@ static size_t study_scene(const char *path, int runs, int seeds, const config *c
                 }
             gsl_sort(t, 1, total);
             r->ms = 1e3 * gsl_stats_median_from_sorted_data(t, 1, total);
+            gsl_sort(tc, 1, total);
+            r->cpu_ms = 1e3 * gsl_stats_median_from_sorted_data(tc, 1, total);
             free(t);
+            free(tc);
             r->freq_rel = detected ? r->freq_rel / (double)detected : NAN;
             r->pf_err /= seeds;
             r->nrmse /= seeds;
-            fprintf(stderr, "%s %s %s n=%zu it=%zu: %.1f ms\n", r->scene, level_name[lv],
-                    sc_method_name(o.method), r->n, cfgs[c].iterations, r->ms);
+            fprintf(stderr, "%s %s %s n=%zu it=%zu: %.1f ms wall, %.1f ms CPU\n", r->scene,
+                    level_name[lv], sc_method_name(o.method), r->n, cfgs[c].iterations, r->ms, r->cpu_ms);
         }
         for (int s = 0; s < seeds; s++)
             sc_image_free(&frames[s]);
@@ -208,8 +238,8 @@ static size_t study_scene(const char *path, int runs, int seeds, const config *c
 
 static void write_table(FILE *fp, const result *res, size_t n)
 {
-    fprintf(fp, "| scene | level | method | samples | iterations | median ms | freq error (rel) | "
-                "Mod%% error (pts) | NRMSE |\n|---|---|---|---:|---:|---:|---:|---:|---:|\n");
+    fprintf(fp, "| scene | level | method | samples | iterations | wall ms | CPU ms | freq error (rel) | "
+                "Mod%% error (pts) | NRMSE |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n");
     for (size_t i = 0; i < n; i++) {
         const result *r = &res[i];
         char it[16] = "-", fe[48];
@@ -221,9 +251,9 @@ static void write_table(FILE *fp, const result *res, size_t n)
             snprintf(fe, sizeof fe, "%.2e (%d missed)", r->freq_rel, r->misses);
         else
             snprintf(fe, sizeof fe, "%.2e", r->freq_rel);
-        fprintf(fp, "| %s | %s | %s | %zu%s | %s | %.1f | %s | %.2f | %.3f |\n", r->scene,
+        fprintf(fp, "| %s | %s | %s | %zu%s | %s | %.1f | %.1f | %s | %.2f | %.3f |\n", r->scene,
                 level_name[r->level], sc_method_name(r->cfg.method), r->n, r->cfg.samples ? "" : " (auto)",
-                it, r->ms, fe, r->pf_err, r->nrmse);
+                it, r->ms, r->cpu_ms, fe, r->pf_err, r->nrmse);
     }
 }
 
@@ -242,8 +272,8 @@ static void plot(const char *path, const result *res, size_t n)
                                          "waveform NRMSE"};
     double tmin = INFINITY, tmax = 0;
     for (size_t i = 0; i < n; i++) {
-        tmin = fmin(tmin, res[i].ms);
-        tmax = fmax(tmax, res[i].ms);
+        tmin = fmin(tmin, res[i].cpu_ms);
+        tmax = fmax(tmax, res[i].cpu_ms);
     }
     double lx0 = floor(log10(tmin)), lx1 = ceil(log10(tmax));
     for (int p = 0; p < 3; p++) {
@@ -280,7 +310,7 @@ static void plot(const char *path, const result *res, size_t n)
             cairo_show_text(cr, lab);
         }
         cairo_move_to(cr, x0 + w / 2 - 60, y0 + h + 36);
-        cairo_show_text(cr, "recover + analyse, ms");
+        cairo_show_text(cr, "recover + analyse, CPU ms");
         for (double d = ly0; d <= ly1; d++) {
             double yy = y0 + h - (d - ly0) / (ly1 - ly0) * h;
             cairo_move_to(cr, x0 - 5, yy);
@@ -295,7 +325,7 @@ static void plot(const char *path, const result *res, size_t n)
             if (!isfinite(e))
                 continue;
             e = fmax(e, pow(10, ly0));
-            double xx = x0 + (log10(res[i].ms) - lx0) / (lx1 - lx0) * w;
+            double xx = x0 + (log10(res[i].cpu_ms) - lx0) / (lx1 - lx0) * w;
             double yy = y0 + h - (log10(e) - ly0) / (ly1 - ly0) * h;
             const double *c = colour[res[i].cfg.method];
             cairo_set_source_rgb(cr, c[0], c[1], c[2]);

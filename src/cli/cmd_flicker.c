@@ -39,7 +39,8 @@ static void usage(void)
            "      --start-angle DEG   grating angle at exposure start (default: from the arc)\n"
            "      --method M          direct, wiener or tv (default tv)\n"
            "      --samples N         signal samples over the exposure (default: auto)\n"
-           "      --accuracy A        fast, balanced (default) or best (tv iteration budget)\n"
+           "      --accuracy A        fast, balanced (default) or best: samples and tv\n"
+           "                          iterations (see spincam-flicker(1))\n"
            "      --json FILE         write the report as JSON (schema spincam-flicker/1)\n"
            "      --csv FILE          write signals and spectra as CSV\n"
            "      --plot FILE         write waveform, spectrum and IEEE 1789 chart as PNG\n"
@@ -50,10 +51,14 @@ static void usage(void)
            "Exit status: 0 ok, 1 the data could not be analysed, 2 bad usage.\n");
 }
 
+/* --accuracy presets, chosen from analysis/accuracy-time.md (see apply_accuracy). */
+typedef enum accuracy { ACCURACY_BALANCED = 0, ACCURACY_FAST, ACCURACY_BEST } accuracy;
+
 typedef struct flicker_args {
     const char *psf, *calib, *json, *csv, *plot;
     double exposure_s, rpm, start_angle_deg;
-    int have_exposure, have_rpm, have_start, quiet;
+    int have_exposure, have_rpm, have_start, have_method, have_samples, quiet;
+    accuracy accuracy;
     sc_direction direction;
     sc_point sources[MAX_SOURCES];
     size_t source_count;
@@ -70,6 +75,30 @@ static int parse_point(const char *text, sc_point *p)
     const char *s = end + 1;
     p->y = strtod(s, &end);
     return end == s || *end || !isfinite(p->x) || !isfinite(p->y) ? -1 : 0;
+}
+
+/* The presets (analysis/accuracy-time.md, fixture scenes bright to dim): tv is the most
+ * accurate method at every cost; its accuracy stops changing after ~30-100 iterations and
+ * more samples than one per pixel of arc (auto) add time, not accuracy.
+ *   fast:     tv, 512 samples, 30 iterations: ~1/3 of the time (the resolvable limit
+ *             falls to what 512 samples over the exposure carry);
+ *   balanced: tv, auto samples, 100 iterations (tolerance 1e-5): the default;
+ *   best:     tv, auto samples, 1000 iterations (tolerance 1e-7): ~2x the time, for
+ *             signals whose TV problem converges slowly.
+ * --method and --samples given explicitly win over the preset. */
+static void apply_accuracy(flicker_args *a)
+{
+    static const struct {
+        size_t samples, iterations;
+        double tolerance;
+    } preset[] = {[ACCURACY_BALANCED] = {0, 100, 1e-5}, [ACCURACY_FAST] = {512, 30, 1e-4},
+                  [ACCURACY_BEST] = {0, 1000, 1e-7}};
+    if (!a->have_method)
+        a->recover.method = SC_METHOD_TV;
+    if (!a->have_samples)
+        a->recover.samples = preset[a->accuracy].samples;
+    a->recover.max_iterations = preset[a->accuracy].iterations;
+    a->recover.tolerance = preset[a->accuracy].tolerance;
 }
 
 static int parse_args(int argc, char **argv, flicker_args *a, int *done)
@@ -123,26 +152,23 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'm':
             if (sc_method_parse(optarg, &a->recover.method, &err))
                 return cli_usage_error(CMD, "--method: %s", err.message);
+            a->have_method = 1;
             break;
         case 'n':
             if (cli_integer(CMD, "--samples", optarg, 8, 1 << 20, &lv))
                 return EXIT_USAGE;
             a->recover.samples = (size_t)lv;
+            a->have_samples = 1;
             break;
         case 'A':
-            /* Iteration budgets of the tv solver. */
-            if (!strcmp(optarg, "fast")) {
-                a->recover.max_iterations = 50;
-                a->recover.tolerance = 1e-3;
-            } else if (!strcmp(optarg, "balanced")) {
-                a->recover.max_iterations = 200;
-                a->recover.tolerance = 1e-5;
-            } else if (!strcmp(optarg, "best")) {
-                a->recover.max_iterations = 2000;
-                a->recover.tolerance = 1e-7;
-            } else {
+            if (!strcmp(optarg, "fast"))
+                a->accuracy = ACCURACY_FAST;
+            else if (!strcmp(optarg, "balanced"))
+                a->accuracy = ACCURACY_BALANCED;
+            else if (!strcmp(optarg, "best"))
+                a->accuracy = ACCURACY_BEST;
+            else
                 return cli_usage_error(CMD, "--accuracy: '%s': expected fast, balanced or best", optarg);
-            }
             break;
         case 'j': a->json = optarg; break;
         case 'v': a->csv = optarg; break;
@@ -162,6 +188,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         default: return cli_usage_error(CMD, "unknown option '%s'", argv[optind - 1]);
         }
     }
+    apply_accuracy(a);
     if (optind == argc)
         return cli_usage_error(CMD, "no frame given");
     if (!a->psf == !a->calib)
@@ -203,6 +230,41 @@ static int load_calibration(const flicker_args *a, sc_calibration *cal)
     for (size_t i = 0; i < cal->notes.count; i++)
         cli_warn(CMD, "%s: %s", a->psf, cal->notes.items[i]);
     return EXIT_OK;
+}
+
+/* The frame's clipping level: a plateau of >= 3 pixels at exactly the maximum of an
+ * integer image (a real optical peak is never flat to the last bit); 0 = none. */
+static double saturation_level(const sc_image *frame)
+{
+    if (frame->is_float)
+        return 0;
+    size_t n = frame->width * frame->height, at = 0;
+    float maxv = -INFINITY;
+    for (size_t i = 0; i < n; i++)
+        maxv = frame->data[i] > maxv ? frame->data[i] : maxv;
+    for (size_t i = 0; i < n; i++)
+        at += frame->data[i] == maxv;
+    return at >= 3 && maxv > 0 ? maxv : 0;
+}
+
+/* Pixels at the clipping level in the band of radii the recovery reads around (x, y)
+ * (the DC spot inside it may saturate harmlessly). */
+static size_t saturated_lobe_pixels(const sc_image *frame, double level, const sc_calibration *cal,
+                                    double x, double y)
+{
+    if (!(level > 0))
+        return 0;
+    const sc_psf *psf = sc_calibration_for(cal, x, y);
+    double r0 = psf->r_min_px, r1 = psf->r_max_px;
+    long y0 = (long)floor(y - r1), y1 = (long)ceil(y + r1), x0 = (long)floor(x - r1), x1 = (long)ceil(x + r1);
+    size_t count = 0;
+    for (long v = y0 < 0 ? 0 : y0; v <= y1 && v < (long)frame->height; v++)
+        for (long u = x0 < 0 ? 0 : x0; u <= x1 && u < (long)frame->width; u++) {
+            double r = hypot((double)u - x, (double)v - y);
+            if (r >= r0 && r <= r1 && frame->data[(size_t)v * frame->width + (size_t)u] >= level)
+                count++;
+        }
+    return count;
 }
 
 /* Analysed sources of all frames. */
@@ -256,6 +318,7 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
     sc_flicker_options fo;
     sc_flicker_options_init(&fo);
     fo.exposure_s = a->exposure_s;
+    double clip = saturation_level(&frame);
     size_t failed = 0;
     for (size_t i = 0; i < count; i++) {
         sc_signal sig;
@@ -271,6 +334,7 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
             *fatal = 1;
             break;
         }
+        fo.saturated_pixels = saturated_lobe_pixels(&frame, clip, cal, sig.x, sig.y);
         sc_status st = sc_flicker_analyze(ctx, &sig, sc_method_name(ro.method), &fo,
                                           &res->reports[res->count], &err);
         sc_signal_free(&sig);

@@ -168,6 +168,52 @@ static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
     return SC_OK;
 }
 
+/* No fundamental, yet the samples vary far more than their noise: light that changes
+ * faster than the resolvable limit (it averages within a sample and folds back as
+ * noise-like variation). Sample variance over sigma^2 is ~1 +- sqrt(2/n) for noise alone;
+ * 5 of those deviations and a doubled variance are required. */
+static void check_unresolved(sc_flicker_report *r)
+{
+    if (r->flicker_detected || !(r->noise_sigma > 0) || r->samples < 8)
+        return;
+    double ss = 0;
+    for (size_t i = 0; i < r->samples; i++)
+        ss += (r->value[i] - r->mean) * (r->value[i] - r->mean);
+    double ratio = ss / (double)(r->samples - 1) / (r->noise_sigma * r->noise_sigma);
+    if (!(ratio > 2.0 && ratio > 1.0 + 5.0 * sqrt(2.0 / (double)r->samples)))
+        return;
+    r->unresolved_flicker = 1;
+    r->aliasing_warning = 1;
+    sc_metric_na(&r->percent_flicker, "the light varies faster than the resolvable limit (%.4g Hz)",
+                 r->resolvable_hz);
+    sc_notes_add(&r->notes, "unresolved flicker: the samples vary %.3g times more than their noise "
+                            "but no frequency below the resolvable limit (%.4g Hz) explains it: the "
+                            "light flickers faster than this capture resolves (a faster grating or "
+                            "a longer focal length raises the limit)", sqrt(ratio), r->resolvable_hz);
+}
+
+/* Clipped lobes flatten the waveform's peaks: levels and their ratios cannot be trusted. */
+static void check_saturation(sc_flicker_report *r)
+{
+    if (!r->saturated_pixels)
+        return;
+    char why[SC_METRIC_REASON_MAX];
+    snprintf(why, sizeof why, "%zu pixels of the lobe arcs are saturated: the waveform is clipped",
+             r->saturated_pixels);
+    sc_metric_na(&r->percent_flicker, "%s", why);
+    sc_metric_na(&r->flicker_index, "%s", why);
+    sc_metric_na(&r->duty_cycle, "%s", why);
+    sc_metric_na(&r->svm, "%s", why);
+    for (size_t b = 0; b < SC_JA10_BANDS; b++)
+        if (r->ja10[b].available)
+            sc_metric_na(&r->ja10[b], "%s", why);
+    sc_ieee1789_assess(NAN, NAN, &r->ieee1789);
+    snprintf(r->ieee1789.reason, sizeof r->ieee1789.reason, "%s", why);
+    sc_notes_add(&r->notes, "saturated frame: %zu pixels of the lobe arcs sit at the sensor's full "
+                            "scale; the levels are clipped and the frequency is doubtful (shorten "
+                            "the exposure or stop down)", r->saturated_pixels);
+}
+
 static void periodic_metrics(sc_flicker_report *r)
 {
     const char *none = "no flicker: nothing rises above the noise";
@@ -246,10 +292,13 @@ sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, con
                                   "taken as at least 0", out->min);
     if ((st = spectral_part(ctx, sig, opts, out, err)) != SC_OK)
         goto fail;
+    check_unresolved(out);
     periodic_metrics(out);
     if ((st = sc_flicker_ja10(ctx, out->value, out->samples, out->sample_rate_hz, out->ja10, err)) !=
         SC_OK)
         goto fail;
+    out->saturated_pixels = opts->saturated_pixels;
+    check_saturation(out);
     sc_metric_na(&out->pstlm, "needs a record of >= 20 s");
     sc_spectrum_context_free(own);
     return SC_OK;

@@ -54,6 +54,8 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     sc_json_add_number(o, "resolvable_hz", r->resolvable_hz);
     sc_json_add_number(o, "resolvable_factor", r->resolvable_factor);
     cJSON_AddBoolToObject(o, "aliasing_warning", r->aliasing_warning);
+    cJSON_AddBoolToObject(o, "unresolved_flicker", r->unresolved_flicker);
+    cJSON_AddNumberToObject(o, "saturated_pixels", (double)r->saturated_pixels);
     sc_json_add_number(o, "noise_sigma", r->noise_sigma);
     sc_json_add_number(o, "min", r->min);
     sc_json_add_number(o, "mean", r->mean);

@@ -93,6 +93,9 @@ typedef struct sc_flicker_options {
     double resolvable_factor; /* amplitude factor over the noise for the limit (0: the
                                  detection threshold's sqrt, ~3.7 for 1000 bins) */
     double exposure_s;        /* for the report; <= 0: n / fs */
+    size_t saturated_pixels;  /* pixels of this source's lobe arcs at the frame's saturation
+                                 level (counted by the caller; 0 = none): > 0 makes the
+                                 level metrics n/a, clipped lobes flatten the waveform */
 } sc_flicker_options;
 
 void sc_flicker_options_init(sc_flicker_options *opts);
@@ -117,6 +120,9 @@ typedef struct sc_flicker_report {
     double resolvable_factor;     /* the amplitude factor over the noise it used */
     double noise_sigma;           /* per sample, signal units */
     int aliasing_warning;         /* energy near or above the resolvable limit */
+    int unresolved_flicker;       /* no fundamental, but the samples vary well beyond their
+                                     noise: flicker faster than the resolvable limit */
+    size_t saturated_pixels;      /* as given in the options */
 
     sc_metric percent_flicker;    /* percent */
     sc_metric flicker_index;
