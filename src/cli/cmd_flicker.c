@@ -210,13 +210,58 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
     return EXIT_OK;
 }
 
+/* A DC spot whose centre lies this close to the calibration image's border is cut off:
+ * its centre, and so every lobe radius and angle, cannot be trusted. */
+#define BORDER_PX 3.0
+
+/* Refuses a calibration whose every source is cut off by the image border; warns about
+ * single cut-off sources and lobes that lie off the image (their shape was inferred). */
+static int check_calibration(const char *name, const sc_calibration *cal)
+{
+    size_t cut = 0;
+    for (size_t i = 0; i < cal->count; i++) {
+        const sc_psf *p = &cal->psfs[i];
+        double d = fmin(fmin(p->x, p->y), fmin((double)cal->image_width - 1 - p->x,
+                                               (double)cal->image_height - 1 - p->y));
+        if (cal->image_width && d < BORDER_PX) {
+            cut++;
+            cli_warn(CMD, "%s: the source at (%.1f, %.1f) is cut off by the image border", name, p->x, p->y);
+        }
+        for (size_t k = 0; k < p->lobe_count; k++)
+            if (!p->lobe_measured[k])
+                cli_warn(CMD, "%s: source at (%.1f, %.1f): the lobe at %.1f deg lies off the image; "
+                              "its shape is taken from another lobe", name, p->x, p->y, p->lobe_angle_deg[k]);
+    }
+    if (cal->count && cut == cal->count) {
+        sc_error err;
+        sc_error_set(&err, SC_ERR_INVALID, "%s: every source is cut off by the image border: calibrate "
+                                           "from an image that holds the whole DC spot and its lobes", name);
+        return cli_data_error(CMD, &err);
+    }
+    return EXIT_OK;
+}
+
+/* The lobes must move some pixels during the exposure, or the options are wrong. */
+static int check_sweep(const flicker_args *a, const sc_calibration *cal)
+{
+    double sweep_deg = 6.0 * a->rpm * a->exposure_s, r = 0;
+    for (size_t i = 0; i < cal->count; i++)
+        r = fmax(r, cal->psfs[i].r_max_px);
+    double arc_px = sweep_deg * M_PI / 180.0 * r;
+    if (r > 0 && arc_px < 8.0)
+        return cli_usage_error(CMD, "--rpm %g with --exposure %g s sweeps %.3g deg: the lobes (radius %.0f px) "
+                                    "move %.2g px, too little to recover a signal (check both options)",
+                               a->rpm, a->exposure_s, sweep_deg, r, arc_px);
+    return EXIT_OK;
+}
+
 static int load_calibration(const flicker_args *a, sc_calibration *cal)
 {
     sc_error err;
     if (a->calib) {
         if (sc_calibration_load(a->calib, cal, &err))
             return cli_data_error(CMD, &err);
-        return EXIT_OK;
+        return check_calibration(a->calib, cal);
     }
     sc_image img = {0};
     if (sc_image_read(a->psf, &a->read, 0, &img, &err))
@@ -229,7 +274,7 @@ static int load_calibration(const flicker_args *a, sc_calibration *cal)
         return cli_data_error(CMD, &err);
     for (size_t i = 0; i < cal->notes.count; i++)
         cli_warn(CMD, "%s: %s", a->psf, cal->notes.items[i]);
-    return EXIT_OK;
+    return check_calibration(a->psf, cal);
 }
 
 /* The frame's clipping level: a plateau of >= 3 pixels at exactly the maximum of an
@@ -390,8 +435,10 @@ int sc_cli_flicker(int argc, char **argv)
         return rc;
     sc_calibration cal;
     memset(&cal, 0, sizeof cal);
-    if ((rc = load_calibration(&a, &cal)) != EXIT_OK)
+    if ((rc = load_calibration(&a, &cal)) != EXIT_OK || (rc = check_sweep(&a, &cal)) != EXIT_OK) {
+        sc_calibration_free(&cal);
         return rc;
+    }
     sc_spectrum_context *ctx = NULL;
     sc_error err;
     if (sc_spectrum_context_new(&ctx, &err)) {

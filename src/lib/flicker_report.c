@@ -170,8 +170,11 @@ static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
 
 /* No fundamental, yet the samples vary far more than their noise: light that changes
  * faster than the resolvable limit (it averages within a sample and folds back as
- * noise-like variation). Sample variance over sigma^2 is ~1 +- sqrt(2/n) for noise alone;
- * 5 of those deviations and a doubled variance are required. */
+ * noise-like variation), or a recovery whose model error exceeds its noise estimate (a
+ * calibration that does not fit the frame; the recovery's noise estimate is then too
+ * low). The report cannot tell which, so it says both and leaves the metrics as measured.
+ * Sample variance over sigma^2 is ~1 +- sqrt(2/n) for noise alone; 5 of those deviations
+ * and a doubled variance are required. */
 static void check_unresolved(sc_flicker_report *r)
 {
     if (r->flicker_detected || !(r->noise_sigma > 0) || r->samples < 8)
@@ -184,12 +187,11 @@ static void check_unresolved(sc_flicker_report *r)
         return;
     r->unresolved_flicker = 1;
     r->aliasing_warning = 1;
-    sc_metric_na(&r->percent_flicker, "the light varies faster than the resolvable limit (%.4g Hz)",
-                 r->resolvable_hz);
     sc_notes_add(&r->notes, "unresolved flicker: the samples vary %.3g times more than their noise "
                             "but no frequency below the resolvable limit (%.4g Hz) explains it: the "
                             "light flickers faster than this capture resolves (a faster grating or "
-                            "a longer focal length raises the limit)", sqrt(ratio), r->resolvable_hz);
+                            "a longer focal length raises the limit), or the calibration does not "
+                            "fit the frame", sqrt(ratio), r->resolvable_hz);
 }
 
 /* Clipped lobes flatten the waveform's peaks: levels and their ratios cannot be trusted. */

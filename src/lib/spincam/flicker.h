@@ -121,7 +121,8 @@ typedef struct sc_flicker_report {
     double noise_sigma;           /* per sample, signal units */
     int aliasing_warning;         /* energy near or above the resolvable limit */
     int unresolved_flicker;       /* no fundamental, but the samples vary well beyond their
-                                     noise: flicker faster than the resolvable limit */
+                                     noise: flicker faster than the resolvable limit, or a
+                                     recovery error larger than its noise estimate */
     size_t saturated_pixels;      /* as given in the options */
 
     sc_metric percent_flicker;    /* percent */
