@@ -290,6 +290,9 @@ static void plot(const char *path, const result *res, size_t n)
         double ly0 = floor(log10(emin)), ly1 = ceil(log10(emax));
         if (ly1 <= ly0)
             ly1 = ly0 + 1;
+        /* At most 4 decades: exact results (a square's Mod% of 100) sit on the floor. */
+        if (ly0 < ly1 - 4)
+            ly0 = ly1 - 4;
         double x0 = p * PW + ML, w = PW - ML - MR, y0 = MT, h = PH - MT - MB;
         cairo_set_source_rgb(cr, 0, 0, 0);
         cairo_set_line_width(cr, 1);

@@ -38,11 +38,13 @@ grep -q '"saturated_pixels":[[:space:]]*0' "$tmp/good.j" || fail "good scene: sa
 grep -q '"unresolved_flicker":[[:space:]]*false' "$tmp/good.j" || fail "good scene: unresolved flicker reported"
 
 # 1. Calibration images cut off by the border.
-# Lobes cut: one lobe off the image; the rest calibrate, a warning names the lost lobe.
+# Lobes cut: one lobe off the image; it is inferred from the PSF's period and the frame
+# still gives the right frequency.
 scene lobecut '[100, 12]' 3e6 "$SQ"
 run 0 "$tmp/good.tif" "$tmp/lobecut.psf.tif" "--json $tmp/lobecut.j -q"
-expect_err "lobecut.psf.tif: source at (100.0, 12.0): the lobe at 90.0 deg lies off the image"
 no_nan "$tmp/lobecut.j"
+f=$(sed -n 's/.*"fundamental_hz":[[:space:]]*\([0-9.e+-]*\),*$/\1/p' "$tmp/lobecut.j")
+awk -v f="$f" 'BEGIN { exit !(f > 4990 && f < 5010) }' || fail "cut lobes: fundamental $f Hz, want 5000 +- 10"
 # The source itself off the image (only its lobes land on it): refused, file named.
 scene srcoff '[-3, 80]' 3e6 "$SQ"
 run 1 "$tmp/good.tif" "$tmp/srcoff.psf.tif" "--json $tmp/srcoff.j"

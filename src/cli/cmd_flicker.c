@@ -214,8 +214,9 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
  * its centre, and so every lobe radius and angle, cannot be trusted. */
 #define BORDER_PX 3.0
 
-/* Refuses a calibration whose every source is cut off by the image border; warns about
- * single cut-off sources and lobes that lie off the image (their shape was inferred). */
+/* Refuses a calibration whose every source is cut off by the image border and warns about
+ * single cut-off sources. Lobes off the image are normal (a source near a corner of a
+ * long-focal-length rig): the calibration infers them from the PSF's period. */
 static int check_calibration(const char *name, const sc_calibration *cal)
 {
     size_t cut = 0;
@@ -227,10 +228,6 @@ static int check_calibration(const char *name, const sc_calibration *cal)
             cut++;
             cli_warn(CMD, "%s: the source at (%.1f, %.1f) is cut off by the image border", name, p->x, p->y);
         }
-        for (size_t k = 0; k < p->lobe_count; k++)
-            if (!p->lobe_measured[k])
-                cli_warn(CMD, "%s: source at (%.1f, %.1f): the lobe at %.1f deg lies off the image; "
-                              "its shape is taken from another lobe", name, p->x, p->y, p->lobe_angle_deg[k]);
     }
     if (cal->count && cut == cal->count) {
         sc_error err;
