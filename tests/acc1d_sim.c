@@ -1,0 +1,140 @@
+/* The simulator side of the accuracy tests (see acc1d.h): scene -> frame, calibration
+ * image, calibration and sources found, and the truth of each source. Kept apart from
+ * acc1d_flicker.c because spincam/scene.h and spincam/spectrum.h both define sc_spectrum. */
+#include "acc1d.h"
+
+#include <spincam/scene.h>
+#include <spincam/simulate.h>
+
+struct acc_run {
+    acc_facts facts;
+    sc_scene scene;
+    sc_image frame, calib_image;
+    sc_calibration cal;
+    sc_point *points;
+    size_t point_count;
+};
+
+int acc_sim_prepare(const char *rel_path, unsigned long seed, acc_run **out, char *msg, size_t msg_size)
+{
+    *out = NULL;
+    acc_run *r = calloc(1, sizeof *r);
+    if (!r) {
+        snprintf(msg, msg_size, "out of memory");
+        return -1;
+    }
+    const char *base = strrchr(rel_path, '/');
+    snprintf(r->facts.name, sizeof r->facts.name, "%s", base ? base + 1 : rel_path);
+    const char *top = getenv("top_srcdir");
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", top && *top ? top : ".", rel_path);
+    sc_error err = {0};
+    sc_simulate_options so;
+    sc_simulate_options_init(&so);
+    so.seed = seed;
+    const char *stage = "scene did not load";
+    sc_status st = sc_scene_load(path, &r->scene, NULL, &err);
+    if (!st) {
+        stage = "frame";
+        st = sc_simulate_frame(&r->scene, &so, &r->frame, NULL, NULL, &err);
+    }
+    if (!st) {
+        stage = "calibration image";
+        so.seed = seed + 1000; /* an independent exposure */
+        st = sc_simulate_calibration(&r->scene, &so, &r->calib_image, NULL, &err);
+    }
+    if (!st) {
+        stage = "sc_calibrate";
+        st = sc_calibrate(&r->calib_image, NULL, r->facts.name, NULL, &r->cal, &err);
+    }
+    if (st) {
+        snprintf(msg, msg_size, "%s: %s: %s", r->facts.name, stage, err.message);
+        *out = r;
+        return -1;
+    }
+    if (sc_sources_find(&r->frame, &r->cal, &r->points, &r->point_count, &err)) {
+        snprintf(msg, msg_size, "%s: sc_sources_find: %s", r->facts.name, err.message);
+        r->points = NULL;
+        r->point_count = 0;
+    } else {
+        msg[0] = 0;
+    }
+    const sc_sensor *s = &r->scene.sensor;
+    acc_facts *f = &r->facts;
+    f->width = r->frame.width;
+    f->height = r->frame.height;
+    f->bit_depth = s->bit_depth;
+    f->shot_noise = (s->effects & SC_EFFECT_SHOT_NOISE) != 0;
+    f->read_noise = (s->effects & SC_EFFECT_READ_NOISE) != 0;
+    f->quantised = (s->effects & SC_EFFECT_QUANTISATION) != 0;
+    f->any_effect = s->effects != 0;
+    f->continuous = r->scene.time_model == SC_TIME_CONTINUOUS;
+    f->frames_averaged = r->scene.calibration.frames_averaged;
+    /* sc_simulate_calibration's info leaves peak_lobe_e 0: take the level the scene asks for */
+    f->calib_lobe_peak_dn = r->scene.calibration.exposure == SC_CALIB_LOBE_FRACTION
+                                ? r->scene.calibration.value * s->full_well_e / s->gain_e_per_dn
+                                : NAN;
+    f->clip_dn = s->dark_offset_dn + s->full_well_e / s->gain_e_per_dn;
+    f->source_count = r->scene.source_count;
+    f->truth_rotation = r->scene.rotation.schedule;
+    f->user_rotation = f->truth_rotation;
+    f->user_rotation.drift = 0; /* the motor's drift is unknown to the user */
+    *out = r;
+    return msg[0] ? -1 : 0;
+}
+
+const acc_facts *acc_sim_facts(const acc_run *r) { return &r->facts; }
+const sc_image *acc_sim_frame(const acc_run *r) { return &r->frame; }
+const sc_calibration *acc_sim_calibration(const acc_run *r) { return &r->cal; }
+
+const sc_point *acc_sim_points(const acc_run *r, size_t *count)
+{
+    *count = r->point_count;
+    return r->points;
+}
+
+void acc_sim_truth(const acc_run *r, size_t index, acc_truth *t)
+{
+    const sc_source *src = &r->scene.sources[index];
+    sc_path_position(&src->path, 0.0, &t->x, &t->y);
+    sc_wave_metrics m;
+    sc_waveform_metrics(&src->waveform, r->scene.rotation.schedule.exposure_s, &m);
+    t->fundamental_hz = m.fundamental_hz;
+    t->percent_flicker = m.percent_flicker;
+    t->flicker_index = m.flicker_index;
+    t->duty = m.duty;
+}
+
+double acc_sim_nrmse(const acc_run *r, size_t index, const sc_signal *s)
+{
+    const sc_waveform *w = &r->scene.sources[index].waveform;
+    double dt = 1.0 / s->sample_rate_hz, vu = 0, uu = 0, us = 0;
+    double *u = malloc(s->n * sizeof *u);
+    if (!u || s->n == 0) {
+        free(u);
+        return NAN;
+    }
+    for (size_t i = 0; i < s->n; i++) {
+        u[i] = sc_waveform_integral(w, s->t_s[i] - dt / 2, s->t_s[i] + dt / 2) / dt;
+        vu += s->value[i] * u[i];
+        uu += u[i] * u[i];
+        us += u[i];
+    }
+    double g = vu / uu, e2 = 0;
+    for (size_t i = 0; i < s->n; i++)
+        e2 += (s->value[i] - g * u[i]) * (s->value[i] - g * u[i]);
+    free(u);
+    return sqrt(e2 / (double)s->n) / (g * us / (double)s->n);
+}
+
+void acc_sim_free(acc_run *r)
+{
+    if (!r)
+        return;
+    free(r->points);
+    sc_calibration_free(&r->cal);
+    sc_image_free(&r->frame);
+    sc_image_free(&r->calib_image);
+    sc_scene_free(&r->scene);
+    free(r);
+}
