@@ -206,9 +206,12 @@ static inline void acc_diagnose(const acc_run *r, const acc_result *res, const c
     }
     const sc_signal *s = &res->signal;
     double smin = INFINITY, smax = -INFINITY;
+    size_t imin = 0, imax = 0;
     for (size_t i = 0; i < s->n; i++) {
-        smin = fmin(smin, s->value[i]);
-        smax = fmax(smax, s->value[i]);
+        if (s->value[i] < smin)
+            smin = s->value[i], imin = i;
+        if (s->value[i] > smax)
+            smax = s->value[i], imax = i;
     }
     fprintf(stderr,
             "  recovery: start angle %.3f deg (%s, error %+.3f deg modulo the period), sweep %.3f deg (error %+.3f), %zu samples at "
@@ -217,7 +220,10 @@ static inline void acc_diagnose(const acc_run *r, const acc_result *res, const c
             acc_start_error(r, res), s->sweep_deg, s->sweep_deg - sc_rotation_sweep_deg(truth),
             s->n, s->sample_rate_hz, s->usable_fraction, s->noise_sigma, s->impulse_fwhm_s,
             s->stop_reason ? s->stop_reason : "?", s->iterations);
-    fprintf(stderr, "  recovered values %.5g .. %.5g\n", smin, smax);
+    fprintf(stderr,
+            "  recovered values %.5g (sample %zu of %zu) .. %.5g (sample %zu); waveform NRMSE against the truth on the "
+            "recovered time axis %.4f\n",
+            smin, imin, s->n, smax, imax, acc_sim_nrmse(r, res->source, s));
     for (size_t i = 0; i < s->notes.count; i++)
         fprintf(stderr, "  recovery note: %s\n", s->notes.items[i]);
     if (!res->ok) {

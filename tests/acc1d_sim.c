@@ -15,6 +15,14 @@ struct acc_run {
     size_t point_count;
 };
 
+/* The image as `spincam simulate` writes it and sc_image_read reads it back: a quantised
+ * render is a uint16 TIFF (16 bits per sample), else float32. */
+static void mark_as_read(sc_image *im, const sc_render_info *info)
+{
+    im->bits_per_sample = info->is_uint16 ? 16 : 32;
+    im->is_float = !info->is_uint16;
+}
+
 int acc_sim_prepare(const char *rel_path, unsigned long seed, acc_run **out, char *msg, size_t msg_size)
 {
     *out = NULL;
@@ -34,14 +42,17 @@ int acc_sim_prepare(const char *rel_path, unsigned long seed, acc_run **out, cha
     so.seed = seed;
     const char *stage = "scene did not load";
     sc_status st = sc_scene_load(path, &r->scene, NULL, &err);
+    sc_render_info info;
     if (!st) {
         stage = "frame";
-        st = sc_simulate_frame(&r->scene, &so, &r->frame, NULL, NULL, &err);
+        st = sc_simulate_frame(&r->scene, &so, &r->frame, &info, NULL, &err);
+        mark_as_read(&r->frame, &info);
     }
     if (!st) {
         stage = "calibration image";
         so.seed = seed + 1000; /* an independent exposure */
-        st = sc_simulate_calibration(&r->scene, &so, &r->calib_image, NULL, &err);
+        st = sc_simulate_calibration(&r->scene, &so, &r->calib_image, &info, &err);
+        mark_as_read(&r->calib_image, &info);
     }
     if (!st) {
         stage = "sc_calibrate";

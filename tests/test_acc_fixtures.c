@@ -3,7 +3,7 @@
  * (percent flicker) within 2 points; every flickering fixture its fundamental within
  * 0.1 %, percent flicker within 2 points, flicker index within 0.02 (and a square's duty
  * within 3 points); the steady lamp reports no flicker (percent flicker below 1).
- * two-leds.json also checks that each source uses the calibration at its position. */
+ * two-leds.json is judged in test_acc_colours.c. */
 #include "testutil.h"
 #include "acc1d.h"
 
@@ -12,18 +12,10 @@ static void flickering(const char *path, const char *label)
     acc_run *run = acc_prepare(path, 1);
     if (!run)
         return;
-    const sc_calibration *cal = acc_sim_calibration(run);
     for (size_t i = 0; i < acc_sim_facts(run)->source_count; i++) {
         acc_result res;
         acc_recover(run, i, NULL, &res);
         int pass = acc_check_case(run, &res, 1);
-        if (acc_sim_facts(run)->source_count > 1) {
-            const sc_psf *p = sc_calibration_for(cal, res.x, res.y);
-            int own = p && hypot(p->x - res.truth.x, p->y - res.truth.y) < 2.0;
-            CHECK(own, "%s source %zu: the calibration used is not the one at its position (%zu calibrated)",
-                  acc_sim_facts(run)->name, i, cal->count);
-            pass &= own;
-        }
         acc_table_line(run, &res, label, NULL);
         if (!pass || acc_verbose())
             acc_diagnose(run, &res, pass ? NULL : "a check failed");
@@ -56,7 +48,6 @@ int main(void)
 {
     flickering("fixtures/scenes/sine-1khz.json", "1 kHz sine, 30 % depth");
     flickering("fixtures/scenes/pwm-dimming.json", "2 kHz PWM, 20 % duty");
-    flickering("fixtures/scenes/two-leds.json", "two LEDs, a calibration each");
     steady("fixtures/scenes/dc-lamp.json");
     return test_report("test_acc_fixtures");
 }
