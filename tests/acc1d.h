@@ -165,6 +165,40 @@ static inline double acc_start_error(const acc_run *r, const acc_result *res)
     return remainder(res->signal.start_angle_deg - acc_sim_facts(r)->truth_rotation.start_angle_deg, period);
 }
 
+/* The control run of a diagnosis: the same frame and calibration recovered with the true
+ * rotation (start angle given, the motor's drift included), so a failure can be laid on the
+ * start-angle / sweep estimate (the control passes) or on the recovery itself (it fails
+ * too). Prints only; counts no check. */
+static inline void acc_control(const acc_run *r, const acc_result *res)
+{
+    const acc_facts *f = acc_sim_facts(r);
+    sc_recover_options o;
+    sc_recover_options_init(&o);
+    o.start_angle_given = 1;
+    sc_signal s;
+    sc_error err = {0};
+    if (sc_recover_signal(acc_sim_frame(r), acc_sim_calibration(r), res->x, res->y, &f->truth_rotation, &o, &s,
+                          &err)) {
+        fprintf(stderr, "  control (true start angle and drift): sc_recover_signal: %s\n", err.message);
+        return;
+    }
+    acc_analysis a;
+    char msg[512];
+    if (acc_analyze(&s, f->truth_rotation.exposure_s, &a, msg, sizeof msg)) {
+        fprintf(stderr, "  control (true start angle and drift): %s\n", msg);
+    } else {
+        fprintf(stderr,
+                "  control (true start angle and drift): f0 error %+.4f %%, percent flicker error %+.3f points, flicker "
+                "index error %+.4f, duty error %+.2f points, waveform NRMSE %.4f\n",
+                100 * (a.f0 / res->truth.fundamental_hz - 1), a.percent - res->truth.percent_flicker,
+                a.index - res->truth.flicker_index, 100 * (a.duty - res->truth.duty), acc_sim_nrmse(r, res->source, &s));
+    }
+    if (s.n >= 2) /* a drifting motor needs a non-uniform time axis */
+        fprintf(stderr, "    its time axis: first step %.6g s, last step %.6g s, 1/sample rate %.6g s\n", s.t_s[1] - s.t_s[0],
+                s.t_s[s.n - 1] - s.t_s[s.n - 2], 1.0 / s.sample_rate_hz);
+    sc_signal_free(&s);
+}
+
 /* What the pipeline saw for one source, to tell a solver fault from a calibration fault
  * or a setup fault. */
 static inline void acc_diagnose(const acc_run *r, const acc_result *res, const char *why)
@@ -202,6 +236,7 @@ static inline void acc_diagnose(const acc_run *r, const acc_result *res, const c
             res->truth.duty);
     if (!res->recovered) {
         fprintf(stderr, "  (no recovery)\n");
+        acc_control(r, res);
         return;
     }
     const sc_signal *s = &res->signal;
@@ -228,6 +263,7 @@ static inline void acc_diagnose(const acc_run *r, const acc_result *res, const c
         fprintf(stderr, "  recovery note: %s\n", s->notes.items[i]);
     if (!res->ok) {
         fprintf(stderr, "  (no analysis)\n");
+        acc_control(r, res);
         return;
     }
     const acc_analysis *a = &res->an;
@@ -247,6 +283,7 @@ static inline void acc_diagnose(const acc_run *r, const acc_result *res, const c
         fprintf(stderr, "    duty %s\n", a->duty_reason);
     for (size_t i = 0; i < a->note_count; i++)
         fprintf(stderr, "  analysis note: %s\n", a->notes[i]);
+    acc_control(r, res);
 }
 
 /* One row of the measured-errors table of analysis/accuracy-1d.md (on stdout, in the
