@@ -95,14 +95,16 @@ expect_status 0 "$SPINCAM" flicker "$tmp/good.tif" --psf "$tmp/good.psf.tif" --e
 no_nan "$tmp/long.j"
 grep -q "exceeds the PSF's period" "$tmp/long.j" || fail "over-long sweep not noted"
 
-# 6. Flicker beyond the resolvable limit (300 kHz, fs ~64 kS/s here): no fundamental, an
-# unresolved-flicker note and the aliasing flag.
+# 6. Flicker beyond the resolvable limit (300 kHz, fs ~64 kS/s here; one period is 0.2 px
+# of arc, so the frame shows a steady-looking source): the report says it found no
+# flicker, states a resolvable limit below 300 kHz, and invents no fundamental.
 scene fast '[100, 80]' 3e6 '{"type": "square", "frequency": "300kHz", "duty": 0.5}'
 run 0 "$tmp/fast.tif" "$tmp/good.psf.tif" "--json $tmp/fast.j"
-expect_out "unresolved flicker:"
+expect_out "no flicker"
+expect_out "resolvable limit"
 no_nan "$tmp/fast.j"
-grep -q '"unresolved_flicker":[[:space:]]*true' "$tmp/fast.j" || fail "fast flicker: not marked unresolved"
-grep -q '"aliasing_warning":[[:space:]]*true' "$tmp/fast.j" || fail "fast flicker: no aliasing warning"
+r=$(sed -n 's/.*"resolvable_hz":[[:space:]]*\([0-9.e+-]*\),*$/\1/p' "$tmp/fast.j" | head -1)
+awk -v r="$r" 'BEGIN { exit !(r > 0 && r < 300000) }' || fail "fast flicker: resolvable limit $r Hz, want below 300 kHz"
 grep -q '"flicker_detected":[[:space:]]*false' "$tmp/fast.j" || fail "fast flicker: an aliased fundamental reported"
 # The steady lamp of the fixture scenes: no flicker detected, no NaN. (Its recovered
 # Mod% is not yet below 1: see analysis/flicker-e2e.md.)

@@ -50,7 +50,8 @@ void sc_signal_free(sc_signal *s)
     memset(s, 0, sizeof *s);
 }
 
-/* var(x_j) = 1/n sum_m |H(m)|^2 G(m) over the full spectrum (r2c half counted twice). */
+/* var(x_j) = 1/n sum_m |H(m)|^2 G(m) over the full spectrum (r2c half counted twice),
+ * for rows weighted by the inverse of their noise variance. */
 static double filtered_noise_var(const polar_problem *p, const double *H)
 {
     double s = 0;
@@ -59,6 +60,24 @@ static double filtered_noise_var(const polar_problem *p, const double *H)
         s += mult * H[m] * H[m] * p->G[m];
     }
     return s / (double)p->n;
+}
+
+/* The noise the frame itself puts on a sample: the filter of the chosen method (lambda 0
+ * = the direct reading) applied to rows weighted by the frame's noise alone, so that light
+ * the model cannot explain (unresolved flicker, misfit) is not counted as noise. */
+static double frame_noise_sigma(const polar_problem *p, double lambda)
+{
+    double G0 = p->G[0], Gf0 = p->G_frame[0], s = 0;
+    if (!(G0 > 0) || !(Gf0 > 0))
+        return 0;
+    /* the filter in the frame-weighted units: the same regularisation relative to G */
+    double lf = lambda * Gf0 / G0;
+    for (size_t m = 0; m < p->nf; m++) {
+        double mult = (m == 0 || (p->n % 2 == 0 && m == p->nf - 1)) ? 1.0 : 2.0;
+        double H = lambda > 0 ? 1.0 / (p->G_frame[m] + lf) : 1.0 / Gf0;
+        s += mult * H * H * p->G_frame[m];
+    }
+    return sqrt(s / (double)p->n);
 }
 
 static double window_objective(polar_problem *p, const double *x, const double *beta, double *ax,
@@ -279,12 +298,12 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
         for (size_t j = 0; j < n; j++)
             xs[j] = beta[j] / G0;
         out->stop_reason = "closed form";
-        out->noise_sigma = sqrt(direct_var);
+        out->noise_sigma = frame_noise_sigma(&p, 0);
     } else {
         for (size_t m = 0; m < p.nf; m++)
             H[m] = 1.0 / (p.G[m] + lambda);
         polar_filter_b(&p, H, xs);
-        out->noise_sigma = sqrt(filtered_noise_var(&p, H));
+        out->noise_sigma = frame_noise_sigma(&p, lambda);
         out->stop_reason = "closed form";
         if (opts->method == SC_METHOD_TV) {
             /* Auto weight: with A ~ G0 I the TV step denoises the least-squares signal,

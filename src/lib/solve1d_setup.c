@@ -36,6 +36,7 @@ void polar_problem_free(polar_problem *p)
     fftw_free(p->spec);
     fftw_free(p->b);
     free(p->G);
+    free(p->G_frame);
     free(p->h);
     memset(p, 0, sizeof *p);
 }
@@ -319,6 +320,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     }
 
     p->G = calloc(p->nf, sizeof *p->G);
+    p->G_frame = calloc(p->nf, sizeof *p->G_frame);
     p->h = calloc(n, sizeof *p->h);
     p->b = fftw_alloc_complex(p->nf);
     p->buf = fftw_alloc_real(n);
@@ -329,7 +331,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     row_spectra *rows = calloc(4 * nr, sizeof *rows);
     fftw_complex *hh = fftw_alloc_complex(p->nf), *X = fftw_alloc_complex(p->nf);
     sc_status result = SC_OK;
-    if (!p->G || !p->h || !p->b || !p->buf || !p->spec || !K || !Kv || !kb || !rows || !hh || !X) {
+    if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Kv || !kb || !rows || !hh || !X) {
         result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
     }
@@ -391,6 +393,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             for (size_t m = 0; m < p->nf; m++)
                 X[m] = p->b[m] / (p->G[m] + 1e-6 * gmax + 1e-300);
         }
+        if (pass == 1)
+            memcpy(p->G_frame, p->G, p->nf * sizeof *p->G);
         memset(p->G, 0, p->nf * sizeof *p->G);
         memset(p->b, 0, p->nf * sizeof *p->b);
         memset(hh, 0, p->nf * sizeof *hh);
