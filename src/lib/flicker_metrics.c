@@ -77,6 +77,61 @@ static size_t whole_period_samples(size_t n, double fs, double f0, size_t *perio
     return m > n ? n : m;
 }
 
+/* A square-like record (80 % of its samples within 15 % of the range from either level)
+ * is a two-level signal whose edges the sampling and the optics blur. Its duty and
+ * flicker index then follow from the levels and the mean, which blurring and binning
+ * preserve: D = (mean - L) / (H - L), FI = D (H - mean) / mean. Counting samples, or
+ * areas of the blurred record, would bias both by the edge samples. */
+static int two_level(const double *x, size_t m, double low, double high, double *D, double *H,
+                     double *L, double *mean)
+{
+    double range = high - low;
+    if (!(range > 0))
+        return 0;
+    size_t nh = 0, nl = 0;
+    double sh = 0, sl = 0, s = 0;
+    for (size_t i = 0; i < m; i++) {
+        s += x[i];
+        if (x[i] >= high - 0.15 * range) {
+            sh += x[i];
+            nh++;
+        } else if (x[i] <= low + 0.15 * range) {
+            sl += x[i];
+            nl++;
+        }
+    }
+    if (nh == 0 || nl == 0 || (double)(nh + nl) < 0.8 * (double)m)
+        return 0;
+    *H = sh / (double)nh;
+    *L = sl / (double)nl;
+    *mean = s / (double)m;
+    if (!(*H > *L))
+        return 0;
+    *D = fmin(1.0, fmax(0.0, (*mean - *L) / (*H - *L)));
+    return 1;
+}
+
+/* Robust low and high of x[0..m): means of its lowest and highest 1 % (at least one). */
+static void robust_levels(const double *x, size_t m, double *low, double *high)
+{
+    double *c = malloc(m * sizeof *c);
+    if (!c) {
+        *low = *high = 0;
+        return;
+    }
+    memcpy(c, x, m * sizeof *c);
+    gsl_sort(c, 1, m);
+    size_t k = m / 100 > 0 ? m / 100 : 1;
+    double lo = 0, hi = 0;
+    for (size_t i = 0; i < k; i++) {
+        lo += c[i];
+        hi += c[m - 1 - i];
+    }
+    *low = lo / (double)k;
+    *high = hi / (double)k;
+    free(c);
+}
+
 void sc_flicker_index(const double *x, size_t n, double fs, double f0_hz, sc_metric *out)
 {
     if (!(f0_hz > 0) || !isfinite(f0_hz)) {
@@ -88,6 +143,12 @@ void sc_flicker_index(const double *x, size_t n, double fs, double f0_hz, sc_met
     if (m == 0) {
         sc_metric_na(out, "the capture holds %.2f periods of %.4g Hz, needs at least one whole period",
                      (double)n * f0_hz / fs, f0_hz);
+        return;
+    }
+    double lo, hi, D, H, L, tm;
+    robust_levels(x, m, &lo, &hi);
+    if (two_level(x, m, lo, hi, &D, &H, &L, &tm) && tm > 0) {
+        sc_metric_set(out, D * (H - tm) / tm);
         return;
     }
     double mean = 0;
@@ -225,19 +286,16 @@ void sc_flicker_duty(const double *x, size_t n, double fs, double f0_hz, double 
         sc_metric_na(out, "the signal does not vary");
         return;
     }
-    size_t plateau = 0, on = 0;
-    double mid = 0.5 * (high + low);
-    for (size_t i = 0; i < m; i++) {
+    size_t plateau = 0;
+    for (size_t i = 0; i < m; i++)
         if (x[i] >= high - 0.15 * range || x[i] <= low + 0.15 * range)
             plateau++;
-        if (x[i] > mid)
-            on++;
-    }
     double frac = (double)plateau / (double)m;
-    if (frac < 0.8) {
+    double D, H, L, tm;
+    if (frac < 0.8 || !two_level(x, m, low, high, &D, &H, &L, &tm)) {
         sc_metric_na(out, "the waveform is not square-like (%.0f %% of samples on its two levels, "
                           "needs 80 %%)", 100.0 * frac);
         return;
     }
-    sc_metric_set(out, (double)on / (double)m);
+    sc_metric_set(out, D);
 }
