@@ -35,7 +35,7 @@ static void colours(const char *path, unsigned long seed, const char *const labe
 
 int main(void)
 {
-    static const char *const white_narrow[] = {"white LED (rainbow lobes), 3 kHz square 40 %",
+    static const char *const white_narrow[] = {"white LED (rainbow lobes), 3 kHz square 75 %",
                                                "green LED (narrowband) beside it, 4 kHz sine 50 %"};
     static const char *const two_leds[] = {"two LEDs: red, 10 kHz square 30 %", "two LEDs: green, 4 kHz sine 60 %"};
     colours("tests/scenes/acc-white-narrow.json", 21, white_narrow, 0);

@@ -132,6 +132,15 @@ static void robust_levels(const double *x, size_t m, double *low, double *high)
     free(c);
 }
 
+int sc_flicker_levels(const double *x, size_t n, double *high, double *low)
+{
+    double lo, hi, D, mean;
+    if (n < 4)
+        return 0;
+    robust_levels(x, n, &lo, &hi);
+    return two_level(x, n, lo, hi, &D, high, low, &mean);
+}
+
 void sc_flicker_index(const double *x, size_t n, double fs, double f0_hz, sc_metric *out)
 {
     if (!(f0_hz > 0) || !isfinite(f0_hz)) {

@@ -216,6 +216,42 @@ static void check_saturation(sc_flicker_report *r)
                             "the exposure or stop down)", r->saturated_pixels);
 }
 
+/* Percent flicker "after denoising" (FLICKER.md): for a sine-like flicker (at most three
+ * significant harmonics, not square-like) take the extremes over one period of the fitted
+ * mean plus harmonics, not those of noisy samples, which the noise pushes outward. Square
+ * waves keep the robust sample extremes (their plateaus are the levels), and so do
+ * waveforms with sharp features (rectified mains cusps) that a few harmonics cannot draw. */
+static void denoised_percent_flicker(sc_flicker_report *r)
+{
+    const sc_fundamental *f = &r->fundamental;
+    if (!r->flicker_detected || !r->percent_flicker.available || !(f->frequency_hz > 0))
+        return;
+    double hi, lo;
+    if (sc_flicker_levels(r->value, r->samples, &hi, &lo))
+        return;
+    size_t significant = 0;
+    for (size_t h = 0; h < f->harmonic_count; h++)
+        significant += f->harmonics[h].significant != 0;
+    if (significant == 0 || significant > 3)
+        return;
+    hi = -INFINITY;
+    lo = INFINITY;
+    const int steps = 1024;
+    for (int k = 0; k < steps; k++) {
+        double t = (double)k / steps / f->frequency_hz, v = f->model_mean;
+        for (size_t h = 0; h < f->harmonic_count; h++)
+            if (f->harmonics[h].significant)
+                v += f->harmonics[h].amplitude *
+                     cos(2 * M_PI * f->harmonics[h].frequency_hz * t + f->harmonics[h].phase_deg * M_PI / 180);
+        hi = fmax(hi, v);
+        lo = fmin(lo, v);
+    }
+    if (lo < 0)
+        lo = 0;
+    if (hi > 0 && hi >= lo)
+        sc_metric_set(&r->percent_flicker, 100.0 * (hi - lo) / (hi + lo));
+}
+
 static void periodic_metrics(sc_flicker_report *r)
 {
     const char *none = "no flicker: nothing rises above the noise";
@@ -295,6 +331,7 @@ sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, con
     if ((st = spectral_part(ctx, sig, opts, out, err)) != SC_OK)
         goto fail;
     check_unresolved(out);
+    denoised_percent_flicker(out);
     periodic_metrics(out);
     if ((st = sc_flicker_ja10(ctx, out->value, out->samples, out->sample_rate_hz, out->ja10, err)) !=
         SC_OK)

@@ -43,6 +43,9 @@ sc_status sc_flicker_percent(const double *x, size_t n, double *percent, double 
 /* Flicker index A1 / (A1 + A2) over the first whole number of periods of f0: A1 the area
  * above the mean of those samples, A2 the area under the curve below the mean (so
  * A1 + A2 is the total area). n/a with fewer than one whole period. */
+/* The two levels of a square-like record (80 % of samples within 15 % of the range from
+ * either level): returns 1 and their means, else 0. */
+int sc_flicker_levels(const double *x, size_t n, double *high, double *low);
 void sc_flicker_index(const double *x, size_t n, double fs, double f0_hz, sc_metric *out);
 
 /* IEEE Std 1789-2015 recommended practice. */
