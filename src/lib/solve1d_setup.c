@@ -235,6 +235,40 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 long last = st + len - 1; /* last dark sample */
                 double qd = prof[wrap_index(last, n)], ql = prof[wrap_index(last + 1, n)];
                 double x_rise = (double)last + (level - qd) / fmax(ql - qd, 1e-300);
+                /* Refine each end at half of its own edge height (the light just inside
+                 * the end, beyond the blur): a sine's ends sit anywhere on its swing. */
+                long k0 = (long)ceil(2.0 * psf->angular_fwhm_deg / dphi) + 1;
+                double hr = 0, hf = 0, rlo = INFINITY, rhi = -INFINITY, flo = INFINITY, fhi = -INFINITY;
+                for (long k = 0; k < 4; k++) {
+                    double a = prof[wrap_index((long)floor(x_rise) + k0 + k, n)];
+                    double b = prof[wrap_index((long)ceil(x_fall) - k0 - k, n)];
+                    hr += a / 4.0;
+                    hf += b / 4.0;
+                    rlo = fmin(rlo, a);
+                    rhi = fmax(rhi, a);
+                    flo = fmin(flo, b);
+                    fhi = fmax(fhi, b);
+                }
+                /* only where the light inside the end is steady and bright: a short
+                 * on-phase there would put the "edge" at the wrong place */
+                if (!(hr >= 0.5 * bright && rhi - rlo <= 0.2 * hr))
+                    hr = 2.0 * level;
+                if (!(hf >= 0.5 * bright && fhi - flo <= 0.2 * hf))
+                    hf = 2.0 * level;
+                for (long j = (long)floor(x_rise) - k0; j < (long)floor(x_rise) + k0; j++) {
+                    double a = prof[wrap_index(j, n)], b = prof[wrap_index(j + 1, n)];
+                    if (a < 0.5 * hr && b >= 0.5 * hr) {
+                        x_rise = (double)j + (0.5 * hr - a) / fmax(b - a, 1e-300);
+                        break;
+                    }
+                }
+                for (long j = (long)ceil(x_fall) + k0; j > (long)ceil(x_fall) - k0; j--) {
+                    double a = prof[wrap_index(j, n)], b = prof[wrap_index(j - 1, n)];
+                    if (a < 0.5 * hf && b >= 0.5 * hf) {
+                        x_fall = (double)j - (0.5 * hf - a) / fmax(b - a, 1e-300);
+                        break;
+                    }
+                }
                 double arc = x_fall - x_rise;
                 arc = fmod(fmod(arc, (double)n) + (double)n, (double)n);
                 info->lit_arc_deg = arc * dphi;
