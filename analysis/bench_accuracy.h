@@ -1,5 +1,5 @@
 /* The analysis half of bench_accuracy, in its own file: spincam/scene.h and
- * spincam/spectrum.h both define a struct sc_spectrum, so one file cannot include both. */
+ * spincam/spectrum.h both define a struct sc_light_spectrum, so one file cannot include both. */
 #ifndef BENCH_ACCURACY_H
 #define BENCH_ACCURACY_H
 

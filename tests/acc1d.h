@@ -8,7 +8,7 @@
  * ACC_VERBOSE=1 prints the diagnosis of every source.
  *
  * The simulator half lives in acc1d_sim.c and the analysis half in acc1d_flicker.c:
- * spincam/scene.h and spincam/spectrum.h both define a type sc_spectrum, so no file can
+ * spincam/scene.h and spincam/spectrum.h both define a type sc_light_spectrum, so no file can
  * include both. The inline functions below do the checks (testutil.h's counters are per
  * translation unit, so only the test's own file may CHECK). */
 #ifndef SPINCAM_ACC1D_H

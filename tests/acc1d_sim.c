@@ -1,6 +1,6 @@
 /* The simulator side of the accuracy tests (see acc1d.h): scene -> frame, calibration
  * image, calibration and sources found, and the truth of each source. Kept apart from
- * acc1d_flicker.c because spincam/scene.h and spincam/spectrum.h both define sc_spectrum. */
+ * acc1d_flicker.c because spincam/scene.h and spincam/spectrum.h both define sc_light_spectrum. */
 #include "acc1d.h"
 
 #include <spincam/scene.h>

@@ -180,7 +180,7 @@ sc_status sc_scene_parse_waveform(const sc_json_field *obj, sc_waveform *w, sc_e
 
 /* ---- spectra ---- */
 
-static sc_status spectrum_preset(const sc_json_field *f, const char *name, sc_spectrum *s, sc_error *err)
+static sc_status spectrum_preset(const sc_json_field *f, const char *name, sc_light_spectrum *s, sc_error *err)
 {
     s->kind = SC_SPEC_NARROWBAND;
     if (strcmp(name, "red") == 0) {
@@ -205,7 +205,7 @@ static sc_status spectrum_preset(const sc_json_field *f, const char *name, sc_sp
     return SC_OK;
 }
 
-static sc_status parse_spectrum(const sc_json_field *f, sc_spectrum *s, sc_error *err)
+static sc_status parse_spectrum(const sc_json_field *f, sc_light_spectrum *s, sc_error *err)
 {
     static const char *const kinds[] = {"narrowband", "white_led", "table", NULL};
     static const char *const keys[][8] = {
@@ -222,7 +222,7 @@ static sc_status parse_spectrum(const sc_json_field *f, sc_spectrum *s, sc_error
     SC_TRY(sc_json_member(f, "type", 1, &g, err));
     SC_TRY(sc_json_enum(&g, kinds, &kind, err));
     SC_TRY(sc_json_check_object(f, keys[kind], err));
-    s->kind = (sc_spectrum_kind)kind;
+    s->kind = (sc_light_spectrum_kind)kind;
     if (kind == SC_SPEC_NARROWBAND) {
         SC_TRY(sc_json_member(f, "centre_nm", 1, &g, err));
         SC_TRY(sc_json_number_in(&g, 100, 0, 3000, 0, &s->centre_nm, err));

@@ -246,7 +246,7 @@ static double gauss_fwhm(double x, double centre, double fwhm)
     return exp(-0.5 * z * z) / sigma;
 }
 
-double sc_spectrum_density(const sc_spectrum *s, double nm)
+double sc_light_spectrum_density(const sc_light_spectrum *s, double nm)
 {
     switch (s->kind) {
     case SC_SPEC_NARROWBAND:
@@ -268,7 +268,7 @@ double sc_spectrum_density(const sc_spectrum *s, double nm)
     return 0;
 }
 
-void sc_spectrum_range(const sc_spectrum *s, double *lo, double *hi)
+void sc_light_spectrum_range(const sc_light_spectrum *s, double *lo, double *hi)
 {
     double k = 4.0 / (2.0 * sqrt(2.0 * log(2.0))); /* 4 sigma in units of FWHM */
     switch (s->kind) {
@@ -289,7 +289,7 @@ void sc_spectrum_range(const sc_spectrum *s, double *lo, double *hi)
         *lo = 1;
 }
 
-double sc_spectrum_peak_nm(const sc_spectrum *s)
+double sc_light_spectrum_peak_nm(const sc_light_spectrum *s)
 {
     if (s->kind != SC_SPEC_TABLE)
         return s->centre_nm;

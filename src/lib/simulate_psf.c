@@ -48,21 +48,21 @@ static double radius_of_sine(double F, double t)
     return F * t / sqrt(1.0 - t * t);
 }
 
-static sc_status grating_samples(const sc_scene *sc, const sc_spectrum *spec, sample_buf *b, sc_error *err)
+static sc_status grating_samples(const sc_scene *sc, const sc_light_spectrum *spec, sample_buf *b, sc_error *err)
 {
     const sc_optics *o = &sc->optics;
     double F = o->focal_length_m / sc->sensor.pixel_pitch_m; /* focal length in pixels */
     double g = o->lines_per_mm * 1e3 * 1e-9;                 /* lines per nm */
     double lo, hi;
-    sc_spectrum_range(spec, &lo, &hi);
+    sc_light_spectrum_range(spec, &lo, &hi);
     /* Total power by a fine midpoint rule, the reference every order's share is taken of. */
     const int nq = 20000;
     double dq = (hi - lo) / nq, power = 0;
     for (int i = 0; i < nq; i++)
-        power += sc_spectrum_density(spec, lo + (i + 0.5) * dq) * dq;
+        power += sc_light_spectrum_density(spec, lo + (i + 0.5) * dq) * dq;
     if (!(power > 0))
         return sc_error_set(err, SC_ERR_INVALID, "%s: a source's spectrum holds no power", sc->path);
-    double peak = sc_spectrum_peak_nm(spec);
+    double peak = sc_light_spectrum_peak_nm(spec);
     int M = o->max_order;
     for (int m = -M; m <= M; m++)
         for (int n = -M; n <= M; n++) {
@@ -97,7 +97,7 @@ static sc_status grating_samples(const sc_scene *sc, const sc_spectrum *spec, sa
             for (int i = 0; i < nq; i++) {
                 double lam = lo + (i + 0.5) * dq;
                 if (lam < l1)
-                    share += sc_spectrum_density(spec, lam) * dq;
+                    share += sc_light_spectrum_density(spec, lam) * dq;
             }
             sc_status st = add_order(b->s, m, n, ang, rp, ra, rb, e * share / power, err);
             if (st != SC_OK)
@@ -111,7 +111,7 @@ static sc_status grating_samples(const sc_scene *sc, const sc_spectrum *spec, sa
             for (int i = 0; i < nq; i++) {
                 double lam = lo + (i + 0.5) * dq;
                 if (lam < lc)
-                    share_c += sc_spectrum_density(spec, lam) * dq;
+                    share_c += sc_light_spectrum_density(spec, lam) * dq;
             }
             rb = rc;
             size_t nb = (size_t)ceil((rb - ra) / 0.5);
@@ -121,14 +121,14 @@ static sc_status grating_samples(const sc_scene *sc, const sc_spectrum *spec, sa
             for (size_t i = 0; i < nb; i++) {
                 double r0 = ra + (double)i * dr, r1 = r0 + dr, rm = r0 + 0.5 * dr;
                 /* lambda(r) = sin(atan(r / F)) / q */
-                raw += sc_spectrum_density(spec, rm / hypot(F, rm) / q) * (r1 / hypot(F, r1) - r0 / hypot(F, r0)) / q;
+                raw += sc_light_spectrum_density(spec, rm / hypot(F, rm) / q) * (r1 / hypot(F, r1) - r0 / hypot(F, r0)) / q;
             }
             double scale = raw > 0 ? e * share_c / power / raw : 0;
             for (size_t i = 0; i < nb; i++) {
                 double r0 = ra + (double)i * dr, r1 = r0 + dr, rm = r0 + 0.5 * dr;
                 if (r1 < wa || r0 > wb)
                     continue;
-                double w = sc_spectrum_density(spec, rm / hypot(F, rm) / q) * (r1 / hypot(F, r1) - r0 / hypot(F, r0)) / q;
+                double w = sc_light_spectrum_density(spec, rm / hypot(F, rm) / q) * (r1 / hypot(F, r1) - r0 / hypot(F, r0)) / q;
                 st = push(b, rm * ux, rm * uy, w * scale, err);
                 if (st != SC_OK)
                     return st;

@@ -155,7 +155,7 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
     if (s->peak_lobe_e > 0)
         sc_json_add_number(o, "peak_lobe_electrons", s->peak_lobe_e);
     if (sc->optics.kind == SC_PSF_GRATING)
-        sc_json_add_number(o, "spectrum_peak_nm", sc_spectrum_peak_nm(&s->spectrum));
+        sc_json_add_number(o, "spectrum_peak_nm", sc_light_spectrum_peak_nm(&s->spectrum));
     cJSON_AddItemToObject(o, "waveform", waveform_json(&s->waveform));
     sc_wave_metrics m;
     sc_waveform_metrics(&s->waveform, E, &m);

@@ -72,23 +72,23 @@ double sc_waveform_fundamental_hz(const sc_waveform *w);
 void sc_waveform_free(sc_waveform *w);
 
 /* ---- Emission spectra (for the physical grating) ---- */
-typedef enum sc_spectrum_kind { SC_SPEC_NARROWBAND, SC_SPEC_WHITE_LED, SC_SPEC_TABLE } sc_spectrum_kind;
+typedef enum sc_light_spectrum_kind { SC_SPEC_NARROWBAND, SC_SPEC_WHITE_LED, SC_SPEC_TABLE } sc_light_spectrum_kind;
 
-typedef struct sc_spectrum {
-    sc_spectrum_kind kind;
+typedef struct sc_light_spectrum {
+    sc_light_spectrum_kind kind;
     double centre_nm, fwhm_nm;           /* narrowband: Gaussian; white: the blue peak */
     double phosphor_nm, phosphor_fwhm_nm; /* white LED phosphor (Gaussian) */
     double phosphor_ratio;               /* phosphor power / blue power */
     size_t count;                        /* table */
     double *nm, *values;                 /* table, nm strictly increasing, linear between */
-} sc_spectrum;
+} sc_light_spectrum;
 
 /* Relative spectral power density at lambda (any scale). */
-double sc_spectrum_density(const sc_spectrum *s, double nm);
+double sc_light_spectrum_density(const sc_light_spectrum *s, double nm);
 /* Wavelength range holding the spectrum's power (Gaussians to +-4 sigma). */
-void sc_spectrum_range(const sc_spectrum *s, double *lo_nm, double *hi_nm);
+void sc_light_spectrum_range(const sc_light_spectrum *s, double *lo_nm, double *hi_nm);
 /* The wavelength of the strongest peak (the blue peak of a white LED). */
-double sc_spectrum_peak_nm(const sc_spectrum *s);
+double sc_light_spectrum_peak_nm(const sc_light_spectrum *s);
 
 /* ---- Optics ---- */
 typedef enum sc_psf_kind {
@@ -151,7 +151,7 @@ typedef struct sc_source {
     double peak_lobe_e;      /* > 0: the scene gave the brightest noise-free lobe pixel
                                 (electrons, > 12 px from the source) instead of photons;
                                 sc_scene_load has turned it into photons */
-    sc_spectrum spectrum;
+    sc_light_spectrum spectrum;
     sc_waveform waveform;
     double radius_px;        /* disk */
     sc_image sprite;         /* sprite: pixel values as relative weights */
