@@ -50,18 +50,17 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
             maxv = d[i];
     double floor_sigma = fmax(sigma, 1e-6 * fabs(maxv - bg) + 1e-30);
     float thr = (float)(bg + 30.0 * floor_sigma);
-    peak *pk = malloc(MAX_PEAKS * sizeof *pk);
+    size_t cap = 1024, np = 0;
+    peak *pk = malloc(cap * sizeof *pk);
     sc_point *pts = calloc(MAX_SOURCES, sizeof *pts);
-    double *seen = malloc(3 * MAX_PEAKS * sizeof *seen); /* x, y, radius of handled spots */
+    unsigned char *seen = calloc(n, 1); /* pixels of spots already handled */
     if (!pk || !pts || !seen) {
         free(pk);
         free(pts);
         free(seen);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    /* Local maxima (>= their 8 neighbours, so a saturated plateau yields candidates). When
-     * the list is full the weakest entry is replaced: keep the brightest MAX_PEAKS. */
-    size_t np = 0, weakest = 0;
+    /* Local maxima (>= their 8 neighbours, so a saturated plateau yields candidates). */
     for (size_t y = 1; y + 1 < h; y++)
         for (size_t x = 1; x + 1 < w; x++) {
             size_t i = y * w + x;
@@ -69,38 +68,44 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
             if (v < thr || v < d[i - 1] || v < d[i + 1] || v < d[i - w] || v < d[i + w] ||
                 v < d[i - w - 1] || v < d[i - w + 1] || v < d[i + w - 1] || v < d[i + w + 1])
                 continue;
-            if (np < MAX_PEAKS) {
-                pk[np++] = (peak){v, i};
-                if (np == MAX_PEAKS)
-                    for (size_t k = 0; k < np; k++)
-                        if (pk[k].v < pk[weakest].v)
-                            weakest = k;
-            } else if (v > pk[weakest].v) {
-                pk[weakest] = (peak){v, i};
-                for (size_t k = 0; k < np; k++)
-                    if (pk[k].v < pk[weakest].v)
-                        weakest = k;
+            if (np == cap) {
+                peak *grown = realloc(pk, 2 * cap * sizeof *pk);
+                if (!grown) {
+                    free(pk);
+                    free(pts);
+                    free(seen);
+                    return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+                }
+                pk = grown;
+                cap *= 2;
             }
+            pk[np++] = (peak){v, i};
         }
     qsort(pk, np, sizeof *pk, by_value_desc);
-    size_t found = 0, nseen = 0;
-    for (size_t c = 0; c < np && found < MAX_SOURCES; c++) {
+    size_t found = 0;
+    for (size_t c = 0; c < np && c < MAX_PEAKS && found < MAX_SOURCES; c++) {
         size_t px = pk[c].i % w, py = pk[c].i / w;
-        int near = 0;
-        for (size_t s = 0; s < nseen && !near; s++)
-            near = hypot((double)px - seen[3 * s], (double)py - seen[3 * s + 1]) <= seen[3 * s + 2];
-        if (near)
+        if (seen[pk[c].i])
+            continue;
+        /* light on the lobe bands of a source already found: no centroid needed */
+        int lobe = 0;
+        for (size_t s2 = 0; s2 < found && !lobe; s2++) {
+            const sc_psf *psf = sc_calibration_for(cal, pts[s2].x, pts[s2].y);
+            lobe = in_lobe_bands(psf, (double)px - pts[s2].x, (double)py - pts[s2].y);
+        }
+        if (lobe)
             continue;
         double cx, cy, hr;
         sc_spot_centroid(frame, px, py, bg, &cx, &cy, &hr);
-        seen[3 * nseen] = (double)px;
-        seen[3 * nseen + 1] = (double)py;
-        seen[3 * nseen + 2] = 3.0 * hr + 6.0;
-        nseen++;
-        int lobe = 0;
-        for (size_t s = 0; s < found; s++) {
-            const sc_psf *psf = sc_calibration_for(cal, pts[s].x, pts[s].y);
-            lobe |= in_lobe_bands(psf, cx - pts[s].x, cy - pts[s].y);
+        double rr = 3.0 * hr + 6.0;
+        for (long yy = (long)floor((double)py - rr); yy <= (long)ceil((double)py + rr); yy++)
+            for (long xx = (long)floor((double)px - rr); xx <= (long)ceil((double)px + rr); xx++)
+                if (xx >= 0 && yy >= 0 && xx < (long)w && yy < (long)h &&
+                    (xx - (long)px) * (xx - (long)px) + (yy - (long)py) * (yy - (long)py) <= rr * rr)
+                    seen[(size_t)yy * w + (size_t)xx] = 1;
+        for (size_t s2 = 0; s2 < found; s2++) {
+            const sc_psf *psf = sc_calibration_for(cal, pts[s2].x, pts[s2].y);
+            lobe |= in_lobe_bands(psf, cx - pts[s2].x, cy - pts[s2].y);
         }
         /* A DC spot is compact; a clipped one may be a wide plateau. */
         int clipped = pk[c].v >= maxv;
