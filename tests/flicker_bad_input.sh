@@ -48,7 +48,8 @@ awk -v f="$f" 'BEGIN { exit !(f > 4990 && f < 5010) }' || fail "cut lobes: funda
 # The source itself off the image (only its lobes land on it): refused, file named.
 scene srcoff '[-3, 80]' 3e6 "$SQ"
 run 1 "$tmp/good.tif" "$tmp/srcoff.psf.tif" "--json $tmp/srcoff.j"
-expect_err "spincam flicker: $tmp/srcoff.psf.tif: every source is cut off by the image border"
+expect_err "spincam flicker: $tmp/srcoff.psf.tif: no spot with diffraction lobes"
+expect_err "a source off the image"
 expect_no_crash
 [ ! -e "$tmp/srcoff.j" ] || fail "a refused calibration left a JSON report"
 
@@ -72,7 +73,7 @@ grep -q '"percent_flicker_na":[[:space:]]*".*saturated' "$tmp/sat.j" || fail "sa
 scene point '[100, 80]' 3e6 "$SQ" '"psf": "point"'
 run 1 "$tmp/good.tif" "$tmp/point.psf.tif"
 expect_err "spincam flicker: $tmp/point.psf.tif:"
-expect_err "no diffraction lobes"
+expect_err "no spot with diffraction lobes"
 expect_no_crash
 
 # 5. Exposure or rpm missing or absurd: usage errors (2) naming the option.

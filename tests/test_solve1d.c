@@ -373,7 +373,7 @@ int main(void)
         sc_status st = sc_calibrate(&img, NULL, "point.tif", NULL, &pc, &err);
         CHECK(st == SC_ERR_NODATA, "point PSF refused");
         if (st == SC_ERR_NODATA)
-            CHECK_CONTAINS(err.message, "no diffraction lobes");
+            CHECK_CONTAINS(err.message, "no spot with diffraction lobes");
         else if (st == SC_OK)
             sc_calibration_free(&pc);
         sc_image_free(&img);

@@ -10,6 +10,15 @@ sc_status sc_image_background(const sc_image *img, double *median, double *sigma
  * the number of pixels at or above it. */
 double sc_image_saturation_level(const sc_image *img, double requested, double background,
                                  double sigma, size_t *count);
+/* A local maximum: value and pixel index. */
+typedef struct sc_peak {
+    float v;
+    size_t i;
+} sc_peak;
+/* The pixels >= their 8 neighbours and >= thr (so a clipped plateau yields candidates),
+ * brightest first, in a malloc'd array. */
+sc_status sc_image_local_maxima(const sc_image *img, float thr, sc_peak **peaks, size_t *count,
+                                sc_error *err);
 /* Sub-pixel centre and half-maximum radius of the spot whose brightest pixel is (px, py). */
 void sc_spot_centroid(const sc_image *img, size_t px, size_t py, double background,
                       double *cx, double *cy, double *half_radius);

@@ -101,21 +101,42 @@ double sc_image_saturation_level(const sc_image *img, double requested, double b
     return level;
 }
 
-/* Brightest pixel not masked. */
-static int brightest(const sc_image *img, const unsigned char *mask, size_t *px, size_t *py)
+static int by_value_desc(const void *a, const void *b)
 {
-    float best = -INFINITY;
-    size_t bi = (size_t)-1, n = img->width * img->height;
-    for (size_t i = 0; i < n; i++)
-        if (!mask[i] && img->data[i] > best) {
-            best = img->data[i];
-            bi = i;
+    float x = ((const sc_peak *)a)->v, y = ((const sc_peak *)b)->v;
+    return (x < y) - (x > y);
+}
+
+sc_status sc_image_local_maxima(const sc_image *img, float thr, sc_peak **peaks, size_t *count,
+                                sc_error *err)
+{
+    size_t w = img->width, h = img->height, cap = 1024, np = 0;
+    const float *d = img->data;
+    sc_peak *pk = malloc(cap * sizeof *pk);
+    if (!pk)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    for (size_t y = 1; y + 1 < h; y++)
+        for (size_t x = 1; x + 1 < w; x++) {
+            size_t i = y * w + x;
+            float v = d[i];
+            if (v < thr || v < d[i - 1] || v < d[i + 1] || v < d[i - w] || v < d[i + w] ||
+                v < d[i - w - 1] || v < d[i - w + 1] || v < d[i + w - 1] || v < d[i + w + 1])
+                continue;
+            if (np == cap) {
+                sc_peak *grown = realloc(pk, 2 * cap * sizeof *pk);
+                if (!grown) {
+                    free(pk);
+                    return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+                }
+                pk = grown;
+                cap *= 2;
+            }
+            pk[np++] = (sc_peak){v, i};
         }
-    if (bi == (size_t)-1)
-        return 0;
-    *px = bi % img->width;
-    *py = bi / img->width;
-    return 1;
+    qsort(pk, np, sizeof *pk, by_value_desc);
+    *peaks = pk;
+    *count = np;
+    return SC_OK;
 }
 
 static void mask_disk(unsigned char *mask, size_t w, size_t h, double cx, double cy, double r)
@@ -236,13 +257,21 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
     double floor_sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(global_max - bg) + 1e-30);
     size_t max_sources = opts->max_sources ? opts->max_sources : MAX_CANDIDATES;
     size_t rejected_no_lobes = 0;
+    sc_peak *peaks = NULL;
+    size_t npeaks = 0, next = 0;
+    if ((st = sc_image_local_maxima(wk, (float)(bg + 30.0 * floor_sigma), &peaks, &npeaks, err))) {
+        free(mask);
+        sc_image_free(&owned);
+        sc_calibration_free(out);
+        return st;
+    }
     for (int cand = 0; cand < MAX_CANDIDATES && out->count < max_sources; cand++) {
-        size_t px, py;
-        if (!brightest(wk, mask, &px, &py))
+        while (next < npeaks && mask[peaks[next].i])
+            next++;
+        if (next == npeaks)
             break;
-        double peak = wk->data[py * wk->width + px];
-        if (peak - bg < 30.0 * floor_sigma)
-            break;
+        size_t px = peaks[next].i % wk->width, py = peaks[next].i / wk->width;
+        double peak = peaks[next].v;
         double cx, cy, hr;
         sc_spot_centroid(wk, px, py, bg, &cx, &cy, &hr);
         int explained = 0;
@@ -270,6 +299,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         }
         if (lst) {
             free(mask);
+            free(peaks);
             sc_image_free(&owned);
             sc_calibration_free(out);
             return lst;
@@ -280,13 +310,15 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         out->count++;
     }
     free(mask);
+    free(peaks);
     sc_image_free(&owned);
     if (out->count == 0) {
         sc_calibration_free(out);
         if (rejected_no_lobes)
             return sc_error_set(err, SC_ERR_NODATA,
-                                "%s: the point source has no diffraction lobes above the noise "
-                                "(a point PSF carries no time information)", name);
+                                "%s: no spot with diffraction lobes above the noise: either a "
+                                "point PSF (no time information) or a source off the image, only "
+                                "its lobes seen (a calibration needs the DC spot and its lobes)", name);
         return sc_error_set(err, SC_ERR_NODATA, "%s: no point source found (nothing rises 30 sigma "
                             "above the background %.4g +- %.3g)", name, bg, sigma);
     }

@@ -12,17 +12,6 @@
 #define MAX_SOURCES 32
 #define MAX_PEAKS 4096
 
-typedef struct peak {
-    float v;
-    size_t i;
-} peak;
-
-static int by_value_desc(const void *a, const void *b)
-{
-    float x = ((const peak *)a)->v, y = ((const peak *)b)->v;
-    return (x < y) - (x > y);
-}
-
 static int in_lobe_bands(const sc_psf *psf, double dx, double dy)
 {
     double r = hypot(dx, dy);
@@ -50,38 +39,18 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
             maxv = d[i];
     double floor_sigma = fmax(sigma, 1e-6 * fabs(maxv - bg) + 1e-30);
     float thr = (float)(bg + 30.0 * floor_sigma);
-    size_t cap = 1024, np = 0;
-    peak *pk = malloc(cap * sizeof *pk);
+    sc_peak *pk = NULL;
+    size_t np = 0;
+    if ((st = sc_image_local_maxima(frame, thr, &pk, &np, err)))
+        return st;
     sc_point *pts = calloc(MAX_SOURCES, sizeof *pts);
     unsigned char *seen = calloc(n, 1); /* pixels of spots already handled */
-    if (!pk || !pts || !seen) {
+    if (!pts || !seen) {
         free(pk);
         free(pts);
         free(seen);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    /* Local maxima (>= their 8 neighbours, so a saturated plateau yields candidates). */
-    for (size_t y = 1; y + 1 < h; y++)
-        for (size_t x = 1; x + 1 < w; x++) {
-            size_t i = y * w + x;
-            float v = d[i];
-            if (v < thr || v < d[i - 1] || v < d[i + 1] || v < d[i - w] || v < d[i + w] ||
-                v < d[i - w - 1] || v < d[i - w + 1] || v < d[i + w - 1] || v < d[i + w + 1])
-                continue;
-            if (np == cap) {
-                peak *grown = realloc(pk, 2 * cap * sizeof *pk);
-                if (!grown) {
-                    free(pk);
-                    free(pts);
-                    free(seen);
-                    return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-                }
-                pk = grown;
-                cap *= 2;
-            }
-            pk[np++] = (peak){v, i};
-        }
-    qsort(pk, np, sizeof *pk, by_value_desc);
     size_t found = 0;
     for (size_t c = 0; c < np && c < MAX_PEAKS && found < MAX_SOURCES; c++) {
         size_t px = pk[c].i % w, py = pk[c].i / w;
