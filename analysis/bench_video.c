@@ -1,6 +1,7 @@
 /* Accuracy vs time of the video solvers (analysis/video.md is made from its output).
  *   bench_video scene PLOT.png   PSNR and objective vs seconds, ADMM and FISTA, + threads
- *   bench_video paper            the paper's 400x300x146 problem: time and peak RSS (ADMM) */
+ *   bench_video paper            the paper's 400x300x146 problem: time and peak RSS (ADMM)
+ *   bench_video profile SOLVER ITERATIONS THREADS [RHO]   one run, for a profiler */
 #include <config.h>
 
 #include <math.h>
@@ -61,11 +62,14 @@ static void render(sc_image *frame, float *truth, sc_psfdict *dict)
     free(ang), free(x), free(k.data);
 }
 
+static double bench_rho = 0; /* 0: the library's default penalty */
+
 static point solve(const sc_image *frame, const sc_psfdict *dict, const float *truth, sc_solver s,
                    size_t iters, size_t threads)
 {
     sc_solve2d_params p;
     sc_solve2d_params_init(&p);
+    if (bench_rho > 0) p.rho = bench_rho;
     p.solver = s;
     p.max_iterations = iters;
     p.check_every = iters; /* objective only at the end: time the solver, not the bookkeeping */
@@ -227,10 +231,31 @@ static int paper(void)
     return 0;
 }
 
+/* One solver for a given number of iterations on the benchmark scene (for a profiler). */
+static int profile(const char *solver, size_t iters, size_t threads)
+{
+    sc_image frame;
+    float *truth = malloc(W * H * N * sizeof(float));
+    sc_psfdict dict;
+    render(&frame, truth, &dict);
+    point pt = solve(&frame, &dict, truth, strcmp(solver, "fista") == 0 ? SC_SOLVER_FISTA : SC_SOLVER_ADMM,
+                     iters, threads);
+    printf("%s %zu iterations, %zu threads: %.3f s (%.2f ms per iteration), PSNR %.2f dB, objective %.6g\n",
+           solver, iters, threads, pt.seconds, 1e3 * pt.seconds / (double)iters, pt.psnr, pt.objective);
+    free(truth), free(frame.data);
+    sc_psfdict_free(&dict);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
+    if ((argc == 5 || argc == 6) && strcmp(argv[1], "profile") == 0) {
+        if (argc == 6) bench_rho = atof(argv[5]);
+        return profile(argv[2], (size_t)atol(argv[3]), (size_t)atol(argv[4]));
+    }
     if (argc == 3 && strcmp(argv[1], "scene") == 0) return scene(argv[2]);
     if (argc == 2 && strcmp(argv[1], "paper") == 0) return paper();
-    fprintf(stderr, "usage: bench_video scene PLOT.png | bench_video paper\n");
+    fprintf(stderr, "usage: bench_video scene PLOT.png | bench_video paper | "
+                    "bench_video profile admm|fista ITERATIONS THREADS [RHO]\n");
     return 2;
 }

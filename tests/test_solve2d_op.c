@@ -36,7 +36,7 @@ static void test_against_direct(int dct)
     sc_video_op *op;
     sc_error err;
     CHECK(sc_video_op_create(w, h, &d, 1, &op, &err) == SC_OK, "op: %s", err.message);
-    if (dct) sc_video_op_to_dct(op);
+    if (dct) CHECK(sc_video_op_to_dct(op) == 0, "DCT mode: the block DCTs could not be planned");
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
     size_t vol = w * h * n;
     float *x = malloc(vol * sizeof(float)), *xt = malloc(vol * sizeof(float));

@@ -9,7 +9,8 @@
  *   (rho_u M^T M + rho_w I + rho_d sum_a D_a^T D_a) x = rhs,
  * which a DCT-II along t and an FFT in space turn, per spatial frequency, into
  * diag(rho_w + rho_d (Lx + Ly + Lt_j)) + rho_u u u^H with u the DCT of conj(H_k):
- * Sherman-Morrison in O(N).
+ * Sherman-Morrison in O(N). The spatial FFTs run over whole frames (contiguous); the DCT
+ * along t runs per block of frequencies in cache-resident scratch, fused with the solve.
  *
  * Memory: only the duals are stored. For a split z = prox(v), v = D x + d, the new dual
  * is d' = v - z = clip(v) and the x-update needs z - d' = v - 2 clip(v), which is folded
@@ -153,27 +154,37 @@ static void rhs_time(size_t y0, size_t y1, void *data)
     free(qprev);
 }
 
-enum { FBLOCK = 64 };
+/* Frequencies per block of the x-update: one block of the DCT along t (complex pairs). */
+enum { FBLOCK = SC_VIDEO_DCT_COLS / 2 };
 
-/* Per-frequency Sherman-Morrison solve over frequencies [f0, f1). */
+/* The x-update over frequencies [f0, f1) of the spatial spectra in op->work (transformed
+ * in space, not in t): per block, the N spectra are copied into contiguous scratch, taken
+ * along t by the DCT-II, solved per frequency by Sherman-Morrison, taken back by the
+ * DCT-III and copied back. One pass over the volume instead of three strided ones. */
 static void solve_range(size_t f0, size_t f1, void *data)
 {
     admm *a = data;
     sc_video_op *op = a->op;
-    size_t n = op->n, ff = op->frame_floats;
+    size_t n = op->n, ff = op->frame_floats, row = 2 * FBLOCK;
     double P = (double)op->wp * (double)op->hp;
     double ru = a->rho_u, ruP = ru * P, ruP2 = ru * P * P;
     float *rhat = op->frame;
+    float *scratch = fftwf_malloc(n * row * sizeof(float));
+    if (!scratch) return; /* 16 KiB per thread; the caller's objective check catches a skip */
+    memset(scratch, 0, n * row * sizeof(float));
     double s1r[FBLOCK], s1i[FBLOCK], s2[FBLOCK], base[FBLOCK];
     for (size_t fb = f0; fb < f1; fb += FBLOCK) {
         size_t m = f1 - fb < FBLOCK ? f1 - fb : FBLOCK;
+        for (size_t j = 0; j < n; j++)
+            memcpy(scratch + j * row, op->work + j * ff + 2 * fb, 2 * m * sizeof(float));
+        fftwf_execute_r2r(op->blk_dct, scratch, scratch);
         for (size_t q = 0; q < m; q++) {
             s1r[q] = s1i[q] = s2[q] = 0;
             base[q] = a->rho_w + a->rho_d * a->lxy[fb + q];
         }
         for (size_t j = 0; j < n; j++) {
             const float *uj = op->table + j * ff + 2 * fb;
-            float *bj = op->work + j * ff + 2 * fb;
+            float *bj = scratch + j * row;
             const float *rh = rhat + 2 * fb;
             double c = op->dct_fwd_scale[j], ltj = a->rho_d * a->lt[j];
             for (size_t q = 0; q < m; q++) {
@@ -198,7 +209,7 @@ static void solve_range(size_t f0, size_t f1, void *data)
         }
         for (size_t j = 0; j < n; j++) {
             const float *uj = op->table + j * ff + 2 * fb;
-            float *bj = op->work + j * ff + 2 * fb;
+            float *bj = scratch + j * row;
             double sc = op->dct_inv_scale[j] / P, ltj = a->rho_d * a->lt[j];
             for (size_t q = 0; q < m; q++) {
                 double ur = uj[2 * q], ui = uj[2 * q + 1];
@@ -208,7 +219,11 @@ static void solve_range(size_t f0, size_t f1, void *data)
                 bj[2 * q + 1] = (float)((bj[2 * q + 1] - (ur * gi + ui * gr)) * inv);
             }
         }
+        fftwf_execute_r2r(op->blk_idct, scratch, scratch);
+        for (size_t j = 0; j < n; j++)
+            memcpy(op->work + j * ff + 2 * fb, scratch + j * row, 2 * m * sizeof(float));
     }
+    fftwf_free(scratch);
 }
 
 /* w = prox(x + dw) on the sensor grid, without touching the duals. */
@@ -280,7 +295,10 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.rho_u = 2.0 * scale;
     a.rho_w = a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
     out->rho = a.rho_w;
-    sc_video_op_to_dct(op);
+    if (sc_video_op_to_dct(op)) {
+        fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(mframe);
+        return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not plan the DCT along t");
+    }
     for (size_t y = 0; y < op->h; y++)
         for (size_t i = 0; i < op->w; i++) a.u[y * op->wr + i] = frame[y * op->w + i];
 
@@ -295,7 +313,6 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
         it++;
         sc_parallel_for(op->threads, n, rhs_space, &a);
         sc_parallel_for(op->threads, op->hp, rhs_time, &a);
-        fftwf_execute_r2r(op->dct_work, op->work, op->work);
         fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
         for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
         fftwf_execute(op->r2c_frame);
@@ -303,7 +320,6 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
         fftwf_execute(op->c2r_frame);
         memcpy(a.mx, op->frame, ff * sizeof(float));
         fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
-        fftwf_execute_r2r(op->idct_work, op->work, op->work);
         float *tmp = a.x;
         a.x = op->work;
         op->work = tmp;

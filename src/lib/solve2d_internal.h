@@ -27,13 +27,25 @@ struct sc_video_op {
     int dct_mode;
     double lipschitz;       /* 2 max_w sum_k |H_k(w)|^2 */
     double temporal_spread; /* share of the kernels' spectral energy that varies with angle */
-    fftwf_plan r2c_many, c2r_many, r2c_frame, c2r_frame, dct_work, idct_work, dct_table;
+    fftwf_plan r2c_many, c2r_many, r2c_frame, c2r_frame;
+    /* DCT-II (REDFT10) and DCT-III (REDFT01) along t of one block: n rows of
+     * SC_VIDEO_DCT_COLS floats in contiguous scratch (made by sc_video_op_to_dct) */
+    fftwf_plan blk_dct, blk_idct;
 };
+
+/* Columns (floats of a padded frame) per block of the DCT along t: a block's
+ * n x 128 floats (16 KiB at n = 32) stay in cache. */
+enum { SC_VIDEO_DCT_COLS = 128 };
 
 /* Padded size for m sensor pixels and kernel reach r: smallest 2^a 3^b 5^c 7^d >= m + r. */
 size_t sc_solve2d_good_size(size_t m);
-/* Switches the table to DCT mode (irreversible). */
-void sc_video_op_to_dct(sc_video_op *op);
+/* Switches the table to DCT mode (irreversible); plans the block DCTs. Returns 0, or -1
+ * when FFTW cannot plan them (the operator is then unchanged). */
+int sc_video_op_to_dct(sc_video_op *op);
+/* In-place orthonormal-free DCT along t of a padded volume (n frames of frame_floats):
+ * REDFT10 (inverse = 0) or REDFT01 (inverse = 1), block by block in cache-resident
+ * scratch, the blocks split over op->threads. Needs DCT mode's plans. */
+void sc_video_op_dct_t(sc_video_op *op, float *vol, int inverse);
 /* Zero-pads n sensor frames into a padded volume (whole volume written). */
 void sc_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n);
 /* Copies the sensor part of n padded frames out, multiplied by scale. */

@@ -142,11 +142,11 @@ static fftwf_plan plan_many(sc_video_op *op, float *buf, int howmany, int forwar
                                    rembed, 1, rdist, flags);
 }
 
-static fftwf_plan plan_dct(sc_video_op *op, float *buf, fftwf_r2r_kind kind, unsigned flags)
+static fftwf_plan plan_block(size_t n, float *scratch, fftwf_r2r_kind kind)
 {
-    int n = (int)op->n;
-    return fftwf_plan_many_r2r(1, &n, (int)op->frame_floats, buf, NULL, (int)op->frame_floats, 1,
-                               buf, NULL, (int)op->frame_floats, 1, &kind, flags);
+    int len = (int)n, cols = SC_VIDEO_DCT_COLS;
+    return fftwf_plan_many_r2r(1, &len, cols, scratch, NULL, cols, 1, scratch, NULL, cols, 1, &kind,
+                               FFTW_MEASURE);
 }
 
 sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict, size_t threads,
@@ -191,18 +191,12 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     unsigned flags = FFTW_ESTIMATE;
     op->r2c_many = plan_many(op, op->work, (int)op->n, 1, flags);
     op->c2r_many = plan_many(op, op->work, (int)op->n, 0, flags);
-    /* The DCTs along t run over strided data; FFTW's estimate picks a cache-hostile
-     * algorithm there, so these are measured (the arrays are not filled yet). */
-    op->dct_work = plan_dct(op, op->work, FFTW_REDFT10, FFTW_MEASURE);
-    op->idct_work = plan_dct(op, op->work, FFTW_REDFT01, FFTW_MEASURE);
-    op->dct_table = plan_dct(op, op->table, FFTW_REDFT10, FFTW_MEASURE);
     fftwf_plan r2c_table = plan_many(op, op->table, (int)op->n, 1, flags);
     op->r2c_frame = plan_many(op, op->frame, 1, 1, flags);
     op->c2r_frame = plan_many(op, op->frame, 1, 0, flags);
     if (fftw_threads_ok) fftwf_plan_with_nthreads(1);
     sc_fftw_unlock();
-    if (!op->r2c_many || !op->c2r_many || !op->dct_work || !op->idct_work || !op->dct_table ||
-        !r2c_table || !op->r2c_frame || !op->c2r_frame) {
+    if (!op->r2c_many || !op->c2r_many || !r2c_table || !op->r2c_frame || !op->c2r_frame) {
         if (r2c_table) fftwf_destroy_plan(r2c_table);
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NUMERIC, "video operator: FFTW could not make a plan");
@@ -237,18 +231,63 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     return SC_OK;
 }
 
-void sc_video_op_to_dct(sc_video_op *op)
+typedef struct dct_job {
+    sc_video_op *op;
+    float *vol;
+    fftwf_plan plan;
+} dct_job;
+
+/* DCT along t of column blocks [b0, b1) of a padded volume, each through scratch. */
+static void dct_range(size_t b0, size_t b1, void *data)
 {
-    if (op->dct_mode) return;
+    dct_job *j = data;
+    size_t n = j->op->n, ff = j->op->frame_floats, cols = SC_VIDEO_DCT_COLS;
+    float *scratch = fftwf_malloc(n * cols * sizeof(float));
+    if (!scratch) return; /* 16 KiB per thread at n = 32; the solver's NaN check follows */
+    memset(scratch, 0, n * cols * sizeof(float));
+    for (size_t b = b0; b < b1; b++) {
+        size_t c0 = b * cols, m = ff - c0 < cols ? ff - c0 : cols;
+        for (size_t k = 0; k < n; k++) memcpy(scratch + k * cols, j->vol + k * ff + c0, m * sizeof(float));
+        fftwf_execute_r2r(j->plan, scratch, scratch);
+        for (size_t k = 0; k < n; k++) memcpy(j->vol + k * ff + c0, scratch + k * cols, m * sizeof(float));
+    }
+    fftwf_free(scratch);
+}
+
+void sc_video_op_dct_t(sc_video_op *op, float *vol, int inverse)
+{
+    dct_job job = {op, vol, inverse ? op->blk_idct : op->blk_dct};
+    size_t blocks = (op->frame_floats + SC_VIDEO_DCT_COLS - 1) / SC_VIDEO_DCT_COLS;
+    sc_parallel_for(op->threads, blocks, dct_range, &job);
+}
+
+int sc_video_op_to_dct(sc_video_op *op)
+{
+    if (op->dct_mode) return 0;
+    float *buf = fftwf_malloc(op->n * SC_VIDEO_DCT_COLS * sizeof(float));
+    if (!buf) return -1;
+    /* small in-cache plans, run inside worker threads: single-threaded, measured */
+    sc_fftw_lock();
+    op->blk_dct = plan_block(op->n, buf, FFTW_REDFT10);
+    op->blk_idct = plan_block(op->n, buf, FFTW_REDFT01);
+    if (!op->blk_dct || !op->blk_idct) {
+        if (op->blk_dct) fftwf_destroy_plan(op->blk_dct);
+        if (op->blk_idct) fftwf_destroy_plan(op->blk_idct);
+        op->blk_dct = op->blk_idct = NULL;
+    }
+    sc_fftw_unlock();
+    fftwf_free(buf);
+    if (!op->blk_dct) return -1;
     size_t vol = op->n * op->frame_floats;
     for (size_t i = 1; i < vol; i += 2) op->table[i] = -op->table[i]; /* conj */
-    fftwf_execute(op->dct_table);
+    sc_video_op_dct_t(op, op->table, 0);
     for (size_t j = 0; j < op->n; j++) {
         float c = (float)op->dct_fwd_scale[j];
         float *t = op->table + j * op->frame_floats;
         for (size_t i = 0; i < op->frame_floats; i++) t[i] *= c;
     }
     op->dct_mode = 1;
+    return 0;
 }
 
 typedef struct apply_job {
@@ -291,7 +330,7 @@ void sc_video_op_apply_spectra(sc_video_op *op)
 void sc_video_op_forward(sc_video_op *op, const float *x, float *frame)
 {
     sc_video_pad(op, x, op->work, op->n);
-    if (op->dct_mode) fftwf_execute_r2r(op->dct_work, op->work, op->work);
+    if (op->dct_mode) sc_video_op_dct_t(op, op->work, 0);
     fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
     sc_video_op_apply_spectra(op);
     sc_video_crop(op, op->frame, frame, 1, 1.0f);
@@ -326,7 +365,7 @@ void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x)
     adjoint_job job = {op};
     sc_parallel_for(op->threads, op->fc, adjoint_range, &job);
     fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
-    if (op->dct_mode) fftwf_execute_r2r(op->idct_work, op->work, op->work);
+    if (op->dct_mode) sc_video_op_dct_t(op, op->work, 1);
     sc_video_crop(op, op->work, x, op->n, 1.0f);
 }
 
@@ -340,7 +379,7 @@ void sc_video_op_free(sc_video_op *op)
     if (!op) return;
     sc_fftw_lock();
     fftwf_plan plans[] = {op->r2c_many, op->c2r_many, op->r2c_frame, op->c2r_frame,
-                          op->dct_work, op->idct_work, op->dct_table};
+                          op->blk_dct, op->blk_idct};
     for (size_t i = 0; i < sizeof plans / sizeof plans[0]; i++)
         if (plans[i]) fftwf_destroy_plan(plans[i]);
     sc_fftw_unlock();
