@@ -45,6 +45,21 @@ static inline float clampf(float v, float t)
     return v > t ? t : (v < -t ? -t : v);
 }
 
+/* The loops below are split at the sensor's edge so that each inner loop is branch-free
+ * (vectorisable): voxels and differences on the sensor carry a dual, the others not. */
+
+/* Dual update of a split z = prox(v), v = D x + d, for m differences whose D x is dx:
+ * d' = clip(v, t) (stored) and q = z - d' = v - 2 d' (returned for the right-hand side). */
+static void tv_dual_row(const float *dx, float *d, float *q, size_t m, float t)
+{
+    for (size_t i = 0; i < m; i++) {
+        float v = dx[i] + d[i];
+        float c = clampf(v, t);
+        d[i] = c;
+        q[i] = v - 2 * c;
+    }
+}
+
 /* rhs = rho_w (w - dw') + rho_d (Dx^T qx + Dy^T qy) for frames [k0, k1), duals updated. */
 static void rhs_space(size_t k0, size_t k1, void *data)
 {
@@ -53,8 +68,9 @@ static void rhs_space(size_t k0, size_t k1, void *data)
     size_t w = op->w, h = op->h, wp = op->wp, hp = op->hp, wr = op->wr;
     float rw = (float)a->rho_w, rd = (float)a->rho_d, mu = (float)(a->p->lambda_l1 / a->rho_w);
     float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
-    float *qprev = malloc(2 * wr * sizeof(float)), *qrow = qprev + wr;
-    if (!qprev) return; /* cannot happen for sane sizes; the caller checks for NaN */
+    float *buf = malloc(4 * wr * sizeof(float));
+    if (!buf) return; /* cannot happen for sane sizes; the caller checks for NaN */
+    float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
     for (size_t k = k0; k < k1; k++) {
         const float *x = a->x + k * op->frame_floats;
         float *dw = a->dw + k * op->frame_floats;
@@ -65,54 +81,41 @@ static void rhs_space(size_t k0, size_t k1, void *data)
             const float *xr = x + y * wr, *xn = x + ((y + 1) % hp) * wr;
             float *rr = rhs + y * wr, *dwr = dw + y * wr;
             int row_in = y < h;
-            /* w split */
-            for (size_t i = 0; i < wp; i++) {
+            /* w split: prox of [w >= 0] + l1 on the sensor, w = 0 off it */
+            size_t lim = row_in ? w : 0;
+            for (size_t i = 0; i < lim; i++) {
                 float v = xr[i] + dwr[i];
-                float z = (row_in && i < w) ? (v - mu > 0 ? v - mu : 0.0f) : 0.0f;
+                float z = v - mu > 0 ? v - mu : 0.0f;
                 dwr[i] = v - z;
-                rr[i] = rw * (z - dwr[i]);
+                rr[i] = rw * (z - (v - z));
+            }
+            for (size_t i = lim; i < wp; i++) {
+                float v = xr[i] + dwr[i];
+                dwr[i] = v;
+                rr[i] = -rw * v;
             }
             rr[wp] = 0;
             if (wr > wp + 1) rr[wp + 1] = 0;
-            /* x edges along the row, circular */
-            float *dxr = row_in ? a->dx + (k * h + y) * w : NULL;
-            float qlast = xr[0] - xr[wp - 1];
-            float qp = qlast;
-            for (size_t i = 0; i < wp; i++) {
-                float q;
-                if (row_in && i + 1 < w) {
-                    float v = xr[i + 1] - xr[i] + dxr[i];
-                    float d = clampf(v, tx);
-                    dxr[i] = d;
-                    q = v - 2 * d;
-                } else {
-                    q = xr[(i + 1) % wp] - xr[i];
-                }
-                rr[i] += rd * (qp - q);
-                qp = q;
-            }
+            /* x edges along the row, circular: edge i joins i and i + 1 (mod wp) */
+            size_t ex = row_in && w > 1 ? w - 1 : 0;
+            for (size_t i = 0; i + 1 < wp; i++) diff[i] = xr[i + 1] - xr[i];
+            diff[wp - 1] = xr[0] - xr[wp - 1];
+            if (ex) tv_dual_row(diff, a->dx + (k * h + y) * w, qx, ex, tx);
+            for (size_t i = ex; i < wp; i++) qx[i] = diff[i];
+            rr[0] += rd * (qx[wp - 1] - qx[0]);
+            for (size_t i = 1; i < wp; i++) rr[i] += rd * (qx[i - 1] - qx[i]);
             /* y edges from this row to the next */
-            int edge_in = y + 1 < h;
-            float *dyr = edge_in ? a->dy + (k * h + y) * w : NULL;
-            for (size_t i = 0; i < wp; i++) {
-                float q;
-                if (edge_in && i < w) {
-                    float v = xn[i] - xr[i] + dyr[i];
-                    float d = clampf(v, ty);
-                    dyr[i] = d;
-                    q = v - 2 * d;
-                } else {
-                    q = xn[i] - xr[i];
-                }
-                qrow[i] = q;
-                rr[i] += rd * (qprev[i] - q);
-            }
+            size_t ey = y + 1 < h ? w : 0;
+            for (size_t i = 0; i < wp; i++) diff[i] = xn[i] - xr[i];
+            if (ey) tv_dual_row(diff, a->dy + (k * h + y) * w, qrow, ey, ty);
+            for (size_t i = ey; i < wp; i++) qrow[i] = diff[i];
+            for (size_t i = 0; i < wp; i++) rr[i] += rd * (qprev[i] - qrow[i]);
             float *tmp = qprev;
             qprev = qrow;
             qrow = tmp;
         }
     }
-    free(qprev < qrow ? qprev : qrow);
+    free(buf);
 }
 
 /* rhs += rho_d Dt^T qt over padded rows [y0, y1), t duals updated. */
@@ -122,11 +125,12 @@ static void rhs_time(size_t y0, size_t y1, void *data)
     const sc_video_op *op = a->op;
     size_t w = op->w, h = op->h, wp = op->wp, n = op->n, ff = op->frame_floats;
     float rd = (float)a->rho_d, tt = (float)(a->p->lambda_t / a->rho_d);
-    float *qprev = malloc(wp * sizeof(float));
-    if (!qprev) return;
+    float *buf = malloc(3 * wp * sizeof(float));
+    if (!buf) return;
+    float *qprev = buf, *q = buf + wp, *diff = buf + 2 * wp;
     for (size_t y = y0; y < y1; y++) {
         memset(qprev, 0, wp * sizeof(float));
-        int row_in = y < h;
+        size_t et = y < h ? w : 0;
         for (size_t k = 0; k < n; k++) {
             const float *x = a->x + k * ff + y * op->wr;
             float *rhs = op->work + k * ff + y * op->wr;
@@ -135,23 +139,16 @@ static void rhs_time(size_t y0, size_t y1, void *data)
                 break;
             }
             const float *xn = x + ff;
-            float *dtr = row_in ? a->dt + (k * h + y) * w : NULL;
+            for (size_t i = 0; i < wp; i++) diff[i] = xn[i] - x[i];
+            if (et) tv_dual_row(diff, a->dt + (k * h + y) * w, q, et, tt);
+            for (size_t i = et; i < wp; i++) q[i] = diff[i];
             for (size_t i = 0; i < wp; i++) {
-                float q;
-                if (row_in && i < w) {
-                    float v = xn[i] - x[i] + dtr[i];
-                    float d = clampf(v, tt);
-                    dtr[i] = d;
-                    q = v - 2 * d;
-                } else {
-                    q = xn[i] - x[i];
-                }
-                rhs[i] += rd * (qprev[i] - q);
-                qprev[i] = q;
+                rhs[i] += rd * (qprev[i] - q[i]);
+                qprev[i] = q[i];
             }
         }
     }
-    free(qprev);
+    free(buf);
 }
 
 /* Frequencies per block of the x-update: one block of the DCT along t (complex pairs). */
