@@ -160,19 +160,20 @@ static int scene(const char *png)
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
     render(&frame, truth, &dict);
-    size_t ai[] = {10, 20, 50, 100, 200}, fi[] = {50, 100, 200, 500, 1000, 2000};
+    size_t ai[] = {10, 20, 50, 80, 100, 120, 150, 200}, fi[] = {50, 100, 200, 500, 1000, 2000};
+    size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0];
     point pts[16];
     size_t np = 0;
     printf("| solver | iterations | seconds | PSNR (dB) | objective |\n|---|---:|---:|---:|---:|\n");
-    for (size_t i = 0; i < 5; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
-    for (size_t i = 0; i < 6; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
+    for (size_t i = 0; i < na; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
+    for (size_t i = 0; i < nf; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
     for (size_t i = 0; i < np; i++)
         printf("| %s | %zu | %.3f | %.2f | %.6g |\n", pts[i].solver ? "fista" : "admm", pts[i].iterations,
                pts[i].seconds, pts[i].psnr, pts[i].objective);
     /* fastest ADMM run reaching FISTA-2000's PSNR */
     point f2000 = pts[np - 1];
     double t_admm = -1;
-    for (size_t i = 0; i < 5; i++)
+    for (size_t i = 0; i < na; i++)
         if (pts[i].psnr >= f2000.psnr - 0.05 && t_admm < 0) t_admm = pts[i].seconds;
     printf("\nFISTA 2000 iterations: %.2f dB in %.2f s. ", f2000.psnr, f2000.seconds);
     if (t_admm > 0)
