@@ -109,15 +109,19 @@ int main(void)
     CHECK_CONTAINS(err.message, "MiB");
     free(big.data);
     sc_psfdict_free(&d);
-    /* threads: same answer with 2 workers */
-    sc_solve2d_result r2;
+    /* threads: same answer with 2 and 3 workers (frame blocks meet at t edges) */
+    sc_solve2d_result r2, r3;
     CHECK(solve(&noise, 6, &star, SC_SOLVER_ADMM, 1e-3, 40, 1, &r, &err) == SC_OK, "t1");
     CHECK(solve(&noise, 6, &star, SC_SOLVER_ADMM, 1e-3, 40, 2, &r2, &err) == SC_OK, "t2");
     CHECK(r.temporal_spread > 0.1, "star PSF temporal spread %g", r.temporal_spread);
     CHECK(fabs(r.objective - r2.objective) <= 1e-4 * r.objective, "threads change the objective %g vs %g",
           r.objective, r2.objective);
+    CHECK(solve(&noise, 6, &star, SC_SOLVER_ADMM, 1e-3, 40, 3, &r3, &err) == SC_OK, "t3");
+    CHECK(fabs(r.objective - r3.objective) <= 1e-4 * r.objective, "3 threads change the objective %g vs %g",
+          r.objective, r3.objective);
     sc_solve2d_result_free(&r);
     sc_solve2d_result_free(&r2);
+    sc_solve2d_result_free(&r3);
     free(zero.data), free(noise.data), free(star.data);
     return test_report("test_solve2d_stability");
 }

@@ -38,6 +38,8 @@ typedef struct admm {
     double rho_u, rho_w, rho_d;
     double *lxy;               /* fc: 4 sin^2(pi fx / wp) + 4 sin^2(pi fy / hp) */
     double *lt;                /* n: 4 sin^2(pi j / 2n) */
+    size_t parts;              /* frame blocks of the right-hand side pass (threads used) */
+    float *qt_start;           /* parts frames (hp x wp): q of the t edge entering each block */
 } admm;
 
 static inline float clampf(float v, float t)
@@ -60,17 +62,44 @@ static void tv_dual_row(const float *dx, float *d, float *q, size_t m, float t)
     }
 }
 
-/* rhs = rho_w (w - dw') + rho_d (Dx^T qx + Dy^T qy) for frames [k0, k1), duals updated. */
-static void rhs_space(size_t k0, size_t k1, void *data)
+/* q of the t edge (k - 1 -> k) over the whole padded frame (hp x wp), dual not updated:
+ * the block that starts at frame k needs it while another block updates that dual. */
+static void t_edge_q(const admm *a, size_t k, float *q)
+{
+    const sc_video_op *op = a->op;
+    size_t w = op->w, h = op->h, wp = op->wp, ff = op->frame_floats;
+    float tt = (float)(a->p->lambda_t / a->rho_d);
+    for (size_t y = 0; y < op->hp; y++) {
+        const float *x = a->x + k * ff + y * op->wr, *xp = x - ff;
+        float *qr = q + y * wp;
+        size_t et = y < h ? w : 0;
+        const float *d = a->dt + ((k - 1) * h + y) * w;
+        for (size_t i = 0; i < et; i++) {
+            float v = x[i] - xp[i] + d[i];
+            qr[i] = v - 2 * clampf(v, tt);
+        }
+        for (size_t i = et; i < wp; i++) qr[i] = x[i] - xp[i];
+    }
+}
+
+/* rhs = rho_w (w - dw') + rho_d (Dx^T qx + Dy^T qy + Dt^T qt) for frames [k0, k1), all
+ * duals updated, in one pass over the volume. */
+static void rhs_range(size_t k0, size_t k1, void *data)
 {
     admm *a = data;
     const sc_video_op *op = a->op;
-    size_t w = op->w, h = op->h, wp = op->wp, hp = op->hp, wr = op->wr;
+    size_t w = op->w, h = op->h, wp = op->wp, hp = op->hp, wr = op->wr, n = op->n;
     float rw = (float)a->rho_w, rd = (float)a->rho_d, mu = (float)(a->p->lambda_l1 / a->rho_w);
     float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
-    float *buf = malloc(4 * wr * sizeof(float));
+    float tt = (float)(a->p->lambda_t / a->rho_d);
+    float *buf = malloc((4 * wr + hp * wp) * sizeof(float));
     if (!buf) return; /* cannot happen for sane sizes; the caller checks for NaN */
     float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
+    float *qt = buf + 4 * wr; /* per row: q of the t edge entering the current frame */
+    if (k0 == 0) memset(qt, 0, hp * wp * sizeof(float));
+    else
+        for (size_t i = 1; i < a->parts; i++)
+            if (n * i / a->parts == k0) memcpy(qt, a->qt_start + i * hp * wp, hp * wp * sizeof(float));
     for (size_t k = k0; k < k1; k++) {
         const float *x = a->x + k * op->frame_floats;
         float *dw = a->dw + k * op->frame_floats;
@@ -113,42 +142,32 @@ static void rhs_space(size_t k0, size_t k1, void *data)
             float *tmp = qprev;
             qprev = qrow;
             qrow = tmp;
+            /* t edges: from this frame to the next (forward differences, no wrap) */
+            float *qtr = qt + y * wp;
+            if (k + 1 == n) {
+                for (size_t i = 0; i < wp; i++) rr[i] += rd * qtr[i];
+                continue;
+            }
+            const float *xt = xr + op->frame_floats;
+            size_t et = row_in ? w : 0;
+            for (size_t i = 0; i < wp; i++) diff[i] = xt[i] - xr[i];
+            if (et) tv_dual_row(diff, a->dt + (k * h + y) * w, qrow, et, tt);
+            for (size_t i = et; i < wp; i++) qrow[i] = diff[i];
+            for (size_t i = 0; i < wp; i++) {
+                rr[i] += rd * (qtr[i] - qrow[i]);
+                qtr[i] = qrow[i];
+            }
         }
     }
     free(buf);
 }
 
-/* rhs += rho_d Dt^T qt over padded rows [y0, y1), t duals updated. */
-static void rhs_time(size_t y0, size_t y1, void *data)
+/* The right-hand side over all frames, split in frame blocks over the threads. */
+static void rhs_all(admm *a)
 {
-    admm *a = data;
-    const sc_video_op *op = a->op;
-    size_t w = op->w, h = op->h, wp = op->wp, n = op->n, ff = op->frame_floats;
-    float rd = (float)a->rho_d, tt = (float)(a->p->lambda_t / a->rho_d);
-    float *buf = malloc(3 * wp * sizeof(float));
-    if (!buf) return;
-    float *qprev = buf, *q = buf + wp, *diff = buf + 2 * wp;
-    for (size_t y = y0; y < y1; y++) {
-        memset(qprev, 0, wp * sizeof(float));
-        size_t et = y < h ? w : 0;
-        for (size_t k = 0; k < n; k++) {
-            const float *x = a->x + k * ff + y * op->wr;
-            float *rhs = op->work + k * ff + y * op->wr;
-            if (k + 1 == n) {
-                for (size_t i = 0; i < wp; i++) rhs[i] += rd * qprev[i];
-                break;
-            }
-            const float *xn = x + ff;
-            for (size_t i = 0; i < wp; i++) diff[i] = xn[i] - x[i];
-            if (et) tv_dual_row(diff, a->dt + (k * h + y) * w, q, et, tt);
-            for (size_t i = et; i < wp; i++) q[i] = diff[i];
-            for (size_t i = 0; i < wp; i++) {
-                rhs[i] += rd * (qprev[i] - q[i]);
-                qprev[i] = q[i];
-            }
-        }
-    }
-    free(buf);
+    size_t n = a->op->n, plane = a->op->hp * a->op->wp;
+    for (size_t i = 1; i < a->parts; i++) t_edge_q(a, n * i / a->parts, a->qt_start + i * plane);
+    sc_parallel_for(a->op->threads, n, rhs_range, a);
 }
 
 /* Frequencies per block of the x-update: one block of the DCT along t (complex pairs). */
@@ -266,9 +285,11 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.u = calloc(3 * ff, sizeof(float));
     a.lxy = malloc(op->fc * sizeof(double));
     a.lt = malloc(n * sizeof(double));
+    a.parts = sc_parallel_parts(op->threads, n);
+    a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
     float *mframe = malloc(s * sizeof(float));
-    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.lt || !mframe) {
-        fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(mframe);
+    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.lt || !a.qt_start || !mframe) {
+        fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(a.qt_start), free(mframe);
         return sc_error_set(err, SC_ERR_NOMEM, "ADMM: out of memory");
     }
     memset(a.x, 0, n * ff * sizeof(float));
@@ -293,7 +314,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.rho_w = a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
     out->rho = a.rho_w;
     if (sc_video_op_to_dct(op)) {
-        fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(mframe);
+        fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(a.qt_start), free(mframe);
         return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not plan the DCT along t");
     }
     for (size_t y = 0; y < op->h; y++)
@@ -308,8 +329,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     size_t it = 0;
     while (st == SC_OK && it < p->max_iterations) {
         it++;
-        sc_parallel_for(op->threads, n, rhs_space, &a);
-        sc_parallel_for(op->threads, op->hp, rhs_time, &a);
+        rhs_all(&a);
         fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
         for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
         fftwf_execute(op->r2c_frame);
@@ -335,6 +355,6 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
         obj = sc_solve2d_eval(op, frame, out->video, p, mframe, &data);
         st = sc_solve2d_trace_push(out, it, obj, data, t0, err);
     }
-    fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(mframe);
+    fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(a.qt_start), free(mframe);
     return st;
 }

@@ -53,8 +53,11 @@ void sc_video_crop(const sc_video_op *op, const float *vol, float *x, size_t n, 
 /* op->frame (padded, real) = M applied to the spectra in op->work (already transformed:
  * spatial r2c, and DCT-II along t in DCT mode); the frame is left in real form. */
 void sc_video_op_apply_spectra(sc_video_op *op);
-/* Runs fn(begin, end, data) over [0, count) split into op->threads contiguous parts. */
+/* Runs fn(begin, end, data) over [0, count) split into sc_parallel_parts(threads, count)
+ * contiguous parts, part i = [count i / parts, count (i + 1) / parts). */
 void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data);
+/* The number of parts (threads used) sc_parallel_for makes of count items: <= threads. */
+size_t sc_parallel_parts(size_t threads, size_t count);
 /* FFTW's planner is not thread-safe: every plan is made under this lock. */
 void sc_fftw_lock(void);
 void sc_fftw_unlock(void);

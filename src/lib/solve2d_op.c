@@ -60,11 +60,18 @@ static void *par_run(void *arg)
     return NULL;
 }
 
+enum { MAX_THREADS = 64 };
+
+size_t sc_parallel_parts(size_t threads, size_t count)
+{
+    if (threads > MAX_THREADS) threads = MAX_THREADS;
+    return threads <= 1 || count < 2 * threads ? 1 : threads;
+}
+
 void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data)
 {
-    enum { MAX_THREADS = 64 };
-    if (threads > MAX_THREADS) threads = MAX_THREADS;
-    if (threads <= 1 || count < 2 * threads) {
+    threads = sc_parallel_parts(threads, count);
+    if (threads == 1) {
         fn(0, count, data);
         return;
     }
