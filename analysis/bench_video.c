@@ -1,5 +1,6 @@
 /* Accuracy vs time of the video solvers (analysis/video.md is made from its output).
  *   bench_video scene PLOT.png   PSNR and objective vs seconds, ADMM and FISTA, + threads
+ *   bench_video threads          1 vs 2 workers (ADMM), with the cores actually obtained
  *   bench_video paper            the paper's 400x300x146 problem: time and peak RSS (ADMM)
  *   bench_video profile SOLVER ITERATIONS THREADS [RHO]   one run, for a profiler */
 #include <config.h>
@@ -9,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include "../tests/video_scenes.h"
 #include <spincam/solve2d.h>
@@ -180,16 +182,6 @@ static int scene(const char *png)
         printf("ADMM reaches it (within 0.05 dB) in %.3f s: %.1fx sooner.\n", t_admm, f2000.seconds / t_admm);
     else
         printf("ADMM does not reach it within 200 iterations.\n");
-    /* threads: medians of 5 runs of ADMM 50 iterations, 1 and 2 workers interleaved */
-    double t1[5], t2[5];
-    for (int rep = 0; rep < 5; rep++) {
-        t1[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 1).seconds;
-        t2[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 2).seconds;
-    }
-    qsort(t1, 5, sizeof(double), cmpd);
-    qsort(t2, 5, sizeof(double), cmpd);
-    printf("\nThreads (ADMM, 50 iterations, median of 5): 1 worker %.3f s, 2 workers %.3f s, speed-up %.2fx.\n",
-           t1[2], t2[2], t1[2] / t2[2]);
     plot(png, pts, np);
     free(truth), free(frame.data);
     sc_psfdict_free(&dict);
@@ -232,6 +224,51 @@ static int paper(void)
     return 0;
 }
 
+static double cpu_seconds(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec + (double)ru.ru_stime.tv_sec +
+           1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
+/* 1 vs 2 workers: medians of 7 interleaved runs of ADMM, 50 iterations, with the cores the
+ * process actually got (CPU seconds / wall seconds) and the load average: on a shared
+ * machine a second worker only helps when a core is free. */
+static int threads(void)
+{
+    sc_image frame;
+    float *truth = malloc(W * H * N * sizeof(float));
+    sc_psfdict dict;
+    render(&frame, truth, &dict);
+    enum { REPS = 7 };
+    double t1[REPS], t2[REPS], cpu[2] = {0, 0}, wall[2] = {0, 0};
+    for (int rep = 0; rep < REPS; rep++) {
+        double c0 = cpu_seconds();
+        t1[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 1).seconds;
+        double c1 = cpu_seconds();
+        t2[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 2).seconds;
+        double c2 = cpu_seconds();
+        cpu[0] += c1 - c0, cpu[1] += c2 - c1, wall[0] += t1[rep], wall[1] += t2[rep];
+    }
+    qsort(t1, REPS, sizeof(double), cmpd);
+    qsort(t2, REPS, sizeof(double), cmpd);
+    double load[3] = {0, 0, 0};
+    FILE *f = fopen("/proc/loadavg", "r");
+    if (f) {
+        if (fscanf(f, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = -1;
+        fclose(f);
+    }
+    printf("Threads (ADMM, 50 iterations, median of %d interleaved runs): 1 worker %.3f s, 2 workers "
+           "%.3f s, speed-up %.2fx. Cores the process got (CPU s / wall s): %.2f with 1 worker, %.2f "
+           "with 2; load average %.2f on %ld cores.\n",
+           REPS, t1[REPS / 2], t2[REPS / 2], t1[REPS / 2] / t2[REPS / 2], cpu[0] / wall[0], cpu[1] / wall[1],
+           load[0], sysconf(_SC_NPROCESSORS_ONLN));
+    free(truth), free(frame.data);
+    sc_psfdict_free(&dict);
+    return 0;
+}
+
 /* One solver for a given number of iterations on the benchmark scene (for a profiler). */
 static int profile(const char *solver, size_t iters, size_t threads)
 {
@@ -256,7 +293,8 @@ int main(int argc, char **argv)
     }
     if (argc == 3 && strcmp(argv[1], "scene") == 0) return scene(argv[2]);
     if (argc == 2 && strcmp(argv[1], "paper") == 0) return paper();
+    if (argc == 2 && strcmp(argv[1], "threads") == 0) return threads();
     fprintf(stderr, "usage: bench_video scene PLOT.png | bench_video paper | "
-                    "bench_video profile admm|fista ITERATIONS THREADS [RHO]\n");
+                    "bench_video threads | bench_video profile admm|fista ITERATIONS THREADS [RHO]\n");
     return 2;
 }

@@ -15,6 +15,8 @@ tmp="$out.tmp"
     echo
     "$bench" scene "$here/video-psnr-time.png"
     echo
+    "$bench" threads
+    echo
     "$bench" paper
     echo
     sed -n '/^<!-- end -->$/,$p' "$here/video.md.in"
