@@ -166,9 +166,21 @@ static int scene(const char *png)
     size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0];
     point pts[16];
     size_t np = 0;
-    printf("| solver | iterations | seconds | PSNR (dB) | objective |\n|---|---:|---:|---:|---:|\n");
-    for (size_t i = 0; i < na; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
-    for (size_t i = 0; i < nf; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
+    printf("| solver | iterations | seconds (median of 3) | PSNR (dB) | objective |\n|---|---:|---:|---:|---:|\n");
+    /* REPS rounds over all runs, interleaved so that the load of a shared machine hits both
+     * solvers alike; each point is the median of its REPS wall times */
+    enum { REPS = 3 };
+    double sec[16][REPS];
+    for (int rep = 0; rep < REPS; rep++) {
+        np = 0;
+        for (size_t i = 0; i < na; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
+        for (size_t i = 0; i < nf; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
+        for (size_t i = 0; i < np; i++) sec[i][rep] = pts[i].seconds;
+    }
+    for (size_t i = 0; i < np; i++) {
+        qsort(sec[i], REPS, sizeof(double), cmpd);
+        pts[i].seconds = sec[i][REPS / 2];
+    }
     for (size_t i = 0; i < np; i++)
         printf("| %s | %zu | %.3f | %.2f | %.6g |\n", pts[i].solver ? "fista" : "admm", pts[i].iterations,
                pts[i].seconds, pts[i].psnr, pts[i].objective);

@@ -40,6 +40,7 @@ typedef struct admm {
     double *lt;                /* n: 4 sin^2(pi j / 2n) */
     size_t parts;              /* frame blocks of the right-hand side pass (threads used) */
     float *qt_start;           /* parts frames (hp x wp): q of the t edge entering each block */
+    float *rhs_buf;            /* parts x (4 wr + hp wp) floats: row and t-edge buffers */
 } admm;
 
 static inline float clampf(float v, float t)
@@ -92,8 +93,7 @@ static void rhs_range(size_t k0, size_t k1, void *data)
     float rw = (float)a->rho_w, rd = (float)a->rho_d, mu = (float)(a->p->lambda_l1 / a->rho_w);
     float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
     float tt = (float)(a->p->lambda_t / a->rho_d);
-    float *buf = malloc((4 * wr + hp * wp) * sizeof(float));
-    if (!buf) return; /* cannot happen for sane sizes; the caller checks for NaN */
+    float *buf = a->rhs_buf + sc_parallel_part(op->threads, n, k0) * (4 * wr + hp * wp);
     float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
     float *qt = buf + 4 * wr; /* per row: q of the t edge entering the current frame */
     if (k0 == 0) memset(qt, 0, hp * wp * sizeof(float));
@@ -159,7 +159,6 @@ static void rhs_range(size_t k0, size_t k1, void *data)
             }
         }
     }
-    free(buf);
 }
 
 /* The right-hand side over all frames, split in frame blocks over the threads. */
@@ -185,9 +184,7 @@ static void solve_range(size_t f0, size_t f1, void *data)
     double P = (double)op->wp * (double)op->hp;
     double ru = a->rho_u, ruP = ru * P, ruP2 = ru * P * P;
     float *rhat = op->frame;
-    float *scratch = fftwf_malloc(n * row * sizeof(float));
-    if (!scratch) return; /* 16 KiB per thread; the caller's objective check catches a skip */
-    memset(scratch, 0, n * row * sizeof(float));
+    float *scratch = sc_video_op_dct_scratch(op, sc_parallel_part(op->threads, op->fc, f0));
     double s1r[FBLOCK], s1i[FBLOCK], s2[FBLOCK], base[FBLOCK];
     for (size_t fb = f0; fb < f1; fb += FBLOCK) {
         size_t m = f1 - fb < FBLOCK ? f1 - fb : FBLOCK;
@@ -239,7 +236,6 @@ static void solve_range(size_t f0, size_t f1, void *data)
         for (size_t j = 0; j < n; j++)
             memcpy(op->work + j * ff + 2 * fb, scratch + j * row, 2 * m * sizeof(float));
     }
-    fftwf_free(scratch);
 }
 
 /* w = prox(x + dw) on the sensor grid, without touching the duals. */
@@ -274,6 +270,13 @@ static void data_update(admm *a)
         }
 }
 
+static void admm_free(admm *a, float *mframe)
+{
+    fftwf_free(a->x);
+    free(a->dw), free(a->dx), free(a->u), free(a->lxy), free(a->lt), free(a->qt_start);
+    free(a->rhs_buf), free(mframe);
+}
+
 sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                           sc_solve2d_result *out, double t0, sc_error *err)
 {
@@ -287,9 +290,10 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.lt = malloc(n * sizeof(double));
     a.parts = sc_parallel_parts(op->threads, n);
     a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
+    a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
     float *mframe = malloc(s * sizeof(float));
-    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.lt || !a.qt_start || !mframe) {
-        fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(a.qt_start), free(mframe);
+    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.lt || !a.qt_start || !a.rhs_buf || !mframe) {
+        admm_free(&a, mframe);
         return sc_error_set(err, SC_ERR_NOMEM, "ADMM: out of memory");
     }
     memset(a.x, 0, n * ff * sizeof(float));
@@ -314,7 +318,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.rho_w = a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
     out->rho = a.rho_w;
     if (sc_video_op_to_dct(op)) {
-        fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(a.qt_start), free(mframe);
+        admm_free(&a, mframe);
         return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not plan the DCT along t");
     }
     for (size_t y = 0; y < op->h; y++)
@@ -355,6 +359,6 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
         obj = sc_solve2d_eval(op, frame, out->video, p, mframe, &data);
         st = sc_solve2d_trace_push(out, it, obj, data, t0, err);
     }
-    fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(a.qt_start), free(mframe);
+    admm_free(&a, mframe);
     return st;
 }

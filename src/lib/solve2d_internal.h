@@ -31,6 +31,7 @@ struct sc_video_op {
     /* DCT-II (REDFT10) and DCT-III (REDFT01) along t of one block: n rows of
      * SC_VIDEO_DCT_COLS floats in contiguous scratch (made by sc_video_op_to_dct) */
     fftwf_plan blk_dct, blk_idct;
+    float *dct_scratch;     /* one n x SC_VIDEO_DCT_COLS block per worker (made with the plans) */
 };
 
 /* Columns (floats of a padded frame) per block of the DCT along t: a block's
@@ -58,6 +59,10 @@ void sc_video_op_apply_spectra(sc_video_op *op);
 void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data);
 /* The number of parts (threads used) sc_parallel_for makes of count items: <= threads. */
 size_t sc_parallel_parts(size_t threads, size_t count);
+/* The index of sc_parallel_for's part of count items that starts at begin. */
+size_t sc_parallel_part(size_t threads, size_t count, size_t begin);
+/* The block DCT scratch of worker part (n x SC_VIDEO_DCT_COLS floats, FFTW-aligned). */
+float *sc_video_op_dct_scratch(const sc_video_op *op, size_t part);
 /* FFTW's planner is not thread-safe: every plan is made under this lock. */
 void sc_fftw_lock(void);
 void sc_fftw_unlock(void);

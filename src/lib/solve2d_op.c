@@ -68,6 +68,14 @@ size_t sc_parallel_parts(size_t threads, size_t count)
     return threads <= 1 || count < 2 * threads ? 1 : threads;
 }
 
+size_t sc_parallel_part(size_t threads, size_t count, size_t begin)
+{
+    size_t parts = sc_parallel_parts(threads, count);
+    for (size_t i = 1; i < parts; i++)
+        if (count * i / parts == begin) return i;
+    return 0;
+}
+
 void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data)
 {
     threads = sc_parallel_parts(threads, count);
@@ -249,16 +257,19 @@ static void dct_range(size_t b0, size_t b1, void *data)
 {
     dct_job *j = data;
     size_t n = j->op->n, ff = j->op->frame_floats, cols = SC_VIDEO_DCT_COLS;
-    float *scratch = fftwf_malloc(n * cols * sizeof(float));
-    if (!scratch) return; /* 16 KiB per thread at n = 32; the solver's NaN check follows */
-    memset(scratch, 0, n * cols * sizeof(float));
+    size_t blocks = (ff + cols - 1) / cols;
+    float *scratch = sc_video_op_dct_scratch(j->op, sc_parallel_part(j->op->threads, blocks, b0));
     for (size_t b = b0; b < b1; b++) {
         size_t c0 = b * cols, m = ff - c0 < cols ? ff - c0 : cols;
         for (size_t k = 0; k < n; k++) memcpy(scratch + k * cols, j->vol + k * ff + c0, m * sizeof(float));
         fftwf_execute_r2r(j->plan, scratch, scratch);
         for (size_t k = 0; k < n; k++) memcpy(j->vol + k * ff + c0, scratch + k * cols, m * sizeof(float));
     }
-    fftwf_free(scratch);
+}
+
+float *sc_video_op_dct_scratch(const sc_video_op *op, size_t part)
+{
+    return op->dct_scratch + part * op->n * SC_VIDEO_DCT_COLS;
 }
 
 void sc_video_op_dct_t(sc_video_op *op, float *vol, int inverse)
@@ -271,8 +282,18 @@ void sc_video_op_dct_t(sc_video_op *op, float *vol, int inverse)
 int sc_video_op_to_dct(sc_video_op *op)
 {
     if (op->dct_mode) return 0;
-    float *buf = fftwf_malloc(op->n * SC_VIDEO_DCT_COLS * sizeof(float));
-    if (!buf) return -1;
+    size_t workers = op->threads < MAX_THREADS ? op->threads : MAX_THREADS;
+    size_t block = op->n * SC_VIDEO_DCT_COLS;
+    float *buf = fftwf_malloc(block * sizeof(float));
+    op->dct_scratch = fftwf_malloc(workers * block * sizeof(float));
+    if (!buf || !op->dct_scratch) {
+        fftwf_free(buf);
+        fftwf_free(op->dct_scratch);
+        op->dct_scratch = NULL;
+        return -1;
+    }
+    /* columns past a partial block's end go through the DCT too: keep them finite */
+    memset(op->dct_scratch, 0, workers * block * sizeof(float));
     /* small in-cache plans, run inside worker threads: single-threaded, measured */
     sc_fftw_lock();
     op->blk_dct = plan_block(op->n, buf, FFTW_REDFT10);
@@ -284,7 +305,11 @@ int sc_video_op_to_dct(sc_video_op *op)
     }
     sc_fftw_unlock();
     fftwf_free(buf);
-    if (!op->blk_dct) return -1;
+    if (!op->blk_dct) {
+        fftwf_free(op->dct_scratch);
+        op->dct_scratch = NULL;
+        return -1;
+    }
     size_t vol = op->n * op->frame_floats;
     for (size_t i = 1; i < vol; i += 2) op->table[i] = -op->table[i]; /* conj */
     sc_video_op_dct_t(op, op->table, 0);
@@ -393,6 +418,7 @@ void sc_video_op_free(sc_video_op *op)
     fftwf_free(op->table);
     fftwf_free(op->work);
     fftwf_free(op->frame);
+    fftwf_free(op->dct_scratch);
     free(op->dct_fwd_scale);
     free(op->dct_inv_scale);
     free(op);
