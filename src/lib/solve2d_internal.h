@@ -43,7 +43,7 @@ size_t sc_solve2d_good_size(size_t m);
 /* Switches the table to DCT mode (irreversible); plans the block DCTs. Returns 0, or -1
  * when FFTW cannot plan them (the operator is then unchanged). */
 int sc_video_op_to_dct(sc_video_op *op);
-/* In-place orthonormal-free DCT along t of a padded volume (n frames of frame_floats):
+/* In-place unnormalised DCT along t of a padded volume (n frames of frame_floats):
  * REDFT10 (inverse = 0) or REDFT01 (inverse = 1), block by block in cache-resident
  * scratch, the blocks split over op->threads. Needs DCT mode's plans. */
 void sc_video_op_dct_t(sc_video_op *op, float *vol, int inverse);
