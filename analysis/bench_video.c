@@ -1,6 +1,8 @@
 /* Accuracy vs time of the video solvers (analysis/video.md is made from its output).
  *   bench_video scene PLOT.png   PSNR and objective vs seconds, ADMM and FISTA, + threads
- *   bench_video paper            the paper's 400x300x146 problem: time and peak RSS (ADMM) */
+ *   bench_video threads          1 vs 2 workers (ADMM), with the cores actually obtained
+ *   bench_video paper            the paper's 400x300x146 problem: time and peak RSS (ADMM)
+ *   bench_video profile SOLVER ITERATIONS THREADS [RHO]   one run, for a profiler */
 #include <config.h>
 
 #include <math.h>
@@ -8,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include "../tests/video_scenes.h"
 #include <spincam/solve2d.h>
@@ -61,11 +64,14 @@ static void render(sc_image *frame, float *truth, sc_psfdict *dict)
     free(ang), free(x), free(k.data);
 }
 
+static double bench_rho = 0; /* 0: the library's default penalty */
+
 static point solve(const sc_image *frame, const sc_psfdict *dict, const float *truth, sc_solver s,
                    size_t iters, size_t threads)
 {
     sc_solve2d_params p;
     sc_solve2d_params_init(&p);
+    if (bench_rho > 0) p.rho = bench_rho;
     p.solver = s;
     p.max_iterations = iters;
     p.check_every = iters; /* objective only at the end: time the solver, not the bookkeeping */
@@ -156,35 +162,38 @@ static int scene(const char *png)
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
     render(&frame, truth, &dict);
-    size_t ai[] = {10, 20, 50, 100, 200}, fi[] = {50, 100, 200, 500, 1000, 2000};
+    size_t ai[] = {10, 20, 50, 80, 100, 120, 150, 200}, fi[] = {50, 100, 200, 500, 1000, 2000};
+    size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0];
     point pts[16];
     size_t np = 0;
-    printf("| solver | iterations | seconds | PSNR (dB) | objective |\n|---|---:|---:|---:|---:|\n");
-    for (size_t i = 0; i < 5; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
-    for (size_t i = 0; i < 6; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
+    printf("| solver | iterations | seconds (median of 3) | PSNR (dB) | objective |\n|---|---:|---:|---:|---:|\n");
+    /* REPS rounds over all runs, interleaved so that the load of a shared machine hits both
+     * solvers alike; each point is the median of its REPS wall times */
+    enum { REPS = 3 };
+    double sec[16][REPS];
+    for (int rep = 0; rep < REPS; rep++) {
+        np = 0;
+        for (size_t i = 0; i < na; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
+        for (size_t i = 0; i < nf; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
+        for (size_t i = 0; i < np; i++) sec[i][rep] = pts[i].seconds;
+    }
+    for (size_t i = 0; i < np; i++) {
+        qsort(sec[i], REPS, sizeof(double), cmpd);
+        pts[i].seconds = sec[i][REPS / 2];
+    }
     for (size_t i = 0; i < np; i++)
         printf("| %s | %zu | %.3f | %.2f | %.6g |\n", pts[i].solver ? "fista" : "admm", pts[i].iterations,
                pts[i].seconds, pts[i].psnr, pts[i].objective);
     /* fastest ADMM run reaching FISTA-2000's PSNR */
     point f2000 = pts[np - 1];
     double t_admm = -1;
-    for (size_t i = 0; i < 5; i++)
+    for (size_t i = 0; i < na; i++)
         if (pts[i].psnr >= f2000.psnr - 0.05 && t_admm < 0) t_admm = pts[i].seconds;
     printf("\nFISTA 2000 iterations: %.2f dB in %.2f s. ", f2000.psnr, f2000.seconds);
     if (t_admm > 0)
         printf("ADMM reaches it (within 0.05 dB) in %.3f s: %.1fx sooner.\n", t_admm, f2000.seconds / t_admm);
     else
         printf("ADMM does not reach it within 200 iterations.\n");
-    /* threads: medians of 5 runs of ADMM 50 iterations, 1 and 2 workers interleaved */
-    double t1[5], t2[5];
-    for (int rep = 0; rep < 5; rep++) {
-        t1[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 1).seconds;
-        t2[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 2).seconds;
-    }
-    qsort(t1, 5, sizeof(double), cmpd);
-    qsort(t2, 5, sizeof(double), cmpd);
-    printf("\nThreads (ADMM, 50 iterations, median of 5): 1 worker %.3f s, 2 workers %.3f s, speed-up %.2fx.\n",
-           t1[2], t2[2], t1[2] / t2[2]);
     plot(png, pts, np);
     free(truth), free(frame.data);
     sc_psfdict_free(&dict);
@@ -227,10 +236,77 @@ static int paper(void)
     return 0;
 }
 
+static double cpu_seconds(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec + (double)ru.ru_stime.tv_sec +
+           1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
+/* 1 vs 2 workers: medians of 7 interleaved runs of ADMM, 50 iterations, with the cores the
+ * process actually got (CPU seconds / wall seconds) and the load average: on a shared
+ * machine a second worker only helps when a core is free. */
+static int threads(void)
+{
+    sc_image frame;
+    float *truth = malloc(W * H * N * sizeof(float));
+    sc_psfdict dict;
+    render(&frame, truth, &dict);
+    enum { REPS = 7 };
+    double t1[REPS], t2[REPS], cpu[2] = {0, 0}, wall[2] = {0, 0};
+    for (int rep = 0; rep < REPS; rep++) {
+        double c0 = cpu_seconds();
+        t1[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 1).seconds;
+        double c1 = cpu_seconds();
+        t2[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 2).seconds;
+        double c2 = cpu_seconds();
+        cpu[0] += c1 - c0, cpu[1] += c2 - c1, wall[0] += t1[rep], wall[1] += t2[rep];
+    }
+    qsort(t1, REPS, sizeof(double), cmpd);
+    qsort(t2, REPS, sizeof(double), cmpd);
+    double load[3] = {0, 0, 0};
+    FILE *f = fopen("/proc/loadavg", "r");
+    if (f) {
+        if (fscanf(f, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = -1;
+        fclose(f);
+    }
+    printf("Threads (ADMM, 50 iterations, median of %d interleaved runs): 1 worker %.3f s, 2 workers "
+           "%.3f s, speed-up %.2fx. Cores the process got (CPU s / wall s): %.2f with 1 worker, %.2f "
+           "with 2; load average %.2f on %ld cores.\n",
+           REPS, t1[REPS / 2], t2[REPS / 2], t1[REPS / 2] / t2[REPS / 2], cpu[0] / wall[0], cpu[1] / wall[1],
+           load[0], sysconf(_SC_NPROCESSORS_ONLN));
+    free(truth), free(frame.data);
+    sc_psfdict_free(&dict);
+    return 0;
+}
+
+/* One solver for a given number of iterations on the benchmark scene (for a profiler). */
+static int profile(const char *solver, size_t iters, size_t threads)
+{
+    sc_image frame;
+    float *truth = malloc(W * H * N * sizeof(float));
+    sc_psfdict dict;
+    render(&frame, truth, &dict);
+    point pt = solve(&frame, &dict, truth, strcmp(solver, "fista") == 0 ? SC_SOLVER_FISTA : SC_SOLVER_ADMM,
+                     iters, threads);
+    printf("%s %zu iterations, %zu threads: %.3f s (%.2f ms per iteration), PSNR %.2f dB, objective %.6g\n",
+           solver, iters, threads, pt.seconds, 1e3 * pt.seconds / (double)iters, pt.psnr, pt.objective);
+    free(truth), free(frame.data);
+    sc_psfdict_free(&dict);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
+    if ((argc == 5 || argc == 6) && strcmp(argv[1], "profile") == 0) {
+        if (argc == 6) bench_rho = atof(argv[5]);
+        return profile(argv[2], (size_t)atol(argv[3]), (size_t)atol(argv[4]));
+    }
     if (argc == 3 && strcmp(argv[1], "scene") == 0) return scene(argv[2]);
     if (argc == 2 && strcmp(argv[1], "paper") == 0) return paper();
-    fprintf(stderr, "usage: bench_video scene PLOT.png | bench_video paper\n");
+    if (argc == 2 && strcmp(argv[1], "threads") == 0) return threads();
+    fprintf(stderr, "usage: bench_video scene PLOT.png | bench_video paper | "
+                    "bench_video threads | bench_video profile admm|fista ITERATIONS THREADS [RHO]\n");
     return 2;
 }

@@ -9,7 +9,8 @@
  *   (rho_u M^T M + rho_w I + rho_d sum_a D_a^T D_a) x = rhs,
  * which a DCT-II along t and an FFT in space turn, per spatial frequency, into
  * diag(rho_w + rho_d (Lx + Ly + Lt_j)) + rho_u u u^H with u the DCT of conj(H_k):
- * Sherman-Morrison in O(N).
+ * Sherman-Morrison in O(N). The spatial FFTs run over whole frames (contiguous); the DCT
+ * along t runs per block of frequencies in cache-resident scratch, fused with the solve.
  *
  * Memory: only the duals are stored. For a split z = prox(v), v = D x + d, the new dual
  * is d' = v - z = clip(v) and the x-update needs z - d' = v - 2 clip(v), which is folded
@@ -37,6 +38,9 @@ typedef struct admm {
     double rho_u, rho_w, rho_d;
     double *lxy;               /* fc: 4 sin^2(pi fx / wp) + 4 sin^2(pi fy / hp) */
     double *lt;                /* n: 4 sin^2(pi j / 2n) */
+    size_t parts;              /* frame blocks of the right-hand side pass (threads used) */
+    float *qt_start;           /* parts frames (hp x wp): q of the t edge entering each block */
+    float *rhs_buf;            /* parts x (4 wr + hp wp) floats: row and t-edge buffers */
 } admm;
 
 static inline float clampf(float v, float t)
@@ -44,16 +48,58 @@ static inline float clampf(float v, float t)
     return v > t ? t : (v < -t ? -t : v);
 }
 
-/* rhs = rho_w (w - dw') + rho_d (Dx^T qx + Dy^T qy) for frames [k0, k1), duals updated. */
-static void rhs_space(size_t k0, size_t k1, void *data)
+/* The loops below are split at the sensor's edge so that each inner loop is branch-free
+ * (vectorisable): voxels and differences on the sensor carry a dual, the others not. */
+
+/* Dual update of a split z = prox(v), v = D x + d, for m differences whose D x is dx:
+ * d' = clip(v, t) (stored) and q = z - d' = v - 2 d' (returned for the right-hand side). */
+static void tv_dual_row(const float *dx, float *d, float *q, size_t m, float t)
+{
+    for (size_t i = 0; i < m; i++) {
+        float v = dx[i] + d[i];
+        float c = clampf(v, t);
+        d[i] = c;
+        q[i] = v - 2 * c;
+    }
+}
+
+/* q of the t edge (k - 1 -> k) over the whole padded frame (hp x wp), dual not updated:
+ * the block that starts at frame k needs it while another block updates that dual. */
+static void t_edge_q(const admm *a, size_t k, float *q)
+{
+    const sc_video_op *op = a->op;
+    size_t w = op->w, h = op->h, wp = op->wp, ff = op->frame_floats;
+    float tt = (float)(a->p->lambda_t / a->rho_d);
+    for (size_t y = 0; y < op->hp; y++) {
+        const float *x = a->x + k * ff + y * op->wr, *xp = x - ff;
+        float *qr = q + y * wp;
+        size_t et = y < h ? w : 0;
+        const float *d = a->dt + ((k - 1) * h + y) * w;
+        for (size_t i = 0; i < et; i++) {
+            float v = x[i] - xp[i] + d[i];
+            qr[i] = v - 2 * clampf(v, tt);
+        }
+        for (size_t i = et; i < wp; i++) qr[i] = x[i] - xp[i];
+    }
+}
+
+/* rhs = rho_w (w - dw') + rho_d (Dx^T qx + Dy^T qy + Dt^T qt) for frames [k0, k1), all
+ * duals updated, in one pass over the volume. */
+static void rhs_range(size_t k0, size_t k1, void *data)
 {
     admm *a = data;
     const sc_video_op *op = a->op;
-    size_t w = op->w, h = op->h, wp = op->wp, hp = op->hp, wr = op->wr;
+    size_t w = op->w, h = op->h, wp = op->wp, hp = op->hp, wr = op->wr, n = op->n;
     float rw = (float)a->rho_w, rd = (float)a->rho_d, mu = (float)(a->p->lambda_l1 / a->rho_w);
     float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
-    float *qprev = malloc(2 * wr * sizeof(float)), *qrow = qprev + wr;
-    if (!qprev) return; /* cannot happen for sane sizes; the caller checks for NaN */
+    float tt = (float)(a->p->lambda_t / a->rho_d);
+    float *buf = a->rhs_buf + sc_parallel_part(op->threads, n, k0) * (4 * wr + hp * wp);
+    float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
+    float *qt = buf + 4 * wr; /* per row: q of the t edge entering the current frame */
+    if (k0 == 0) memset(qt, 0, hp * wp * sizeof(float));
+    else
+        for (size_t i = 1; i < a->parts; i++)
+            if (n * i / a->parts == k0) memcpy(qt, a->qt_start + i * hp * wp, hp * wp * sizeof(float));
     for (size_t k = k0; k < k1; k++) {
         const float *x = a->x + k * op->frame_floats;
         float *dw = a->dw + k * op->frame_floats;
@@ -64,116 +110,94 @@ static void rhs_space(size_t k0, size_t k1, void *data)
             const float *xr = x + y * wr, *xn = x + ((y + 1) % hp) * wr;
             float *rr = rhs + y * wr, *dwr = dw + y * wr;
             int row_in = y < h;
-            /* w split */
-            for (size_t i = 0; i < wp; i++) {
+            /* w split: prox of [w >= 0] + l1 on the sensor, w = 0 off it */
+            size_t lim = row_in ? w : 0;
+            for (size_t i = 0; i < lim; i++) {
                 float v = xr[i] + dwr[i];
-                float z = (row_in && i < w) ? (v - mu > 0 ? v - mu : 0.0f) : 0.0f;
+                float z = v - mu > 0 ? v - mu : 0.0f;
                 dwr[i] = v - z;
-                rr[i] = rw * (z - dwr[i]);
+                rr[i] = rw * (z - (v - z));
+            }
+            for (size_t i = lim; i < wp; i++) {
+                float v = xr[i] + dwr[i];
+                dwr[i] = v;
+                rr[i] = -rw * v;
             }
             rr[wp] = 0;
             if (wr > wp + 1) rr[wp + 1] = 0;
-            /* x edges along the row, circular */
-            float *dxr = row_in ? a->dx + (k * h + y) * w : NULL;
-            float qlast = xr[0] - xr[wp - 1];
-            float qp = qlast;
-            for (size_t i = 0; i < wp; i++) {
-                float q;
-                if (row_in && i + 1 < w) {
-                    float v = xr[i + 1] - xr[i] + dxr[i];
-                    float d = clampf(v, tx);
-                    dxr[i] = d;
-                    q = v - 2 * d;
-                } else {
-                    q = xr[(i + 1) % wp] - xr[i];
-                }
-                rr[i] += rd * (qp - q);
-                qp = q;
-            }
+            /* x edges along the row, circular: edge i joins i and i + 1 (mod wp) */
+            size_t ex = row_in && w > 1 ? w - 1 : 0;
+            for (size_t i = 0; i + 1 < wp; i++) diff[i] = xr[i + 1] - xr[i];
+            diff[wp - 1] = xr[0] - xr[wp - 1];
+            if (ex) tv_dual_row(diff, a->dx + (k * h + y) * w, qx, ex, tx);
+            for (size_t i = ex; i < wp; i++) qx[i] = diff[i];
+            rr[0] += rd * (qx[wp - 1] - qx[0]);
+            for (size_t i = 1; i < wp; i++) rr[i] += rd * (qx[i - 1] - qx[i]);
             /* y edges from this row to the next */
-            int edge_in = y + 1 < h;
-            float *dyr = edge_in ? a->dy + (k * h + y) * w : NULL;
-            for (size_t i = 0; i < wp; i++) {
-                float q;
-                if (edge_in && i < w) {
-                    float v = xn[i] - xr[i] + dyr[i];
-                    float d = clampf(v, ty);
-                    dyr[i] = d;
-                    q = v - 2 * d;
-                } else {
-                    q = xn[i] - xr[i];
-                }
-                qrow[i] = q;
-                rr[i] += rd * (qprev[i] - q);
-            }
+            size_t ey = y + 1 < h ? w : 0;
+            for (size_t i = 0; i < wp; i++) diff[i] = xn[i] - xr[i];
+            if (ey) tv_dual_row(diff, a->dy + (k * h + y) * w, qrow, ey, ty);
+            for (size_t i = ey; i < wp; i++) qrow[i] = diff[i];
+            for (size_t i = 0; i < wp; i++) rr[i] += rd * (qprev[i] - qrow[i]);
             float *tmp = qprev;
             qprev = qrow;
             qrow = tmp;
-        }
-    }
-    free(qprev < qrow ? qprev : qrow);
-}
-
-/* rhs += rho_d Dt^T qt over padded rows [y0, y1), t duals updated. */
-static void rhs_time(size_t y0, size_t y1, void *data)
-{
-    admm *a = data;
-    const sc_video_op *op = a->op;
-    size_t w = op->w, h = op->h, wp = op->wp, n = op->n, ff = op->frame_floats;
-    float rd = (float)a->rho_d, tt = (float)(a->p->lambda_t / a->rho_d);
-    float *qprev = malloc(wp * sizeof(float));
-    if (!qprev) return;
-    for (size_t y = y0; y < y1; y++) {
-        memset(qprev, 0, wp * sizeof(float));
-        int row_in = y < h;
-        for (size_t k = 0; k < n; k++) {
-            const float *x = a->x + k * ff + y * op->wr;
-            float *rhs = op->work + k * ff + y * op->wr;
+            /* t edges: from this frame to the next (forward differences, no wrap) */
+            float *qtr = qt + y * wp;
             if (k + 1 == n) {
-                for (size_t i = 0; i < wp; i++) rhs[i] += rd * qprev[i];
-                break;
+                for (size_t i = 0; i < wp; i++) rr[i] += rd * qtr[i];
+                continue;
             }
-            const float *xn = x + ff;
-            float *dtr = row_in ? a->dt + (k * h + y) * w : NULL;
+            const float *xt = xr + op->frame_floats;
+            size_t et = row_in ? w : 0;
+            for (size_t i = 0; i < wp; i++) diff[i] = xt[i] - xr[i];
+            if (et) tv_dual_row(diff, a->dt + (k * h + y) * w, qrow, et, tt);
+            for (size_t i = et; i < wp; i++) qrow[i] = diff[i];
             for (size_t i = 0; i < wp; i++) {
-                float q;
-                if (row_in && i < w) {
-                    float v = xn[i] - x[i] + dtr[i];
-                    float d = clampf(v, tt);
-                    dtr[i] = d;
-                    q = v - 2 * d;
-                } else {
-                    q = xn[i] - x[i];
-                }
-                rhs[i] += rd * (qprev[i] - q);
-                qprev[i] = q;
+                rr[i] += rd * (qtr[i] - qrow[i]);
+                qtr[i] = qrow[i];
             }
         }
     }
-    free(qprev);
 }
 
-enum { FBLOCK = 64 };
+/* The right-hand side over all frames, split in frame blocks over the threads. */
+static void rhs_all(admm *a)
+{
+    size_t n = a->op->n, plane = a->op->hp * a->op->wp;
+    for (size_t i = 1; i < a->parts; i++) t_edge_q(a, n * i / a->parts, a->qt_start + i * plane);
+    sc_parallel_for(a->op->threads, n, rhs_range, a);
+}
 
-/* Per-frequency Sherman-Morrison solve over frequencies [f0, f1). */
+/* Frequencies per block of the x-update: one block of the DCT along t (complex pairs). */
+enum { FBLOCK = SC_VIDEO_DCT_COLS / 2 };
+
+/* The x-update over frequencies [f0, f1) of the spatial spectra in op->work (transformed
+ * in space, not in t): per block, the N spectra are copied into contiguous scratch, taken
+ * along t by the DCT-II, solved per frequency by Sherman-Morrison, taken back by the
+ * DCT-III and copied back. One pass over the volume instead of three strided ones. */
 static void solve_range(size_t f0, size_t f1, void *data)
 {
     admm *a = data;
     sc_video_op *op = a->op;
-    size_t n = op->n, ff = op->frame_floats;
+    size_t n = op->n, ff = op->frame_floats, row = 2 * FBLOCK;
     double P = (double)op->wp * (double)op->hp;
     double ru = a->rho_u, ruP = ru * P, ruP2 = ru * P * P;
     float *rhat = op->frame;
+    float *scratch = sc_video_op_dct_scratch(op, sc_parallel_part(op->threads, op->fc, f0));
     double s1r[FBLOCK], s1i[FBLOCK], s2[FBLOCK], base[FBLOCK];
     for (size_t fb = f0; fb < f1; fb += FBLOCK) {
         size_t m = f1 - fb < FBLOCK ? f1 - fb : FBLOCK;
+        for (size_t j = 0; j < n; j++)
+            memcpy(scratch + j * row, op->work + j * ff + 2 * fb, 2 * m * sizeof(float));
+        fftwf_execute_r2r(op->blk_dct, scratch, scratch);
         for (size_t q = 0; q < m; q++) {
             s1r[q] = s1i[q] = s2[q] = 0;
             base[q] = a->rho_w + a->rho_d * a->lxy[fb + q];
         }
         for (size_t j = 0; j < n; j++) {
             const float *uj = op->table + j * ff + 2 * fb;
-            float *bj = op->work + j * ff + 2 * fb;
+            float *bj = scratch + j * row;
             const float *rh = rhat + 2 * fb;
             double c = op->dct_fwd_scale[j], ltj = a->rho_d * a->lt[j];
             for (size_t q = 0; q < m; q++) {
@@ -198,7 +222,7 @@ static void solve_range(size_t f0, size_t f1, void *data)
         }
         for (size_t j = 0; j < n; j++) {
             const float *uj = op->table + j * ff + 2 * fb;
-            float *bj = op->work + j * ff + 2 * fb;
+            float *bj = scratch + j * row;
             double sc = op->dct_inv_scale[j] / P, ltj = a->rho_d * a->lt[j];
             for (size_t q = 0; q < m; q++) {
                 double ur = uj[2 * q], ui = uj[2 * q + 1];
@@ -208,6 +232,9 @@ static void solve_range(size_t f0, size_t f1, void *data)
                 bj[2 * q + 1] = (float)((bj[2 * q + 1] - (ur * gi + ui * gr)) * inv);
             }
         }
+        fftwf_execute_r2r(op->blk_idct, scratch, scratch);
+        for (size_t j = 0; j < n; j++)
+            memcpy(op->work + j * ff + 2 * fb, scratch + j * row, 2 * m * sizeof(float));
     }
 }
 
@@ -243,6 +270,13 @@ static void data_update(admm *a)
         }
 }
 
+static void admm_free(admm *a, float *mframe)
+{
+    fftwf_free(a->x);
+    free(a->dw), free(a->dx), free(a->u), free(a->lxy), free(a->lt), free(a->qt_start);
+    free(a->rhs_buf), free(mframe);
+}
+
 sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                           sc_solve2d_result *out, double t0, sc_error *err)
 {
@@ -254,9 +288,12 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.u = calloc(3 * ff, sizeof(float));
     a.lxy = malloc(op->fc * sizeof(double));
     a.lt = malloc(n * sizeof(double));
+    a.parts = sc_parallel_parts(op->threads, n);
+    a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
+    a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
     float *mframe = malloc(s * sizeof(float));
-    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.lt || !mframe) {
-        fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(mframe);
+    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.lt || !a.qt_start || !a.rhs_buf || !mframe) {
+        admm_free(&a, mframe);
         return sc_error_set(err, SC_ERR_NOMEM, "ADMM: out of memory");
     }
     memset(a.x, 0, n * ff * sizeof(float));
@@ -280,7 +317,10 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.rho_u = 2.0 * scale;
     a.rho_w = a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
     out->rho = a.rho_w;
-    sc_video_op_to_dct(op);
+    if (sc_video_op_to_dct(op)) {
+        admm_free(&a, mframe);
+        return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not plan the DCT along t");
+    }
     for (size_t y = 0; y < op->h; y++)
         for (size_t i = 0; i < op->w; i++) a.u[y * op->wr + i] = frame[y * op->w + i];
 
@@ -293,9 +333,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     size_t it = 0;
     while (st == SC_OK && it < p->max_iterations) {
         it++;
-        sc_parallel_for(op->threads, n, rhs_space, &a);
-        sc_parallel_for(op->threads, op->hp, rhs_time, &a);
-        fftwf_execute_r2r(op->dct_work, op->work, op->work);
+        rhs_all(&a);
         fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
         for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
         fftwf_execute(op->r2c_frame);
@@ -303,7 +341,6 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
         fftwf_execute(op->c2r_frame);
         memcpy(a.mx, op->frame, ff * sizeof(float));
         fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
-        fftwf_execute_r2r(op->idct_work, op->work, op->work);
         float *tmp = a.x;
         a.x = op->work;
         op->work = tmp;
@@ -322,6 +359,6 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
         obj = sc_solve2d_eval(op, frame, out->video, p, mframe, &data);
         st = sc_solve2d_trace_push(out, it, obj, data, t0, err);
     }
-    fftwf_free(a.x), free(a.dw), free(a.dx), free(a.u), free(a.lxy), free(a.lt), free(mframe);
+    admm_free(&a, mframe);
     return st;
 }

@@ -27,13 +27,26 @@ struct sc_video_op {
     int dct_mode;
     double lipschitz;       /* 2 max_w sum_k |H_k(w)|^2 */
     double temporal_spread; /* share of the kernels' spectral energy that varies with angle */
-    fftwf_plan r2c_many, c2r_many, r2c_frame, c2r_frame, dct_work, idct_work, dct_table;
+    fftwf_plan r2c_many, c2r_many, r2c_frame, c2r_frame;
+    /* DCT-II (REDFT10) and DCT-III (REDFT01) along t of one block: n rows of
+     * SC_VIDEO_DCT_COLS floats in contiguous scratch (made by sc_video_op_to_dct) */
+    fftwf_plan blk_dct, blk_idct;
+    float *dct_scratch;     /* one n x SC_VIDEO_DCT_COLS block per worker (made with the plans) */
 };
+
+/* Columns (floats of a padded frame) per block of the DCT along t: a block's
+ * n x 128 floats (16 KiB at n = 32) stay in cache. */
+enum { SC_VIDEO_DCT_COLS = 128 };
 
 /* Padded size for m sensor pixels and kernel reach r: smallest 2^a 3^b 5^c 7^d >= m + r. */
 size_t sc_solve2d_good_size(size_t m);
-/* Switches the table to DCT mode (irreversible). */
-void sc_video_op_to_dct(sc_video_op *op);
+/* Switches the table to DCT mode (irreversible); plans the block DCTs. Returns 0, or -1
+ * when FFTW cannot plan them (the operator is then unchanged). */
+int sc_video_op_to_dct(sc_video_op *op);
+/* In-place unnormalised DCT along t of a padded volume (n frames of frame_floats):
+ * REDFT10 (inverse = 0) or REDFT01 (inverse = 1), block by block in cache-resident
+ * scratch, the blocks split over op->threads. Needs DCT mode's plans. */
+void sc_video_op_dct_t(sc_video_op *op, float *vol, int inverse);
 /* Zero-pads n sensor frames into a padded volume (whole volume written). */
 void sc_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n);
 /* Copies the sensor part of n padded frames out, multiplied by scale. */
@@ -41,8 +54,15 @@ void sc_video_crop(const sc_video_op *op, const float *vol, float *x, size_t n, 
 /* op->frame (padded, real) = M applied to the spectra in op->work (already transformed:
  * spatial r2c, and DCT-II along t in DCT mode); the frame is left in real form. */
 void sc_video_op_apply_spectra(sc_video_op *op);
-/* Runs fn(begin, end, data) over [0, count) split into op->threads contiguous parts. */
+/* Runs fn(begin, end, data) over [0, count) split into sc_parallel_parts(threads, count)
+ * contiguous parts, part i = [count i / parts, count (i + 1) / parts). */
 void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data);
+/* The number of parts (threads used) sc_parallel_for makes of count items: <= threads. */
+size_t sc_parallel_parts(size_t threads, size_t count);
+/* The index of sc_parallel_for's part of count items that starts at begin. */
+size_t sc_parallel_part(size_t threads, size_t count, size_t begin);
+/* The block DCT scratch of worker part (n x SC_VIDEO_DCT_COLS floats, FFTW-aligned). */
+float *sc_video_op_dct_scratch(const sc_video_op *op, size_t part);
 /* FFTW's planner is not thread-safe: every plan is made under this lock. */
 void sc_fftw_lock(void);
 void sc_fftw_unlock(void);
