@@ -341,6 +341,19 @@ static sc_status decode_block(tiff_reader *r, const char *ctx, const page_layout
     if (cols > L->width - x0)
         cols = L->width - x0;
     size_t used = per_pixel < 4 ? per_pixel : 4; /* samples past RGBA never carry weight */
+    if (per_pixel == 1 && L->weight[0] == 1 && L->planar == PLANARCONFIG_CONTIG && L->bits == 16) {
+        /* The common case, a mono 16-bit camera frame: a plain conversion loop. */
+        for (uint32_t j = 0; j < rows; j++) {
+            const unsigned char *row = buf + (size_t)j * row_bytes;
+            float *dst = out + (size_t)(y0 + j) * L->width + x0;
+            for (uint32_t i = 0; i < cols; i++) {
+                uint16_t v;
+                memcpy(&v, row + 2 * (size_t)i, sizeof v);
+                dst[i] = (float)v;
+            }
+        }
+        return SC_OK;
+    }
     for (uint32_t j = 0; j < rows; j++) {
         const unsigned char *row = buf + (size_t)j * row_bytes;
         float *dst = out + (size_t)(y0 + j) * L->width + x0;
