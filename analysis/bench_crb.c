@@ -1,0 +1,128 @@
+/* Frequency accuracy against the Cramer-Rao bound on Monte Carlo simulated frames
+ * (issue 5, item 4): a sine scene rendered at several brightnesses and noise seeds, each
+ * frame calibrated, recovered and analysed like `spincam flicker`; per brightness, the
+ * RMSE of the fundamental against the truth, for wiener and for tv (the default), and
+ * the Cramer-Rao bound of the recovered samples, var(f) >= 12 fs^2 / ((2 pi)^2 SNR N
+ * (N^2 - 1)), SNR = A^2 / (2 sigma^2), A the fitted fundamental amplitude and sigma the
+ * fit's residual of the wiener recovery, whose noise is (nearly) white as the bound
+ * assumes; tv's samples are denoised and correlated, so their own residual would
+ * understate the noise the estimate actually carries.
+ * Usage: bench_crb SCENE.json TRIALS OUT.md */
+#include <spincam/flicker.h>
+#include <spincam/simulate.h>
+#include <spincam/solve1d.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+int main(int argc, char **argv)
+{
+    if (argc != 4) {
+        fprintf(stderr, "usage: bench_crb SCENE.json TRIALS OUT.md\n");
+        return 2;
+    }
+    int trials = atoi(argv[2]);
+    sc_error err;
+    sc_scene scene;
+    if (sc_scene_load(argv[1], &scene, NULL, &err)) {
+        fprintf(stderr, "%s\n", err.message);
+        return 1;
+    }
+    const double f_true = scene.sources[0].waveform.freq_hz;
+    const double base = scene.sources[0].photons;
+    const double scales[] = {1.0, 0.1, 0.01, 0.003};
+    FILE *md = fopen(argv[3], "w");
+    if (!md) {
+        perror(argv[3]);
+        return 1;
+    }
+    fprintf(md, "| brightness | peak lobe e- | trials | SNR (dB) | N | CRB (Hz) | wiener RMSE (Hz) | wiener / CRB | tv RMSE (Hz) | tv / CRB | tv bias (Hz) |\n");
+    fprintf(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for (size_t si = 0; si < sizeof scales / sizeof scales[0]; si++) {
+        scene.sources[0].photons = base * scales[si];
+        double se = 0, se_tv = 0, sb = 0, crb2 = 0, snr_db = 0;
+        size_t ok = 0, N = 0;
+        sc_simulate_options so;
+        sc_simulate_options_init(&so);
+        for (int t = 0; t < trials; t++) {
+            /* a calibration of its own per trial (full brightness, as a user takes it),
+             * so its noise is part of the Monte Carlo */
+            sc_calibration cal;
+            sc_image calimg;
+            double keep = scene.sources[0].photons;
+            scene.sources[0].photons = base;
+            so.seed = 9000 + 100 * (unsigned long)si + (unsigned long)t;
+            if (sc_simulate_calibration(&scene, &so, &calimg, NULL, &err) ||
+                sc_calibrate(&calimg, NULL, "calibration", NULL, &cal, &err)) {
+                fprintf(stderr, "%s\n", err.message);
+                return 1;
+            }
+            scene.sources[0].photons = keep;
+            sc_image_free(&calimg);
+            sc_image frame;
+            so.seed = 100 * (unsigned long)si + (unsigned long)t + 1;
+            if (sc_simulate_frame(&scene, &so, &frame, NULL, NULL, &err)) {
+                fprintf(stderr, "%s\n", err.message);
+                return 1;
+            }
+            double x, y;
+            sc_path_position(&scene.sources[0].path, 0, &x, &y);
+            sc_flicker_options fo;
+            sc_flicker_options_init(&fo);
+            fo.exposure_s = scene.rotation.schedule.exposure_s;
+            double fest[2], A = 0, sigma = 0, n = 0, fs = 0;
+            int good = 1;
+            for (int mi = 0; mi < 2 && good; mi++) {
+                sc_recover_options ro;
+                sc_recover_options_init(&ro);
+                ro.method = mi == 0 ? SC_METHOD_WIENER : SC_METHOD_TV;
+                sc_signal sig;
+                sc_flicker_report rep;
+                if (sc_recover_signal(&frame, &cal, x, y, &scene.rotation.schedule, &ro, &sig, &err)) {
+                    fprintf(stderr, "trial %d: %s\n", t, err.message);
+                    good = 0;
+                    break;
+                }
+                if (sc_flicker_analyze(NULL, &sig, sc_method_name(ro.method), &fo, &rep, &err) ||
+                    !rep.flicker_detected || rep.fundamental.harmonic_count == 0) {
+                    sc_signal_free(&sig);
+                    good = 0;
+                    break;
+                }
+                fest[mi] = rep.fundamental.frequency_hz;
+                if (mi == 0) {
+                    A = rep.fundamental.harmonics[0].amplitude;
+                    sigma = rep.fundamental.residual_sigma;
+                    n = (double)rep.samples;
+                    fs = rep.sample_rate_hz;
+                    N = rep.samples;
+                }
+                sc_flicker_report_free(&rep);
+                sc_signal_free(&sig);
+            }
+            sc_image_free(&frame);
+            sc_calibration_free(&cal);
+            if (!good)
+                continue;
+            double snr = A * A / (2 * sigma * sigma);
+            crb2 += 12.0 * fs * fs / (4 * M_PI * M_PI * snr * n * (n * n - 1));
+            snr_db += 10 * log10(snr);
+            se += (fest[0] - f_true) * (fest[0] - f_true);
+            se_tv += (fest[1] - f_true) * (fest[1] - f_true);
+            sb += fest[1] - f_true;
+            ok++;
+        }
+        if (!ok)
+            continue;
+        double rmse = sqrt(se / (double)ok), rtv = sqrt(se_tv / (double)ok), crb = sqrt(crb2 / (double)ok);
+        fprintf(md, "| x%g | %.0f | %zu | %.1f | %zu | %.4g | %.4g | %.2f | %.4g | %.2f | %+.3g |\n", scales[si],
+                3000.0 * scales[si], ok, snr_db / (double)ok, N, crb, rmse, rmse / crb, rtv, rtv / crb,
+                sb / (double)ok);
+        fflush(md);
+        printf("x%g: %zu trials, CRB %.4g Hz, wiener %.2fx, tv %.2fx\n", scales[si], ok, crb, rmse / crb, rtv / crb);
+    }
+    fclose(md);
+    sc_scene_free(&scene);
+    return 0;
+}
