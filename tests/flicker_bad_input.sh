@@ -36,6 +36,13 @@ f=$(sed -n 's/.*"fundamental_hz":[[:space:]]*\([0-9.e+-]*\),*$/\1/p' "$tmp/good.
 awk -v f="$f" 'BEGIN { exit !(f > 4990 && f < 5010) }' || fail "good scene: fundamental $f Hz, want 5000 +- 10"
 grep -q '"saturated_pixels":[[:space:]]*0' "$tmp/good.j" || fail "good scene: saturation reported"
 grep -q '"unresolved_flicker":[[:space:]]*false' "$tmp/good.j" || fail "good scene: unresolved flicker reported"
+grep -q '"usable_fraction":[[:space:]]*1,' "$tmp/good.j" || fail "good scene: usable fraction not 1"
+grep -q '"start_angle_estimated":[[:space:]]*true' "$tmp/good.j" || fail "good scene: start angle not flagged as estimated"
+# The CSV carries the signal, the recovery's impulse response (unit sum) and the spectrum.
+run 0 "$tmp/good.tif" "$tmp/good.psf.tif" "--csv $tmp/good.csv -q"
+awk -F, '$3 == "impulse" { s += $6; n++ } END { exit !(n > 2 && s > 0.999 && s < 1.001) }' "$tmp/good.csv" ||
+    fail "good scene: impulse rows missing or not of unit sum"
+grep -q ',signal,' "$tmp/good.csv" && grep -q ',spectrum,' "$tmp/good.csv" || fail "good scene: CSV series missing"
 
 # 1. Calibration images cut off by the border.
 # Lobes cut: one lobe off the image; it is inferred from the PSF's period and the frame

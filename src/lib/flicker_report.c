@@ -21,6 +21,7 @@ void sc_flicker_report_free(sc_flicker_report *r)
     free(r->spectrum_relative);
     free(r->t_s);
     free(r->value);
+    free(r->impulse);
     free(r->method);
     free(r->stop_reason);
     sc_notes_free(&r->notes);
@@ -39,6 +40,17 @@ static sc_status copy_signal(const sc_signal *sig, const char *method, sc_flicke
     r->y = sig->y;
     r->sample_rate_hz = sig->sample_rate_hz;
     r->sweep_deg = sig->sweep_deg;
+    r->start_angle_deg = sig->start_angle_deg;
+    r->start_angle_estimated = sig->start_angle_estimated;
+    r->lit_arc_deg = sig->lit_arc_deg;
+    r->usable_fraction = sig->usable_fraction;
+    if (sig->impulse_n && sig->impulse) {
+        r->impulse = malloc(sig->impulse_n * sizeof *r->impulse);
+        if (!r->impulse)
+            return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the flicker report");
+        memcpy(r->impulse, sig->impulse, sig->impulse_n * sizeof *r->impulse);
+        r->impulse_n = sig->impulse_n;
+    }
     r->samples = sig->n;
     r->noise_sigma = sig->noise_sigma > 0 && isfinite(sig->noise_sigma) ? sig->noise_sigma : 0;
     r->iterations = sig->iterations;

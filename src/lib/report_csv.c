@@ -1,4 +1,6 @@
-/* The CSV of signals and spectra ("frame,source,series,index,x,y"), written atomically. */
+/* The CSV of signals, impulse responses and spectra ("frame,source,series,index,x,y"),
+ * written atomically: signal rows are (t_s, value), impulse rows (time offset s, weight),
+ * spectrum rows (frequency Hz, amplitude relative to the mean). */
 #include <spincam/report.h>
 #include <spincam/fileio.h>
 
@@ -30,6 +32,11 @@ sc_status sc_report_write_csv(const char *path, const sc_report_entry *entries, 
         for (size_t i = 0; i < r->samples; i++) {
             quoted(fp, entries[e].frame);
             fprintf(fp, ",%zu,signal,%zu,%.10g,%.10g\n", entries[e].source, i, r->t_s[i], r->value[i]);
+        }
+        for (size_t k = 0; k < r->impulse_n; k++) {
+            quoted(fp, entries[e].frame);
+            fprintf(fp, ",%zu,impulse,%zu,%.10g,%.10g\n", entries[e].source, k,
+                    ((double)k - (double)(r->impulse_n / 2)) / r->sample_rate_hz, r->impulse[k]);
         }
         for (size_t k = 0; k < r->spectrum_bins; k++) {
             quoted(fp, entries[e].frame);

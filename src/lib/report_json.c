@@ -45,6 +45,13 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     sc_json_add_number(o, "exposure_s", r->exposure_s);
     sc_json_add_number(o, "record_s", r->record_s);
     sc_json_add_number(o, "sweep_deg", r->sweep_deg);
+    sc_json_add_number(o, "start_angle_deg", r->start_angle_deg);
+    cJSON_AddBoolToObject(o, "start_angle_estimated", r->start_angle_estimated);
+    if (r->lit_arc_deg > 0)
+        sc_json_add_number(o, "lit_arc_deg", r->lit_arc_deg);
+    else
+        cJSON_AddNullToObject(o, "lit_arc_deg");
+    sc_json_add_number(o, "usable_fraction", r->usable_fraction);
     cJSON_AddNumberToObject(o, "samples", (double)r->samples);
     cJSON_AddBoolToObject(o, "flicker_detected", r->flicker_detected);
     sc_json_add_number(o, "fundamental_hz", r->flicker_detected ? f->frequency_hz : NAN);

@@ -111,6 +111,12 @@ typedef struct sc_flicker_report {
     double exposure_s;
     double record_s;              /* n / fs: what was analysed */
     double sweep_deg;
+    double start_angle_deg;       /* theta0 modulo the PSF's period */
+    int start_angle_estimated;    /* 1: from the lit arc; 0: given */
+    double lit_arc_deg;           /* lit arc measured on the frame (0: not seen) */
+    double usable_fraction;       /* of the sweep read on the sensor */
+    size_t impulse_n;             /* temporal impulse response of the recovery, */
+    double *impulse;              /* sampled at sample_rate_hz, peak at impulse_n / 2 */
     size_t samples;
     double min, mean, max;        /* of the raw samples */
     double robust_low, robust_high; /* extremes used for percent flicker */
