@@ -4,6 +4,9 @@
 
 #include <stdio.h>
 #include <string.h>
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 typedef struct command {
     const char *name;
@@ -34,6 +37,13 @@ static void print_help(void)
 
 int main(int argc, char **argv)
 {
+#ifdef __GLIBC__
+    /* Frames are tens of MB and a run allocates and frees several of them: keep freed
+     * memory in the heap instead of returning it to the kernel and faulting it in again
+     * (page faults were a third of a flicker run's time). */
+    mallopt(M_MMAP_THRESHOLD, 512 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
     if (argc < 2) {
         fprintf(stderr, "spincam: no command given\nTry 'spincam --help'.\n");
         return EXIT_USAGE;
