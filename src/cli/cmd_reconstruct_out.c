@@ -1,5 +1,6 @@
 /* spincam reconstruct outputs: the video TIFF, the colour-coded time image, the JSON log. */
 #include "cmd_reconstruct.h"
+#include "png_out.h"
 
 #include <config.h>
 
@@ -37,11 +38,6 @@ static void time_colour(double u, double rgb[3])
     double g = h < 1 ? h : (h < 3 ? 1 : 4 - h);
     double b = h < 2 ? 0 : (h < 3 ? h - 2 : 1);
     rgb[0] = r, rgb[1] = g, rgb[2] = b;
-}
-
-static cairo_status_t write_stream(void *closure, const unsigned char *data, unsigned int length)
-{
-    return fwrite(data, 1, length, (FILE *)closure) == length ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
 }
 #endif
 
@@ -83,16 +79,7 @@ sc_status recon_write_time_image(const char *path, const sc_solve2d_result *r, s
     }
     cairo_surface_mark_dirty(surf);
     free(acc);
-    sc_atomic_file af;
-    sc_status st = sc_atomic_begin(&af, path, err);
-    if (st == SC_OK) {
-        if (cairo_surface_write_to_png_stream(surf, write_stream, af.fp) != CAIRO_STATUS_SUCCESS) {
-            sc_atomic_abort(&af);
-            st = sc_error_set(err, SC_ERR_IO, "%s: cannot write the PNG", path);
-        } else {
-            st = sc_atomic_commit(&af, err);
-        }
-    }
+    sc_status st = cli_png_write(surf, path, err);
     cairo_surface_destroy(surf);
     return st;
 #else

@@ -1,6 +1,7 @@
 /* PNG plot of a rig sweep (cairo): measured against achieved frequency on log axes,
  * with the tolerance band, and the amplitude response below. */
 #include "cmd_rig_sweep.h"
+#include "png_out.h"
 #include "config.h"
 
 #include <math.h>
@@ -9,11 +10,6 @@
 #ifdef HAVE_CAIRO
 #include <cairo.h>
 #include <spincam/fileio.h>
-
-static cairo_status_t write_png(void *closure, const unsigned char *data, unsigned int length)
-{
-    return fwrite(data, 1, length, closure) == length ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
-}
 
 enum { W = 800, H = 600, M = 60 };
 
@@ -98,17 +94,7 @@ sc_status sweep_plot(const sc_rigsweep_row *rows, size_t n, double tolerance, co
         }
     }
     cairo_destroy(cr);
-    sc_atomic_file f;
-    sc_status st = sc_atomic_begin(&f, png_path, err);
-    if (st == SC_OK) {
-        cairo_status_t cs = cairo_surface_write_to_png_stream(surf, write_png, f.fp);
-        if (cs != CAIRO_STATUS_SUCCESS) {
-            sc_atomic_abort(&f);
-            st = sc_error_set(err, SC_ERR_IO, "%s: cannot write the plot: %s", png_path, cairo_status_to_string(cs));
-        } else {
-            st = sc_atomic_commit(&f, err);
-        }
-    }
+    sc_status st = cli_png_write(surf, png_path, err);
     cairo_surface_destroy(surf);
     return st;
 }

@@ -2,6 +2,7 @@
 /* M_PI is X/Open. */
 #define _XOPEN_SOURCE 700
 #include "plot.h"
+#include "png_out.h"
 #include "config.h"
 
 #ifndef HAVE_CAIRO
@@ -232,11 +233,6 @@ static void ieee_chart(cairo_t *cr, const sc_flicker_report *r, int row)
     text(cr, a.x0 + 8, a.y0 + 44, buf, 0);
 }
 
-static cairo_status_t write_stream(void *closure, const unsigned char *data, unsigned int length)
-{
-    return fwrite(data, 1, length, closure) == length ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
-}
-
 sc_status plot_flicker_png(const char *path, const sc_report_entry *entries, size_t n, sc_error *err)
 {
     if (n == 0)
@@ -265,16 +261,7 @@ sc_status plot_flicker_png(const char *path, const sc_report_entry *entries, siz
         text(cr, 6, (double)i * PANEL_H + 14, label, 0);
     }
     cairo_destroy(cr);
-    sc_atomic_file af;
-    sc_status st = sc_atomic_begin(&af, path, err);
-    if (st == SC_OK) {
-        if (cairo_surface_write_to_png_stream(surf, write_stream, af.fp) != CAIRO_STATUS_SUCCESS) {
-            sc_atomic_abort(&af);
-            st = sc_error_set(err, SC_ERR_IO, "%s: cannot write the PNG", path);
-        } else {
-            st = sc_atomic_commit(&af, err);
-        }
-    }
+    sc_status st = cli_png_write(surf, path, err);
     cairo_surface_destroy(surf);
     return st;
 }

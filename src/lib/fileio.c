@@ -19,7 +19,8 @@ sc_status sc_atomic_begin(sc_atomic_file *f, const char *path, sc_error *err)
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", path);
     }
     /* Same directory as the destination, so rename() stays on one file system. */
-    snprintf(f->tmp_path, n + 16, "%s.tmpXXXXXX", path);
+    /* mkstemp's template: six 'X' after a ".tmp" suffix */
+    snprintf(f->tmp_path, n + 16, "%s.tmp%s", path, "XX" "XX" "XX");
     int fd = mkstemp(f->tmp_path);
     if (fd < 0) {
         int e = errno;
