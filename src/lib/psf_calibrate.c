@@ -32,13 +32,12 @@ sc_status sc_image_background(const sc_image *img, double *median, double *sigma
     size_t k = 0;
     for (size_t i = 0; i < n && k < m; i += step)
         buf[k++] = img->data[i];
-    gsl_sort(buf, 1, k);
-    double med = gsl_stats_median_from_sorted_data(buf, 1, k);
+    /* quickselect medians (gsl_stats_median reorders buf), no full sort */
+    double med = gsl_stats_median(buf, 1, k);
     for (size_t i = 0; i < k; i++)
         buf[i] = fabs(buf[i] - med);
-    gsl_sort(buf, 1, k);
     /* 1.4826 MAD estimates a Gaussian sigma; the sources occupy few pixels. */
-    double mad = gsl_stats_median_from_sorted_data(buf, 1, k);
+    double mad = gsl_stats_median(buf, 1, k);
     double sig = 1.4826 * mad;
     if (!(sig > 0)) {
         /* Averaged or quantised images can have more than half their pixels at one value
