@@ -80,10 +80,10 @@ static double frame_noise_sigma(const polar_problem *p, double lambda)
     return sqrt(s / (double)p->n);
 }
 
-static double window_objective(polar_problem *p, const double *x, const double *beta, double *ax,
+/* The objective at x, given ax = A x. */
+static double window_objective(const polar_problem *p, const double *x, const double *ax, const double *beta,
                                double lambda_tv, double lambda_l1)
 {
-    polar_apply_normal(p, x, ax);
     double f = 0;
     for (size_t j = 0; j < p->n; j++)
         f += 0.5 * x[j] * ax[j] - beta[j] * x[j];
@@ -96,30 +96,37 @@ static double window_objective(polar_problem *p, const double *x, const double *
 
 /* FISTA on 1/2 x'Ax - beta'x + lambda_tv TV + lambda_l1 |x|_1 + [x >= 0], x = 0 outside the
  * window, with the exact Lipschitz constant max G and monotone restarts. */
-static void solve_tv(polar_problem *p, const double *beta, double lambda_tv, double lambda_l1,
-                     const sc_recover_options *o, double *x, sc_signal *out)
+static sc_status solve_tv(polar_problem *p, const double *beta, double lambda_tv, double lambda_l1,
+                          const sc_recover_options *o, double *x, sc_signal *out, sc_error *err)
 {
     size_t n = p->n;
     double L = 0;
     for (size_t m = 0; m < p->nf; m++)
         L = fmax(L, p->G[m]); /* the eigenvalues of A are G(m) */
-    double *y = calloc(n, sizeof *y), *xo = calloc(n, sizeof *xo), *g = calloc(n, sizeof *g),
-           *v = calloc(p->nwin, sizeof *v);
+    /* A is linear, so A y follows from A x and A x_old: one FFT pair per iteration. */
+    double *buf = calloc(5 * n + p->nwin, sizeof *buf);
+    if (!buf)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    double *y = buf, *xo = buf + n, *ax = buf + 2 * n, *axo = buf + 3 * n, *ay = buf + 4 * n,
+           *v = buf + 5 * n;
     double t = 1, fprev = INFINITY, change = 0;
     size_t it = 0;
     memcpy(y, x, n * sizeof *x);
+    polar_apply_normal(p, x, ax);
+    memcpy(ay, ax, n * sizeof *ax);
     out->stop_reason = "iteration limit";
     for (it = 0; it < o->max_iterations; it++) {
-        polar_apply_normal(p, y, g);
         memcpy(xo, x, n * sizeof *x);
+        memcpy(axo, ax, n * sizeof *ax);
         for (size_t j = 0; j < p->nwin; j++) {
             size_t k = p->win0 + j;
-            v[j] = y[k] - (g[k] - beta[k]) / L;
+            v[j] = y[k] - (ay[k] - beta[k]) / L;
         }
         sc_prox_tv1d_l1_nonneg(v, p->nwin, lambda_tv / L, lambda_l1 / L, v);
         for (size_t j = 0; j < p->nwin; j++)
             x[p->win0 + j] = v[j];
-        double f = window_objective(p, x, beta, g, lambda_tv, lambda_l1);
+        polar_apply_normal(p, x, ax);
+        double f = window_objective(p, x, ax, beta, lambda_tv, lambda_l1);
         double dn = 0, xn = 0;
         for (size_t j = 0; j < n; j++) {
             dn += (x[j] - xo[j]) * (x[j] - xo[j]);
@@ -131,9 +138,13 @@ static void solve_tv(polar_problem *p, const double *beta, double lambda_tv, dou
             /* Restart: momentum carried the iterate uphill. */
             tn = 1;
             memcpy(y, x, n * sizeof *x);
+            memcpy(ay, ax, n * sizeof *ax);
         } else {
-            for (size_t j = 0; j < n; j++)
-                y[j] = x[j] + (t - 1) / tn * (x[j] - xo[j]);
+            double c = (t - 1) / tn;
+            for (size_t j = 0; j < n; j++) {
+                y[j] = x[j] + c * (x[j] - xo[j]);
+                ay[j] = ax[j] + c * (ax[j] - axo[j]);
+            }
         }
         t = tn;
         fprev = fmin(f, fprev);
@@ -146,10 +157,8 @@ static void solve_tv(polar_problem *p, const double *beta, double lambda_tv, dou
     }
     out->iterations = it;
     out->relative_change = change;
-    free(y);
-    free(xo);
-    free(g);
-    free(v);
+    free(buf);
+    return SC_OK;
 }
 
 /* Does any point of this source's lobe arcs (peak radius, every half degree of the
@@ -313,7 +322,13 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
                 int in = j >= p.win0 && j < p.win0 + p.nwin;
                 xs[j] = in && xs[j] > 0 ? xs[j] : 0;
             }
-            solve_tv(&p, beta, lam_tv, opts->lambda_l1, opts, xs, out);
+            if ((st = solve_tv(&p, beta, lam_tv, opts->lambda_l1, opts, xs, out, err))) {
+                free(beta);
+                free(xs);
+                free(H);
+                polar_problem_free(&p);
+                return st;
+            }
         }
     }
     /* Impulse response: what the method leaves of a delta, H(m) G(m). */
