@@ -19,20 +19,9 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "bench_util.h"
+
 extern char **environ;
-
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double median(double *v, size_t n)
-{
-    gsl_sort(v, 1, n);
-    return gsl_stats_median_from_sorted_data(v, 1, n);
-}
 
 static double children_cpu(void)
 {
@@ -93,36 +82,36 @@ int main(int argc, char **argv)
         fail(&err);
     for (int r = 0; r < runs; r++) {
         sc_image frame, psf;
-        double t0 = now();
+        double t0 = bench_now();
         if (sc_image_read(argv[2], NULL, 0, &frame, &err) || sc_image_read(argv[3], NULL, 0, &psf, &err))
             fail(&err);
-        double t1 = now();
+        double t1 = bench_now();
         sc_calibration cal;
         if (sc_calibrate(&psf, NULL, argv[3], NULL, &cal, &err))
             fail(&err);
-        double t2 = now();
+        double t2 = bench_now();
         sc_point *pts;
         size_t np;
         if (sc_sources_find(&frame, &cal, &pts, &np, &err))
             fail(&err);
-        double t3 = now();
+        double t3 = bench_now();
         sc_recover_options o;
         sc_recover_options_init(&o);
         sc_signal sig;
         if (sc_recover_signal(&frame, &cal, pts[0].x, pts[0].y, &rot, &o, &sig, &err))
             fail(&err);
-        double t4 = now();
+        double t4 = bench_now();
         sc_flicker_options fo;
         sc_flicker_options_init(&fo);
         fo.exposure_s = rot.exposure_s;
         sc_flicker_report rep;
         if (sc_flicker_analyze(ctx, &sig, sc_method_name(o.method), &fo, &rep, &err))
             fail(&err);
-        double t5 = now();
+        double t5 = bench_now();
         sc_report_entry e = {argv[2], 0, &rep};
         if (sc_report_write_json(json, &e, 1, &err))
             fail(&err);
-        double t6 = now();
+        double t6 = bench_now();
         t[DECODE][r] = t1 - t0;
         t[CALIBRATE][r] = t2 - t1;
         t[FIND][r] = t3 - t2;
@@ -140,9 +129,9 @@ int main(int argc, char **argv)
                     rpm_opt[] = "--rpm", dir_opt[] = "--direction", json_opt[] = "--json", quiet[] = "-q";
         char *cmd[] = {argv[1], flicker, argv[2], psf_opt, argv[3], exp_opt, argv[4], rpm_opt,
                        argv[5], dir_opt, argv[6], json_opt, json, quiet, NULL};
-        double c0 = children_cpu(), w0 = now();
+        double c0 = children_cpu(), w0 = bench_now();
         int rc = run(cmd);
-        cli_wall[r] = now() - w0;
+        cli_wall[r] = bench_now() - w0;
         cli_cpu[r] = children_cpu() - c0;
         if (rc != 0) {
             fprintf(stderr, "bench_flicker_e2e: %s flicker exited with %d\n", argv[1], rc);
@@ -151,7 +140,7 @@ int main(int argc, char **argv)
     }
     double m[STAGES], sum = 0;
     for (int s = 0; s < STAGES; s++) {
-        m[s] = median(t[s], (size_t)runs);
+        m[s] = bench_median(t[s], (size_t)runs);
         if (s)
             sum += m[s];
     }
@@ -159,7 +148,7 @@ int main(int argc, char **argv)
     for (int s = 0; s < STAGES; s++)
         printf("| %s | %.1f | %.2f |\n", names[s], 1e3 * m[s], m[s] / m[DECODE]);
     printf("| sum after decoding | %.1f | %.2f |\n", 1e3 * sum, sum / m[DECODE]);
-    double w = median(cli_wall, (size_t)runs), c = median(cli_cpu, (size_t)runs);
+    double w = bench_median(cli_wall, (size_t)runs), c = bench_median(cli_cpu, (size_t)runs);
     printf("\nspincam flicker --json (child process, median of %d): %.3f s wall, %.3f s CPU; "
            "%.2fx decode (wall), target 0.3 s\n", runs, w, c, w / m[DECODE]);
     unlink(json);

@@ -11,18 +11,7 @@
 #include <string.h>
 #include <time.h>
 
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static double median(double *v, size_t n)
-{
-    gsl_sort(v, 1, n);
-    return gsl_stats_median_from_sorted_data(v, 1, n);
-}
+#include "bench_util.h"
 
 int main(int argc, char **argv)
 {
@@ -35,31 +24,31 @@ int main(int argc, char **argv)
     sc_error err;
     sc_image frame, psf;
     for (int r = 0; r < runs; r++) {
-        double t0 = now();
+        double t0 = bench_now();
         if (sc_image_read(argv[1], NULL, 0, &frame, &err) || sc_image_read(argv[2], NULL, 0, &psf, &err)) {
             fprintf(stderr, "%s\n", err.message);
             return 1;
         }
-        t[r] = now() - t0;
+        t[r] = bench_now() - t0;
         if (r + 1 < runs) {
             sc_image_free(&frame);
             sc_image_free(&psf);
         }
     }
-    double decode = median(t, (size_t)runs);
+    double decode = bench_median(t, (size_t)runs);
     printf("decode both TIFFs: %.1f ms (median of %d)\n", 1e3 * decode, runs);
     sc_calibration cal;
     for (int r = 0; r < runs; r++) {
-        double t0 = now();
+        double t0 = bench_now();
         if (sc_calibrate(&psf, NULL, argv[2], NULL, &cal, &err)) {
             fprintf(stderr, "%s\n", err.message);
             return 1;
         }
-        t[r] = now() - t0;
+        t[r] = bench_now() - t0;
         if (r + 1 < runs)
             sc_calibration_free(&cal);
     }
-    printf("calibrate: %.1f ms (%.2fx decode)\n", 1e3 * median(t, (size_t)runs), median(t, (size_t)runs) / decode);
+    printf("calibrate: %.1f ms (%.2fx decode)\n", 1e3 * bench_median(t, (size_t)runs), bench_median(t, (size_t)runs) / decode);
     sc_point *pts;
     size_t np;
     if (sc_sources_find(&frame, &cal, &pts, &np, &err)) {
@@ -79,17 +68,17 @@ int main(int argc, char **argv)
             size_t n = 0, it = 0;
             for (int r = 0; r < runs; r++) {
                 sc_signal s;
-                double t0 = now();
+                double t0 = bench_now();
                 if (sc_recover_signal(&frame, &cal, pts[0].x, pts[0].y, &rot, &o, &s, &err)) {
                     fprintf(stderr, "%s\n", err.message);
                     return 1;
                 }
-                t[r] = now() - t0;
+                t[r] = bench_now() - t0;
                 n = s.n;
                 it = s.iterations;
                 sc_signal_free(&s);
             }
-            double m = median(t, (size_t)runs);
+            double m = bench_median(t, (size_t)runs);
             char label[16];
             snprintf(label, sizeof label, "%zu", samples[si]);
             printf("%-7s %8s %8zu %10zu %12.1f %8.2f\n", sc_method_name(methods[mi]),

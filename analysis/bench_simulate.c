@@ -10,34 +10,10 @@
 #include <string.h>
 #include <time.h>
 
-static double now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+#include "bench_util.h"
 
 /* CPU time of this process: on a shared machine it is the fairer figure. */
-static double cpu_now(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static double last_cpu; /* median CPU seconds of the last time_render */
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-static double median(double *v, int n)
-{
-    qsort(v, (size_t)n, sizeof *v, cmp_double);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 /* Median render time of a scene over `runs` runs; the last frame's info in *info. */
 static double time_render(const sc_scene *s, int runs, sc_render_info *info, sc_image *keep)
@@ -46,20 +22,20 @@ static double time_render(const sc_scene *s, int runs, sc_render_info *info, sc_
     for (int r = 0; r < runs; r++) {
         sc_image img;
         sc_error err = {0};
-        double t0 = now(), c0 = cpu_now();
+        double t0 = bench_now(), c0 = bench_cpu_now();
         if (sc_simulate_frame(s, NULL, &img, info, NULL, &err) != SC_OK) {
             fprintf(stderr, "bench_simulate: %s\n", err.message);
             exit(1);
         }
-        t[r] = now() - t0;
-        c[r] = cpu_now() - c0;
+        t[r] = bench_now() - t0;
+        c[r] = bench_cpu_now() - c0;
         if (keep && r == runs - 1)
             *keep = img;
         else
             sc_image_free(&img);
     }
-    last_cpu = median(c, runs);
-    return median(t, runs);
+    last_cpu = bench_median(c, (size_t)(runs));
+    return bench_median(t, (size_t)(runs));
 }
 
 int main(int argc, char **argv)
@@ -78,18 +54,18 @@ int main(int argc, char **argv)
     double render = time_render(&s, runs, &info, &frame);
     double tw[32];
     for (int r = 0; r < runs; r++) {
-        double t0 = now();
+        double t0 = bench_now();
         if (sc_image_write(out, &frame, 1, info.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &err) != SC_OK) {
             fprintf(stderr, "bench_simulate: %s\n", err.message);
             return 1;
         }
-        tw[r] = now() - t0;
+        tw[r] = bench_now() - t0;
     }
     sc_image_free(&frame);
     printf("scene %s: %zux%zu, %zu sub-steps (%zu lit), %zu splats\n", path, s.sensor.width, s.sensor.height,
            info.substeps, info.lit_substeps, info.splats);
     printf("render (median of %d): %.3f s wall, %.3f s CPU; TIFF write (%s): %.3f s wall\n\n", runs, render,
-           last_cpu, info.is_uint16 ? "uint16 deflate" : "float32 deflate", median(tw, runs));
+           last_cpu, info.is_uint16 ? "uint16 deflate" : "float32 deflate", bench_median(tw, (size_t)(runs)));
 
     /* The same without sensor effects and blur: the cost of placing the PSF alone. */
     unsigned effects = s.sensor.effects;
