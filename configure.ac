@@ -36,6 +36,7 @@ AC_CHECK_LIB([fftw3_threads], [fftw_init_threads], [FFTW3_LIBS="-lfftw3_threads 
 AC_CHECK_LIB([fftw3f_threads], [fftwf_init_threads], [FFTW3F_LIBS="-lfftw3f_threads $FFTW3F_LIBS"],
   [AC_MSG_ERROR([libfftw3f_threads not found: install the Debian package libfftw3-dev])], [$FFTW3F_LIBS -lpthread])
 AC_SEARCH_LIBS([cos], [m])
+AC_CHECK_HEADERS([sys/mman.h])
 
 # cairo draws the --plot figures; without it spincam still builds and says how to get plots.
 AC_ARG_WITH([cairo], [AS_HELP_STRING([--without-cairo], [build without PNG plots (cairo)])],

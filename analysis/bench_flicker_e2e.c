@@ -3,13 +3,18 @@
  * Prints medians over RUNS of: decoding the two TIFFs (the baseline), each stage of the
  * flicker path run in this process (calibrate, find sources, recover, analyse, write JSON),
  * and the wall and CPU time of the whole CLI (SPINCAM flicker ... --json to a temporary
- * file, a child process), with ratios to the decoding time measured in the same run. */
+ * file, a child process), with ratios to the decoding time measured in the same run.
+ * The process pins itself (and so the child) to one CPU: the target is for one core.
+ * SPINCAM should be the real executable, not libtool's wrapper script (make
+ * bench-flicker-e2e runs this under libtool --mode=execute, which passes the binary). */
+#define _GNU_SOURCE /* sched_setaffinity, CPU_SET */
 #include <spincam/flicker.h>
 #include <spincam/report.h>
 #include <spincam/solve1d.h>
 
 #include <gsl/gsl_sort.h>
 #include <gsl/gsl_statistics_double.h>
+#include <sched.h>
 #include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -43,6 +48,24 @@ static int run(char **argv)
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+/* Restricts this process (and its children) to the first CPU it may run on; returns that
+ * CPU, or -1. */
+static int pin_to_one_cpu(void)
+{
+    cpu_set_t set;
+    if (sched_getaffinity(0, sizeof set, &set))
+        return -1;
+    for (int c = 0; c < CPU_SETSIZE; c++) {
+        if (!CPU_ISSET(c, &set))
+            continue;
+        cpu_set_t one;
+        CPU_ZERO(&one);
+        CPU_SET(c, &one);
+        return sched_setaffinity(0, sizeof one, &one) ? -1 : c;
+    }
+    return -1;
+}
+
 static void fail(const sc_error *err)
 {
     fprintf(stderr, "bench_flicker_e2e: %s\n", err->message);
@@ -58,6 +81,11 @@ int main(int argc, char **argv)
     int runs = argc > 7 ? atoi(argv[7]) : 9;
     if (runs < 1)
         runs = 1;
+    int cpu = pin_to_one_cpu();
+    if (cpu < 0)
+        fprintf(stderr, "bench_flicker_e2e: could not pin to one CPU; timing on all allowed\n");
+    else
+        printf("pinned to CPU %d (the child process inherits it)\n\n", cpu);
     enum { DECODE, CALIBRATE, FIND, RECOVER, ANALYSE, JSON, STAGES };
     static const char *const names[STAGES] = {"decode both TIFFs", "calibrate (sc_calibrate)",
                                               "find sources (sc_sources_find)",

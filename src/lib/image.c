@@ -19,6 +19,7 @@
 #include <sys/stat.h>
 #include <tiffio.h>
 #include <spincam/fileio.h>
+#include "alloc_large.h"
 
 /* ---- libtiff message capture ---- */
 
@@ -95,7 +96,7 @@ sc_status sc_image_alloc(sc_image *img, size_t width, size_t height, sc_error *e
                             width, height);
     if (width > SIZE_MAX / sizeof(float) / height)
         return sc_error_set(err, SC_ERR_LIMIT, "image size %zux%zu is too large", width, height);
-    img->data = calloc(width * height, sizeof(float));
+    img->data = sc_calloc_large(width * height, sizeof(float));
     if (!img->data)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for a %zux%zu image", width, height);
     img->width = width;

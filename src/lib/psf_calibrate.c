@@ -10,6 +10,7 @@
 
 #include "calib_internal.h"
 #include "polar.h"
+#include "alloc_large.h"
 
 #define MAX_CANDIDATES 64
 
@@ -237,7 +238,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
     out->image_width = image->width;
     out->image_height = image->height;
 
-    unsigned char *mask = calloc(n, 1);
+    unsigned char *mask = sc_calloc_large(n, 1);
     out->psfs = calloc(MAX_CANDIDATES, sizeof *out->psfs);
     if (!mask || !out->psfs) {
         free(mask);

@@ -5,6 +5,7 @@
 
 #include "calib_internal.h"
 #include "polar.h"
+#include "alloc_large.h"
 
 #define NPHI 720 /* 0.5 deg bins for the coarse search */
 #define DR 2.0   /* radial step of the coarse search, px */
@@ -61,8 +62,8 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
     if (r_out <= r_in + 4)
         return SC_ERR_NODATA;
     size_t nr = (size_t)((r_out - r_in) / DR);
-    double *P = malloc(nr * NPHI * sizeof *P);
-    unsigned char *valid = malloc(nr * NPHI);
+    double *P = sc_alloc_large(nr * NPHI, sizeof *P);
+    unsigned char *valid = sc_alloc_large(nr * NPHI, 1);
     double *A = calloc(NPHI, sizeof *A);
     if (!P || !valid || !A) {
         free(P);

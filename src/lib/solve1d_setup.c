@@ -9,6 +9,7 @@
 
 #include "polar.h"
 #include "solve1d_setup.h"
+#include "alloc_large.h"
 
 void polar_apply_normal(polar_problem *p, const double *x, double *out)
 {
@@ -139,8 +140,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     const size_t rstep = 3;
     size_t nrc = (nr + rstep - 1) / rstep;
     size_t nbig = nr > nrc ? nr : nrc;
-    double *F = malloc(nbig * nfull * sizeof *F);
-    unsigned char *Fv = malloc(nbig * nfull);
+    double *F = sc_alloc_large(nbig * nfull, sizeof *F);
+    unsigned char *Fv = sc_alloc_large(nbig * nfull, 1);
     double *prof = calloc(n, sizeof *prof);
     size_t *profc = calloc(n, sizeof *profc);
     unsigned char *allv = malloc(nfull);
@@ -359,13 +360,18 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->b = fftw_alloc_complex(p->nf);
     p->buf = fftw_alloc_real(n);
     p->spec = fftw_alloc_complex(p->nf);
-    double *K = malloc(nr * n * sizeof *K);
-    unsigned char *Kv = malloc(nr * n);
+    double *K = sc_alloc_large(nr * n, sizeof *K);
+    unsigned char *Kv = sc_alloc_large(nr * n, 1);
     double *kb = fftw_alloc_real(n);
     row_spectra *rows = calloc(4 * nr, sizeof *rows);
+    /* Every row's two spectra in one block (one allocation, huge pages when large); the
+     * stride keeps each spectrum 64-byte aligned like the FFTW plan's own arrays. */
+    size_t stride = (p->nf + 3) & ~(size_t)3;
+    fftw_complex *spectra = sc_alloc_large(2 * 4 * nr * stride, sizeof *spectra);
     fftw_complex *hh = fftw_alloc_complex(p->nf), *X = fftw_alloc_complex(p->nf);
     sc_status result = SC_OK;
-    if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Kv || !kb || !rows || !hh || !X) {
+    if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Kv || !kb || !rows || !spectra || !hh ||
+        !X) {
         result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
     }
@@ -399,12 +405,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             if (!(ksum > 0))
                 continue;
             row_spectra *rs = &rows[p->rows];
-            rs->K = fftw_alloc_complex(p->nf);
-            rs->D = fftw_alloc_complex(p->nf);
-            if (!rs->K || !rs->D) {
-                result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-                goto done;
-            }
+            rs->K = spectra + 2 * p->rows * stride;
+            rs->D = rs->K + stride;
             rs->ksum = ksum;
             for (size_t j = 0; j < n; j++)
                 p->buf[j] = F[i * nfull + q * n + j];
@@ -461,14 +463,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
         }
     }
 done:
-    for (size_t r = 0; rows && r < p->rows; r++) {
-        fftw_free(rows[r].K);
-        fftw_free(rows[r].D);
-    }
-    if (rows && p->rows < 4 * nr) {
-        fftw_free(rows[p->rows].K);
-        fftw_free(rows[p->rows].D);
-    }
+    free(spectra);
     free(rows);
     free(F);
     free(Fv);

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "calib_internal.h"
+#include "alloc_large.h"
 
 #define MAX_SOURCES 32
 #define MAX_PEAKS 4096
@@ -44,7 +45,7 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
     if ((st = sc_image_local_maxima(frame, thr, &pk, &np, err)))
         return st;
     sc_point *pts = calloc(MAX_SOURCES, sizeof *pts);
-    unsigned char *seen = calloc(n, 1); /* pixels of spots already handled */
+    unsigned char *seen = sc_calloc_large(n, 1); /* pixels of spots already handled */
     if (!pts || !seen) {
         free(pk);
         free(pts);
