@@ -15,7 +15,7 @@
 #include <gsl/gsl_sort.h>
 #include <gsl/gsl_statistics_double.h>
 #include <sched.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -36,12 +36,20 @@ static double children_cpu(void)
            (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
 }
 
-/* Runs argv as a child with stdout/stderr left alone; returns its exit status. */
-static int run(char **argv)
+/* Runs argv as a child with stdout/stderr left alone; returns its exit status. With
+ * no_thp the child runs with transparent huge pages disabled (prctl), as on a kernel
+ * without them, to show what spincam's huge-page buffers buy. */
+static int run(char **argv, int no_thp)
 {
-    pid_t pid;
-    if (posix_spawn(&pid, argv[0], NULL, NULL, argv, environ))
+    pid_t pid = fork();
+    if (pid < 0)
         return -1;
+    if (pid == 0) {
+        if (no_thp && prctl(PR_SET_THP_DISABLE, 1, 0, 0, 0))
+            _exit(126);
+        execve(argv[0], argv, environ);
+        _exit(127);
+    }
     int status;
     if (waitpid(pid, &status, 0) < 0)
         return -1;
@@ -96,6 +104,7 @@ int main(int argc, char **argv)
         t[s] = malloc((size_t)runs * sizeof *t[s]);
     double *cli_wall = malloc((size_t)runs * sizeof *cli_wall);
     double *cli_cpu = malloc((size_t)runs * sizeof *cli_cpu);
+    double *cli_wall_nothp = malloc((size_t)runs * sizeof *cli_wall_nothp);
     char json[] = "/tmp/bench-flicker-XXXXXX";
     int fd = mkstemp(json);
     if (fd < 0) {
@@ -158,11 +167,14 @@ int main(int argc, char **argv)
         char *cmd[] = {argv[1], flicker, argv[2], psf_opt, argv[3], exp_opt, argv[4], rpm_opt,
                        argv[5], dir_opt, argv[6], json_opt, json, quiet, NULL};
         double c0 = children_cpu(), w0 = bench_now();
-        int rc = run(cmd);
+        int rc = run(cmd, 0);
         cli_wall[r] = bench_now() - w0;
         cli_cpu[r] = children_cpu() - c0;
-        if (rc != 0) {
-            fprintf(stderr, "bench_flicker_e2e: %s flicker exited with %d\n", argv[1], rc);
+        w0 = bench_now();
+        int rc2 = run(cmd, 1);
+        cli_wall_nothp[r] = bench_now() - w0;
+        if (rc != 0 || rc2 != 0) {
+            fprintf(stderr, "bench_flicker_e2e: %s flicker exited with %d\n", argv[1], rc ? rc : rc2);
             return 1;
         }
     }
@@ -179,11 +191,15 @@ int main(int argc, char **argv)
     double w = bench_median(cli_wall, (size_t)runs), c = bench_median(cli_cpu, (size_t)runs);
     printf("\nspincam flicker --json (child process, median of %d): %.3f s wall, %.3f s CPU; "
            "%.2fx decode (wall), target 0.3 s\n", runs, w, c, w / m[DECODE]);
+    double wn = bench_median(cli_wall_nothp, (size_t)runs);
+    printf("the same with transparent huge pages disabled (prctl): %.3f s wall, %.2fx decode, "
+           "%.2fx the run with them\n", wn, wn / m[DECODE], wn / w);
     unlink(json);
     sc_spectrum_context_free(ctx);
     for (int s = 0; s < STAGES; s++)
         free(t[s]);
     free(cli_wall);
     free(cli_cpu);
+    free(cli_wall_nothp);
     return 0;
 }
