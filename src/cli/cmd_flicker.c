@@ -300,11 +300,13 @@ static size_t saturated_lobe_pixels(const sc_image *frame, double level, const s
     double r0 = psf->r_min_px, r1 = psf->r_max_px;
     long y0 = (long)floor(y - r1), y1 = (long)ceil(y + r1), x0 = (long)floor(x - r1), x1 = (long)ceil(x + r1);
     size_t count = 0;
+    /* The level test first: clipped pixels are rare, so the radius is seldom needed. */
     for (long v = y0 < 0 ? 0 : y0; v <= y1 && v < (long)frame->height; v++)
         for (long u = x0 < 0 ? 0 : x0; u <= x1 && u < (long)frame->width; u++) {
+            if (!(frame->data[(size_t)v * frame->width + (size_t)u] >= level))
+                continue;
             double r = hypot((double)u - x, (double)v - y);
-            if (r >= r0 && r <= r1 && frame->data[(size_t)v * frame->width + (size_t)u] >= level)
-                count++;
+            count += r >= r0 && r <= r1;
         }
     return count;
 }

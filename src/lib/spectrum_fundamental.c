@@ -23,6 +23,7 @@ typedef struct harmonic_fit {
     gsl_vector *tau, *y, *coef, *resid;
     gsl_matrix *gram;      /* (2K+1)^2 normal equations */
     double *sums;          /* weighted sums of cos / sin (k phi) and of x cos / sin (h phi) */
+    double *cos1, *sin1;   /* n: cos / sin of the fundamental's phase at each sample */
     size_t evaluations;
     int failed;
 } harmonic_fit;
@@ -42,7 +43,10 @@ static int fit_init(harmonic_fit *w, const double *x, size_t n, double fs, size_
     w->resid = gsl_vector_alloc(n);
     w->gram = gsl_matrix_alloc(p, p);
     w->sums = malloc((2 * p + 2 * (order + 1)) * sizeof *w->sums);
-    return w->design && w->tau && w->y && w->coef && w->resid && w->gram && w->sums;
+    w->cos1 = malloc(n * sizeof *w->cos1);
+    w->sin1 = malloc(n * sizeof *w->sin1);
+    return w->design && w->tau && w->y && w->coef && w->resid && w->gram && w->sums && w->cos1 &&
+           w->sin1;
 }
 
 static void fit_free(harmonic_fit *w)
@@ -60,6 +64,8 @@ static void fit_free(harmonic_fit *w)
     if (w->gram)
         gsl_matrix_free(w->gram);
     free(w->sums);
+    free(w->cos1);
+    free(w->sin1);
 }
 
 /* The RSS by QR of the n x (2K+1) design matrix: O(n K^2) per frequency, but stable
@@ -103,16 +109,22 @@ static double fit_rss_gram(double f, harmonic_fit *w)
     memset(w->sums, 0, (2 * (2 * K + 1) + 2 * (K + 1)) * sizeof *w->sums);
     double step = 2.0 * M_PI * f / w->fs;
     for (size_t i = 0; i < w->n; i++) {
-        double wt = w->sqrt_w ? w->sqrt_w[i] * w->sqrt_w[i] : 1.0, xi = w->x[i];
-        double c1 = cos(step * (double)i), s1 = sin(step * (double)i), c = 1, s = 0;
-        for (size_t k = 0; k <= 2 * K; k++) {
+        /* Kept for the residual pass below: the phases cost more than the sums. */
+        double c1 = w->cos1[i] = cos(step * (double)i), s1 = w->sin1[i] = sin(step * (double)i);
+        double wt = w->sqrt_w ? w->sqrt_w[i] * w->sqrt_w[i] : 1.0, xi = w->x[i], c = 1, s = 0;
+        for (size_t k = 0; k <= K; k++) {
             sc[k] += wt * c;
             ss[k] += wt * s;
-            if (k <= K) {
-                bc[k] += wt * xi * c;
-                bs[k] += wt * xi * s;
-            }
+            bc[k] += wt * xi * c;
+            bs[k] += wt * xi * s;
             double cn = c * c1 - s * s1; /* (c + i s) e^{i phi}: exact to ~k eps */
+            s = s * c1 + c * s1;
+            c = cn;
+        }
+        for (size_t k = K + 1; k <= 2 * K; k++) {
+            sc[k] += wt * c;
+            ss[k] += wt * s;
+            double cn = c * c1 - s * s1;
             s = s * c1 + c * s1;
             c = cn;
         }
@@ -144,11 +156,12 @@ static double fit_rss_gram(double f, harmonic_fit *w)
         return NAN;
     /* The residual summed directly (sum w x^2 - b'c would cancel to ~1e-16 of sum w x^2,
      * enough to move the minimum of a noise-free fit by 1e-7 of a bin). */
-    double rss = 0, c0 = gsl_vector_get(w->coef, 0);
+    const double *cf = w->coef->data; /* gsl_vector_alloc: stride 1 */
+    double rss = 0, c0 = cf[0];
     for (size_t i = 0; i < w->n; i++) {
-        double c1 = cos(step * (double)i), s1 = sin(step * (double)i), c = c1, s = s1, model = c0;
+        double c1 = w->cos1[i], s1 = w->sin1[i], c = c1, s = s1, model = c0;
         for (size_t h = 1; h <= K; h++) {
-            model += gsl_vector_get(w->coef, 2 * h - 1) * c + gsl_vector_get(w->coef, 2 * h) * s;
+            model += cf[2 * h - 1] * c + cf[2 * h] * s;
             double cn = c * c1 - s * s1;
             s = s * c1 + c * s1;
             c = cn;
