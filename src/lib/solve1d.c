@@ -223,9 +223,11 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     if ((st = sc_image_background(frame, &bg, &sigma, err)))
         return st;
     double quant = (!frame->is_float && frame->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
+    /* A plain comparison, not fmaxf: its NaN rules made it a libm call per pixel (the
+     * reader refuses non-finite pixels). */
     float fmaxv = -INFINITY;
     for (size_t i = 0; i < frame->width * frame->height; i++)
-        fmaxv = fmaxf(fmaxv, frame->data[i]);
+        fmaxv = frame->data[i] > fmaxv ? frame->data[i] : fmaxv;
     /* A noise-free frame still needs a finite weight: a floor relative to its peak. */
     sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(fmaxv - bg));
     if (!(sigma > 0))
