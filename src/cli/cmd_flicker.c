@@ -78,9 +78,10 @@ static int parse_point(const char *text, sc_point *p)
 }
 
 /* The presets (analysis/accuracy-time.md, fixture scenes bright to dim): tv is the most
- * accurate method at every cost; its accuracy stops changing after ~30-100 iterations and
- * more samples than one per pixel of arc (auto) add time, not accuracy.
- *   fast:     tv, 512 samples, 30 iterations: ~1/3 of the time (the resolvable limit
+ * accurate method on square-wave flicker and close to direct on a sine; its accuracy
+ * stops changing after ~30 iterations and more samples than one per pixel of arc (auto)
+ * add time, not accuracy.
+ *   fast:     tv, 512 samples, 30 iterations: 1/4-1/3 of the time (the resolvable limit
  *             falls to what 512 samples over the exposure carry);
  *   balanced: tv, auto samples, 100 iterations (tolerance 1e-5): the default;
  *   best:     tv, auto samples, 1000 iterations (tolerance 1e-7): ~2x the time, for
