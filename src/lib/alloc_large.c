@@ -45,10 +45,8 @@ void *sc_alloc_large(size_t count, size_t size)
 
 void *sc_calloc_large(size_t count, size_t size)
 {
-    if (size && count > SIZE_MAX / size)
-        return NULL;
     void *p = sc_alloc_large(count, size);
-    if (p)
+    if (p) /* non-NULL: count * size did not overflow */
         memset(p, 0, count * size);
     return p;
 }

@@ -148,6 +148,18 @@ static sc_status open_pty(sc_serial_port *p, const char *path, int baud, sc_erro
     return SC_OK;
 }
 
+/* The pty route for a port libserialport cannot take: *out = p on success, else p closed. */
+static sc_status open_pty_or_close(sc_serial_port *p, const char *path, int baud, sc_serial_port **out,
+                                   sc_error *err)
+{
+    sc_status st = open_pty(p, path, baud, err);
+    if (st != SC_OK)
+        sc_serial_port_close(p);
+    else
+        *out = p;
+    return st;
+}
+
 sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, sc_error *err)
 {
     *out = NULL;
@@ -169,12 +181,7 @@ sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, 
     const char *sp_name = realpath(path, real) ? real : path;
     if (sp_get_port_by_name(sp_name, &p->sp) != SP_OK) {
         p->sp = NULL;
-        sc_status st = open_pty(p, path, baud, err);
-        if (st != SC_OK)
-            sc_serial_port_close(p);
-        else
-            *out = p;
-        return st;
+        return open_pty_or_close(p, path, baud, out, err);
     }
     if (sp_open(p->sp, SP_MODE_READ_WRITE) != SP_OK) {
         int e = errno;
@@ -182,12 +189,7 @@ sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, 
             /* found (a libserialport that knows ptys) but refused at TIOCMGET */
             sp_free_port(p->sp);
             p->sp = NULL;
-            sc_status st = open_pty(p, path, baud, err);
-            if (st != SC_OK)
-                sc_serial_port_close(p);
-            else
-                *out = p;
-            return st;
+            return open_pty_or_close(p, path, baud, out, err);
         }
         sc_status st = (e == EBUSY || e == EACCES)
                            ? sc_error_set(err, SC_ERR_IO, "%s: cannot open: %s", path,
