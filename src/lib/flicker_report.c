@@ -119,6 +119,112 @@ static double noise_amplitude(const sc_spectrum *s)
     return a > s->white_noise_amplitude ? a : s->white_noise_amplitude;
 }
 
+/* The resolvable limit. A signal from sc_recover_signal carries its recovery: the limit is
+ * where a full-depth sinusoid pushed through it (same method, kernel, weights, noise)
+ * comes back more than the tolerance off in amplitude; no frequency passes when twice
+ * the white noise amplitude of a spectrum bin (a 2-sigma amplitude error; the linear
+ * methods' probe is noise free) exceeds the tolerance of the level. The fundamental is
+ * searched up to the detection band (*search_hz): the impulse response's transfer against
+ * the noise. A signal without a recovery model (made by a caller) keeps that form as its
+ * limit. */
+static sc_status resolvable_limit(const sc_signal *sig, const sc_spectrum *spec,
+                                  const sc_flicker_options *opts, sc_flicker_report *r,
+                                  double *search_hz, sc_error *err)
+{
+    r->resolvable_factor = opts->resolvable_factor > 0 ? opts->resolvable_factor
+                                                       : sqrt(spec->detect_threshold);
+    r->resolvable_tolerance = SC_RESOLVABLE_TOLERANCE;
+    /* Detection band: where a component still rises above the noise after the blur. A
+     * component there carries frequency information even when its level is not kept. */
+    sc_status st = sc_spectrum_resolvable(sig->impulse, sig->impulse_n, r->sample_rate_hz, r->mean,
+                                          noise_amplitude(spec), r->resolvable_factor, search_hz, err);
+    if (st)
+        return st;
+    if (!sig->model) {
+        r->resolvable_basis = "impulse response";
+        r->resolvable_hz = *search_hz;
+        if (!sig->impulse)
+            sc_notes_add(&r->notes, "no temporal impulse response given: the resolvable limit "
+                                    "reflects only the noise and fs/2");
+        return SC_OK;
+    }
+    r->resolvable_basis = "probed recovery";
+    double lim;
+    if ((st = sc_signal_resolvable(sig, r->resolvable_tolerance, &lim, err)))
+        return st;
+    if (2.0 * spec->white_noise_amplitude > r->resolvable_tolerance * r->mean)
+        lim = 0;
+    r->resolvable_hz = lim;
+    return SC_OK;
+}
+
+/* The recovery's amplitude transfer at the fundamental and each significant harmonic,
+ * probed at that component's own depth (its amplitude over the mean, at least 5 %: the
+ * transfer of tv depends on it). NaN where there is nothing to probe. */
+static sc_status probe_transfers(const sc_signal *sig, sc_flicker_report *r, sc_error *err)
+{
+    const sc_fundamental *f = &r->fundamental;
+    r->transfer_fundamental = NAN;
+    for (size_t h = 0; h < SC_SPECTRUM_MAX_HARMONICS; h++)
+        r->transfer_harmonic[h] = NAN;
+    if (!sig->model || !r->flicker_detected)
+        return SC_OK;
+    for (size_t h = 0; h < f->harmonic_count; h++) {
+        const sc_harmonic *hh = &f->harmonics[h];
+        if (!hh->significant && hh->order != 1)
+            continue;
+        double depth = fmin(1.0, fmax(0.05, hh->relative_amplitude));
+        sc_status st = sc_signal_transfer(sig, hh->frequency_hz, depth, &r->transfer_harmonic[h], err);
+        if (st)
+            return st;
+        if (hh->order == 1)
+            r->transfer_fundamental = r->transfer_harmonic[h];
+    }
+    return SC_OK;
+}
+
+/* Energy above the resolvable limit (amplitude `above` at above_f, 0: none detected)
+ * against the in-band fundamental: a harmonic of it is only noted; anything else at
+ * least as strong as the fundamental means the light flickers faster than this capture
+ * resolves, and the in-band "fundamental" (a fold-back or a recovery artefact) is not
+ * reported as the flicker. */
+static void judge_above_limit(sc_flicker_report *r, double above, double above_f)
+{
+    r->verdict = r->flicker_detected ? SC_VERDICT_FLICKER : SC_VERDICT_NONE;
+    if (!(above > 0))
+        return;
+    const sc_fundamental *f = &r->fundamental;
+    if (r->flicker_detected) {
+        double f0 = f->frequency_hz, k = round(above_f / f0);
+        double a1 = f->harmonic_count ? f->harmonics[0].amplitude : 0;
+        int harmonic = k >= 1 && fabs(above_f - k * f0) <= fmax(0.01 * above_f, 3 * r->spectrum_bin_hz);
+        if (harmonic && k >= 2 && f0 <= r->resolvable_hz) {
+            sc_notes_add(&r->notes, "the energy at %.4g Hz above the resolvable limit is harmonic %.0f "
+                                    "of the in-band fundamental (%.4g Hz)", above_f, k, f0);
+            return;
+        }
+        if (harmonic) {
+            /* the fundamental itself lies beyond the limit: its frequency stands, its
+             * levels do not */
+            r->above_limit = 1;
+            r->verdict = SC_VERDICT_ABOVE_LIMIT;
+            return;
+        }
+        if (above < a1)
+            return;
+        sc_notes_add(&r->notes, "flicker above the resolvable limit: %.4g Hz (amplitude %.3g of the "
+                                "mean) is stronger than the in-band candidate %.4g Hz, which is not "
+                                "reported as the fundamental", above_f, above / r->mean, f0);
+        r->flicker_detected = 0;
+    } else {
+        sc_notes_add(&r->notes, "flicker above the resolvable limit: energy at %.4g Hz (amplitude "
+                                "%.3g of the mean)", above_f, above / r->mean);
+    }
+    r->above_limit = 1;
+    r->aliasing_warning = 1;
+    r->verdict = SC_VERDICT_ABOVE_LIMIT;
+}
+
 static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
                                const sc_flicker_options *opts, sc_flicker_report *r, sc_error *err)
 {
@@ -127,32 +233,35 @@ static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
                                        opts->false_alarm, &spec, err);
     if (st != SC_OK)
         return st;
-    r->resolvable_factor = opts->resolvable_factor > 0 ? opts->resolvable_factor
-                                                       : sqrt(spec.detect_threshold);
-    double namp = noise_amplitude(&spec);
-    st = sc_spectrum_resolvable(sig->impulse, sig->impulse_n, r->sample_rate_hz, r->mean, namp,
-                                r->resolvable_factor, &r->resolvable_hz, err);
-    if (st == SC_OK && !sig->impulse)
-        sc_notes_add(&r->notes, "no temporal impulse response given: the resolvable limit "
-                                "reflects only the noise and fs/2");
+    double search_hz = 0;
+    st = resolvable_limit(sig, &spec, opts, r, &search_hz, err);
     if (st == SC_OK)
-        st = sc_spectrum_fundamental(r->value, r->samples, r->sample_rate_hz, &spec,
-                                     r->resolvable_hz, &r->fundamental, err);
+        st = sc_spectrum_fundamental(r->value, r->samples, r->sample_rate_hz, &spec, search_hz,
+                                     &r->fundamental, err);
     if (st != SC_OK) {
         sc_spectrum_free(&spec);
         return st;
     }
     r->flicker_detected = r->fundamental.detected;
+    if ((st = probe_transfers(sig, r, err)) != SC_OK) {
+        sc_spectrum_free(&spec);
+        return st;
+    }
     /* Aliasing: detected energy at >= 80 % of the resolvable limit. */
-    double worst = 0, worst_f = 0;
+    double worst = 0, worst_f = 0, above = 0, above_f = 0;
     for (size_t k = SC_SPECTRUM_PAD; k < spec.bins; k++) {
         double f = (double)k * spec.bin_hz, a = spec.amplitude[k];
         if (f < 0.8 * r->resolvable_hz || !(spec.noise_power[k] > 0))
             continue;
-        if (a * a / spec.noise_power[k] >= spec.detect_threshold && a > 1e-4 * fabs(spec.mean) &&
-            a > worst) {
-            worst = a;
-            worst_f = f;
+        if (a * a / spec.noise_power[k] >= spec.detect_threshold && a > 1e-4 * fabs(spec.mean)) {
+            if (a > worst) {
+                worst = a;
+                worst_f = f;
+            }
+            if (f > r->resolvable_hz && a > above) {
+                above = a;
+                above_f = f;
+            }
         }
     }
     if (worst > 0) {
@@ -161,6 +270,8 @@ static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
                                 "(%.4g Hz); faster components are attenuated or folded back",
                      worst_f, r->resolvable_hz);
     }
+    r->spectrum_bin_hz = spec.bin_hz;
+    judge_above_limit(r, above, above_f);
     if (r->flicker_detected && r->fundamental.frequency_hz > r->resolvable_hz) {
         r->aliasing_warning = 1;
         sc_notes_add(&r->notes, "the fundamental (%.4g Hz) exceeds the resolvable limit (%.4g Hz): "
@@ -199,6 +310,8 @@ static void check_unresolved(sc_flicker_report *r)
         return;
     r->unresolved_flicker = 1;
     r->aliasing_warning = 1;
+    r->above_limit = 1;
+    r->verdict = SC_VERDICT_ABOVE_LIMIT;
     sc_notes_add(&r->notes, "unresolved flicker: the samples vary %.3g times more than their noise "
                             "but no frequency below the resolvable limit (%.4g Hz) explains it: the "
                             "light flickers faster than this capture resolves (a faster grating or "
@@ -266,7 +379,11 @@ static void denoised_percent_flicker(sc_flicker_report *r)
 
 static void periodic_metrics(sc_flicker_report *r)
 {
-    const char *none = "no flicker: nothing rises above the noise";
+    const char *none = r->above_limit ? "flicker above the resolvable limit: the recovery cannot "
+                                        "return its levels"
+                                      : "no flicker: nothing rises above the noise";
+    if (r->above_limit)
+        sc_metric_na(&r->percent_flicker, "%s", none);
     double mod = r->percent_flicker.available ? r->percent_flicker.value : NAN;
     if (!r->flicker_detected) {
         r->periods = NAN;
@@ -280,6 +397,14 @@ static void periodic_metrics(sc_flicker_report *r)
     double f0 = r->fundamental.frequency_hz, fs = r->sample_rate_hz;
     r->periods = (double)r->samples * f0 / fs;
     r->whole_periods = (size_t)floor(r->periods + f0 / fs);
+    if (r->above_limit) {
+        sc_metric_na(&r->flicker_index, "%s", none);
+        sc_metric_na(&r->svm, "%s", none);
+        sc_metric_na(&r->duty_cycle, "%s", none);
+        sc_ieee1789_assess(NAN, NAN, &r->ieee1789);
+        snprintf(r->ieee1789.reason, sizeof r->ieee1789.reason, "%s", none);
+        return;
+    }
     sc_flicker_index(r->value, r->samples, fs, f0, &r->flicker_index);
     sc_ieee1789_assess(f0, mod, &r->ieee1789);
     sc_flicker_duty(r->value, r->samples, fs, f0, r->robust_low, r->robust_high, &r->duty_cycle);

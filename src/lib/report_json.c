@@ -60,6 +60,10 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     cJSON_AddNumberToObject(o, "whole_periods", (double)r->whole_periods);
     sc_json_add_number(o, "resolvable_hz", r->resolvable_hz);
     sc_json_add_number(o, "resolvable_factor", r->resolvable_factor);
+    sc_json_add_number(o, "resolvable_tolerance", r->resolvable_tolerance);
+    cJSON_AddStringToObject(o, "resolvable_basis", r->resolvable_basis ? r->resolvable_basis : "");
+    sc_json_add_number(o, "transfer_fundamental", r->transfer_fundamental);
+    cJSON_AddStringToObject(o, "verdict", r->verdict ? r->verdict : "");
     cJSON_AddBoolToObject(o, "aliasing_warning", r->aliasing_warning);
     cJSON_AddBoolToObject(o, "unresolved_flicker", r->unresolved_flicker);
     cJSON_AddNumberToObject(o, "saturated_pixels", (double)r->saturated_pixels);
@@ -96,6 +100,7 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
         sc_json_add_number(ho, "relative_amplitude", hh->relative_amplitude);
         sc_json_add_number(ho, "phase_deg", hh->phase_deg);
         cJSON_AddBoolToObject(ho, "significant", hh->significant);
+        sc_json_add_number(ho, "transfer", r->transfer_harmonic[h]);
         cJSON_AddItemToArray(harm, ho);
     }
     cJSON *solver = cJSON_AddObjectToObject(o, "solver");

@@ -1,5 +1,4 @@
 /* Point-source time-signal recovery: direct, Wiener and TV on the polar problem. */
-#include <spincam/prox.h>
 #include <spincam/solve1d.h>
 
 #include <math.h>
@@ -9,6 +8,7 @@
 
 #include "calib_internal.h"
 #include "solve1d_setup.h"
+#include "solve1d_tv.h"
 
 void sc_recover_options_init(sc_recover_options *o)
 {
@@ -47,6 +47,7 @@ void sc_signal_free(sc_signal *s)
     free(s->value);
     free(s->impulse);
     sc_notes_free(&s->notes);
+    recovery_model_free(s->model);
     memset(s, 0, sizeof *s);
 }
 
@@ -65,7 +66,7 @@ static double filtered_noise_var(const polar_problem *p, const double *H)
 /* The noise the frame itself puts on a sample: the filter of the chosen method (lambda 0
  * = the direct reading) applied to rows weighted by the frame's noise alone, so that light
  * the model cannot explain (unresolved flicker, misfit) is not counted as noise. */
-static double frame_noise_sigma(const polar_problem *p, double lambda)
+static double frame_noise_sigma(const polar_problem *p, sc_method method, double lambda)
 {
     double G0 = p->G[0], Gf0 = p->G_frame[0], s = 0;
     if (!(G0 > 0) || !(Gf0 > 0))
@@ -75,90 +76,11 @@ static double frame_noise_sigma(const polar_problem *p, double lambda)
     for (size_t m = 0; m < p->nf; m++) {
         double mult = (m == 0 || (p->n % 2 == 0 && m == p->nf - 1)) ? 1.0 : 2.0;
         double H = lambda > 0 ? 1.0 / (p->G_frame[m] + lf) : 1.0 / Gf0;
+        if (method != SC_METHOD_TV)
+            H *= linear_compensation(p, method, lambda, m);
         s += mult * H * H * p->G_frame[m];
     }
     return sqrt(s / (double)p->n);
-}
-
-/* The objective at x, given ax = A x. */
-static double window_objective(const polar_problem *p, const double *x, const double *ax, const double *beta,
-                               double lambda_tv, double lambda_l1)
-{
-    double f = 0;
-    for (size_t j = 0; j < p->n; j++)
-        f += 0.5 * x[j] * ax[j] - beta[j] * x[j];
-    for (size_t j = p->win0; j + 1 < p->win0 + p->nwin; j++)
-        f += lambda_tv * fabs(x[j + 1] - x[j]);
-    for (size_t j = p->win0; j < p->win0 + p->nwin; j++)
-        f += lambda_l1 * fabs(x[j]);
-    return f;
-}
-
-/* FISTA on 1/2 x'Ax - beta'x + lambda_tv TV + lambda_l1 |x|_1 + [x >= 0], x = 0 outside the
- * window, with the exact Lipschitz constant max G and monotone restarts. */
-static sc_status solve_tv(polar_problem *p, const double *beta, double lambda_tv, double lambda_l1,
-                          const sc_recover_options *o, double *x, sc_signal *out, sc_error *err)
-{
-    size_t n = p->n;
-    double L = 0;
-    for (size_t m = 0; m < p->nf; m++)
-        L = fmax(L, p->G[m]); /* the eigenvalues of A are G(m) */
-    /* A is linear, so A y follows from A x and A x_old: one FFT pair per iteration. */
-    double *buf = calloc(5 * n + p->nwin, sizeof *buf);
-    if (!buf)
-        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-    double *y = buf, *xo = buf + n, *ax = buf + 2 * n, *axo = buf + 3 * n, *ay = buf + 4 * n,
-           *v = buf + 5 * n;
-    double t = 1, fprev = INFINITY, change = 0;
-    size_t it = 0;
-    memcpy(y, x, n * sizeof *x);
-    polar_apply_normal(p, x, ax);
-    memcpy(ay, ax, n * sizeof *ax);
-    out->stop_reason = "iteration limit";
-    for (it = 0; it < o->max_iterations; it++) {
-        memcpy(xo, x, n * sizeof *x);
-        memcpy(axo, ax, n * sizeof *ax);
-        for (size_t j = 0; j < p->nwin; j++) {
-            size_t k = p->win0 + j;
-            v[j] = y[k] - (ay[k] - beta[k]) / L;
-        }
-        sc_prox_tv1d_l1_nonneg(v, p->nwin, lambda_tv / L, lambda_l1 / L, v);
-        for (size_t j = 0; j < p->nwin; j++)
-            x[p->win0 + j] = v[j];
-        polar_apply_normal(p, x, ax);
-        double f = window_objective(p, x, ax, beta, lambda_tv, lambda_l1);
-        double dn = 0, xn = 0;
-        for (size_t j = 0; j < n; j++) {
-            dn += (x[j] - xo[j]) * (x[j] - xo[j]);
-            xn += x[j] * x[j];
-        }
-        change = sqrt(dn / fmax(xn, 1e-300));
-        double tn = 0.5 * (1 + sqrt(1 + 4 * t * t));
-        if (f > fprev) {
-            /* Restart: momentum carried the iterate uphill. */
-            tn = 1;
-            memcpy(y, x, n * sizeof *x);
-            memcpy(ay, ax, n * sizeof *ax);
-        } else {
-            double c = (t - 1) / tn;
-            for (size_t j = 0; j < n; j++) {
-                y[j] = x[j] + c * (x[j] - xo[j]);
-                ay[j] = ax[j] + c * (ax[j] - axo[j]);
-            }
-        }
-        t = tn;
-        fprev = fmin(f, fprev);
-        out->objective = f;
-        if (change < o->tolerance && it > 2) {
-            out->stop_reason = "converged";
-            it++;
-            break;
-        }
-    }
-    out->iterations = it;
-    out->relative_change = change;
-    free(buf);
-    return SC_OK;
 }
 
 /* Does any point of this source's lobe arcs (peak radius, every half degree of the
@@ -305,41 +227,49 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
      * its noise; the regulariser is the inverse of that prior variance. */
     double prior = fmax(var - direct_var, 1e-6 * fmax(var, mean * mean) + 1e-300);
     double lambda = 1.0 / prior;
-    if (opts->method == SC_METHOD_DIRECT) {
-        for (size_t j = 0; j < n; j++)
-            xs[j] = beta[j] / G0;
-        out->stop_reason = "closed form";
-        out->noise_sigma = frame_noise_sigma(&p, 0);
-    } else {
-        for (size_t m = 0; m < p.nf; m++)
-            H[m] = 1.0 / (p.G[m] + lambda);
-        polar_filter_b(&p, H, xs);
-        out->noise_sigma = frame_noise_sigma(&p, lambda);
-        out->stop_reason = "closed form";
-        if (opts->method == SC_METHOD_TV) {
-            /* Auto weight: with A ~ G0 I the TV step denoises the least-squares signal,
-             * whose per-sample noise is 1/sqrt(G0), at half that level. */
-            double lam_tv = (opts->lambda_tv >= 0 ? opts->lambda_tv : 1.0) * 0.5 * sqrt(G0);
-            for (size_t j = 0; j < n; j++) {
-                int in = j >= p.win0 && j < p.win0 + p.nwin;
-                xs[j] = in && xs[j] > 0 ? xs[j] : 0;
-            }
-            if ((st = solve_tv(&p, beta, lam_tv, opts->lambda_l1, opts, xs, out, err))) {
-                free(beta);
-                free(xs);
-                free(H);
-                polar_problem_free(&p);
-                return st;
-            }
+    /* Direct and wiener are compensated by their transfer (up to a gain of
+     * SC_COMPENSATION_MAX_GAIN), so that their levels are not those of a blurred signal. */
+    double lam_lin = opts->method == SC_METHOD_DIRECT ? 0 : lambda;
+    tv_params tp = {(opts->lambda_tv >= 0 ? opts->lambda_tv : 1.0) * 0.5 * sqrt(G0), opts->lambda_l1,
+                    opts->max_iterations, opts->tolerance};
+    for (size_t m = 0; m < p.nf; m++) {
+        H[m] = opts->method == SC_METHOD_DIRECT ? 1.0 / G0 : 1.0 / (p.G[m] + lambda);
+        if (opts->method != SC_METHOD_TV)
+            H[m] *= linear_compensation(&p, opts->method, lambda, m);
+    }
+    polar_filter_b(&p, H, xs);
+    out->noise_sigma = frame_noise_sigma(&p, opts->method, lam_lin);
+    out->stop_reason = "closed form";
+    if (opts->method == SC_METHOD_TV) {
+        /* Auto weight: with A ~ G0 I the TV step denoises the least-squares signal,
+         * whose per-sample noise is 1/sqrt(G0), at half that level. The refit then
+         * undoes the shrinkage of the levels. */
+        for (size_t j = 0; j < n; j++) {
+            int in = j >= p.win0 && j < p.win0 + p.nwin;
+            xs[j] = in && xs[j] > 0 ? xs[j] : 0;
         }
+        tv_stats ts = {0, 0, 0, NULL};
+        st = tv_solve(&p, beta, &tp, xs, &ts, err);
+        if (st == SC_OK)
+            st = tv_debias(&p, beta, xs, err);
+        if (st) {
+            free(beta);
+            free(xs);
+            free(H);
+            polar_problem_free(&p);
+            return st;
+        }
+        out->iterations = ts.iterations;
+        out->relative_change = ts.relative_change;
+        out->objective = ts.objective;
+        out->stop_reason = ts.stop_reason;
     }
     /* Impulse response: what the method leaves of a delta, H(m) G(m). */
     size_t half = (size_t)ceil(4.0 * psf->angular_fwhm_deg / p.dphi_deg) + 4;
     if (2 * half + 1 > n)
         half = (n - 1) / 2;
     for (size_t m = 0; m < p.nf; m++) {
-        double hm = opts->method == SC_METHOD_DIRECT ? 1.0 / G0 : 1.0 / (p.G[m] + lambda);
-        p.spec[m] = hm * p.G[m] / (double)n;
+        p.spec[m] = H[m] * p.G[m] / (double)n;
     }
     fftw_execute_dft_c2r(p.inv, p.spec, p.buf);
     out->impulse_n = 2 * half + 1;
@@ -397,9 +327,17 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     if (info.arc_contrast <= 3.0 * sigma / sqrt((double)p.rows + 1.0))
         sc_notes_add(&out->notes, "no lit arc stands out of the noise around (%.1f, %.1f): the "
                      "start angle estimate is unreliable", x, y);
+    double level = 0;
+    for (size_t k = 0; k < nout; k++)
+        level += out->value[k];
+    level /= (double)nout;
     free(beta);
     free(xs);
     free(H);
-    polar_problem_free(&p);
-    return SC_OK;
+    st = recovery_model_new(&p, opts->method, lambda, &tp, level, trim, &out->model, err);
+    if (st) {
+        polar_problem_free(&p);
+        sc_signal_free(out);
+    }
+    return st;
 }

@@ -103,6 +103,14 @@ typedef struct sc_flicker_options {
 
 void sc_flicker_options_init(sc_flicker_options *opts);
 
+/* Relative amplitude error a recovery may make below its resolvable limit. */
+#define SC_RESOLVABLE_TOLERANCE 0.1
+
+/* The report's verdict on the flicker. */
+#define SC_VERDICT_FLICKER "flicker"
+#define SC_VERDICT_NONE "no flicker"
+#define SC_VERDICT_ABOVE_LIMIT "flicker above the resolvable limit"
+
 /* Everything one report states about one source. All arrays owned; free with
  * sc_flicker_report_free. */
 typedef struct sc_flicker_report {
@@ -125,8 +133,20 @@ typedef struct sc_flicker_report {
     sc_fundamental fundamental;   /* frequency_hz NaN when not detected */
     double periods;               /* fundamental periods in the record (may be fractional) */
     size_t whole_periods;
-    double resolvable_hz;
+    double resolvable_hz;         /* highest frequency whose amplitude the recovery returns
+                                     within resolvable_tolerance of the truth */
     double resolvable_factor;     /* the amplitude factor over the noise it used */
+    double resolvable_tolerance;  /* relative amplitude error allowed (0.1) */
+    const char *resolvable_basis; /* static: "probed recovery" (the recovery's own transfer
+                                     measured by probe sinusoids at the frame's noise) or
+                                     "impulse response" (a signal with no recovery model) */
+    double transfer_fundamental;  /* amplitude transfer of the recovery at the fundamental
+                                     (recovered / true amplitude; NaN: no fundamental or
+                                     no recovery model) */
+    double transfer_harmonic[SC_SPECTRUM_MAX_HARMONICS]; /* the same per reported harmonic */
+    const char *verdict;          /* static: SC_VERDICT_* */
+    int above_limit;              /* the flicker lies above the resolvable limit: levels and
+                                     frequency cannot be measured */
     double noise_sigma;           /* per sample, signal units */
     int aliasing_warning;         /* energy near or above the resolvable limit */
     int unresolved_flicker;       /* no fundamental, but the samples vary well beyond their

@@ -36,6 +36,8 @@ typedef struct sc_recover_options {
 /* A recovered time signal. Values are frame DN per sample carried by the calibrated
  * lobes (the kernel's lobes sum to 1): an absolute scale that depends on the sample
  * count, so metrics use ratios (modulation, relative harmonics) only. */
+struct sc_recovery_model; /* opaque: what a transfer probe needs (see sc_signal_transfer) */
+
 typedef struct sc_signal {
     double x, y;              /* source DC spot in the frame, pixels */
     size_t n;                 /* samples: the sweep less a few at each end, within the
@@ -58,6 +60,7 @@ typedef struct sc_signal {
     double objective;
     const char *stop_reason;  /* static string: "converged", "iteration limit", "closed form" */
     sc_notes notes;           /* warnings: ambiguous sweep, arc off the sensor, overlap... */
+    struct sc_recovery_model *model; /* owned; NULL for a signal not made by sc_recover_signal */
 } sc_signal;
 
 void sc_recover_options_init(sc_recover_options *opts);
@@ -69,6 +72,18 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
                             const sc_rotation *rotation, const sc_recover_options *opts,
                             sc_signal *out, sc_error *err);
 void sc_signal_free(sc_signal *sig);
+
+/* Amplitude transfer of the recovery that made sig: a sinusoid of frequency f_hz and
+ * relative depth (amplitude over the mean, <= 1) at the signal's mean level is pushed
+ * through the same recovery (method, weights, kernel; for tv the same solver, refit and
+ * a draw of the frame's noise) and its recovered amplitude over the true one returned.
+ * Linear methods give their compensated closed form. Needs sig->model. */
+sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, double *transfer,
+                             sc_error *err);
+/* The resolvable limit of that recovery: the highest frequency (<= fs/2) below which a
+ * full-depth sinusoid's amplitude comes back within tolerance (e.g. 0.1) of the truth. */
+sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *limit_hz,
+                               sc_error *err);
 /* "direct" / "wiener" / "tv". */
 const char *sc_method_name(sc_method m);
 sc_status sc_method_parse(const char *text, sc_method *out, sc_error *err);
