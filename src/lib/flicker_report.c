@@ -159,8 +159,9 @@ static sc_status resolvable_limit(const sc_signal *sig, const sc_spectrum *spec,
 }
 
 /* The recovery's amplitude transfer at the fundamental and each significant harmonic,
- * probed at that component's own depth (its amplitude over the mean, at least 5 %: the
- * transfer of tv depends on it). NaN where there is nothing to probe. */
+ * probed together as the fitted waveform (each component at its own depth and phase,
+ * at least 2 % deep: the transfer of tv depends on the waveform). NaN where there is
+ * nothing to probe. */
 static sc_status probe_transfers(const sc_signal *sig, sc_flicker_report *r, sc_error *err)
 {
     const sc_fundamental *f = &r->fundamental;
@@ -169,26 +170,82 @@ static sc_status probe_transfers(const sc_signal *sig, sc_flicker_report *r, sc_
         r->transfer_harmonic[h] = NAN;
     if (!sig->model || !r->flicker_detected)
         return SC_OK;
+    double fr[SC_SPECTRUM_MAX_HARMONICS], depth[SC_SPECTRUM_MAX_HARMONICS],
+        phase[SC_SPECTRUM_MAX_HARMONICS], t[SC_SPECTRUM_MAX_HARMONICS];
+    size_t idx[SC_SPECTRUM_MAX_HARMONICS], k = 0;
     for (size_t h = 0; h < f->harmonic_count; h++) {
         const sc_harmonic *hh = &f->harmonics[h];
         if (!hh->significant && hh->order != 1)
             continue;
-        double depth = fmin(1.0, fmax(0.05, hh->relative_amplitude));
-        sc_status st = sc_signal_transfer(sig, hh->frequency_hz, depth, &r->transfer_harmonic[h], err);
-        if (st)
-            return st;
-        if (hh->order == 1)
-            r->transfer_fundamental = r->transfer_harmonic[h];
+        fr[k] = hh->frequency_hz;
+        depth[k] = fmin(1.0, fmax(0.02, hh->relative_amplitude));
+        phase[k] = hh->phase_deg * M_PI / 180.0;
+        idx[k++] = h;
+    }
+    if (k == 0)
+        return SC_OK;
+    sc_status st = sc_signal_transfer_waveform(sig, k, fr, depth, phase, t, err);
+    if (st)
+        return st;
+    for (size_t i = 0; i < k; i++) {
+        r->transfer_harmonic[idx[i]] = t[i];
+        if (f->harmonics[idx[i]].order == 1)
+            r->transfer_fundamental = t[i];
     }
     return SC_OK;
 }
 
+/* The strongest detected peak at or above f_lo (amplitude 0: none). */
+static void strongest_peak(const sc_spectrum *spec, double f_lo, double *amp, double *f_hz)
+{
+    *amp = 0;
+    *f_hz = 0;
+    for (size_t k = SC_SPECTRUM_PAD; k < spec->bins; k++) {
+        double f = (double)k * spec->bin_hz, a = spec->amplitude[k];
+        if (f < f_lo || !(spec->noise_power[k] > 0))
+            continue;
+        if (a * a / spec->noise_power[k] >= spec->detect_threshold && a > 1e-4 * fabs(spec->mean) &&
+            a > *amp) {
+            *amp = a;
+            *f_hz = f;
+        }
+    }
+}
+
+/* Detected energy above the resolvable limit (*above at *above_f) and the in-band
+ * fundamental's amplitude (*a1) in the same signal. tv removes flicker it cannot resolve,
+ * so for tv both are read on the linear recovery it started from, which keeps an
+ * attenuated trace of it. */
+static sc_status energy_above_limit(sc_spectrum_context *ctx, const sc_signal *sig,
+                                    const sc_spectrum *spec, const sc_flicker_options *opts,
+                                    const sc_flicker_report *r, double *above, double *above_f,
+                                    double *a1, sc_error *err)
+{
+    const double *x = sig->linear_value ? sig->linear_value : r->value;
+    sc_spectrum own;
+    const sc_spectrum *s = spec;
+    if (sig->linear_value) {
+        sc_status st = sc_spectrum_compute(ctx, x, r->samples, r->sample_rate_hz, r->noise_sigma,
+                                           opts->false_alarm, &own, err);
+        if (st)
+            return st;
+        s = &own;
+    }
+    strongest_peak(s, r->resolvable_hz * (1 + 1e-9) + s->bin_hz, above, above_f);
+    *a1 = r->flicker_detected ? sc_spectrum_amplitude_at(x, r->samples, s->mean, r->sample_rate_hz,
+                                                         r->fundamental.frequency_hz)
+                              : 0;
+    if (sig->linear_value)
+        sc_spectrum_free(&own);
+    return SC_OK;
+}
+
 /* Energy above the resolvable limit (amplitude `above` at above_f, 0: none detected)
- * against the in-band fundamental: a harmonic of it is only noted; anything else at
+ * against the in-band fundamental (amplitude a1 in the same signal): a harmonic of it is only noted; anything else at
  * least as strong as the fundamental means the light flickers faster than this capture
  * resolves, and the in-band "fundamental" (a fold-back or a recovery artefact) is not
  * reported as the flicker. */
-static void judge_above_limit(sc_flicker_report *r, double above, double above_f)
+static void judge_above_limit(sc_flicker_report *r, double above, double above_f, double a1)
 {
     r->verdict = r->flicker_detected ? SC_VERDICT_FLICKER : SC_VERDICT_NONE;
     if (!(above > 0))
@@ -196,14 +253,15 @@ static void judge_above_limit(sc_flicker_report *r, double above, double above_f
     const sc_fundamental *f = &r->fundamental;
     if (r->flicker_detected) {
         double f0 = f->frequency_hz, k = round(above_f / f0);
-        double a1 = f->harmonic_count ? f->harmonics[0].amplitude : 0;
+        /* a harmonic sits on a multiple of f0 and is weaker than the fundamental (any
+         * frequency is near some multiple of a low f0: the amplitude decides) */
         int harmonic = k >= 1 && fabs(above_f - k * f0) <= fmax(0.01 * above_f, 3 * r->spectrum_bin_hz);
-        if (harmonic && k >= 2 && f0 <= r->resolvable_hz) {
+        if (harmonic && k >= 2 && f0 <= r->resolvable_hz && above < a1) {
             sc_notes_add(&r->notes, "the energy at %.4g Hz above the resolvable limit is harmonic %.0f "
                                     "of the in-band fundamental (%.4g Hz)", above_f, k, f0);
             return;
         }
-        if (harmonic) {
+        if (harmonic && k == 1) {
             /* the fundamental itself lies beyond the limit: its frequency stands, its
              * levels do not */
             r->above_limit = 1;
@@ -248,21 +306,11 @@ static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
         return st;
     }
     /* Aliasing: detected energy at >= 80 % of the resolvable limit. */
-    double worst = 0, worst_f = 0, above = 0, above_f = 0;
-    for (size_t k = SC_SPECTRUM_PAD; k < spec.bins; k++) {
-        double f = (double)k * spec.bin_hz, a = spec.amplitude[k];
-        if (f < 0.8 * r->resolvable_hz || !(spec.noise_power[k] > 0))
-            continue;
-        if (a * a / spec.noise_power[k] >= spec.detect_threshold && a > 1e-4 * fabs(spec.mean)) {
-            if (a > worst) {
-                worst = a;
-                worst_f = f;
-            }
-            if (f > r->resolvable_hz && a > above) {
-                above = a;
-                above_f = f;
-            }
-        }
+    double worst = 0, worst_f = 0, above = 0, above_f = 0, a1 = 0;
+    strongest_peak(&spec, 0.8 * r->resolvable_hz, &worst, &worst_f);
+    if ((st = energy_above_limit(ctx, sig, &spec, opts, r, &above, &above_f, &a1, err)) != SC_OK) {
+        sc_spectrum_free(&spec);
+        return st;
     }
     if (worst > 0) {
         r->aliasing_warning = 1;
@@ -271,7 +319,7 @@ static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
                      worst_f, r->resolvable_hz);
     }
     r->spectrum_bin_hz = spec.bin_hz;
-    judge_above_limit(r, above, above_f);
+    judge_above_limit(r, above, above_f, a1);
     if (r->flicker_detected && r->fundamental.frequency_hz > r->resolvable_hz) {
         r->aliasing_warning = 1;
         sc_notes_add(&r->notes, "the fundamental (%.4g Hz) exceeds the resolvable limit (%.4g Hz): "
@@ -343,9 +391,13 @@ static void check_saturation(sc_flicker_report *r)
 
 /* Percent flicker "after denoising" (FLICKER.md): for a sine-like flicker (at most three
  * significant harmonics, not square-like) take the extremes over one period of the fitted
- * mean plus harmonics, not those of noisy samples, which the noise pushes outward. Square
- * waves keep the robust sample extremes (their plateaus are the levels), and so do
- * waveforms with sharp features (rectified mains cusps) that a few harmonics cannot draw. */
+ * mean plus harmonics, not those of noisy samples, which the noise pushes outward; each
+ * harmonic below the resolvable limit is divided by the recovery's measured transfer
+ * there (which lies within the tolerance of 1), so that the levels are those of the light,
+ * not of its recovery. The flicker index comes from the same period (area above the mean
+ * over the whole area). Square waves keep the robust sample extremes (their plateaus are
+ * the levels), and so do waveforms with sharp features (rectified mains cusps) that a
+ * few harmonics cannot draw. */
 static void denoised_percent_flicker(sc_flicker_report *r)
 {
     const sc_fundamental *f = &r->fundamental;
@@ -359,22 +411,35 @@ static void denoised_percent_flicker(sc_flicker_report *r)
         significant += f->harmonics[h].significant != 0;
     if (significant == 0 || significant > 3)
         return;
+    double gain[SC_SPECTRUM_MAX_HARMONICS];
+    for (size_t h = 0; h < f->harmonic_count; h++) {
+        double t = r->transfer_harmonic[h];
+        int use = isfinite(t) && f->harmonics[h].frequency_hz <= r->resolvable_hz &&
+                  fabs(t - 1) <= r->resolvable_tolerance + 1e-9;
+        gain[h] = use ? 1.0 / t : 1.0;
+    }
     hi = -INFINITY;
     lo = INFINITY;
-    const int steps = 1024;
-    for (int k = 0; k < steps; k++) {
-        double t = (double)k / steps / f->frequency_hz, v = f->model_mean;
+    enum { STEPS = 1024 };
+    double v[STEPS], total = 0, above = 0;
+    for (int k = 0; k < STEPS; k++) {
+        double t = (double)k / STEPS / f->frequency_hz;
+        v[k] = f->model_mean;
         for (size_t h = 0; h < f->harmonic_count; h++)
             if (f->harmonics[h].significant)
-                v += f->harmonics[h].amplitude *
-                     cos(2 * M_PI * f->harmonics[h].frequency_hz * t + f->harmonics[h].phase_deg * M_PI / 180);
-        hi = fmax(hi, v);
-        lo = fmin(lo, v);
+                v[k] += gain[h] * f->harmonics[h].amplitude *
+                        cos(2 * M_PI * f->harmonics[h].frequency_hz * t + f->harmonics[h].phase_deg * M_PI / 180);
+        v[k] = fmax(v[k], 0);
+        hi = fmax(hi, v[k]);
+        lo = fmin(lo, v[k]);
+        total += v[k];
     }
-    if (lo < 0)
-        lo = 0;
+    double mean = total / STEPS;
+    for (int k = 0; k < STEPS; k++)
+        above += fmax(v[k] - mean, 0);
     if (hi > 0 && hi >= lo)
         sc_metric_set(&r->percent_flicker, 100.0 * (hi - lo) / (hi + lo));
+    r->model_flicker_index = total > 0 ? above / total : NAN;
 }
 
 static void periodic_metrics(sc_flicker_report *r)
@@ -406,6 +471,8 @@ static void periodic_metrics(sc_flicker_report *r)
         return;
     }
     sc_flicker_index(r->value, r->samples, fs, f0, &r->flicker_index);
+    if (r->flicker_index.available && isfinite(r->model_flicker_index))
+        sc_metric_set(&r->flicker_index, r->model_flicker_index);
     sc_ieee1789_assess(f0, mod, &r->ieee1789);
     sc_flicker_duty(r->value, r->samples, fs, f0, r->robust_low, r->robust_high, &r->duty_cycle);
     if (r->whole_periods < 1) {
@@ -468,6 +535,7 @@ sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, con
     if ((st = spectral_part(ctx, sig, opts, out, err)) != SC_OK)
         goto fail;
     check_unresolved(out);
+    out->model_flicker_index = NAN;
     denoised_percent_flicker(out);
     periodic_metrics(out);
     if ((st = sc_flicker_ja10(ctx, out->value, out->samples, out->sample_rate_hz, out->ja10, err)) !=

@@ -45,6 +45,7 @@ void sc_signal_free(sc_signal *s)
 {
     free(s->t_s);
     free(s->value);
+    free(s->linear_value);
     free(s->impulse);
     sc_notes_free(&s->notes);
     recovery_model_free(s->model);
@@ -229,7 +230,7 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     double lambda = 1.0 / prior;
     /* Direct and wiener are compensated by their transfer (up to a gain of
      * SC_COMPENSATION_MAX_GAIN), so that their levels are not those of a blurred signal. */
-    double lam_lin = opts->method == SC_METHOD_DIRECT ? 0 : lambda;
+    double lam_lin = opts->method == SC_METHOD_DIRECT ? 0 : lambda, *lin = NULL;
     tv_params tp = {(opts->lambda_tv >= 0 ? opts->lambda_tv : 1.0) * 0.5 * sqrt(G0), opts->lambda_l1,
                     opts->max_iterations, opts->tolerance};
     for (size_t m = 0; m < p.nf; m++) {
@@ -244,6 +245,15 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
         /* Auto weight: with A ~ G0 I the TV step denoises the least-squares signal,
          * whose per-sample noise is 1/sqrt(G0), at half that level. The refit then
          * undoes the shrinkage of the levels. */
+        lin = malloc(n * sizeof *lin);
+        if (!lin) {
+            free(beta);
+            free(xs);
+            free(H);
+            polar_problem_free(&p);
+            return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        }
+        memcpy(lin, xs, n * sizeof *xs);
         for (size_t j = 0; j < n; j++) {
             int in = j >= p.win0 && j < p.win0 + p.nwin;
             xs[j] = in && xs[j] > 0 ? xs[j] : 0;
@@ -256,6 +266,7 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
             free(beta);
             free(xs);
             free(H);
+            free(lin);
             polar_problem_free(&p);
             return st;
         }
@@ -283,10 +294,12 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     out->n = nout;
     out->t_s = malloc(nout * sizeof *out->t_s);
     out->value = malloc(nout * sizeof *out->value);
-    if (!out->impulse || !out->t_s || !out->value) {
+    out->linear_value = lin ? malloc(nout * sizeof *out->linear_value) : NULL;
+    if (!out->impulse || !out->t_s || !out->value || (lin && !out->linear_value)) {
         free(beta);
         free(xs);
         free(H);
+        free(lin);
         polar_problem_free(&p);
         sc_signal_free(out);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
@@ -317,6 +330,8 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
         out->t_s[k] = sc_rotation_time_at(&r, ang);
         double v = xs[j];
         out->value[k] = isfinite(v) ? v : 0;
+        if (lin)
+            out->linear_value[k] = isfinite(lin[j]) ? lin[j] : 0;
     }
     if (info.start_ambiguous)
         sc_notes_add(&out->notes, "the start angle is ambiguous: the light is off inside the arc for "
@@ -334,6 +349,7 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     free(beta);
     free(xs);
     free(H);
+    free(lin);
     st = recovery_model_new(&p, opts->method, lambda, &tp, level, trim, &out->model, err);
     if (st) {
         polar_problem_free(&p);

@@ -4,7 +4,8 @@
 #define _XOPEN_SOURCE 700
 #include <spincam/solve1d.h>
 
-#include <gsl/gsl_multifit.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_linalg.h>
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
 #include <math.h>
@@ -97,50 +98,71 @@ static double linear_probe(const struct sc_recovery_model *m, double cycles_per_
     return ((1 - w) * t[0] + w * t[1]) * sample_box(cycles_per_sample);
 }
 
-/* Least-squares amplitude of a sinusoid of known frequency (with a mean) over x[lo, hi). */
-static sc_status fit_amplitude(const double *x, size_t lo, size_t hi, double omega, double *amp,
-                               sc_error *err)
+/* Least-squares amplitudes of sinusoids of known frequencies (with a mean) over x[lo, hi):
+ * the normal equations (1 + 2k unknowns) by Cholesky, the basis by rotation recurrences. */
+static sc_status fit_amplitudes(const double *x, size_t lo, size_t hi, size_t k, const double *omega,
+                                double *amp, sc_error *err)
 {
-    size_t n = hi - lo;
-    gsl_matrix *X = gsl_matrix_alloc(n, 3), *cov = gsl_matrix_alloc(3, 3);
-    gsl_vector *y = gsl_vector_alloc(n), *c = gsl_vector_alloc(3);
-    gsl_multifit_linear_workspace *ws = gsl_multifit_linear_alloc(n, 3);
+    enum { MAXP = 1 + 2 * 32 };
+    size_t n = hi - lo, p = 1 + 2 * k;
+    if (n <= p || p > MAXP)
+        return sc_error_set(err, SC_ERR_NODATA, "too few samples for a probe fit");
+    gsl_matrix *M = gsl_matrix_calloc(p, p);
+    gsl_vector *b = gsl_vector_calloc(p), *c = gsl_vector_alloc(p);
     sc_status st = SC_OK;
-    if (!X || !cov || !y || !c || !ws) {
+    if (!M || !b || !c) {
         st = sc_error_set(err, SC_ERR_NOMEM, "out of memory for a probe fit");
         goto out;
     }
-    for (size_t j = 0; j < n; j++) {
-        double ph = omega * (double)(lo + j);
-        gsl_matrix_set(X, j, 0, 1.0);
-        gsl_matrix_set(X, j, 1, cos(ph));
-        gsl_matrix_set(X, j, 2, sin(ph));
-        gsl_vector_set(y, j, x[lo + j]);
+    double cs[MAXP], sn[MAXP], dc[MAXP], ds[MAXP], row[MAXP];
+    for (size_t i = 0; i < k; i++) {
+        cs[i] = cos(omega[i] * (double)lo);
+        sn[i] = sin(omega[i] * (double)lo);
+        dc[i] = cos(omega[i]);
+        ds[i] = sin(omega[i]);
     }
-    double chi2;
-    if (gsl_multifit_linear(X, y, c, cov, &chi2, ws)) {
-        st = sc_error_set(err, SC_ERR_NUMERIC, "the probe fit failed");
+    for (size_t j = 0; j < n; j++) {
+        row[0] = 1.0;
+        for (size_t i = 0; i < k; i++) {
+            row[1 + 2 * i] = cs[i];
+            row[2 + 2 * i] = sn[i];
+            double cn = cs[i] * dc[i] - sn[i] * ds[i];
+            sn[i] = sn[i] * dc[i] + cs[i] * ds[i];
+            cs[i] = cn;
+        }
+        double y = x[lo + j];
+        for (size_t a = 0; a < p; a++) {
+            *gsl_vector_ptr(b, a) += row[a] * y;
+            for (size_t q = 0; q <= a; q++)
+                *gsl_matrix_ptr(M, a, q) += row[a] * row[q];
+        }
+    }
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    int bad = gsl_linalg_cholesky_decomp1(M) || gsl_linalg_cholesky_solve(M, b, c);
+    gsl_set_error_handler(old);
+    if (bad) {
+        st = sc_error_set(err, SC_ERR_NUMERIC, "the probe fit is singular (frequencies too close)");
         goto out;
     }
-    *amp = hypot(gsl_vector_get(c, 1), gsl_vector_get(c, 2));
+    for (size_t i = 0; i < k; i++)
+        amp[i] = hypot(gsl_vector_get(c, 1 + 2 * i), gsl_vector_get(c, 2 + 2 * i));
 out:
-    gsl_matrix_free(X);
-    gsl_matrix_free(cov);
-    gsl_vector_free(y);
+    gsl_matrix_free(M);
+    gsl_vector_free(b);
     gsl_vector_free(c);
-    gsl_multifit_linear_free(ws);
     return st;
 }
 
-/* The tv recovery of a probe: x = level (1 + depth box cos) on the window, beta = A x plus
- * noise of the frame's spectrum (a fixed seed, so that probes differ only in frequency),
- * the same Wiener start, tv solve and refit. */
-static sc_status tv_probe(struct sc_recovery_model *m, double cycles_per_sample, double depth,
-                          double *ratio, sc_error *err)
+/* The tv recovery of a probe: x = level (1 + sum_i depth_i box_i cos(omega_i j + phase_i))
+ * on the window, beta = A x plus noise of the frame's spectrum (a fixed seed, so that
+ * probes differ only in their waveform), the same Wiener start, tv solve and refit; the
+ * ratio of each component's recovered amplitude to its true one. */
+static sc_status tv_probe(struct sc_recovery_model *m, size_t k, const double *u,
+                          const double *depth, const double *phase, double *ratio, sc_error *err)
 {
     polar_problem *p = &m->p;
     size_t n = p->n;
-    double *buf = calloc(3 * n, sizeof *buf);
+    double *buf = calloc(3 * n + 2 * k, sizeof *buf);
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
     if (!buf || !rng) {
         free(buf);
@@ -148,24 +170,29 @@ static sc_status tv_probe(struct sc_recovery_model *m, double cycles_per_sample,
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for a transfer probe");
     }
     gsl_rng_set(rng, 1789);
-    double *x = buf, *beta = buf + n, *noise = buf + 2 * n;
-    double omega = 2 * M_PI * cycles_per_sample, a = depth * sample_box(cycles_per_sample);
-    for (size_t j = 0; j < p->nwin; j++)
-        x[p->win0 + j] = m->level * (1.0 + a * cos(omega * (double)(p->win0 + j) + 0.3));
+    double *x = buf, *beta = buf + n, *noise = buf + 2 * n, *omega = buf + 3 * n, *amp = omega + k;
+    for (size_t i = 0; i < k; i++)
+        omega[i] = 2 * M_PI * u[i];
+    for (size_t j = 0; j < p->nwin; j++) {
+        double v = 1.0;
+        for (size_t i = 0; i < k; i++)
+            v += depth[i] * sample_box(u[i]) * cos(omega[i] * (double)(p->win0 + j) + phase[i]);
+        x[p->win0 + j] = m->level * v;
+    }
     polar_apply_normal(p, x, beta);
     for (size_t j = 0; j < n; j++)
         p->buf[j] = gsl_ran_gaussian_ziggurat(rng, 1.0);
     fftw_execute_dft_r2c(p->fwd, p->buf, p->spec);
-    for (size_t k = 0; k < p->nf; k++)
-        p->spec[k] *= m->noise_amp[k] / (double)n;
+    for (size_t q = 0; q < p->nf; q++)
+        p->spec[q] *= m->noise_amp[q] / (double)n;
     fftw_execute_dft_c2r(p->inv, p->spec, noise);
     for (size_t j = 0; j < n; j++)
         beta[j] += noise[j];
     /* Wiener start, as the recovery's */
     memcpy(p->buf, beta, n * sizeof *beta);
     fftw_execute_dft_r2c(p->fwd, p->buf, p->spec);
-    for (size_t k = 0; k < p->nf; k++)
-        p->spec[k] *= 1.0 / ((p->G[k] + m->lambda) * (double)n);
+    for (size_t q = 0; q < p->nf; q++)
+        p->spec[q] *= 1.0 / ((p->G[q] + m->lambda) * (double)n);
     fftw_execute_dft_c2r(p->inv, p->spec, x);
     for (size_t j = 0; j < n; j++) {
         int in = j >= p->win0 && j < p->win0 + p->nwin;
@@ -175,32 +202,50 @@ static sc_status tv_probe(struct sc_recovery_model *m, double cycles_per_sample,
     sc_status st = tv_solve(p, beta, &m->tp, x, &stats, err);
     if (st == SC_OK)
         st = tv_debias(p, beta, x, err);
-    double amp = 0;
     if (st == SC_OK)
-        st = fit_amplitude(x, p->win0 + m->trim, p->win0 + p->nwin - m->trim, omega, &amp, err);
-    if (st == SC_OK)
-        *ratio = amp / (m->level * depth);
+        st = fit_amplitudes(x, p->win0 + m->trim, p->win0 + p->nwin - m->trim, k, omega, amp, err);
+    for (size_t i = 0; st == SC_OK && i < k; i++)
+        ratio[i] = amp[i] / (m->level * depth[i]);
     free(buf);
     gsl_rng_free(rng);
     return st;
 }
 
+sc_status sc_signal_transfer_waveform(const sc_signal *sig, size_t k, const double *f_hz,
+                                      const double *depth, const double *phase_rad,
+                                      double *transfer, sc_error *err)
+{
+    enum { MAX_COMPONENTS = 32 };
+    if (!sig || !sig->model)
+        return sc_error_set(err, SC_ERR_INVALID, "the signal carries no recovery model to probe");
+    if (k == 0 || k > MAX_COMPONENTS)
+        return sc_error_set(err, SC_ERR_INVALID, "a transfer probe takes 1 to %d components", MAX_COMPONENTS);
+    double u[MAX_COMPONENTS], d[MAX_COMPONENTS], sum = 0;
+    for (size_t i = 0; i < k; i++) {
+        if (!(f_hz[i] >= 0) || !(depth[i] > 0) || !isfinite(f_hz[i]) || !isfinite(depth[i]) ||
+            !isfinite(phase_rad[i]))
+            return sc_error_set(err, SC_ERR_INVALID, "a transfer probe needs f >= 0 and depth > 0");
+        u[i] = fmin(f_hz[i] / sig->sample_rate_hz, 0.5);
+        d[i] = depth[i];
+        sum += depth[i];
+    }
+    /* light is not negative: scale an over-deep waveform to full depth */
+    for (size_t i = 0; sum > 1 && i < k; i++)
+        d[i] /= sum;
+    struct sc_recovery_model *m = sig->model;
+    if (m->method != SC_METHOD_TV) {
+        for (size_t i = 0; i < k; i++)
+            transfer[i] = linear_probe(m, u[i]);
+        return SC_OK;
+    }
+    return tv_probe(m, k, u, d, phase_rad, transfer, err);
+}
+
 sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, double *transfer,
                              sc_error *err)
 {
-    if (!sig || !sig->model)
-        return sc_error_set(err, SC_ERR_INVALID, "the signal carries no recovery model to probe");
-    if (!(f_hz >= 0) || !(depth > 0) || !isfinite(f_hz) || !isfinite(depth))
-        return sc_error_set(err, SC_ERR_INVALID, "a transfer probe needs f >= 0 and depth > 0");
-    struct sc_recovery_model *m = sig->model;
-    double u = f_hz / sig->sample_rate_hz;
-    if (u > 0.5)
-        u = 0.5;
-    if (m->method != SC_METHOD_TV) {
-        *transfer = linear_probe(m, u);
-        return SC_OK;
-    }
-    return tv_probe(m, u, depth > 1 ? 1 : depth, transfer, err);
+    double phase = 0.3;
+    return sc_signal_transfer_waveform(sig, 1, &f_hz, &depth, &phase, transfer, err);
 }
 
 /* The limit: the first frequency from 0 up where the transfer leaves 1 +- tolerance. The
@@ -209,7 +254,7 @@ sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, do
 sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *limit_hz,
                                sc_error *err)
 {
-    enum { BISECTIONS = 7 };
+    enum { BISECTIONS = 5 };
     if (!sig || !sig->model)
         return sc_error_set(err, SC_ERR_INVALID, "the signal carries no recovery model to probe");
     struct sc_recovery_model *m = sig->model;
@@ -237,16 +282,22 @@ sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *l
         *limit_hz = nyq;
         return SC_OK;
     }
-    double lo = 0, hi = nyq;
+    /* margins: tolerance - |T - 1|, >= 0 passes; the last bracket is split by linear
+     * interpolation of the margin */
+    double lo = 0, hi = nyq, mlo = tolerance, mhi = tolerance - fabs(t - 1);
     for (int i = 0; i < BISECTIONS; i++) {
         double mid = 0.5 * (lo + hi);
         if ((st = sc_signal_transfer(sig, mid, 1.0, &t, err)))
             return st;
-        if (fabs(t - 1) <= tolerance)
+        double mm = tolerance - fabs(t - 1);
+        if (mm >= 0) {
             lo = mid;
-        else
+            mlo = mm;
+        } else {
             hi = mid;
+            mhi = mm;
+        }
     }
-    *limit_hz = lo;
+    *limit_hz = lo + (hi - lo) * mlo / (mlo - mhi);
     return SC_OK;
 }

@@ -90,23 +90,25 @@ sc_status tv_solve(polar_problem *p, const double *beta, const tv_params *tp, do
 
 /* Pieces: maximal runs of equal values in the window (the TV prox returns merged samples
  * exactly equal). piece[j] = index of the free piece of window sample j, or -1 for a
- * piece held at 0. Returns the number of free pieces. */
+ * sample held at its tv value: pieces at 0 (dark) and pieces of one sample, which sit on
+ * steep flanks or in noise, where a free level would only trade the penalty's shrinkage
+ * for noise amplified by the blur. Returns the number of free pieces. */
+enum { MIN_PIECE = 2 };
 static size_t find_pieces(const polar_problem *p, const double *x, long *piece)
 {
     double top = 0;
     for (size_t j = 0; j < p->nwin; j++)
         top = fmax(top, fabs(x[p->win0 + j]));
     double eps = 1e-12 * top;
-    size_t k = 0;
-    for (size_t j = 0; j < p->nwin; j++) {
-        double v = x[p->win0 + j];
-        int same = j > 0 && fabs(v - x[p->win0 + j - 1]) <= eps;
-        if (!(v > eps))
-            piece[j] = -1;
-        else if (same && piece[j - 1] >= 0)
-            piece[j] = piece[j - 1];
-        else
-            piece[j] = (long)k++;
+    size_t k = 0, j = 0;
+    while (j < p->nwin) {
+        size_t e = j + 1;
+        while (e < p->nwin && fabs(x[p->win0 + e] - x[p->win0 + j]) <= eps)
+            e++;
+        long id = (e - j >= MIN_PIECE && x[p->win0 + j] > eps) ? (long)k++ : -1;
+        for (size_t i = j; i < e; i++)
+            piece[i] = id;
+        j = e;
     }
     return k;
 }
@@ -146,10 +148,16 @@ sc_status tv_debias(polar_problem *p, const double *beta, double *x, sc_error *e
            *q = d + nw, *rhs = q + nw;
     if (k == 0)
         goto done;
+    /* the held samples' contribution: rhs = S'(beta - A x_held) */
+    memset(xfull, 0, n * sizeof *xfull);
+    for (size_t j = 0; j < nw; j++)
+        if (piece[j] < 0)
+            xfull[p->win0 + j] = x[p->win0 + j];
+    polar_apply_normal(p, xfull, afull);
     for (size_t j = 0; j < nw; j++)
         if (piece[j] >= 0) {
             c[piece[j]] = x[p->win0 + j];
-            rhs[piece[j]] += beta[p->win0 + j];
+            rhs[piece[j]] += beta[p->win0 + j] - afull[p->win0 + j];
         }
     piece_normal(p, piece, k, c, xfull, afull, q);
     double rr = 0, bb = 0;

@@ -28,7 +28,8 @@ sc_status tv_solve(polar_problem *p, const double *beta, const tv_params *tp, do
 
 /* Debiasing refit: the tv solution's piecewise-constant pieces (its support) kept, their
  * levels re-estimated by least squares (conjugate gradients on the pieces), so that the
- * penalty's shrinkage of jumps and crests is undone. Pieces at exactly 0 stay 0. */
+ * penalty's shrinkage of jumps and crests is undone. Pieces at exactly 0 and pieces of
+ * one sample keep their tv values. */
 sc_status tv_debias(polar_problem *p, const double *beta, double *x, sc_error *err);
 
 /* Linear methods' transfer: recovered amplitude over true amplitude at frequency bin m

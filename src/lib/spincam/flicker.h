@@ -145,6 +145,8 @@ typedef struct sc_flicker_report {
                                      no recovery model) */
     double transfer_harmonic[SC_SPECTRUM_MAX_HARMONICS]; /* the same per reported harmonic */
     const char *verdict;          /* static: SC_VERDICT_* */
+    double model_flicker_index;   /* FI of the compensated harmonic model of a sine-like
+                                     flicker (NaN: not sine-like; the samples' FI is used) */
     int above_limit;              /* the flicker lies above the resolvable limit: levels and
                                      frequency cannot be measured */
     double noise_sigma;           /* per sample, signal units */

@@ -44,6 +44,9 @@ typedef struct sc_signal {
                                  lobe blur of its edges */
     double *t_s;              /* n sample times, seconds from exposure start */
     double *value;            /* n samples, >= 0 for tv */
+    double *linear_value;     /* tv only (else NULL): the n samples of the linear (Wiener)
+                                 recovery it started from, which keeps an attenuated trace of
+                                 flicker that tv removes (above the resolvable limit) */
     double sample_rate_hz;
     double sweep_deg;         /* nominal: rpm x 6 x exposure (the time axis uses it) */
     double lit_arc_deg;       /* the lit arc's extent measured on the frame (0: none seen);
@@ -80,6 +83,12 @@ void sc_signal_free(sc_signal *sig);
  * Linear methods give their compensated closed form. Needs sig->model. */
 sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, double *transfer,
                              sc_error *err);
+/* The same for a waveform of k (<= 32) components at once (frequencies, depths relative to
+ * the mean, phases in radians): transfer[i] for each, probed together, so that a
+ * nonlinear recovery (tv) sees the waveform it recovered. */
+sc_status sc_signal_transfer_waveform(const sc_signal *sig, size_t k, const double *f_hz,
+                                      const double *depth, const double *phase_rad,
+                                      double *transfer, sc_error *err);
 /* The resolvable limit of that recovery: the highest frequency (<= fs/2) below which a
  * full-depth sinusoid's amplitude comes back within tolerance (e.g. 0.1) of the truth. */
 sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *limit_hz,
