@@ -5,6 +5,7 @@
 
 #include <getopt.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -41,6 +42,10 @@ static void usage(void)
            "      --samples N         signal samples over the exposure (default: auto)\n"
            "      --accuracy A        fast, balanced (default) or best: samples and tv\n"
            "                          iterations (see spincam-flicker(1))\n"
+           "      --rpm-uncertainty U relative 1-sigma of --rpm (0.1%%, 0.001; default 0.1%%)\n"
+           "      --exposure-uncertainty U  relative 1-sigma of --exposure (default 0.1%%)\n"
+           "      --reference X,Y=FREQ  the source at X,Y flickers at FREQ (e.g. the rig's LED):\n"
+           "                          calibrates the time base of every source on it\n"
            "      --json FILE         write the report as JSON (schema spincam-flicker/1)\n"
            "      --csv FILE          write signals and spectra as CSV\n"
            "      --plot FILE         write waveform, spectrum and IEEE 1789 chart as PNG\n"
@@ -59,12 +64,53 @@ typedef struct flicker_args {
     double exposure_s, rpm, start_angle_deg;
     int have_exposure, have_rpm, have_start, have_method, have_samples, quiet;
     accuracy accuracy;
+    double rpm_uncertainty, exposure_uncertainty;
+    int have_reference;
+    sc_point reference;
+    double reference_hz;
     sc_direction direction;
     sc_point sources[MAX_SOURCES];
     size_t source_count;
     sc_recover_options recover;
     sc_image_read_options read;
 } flicker_args;
+
+/* A relative uncertainty: a fraction (0.001) or a percentage (0.1%), from 0 to 50 %. */
+static int parse_relative(const char *opt, const char *text, double *out)
+{
+    char *end;
+    double v = strtod(text, &end);
+    if (end != text && *end == '%' && end[1] == '\0') {
+        v /= 100;
+        end++;
+    }
+    if (end == text || *end || !isfinite(v) || v < 0 || v > 0.5)
+        return cli_usage_error(CMD, "%s: '%s': expected a relative uncertainty from 0 to 50 %% "
+                                    "(0.001 or 0.1%%)", opt, text);
+    *out = v;
+    return EXIT_OK;
+}
+
+/* X,Y=FREQ: a reference source and its frequency. */
+static int parse_reference(const char *text, flicker_args *a)
+{
+    const char *eq = strchr(text, '=');
+    char xy[128];
+    if (!eq || (size_t)(eq - text) >= sizeof xy)
+        return cli_usage_error(CMD, "--reference: '%s': expected X,Y=FREQ (e.g. 180,160=96kHz)", text);
+    memcpy(xy, text, (size_t)(eq - text));
+    xy[eq - text] = '\0';
+    char *end;
+    a->reference.x = strtod(xy, &end);
+    const char *s = end + 1;
+    if (end == xy || *end != ',' || (a->reference.y = strtod(s, &end), end == s || *end) ||
+        !isfinite(a->reference.x) || !isfinite(a->reference.y))
+        return cli_usage_error(CMD, "--reference: '%s': expected X,Y=FREQ (e.g. 180,160=96kHz)", text);
+    if (cli_quantity(CMD, "--reference", eq + 1, SC_UNIT_FREQUENCY, SC_POSITIVE, &a->reference_hz))
+        return EXIT_USAGE;
+    a->have_reference = 1;
+    return EXIT_OK;
+}
 
 static int parse_point(const char *text, sc_point *p)
 {
@@ -112,6 +158,9 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         {"samples", required_argument, NULL, 'n'}, {"accuracy", required_argument, NULL, 'A'},
         {"json", required_argument, NULL, 'j'}, {"csv", required_argument, NULL, 'v'},
         {"plot", required_argument, NULL, 'P'}, {"quiet", no_argument, NULL, 'q'},
+        {"rpm-uncertainty", required_argument, NULL, 'U'},
+        {"exposure-uncertainty", required_argument, NULL, 'E'},
+        {"reference", required_argument, NULL, 'R'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'X'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
@@ -170,6 +219,18 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
                 a->accuracy = ACCURACY_BEST;
             else
                 return cli_usage_error(CMD, "--accuracy: '%s': expected fast, balanced or best", optarg);
+            break;
+        case 'U':
+            if (parse_relative("--rpm-uncertainty", optarg, &a->rpm_uncertainty))
+                return EXIT_USAGE;
+            break;
+        case 'E':
+            if (parse_relative("--exposure-uncertainty", optarg, &a->exposure_uncertainty))
+                return EXIT_USAGE;
+            break;
+        case 'R':
+            if (parse_reference(optarg, a))
+                return EXIT_USAGE;
             break;
         case 'j': a->json = optarg; break;
         case 'v': a->csv = optarg; break;
@@ -365,6 +426,8 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
     sc_flicker_options fo;
     sc_flicker_options_init(&fo);
     fo.exposure_s = a->exposure_s;
+    fo.rpm_uncertainty = a->rpm_uncertainty;
+    fo.exposure_uncertainty = a->exposure_uncertainty;
     double clip = saturation_level(&frame);
     size_t failed = 0;
     for (size_t i = 0; i < count; i++) {
@@ -399,6 +462,40 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
     return failed;
 }
 
+/* The reference source is the analysed source nearest --reference's X,Y, within 5 px
+ * (per frame: each frame has its own time base). */
+static int apply_reference(const flicker_args *a, results *res)
+{
+    enum { NEAR_PX = 5 };
+    sc_error err;
+    size_t start = 0;
+    while (start < res->count) {
+        const char *frame = res->entries[start].frame;
+        size_t end = start, best = SIZE_MAX;
+        double bd = INFINITY;
+        while (end < res->count && res->entries[end].frame == frame) {
+            const sc_flicker_report *r = &res->reports[end];
+            double d = hypot(r->x - a->reference.x, r->y - a->reference.y);
+            if (d < bd) {
+                bd = d;
+                best = end;
+            }
+            end++;
+        }
+        if (!(bd <= NEAR_PX)) {
+            sc_error_set(&err, SC_ERR_INVALID, "%s: --reference %.1f,%.1f: no analysed source within "
+                         "%d px (nearest at %.1f px)", frame, a->reference.x, a->reference.y, NEAR_PX, bd);
+            return cli_data_error(CMD, &err);
+        }
+        if (sc_flicker_reference(res->reports + start, end - start, best - start, a->reference_hz, &err)) {
+            sc_error_prefix(&err, "%s: --reference", frame);
+            return cli_data_error(CMD, &err);
+        }
+        start = end;
+    }
+    return EXIT_OK;
+}
+
 static int write_outputs(const flicker_args *a, const results *res, size_t frames)
 {
     sc_error err;
@@ -430,6 +527,8 @@ int sc_cli_flicker(int argc, char **argv)
     flicker_args a;
     memset(&a, 0, sizeof a);
     a.direction = SC_CCW;
+    a.rpm_uncertainty = SC_RPM_UNCERTAINTY_DEFAULT;
+    a.exposure_uncertainty = SC_EXPOSURE_UNCERTAINTY_DEFAULT;
     sc_recover_options_init(&a.recover);
     sc_image_read_options_init(&a.read);
     int done, rc = parse_args(argc, argv, &a, &done);
@@ -463,6 +562,8 @@ int sc_cli_flicker(int argc, char **argv)
                          frames == 1 ? paths[0] : "the frames");
             cli_data_error(CMD, &err);
         }
+        rc = EXIT_DATA;
+    } else if (a.have_reference && apply_reference(&a, &res) != EXIT_OK) {
         rc = EXIT_DATA;
     } else {
         rc = write_outputs(&a, &res, frames);

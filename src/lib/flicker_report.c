@@ -12,6 +12,8 @@ void sc_flicker_options_init(sc_flicker_options *opts)
 {
     memset(opts, 0, sizeof *opts);
     opts->false_alarm = 1e-3;
+    opts->rpm_uncertainty = SC_RPM_UNCERTAINTY_DEFAULT;
+    opts->exposure_uncertainty = SC_EXPOSURE_UNCERTAINTY_DEFAULT;
 }
 
 void sc_flicker_report_free(sc_flicker_report *r)
@@ -44,6 +46,7 @@ static sc_status copy_signal(const sc_signal *sig, const char *method, sc_flicke
     r->start_angle_estimated = sig->start_angle_estimated;
     r->lit_arc_deg = sig->lit_arc_deg;
     r->usable_fraction = sig->usable_fraction;
+    r->speed_scale = sig->speed_scale > 0 ? sig->speed_scale : 1.0;
     if (sig->impulse_n && sig->impulse) {
         r->impulse = malloc(sig->impulse_n * sizeof *r->impulse);
         if (!r->impulse)
@@ -544,6 +547,7 @@ sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, con
     out->saturated_pixels = opts->saturated_pixels;
     check_saturation(out);
     sc_metric_na(&out->pstlm, "needs a record of >= 20 s");
+    sc_flicker_timebase(out, opts->rpm_uncertainty, opts->exposure_uncertainty);
     sc_spectrum_context_free(own);
     return SC_OK;
 fail:

@@ -55,7 +55,12 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     cJSON_AddNumberToObject(o, "samples", (double)r->samples);
     cJSON_AddBoolToObject(o, "flicker_detected", r->flicker_detected);
     sc_json_add_number(o, "fundamental_hz", r->flicker_detected ? f->frequency_hz : NAN);
-    sc_json_add_number(o, "fundamental_sigma_hz", r->flicker_detected ? f->sigma_hz : NAN);
+    sc_json_add_number(o, "fundamental_sigma_hz", r->flicker_detected ? r->sigma_total_hz : NAN);
+    sc_json_add_number(o, "fundamental_sigma_noise_hz", r->flicker_detected ? r->sigma_noise_hz : NAN);
+    sc_json_add_number(o, "fundamental_sigma_timebase_hz",
+                       r->flicker_detected ? r->sigma_timebase_hz : NAN);
+    cJSON_AddBoolToObject(o, "timebase_reference", r->timebase_reference);
+    sc_json_add_number(o, "timebase_scale", r->timebase_scale);
     sc_json_add_number(o, "periods", r->periods);
     cJSON_AddNumberToObject(o, "whole_periods", (double)r->whole_periods);
     sc_json_add_number(o, "resolvable_hz", r->resolvable_hz);

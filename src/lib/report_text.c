@@ -23,14 +23,21 @@ sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
     fprintf(fp, "  %-30s %.6g S/s\n", "sample rate", r->sample_rate_hz);
     fprintf(fp, "  %-30s %.6g ms (%zu samples, sweep %.2f deg)\n", "exposure", r->exposure_s * 1e3,
             r->samples, r->sweep_deg);
-    fprintf(fp, "  %-30s %.6g Hz (fs/2 = %.6g Hz)\n", "resolvable limit", r->resolvable_hz,
-            0.5 * r->sample_rate_hz);
+    fprintf(fp, "  %-30s %.6g Hz (fs/2 = %.6g Hz; amplitudes within %.0f %% below it)\n",
+            "resolvable limit", r->resolvable_hz, 0.5 * r->sample_rate_hz,
+            100 * r->resolvable_tolerance);
+    if (r->verdict && !strcmp(r->verdict, SC_VERDICT_ABOVE_LIMIT))
+        fprintf(fp, "  %-30s %s\n", "verdict", r->verdict);
     fprintf(fp, "  %-30s %.6g / %.6g / %.6g\n", "min / mean / max", r->min, r->mean, r->max);
     if (!r->flicker_detected) {
-        fprintf(fp, "  %-30s no flicker: nothing rises above the noise\n", "fundamental");
+        fprintf(fp, "  %-30s %s\n", "fundamental",
+                r->above_limit ? "n/a: flicker above the resolvable limit"
+                               : "no flicker: nothing rises above the noise");
     } else {
-        fprintf(fp, "  %-30s %.6f Hz +- %.2g Hz (1 sigma, Cramer-Rao)\n", "fundamental",
-                f->frequency_hz, f->sigma_hz);
+        const char *tb = r->timebase_reference ? "reference" : "time base";
+        fprintf(fp, "  %-30s %.6f Hz +- %.2g Hz (1 sigma: noise %.2g, %s %.2g; dominant: %s)\n",
+                "fundamental", f->frequency_hz, r->sigma_total_hz, r->sigma_noise_hz, tb,
+                r->sigma_timebase_hz, r->sigma_noise_hz >= r->sigma_timebase_hz ? "noise" : tb);
         fprintf(fp, "  %-30s %.2f (%zu whole)\n", "periods captured", r->periods, r->whole_periods);
         fprintf(fp, "  %-30s", "harmonics (amplitude/mean)");
         for (size_t h = 0; h < f->harmonic_count; h++)

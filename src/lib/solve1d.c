@@ -172,6 +172,7 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
                      "the motor ran %.2f %% faster on average; the time axis uses the measured arc",
                      info.lit_arc_deg, sc_rotation_sweep_deg(rot), 100.0 * (info.speed_scale - 1.0));
     out->usable_fraction = info.usable_fraction;
+    out->speed_scale = info.speed_scale;
     out->lit_arc_deg = info.lit_arc_deg;
     out->sweep_deg *= info.speed_scale;
     if (info.lit_arc_deg >= out->sweep_deg * 1.03 && !info.sweep_exceeds_period)

@@ -99,6 +99,8 @@ typedef struct sc_flicker_options {
     size_t saturated_pixels;  /* pixels of this source's lobe arcs at the frame's saturation
                                  level (counted by the caller; 0 = none): > 0 makes the
                                  level metrics n/a, clipped lobes flatten the waveform */
+    double rpm_uncertainty;      /* relative 1-sigma of --rpm (SC_RPM_UNCERTAINTY_DEFAULT) */
+    double exposure_uncertainty; /* relative 1-sigma of --exposure (..._DEFAULT) */
 } sc_flicker_options;
 
 void sc_flicker_options_init(sc_flicker_options *opts);
@@ -147,6 +149,14 @@ typedef struct sc_flicker_report {
     const char *verdict;          /* static: SC_VERDICT_* */
     double model_flicker_index;   /* FI of the compensated harmonic model of a sine-like
                                      flicker (NaN: not sine-like; the samples' FI is used) */
+    double speed_scale;           /* the recovery's measured speed over the nominal (1: the
+                                     time base is --rpm alone; else the lit arc over the
+                                     exposure, so --exposure carries it) */
+    /* The frequency's error budget (1 sigma, Hz; see sc_flicker_timebase): noise is the
+     * Cramer-Rao term of the fit, timebase the rpm/exposure (or reference) term. */
+    double sigma_noise_hz, sigma_timebase_hz, sigma_total_hz;
+    int timebase_reference;       /* 1: calibrated on a reference source (sc_flicker_reference) */
+    double timebase_scale;        /* the factor that calibration applied to every frequency */
     int above_limit;              /* the flicker lies above the resolvable limit: levels and
                                      frequency cannot be measured */
     double noise_sigma;           /* per sample, signal units */
@@ -185,6 +195,25 @@ typedef struct sc_flicker_report {
 sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, const char *method,
                              const sc_flicker_options *opts, sc_flicker_report *out, sc_error *err);
 void sc_flicker_report_free(sc_flicker_report *r);
+
+/* Default relative uncertainties of the time base (1 sigma): the motor speed and the
+ * camera's exposure time (the exposure matters only when the speed is measured from the
+ * lit arc). */
+#define SC_RPM_UNCERTAINTY_DEFAULT 1e-3
+#define SC_EXPOSURE_UNCERTAINTY_DEFAULT 1e-3
+
+/* Fills the error budget of r's fundamental from relative uncertainties of rpm and
+ * exposure (>= 0): sigma_timebase = f0 sqrt(rpm_rel^2 [+ exposure_rel^2 when the speed
+ * came from the lit arc]), total = the root sum of squares with the noise term. */
+void sc_flicker_timebase(sc_flicker_report *r, double rpm_rel, double exposure_rel);
+
+/* Calibrates the time base of n reports on reports[ref], a source of known frequency
+ * f_true_hz in the same frame: every frequency is multiplied by f_true / f_ref(measured)
+ * and the time-base term becomes the reference's own relative noise term. Refuses a
+ * reference without a fundamental, above the resolvable limit, or more than 10 % off
+ * (naming both frequencies). */
+sc_status sc_flicker_reference(sc_flicker_report *reports, size_t n, size_t ref, double f_true_hz,
+                               sc_error *err);
 
 #ifdef __cplusplus
 }

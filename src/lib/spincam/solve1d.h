@@ -49,6 +49,7 @@ typedef struct sc_signal {
                                  flicker that tv removes (above the resolvable limit) */
     double sample_rate_hz;
     double sweep_deg;         /* nominal: rpm x 6 x exposure (the time axis uses it) */
+    double speed_scale;       /* measured mean speed over the nominal (1: none measured) */
     double lit_arc_deg;       /* the lit arc's extent measured on the frame (0: none seen);
                                  shorter than the sweep when the light is off at an end */
     double start_angle_deg;   /* theta0, modulo the PSF's period */
