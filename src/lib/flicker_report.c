@@ -465,6 +465,12 @@ static void periodic_metrics(sc_flicker_report *r)
     double f0 = r->fundamental.frequency_hz, fs = r->sample_rate_hz;
     r->periods = (double)r->samples * f0 / fs;
     r->whole_periods = (size_t)floor(r->periods + f0 / fs);
+    if (r->periods < 2.0)
+        sc_notes_add(&r->notes, "the fundamental (%.4g Hz) spans %.2f periods of the record: a slow "
+                                "drift along the arcs (a calibration that does not quite fit) cannot be "
+                                "told from flicker this slow, and flicker faster than the resolvable "
+                                "limit (%.4g Hz) leaves only such a residue", f0, r->periods,
+                     r->resolvable_hz);
     if (r->above_limit) {
         sc_metric_na(&r->flicker_index, "%s", none);
         sc_metric_na(&r->svm, "%s", none);
