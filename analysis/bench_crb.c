@@ -1,8 +1,13 @@
 /* Frequency accuracy against the Cramer-Rao bound on Monte Carlo simulated frames
- * (issue 5, item 4): a sine scene rendered at several brightnesses and noise seeds, each
- * frame calibrated, recovered and analysed like `spincam flicker`; per brightness, the
- * RMSE of the fundamental against the truth, for wiener and for tv (the default), and
- * the Cramer-Rao bound of the recovered samples, var(f) >= 12 fs^2 / ((2 pi)^2 SNR N
+ * (issue 5, item 4; issue 12): a sine scene rendered at several brightnesses and noise
+ * seeds, each frame calibrated, recovered and analysed like `spincam flicker`; per
+ * brightness, the RMSE of the fundamental against the truth, for wiener and for tv (the
+ * default), against the true Cramer-Rao bound of the frame: the Fisher information of
+ * (frequency, phase, depth, mean) in the frame's own forward model, per-pixel expected
+ * value from the noise-free simulator (central differences), variance of shot plus read
+ * noise plus quantisation, the frequency's bound the (f, f) element of its inverse, so no
+ * unbiased estimator from the frame can beat it. Also shown: the older bound of the
+ * recovered samples, var(f) >= 12 fs^2 / ((2 pi)^2 SNR N
  * (N^2 - 1)), SNR = A^2 / (2 sigma^2), A the fitted fundamental amplitude and sigma the
  * fit's residual of the wiener recovery, whose noise is (nearly) white as the bound
  * assumes; tv's samples are denoised and correlated, so their own residual would
@@ -12,9 +17,92 @@
 #include <spincam/simulate.h>
 #include <spincam/solve1d.h>
 
+#include <gsl/gsl_linalg.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+
+/* The noise-free frame (DN, no dark offset, no quantisation) of the scene. */
+static double *expected_frame(sc_scene *scene, size_t *n)
+{
+    unsigned keep = scene->sensor.effects;
+    scene->sensor.effects &= SC_EFFECT_SATURATION;
+    sc_simulate_options so;
+    sc_simulate_options_init(&so);
+    sc_image img;
+    sc_error err;
+    double *out = NULL;
+    if (sc_simulate_frame(scene, &so, &img, NULL, NULL, &err) == SC_OK) {
+        *n = img.width * img.height;
+        out = malloc(*n * sizeof *out);
+        for (size_t i = 0; out && i < *n; i++)
+            out[i] = img.data[i];
+        sc_image_free(&img);
+    } else {
+        fprintf(stderr, "%s\n", err.message);
+    }
+    scene->sensor.effects = keep;
+    return out;
+}
+
+enum { NP = 4 }; /* frequency, phase, depth, mean */
+
+static double *param(sc_waveform *w, int k)
+{
+    return k == 0 ? &w->freq_hz : k == 1 ? &w->phase_cycles : k == 2 ? &w->depth : &w->mean;
+}
+
+/* Derivatives of the expected frame (at base brightness) by the NP parameters, central
+ * differences; mu the frame itself. Returns 0 on success. */
+static int frame_derivatives(sc_scene *scene, double *mu_out[1], double *d[NP], size_t *n)
+{
+    sc_waveform *w = &scene->sources[0].waveform;
+    const double step[NP] = {0.01 / scene->rotation.schedule.exposure_s, 1e-3, 1e-3,
+                             1e-3 * w->mean};
+    *mu_out = expected_frame(scene, n);
+    if (!*mu_out)
+        return -1;
+    for (int k = 0; k < NP; k++) {
+        double *p = param(w, k), keep = *p;
+        *p = keep + step[k];
+        double *hi = expected_frame(scene, n);
+        *p = keep - step[k];
+        double *lo = expected_frame(scene, n);
+        *p = keep;
+        if (!hi || !lo)
+            return -1;
+        for (size_t i = 0; i < *n; i++)
+            hi[i] = (hi[i] - lo[i]) / (2 * step[k]);
+        free(lo);
+        d[k] = hi;
+    }
+    return 0;
+}
+
+/* sqrt((J^-1)_ff) for the frame at brightness `scale` x base: expected value scale mu,
+ * derivatives scale d, variance (scale mu gain + read^2) / gain^2 + 1/12 DN^2. */
+static double true_crb(const sc_sensor *sn, const double *mu, double *const d[NP], size_t n, double scale)
+{
+    double J[NP * NP] = {0}, g = sn->gain_e_per_dn > 0 ? sn->gain_e_per_dn : 1;
+    for (size_t i = 0; i < n; i++) {
+        double var = (fmax(scale * mu[i], 0) * g + sn->read_noise_e * sn->read_noise_e) / (g * g) + 1.0 / 12;
+        for (int a = 0; a < NP; a++)
+            for (int b = 0; b <= a; b++)
+                J[a * NP + b] += scale * d[a][i] * scale * d[b][i] / var;
+    }
+    for (int a = 0; a < NP; a++)
+        for (int b = a + 1; b < NP; b++)
+            J[a * NP + b] = J[b * NP + a];
+    gsl_matrix_view M = gsl_matrix_view_array(J, NP, NP);
+    gsl_vector *e0 = gsl_vector_calloc(NP), *x = gsl_vector_alloc(NP);
+    gsl_vector_set(e0, 0, 1);
+    double out = NAN;
+    if (!gsl_linalg_cholesky_decomp1(&M.matrix) && !gsl_linalg_cholesky_solve(&M.matrix, e0, x))
+        out = sqrt(gsl_vector_get(x, 0));
+    gsl_vector_free(e0);
+    gsl_vector_free(x);
+    return out;
+}
 
 int main(int argc, char **argv)
 {
@@ -32,13 +120,19 @@ int main(int argc, char **argv)
     const double f_true = scene.sources[0].waveform.freq_hz;
     const double base = scene.sources[0].photons;
     const double scales[] = {1.0, 0.1, 0.01, 0.003};
+    double *mu = NULL, *dmu[NP] = {NULL};
+    size_t npix = 0;
+    if (frame_derivatives(&scene, &mu, dmu, &npix)) {
+        fprintf(stderr, "the noise-free frames could not be rendered\n");
+        return 1;
+    }
     FILE *md = fopen(argv[3], "w");
     if (!md) {
         perror(argv[3]);
         return 1;
     }
-    fprintf(md, "| brightness | peak lobe e- | trials | SNR (dB) | N | CRB (Hz) | wiener RMSE (Hz) | wiener / CRB | tv RMSE (Hz) | tv / CRB | tv bias (Hz) |\n");
-    fprintf(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    fprintf(md, "| brightness | peak lobe e- | trials | SNR (dB) | N | true CRB (Hz) | samples' bound (Hz) | wiener RMSE (Hz) | wiener / CRB | tv RMSE (Hz) | tv / CRB | tv bias (Hz) |\n");
+    fprintf(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (size_t si = 0; si < sizeof scales / sizeof scales[0]; si++) {
         scene.sources[0].photons = base * scales[si];
         double se = 0, se_tv = 0, sb = 0, crb2 = 0, snr_db = 0;
@@ -115,14 +209,18 @@ int main(int argc, char **argv)
         }
         if (!ok)
             continue;
-        double rmse = sqrt(se / (double)ok), rtv = sqrt(se_tv / (double)ok), crb = sqrt(crb2 / (double)ok);
-        fprintf(md, "| x%g | %.0f | %zu | %.1f | %zu | %.4g | %.4g | %.2f | %.4g | %.2f | %+.3g |\n", scales[si],
-                3000.0 * scales[si], ok, snr_db / (double)ok, N, crb, rmse, rmse / crb, rtv, rtv / crb,
-                sb / (double)ok);
+        double rmse = sqrt(se / (double)ok), rtv = sqrt(se_tv / (double)ok), old = sqrt(crb2 / (double)ok);
+        double crb = true_crb(&scene.sensor, mu, dmu, npix, scales[si]);
+        fprintf(md, "| x%g | %.0f | %zu | %.1f | %zu | %.4g | %.4g | %.4g | %.2f | %.4g | %.2f | %+.3g |\n",
+                scales[si], 3000.0 * scales[si], ok, snr_db / (double)ok, N, crb, old, rmse, rmse / crb, rtv,
+                rtv / crb, sb / (double)ok);
         fflush(md);
         printf("x%g: %zu trials, CRB %.4g Hz, wiener %.2fx, tv %.2fx\n", scales[si], ok, crb, rmse / crb, rtv / crb);
     }
     fclose(md);
+    free(mu);
+    for (int k = 0; k < NP; k++)
+        free(dmu[k]);
     sc_scene_free(&scene);
     return 0;
 }

@@ -35,7 +35,7 @@ sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
                                : "no flicker: nothing rises above the noise");
     } else {
         const char *tb = r->timebase_reference ? "reference" : "time base";
-        fprintf(fp, "  %-30s %.6f Hz +- %.2g Hz (1 sigma: noise %.2g, %s %.2g; dominant: %s)\n",
+        fprintf(fp, "  %-30s %.6f Hz +- %.2g Hz (1 sigma: noise %.2g, %s %.2g; larger: %s)\n",
                 "fundamental", f->frequency_hz, r->sigma_total_hz, r->sigma_noise_hz, tb,
                 r->sigma_timebase_hz, r->sigma_noise_hz >= r->sigma_timebase_hz ? "noise" : tb);
         fprintf(fp, "  %-30s %.2f (%zu whole)\n", "periods captured", r->periods, r->whole_periods);
