@@ -12,7 +12,8 @@
  * fit's residual of the wiener recovery, whose noise is (nearly) white as the bound
  * assumes; tv's samples are denoised and correlated, so their own residual would
  * understate the noise the estimate actually carries.
- * Usage: bench_crb SCENE.json TRIALS OUT.md */
+ * Usage: bench_crb SCENE.json TRIALS OUT.md (BENCH_CRB_CLEAN_CALIBRATION=1: a noise-free
+ * calibration image) */
 #include <spincam/flicker.h>
 #include <spincam/simulate.h>
 #include <spincam/solve1d.h>
@@ -111,6 +112,10 @@ int main(int argc, char **argv)
         return 2;
     }
     int trials = atoi(argv[2]);
+    /* BENCH_CRB_CLEAN_CALIBRATION=1: a noise-free calibration image, to show how much of
+     * the RMSE the calibration's own noise carries (the bound only sees the frame's) */
+    const char *cc = getenv("BENCH_CRB_CLEAN_CALIBRATION");
+    int clean_calibration = cc && *cc == '1';
     sc_error err;
     sc_scene scene;
     if (sc_scene_load(argv[1], &scene, NULL, &err)) {
@@ -147,7 +152,12 @@ int main(int argc, char **argv)
             double keep = scene.sources[0].photons;
             scene.sources[0].photons = base;
             so.seed = 9000 + 100 * (unsigned long)si + (unsigned long)t;
-            if (sc_simulate_calibration(&scene, &so, &calimg, NULL, &err) ||
+            unsigned effects = scene.sensor.effects;
+            if (clean_calibration)
+                scene.sensor.effects &= SC_EFFECT_SATURATION | SC_EFFECT_QUANTISATION;
+            sc_status cst = sc_simulate_calibration(&scene, &so, &calimg, NULL, &err);
+            scene.sensor.effects = effects;
+            if (cst ||
                 sc_calibrate(&calimg, NULL, "calibration", NULL, &cal, &err)) {
                 fprintf(stderr, "%s\n", err.message);
                 return 1;

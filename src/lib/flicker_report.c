@@ -155,8 +155,13 @@ static sc_status resolvable_limit(const sc_signal *sig, const sc_spectrum *spec,
     double lim;
     if ((st = sc_signal_resolvable(sig, r->resolvable_tolerance, &lim, err)))
         return st;
-    if (2.0 * spec->white_noise_amplitude > r->resolvable_tolerance * r->mean)
+    if (2.0 * spec->white_noise_amplitude > r->resolvable_tolerance * r->mean) {
         lim = 0;
+        sc_notes_add(&r->notes, "the noise (%.3g of the mean per spectrum bin) is too high for any "
+                                "full-depth amplitude to come back within %.0f %%: the resolvable "
+                                "limit is 0 and every level is doubtful", spec->white_noise_amplitude / r->mean,
+                     100 * r->resolvable_tolerance);
+    }
     r->resolvable_hz = lim;
     return SC_OK;
 }
