@@ -224,6 +224,47 @@ static void test_timebase(void)
         sc_flicker_report_free(&r[i]);
 }
 
+static int has_note(const sc_flicker_report *r, const char *text)
+{
+    for (size_t i = 0; i < r->notes.count; i++)
+        if (strstr(r->notes.items[i], text))
+            return 1;
+    return 0;
+}
+
+/* A square wave at f on a pedestal (levels 0.5 and 1.5), 40 ms at 100 kS/s. */
+static void test_svm_cut_at(double f, int want_note)
+{
+    sc_signal s;
+    memset(&s, 0, sizeof s);
+    s.n = 4000;
+    s.sample_rate_hz = 100000.0;
+    s.sweep_deg = 85;
+    s.t_s = malloc(s.n * sizeof *s.t_s);
+    s.value = malloc(s.n * sizeof *s.value);
+    for (size_t i = 0; i < s.n; i++) {
+        s.t_s[i] = (double)i / s.sample_rate_hz;
+        double ph = f * s.t_s[i] + 0.13;
+        s.value[i] = ph - floor(ph) < 0.5 ? 1.5 : 0.5;
+        s.value[i] += 1e-3 * sin(12.9898 * (double)i);
+    }
+    s.noise_sigma = 1e-3 / sqrt(2.0);
+    s.stop_reason = "closed form";
+    sc_flicker_options fo;
+    sc_flicker_options_init(&fo);
+    sc_flicker_report r;
+    sc_error err;
+    CHECK(sc_flicker_analyze(NULL, &s, "direct", &fo, &r, &err) == SC_OK, "analyse: %s", err.message);
+    CHECK(r.flicker_detected && fabs(r.fundamental.frequency_hz - f) < 1, "square at %g Hz found", f);
+    CHECK(has_note(&r, "of the 2 kHz cut") == want_note, "%g Hz square: SVM cut note %s", f,
+          want_note ? "missing" : "where no component is near 2 kHz");
+    if (want_note)
+        CHECK(has_note(&r, "with those components"), "both SVM values stated");
+    sc_flicker_report_free(&r);
+    free(s.t_s);
+    free(s.value);
+}
+
 int main(void)
 {
     sc_calibration cal = make_calibration();
@@ -232,6 +273,10 @@ int main(void)
         test_above_limit_verdict(&cal);
     }
     test_timebase();
+    /* 2 kHz +- 2 Hz (0.1 % time base): the fundamental may lie on either side of SVM's
+     * cut; 1.9 kHz is 100 Hz (17 sigma) inside it */
+    test_svm_cut_at(2000.0, 1);
+    test_svm_cut_at(1900.0, 0);
     sc_calibration_free(&cal);
     return test_report("test_limits");
 }

@@ -450,6 +450,32 @@ static void denoised_percent_flicker(sc_flicker_report *r)
     r->model_flicker_index = total > 0 ? above / total : NAN;
 }
 
+/* SVM counts components up to 2 kHz. One within 3 sigma of its frequency's uncertainty
+ * (the fundamental's times its order) of that cut could lie on either side: say what
+ * SVM is with it and without it. */
+static void note_svm_cut(sc_flicker_report *r, const double *f, const double *c, size_t m)
+{
+    double in[SC_SPECTRUM_MAX_HARMONICS], out[SC_SPECTRUM_MAX_HARMONICS];
+    double s0 = isfinite(r->sigma_total_hz) ? r->sigma_total_hz : r->fundamental.sigma_hz;
+    double f0 = r->fundamental.frequency_hz;
+    int near = 0;
+    for (size_t i = 0; i < m; i++) {
+        double tol = 3.0 * s0 * f[i] / f0;
+        in[i] = out[i] = f[i];
+        if (fabs(f[i] - 2000.0) <= tol) {
+            in[i] = fmin(f[i], 2000.0);
+            out[i] = 2000.0 * (1 + 1e-12) + 1e-9;
+            near = 1;
+            sc_notes_add(&r->notes, "SVM: the component at %.6g Hz lies within its uncertainty "
+                                    "(3 sigma = %.2g Hz) of the 2 kHz cut", f[i], tol);
+        }
+    }
+    if (!near)
+        return;
+    sc_notes_add(&r->notes, "SVM is %.4g with those components and %.4g without them",
+                 sc_svm(in, c, m), sc_svm(out, c, m));
+}
+
 static void periodic_metrics(sc_flicker_report *r)
 {
     const char *none = r->above_limit ? "flicker above the resolvable limit: the recovery cannot "
@@ -503,6 +529,7 @@ static void periodic_metrics(sc_flicker_report *r)
             }
         }
         sc_metric_set(&r->svm, sc_svm(f, c, m));
+        note_svm_cut(r, f, c, m);
         sc_notes_add(&r->notes, "SVM is an estimate that assumes a strictly periodic signal: "
                                 "components below %.4g Hz (one period per capture) cannot be seen",
                      1.0 / r->record_s);
@@ -549,6 +576,8 @@ sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, con
     if ((st = spectral_part(ctx, sig, opts, out, err)) != SC_OK)
         goto fail;
     check_unresolved(out);
+    /* the error budget before the metrics: the SVM's 2 kHz cut needs it */
+    sc_flicker_timebase(out, opts->rpm_uncertainty, opts->exposure_uncertainty);
     out->model_flicker_index = NAN;
     denoised_percent_flicker(out);
     periodic_metrics(out);
@@ -558,7 +587,6 @@ sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, con
     out->saturated_pixels = opts->saturated_pixels;
     check_saturation(out);
     sc_metric_na(&out->pstlm, "needs a record of >= 20 s");
-    sc_flicker_timebase(out, opts->rpm_uncertainty, opts->exposure_uncertainty);
     sc_spectrum_context_free(own);
     return SC_OK;
 fail:
