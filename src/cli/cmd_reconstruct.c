@@ -37,20 +37,25 @@ static void usage(void)
            "      --solver S         admm (default, fast) or fista (as the paper)\n"
            "      --iterations N     iterations (default 200 admm, 2000 fista)\n"
            "      --tolerance X      stop when the objective changes by less than X (relative)\n"
-           "      --lambda-tv X      spatial TV weight (default 1e-3)\n"
-           "      --lambda-t X       temporal TV weight (default 1e-3)\n"
-           "      --lambda-l1 X      sparsity weight (default 0)\n"
+           "      --lambda-tv X      spatial TV weight (default 1e-3; relative, see below)\n"
+           "      --lambda-t X       temporal TV weight (default 1e-5; relative)\n"
+           "      --lambda-l1 X      sparsity weight (default 0; relative)\n"
+           "      --raw-weights      the lambdas in the frame's own units instead\n"
            "      --rho X            ADMM penalty scale (default 0.1)\n"
            "      --downsample K     bin the frame and the PSF by K first (default 1)\n"
            "      --threads N        worker threads (default 1)\n"
            "      --max-memory B     refuse problems needing more (bytes, or K/M/G suffix;\n"
            "                         default 2G)\n"
-           "      --log FILE         JSON log (iterations, objective, residual, seconds, memory)\n"
+           "      --log FILE         JSON log (iterations, objective, residual, seconds, memory);\n"
+           "                         default: beside the video, VIDEO.json\n"
+           "      --compression C    video TIFF compression: deflate (default), lzw or none\n"
            "      --time-image FILE  colour-coded time image (PNG, red = first frame, blue = last)\n"
            "  -q, --quiet            no progress or summary\n"
            CLI_IMAGE_OPTIONS_HELP
            "  -h, --help             this help\n"
            "  -V, --version          version\n\n"
+           "Weights are scale-free: applied as lambda * s (tv, l1) and lambda_t * s * N, s the\n"
+           "frame's 99.9th percentile, so the same values suit any exposure, gain and N.\n"
            "Memory: admm 16 bytes per padded voxel + 16 per sensor voxel, fista 8 + 16.\n"
            "Exit status: 0 ok, 1 the data could not be reconstructed, 2 bad usage.\n");
 }
@@ -103,6 +108,7 @@ static sc_status bin_image(const sc_image *in, size_t k, sc_image *out, sc_error
 
 typedef struct recon_opts {
     const char *output, *psf, *calib, *log, *time_image;
+    sc_tiff_compression compression;
     double exposure, rpm, start_angle;
     int have_start, have_exposure, have_rpm, quiet;
     long frames, downsample;
@@ -114,7 +120,7 @@ typedef struct recon_opts {
 static int parse(int argc, char **argv, recon_opts *o)
 {
     enum { O_PSF = 256, O_CALIB, O_EXP, O_RPM, O_FRAMES, O_START, O_DIR, O_SOLVER, O_ITER, O_TOL, O_LTV,
-           O_LT, O_LL1, O_RHO, O_DOWN, O_THREADS, O_MEM, O_LOG, O_TIME, O_CHAN, O_MAXPIX };
+           O_LT, O_LL1, O_RHO, O_DOWN, O_THREADS, O_MEM, O_LOG, O_TIME, O_CHAN, O_MAXPIX, O_COMP, O_RAW };
     static const struct option longopts[] = {
         {"output", required_argument, NULL, 'o'}, {"psf", required_argument, NULL, O_PSF},
         {"calib", required_argument, NULL, O_CALIB}, {"exposure", required_argument, NULL, O_EXP},
@@ -125,7 +131,8 @@ static int parse(int argc, char **argv, recon_opts *o)
         {"lambda-t", required_argument, NULL, O_LT}, {"lambda-l1", required_argument, NULL, O_LL1},
         {"rho", required_argument, NULL, O_RHO}, {"downsample", required_argument, NULL, O_DOWN},
         {"threads", required_argument, NULL, O_THREADS}, {"max-memory", required_argument, NULL, O_MEM},
-        {"log", required_argument, NULL, O_LOG}, {"time-image", required_argument, NULL, O_TIME},
+        {"log", required_argument, NULL, O_LOG}, {"compression", required_argument, NULL, O_COMP},
+        {"raw-weights", no_argument, NULL, O_RAW}, {"time-image", required_argument, NULL, O_TIME},
         {"channel", required_argument, NULL, O_CHAN}, {"max-pixels", required_argument, NULL, O_MAXPIX},
         {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
@@ -193,6 +200,11 @@ static int parse(int argc, char **argv, recon_opts *o)
                 return cli_usage_error(CMD, "--max-memory '%s': expected bytes, e.g. 2G or 512M", optarg);
             break;
         case O_LOG: o->log = optarg; break;
+        case O_RAW: o->p.scale_free = 0; break;
+        case O_COMP:
+            if (sc_tiff_compression_parse(optarg, &o->compression, &err))
+                return cli_usage_error(CMD, "--compression: %s", err.message);
+            break;
         case O_TIME: o->time_image = optarg; break;
         case O_CHAN:
             if (cli_channel(CMD, optarg, &o->ropts)) return EXIT_USAGE;
@@ -313,7 +325,7 @@ int sc_cli_reconstruct(int argc, char **argv)
     struct rusage ru;
     if (getrusage(RUSAGE_SELF, &ru) == 0) info.peak_rss_kib = ru.ru_maxrss;
     for (size_t i = 0; i < res.notes.count; i++) cli_warn(CMD, "%s", res.notes.items[i]);
-    if (recon_write_video(o.output, &res, &err)) goto fail;
+    if (recon_write_video(o.output, &res, &info, angles, o.compression, &err)) goto fail;
     if (o.time_image && recon_write_time_image(o.time_image, &res, &err)) {
         if (err.status != SC_ERR_UNSUPPORTED) goto fail;
         cli_warn(CMD, "%s", err.message);

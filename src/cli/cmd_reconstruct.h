@@ -16,8 +16,10 @@ typedef struct recon_info {
     long peak_rss_kib;
 } recon_info;
 
-/* Writes the N-page float32 TIFF. */
-sc_status recon_write_video(const char *path, const sc_solve2d_result *r, sc_error *err);
+/* Writes the N-page float32 TIFF (no predictor), page k's ImageDescription holding its
+ * time bin (seconds from the exposure start) and the grating angle at its centre. */
+sc_status recon_write_video(const char *path, const sc_solve2d_result *r, const recon_info *info,
+                            const double *angles_deg, sc_tiff_compression compression, sc_error *err);
 /* Colour-coded time image (hue = time, brightness = light); SC_ERR_UNSUPPORTED without cairo. */
 sc_status recon_write_time_image(const char *path, const sc_solve2d_result *r, sc_error *err);
 sc_status recon_write_log(const char *path, const recon_info *info, const sc_solve2d_params *p,

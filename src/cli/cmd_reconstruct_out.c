@@ -6,6 +6,7 @@
 
 #include <cjson/cJSON.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -18,14 +19,36 @@
 #include <cairo.h>
 #endif
 
-sc_status recon_write_video(const char *path, const sc_solve2d_result *r, sc_error *err)
+/* Each page's time bin and grating angle, "key=value" words a script can split. */
+#define RECON_DESC_LEN 200
+
+sc_status recon_write_video(const char *path, const sc_solve2d_result *r, const recon_info *in,
+                            const double *angles_deg, sc_tiff_compression compression, sc_error *err)
 {
     sc_image *pages = calloc(r->frames, sizeof *pages);
-    if (!pages) return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-    for (size_t k = 0; k < r->frames; k++)
+    char *text = calloc(r->frames, RECON_DESC_LEN);
+    const char **desc = calloc(r->frames, sizeof *desc);
+    if (!pages || !text || !desc) {
+        free(pages), free(text), free(desc);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    double dt = in->exposure_s / (double)r->frames;
+    for (size_t k = 0; k < r->frames; k++) {
         pages[k] = (sc_image){r->width, r->height, r->video + k * r->width * r->height, 32, 1};
-    sc_status st = sc_image_write(path, pages, r->frames, SC_SAMPLE_FLOAT32, err);
-    free(pages);
+        desc[k] = text + k * RECON_DESC_LEN;
+        snprintf(text + k * RECON_DESC_LEN, RECON_DESC_LEN,
+                 "spincam frame=%zu frames=%zu t_start_s=%.9g t_end_s=%.9g t_centre_s=%.9g "
+                 "grating_angle_deg=%.4f",
+                 k, r->frames, (double)k * dt, (double)(k + 1) * dt, ((double)k + 0.5) * dt,
+                 angles_deg[k]);
+    }
+    sc_image_write_options wo;
+    sc_image_write_options_init(&wo);
+    wo.compression = compression;
+    wo.predictor = 0; /* the float predictor needs a codec many readers lack */
+    wo.descriptions = desc;
+    sc_status st = sc_image_write_opts(path, pages, r->frames, SC_SAMPLE_FLOAT32, &wo, err);
+    free(pages), free(text), free(desc);
     return st;
 }
 
@@ -113,10 +136,17 @@ sc_status recon_write_log(const char *path, const recon_info *in, const sc_solve
     cJSON_AddNumberToObject(root, "frame_rate_hz", (double)r->frames / in->exposure_s);
     cJSON_AddNumberToObject(root, "psf_radius_px", (double)dict->radius);
     cJSON *lam = cJSON_AddObjectToObject(root, "lambdas");
+    cJSON_AddStringToObject(lam, "scale", p->scale_free ? "relative" : "raw");
     cJSON_AddNumberToObject(lam, "l1", p->lambda_l1);
     cJSON_AddNumberToObject(lam, "tv_x", p->lambda_x);
     cJSON_AddNumberToObject(lam, "tv_y", p->lambda_y);
     cJSON_AddNumberToObject(lam, "tv_t", p->lambda_t);
+    cJSON_AddNumberToObject(root, "frame_scale_dn", r->frame_scale);
+    cJSON *app = cJSON_AddObjectToObject(root, "lambdas_applied");
+    cJSON_AddNumberToObject(app, "l1", r->lambda_l1);
+    cJSON_AddNumberToObject(app, "tv_x", r->lambda_x);
+    cJSON_AddNumberToObject(app, "tv_y", r->lambda_y);
+    cJSON_AddNumberToObject(app, "tv_t", r->lambda_t);
     cJSON_AddNumberToObject(root, "iterations", (double)r->iterations);
     cJSON_AddStringToObject(root, "stop_reason", r->stop_reason ? r->stop_reason : "iterations");
     cJSON_AddNumberToObject(root, "objective", r->objective);

@@ -565,7 +565,8 @@ static sc_status check_pages(const char *path, const sc_image *pages, size_t cou
 }
 
 static sc_status write_page(TIFF *tif, const tiff_capture *cap, const char *path, const sc_image *img, size_t page,
-                            size_t count, sc_sample_format format, sc_error *err)
+                            size_t count, sc_sample_format format, const sc_image_write_options *wo,
+                            sc_error *err)
 {
     int is_float = format == SC_SAMPLE_FLOAT32;
     size_t bytes = is_float ? 4 : 2;
@@ -582,9 +583,14 @@ static sc_status write_page(TIFF *tif, const tiff_capture *cap, const char *path
     TIFFSetField(tif, TIFFTAG_SAMPLEFORMAT, (uint16_t)(is_float ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT));
     TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, (uint16_t)PHOTOMETRIC_MINISBLACK);
     TIFFSetField(tif, TIFFTAG_PLANARCONFIG, (uint16_t)PLANARCONFIG_CONTIG);
-    TIFFSetField(tif, TIFFTAG_COMPRESSION, (uint16_t)COMPRESSION_ADOBE_DEFLATE);
+    uint16_t comp = wo->compression == SC_TIFF_NONE ? COMPRESSION_NONE
+                    : wo->compression == SC_TIFF_LZW ? COMPRESSION_LZW : COMPRESSION_ADOBE_DEFLATE;
+    TIFFSetField(tif, TIFFTAG_COMPRESSION, comp);
     /* Differencing neighbours makes smooth images compress far better. */
-    TIFFSetField(tif, TIFFTAG_PREDICTOR, (uint16_t)(is_float ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL));
+    if (wo->predictor && comp != COMPRESSION_NONE)
+        TIFFSetField(tif, TIFFTAG_PREDICTOR, (uint16_t)(is_float ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL));
+    if (wo->descriptions && wo->descriptions[page])
+        TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, wo->descriptions[page]);
     TIFFSetField(tif, TIFFTAG_ROWSPERSTRIP, rps);
     TIFFSetField(tif, TIFFTAG_SOFTWARE, PACKAGE_STRING);
     if (count > 1) {
@@ -617,8 +623,32 @@ static sc_status write_page(TIFF *tif, const tiff_capture *cap, const char *path
     return st;
 }
 
+void sc_image_write_options_init(sc_image_write_options *wo)
+{
+    wo->compression = SC_TIFF_DEFLATE;
+    wo->predictor = 1;
+    wo->descriptions = NULL;
+}
+
+sc_status sc_tiff_compression_parse(const char *text, sc_tiff_compression *out, sc_error *err)
+{
+    if (strcmp(text, "deflate") == 0) *out = SC_TIFF_DEFLATE;
+    else if (strcmp(text, "lzw") == 0) *out = SC_TIFF_LZW;
+    else if (strcmp(text, "none") == 0) *out = SC_TIFF_NONE;
+    else return sc_error_set(err, SC_ERR_INVALID, "compression '%s': must be none, deflate or lzw", text);
+    return SC_OK;
+}
+
 sc_status sc_image_write(const char *path, const sc_image *pages, size_t count, sc_sample_format format,
                          sc_error *err)
+{
+    sc_image_write_options wo;
+    sc_image_write_options_init(&wo);
+    return sc_image_write_opts(path, pages, count, format, &wo, err);
+}
+
+sc_status sc_image_write_opts(const char *path, const sc_image *pages, size_t count, sc_sample_format format,
+                              const sc_image_write_options *wo, sc_error *err)
 {
     if (format != SC_SAMPLE_UINT16 && format != SC_SAMPLE_FLOAT32)
         return sc_error_set(err, SC_ERR_INVALID, "%s: unknown sample format %d", path, (int)format);
@@ -646,7 +676,7 @@ sc_status sc_image_write(const char *path, const sc_image *pages, size_t count, 
         return st;
     }
     for (size_t p = 0; p < count && !st; p++)
-        st = write_page(tif, &cap, path, &pages[p], p, count, format, err);
+        st = write_page(tif, &cap, path, &pages[p], p, count, format, wo, err);
     TIFFClose(tif);
     if (!st && cap.error[0])
         st = tiff_fail(err, SC_ERR_IO, &cap, path, "error while writing");

@@ -2,6 +2,7 @@
 #include "solve2d_internal.h"
 #include "solve2d_solvers.h"
 
+#include <gsl/gsl_statistics_float.h>
 #include <math.h>
 #include <stdint.h>
 #include <spincam/prox3d.h>
@@ -15,10 +16,47 @@ void sc_solve2d_params_init(sc_solve2d_params *p)
 {
     memset(p, 0, sizeof *p);
     p->solver = SC_SOLVER_ADMM;
-    p->lambda_x = p->lambda_y = p->lambda_t = 1e-3;
+    p->scale_free = 1;
+    p->lambda_x = p->lambda_y = SC_SOLVE2D_LAMBDA_TV;
+    p->lambda_t = SC_SOLVE2D_LAMBDA_T;
     p->check_every = 10;
     p->threads = 1;
     p->tolerance = 0;
+}
+
+static int cmp_float(const void *a, const void *b)
+{
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+double sc_solve2d_frame_scale(const sc_image *frame)
+{
+    size_t n = frame->width * frame->height;
+    float *v = n ? malloc(n * sizeof *v) : NULL;
+    double s = 0, mx = 0;
+    for (size_t i = 0; i < n; i++) mx = fmax(mx, fabs((double)frame->data[i]));
+    if (v) {
+        memcpy(v, frame->data, n * sizeof *v);
+        qsort(v, n, sizeof *v, cmp_float);
+        s = gsl_stats_float_quantile_from_sorted_data(v, 1, n, 0.999);
+        free(v);
+    }
+    if (!(s > 0) || !isfinite(s)) s = mx; /* mostly dark or negative frames */
+    return s > 0 && isfinite(s) ? s : 1.0;
+}
+
+void sc_solve2d_applied_params(const sc_image *frame, size_t frames, const sc_solve2d_params *p,
+                               sc_solve2d_params *a)
+{
+    *a = *p;
+    if (!p->scale_free) return;
+    double s = sc_solve2d_frame_scale(frame);
+    a->scale_free = 0;
+    a->lambda_l1 = p->lambda_l1 * s;
+    a->lambda_x = p->lambda_x * s;
+    a->lambda_y = p->lambda_y * s;
+    a->lambda_t = p->lambda_t * s * (double)frames;
 }
 
 const char *sc_solver_name(sc_solver s)
@@ -142,6 +180,11 @@ sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_sol
                             "limit of %.0f MiB: downsample, use fewer frames or raise the limit",
                             frame->width, frame->height, dict->count, (double)need / 1048576.0,
                             sc_solver_name(p.solver), (double)p.max_memory_bytes / 1048576.0);
+    out->frame_scale = p.scale_free ? sc_solve2d_frame_scale(frame) : 1.0;
+    sc_solve2d_params relative = p;
+    sc_solve2d_applied_params(frame, dict->count, &relative, &p);
+    out->lambda_l1 = p.lambda_l1, out->lambda_x = p.lambda_x;
+    out->lambda_y = p.lambda_y, out->lambda_t = p.lambda_t;
     double t0 = sc_now_seconds();
     out->width = frame->width;
     out->height = frame->height;
@@ -197,7 +240,9 @@ sc_status sc_solve2d_objective(const sc_image *frame, const sc_psfdict *dict,
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    *objective = sc_solve2d_eval(op, frame->data, x, p, mx, data_term);
+    sc_solve2d_params applied;
+    sc_solve2d_applied_params(frame, dict->count, p, &applied);
+    *objective = sc_solve2d_eval(op, frame->data, x, &applied, mx, data_term);
     free(mx);
     sc_video_op_free(op);
     return SC_OK;

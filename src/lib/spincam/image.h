@@ -71,4 +71,22 @@ sc_status sc_image_read_all(const char *path, const sc_image_read_options *opts,
 sc_status sc_image_write(const char *path, const sc_image *pages, size_t count,
                          sc_sample_format format, sc_error *err);
 
+/* How sc_image_write_opts encodes the pages. */
+typedef enum sc_tiff_compression { SC_TIFF_DEFLATE = 0, SC_TIFF_LZW, SC_TIFF_NONE } sc_tiff_compression;
+typedef struct sc_image_write_options {
+    sc_tiff_compression compression;
+    int predictor;   /* 1: difference neighbours before compressing (horizontal for 16-bit,
+                        floating-point for float32: the latter needs a codec that some
+                        readers lack, e.g. Debian's python3-tifffile without imagecodecs) */
+    const char *const *descriptions; /* per page ImageDescription (count strings, entries
+                                        may be NULL), or NULL for none */
+} sc_image_write_options;
+/* What sc_image_write uses: deflate with the predictor, no descriptions. */
+void sc_image_write_options_init(sc_image_write_options *wo);
+/* "none", "deflate" or "lzw". */
+sc_status sc_tiff_compression_parse(const char *text, sc_tiff_compression *out, sc_error *err);
+sc_status sc_image_write_opts(const char *path, const sc_image *pages, size_t count,
+                              sc_sample_format format, const sc_image_write_options *wo,
+                              sc_error *err);
+
 #endif

@@ -39,9 +39,26 @@ typedef enum sc_solver { SC_SOLVER_ADMM = 0, SC_SOLVER_FISTA = 1 } sc_solver;
 typedef int (*sc_solve2d_progress_fn)(void *data, size_t iteration, size_t max_iterations,
                                       double objective, double seconds);
 
+/* Default relative weights (scale-free, below), chosen on the simulator's video
+ * fixtures (analysis/video.md, "Weights"). */
+#define SC_SOLVE2D_LAMBDA_TV 1e-3
+#define SC_SOLVE2D_LAMBDA_T 1e-5
+
+/* Scale-free weights (scale_free = 1, the default). The objective's terms scale
+ * differently with the frame's brightness g (data term g^2, regularisers g) and with the
+ * frame count N (a frame holds 1/N of the light, Dt sums N - 1 differences), so raw
+ * weights that suit one exposure, gain or N do not suit another. With scale_free the
+ * lambdas are relative and applied as
+ *     l1, x, y:  lambda * s          t:  lambda_t * s * N
+ * with s = sc_solve2d_frame_scale(frame) (its 99.9th percentile, DN). This is the
+ * objective for the frame divided by s and the video in units of s / N (a static scene
+ * then has voxels of the frame's size), i.e. the same weights for any exposure, gain and
+ * N. The PSF side is normalised already: every kernel of a sc_psfdict sums to 1. The
+ * objective reported stays in the frame's units (with the applied weights). */
 typedef struct sc_solve2d_params {
     sc_solver solver;
-    double lambda_l1;        /* l1 weight (DN per frame) */
+    int scale_free;          /* 1: lambdas relative (above); 0: raw, in the frame's units */
+    double lambda_l1;        /* l1 weight */
     double lambda_x, lambda_y, lambda_t; /* TV weights */
     size_t max_iterations;   /* default 200 (ADMM) / 2000 (FISTA) when 0 */
     double tolerance;        /* stop when the objective changes by less than this, relative,
@@ -70,6 +87,8 @@ typedef struct sc_solve2d_result {
     double seconds;          /* wall time of the solve (plans included) */
     double lipschitz;        /* L of the data gradient (FISTA step 1/L) */
     double rho;              /* ADMM penalty used */
+    double frame_scale;      /* s of the scale-free weights (1 when scale_free = 0) */
+    double lambda_l1, lambda_x, lambda_y, lambda_t; /* the weights applied (frame units) */
     double temporal_spread;  /* share of the kernels' spectral energy that changes with angle:
                                 0 = no temporal information; below 1e-2 is refused */
     size_t memory_bytes;     /* what sc_solve2d_memory_bytes predicted */
@@ -79,7 +98,15 @@ typedef struct sc_solve2d_result {
     sc_notes notes;          /* warnings (no temporal information...) */
 } sc_solve2d_result;
 
+/* Defaults: ADMM, scale_free = 1, lambda_x = lambda_y = SC_SOLVE2D_LAMBDA_TV,
+ * lambda_t = SC_SOLVE2D_LAMBDA_T, lambda_l1 = 0, check_every 10, one thread. */
 void sc_solve2d_params_init(sc_solve2d_params *p);
+/* The frame's brightness scale: its 99.9th percentile, else its largest |value|, else 1
+ * (a black frame): > 0 and finite for any finite frame. */
+double sc_solve2d_frame_scale(const sc_image *frame);
+/* The raw weights (frame units) that p's lambdas mean for this frame and N frames. */
+void sc_solve2d_applied_params(const sc_image *frame, size_t frames, const sc_solve2d_params *p,
+                               sc_solve2d_params *applied);
 /* Name for logs: "admm" / "fista"; parse the same names. */
 const char *sc_solver_name(sc_solver s);
 sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err);
