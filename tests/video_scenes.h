@@ -10,14 +10,15 @@
 #include <gsl/gsl_rng.h>
 #include <spincam/solve2d.h>
 
-typedef enum { VT_BALL, VT_STROBE } vt_scene_kind;
+/* VT_STILL: the ball held at its start position (a static scene) */
+typedef enum { VT_BALL, VT_STROBE, VT_STILL } vt_scene_kind;
 
 /* Truth value of frame k (of n) at pixel (x, y) at sub-time u in [0, 1) within the frame. */
 static inline double vt_scene_value(vt_scene_kind kind, size_t w, size_t h, size_t n, size_t k,
                                     double u, size_t x, size_t y)
 {
-    double t = ((double)k + u) / (double)n; /* 0..1 over the exposure */
-    if (kind == VT_BALL) {
+    double t = kind == VT_STILL ? 0 : ((double)k + u) / (double)n; /* 0..1 over the exposure */
+    if (kind == VT_BALL || kind == VT_STILL) {
         /* a ball of radius 3.5 crossing the frame, bouncing off the bottom at t = 0.6 */
         double bx = 8 + t * ((double)w - 16), floor_y = (double)h - 8, top = 8;
         double by = t < 0.6 ? top + (floor_y - top) * (t / 0.6) * (t / 0.6)

@@ -31,8 +31,9 @@ static void usage(void)
            "      --exposure T       exposure time (950us, 22.178ms, 0.02)\n"
            "      --rpm R            motor speed (15000rpm or a plain number)\n"
            "      --frames N         frames to recover (2..4096)\n"
-           "      --start-angle DEG  grating angle at the start of the exposure; default: found\n"
-           "                         by a coarse 360-degree reconstruction (sweep window search)\n"
+           "      --start-angle DEG  grating angle at the start of the exposure; default: searched\n"
+           "                         modulo the PSF's period (short trial reconstructions); exit 1\n"
+           "                         when the search's confidence is below 0.1\n"
            "      --direction D      ccw (default) or cw, as seen in the image\n"
            "      --solver S         admm (default, fast) or fista (as the paper)\n"
            "      --iterations N     iterations (default 200 admm, 2000 fista)\n"
@@ -62,7 +63,7 @@ static void usage(void)
 
 typedef struct progress_state {
     int active;
-    double t_start;
+    const char *stage; /* "iteration" or "start angle candidate" */
 } progress_state;
 
 static int progress_cb(void *data, size_t it, size_t max_it, double obj, double seconds)
@@ -70,7 +71,7 @@ static int progress_cb(void *data, size_t it, size_t max_it, double obj, double 
     progress_state *ps = data;
     if (!ps->active) return 0;
     double eta = it > 0 ? seconds * (double)(max_it - it) / (double)it : 0;
-    fprintf(stderr, "\rspincam reconstruct: iteration %zu/%zu  objective %.6g  ETA %.0f s   ", it, max_it,
+    fprintf(stderr, "\rspincam reconstruct: %s %zu/%zu  objective %.6g  ETA %.0f s   ", ps->stage, it, max_it,
             obj, eta);
     fflush(stderr);
     return 0;
@@ -89,21 +90,6 @@ static int parse_bytes(const char *text, size_t *out)
     if (end == text || *end || !(v > 0) || !isfinite(v * mul)) return -1;
     *out = (size_t)(v * mul);
     return 0;
-}
-
-/* Mean over K x K blocks (the partial blocks at the right and bottom are dropped). */
-static sc_status bin_image(const sc_image *in, size_t k, sc_image *out, sc_error *err)
-{
-    size_t w = in->width / k, h = in->height / k;
-    if (w < 2 || h < 2)
-        return sc_error_set(err, SC_ERR_INVALID, "downsampling %zux%zu by %zu leaves nothing", in->width,
-                            in->height, k);
-    sc_status st = sc_image_alloc(out, w, h, err);
-    if (st) return st;
-    for (size_t y = 0; y < h * k; y++)
-        for (size_t x = 0; x < w * k; x++) out->data[(y / k) * w + x / k] += in->data[y * in->width + x];
-    for (size_t i = 0; i < w * h; i++) out->data[i] /= (float)(k * k);
-    return SC_OK;
 }
 
 typedef struct recon_opts {
@@ -257,7 +243,7 @@ int sc_cli_reconstruct(int argc, char **argv)
     }
     if (sc_image_read(frame_path, &o.ropts, 0, &raw, &err)) goto fail;
     if (o.downsample > 1) {
-        if (bin_image(&raw, (size_t)o.downsample, &frame, &err)) {
+        if (sc_solve2d_bin_frame(&raw, (size_t)o.downsample, &frame, &err)) {
             sc_error_prefix(&err, "%s", frame_path);
             goto fail;
         }
@@ -284,7 +270,7 @@ int sc_cli_reconstruct(int argc, char **argv)
     if (sweep > 1.05 * psf->period_deg && psf->period_deg > 0)
         cli_warn(CMD, "the sweep (%.1f deg) exceeds the PSF's %.0f-degree period: frames a period apart "
                  "look alike and cannot be told apart", sweep, psf->period_deg);
-    progress_state ps = {!o.quiet && cli_stderr_is_tty(), 0};
+    progress_state ps = {!o.quiet && cli_stderr_is_tty(), "iteration"};
     o.p.progress = progress_cb;
     o.p.progress_data = &ps;
     recon_info info = {frame_path, o.psf, o.calib, frame.width, frame.height, (size_t)o.downsample,
@@ -292,19 +278,34 @@ int sc_cli_reconstruct(int argc, char **argv)
     if (o.have_start) {
         rot.start_angle_deg = o.start_angle;
     } else {
-        sc_window_search ws;
-        size_t coarse = (size_t)ceil(360.0 / fmax(sweep / 6.0, 2.0));
-        if (coarse < 24) coarse = 24;
-        if (sc_solve2d_find_window(&frame, &psf->kernel, psf->kernel_cx, psf->kernel_cy, (size_t)o.downsample,
-                                   sweep, o.direction, coarse, 40, &o.p, &ws, &err))
-            goto fail;
-        rot.start_angle_deg = ws.start_angle_deg;
+        sc_start_search ss;
+        sc_start_search_params sp;
+        sc_start_search_params_init(&sp);
+        sp.period_deg = psf->period_deg > 0 ? psf->period_deg : 90;
+        sp.sweep_deg = sweep;
+        sp.direction = o.direction;
+        ps.stage = "start angle candidate";
+        sc_status st = sc_solve2d_find_start(&frame, &psf->kernel, psf->kernel_cx, psf->kernel_cy,
+                                             (size_t)o.downsample, &sp, &o.p, &ss, &err);
+        if (ps.active) fputc('\n', stderr);
+        ps.stage = "iteration";
+        if (st) goto fail;
+        rot.start_angle_deg = ss.start_angle_deg;
         info.start_angle_searched = 1;
-        info.window_fraction = ws.window_fraction;
+        info.start_confidence = ss.confidence;
+        sc_start_search_free(&ss);
+        if (info.start_confidence < SC_START_MIN_CONFIDENCE) {
+            sc_error_set(&err, SC_ERR_NODATA,
+                         "%s: the start angle search is not confident (%.2f, below %.2f; best %.1f deg "
+                         "modulo %.0f): the frame does not show where the sweep starts, give --start-angle",
+                         frame_path, info.start_confidence, SC_START_MIN_CONFIDENCE, rot.start_angle_deg,
+                         sp.period_deg);
+            goto fail;
+        }
         if (!o.quiet)
-            fprintf(stderr, "spincam reconstruct: start angle %.1f deg from the window search (%.0f%% of the "
-                    "coarse light in the window)\n", ws.start_angle_deg, 100 * ws.window_fraction);
-        sc_window_search_free(&ws);
+            fprintf(stderr, "spincam reconstruct: start angle %.1f deg (modulo the PSF's %.0f-degree period) "
+                    "from the start angle search, confidence %.2f\n", rot.start_angle_deg, sp.period_deg,
+                    info.start_confidence);
     }
     info.start_angle_deg = rot.start_angle_deg;
     angles = malloc((size_t)o.frames * sizeof(double));

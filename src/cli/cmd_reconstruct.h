@@ -12,7 +12,7 @@ typedef struct recon_info {
     double exposure_s, rpm, start_angle_deg, sweep_deg;
     int direction;
     int start_angle_searched;
-    double window_fraction;
+    double start_confidence;
     long peak_rss_kib;
 } recon_info;
 

@@ -141,21 +141,52 @@ void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x);
 double sc_video_op_lipschitz(const sc_video_op *op);
 void sc_video_op_free(sc_video_op *op);
 
-/* Sweep window search (paper Sec. 5): a coarse reconstruction over 360 degrees with
- * `coarse_count` kernels (angles i * 360 / coarse_count), then the start angle of the
- * window of width sweep_deg (signed by direction: +1 ccw, -1 cw) holding the most
- * reconstructed light. The caller passes a (downsampled) frame and the kernel. */
-typedef struct sc_window_search {
-    double start_angle_deg;  /* theta0 in [0, 360) */
-    double window_fraction;  /* share of the coarse video's light inside the window */
-    size_t coarse_count;
-    double *energy;          /* coarse_count values: light per coarse angle, malloc'd */
-} sc_window_search;
+/* Start angle search. With a PSF of rotational period P (90 deg for a double-axis
+ * grating) the start angle theta0 is only defined modulo P. Two "period videos" of
+ * `candidates` frames spanning one period each (ADMM, `iterations`, p's weights, the
+ * frame binned by `bin`; offset by P/2 so no boundary is judged at a video's own ends)
+ * give the light and the temporal jump |y_{j+1} - y_j|_1 at each angle. Cutting at
+ * boundary b costs the light outside the sweep window [b, b + S/P) plus the temporal
+ * variation inside it: a sweep short of P leaves a gap no light came from, and a sweep
+ * near P has its cut where the scene jumps in time (last state next to first), so the
+ * true cut leaves both outside. The start is the cheapest boundary, refined by a
+ * parabola through its neighbours.
+ *
+ * confidence = (c2 - c_best) / (2 L), c2 the cheapest cut more than P/4 from the best and
+ * L the light of one sweep frame, clamped to [0, 1]: 1 when the runner-up costs a whole
+ * disjoint jump more, near 0 for a static scene whose sweep covers the period (any start
+ * fits) or two rival starts. Below SC_START_MIN_CONFIDENCE the start is not to be
+ * trusted: ask the user for it. */
+#define SC_START_MIN_CONFIDENCE 0.1
 
-sc_status sc_solve2d_find_window(const sc_image *frame, const sc_image *kernel, double cx, double cy,
-                                 size_t scale, double sweep_deg, int direction, size_t coarse_count,
-                                 size_t iterations, const sc_solve2d_params *p,
-                                 sc_window_search *out, sc_error *err);
-void sc_window_search_free(sc_window_search *w);
+typedef struct sc_start_search_params {
+    double period_deg;   /* PSF period (default 90) */
+    double sweep_deg;    /* sweep of the exposure, > 0 (required) */
+    int direction;       /* +1 ccw (default), -1 cw */
+    size_t candidates;   /* frames per period = starts tried (default 24, even, 8..720) */
+    size_t iterations;   /* ADMM iterations per period video (default 40) */
+    size_t bin;          /* extra binning of frame and kernel; 0 (default): the longer side
+                            to about 128 px */
+} sc_start_search_params;
+
+typedef struct sc_start_search {
+    double start_angle_deg;  /* theta0 in [0, period) */
+    double confidence;       /* 0..1, see above */
+    size_t candidates, bin;
+    double *angles_deg;      /* candidates start angles, malloc'd */
+    double *objective;       /* candidates cut costs (light units), malloc'd */
+} sc_start_search;
+
+void sc_start_search_params_init(sc_start_search_params *sp);
+/* kernel: the calibrated PSF (DC at cx, cy) at the frame's scale times `scale` (the
+ * frame having been binned by `scale` already). p->progress, when set, is called after
+ * each period video (iteration 1 and 2 of 2, objective 0). */
+sc_status sc_solve2d_find_start(const sc_image *frame, const sc_image *kernel, double cx, double cy,
+                                size_t scale, const sc_start_search_params *sp, const sc_solve2d_params *p,
+                                sc_start_search *out, sc_error *err);
+void sc_start_search_free(sc_start_search *s);
+
+/* Mean over k x k blocks (partial blocks at the right and bottom dropped); out is allocated. */
+sc_status sc_solve2d_bin_frame(const sc_image *in, size_t k, sc_image *out, sc_error *err);
 
 #endif

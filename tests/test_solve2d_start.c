@@ -1,0 +1,79 @@
+/* The start angle search on rendered bouncing-ball scenes: sweeps of 45, 80 and 88 deg
+ * (period 90) and starts across the period. A start is either found (within 4 deg modulo
+ * 90, confidence at or above SC_START_MIN_CONFIDENCE) or refused (confidence below it);
+ * a wrong start is never passed as confident. A static scene whose sweep nearly covers
+ * the period holds no cue and must be refused. */
+#include "testutil.h"
+#include "video_scenes.h"
+
+#include <spincam/solve2d.h>
+
+static double mod_dist(double a, double b, double period)
+{
+    double d = fmod(fabs(a - b), period);
+    return d > period / 2 ? period - d : d;
+}
+
+/* Renders the ball (or, static, the ball held at its start) seen from `start` deg over
+ * `sweep` deg, then searches. Returns the search's confidence; *found its start. */
+static double search(double sweep, double start, int is_static, double *found)
+{
+    size_t w = 48, h = 40, n = 8;
+    sc_image k, frame;
+    vt_star_kernel(&k, 25, 9.0, 0.25, 0.0);
+    sc_psfdict k0;
+    sc_error err;
+    CHECK(sc_psfdict_build(&k, 12, 12, &start, 1, 1, 4, 0, &k0, &err) == SC_OK, "%s", err.message);
+    sc_image ks = {k0.size, k0.size, k0.kernels, 32, 1};
+    float *truth = malloc(w * h * n * sizeof(float));
+    sc_psfdict dict;
+    vt_render(is_static ? VT_STILL : VT_BALL, &ks, (double)k0.radius, w, h, n, sweep, 6, 0.002, 11, &frame,
+              truth, &dict);
+    sc_start_search_params sp;
+    sc_start_search_params_init(&sp);
+    sp.sweep_deg = sweep;
+    sc_solve2d_params p;
+    sc_solve2d_params_init(&p);
+    sc_start_search s;
+    double conf = -1;
+    if (sc_solve2d_find_start(&frame, &k, 12, 12, 1, &sp, &p, &s, &err) == SC_OK) {
+        *found = s.start_angle_deg;
+        conf = s.confidence;
+        CHECK(conf >= 0 && conf <= 1, "confidence %g outside [0, 1]", conf);
+        sc_start_search_free(&s);
+    } else {
+        CHECK(0, "search: %s", err.message);
+    }
+    free(k.data), free(frame.data), free(truth);
+    sc_psfdict_free(&k0);
+    sc_psfdict_free(&dict);
+    return conf;
+}
+
+int main(void)
+{
+    const double sweeps[3] = {45, 80, 88}, starts[4] = {10, 32, 55, 78};
+    size_t refused = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 4; j++) {
+            double found = -1, conf = search(sweeps[i], starts[j], 0, &found);
+            double err = mod_dist(found, starts[j], 90);
+            if (getenv("VT_VERBOSE"))
+                fprintf(stderr, "sweep %g start %g: found %.2f (off %.2f) confidence %.3f\n", sweeps[i],
+                        starts[j], found, err, conf);
+            if (conf < SC_START_MIN_CONFIDENCE) {
+                refused++;
+                /* a gap of 10 deg or more is a clear cue: those must be found */
+                CHECK(sweeps[i] > 80.5, "sweep %g start %g refused (confidence %.3f)", sweeps[i], starts[j], conf);
+            } else {
+                CHECK(err <= 4.0, "sweep %g start %g: found %.2f deg (off by %.2f) with confidence %.3f",
+                      sweeps[i], starts[j], found, err, conf);
+            }
+        }
+    double found;
+    double conf = search(88, 30, 1, &found);
+    CHECK(conf < SC_START_MIN_CONFIDENCE, "static scene, sweep 88: confidence %.3f (found %.1f) not refused",
+          conf, found);
+    if (getenv("VT_VERBOSE")) fprintf(stderr, "static: found %.2f confidence %.3f; %zu refused\n", found, conf, refused);
+    return test_report("test_solve2d_start");
+}
