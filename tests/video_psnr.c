@@ -6,7 +6,14 @@
  *   centroids (pixels above half the frame's maximum, value-weighted), then the same for
  *   the static video: how well a moving object is followed.
  * video_psnr --profile GOT.tif TRUTH.tif: the correlation coefficient between the light
- *   per frame of GOT and TRUTH (1: the time profile is recovered, 0: none of it). */
+ *   per frame of GOT and TRUTH (1: the time profile is recovered, 0: none of it).
+ * video_psnr --motion GOT.tif TRUTH.tif: the correlation coefficient, over all voxels,
+ *   of the motion (each video minus its own temporal mean): 1 for the truth's motion,
+ *   0 for a static video.
+ * video_psnr --strobe GOT.tif TRUTH.tif: for the truth's lit frames (light above 5 % of
+ *   its brightest frame), grouped into runs of consecutive frames (one run per flash):
+ *   the share of GOT's light in the lit frames, then the lowest and highest ratio of
+ *   GOT's to the truth's light over the runs. A static video scores lit / N. */
 #include "video_testlib.h"
 
 #include <gsl/gsl_statistics_double.h>
@@ -80,6 +87,44 @@ static double profile_correlation(const float *got, const float *truth, size_t n
     return isfinite(r) ? r : 0; /* a constant profile correlates with nothing */
 }
 
+static double motion_correlation(const float *got, const float *truth, size_t n, size_t s)
+{
+    double ab = 0, aa = 0, bb = 0;
+    for (size_t i = 0; i < s; i++) {
+        double ma = 0, mb = 0;
+        for (size_t k = 0; k < n; k++) ma += got[k * s + i], mb += truth[k * s + i];
+        ma /= (double)n, mb /= (double)n;
+        for (size_t k = 0; k < n; k++) {
+            double a = got[k * s + i] - ma, b = truth[k * s + i] - mb;
+            ab += a * b, aa += a * a, bb += b * b;
+        }
+    }
+    return aa > 0 && bb > 0 ? ab / sqrt(aa * bb) : 0;
+}
+
+static void strobe_frames(const float *got, const float *truth, size_t n, size_t s)
+{
+    double *a = calloc(n, sizeof(double)), *b = calloc(n, sizeof(double)), peak = 0, total = 0, lit = 0;
+    for (size_t k = 0; k < n; k++) {
+        for (size_t i = 0; i < s; i++) a[k] += got[k * s + i], b[k] += truth[k * s + i];
+        peak = fmax(peak, b[k]);
+        total += a[k];
+    }
+    double lo = INFINITY, hi = 0;
+    for (size_t k = 0; k < n;) {
+        if (!(b[k] > 0.05 * peak)) {
+            k++;
+            continue;
+        }
+        double ga = 0, gb = 0;
+        for (; k < n && b[k] > 0.05 * peak; k++) ga += a[k], gb += b[k];
+        lit += ga;
+        lo = fmin(lo, ga / gb), hi = fmax(hi, ga / gb);
+    }
+    printf("%.3f %.3f %.3f\n", total > 0 ? lit / total : 0, isfinite(lo) ? lo : 0, hi);
+    free(a), free(b);
+}
+
 /* the truth's temporal mean in every page */
 static float *static_video(const float *truth, size_t n, size_t s)
 {
@@ -95,7 +140,8 @@ static float *static_video(const float *truth, size_t n, size_t s)
 
 int main(int argc, char **argv)
 {
-    if (argc == 4 && (strcmp(argv[1], "--track") == 0 || strcmp(argv[1], "--profile") == 0)) {
+    if (argc == 4 && (strcmp(argv[1], "--track") == 0 || strcmp(argv[1], "--profile") == 0 ||
+                      strcmp(argv[1], "--motion") == 0 || strcmp(argv[1], "--strobe") == 0)) {
         size_t na, sa, nb, sb, w, h;
         float *va = read_video(argv[2], &na, &sa, &w), *vb = read_video(argv[3], &nb, &sb, &w);
         if (!va || !vb || na != nb || sa != sb) {
@@ -104,6 +150,10 @@ int main(int argc, char **argv)
         }
         if (strcmp(argv[1], "--profile") == 0) {
             printf("%.3f\n", profile_correlation(va, vb, nb, sb));
+        } else if (strcmp(argv[1], "--motion") == 0) {
+            printf("%.3f\n", motion_correlation(va, vb, nb, sb));
+        } else if (strcmp(argv[1], "--strobe") == 0) {
+            strobe_frames(va, vb, nb, sb);
         } else {
             h = sb / w;
             float *st = static_video(vb, nb, sb);
@@ -115,7 +165,7 @@ int main(int argc, char **argv)
     }
     if (argc != 3) {
         fprintf(stderr, "usage: video_psnr GOT.tif TRUTH.tif | video_psnr --static TRUTH.tif |\n"
-                        "       video_psnr --track|--profile GOT.tif TRUTH.tif\n");
+                        "       video_psnr --track|--profile|--motion|--strobe GOT.tif TRUTH.tif\n");
         return 2;
     }
     size_t nb, sb;
