@@ -22,8 +22,8 @@ static double run(vt_scene_kind kind, sc_solver solver, size_t iters, double lt,
     sc_solve2d_params_init(&p);
     p.solver = solver;
     p.max_iterations = iters;
-    p.lambda_x = p.lambda_y = ltv;
-    p.lambda_t = lt;
+    if (ltv >= 0) p.lambda_x = p.lambda_y = ltv; /* < 0: the defaults */
+    if (lt >= 0) p.lambda_t = lt;
     p.rho = rho;
     p.monotone = monotone;
     if (getenv("VT_L1")) p.lambda_l1 = atof(getenv("VT_L1"));
@@ -53,21 +53,26 @@ static double run(vt_scene_kind kind, sc_solver solver, size_t iters, double lt,
     return psnr;
 }
 
-static void test_scene(vt_scene_kind kind, double psnr_min, double over_static)
+static void test_scene(vt_scene_kind kind, double over_static, int same_objective)
 {
     const char *name = kind == VT_BALL ? "ball" : "strobe";
     double oa, of, om;
     sc_solve2d_result ra, rf, rm;
-    double pa = run(kind, SC_SOLVER_ADMM, 200, 1e-3, 1e-3, 0, 0, &oa, &ra);
+    double pa = run(kind, SC_SOLVER_ADMM, 200, -1, -1, 0, 0, &oa, &ra);
     double sp = static_psnr;
-    double pf = run(kind, SC_SOLVER_FISTA, 2000, 1e-3, 1e-3, 0, 0, &of, &rf);
-    run(kind, SC_SOLVER_FISTA, 300, 1e-3, 1e-3, 0, 1, &om, &rm);
-    CHECK(pa >= psnr_min, "%s ADMM PSNR %.2f dB below %.1f", name, pa, psnr_min);
+    double pf = run(kind, SC_SOLVER_FISTA, 2000, -1, -1, 0, 0, &of, &rf);
+    run(kind, SC_SOLVER_FISTA, 300, -1, -1, 0, 1, &om, &rm);
+    /* the static video (the truth's temporal mean, computed above from the truth) is what
+     * a reconstruction without motion scores at best */
     CHECK(pa >= sp + over_static, "%s ADMM PSNR %.2f dB not %.1f dB over the static video's %.2f", name,
           pa, over_static, sp);
-    CHECK(pf >= psnr_min, "%s FISTA PSNR %.2f dB below %.1f", name, pf, psnr_min);
-    /* the fast solver reaches the paper solver's objective in a tenth of the iterations */
-    CHECK(oa <= of * (1 + 1e-3), "%s: ADMM 200 objective %.8g above FISTA 2000's %.8g", name, oa, of);
+    CHECK(pf >= sp + over_static, "%s FISTA PSNR %.2f dB not %.1f dB over the static video's %.2f", name,
+          pf, over_static, sp);
+    /* both solvers minimise the same objective: they must reach the same value (on the
+     * strobe FISTA's approximate TV prox stalls 0.4 % above: ADMM must be no higher) */
+    if (!same_objective) CHECK(oa <= of * (1 + 1e-3), "%s: ADMM 200 objective %.8g above FISTA 2000's %.8g", name, oa, of);
+    else CHECK(fabs(oa - of) <= 1e-3 * of, "%s: ADMM 200 objective %.8g vs FISTA 2000's %.8g (rel %.2g)", name, oa,
+          of, fabs(oa - of) / of);
     /* objective decrease: ADMM from iteration 30 on (within float noise), monotone FISTA everywhere */
     for (size_t i = 1; i < ra.trace_count; i++) {
         if (ra.trace[i].iteration < 30) continue;
@@ -79,7 +84,6 @@ static void test_scene(vt_scene_kind kind, double psnr_min, double over_static)
         CHECK(rm.trace[i].objective <= rm.trace[i - 1].objective, "%s monotone FISTA rose at %zu", name,
               rm.trace[i].iteration);
     CHECK(rm.objective < 0.5 * rm.trace[0].objective, "%s monotone FISTA: little decrease", name);
-    /* plain FISTA with restart decreases overall */
     CHECK(rf.trace[rf.trace_count - 1].objective < rf.trace[1].objective, "%s FISTA: no decrease", name);
     sc_solve2d_result_free(&ra);
     sc_solve2d_result_free(&rf);
@@ -95,9 +99,9 @@ int main(int argc, char **argv)
             run((vt_scene_kind)kind, s, (size_t)atoi(argv[2]), atof(argv[3]), atof(argv[4]), atof(argv[5]), 0, &obj, NULL);
         return 0;
     }
-    /* thresholds established on these scenes (see analysis/video.md): ball 23.4 dB (static
-     * 19.9), strobe 13.6 dB (static 13.7: the dense strobe is not separated at this PSF size) */
-    test_scene(VT_BALL, 22.5, 2.5);
-    test_scene(VT_STROBE, 12.5, -0.5);
+    /* default (scale-free) weights; margins over the static video measured in
+     * analysis/video.md ("Unit scenes") */
+    test_scene(VT_BALL, 2.0, 1);  /* measured +7.2 dB, objectives 7e-4 apart */
+    test_scene(VT_STROBE, 0.2, 0); /* measured +0.45 dB: 9-px lobes do not separate the dense strobe */
     return test_report("test_solve2d");
 }

@@ -42,7 +42,7 @@ static void usage(void)
            "      --lambda-t X       temporal TV weight (default 1e-5; relative)\n"
            "      --lambda-l1 X      sparsity weight (default 0; relative)\n"
            "      --raw-weights      the lambdas in the frame's own units instead\n"
-           "      --rho X            ADMM penalty scale (default 0.1)\n"
+           "      --rho X            ADMM penalty scale (default 0.02)\n"
            "      --downsample K     bin the frame and the PSF by K first (default 1)\n"
            "      --threads N        worker threads (default 1)\n"
            "      --max-memory B     refuse problems needing more (bytes, or K/M/G suffix;\n"

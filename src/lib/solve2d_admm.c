@@ -313,7 +313,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     }
     /* Penalties: rho_u matches the data term's curvature (2); rho_w and rho_d match the
      * mean per-frame share of M^T M's largest eigenvalue, L / (2N). */
-    double scale = p->rho > 0 ? p->rho : 0.1;
+    double scale = p->rho > 0 ? p->rho : 0.02; /* tuned with the scale-free default weights (tests/test_solve2d: 0.01..0.05 within 0.5 %) */
     a.rho_u = 2.0 * scale;
     a.rho_w = a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
     out->rho = a.rho_w;

@@ -65,7 +65,7 @@ typedef struct sc_solve2d_params {
                                 between two evaluations; 0 = run max_iterations */
     size_t check_every;      /* objective evaluated every this many iterations (default 10) */
     double rho;              /* ADMM penalty scale s: rho_u = 2 s, rho_w = rho_d = s L / (2N);
-                                0 = automatic (0.1, tuned on the test scenes) */
+                                0 = automatic (0.02, tuned on the test scenes) */
     int monotone;            /* FISTA: reject uphill steps (objective every iteration) */
     size_t threads;          /* worker threads (FFTW + frequency loops), >= 1 */
     size_t max_memory_bytes; /* refuse before allocating above this; 0 = no limit */
