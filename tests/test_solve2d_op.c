@@ -1,5 +1,6 @@
 /* The video forward operator: FFT form vs a direct double convolution, adjoint
- * identities (float FFT operator 1e-5, double direct operator 1e-10, both table modes),
+ * identities on random data (the library's float FFT operator 1e-5, its double direct
+ * operator sc_video_direct_* 1e-10, both table modes),
  * the exact Lipschitz constant vs a power iteration, and the PSF dictionary's rotation. */
 #include "solve2d_internal.h"
 #include "testutil.h"
@@ -47,8 +48,14 @@ static void test_against_direct(int dct)
     for (size_t i = 0; i < w * h; i++) yd[i] = y[i] = (float)gsl_ran_gaussian(rng, 1.0);
     sc_video_op_forward(op, x, mx);
     sc_video_op_adjoint(op, y, xt);
-    vt_forward_direct(&d, w, h, xd, fd);
-    vt_adjoint_direct(&d, w, h, yd, xtd);
+    /* the library's double operator pair, and the test's own independent copy */
+    sc_video_direct_forward(&d, w, h, xd, fd);
+    sc_video_direct_adjoint(&d, w, h, yd, xtd);
+    double *fh = malloc(w * h * sizeof(double)), dh = 0;
+    vt_forward_direct(&d, w, h, xd, fh);
+    for (size_t i = 0; i < w * h; i++) dh = fmax(dh, fabs(fh[i] - fd[i]));
+    CHECK(dh <= 1e-12 * 100, "library direct forward vs the test's: %g", dh);
+    free(fh);
     double emax = 0, fbig = 0, amax = 0, gmax = 0;
     for (size_t i = 0; i < w * h; i++) {
         emax = fmax(emax, fabs(mx[i] - fd[i]));
@@ -65,7 +72,7 @@ static void test_against_direct(int dct)
     double ld = 0, rd = 0;
     for (size_t i = 0; i < w * h; i++) ld += fd[i] * yd[i];
     for (size_t i = 0; i < vol; i++) rd += xd[i] * xtd[i];
-    CHECK(fabs(ld - rd) <= 1e-10 * fabs(ld), "double adjoint: %.15g vs %.15g", ld, rd);
+    CHECK(fabs(ld - rd) <= 1e-10 * fabs(ld), "library double adjoint <Mx,y> %.15g vs <x,M'y> %.15g", ld, rd);
     free(x), free(xt), free(y), free(mx), free(xd), free(fd), free(yd), free(xtd);
     gsl_rng_free(rng);
     sc_video_op_free(op);

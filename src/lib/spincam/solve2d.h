@@ -140,6 +140,12 @@ void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x);
 /* L = 2 max_w sum_k |H_k(w)|^2 */
 double sc_video_op_lipschitz(const sc_video_op *op);
 void sc_video_op_free(sc_video_op *op);
+/* The same M and M^T by direct summation in double (slow: O(N S K^2)), the reference the
+ * FFT operator is tested against: frame (h * w) = M x; x (N * h * w) = M^T frame. */
+void sc_video_direct_forward(const sc_psfdict *dict, size_t width, size_t height, const double *x,
+                             double *frame);
+void sc_video_direct_adjoint(const sc_psfdict *dict, size_t width, size_t height, const double *frame,
+                             double *x);
 
 /* Start angle search. With a PSF of rotational period P (90 deg for a double-axis
  * grating) the start angle theta0 is only defined modulo P. Two "period videos" of
