@@ -1,14 +1,15 @@
 /* Writes a synthetic spinning-grating frame (bouncing ball, rendered with 6 time sub-steps
  * per frame), its stationary PSF image and the truth video, for the CLI tests:
- *   video_mkscene FRAME.tif PSF.tif TRUTH.tif N SWEEP_DEG START_DEG */
+ *   video_mkscene FRAME.tif PSF.tif TRUTH.tif N SWEEP_DEG START_DEG [still]
+ * ("still": the ball held at its start, a static scene). */
 #include "video_scenes.h"
 
 #include <stdio.h>
 
 int main(int argc, char **argv)
 {
-    if (argc != 7) {
-        fprintf(stderr, "usage: video_mkscene FRAME.tif PSF.tif TRUTH.tif N SWEEP_DEG START_DEG\n");
+    if (argc != 7 && !(argc == 8 && strcmp(argv[7], "still") == 0)) {
+        fprintf(stderr, "usage: video_mkscene FRAME.tif PSF.tif TRUTH.tif N SWEEP_DEG START_DEG [still]\n");
         return 2;
     }
     size_t w = 48, h = 40, n = (size_t)atoi(argv[4]);
@@ -22,7 +23,7 @@ int main(int argc, char **argv)
     sc_image ks = {k0.size, k0.size, k0.kernels, 32, 1};
     float *truth = malloc(w * h * n * sizeof(float));
     sc_psfdict dict;
-    vt_render(VT_BALL, &ks, (double)k0.radius, w, h, n, sweep, 6, 0.002, 11, &frame, truth, &dict);
+    vt_render(argc == 8 ? VT_STILL : VT_BALL, &ks, (double)k0.radius, w, h, n, sweep, 6, 0.002, 11, &frame, truth, &dict);
     /* PSF image: the kernel at grating angle 0 on a 64x64 dark background, 1000 DN of light */
     if (sc_image_alloc(&psf, 64, 64, &err)) return 1;
     for (size_t y = 0; y < 25; y++)

@@ -230,6 +230,19 @@ int sc_cli_reconstruct(int argc, char **argv)
     if (rc) return rc;
     const char *frame_path = argv[optind];
     sc_error err;
+    /* the log goes beside the video unless named: VIDEO.tif -> VIDEO.json */
+    char log_default[4096];
+    if (!o.log) {
+        size_t len = strlen(o.output);
+        const char *dot = strrchr(o.output, '.'), *slash = strrchr(o.output, '/');
+        if (dot && (!slash || dot > slash) && (strcmp(dot, ".tif") == 0 || strcmp(dot, ".tiff") == 0))
+            len = (size_t)(dot - o.output);
+        if (len + 6 > sizeof log_default) return cli_usage_error(CMD, "-o '%s': name too long", o.output);
+        memcpy(log_default, o.output, len);
+        strcpy(log_default + len, ".json");
+        o.log = log_default;
+    }
+    if (strcmp(o.log, o.output) == 0) return cli_usage_error(CMD, "--log and -o name the same file '%s'", o.log);
     sc_image raw = {0}, frame = {0};
     sc_calibration cal = {0};
     sc_psfdict dict = {0};
@@ -331,7 +344,7 @@ int sc_cli_reconstruct(int argc, char **argv)
         if (err.status != SC_ERR_UNSUPPORTED) goto fail;
         cli_warn(CMD, "%s", err.message);
     }
-    if (o.log && recon_write_log(o.log, &info, &o.p, &dict, &res, &err)) goto fail;
+    if (recon_write_log(o.log, &info, &o.p, &dict, &res, &err)) goto fail;
     if (!o.quiet)
         fprintf(stderr, "spincam reconstruct: %zu frames of %zux%zu, %s, %zu iterations, objective %.6g, "
                 "residual %.3g DN rms, %.2f s\n", res.frames, res.width, res.height,
