@@ -1,5 +1,6 @@
 /* Accuracy vs time of the video solvers (analysis/video.md is made from its output).
- *   bench_video scene PLOT.png   PSNR and objective vs seconds, ADMM and FISTA, + threads
+ *   bench_video scene PSNR.png MOTION.png   PSNR, motion correlation and objective vs CPU
+ *                                seconds, ADMM and FISTA side by side
  *   bench_video threads          1 vs 2 workers (ADMM), with the cores actually obtained
  *   bench_video paper            the paper's 400x300x146 problem: time and peak RSS (ADMM)
  *   bench_video profile SOLVER ITERATIONS THREADS [RHO]   one run, for a profiler */
@@ -22,8 +23,10 @@
 typedef struct point {
     int solver;
     size_t iterations;
-    double seconds, psnr, objective;
+    double seconds, cpu, psnr, motion, objective; /* wall s, CPU s of this process */
 } point;
+
+static double cpu_seconds(void);
 
 static size_t W = 160, H = 120, N = 32;
 
@@ -78,11 +81,13 @@ static point solve(const sc_image *frame, const sc_psfdict *dict, const float *t
     p.threads = threads;
     sc_solve2d_result r;
     sc_error err;
+    double c0 = cpu_seconds();
     if (sc_solve2d(frame, dict, &p, &r, &err)) {
         fprintf(stderr, "bench_video: %s\n", err.message);
         exit(1);
     }
-    point pt = {(int)s, iters, r.seconds, vt_psnr(r.video, truth, W * H * N), r.objective};
+    point pt = {(int)s, iters, r.seconds, cpu_seconds() - c0, vt_psnr(r.video, truth, W * H * N),
+                vt_motion_corr(r.video, truth, N, W * H), r.objective};
     sc_solve2d_result_free(&r);
     return pt;
 }
@@ -93,7 +98,9 @@ static int cmpd(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-static void plot(const char *path, const point *pts, size_t n)
+static double field_of(const point *p, int motion) { return motion ? p->motion : p->psnr; }
+
+static void plot(const char *path, const point *pts, size_t n, int motion)
 {
 #ifdef HAVE_CAIRO
     int w = 640, h = 420, l = 60, r = 20, t = 30, b = 50;
@@ -103,11 +110,12 @@ static void plot(const char *path, const point *pts, size_t n)
     cairo_paint(cr);
     double tmin = 1e30, tmax = 0, pmin = 1e30, pmax = -1e30;
     for (size_t i = 0; i < n; i++) {
-        tmin = fmin(tmin, pts[i].seconds), tmax = fmax(tmax, pts[i].seconds);
-        pmin = fmin(pmin, pts[i].psnr), pmax = fmax(pmax, pts[i].psnr);
+        tmin = fmin(tmin, pts[i].cpu), tmax = fmax(tmax, pts[i].cpu);
+        pmin = fmin(pmin, field_of(&pts[i], motion)), pmax = fmax(pmax, field_of(&pts[i], motion));
     }
     double lt0 = floor(log10(tmin)), lt1 = ceil(log10(tmax));
-    pmin = floor(pmin) - 1, pmax = ceil(pmax) + 1;
+    double tick = motion ? 0.05 : 2;
+    pmin = tick * (floor(pmin / tick) - 1), pmax = tick * (ceil(pmax / tick) + 1);
 #define PX(tt) (l + (w - l - r) * (log10(tt) - lt0) / (lt1 - lt0))
 #define PY(pp) (h - b - (h - t - b) * ((pp) - pmin) / (pmax - pmin))
     cairo_set_source_rgb(cr, 0, 0, 0);
@@ -121,29 +129,30 @@ static void plot(const char *path, const point *pts, size_t n)
         cairo_move_to(cr, PX(pow(10, e)) - 10, h - b + 16);
         cairo_show_text(cr, lab);
     }
-    for (double p = pmin; p <= pmax; p += 2) {
-        snprintf(lab, sizeof lab, "%.0f", p);
+    for (double p = pmin; p <= pmax + 1e-9; p += tick) {
+        snprintf(lab, sizeof lab, motion ? "%.2f" : "%.0f", p);
         cairo_move_to(cr, 25, PY(p) + 4);
         cairo_show_text(cr, lab);
     }
     cairo_move_to(cr, w / 2 - 60, h - 12);
-    cairo_show_text(cr, "wall time (log)");
+    cairo_show_text(cr, "CPU seconds, one thread (log)");
     cairo_move_to(cr, l, 20);
-    cairo_show_text(cr, "PSNR (dB) vs seconds: ADMM (blue), FISTA as the paper (red)");
+    cairo_show_text(cr, motion ? "motion correlation vs CPU s: ADMM (blue), FISTA as the paper (red)"
+                               : "PSNR (dB) vs CPU s: ADMM (blue), FISTA as the paper (red)");
     for (int sv = 0; sv < 2; sv++) {
         cairo_set_source_rgb(cr, sv ? 0.8 : 0.1, 0.1, sv ? 0.1 : 0.8);
         cairo_set_line_width(cr, 2);
         int first = 1;
         for (size_t i = 0; i < n; i++) {
             if (pts[i].solver != sv) continue;
-            if (first) cairo_move_to(cr, PX(pts[i].seconds), PY(pts[i].psnr));
-            else cairo_line_to(cr, PX(pts[i].seconds), PY(pts[i].psnr));
+            if (first) cairo_move_to(cr, PX(pts[i].cpu), PY(field_of(&pts[i], motion)));
+            else cairo_line_to(cr, PX(pts[i].cpu), PY(field_of(&pts[i], motion)));
             first = 0;
         }
         cairo_stroke(cr);
         for (size_t i = 0; i < n; i++)
             if (pts[i].solver == sv) {
-                cairo_arc(cr, PX(pts[i].seconds), PY(pts[i].psnr), 3, 0, 6.3);
+                cairo_arc(cr, PX(pts[i].cpu), PY(field_of(&pts[i], motion)), 3, 0, 6.3);
                 cairo_fill(cr);
             }
     }
@@ -151,50 +160,57 @@ static void plot(const char *path, const point *pts, size_t n)
     cairo_destroy(cr);
     cairo_surface_destroy(s);
 #else
-    (void)pts, (void)n;
+    (void)pts, (void)n, (void)motion;
     fprintf(stderr, "bench_video: rebuilt without cairo, no plot %s\n", path);
 #endif
 }
 
-static int scene(const char *png)
+/* ADMM and FISTA side by side in one run, one thread each, interleaved (the load of a
+ * shared machine hits both alike); time is CPU seconds of the solve (one thread: what it
+ * costs, whatever else the machine runs), wall seconds beside it. */
+static int scene(const char *png_psnr, const char *png_motion)
 {
     sc_image frame;
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
     render(&frame, truth, &dict);
-    size_t ai[] = {10, 20, 50, 80, 100, 120, 150, 200}, fi[] = {50, 100, 200, 500, 1000, 2000};
+    size_t ai[] = {10, 20, 30, 40, 60, 80, 120, 200}, fi[] = {100, 300, 1000, 2000};
     size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0];
     point pts[16];
-    size_t np = 0;
-    printf("| solver | iterations | seconds (median of 3) | PSNR (dB) | objective |\n|---|---:|---:|---:|---:|\n");
-    /* REPS rounds over all runs, interleaved so that the load of a shared machine hits both
-     * solvers alike; each point is the median of its REPS wall times */
-    enum { REPS = 3 };
-    double sec[16][REPS];
-    for (int rep = 0; rep < REPS; rep++) {
-        np = 0;
-        for (size_t i = 0; i < na; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
-        for (size_t i = 0; i < nf; i++) pts[np++] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
-        for (size_t i = 0; i < np; i++) sec[i][rep] = pts[i].seconds;
+    for (size_t i = 0; i < na || i < nf; i++) {
+        if (i < nf) pts[na + i] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
+        if (i < na) pts[i] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
     }
-    for (size_t i = 0; i < np; i++) {
-        qsort(sec[i], REPS, sizeof(double), cmpd);
-        pts[i].seconds = sec[i][REPS / 2];
+    size_t np = na + nf;
+    float *flat = malloc(W * H * N * sizeof(float));
+    for (size_t i = 0; i < W * H; i++) {
+        double m = 0;
+        for (size_t k = 0; k < N; k++) m += truth[k * W * H + i];
+        for (size_t k = 0; k < N; k++) flat[k * W * H + i] = (float)(m / (double)N);
     }
+    printf("Static video (every frame the truth's temporal mean, no motion): %.2f dB, motion correlation 0.\n\n",
+           vt_psnr(flat, truth, W * H * N));
+    free(flat);
+    printf("| solver | iterations | CPU s | wall s | PSNR (dB) | motion corr. | objective |\n"
+           "|---|---:|---:|---:|---:|---:|---:|\n");
     for (size_t i = 0; i < np; i++)
-        printf("| %s | %zu | %.3f | %.2f | %.6g |\n", pts[i].solver ? "fista" : "admm", pts[i].iterations,
-               pts[i].seconds, pts[i].psnr, pts[i].objective);
-    /* fastest ADMM run reaching FISTA-2000's PSNR */
+        printf("| %s | %zu | %.3f | %.3f | %.2f | %.3f | %.6g |\n", pts[i].solver ? "fista" : "admm",
+               pts[i].iterations, pts[i].cpu, pts[i].seconds, pts[i].psnr, pts[i].motion, pts[i].objective);
+    /* the first ADMM run reaching FISTA-2000's PSNR */
     point f2000 = pts[np - 1];
     double t_admm = -1;
+    size_t it_admm = 0;
     for (size_t i = 0; i < na; i++)
-        if (pts[i].psnr >= f2000.psnr - 0.05 && t_admm < 0) t_admm = pts[i].seconds;
-    printf("\nFISTA 2000 iterations: %.2f dB in %.2f s. ", f2000.psnr, f2000.seconds);
+        if (pts[i].psnr >= f2000.psnr && t_admm < 0) t_admm = pts[i].cpu, it_admm = pts[i].iterations;
+    printf("\nFISTA 2000 iterations: %.2f dB, motion correlation %.3f, in %.2f CPU s. ", f2000.psnr,
+           f2000.motion, f2000.cpu);
     if (t_admm > 0)
-        printf("ADMM reaches it (within 0.05 dB) in %.3f s: %.1fx sooner.\n", t_admm, f2000.seconds / t_admm);
+        printf("ADMM reaches that PSNR at %zu iterations in %.3f CPU s: %.1fx sooner.\n", it_admm, t_admm,
+               f2000.cpu / t_admm);
     else
         printf("ADMM does not reach it within 200 iterations.\n");
-    plot(png, pts, np);
+    plot(png_psnr, pts, np, 0);
+    plot(png_motion, pts, np, 1);
     free(truth), free(frame.data);
     sc_psfdict_free(&dict);
     return 0;
@@ -215,21 +231,25 @@ static int paper(void)
         for (size_t x = 150; x < 250; x++) frame.data[y * W + x] = 1.0f;
     sc_solve2d_params p;
     sc_solve2d_params_init(&p);
-    p.max_iterations = 20;
-    p.check_every = 20;
+    p.max_iterations = 10;
+    p.check_every = 10;
     p.max_memory_bytes = (size_t)2 << 30;
     p.threads = 2;
     sc_solve2d_result r;
+    double c0 = cpu_seconds();
     if (sc_solve2d(&frame, &dict, &p, &r, &err)) {
         fprintf(stderr, "bench_video: %s\n", err.message);
         return 1;
     }
+    double cpu = cpu_seconds() - c0;
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
-    printf("Paper size %zux%zux%zu, PSF radius %zu: ADMM estimate %.0f MiB, peak RSS %.0f MiB, "
-           "%.2f s per iteration (2 threads); FISTA estimate %.0f MiB.\n",
+    printf("Paper size %zux%zux%zu, PSF radius %zu, within the 2 GiB limit: ADMM estimate %.0f MiB, peak "
+           "RSS %.0f MiB; 10 iterations (2 threads) %.1f s wall, %.1f CPU s, setup included: %.2f s wall "
+           "per iteration, so 60 iterations take about %.0f s wall here. FISTA estimate %.0f MiB.\n",
            W, H, N, dict.radius, (double)r.memory_bytes / 1048576.0, (double)ru.ru_maxrss / 1024.0,
-           r.seconds / 20.0, (double)sc_solve2d_memory_bytes(W, H, &dict, SC_SOLVER_FISTA) / 1048576.0);
+           r.seconds, cpu, r.seconds / 10.0, 6 * r.seconds,
+           (double)sc_solve2d_memory_bytes(W, H, &dict, SC_SOLVER_FISTA) / 1048576.0);
     sc_solve2d_result_free(&r);
     sc_psfdict_free(&dict);
     free(ang), free(k.data), free(frame.data);
@@ -237,7 +257,7 @@ static int paper(void)
 }
 
 static double cpu_seconds(void)
-{
+{ /* this process, all threads */
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec + (double)ru.ru_stime.tv_sec +
@@ -303,10 +323,10 @@ int main(int argc, char **argv)
         if (argc == 6) bench_rho = atof(argv[5]);
         return profile(argv[2], (size_t)atol(argv[3]), (size_t)atol(argv[4]));
     }
-    if (argc == 3 && strcmp(argv[1], "scene") == 0) return scene(argv[2]);
+    if (argc == 4 && strcmp(argv[1], "scene") == 0) return scene(argv[2], argv[3]);
     if (argc == 2 && strcmp(argv[1], "paper") == 0) return paper();
     if (argc == 2 && strcmp(argv[1], "threads") == 0) return threads();
-    fprintf(stderr, "usage: bench_video scene PLOT.png | bench_video paper | "
+    fprintf(stderr, "usage: bench_video scene PSNR.png MOTION.png | bench_video paper | "
                     "bench_video threads | bench_video profile admm|fista ITERATIONS THREADS [RHO]\n");
     return 2;
 }

@@ -1,5 +1,5 @@
 #!/bin/sh
-# Regenerates analysis/video.md and analysis/video-psnr-time.png:
+# Regenerates analysis/video.md, analysis/video-psnr-time.png and video-motion-time.png:
 #   sh analysis/bench_video.sh [BUILD_DIR]   (default _build; builds analysis/bench_video)
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
@@ -13,7 +13,7 @@ tmp="$out.tmp"
     echo
     echo "Machine: $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')), $(date -u +%Y-%m-%d)."
     echo
-    "$bench" scene "$here/video-psnr-time.png"
+    "$bench" scene "$here/video-psnr-time.png" "$here/video-motion-time.png"
     echo
     "$bench" threads
     echo

@@ -87,21 +87,6 @@ static double profile_correlation(const float *got, const float *truth, size_t n
     return isfinite(r) ? r : 0; /* a constant profile correlates with nothing */
 }
 
-static double motion_correlation(const float *got, const float *truth, size_t n, size_t s)
-{
-    double ab = 0, aa = 0, bb = 0;
-    for (size_t i = 0; i < s; i++) {
-        double ma = 0, mb = 0;
-        for (size_t k = 0; k < n; k++) ma += got[k * s + i], mb += truth[k * s + i];
-        ma /= (double)n, mb /= (double)n;
-        for (size_t k = 0; k < n; k++) {
-            double a = got[k * s + i] - ma, b = truth[k * s + i] - mb;
-            ab += a * b, aa += a * a, bb += b * b;
-        }
-    }
-    return aa > 0 && bb > 0 ? ab / sqrt(aa * bb) : 0;
-}
-
 static void strobe_frames(const float *got, const float *truth, size_t n, size_t s)
 {
     double *a = calloc(n, sizeof(double)), *b = calloc(n, sizeof(double)), peak = 0, total = 0, lit = 0;
@@ -151,7 +136,7 @@ int main(int argc, char **argv)
         if (strcmp(argv[1], "--profile") == 0) {
             printf("%.3f\n", profile_correlation(va, vb, nb, sb));
         } else if (strcmp(argv[1], "--motion") == 0) {
-            printf("%.3f\n", motion_correlation(va, vb, nb, sb));
+            printf("%.3f\n", vt_motion_corr(va, vb, nb, sb));
         } else if (strcmp(argv[1], "--strobe") == 0) {
             strobe_frames(va, vb, nb, sb);
         } else {

@@ -20,7 +20,19 @@ expect_no_crash
 psnr=$("$bin/video_psnr" "$tmp/video.tif" "$truth")
 static=$("$bin/video_psnr" --static "$truth")
 motion=$("$bin/video_psnr" --motion "$tmp/video.tif" "$truth")
-# measured PSNR 33.0 dB against the static video's 27.2, motion correlation 0.87
+# measured PSNR 33.6 dB against the static video's 27.2, motion correlation 0.89
 awk -v p="$psnr" -v s="$static" 'BEGIN { exit !(p >= s + 2) }' ||
     fail "PSNR $psnr dB not 2 dB over the static video's $static dB"
 awk -v m="$motion" 'BEGIN { exit !(m >= 0.7) }' || fail "motion correlation $motion below 0.7"
+# the start angle: found on this scene (85.5-degree sweep, truth 0 mod 90; measured 89.99
+# deg, confidence 0.19) and refused on the ball held still over 88 deg (measured 0.10)
+expect_status 0 "$SPINCAM" reconstruct "$tmp/frame.tif" --psf "$tmp/psf.tif" --exposure 0.95ms \
+    --rpm 15000 --frames 16 --iterations 1 -o "$tmp/v2.tif"
+start=$(sed -n 's/.*"start_angle_deg":[[:space:]]*\([-0-9.e]*\).*/\1/p' "$tmp/v2.json")
+awk -v s="$start" 'BEGIN { d = s - 90 * int(s / 90); if (d > 45) d -= 90; exit !(d < 3 && d > -3) }' ||
+    fail "start angle $start deg, want 0 mod 90 (+-3)"
+expect_status 0 "$SPINCAM" simulate "$fixtures/scenes/video-still.json" -o "$tmp/still.tif"
+expect_status 1 "$SPINCAM" reconstruct "$tmp/still.tif" --psf "$tmp/psf.tif" --exposure 0.9778ms \
+    --rpm 15000 --frames 16 -o "$tmp/v3.tif"
+expect_err "give --start-angle"
+[ ! -e "$tmp/v3.tif" ] || fail "video written despite the refusal"

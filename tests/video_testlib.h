@@ -93,4 +93,21 @@ static inline double vt_psnr(const float *a, const float *truth, size_t n)
     return 10 * log10(peak * peak / (mse > 1e-300 ? mse : 1e-300));
 }
 
+/* Correlation over all voxels of the motion (each video minus its own temporal mean) of
+ * n frames of s pixels: 1 for the truth's motion, 0 for a static video. */
+static inline double vt_motion_corr(const float *got, const float *truth, size_t n, size_t s)
+{
+    double ab = 0, aa = 0, bb = 0;
+    for (size_t i = 0; i < s; i++) {
+        double ma = 0, mb = 0;
+        for (size_t k = 0; k < n; k++) ma += got[k * s + i], mb += truth[k * s + i];
+        ma /= (double)n, mb /= (double)n;
+        for (size_t k = 0; k < n; k++) {
+            double a = got[k * s + i] - ma, b = truth[k * s + i] - mb;
+            ab += a * b, aa += a * a, bb += b * b;
+        }
+    }
+    return aa > 0 && bb > 0 ? ab / sqrt(aa * bb) : 0;
+}
+
 #endif

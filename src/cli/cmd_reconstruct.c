@@ -33,7 +33,7 @@ static void usage(void)
            "      --frames N         frames to recover (2..4096)\n"
            "      --start-angle DEG  grating angle at the start of the exposure; default: searched\n"
            "                         modulo the PSF's period (short trial reconstructions); exit 1\n"
-           "                         when the search's confidence is below 0.1\n"
+           "                         when the search's confidence is below 0.15\n"
            "      --direction D      ccw (default) or cw, as seen in the image\n"
            "      --solver S         admm (default, fast) or fista (as the paper)\n"
            "      --iterations N     iterations (default 200 admm, 2000 fista)\n"

@@ -163,7 +163,7 @@ void sc_video_direct_adjoint(const sc_psfdict *dict, size_t width, size_t height
  * disjoint jump more, near 0 for a static scene whose sweep covers the period (any start
  * fits) or two rival starts. Below SC_START_MIN_CONFIDENCE the start is not to be
  * trusted: ask the user for it. */
-#define SC_START_MIN_CONFIDENCE 0.1
+#define SC_START_MIN_CONFIDENCE 0.15
 
 typedef struct sc_start_search_params {
     double period_deg;   /* PSF period (default 90) */
