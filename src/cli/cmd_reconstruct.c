@@ -63,7 +63,7 @@ static void usage(void)
 
 typedef struct progress_state {
     int active;
-    const char *stage; /* "iteration" or "start angle candidate" */
+    const char *stage; /* what is counted: "iteration", or the start search's period videos */
 } progress_state;
 
 static int progress_cb(void *data, size_t it, size_t max_it, double obj, double seconds)
@@ -71,8 +71,11 @@ static int progress_cb(void *data, size_t it, size_t max_it, double obj, double 
     progress_state *ps = data;
     if (!ps->active) return 0;
     double eta = it > 0 ? seconds * (double)(max_it - it) / (double)it : 0;
-    fprintf(stderr, "\rspincam reconstruct: %s %zu/%zu  objective %.6g  ETA %.0f s   ", ps->stage, it, max_it,
-            obj, eta);
+    if (obj != 0) /* the start search reports no objective */
+        fprintf(stderr, "\rspincam reconstruct: %s %zu/%zu  objective %.6g  ETA %.0f s   ", ps->stage, it,
+                max_it, obj, eta);
+    else
+        fprintf(stderr, "\rspincam reconstruct: %s %zu/%zu  ETA %.0f s   ", ps->stage, it, max_it, eta);
     fflush(stderr);
     return 0;
 }
@@ -297,7 +300,7 @@ int sc_cli_reconstruct(int argc, char **argv)
         sp.period_deg = psf->period_deg > 0 ? psf->period_deg : 90;
         sp.sweep_deg = sweep;
         sp.direction = o.direction;
-        ps.stage = "start angle candidate";
+        ps.stage = "start angle search: period video";
         sc_status st = sc_solve2d_find_start(&frame, &psf->kernel, psf->kernel_cx, psf->kernel_cy,
                                              (size_t)o.downsample, &sp, &o.p, &ss, &err);
         if (ps.active) fputc('\n', stderr);

@@ -186,7 +186,7 @@ typedef struct sc_start_search {
 void sc_start_search_params_init(sc_start_search_params *sp);
 /* kernel: the calibrated PSF (DC at cx, cy) at the frame's scale times `scale` (the
  * frame having been binned by `scale` already). p->progress, when set, is called after
- * each period video (iteration 1 and 2 of 2, objective 0). */
+ * each period video (iteration 1 and 2 of 2, objective 0, seconds since the search began). */
 sc_status sc_solve2d_find_start(const sc_image *frame, const sc_image *kernel, double cx, double cy,
                                 size_t scale, const sc_start_search_params *sp, const sc_solve2d_params *p,
                                 sc_start_search *out, sc_error *err);
