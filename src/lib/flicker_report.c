@@ -168,7 +168,8 @@ static sc_status resolvable_limit(const sc_signal *sig, const sc_spectrum *spec,
 
 /* The recovery's amplitude transfer at the fundamental and each significant harmonic,
  * probed together as the fitted waveform (each component at its own depth and phase,
- * at least 2 % deep: the transfer of tv depends on the waveform). NaN where there is
+ * at least 10 % deep, so that the probe's noise does not decide a weak harmonic's ratio:
+ * the transfer of tv depends on the waveform). NaN where there is
  * nothing to probe. */
 static sc_status probe_transfers(const sc_signal *sig, sc_flicker_report *r, sc_error *err)
 {
@@ -186,7 +187,7 @@ static sc_status probe_transfers(const sc_signal *sig, sc_flicker_report *r, sc_
         if (!hh->significant && hh->order != 1)
             continue;
         fr[k] = hh->frequency_hz;
-        depth[k] = fmin(1.0, fmax(0.02, hh->relative_amplitude));
+        depth[k] = fmin(1.0, fmax(0.1, hh->relative_amplitude));
         phase[k] = hh->phase_deg * M_PI / 180.0;
         idx[k++] = h;
     }
@@ -282,6 +283,9 @@ static void judge_above_limit(sc_flicker_report *r, double above, double above_f
                                 "mean) is stronger than the in-band candidate %.4g Hz, which is not "
                                 "reported as the fundamental", above_f, above / r->mean, f0);
         r->flicker_detected = 0;
+        r->transfer_fundamental = NAN;
+        for (size_t h = 0; h < SC_SPECTRUM_MAX_HARMONICS; h++)
+            r->transfer_harmonic[h] = NAN;
     } else {
         sc_notes_add(&r->notes, "flicker above the resolvable limit: energy at %.4g Hz (amplitude "
                                 "%.3g of the mean)", above_f, above / r->mean);
