@@ -67,8 +67,10 @@ expect_err "spincam flicker: $tmp/dark.tif: no point source found"
 [ ! -e "$tmp/dark.j" ] || fail "an empty frame left a JSON report"
 
 # 3. A saturated frame: the report says the levels are clipped, level metrics are n/a.
+# (The source finder takes a clipped arc plateau of this frame for a DC spot, and that point
+# is refused for having no lobe ring about it: the source is given.)
 scene sat '[100, 80]' 3e9 "$SQ"
-run 0 "$tmp/sat.tif" "$tmp/good.psf.tif" "--json $tmp/sat.j"
+run 0 "$tmp/sat.tif" "$tmp/good.psf.tif" "--json $tmp/sat.j --source 100,80"
 expect_out "saturated frame:"
 expect_out "percent flicker                n/a:"
 no_nan "$tmp/sat.j"
@@ -97,11 +99,13 @@ expect_status 2 "$SPINCAM" flicker "$tmp/good.tif" --psf "$tmp/good.psf.tif" --e
 expect_err "--rpm 1 with --exposure 0.00095 s sweeps 0.0057 deg"
 expect_status 2 "$SPINCAM" flicker "$tmp/good.tif" --psf "$tmp/good.psf.tif" --exposure 1ns --rpm 15000
 expect_err "too little to recover a signal"
-# A wrong (10x) exposure sweeps past the PSF's period: a report, with the overlap noted.
-expect_status 0 "$SPINCAM" flicker "$tmp/good.tif" --psf "$tmp/good.psf.tif" --exposure 9.5ms \
+# A wrong (10x) exposure sweeps past the PSF's period while the frame's arcs span 85.5 deg:
+# refused, both named, no report written (tests/cli_consistency.sh has the other cases).
+expect_status 1 "$SPINCAM" flicker "$tmp/good.tif" --psf "$tmp/good.psf.tif" --exposure 9.5ms \
     --rpm 15000 --json "$tmp/long.j" -q
-no_nan "$tmp/long.j"
-grep -q "exceeds the PSF's period" "$tmp/long.j" || fail "over-long sweep not noted"
+expect_err "--rpm 15000 and --exposure 9.5 ms sweep 855 deg, past the PSF's 90 deg period"
+expect_err "largest exposure that fits"
+[ ! -e "$tmp/long.j" ] || fail "a refused sweep left a JSON report"
 
 # 6. Flicker beyond the resolvable limit (300 kHz, fs ~64 kS/s here; one period is 0.2 px
 # of arc, so the frame shows a steady-looking source): the report says it found no

@@ -205,8 +205,11 @@ static void test_dc(gsl_rng *rng)
     sc_flicker_report r;
     if (analyze(&s, &r)) {
         CHECK(!r.flicker_detected, "DC lamp detected at %g Hz", r.fundamental.frequency_hz);
-        CHECK(r.percent_flicker.available && r.percent_flicker.value < 1, "DC percent flicker %g",
-              r.percent_flicker.value);
+        /* FLICKER.md: every metric of a steady source says "no flicker" (the samples'
+         * spread, the noise's, is named in the reason, not reported as a modulation). */
+        CHECK(!r.percent_flicker.available, "DC percent flicker %g", r.percent_flicker.value);
+        CHECK_CONTAINS(r.percent_flicker.reason, "no flicker");
+        CHECK_CONTAINS(r.percent_flicker.reason, "spread");
         CHECK_CONTAINS(r.flicker_index.reason, "no flicker");
         CHECK_CONTAINS(r.svm.reason, "no flicker");
         CHECK_CONTAINS(r.duty_cycle.reason, "no flicker");

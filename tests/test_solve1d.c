@@ -197,23 +197,17 @@ int main(void)
         sc_image_free(&frame);
     }
 
-    /* Zero frame: finite, flat zero, and a note that no arc was seen. */
+    /* Zero frame: no DC spot at the point, so no signal is made up for it (a clear
+     * error: consistency_source.c). */
     {
         sc_image zero;
         sc_image_alloc(&zero, STAR.w, STAR.h, NULL);
         sc_rotation rot = rotation(-40, 1, W, E);
         sc_signal s;
         sc_status st = sc_recover_signal(&zero, &cal, STAR.cx, STAR.cy, &rot, NULL, &s, &err);
-        CHECK(st == SC_OK, "zero frame: %s", err.message);
-        if (!st) {
-            CHECK(all_finite(&s), "zero frame finite");
-            double mx = 0;
-            for (size_t i = 0; i < s.n; i++)
-                mx = fmax(mx, fabs(s.value[i]));
-            CHECK(mx == 0, "zero frame gives zero signal, max %g", mx);
-            CHECK(s.notes.count >= 1 && strstr(s.notes.items[0], "no lit arc"), "zero frame note");
+        CHECK(st == SC_ERR_NODATA && strstr(err.message, "no source at"), "zero frame: %d %s", st, err.message);
+        if (!st)
             sc_signal_free(&s);
-        }
         sc_image_free(&zero);
     }
 
@@ -263,7 +257,7 @@ int main(void)
     }
 
     /* The lit arc is measured on the frame; a wrong --rpm (arc longer than the sweep it
-     * implies) is flagged. */
+     * implies) is refused, naming both. */
     {
         sc_image frame = make_frame(&STAR, -40, 1, W, E, steady_wave, NULL);
         sc_rotation rot = rotation(-40, 1, W, E);
@@ -272,27 +266,22 @@ int main(void)
         CHECK_NEAR(s.lit_arc_deg, 85.0, 1.5, "lit arc of a steady source");
         sc_signal_free(&s);
         sc_rotation slow = rotation(-40, 1, 0.8 * W, E);
-        CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &slow, NULL, &s, &err) == SC_OK, "%s", err.message);
-        int flagged = 0;
-        for (size_t i = 0; i < s.notes.count; i++)
-            flagged |= strstr(s.notes.items[i], "more than the sweep") != NULL;
-        CHECK(flagged, "rpm mismatch note");
-        sc_signal_free(&s);
+        CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &slow, NULL, &s, &err) == SC_ERR_INVALID &&
+                  strstr(err.message, "sweep 68 deg") && strstr(err.message, "arcs in the frame span"),
+              "rpm mismatch refused: %s", err.message);
         sc_image_free(&frame);
     }
 
-    /* A sweep over the period is flagged as ambiguous. */
+    /* A sweep over the period is refused, with the largest exposure that fits. */
     {
         double e = 100.0 / W;
         sc_image frame = make_frame(&STAR, -40, 1, W, e, sine_wave, &sine);
         sc_rotation rot = rotation(-40, 1, W, e);
         sc_signal s;
-        CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &rot, NULL, &s, &err) == SC_OK, "%s", err.message);
-        int flagged = 0;
-        for (size_t i = 0; i < s.notes.count; i++)
-            flagged |= strstr(s.notes.items[i], "exceeds the PSF's period") != NULL;
-        CHECK(flagged, "ambiguous sweep note");
-        sc_signal_free(&s);
+        CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &rot, NULL, &s, &err) == SC_ERR_INVALID &&
+                  strstr(err.message, "past the PSF's 90 deg period") &&
+                  strstr(err.message, "largest exposure that fits is 1.059 ms"),
+              "over-period sweep refused: %s", err.message);
         sc_image_free(&frame);
     }
 

@@ -1,6 +1,7 @@
 /* One source's flicker report: spectrum, fundamental, resolvable limit and every metric. */
 /* M_PI and M_LN2 are X/Open. */
 #define _XOPEN_SOURCE 700
+#include <spincam/consistency.h>
 #include <spincam/flicker.h>
 
 #include <math.h>
@@ -189,7 +190,7 @@ static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
  * and a doubled variance are required. */
 static void check_unresolved(sc_flicker_report *r)
 {
-    if (r->flicker_detected || !(r->noise_sigma > 0) || r->samples < 8)
+    if (r->flicker_detected || !(r->noise_sigma > 0) || r->samples < 8 || sc_report_light_steady(r))
         return;
     double ss = 0;
     for (size_t i = 0; i < r->samples; i++)
@@ -350,6 +351,7 @@ sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, con
         goto fail;
     out->saturated_pixels = opts->saturated_pixels;
     check_saturation(out);
+    sc_report_reconcile(out);
     sc_metric_na(&out->pstlm, "needs a record of >= 20 s");
     sc_spectrum_context_free(own);
     return SC_OK;

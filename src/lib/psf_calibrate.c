@@ -8,6 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <spincam/consistency.h>
+
 #include "calib_internal.h"
 #include "polar.h"
 #include "alloc_large.h"
@@ -322,5 +324,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         return sc_error_set(err, SC_ERR_NODATA, "%s: no point source found (nothing rises 30 sigma "
                             "above the background %.4g +- %.3g)", name, bg, sigma);
     }
-    return SC_OK;
+    if ((st = sc_calibration_check_stationary(out, name, err)))
+        sc_calibration_free(out);
+    return st;
 }

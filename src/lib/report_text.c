@@ -26,7 +26,9 @@ sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
     fprintf(fp, "  %-30s %.6g Hz (fs/2 = %.6g Hz)\n", "resolvable limit", r->resolvable_hz,
             0.5 * r->sample_rate_hz);
     fprintf(fp, "  %-30s %.6g / %.6g / %.6g\n", "min / mean / max", r->min, r->mean, r->max);
-    if (!r->flicker_detected) {
+    if (!r->flicker_detected && r->unresolved_flicker) {
+        fprintf(fp, "  %-30s not resolved: faster than the resolvable limit (see the notes)\n", "fundamental");
+    } else if (!r->flicker_detected) {
         fprintf(fp, "  %-30s no flicker: nothing rises above the noise\n", "fundamental");
     } else {
         fprintf(fp, "  %-30s %.6f Hz +- %.2g Hz (1 sigma, Cramer-Rao)\n", "fundamental",
@@ -95,7 +97,7 @@ sc_status sc_report_summary(FILE *fp, const sc_report_entry *entries, size_t n, 
         if (r->flicker_detected)
             fprintf(fp, "%14.4f ", r->fundamental.frequency_hz);
         else
-            fprintf(fp, "%14s ", "no flicker");
+            fprintf(fp, "%14s ", r->unresolved_flicker ? "unresolved" : "no flicker");
         cell(fp, &r->percent_flicker, 3);
         fputc(' ', fp);
         cell(fp, &r->flicker_index, 4);

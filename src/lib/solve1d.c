@@ -1,4 +1,5 @@
 /* Point-source time-signal recovery: direct, Wiener and TV on the polar problem. */
+#include <spincam/consistency.h>
 #include <spincam/prox.h>
 #include <spincam/solve1d.h>
 
@@ -169,7 +170,8 @@ static void note_overlaps(const sc_calibration *cal, const sc_psf *psf, double x
 {
     for (size_t b = 0; b < o->n_others; b++) {
         double bx = o->others[b].x, by = o->others[b].y;
-        if (hypot(bx - x, by - y) < 1.0)
+        /* a point within the snap radius of this source is this source (sc_source_snap) */
+        if (hypot(bx - x, by - y) < fmax(1.0, fmin(8.0, 0.25 * psf->r_min_px)))
             continue;
         const sc_psf *pb = sc_calibration_for(cal, bx, by);
         double P = psf->period_deg, rA = psf->lobe_radius_px[0];
@@ -219,6 +221,8 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     if (!(x >= 0 && y >= 0 && x <= (double)frame->width - 1 && y <= (double)frame->height - 1))
         return sc_error_set(err, SC_ERR_INVALID, "source (%.1f, %.1f) lies outside the %zux%zu frame",
                             x, y, frame->width, frame->height);
+    if ((st = sc_calibration_check_frame_size(cal, frame, err)))
+        return st;
     double bg, sigma;
     if ((st = sc_image_background(frame, &bg, &sigma, err)))
         return st;
@@ -232,6 +236,14 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(fmaxv - bg));
     if (!(sigma > 0))
         sigma = 1.0; /* an all-constant frame: any positive weight gives the same solution */
+    /* A DC spot must be there (snapped to), and its lobes must agree with the calibration
+     * and the rotation options (consistency_sweep.c). */
+    if ((st = sc_source_snap(frame, psf, bg, sigma, &x, &y, &out->notes, err)) ||
+        (st = sc_frame_check_source(frame, psf = sc_calibration_for(cal, x, y), x, y, rot,
+                                    opts->start_angle_given, bg, sigma, err))) {
+        sc_notes_free(&out->notes);
+        return st;
+    }
     polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma)};
     polar_problem p;
     polar_setup_info info;

@@ -1,6 +1,7 @@
 /* Finding the point sources of a frame: compact DC spots that are not the light of an
  * already-found source's lobes. One pass collects the local maxima above the detection
  * threshold; they are then taken brightest first. */
+#include <spincam/consistency.h>
 #include <spincam/solve1d.h>
 
 #include <math.h>
@@ -29,7 +30,9 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
     if (!cal || cal->count == 0)
         return sc_error_set(err, SC_ERR_INVALID, "no calibration");
     double bg, sigma;
-    sc_status st = sc_image_background(frame, &bg, &sigma, err);
+    sc_status st = sc_calibration_check_frame_size(cal, frame, err);
+    if (!st)
+        st = sc_image_background(frame, &bg, &sigma, err);
     if (st)
         return st;
     size_t w = frame->width, h = frame->height, n = w * h;

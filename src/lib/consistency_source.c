@@ -1,0 +1,75 @@
+/* --source consistency: a point given by hand must be a DC spot; it snaps to it. */
+#include <spincam/consistency.h>
+
+#include <math.h>
+
+#include "calib_internal.h"
+
+/* The source finder's detection threshold, in noise sigmas above the background. */
+#define DETECT_SIGMA 30.0
+
+/* Brightest pixel within radius rad of (x, y); returns 0 when the disc misses the frame. */
+static int brightest_near(const sc_image *f, double x, double y, double rad, size_t *bx, size_t *by,
+                          float *bv)
+{
+    long x0 = (long)floor(x - rad), x1 = (long)ceil(x + rad);
+    long y0 = (long)floor(y - rad), y1 = (long)ceil(y + rad);
+    int found = 0;
+    for (long v = y0 < 0 ? 0 : y0; v <= y1 && v < (long)f->height; v++)
+        for (long u = x0 < 0 ? 0 : x0; u <= x1 && u < (long)f->width; u++) {
+            if (((double)u - x) * ((double)u - x) + ((double)v - y) * ((double)v - y) > rad * rad)
+                continue;
+            float val = f->data[(size_t)v * f->width + (size_t)u];
+            if (!found || val > *bv) {
+                *bv = val;
+                *bx = (size_t)u;
+                *by = (size_t)v;
+                found = 1;
+            }
+        }
+    return found;
+}
+
+sc_status sc_source_snap(const sc_image *frame, const sc_psf *psf, double background,
+                         double sigma, double *x, double *y, sc_notes *notes, sc_error *err)
+{
+    /* A few pixels (a position read off a viewer), and far inside the first orders so a
+     * lobe is never taken for the DC spot. */
+    double snap = fmax(2.0, fmin(8.0, 0.25 * psf->r_min_px));
+    double thr = background + DETECT_SIGMA * sigma;
+    size_t px = 0, py = 0;
+    float v = 0;
+    if (brightest_near(frame, *x, *y, snap, &px, &py, &v) && v >= thr) {
+        double cx, cy, hr;
+        sc_spot_centroid(frame, px, py, background, &cx, &cy, &hr);
+        double moved = hypot(cx - *x, cy - *y);
+        /* within a pixel the given position is as good as the centroid: keep it */
+        if (moved > 1.0) {
+            sc_notes_add(notes, "the source position (%.1f, %.1f) was moved %.1f px to the DC spot at "
+                         "(%.1f, %.1f)", *x, *y, moved, cx, cy);
+            *x = cx;
+            *y = cy;
+        }
+        return SC_OK;
+    }
+    double sig_above = sigma > 0 ? ((double)v - background) / sigma : 0;
+    /* Tell where the nearest spot is, when one lies within half the lobe radius. */
+    double wide = fmax(snap, 0.5 * psf->r_min_px);
+    size_t qx, qy;
+    float w;
+    if (brightest_near(frame, *x, *y, wide, &qx, &qy, &w) && w >= thr) {
+        double cx, cy, hr;
+        sc_spot_centroid(frame, qx, qy, background, &cx, &cy, &hr);
+        return sc_error_set(err, SC_ERR_NODATA,
+                            "no DC spot within %.0f px of (%.1f, %.1f) (its brightest pixel is %.1f sigma "
+                            "above the background, a source needs %.0f); the nearest bright spot is at "
+                            "(%.1f, %.1f), %.1f px away: give that position, or no position (every "
+                            "source is then found)", snap, *x, *y, sig_above, DETECT_SIGMA, cx, cy,
+                            hypot(cx - *x, cy - *y));
+    }
+    return sc_error_set(err, SC_ERR_NODATA,
+                        "no source at (%.1f, %.1f): nothing within %.0f px rises %.0f sigma above the "
+                        "background (the brightest pixel there is %.1f sigma above it): give the "
+                        "position of a DC spot, or no position (every source is then found)",
+                        *x, *y, snap, DETECT_SIGMA, sig_above);
+}
