@@ -126,7 +126,11 @@ sc_status sc_calibration_check_frame_size(const sc_calibration *cal, const sc_im
 {
     if (!cal->image_width || !cal->image_height)
         return SC_OK;
-    if (frame->width != cal->image_width || frame->height != cal->image_height)
+    /* DESIGN.md: the calibration image may be a crop holding one source's DC spot and
+     * lobes; its one PSF then serves every source, wherever the crop was cut. */
+    int calibration_crop = cal->count == 1 && cal->image_width <= frame->width &&
+                           cal->image_height <= frame->height;
+    if (!calibration_crop && (frame->width != cal->image_width || frame->height != cal->image_height))
         return sc_error_set(err, SC_ERR_INVALID,
                             "the frame is %zux%zu but the calibration image is %zux%zu: positions and "
                             "lobe radii only compare on the same sensor area; calibrate from an image "

@@ -2,6 +2,9 @@
 #include <spincam/consistency.h>
 
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <spincam/solve1d.h>
 
 #include "calib_internal.h"
 
@@ -30,9 +33,10 @@ static int brightest_near(const sc_image *f, double x, double y, double rad, siz
     return found;
 }
 
-sc_status sc_source_snap(const sc_image *frame, const sc_psf *psf, double background,
+sc_status sc_source_snap(const sc_image *frame, const sc_calibration *cal, double background,
                          double sigma, double *x, double *y, sc_notes *notes, sc_error *err)
 {
+    const sc_psf *psf = sc_calibration_for(cal, *x, *y);
     /* A few pixels (a position read off a viewer), and far inside the first orders so a
      * lobe is never taken for the DC spot. */
     double snap = fmax(2.0, fmin(8.0, 0.25 * psf->r_min_px));
@@ -53,23 +57,23 @@ sc_status sc_source_snap(const sc_image *frame, const sc_psf *psf, double backgr
         return SC_OK;
     }
     double sig_above = sigma > 0 ? ((double)v - background) / sigma : 0;
-    /* Tell where the nearest spot is, when one lies within half the lobe radius. */
-    double wide = fmax(snap, 0.5 * psf->r_min_px);
-    size_t qx, qy;
-    float w;
-    if (brightest_near(frame, *x, *y, wide, &qx, &qy, &w) && w >= thr) {
-        double cx, cy, hr;
-        sc_spot_centroid(frame, qx, qy, background, &cx, &cy, &hr);
-        return sc_error_set(err, SC_ERR_NODATA,
-                            "no DC spot within %.0f px of (%.1f, %.1f) (its brightest pixel is %.1f sigma "
-                            "above the background, a source needs %.0f); the nearest bright spot is at "
-                            "(%.1f, %.1f), %.1f px away: give that position, or no position (every "
-                            "source is then found)", snap, *x, *y, sig_above, DETECT_SIGMA, cx, cy,
-                            hypot(cx - *x, cy - *y));
+    char where[160] = "";
+    /* Name the nearest source the finder sees (this is the error path: time is no issue). */
+    sc_point *pts = NULL;
+    size_t n = 0;
+    sc_error ignored;
+    if (sc_sources_find(frame, cal, &pts, &n, &ignored) == SC_OK && n > 0) {
+        size_t best = 0;
+        for (size_t i = 1; i < n; i++)
+            if (hypot(pts[i].x - *x, pts[i].y - *y) < hypot(pts[best].x - *x, pts[best].y - *y))
+                best = i;
+        snprintf(where, sizeof where, "; the nearest source in the frame is at (%.1f, %.1f), %.0f px away",
+                 pts[best].x, pts[best].y, hypot(pts[best].x - *x, pts[best].y - *y));
     }
+    free(pts);
     return sc_error_set(err, SC_ERR_NODATA,
                         "no source at (%.1f, %.1f): nothing within %.0f px rises %.0f sigma above the "
-                        "background (the brightest pixel there is %.1f sigma above it): give the "
+                        "background (the brightest pixel there is %.1f sigma above it)%s: give the "
                         "position of a DC spot, or no position (every source is then found)",
-                        *x, *y, snap, DETECT_SIGMA, sig_above);
+                        *x, *y, snap, DETECT_SIGMA, sig_above, where);
 }

@@ -3,6 +3,7 @@
 #include <spincam/consistency.h>
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -245,18 +246,17 @@ sc_status sc_frame_check_source(const sc_image *frame, const sc_psf *psf, double
     /* A dark run inside the arc half as long as the gap: the gap might be an off phase. */
     int gap_sure = f.fills_period || f.longest_dark_deg < 0.5 * (P - A);
     if (S > P) {
-        if (f.fills_period || !gap_sure)
-            return sc_error_set(err, SC_ERR_INVALID,
-                                "--rpm %g and --exposure %g ms sweep %.4g deg, past the PSF's %.0f deg "
-                                "period: the lobes overlap themselves (the arcs in the frame show no "
-                                "gap between the sweep's ends), so the exposure's start and end cannot "
-                                "be told apart; at %g rpm the largest exposure that fits is %.4g ms",
-                                R, E * 1e3, S, P, R, e_fit_ms);
+        /* Past the period the arcs overlap (brighter where they do), so an arc measured
+         * there is named only when a sure gap bounds it. */
+        char arcs[96] = "the arcs in the frame show no gap between the sweep's ends";
+        if (!f.fills_period && gap_sure)
+            snprintf(arcs, sizeof arcs, "the arcs in the frame span %.2f deg", A);
         return sc_error_set(err, SC_ERR_INVALID,
                             "--rpm %g and --exposure %g ms sweep %.4g deg, past the PSF's %.0f deg "
-                            "period, but the arcs in the frame span %.2f deg: check both options (a "
-                            "number without a unit is seconds and rpm; at %g rpm the largest exposure "
-                            "that fits the period is %.4g ms)", R, E * 1e3, S, P, A, R, e_fit_ms);
+                            "period, where the lobes overlap themselves and the exposure's start and "
+                            "end cannot be told apart; %s: check both options (a number without a "
+                            "unit is seconds or rpm); at %g rpm the largest exposure that fits is "
+                            "%.4g ms", R, E * 1e3, S, P, arcs, R, e_fit_ms);
     }
     if (gap_sure && A > S + tol)
         return sc_error_set(err, SC_ERR_INVALID,

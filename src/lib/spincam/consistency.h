@@ -44,8 +44,10 @@ void sc_lobe_shape_measure(const sc_psf *p, sc_lobe_shape *out);
 sc_status sc_calibration_check_stationary(const sc_calibration *cal, const char *name, sc_error *err);
 
 /* The frame must be as large as the calibration image (same sensor, same region of
- * interest, same binning): positions and lobe radii are only comparable then. Unknown
- * calibration size (0, older calibration files) passes. */
+ * interest, same binning): positions and lobe radii are only comparable then. A
+ * calibration image of one source no larger than the frame (a crop of the sensor, as
+ * DESIGN.md allows) passes: its PSF serves every source. Unknown calibration size (0,
+ * older calibration files) passes. */
 sc_status sc_calibration_check_frame_size(const sc_calibration *cal, const sc_image *frame,
                                           sc_error *err);
 
@@ -62,8 +64,9 @@ double sc_lobe_radius_tolerance_px(const sc_psf *p);
  * (min(8 px, r_min / 4): a few pixels, far inside the lobes) must rise 30 sigma above the
  * background (the source finder's threshold); (x, y) moves to its centroid (with a note
  * saying from where to where when it moves by more than 1 px). Nothing there:
- * SC_ERR_NODATA naming the point and what the brightest pixel near it is. */
-sc_status sc_source_snap(const sc_image *frame, const sc_psf *psf, double background,
+ * SC_ERR_NODATA naming the point, the brightest pixel near it and the nearest source the
+ * finder sees. The calibration used is sc_calibration_for(cal, x, y). */
+sc_status sc_source_snap(const sc_image *frame, const sc_calibration *cal, double background,
                          double sigma, double *x, double *y, sc_notes *notes, sc_error *err);
 
 /* What the frame shows about one source's lobes. */
