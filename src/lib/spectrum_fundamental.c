@@ -308,7 +308,10 @@ static sc_status fundamental(const double *x, size_t n, double fs, const sc_spec
     /* Stage 2: which harmonics are real. Fit every candidate order at f and test each
      * amplitude against the noise of an LS amplitude estimate (E|a + ib|^2 = 4 s^2 / N). */
     size_t cand = 1;
+    /* A harmonic within a bin of fs/2 has no independent sine and cosine on the sample
+     * grid: its fit is degenerate (a 20 % sine once read as 100 % through it). */
     while (cand < SC_SPECTRUM_MAX_HARMONICS && (double)(cand + 1) * f < f_max_hz &&
+           (double)(cand + 1) * f < 0.5 * fs - bin &&
            2 * (cand + 1) + 1 <= n / 4)
         cand++;
     size_t order = 1;
