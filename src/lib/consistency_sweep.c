@@ -197,8 +197,11 @@ sc_status sc_arc_facts_measure(const sc_image *frame, const sc_psf *psf, double 
         return SC_OK;
     ring_geom g = {x, y, a0, psf->period_deg, background};
     /* Near the calibration's radius first (cheap); the wide band only when not there. */
+    /* Radial steps of a quarter of the tolerance (the parabola then places the peak to a
+     * small fraction of it), at least 0.5 px for narrow lobes. */
     double tol = sc_lobe_radius_tolerance_px(psf), half = fmax(16.0, 4.0 * tol);
-    sc_status st = ring_radius(frame, &g, rpk - half, 0.5, (size_t)(4.0 * half) + 1, sigma,
+    double step = fmax(0.5, 0.25 * tol);
+    sc_status st = ring_radius(frame, &g, rpk - half, step, (size_t)(2.0 * half / step) + 1, sigma,
                                &out->radius_px, err);
     if (!st && !(out->radius_px > 0)) {
         double r0 = 0.5 * rpk, r1 = 1.35 * rpk;
