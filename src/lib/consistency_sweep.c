@@ -66,23 +66,23 @@ static sc_status folded(const sc_image *frame, const ring_geom *g, double r0, do
 }
 
 /* Radius of the lobe ring between r0 and r0 + (nr - 1) dr: the peak of the folded
- * profile's mean over angle, parabola-refined; 0 when the peak is at the band's edge or
- * does not stand 5 sigma (of that mean) out of the band's lowest level. */
+ * profile's mean over angle, averaged over the lobe's radial width (width_px: a broad
+ * band is found as surely as the recovery, which reads all its radii), parabola-refined;
+ * 0 when the peak is at the band's edge or does not stand 5 sigma (of that mean) out of
+ * the band's lowest level. */
 static sc_status ring_radius(const sc_image *frame, const ring_geom *g, double r0, double dr,
-                             size_t nr, double sigma, double *radius, sc_error *err)
+                             size_t nr, double sigma, double width_px, double *radius, sc_error *err)
 {
     const size_t n = 180; /* 0.5 deg over the period: arcs are wide, a ring is found */
     *radius = 0;
-    double *f = malloc(nr * n * sizeof *f), *m = malloc(nr * sizeof *m);
-    if (!f || !m) {
+    double *f = malloc(nr * n * sizeof *f), *m = malloc(nr * sizeof *m), *a = malloc(nr * sizeof *a);
+    if (!f || !m || !a) {
         free(f);
         free(m);
+        free(a);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
     sc_status st = folded(frame, g, r0, dr, nr, n, f, err);
-    size_t ipk = 0;
-    double lo = INFINITY;
-    int any = 0;
     for (size_t i = 0; i < nr && !st; i++) {
         double s = 0;
         size_t c = 0;
@@ -92,21 +92,37 @@ static sc_status ring_radius(const sc_image *frame, const ring_geom *g, double r
                 c++;
             }
         m[i] = c >= n / 4 ? s / (double)c : NAN;
-        if (isnan(m[i]))
+    }
+    long half = (long)fmax(0.0, floor(0.5 * width_px / dr));
+    size_t ipk = 0;
+    double lo = INFINITY;
+    int any = 0;
+    for (size_t i = 0; i < nr && !st; i++) {
+        double s = 0;
+        long c = 0;
+        for (long k = (long)i - half; k <= (long)i + half; k++)
+            if (k >= 0 && k < (long)nr && !isnan(m[k])) {
+                s += m[k];
+                c++;
+            }
+        a[i] = c == 2 * half + 1 ? s / (double)c : NAN;
+        if (isnan(a[i]))
             continue;
-        if (!any || m[i] > m[ipk])
+        if (!any || a[i] > a[ipk])
             ipk = i;
-        lo = fmin(lo, m[i]);
+        lo = fmin(lo, a[i]);
         any = 1;
     }
-    if (!st && any && ipk > 0 && ipk + 1 < nr && !isnan(m[ipk - 1]) && !isnan(m[ipk + 1]) &&
-        m[ipk] - lo > 5.0 * sigma / sqrt((double)n)) {
-        double c = m[ipk - 1] - 2 * m[ipk] + m[ipk + 1];
-        double frac = c < 0 ? fmax(-0.5, fmin(0.5, 0.5 * (m[ipk - 1] - m[ipk + 1]) / c)) : 0;
+    double noise = 5.0 * sigma / sqrt((double)n * fmax(1.0, (double)(2 * half + 1) * dr));
+    if (!st && any && ipk > 0 && ipk + 1 < nr && !isnan(a[ipk - 1]) && !isnan(a[ipk + 1]) &&
+        a[ipk] - lo > noise) {
+        double c = a[ipk - 1] - 2 * a[ipk] + a[ipk + 1];
+        double frac = c < 0 ? fmax(-0.5, fmin(0.5, 0.5 * (a[ipk - 1] - a[ipk + 1]) / c)) : 0;
         *radius = r0 + ((double)ipk + frac) * dr;
     }
     free(f);
     free(m);
+    free(a);
     return st;
 }
 
@@ -200,12 +216,12 @@ sc_status sc_arc_facts_measure(const sc_image *frame, const sc_psf *psf, double 
     /* Radial steps of a quarter of the tolerance (the parabola then places the peak to a
      * small fraction of it), at least 0.5 px for narrow lobes. */
     double tol = sc_lobe_radius_tolerance_px(psf), half = fmax(16.0, 4.0 * tol);
-    double step = fmax(0.5, 0.25 * tol);
+    double step = fmax(0.5, 0.25 * tol), width = 2.0 * (tol - 1.5); /* the radial FWHM */
     sc_status st = ring_radius(frame, &g, rpk - half, step, (size_t)(2.0 * half / step) + 1, sigma,
-                               &out->radius_px, err);
+                               width, &out->radius_px, err);
     if (!st && !(out->radius_px > 0)) {
         double r0 = 0.5 * rpk, r1 = 1.35 * rpk;
-        st = ring_radius(frame, &g, r0, 1.0, (size_t)(r1 - r0) + 1, sigma, &out->radius_px, err);
+        st = ring_radius(frame, &g, r0, 1.0, (size_t)(r1 - r0) + 1, sigma, width, &out->radius_px, err);
     }
     if (st)
         return st;
@@ -240,19 +256,20 @@ sc_status sc_frame_check_source(const sc_image *frame, const sc_psf *psf, double
                             "the lobes in the frame are stationary (lit over %.2f "
                             "deg, like the calibration's %.2f deg wide spots) where --rpm %g and "
                             "--exposure %g ms sweep %.4g deg: this looks like a calibration image, "
-                            "not a frame taken while the grating spun (swapped the frame and --psf?)",
+                            "not a frame taken while the grating spun (swapped the frame and --psf?), "
+                            "or the light is not a point source",
                             A, W, R, E * 1e3, S);
     if (!radius_ok)
         return sc_lobe_radius_check(rpk, f.radius_px, rtol, err);
-    if (!(A > 0))
-        return SC_OK; /* no arc to measure: the recovery's own notes tell */
     /* A dark run inside the arc half as long as the gap: the gap might be an off phase. */
     int gap_sure = f.fills_period || f.longest_dark_deg < 0.5 * (P - A);
     if (S > P) {
         /* Past the period the arcs overlap (brighter where they do), so an arc measured
          * there is named only when a sure gap bounds it. */
         char arcs[96] = "the arcs in the frame show no gap between the sweep's ends";
-        if (!f.fills_period && gap_sure)
+        if (!(A > 0))
+            snprintf(arcs, sizeof arcs, "no arc stands out of the noise to check them against");
+        else if (!f.fills_period && gap_sure)
             snprintf(arcs, sizeof arcs, "the arcs in the frame span %.2f deg", A);
         return sc_error_set(err, SC_ERR_INVALID,
                             "--rpm %g and --exposure %g ms sweep %.4g deg, past the PSF's %.0f deg "
@@ -261,6 +278,8 @@ sc_status sc_frame_check_source(const sc_image *frame, const sc_psf *psf, double
                             "unit is seconds or rpm); at %g rpm the largest exposure that fits is "
                             "%.4g ms", R, E * 1e3, S, P, arcs, R, e_fit_ms);
     }
+    if (!(A > 0))
+        return SC_OK; /* no arc to measure: the recovery's own notes tell */
     if (gap_sure && A > S + tol)
         return sc_error_set(err, SC_ERR_INVALID,
                             "--rpm %g and --exposure %g ms sweep %.4g deg, but the arcs in the frame "
