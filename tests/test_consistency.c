@@ -293,6 +293,55 @@ static void test_size_and_radius(const sc_calibration *cal)
     }
 }
 
+/* The recovery's notes next to the checks: each produced where it applies, absent where
+ * it does not (item 5). */
+static void test_recovery_notes(const sc_calibration *cal)
+{
+    sc_error err;
+    sc_signal s;
+    const double w = 60000;
+    sc_image f = swept_frame(&STAR, -30, w, E, steady_wave, NULL);
+    sc_rotation ok = rotation(w, E), slow = rotation(0.98 * w, E);
+    sc_status st = recover(&f, cal, STAR.cx, STAR.cy, &ok, 0, &s, &err);
+    CHECK(st == SC_OK, "%s", err.message);
+    if (!st) {
+        CHECK(!has_note(&s, "faster on average") && !has_note(&s, "ambiguous") && !has_note(&s, "leave the sensor") &&
+                  !has_note(&s, "no lit arc"),
+              "consistent steady frame: a note: %s", s.notes.count ? s.notes.items[0] : "");
+        sc_signal_free(&s);
+    }
+    /* a motor 2 % faster than --rpm says: the measured arc is used, and said so */
+    st = recover(&f, cal, STAR.cx, STAR.cy, &slow, 0, &s, &err);
+    CHECK(st == SC_OK, "%s", err.message);
+    if (!st) {
+        CHECK(has_note(&s, "faster on average"), "2 %% faster motor: no note");
+        sc_signal_free(&s);
+    }
+    sc_image_free(&f);
+    /* off phases as long as the gap between the sweep's ends (85 deg sweep, 5 deg gap;
+     * 7.6 deg off phases): the start is ambiguous */
+    square_arg sq = {0.18e-3, 0.5};
+    f = swept_frame(&STAR, -40, 85000, E, square_wave, &sq);
+    sc_rotation r85 = rotation(85000, E);
+    st = recover(&f, cal, STAR.cx, STAR.cy, &r85, 0, &s, &err);
+    CHECK(st == SC_OK, "long off phases: %s", err.message);
+    if (!st) {
+        CHECK(has_note(&s, "start angle is ambiguous"), "long off phases: no ambiguity note");
+        sc_signal_free(&s);
+    }
+    sc_image_free(&f);
+    /* a DC spot without lobes: no report for it (it was "no lit arc stands out") */
+    synth_star bare = STAR;
+    bare.lobe_gain = 0;
+    f = swept_frame(&bare, -40, 85000, E, steady_wave, NULL);
+    st = recover(&f, cal, STAR.cx, STAR.cy, &r85, 0, &s, &err);
+    CHECK(st != SC_OK && strstr(err.message, "no lobe ring"), "DC spot without lobes: %d %s", st,
+          st ? err.message : "accepted");
+    if (!st)
+        sc_signal_free(&s);
+    sc_image_free(&f);
+}
+
 int main(void)
 {
     rng = gsl_rng_alloc(gsl_rng_mt19937);
@@ -309,6 +358,7 @@ int main(void)
     test_sweep(&cal);
     test_snap(&cal);
     test_size_and_radius(&cal);
+    test_recovery_notes(&cal);
     sc_calibration_free(&cal);
     gsl_rng_free(rng);
     return test_report("test_consistency");
