@@ -220,7 +220,8 @@ sc_status sc_arc_facts_measure(const sc_image *frame, const sc_psf *psf, double 
     sc_status st = ring_radius(frame, &g, rpk - half, step, (size_t)(2.0 * half / step) + 1, sigma,
                                width, &out->radius_px, err);
     if (!st && !(out->radius_px > 0)) {
-        double r0 = 0.5 * rpk, r1 = 1.35 * rpk;
+        /* the averaging window needs half a lobe width beyond each end */
+        double r0 = fmax(1.0, 0.5 * rpk - width), r1 = 1.35 * rpk + width;
         st = ring_radius(frame, &g, r0, 1.0, (size_t)(r1 - r0) + 1, sigma, width, &out->radius_px, err);
     }
     if (st)
