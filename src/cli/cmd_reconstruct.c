@@ -31,33 +31,39 @@ static void usage(void)
            "      --exposure T       exposure time (950us, 22.178ms, 0.02)\n"
            "      --rpm R            motor speed (15000rpm or a plain number)\n"
            "      --frames N         frames to recover (2..4096)\n"
-           "      --start-angle DEG  grating angle at the start of the exposure; default: found\n"
-           "                         by a coarse 360-degree reconstruction (sweep window search)\n"
+           "      --start-angle DEG  grating angle at the start of the exposure; default: searched\n"
+           "                         modulo the PSF's period (short trial reconstructions); exit 1\n"
+           "                         when the search's confidence is below 0.15\n"
            "      --direction D      ccw (default) or cw, as seen in the image\n"
            "      --solver S         admm (default, fast) or fista (as the paper)\n"
            "      --iterations N     iterations (default 200 admm, 2000 fista)\n"
            "      --tolerance X      stop when the objective changes by less than X (relative)\n"
-           "      --lambda-tv X      spatial TV weight (default 1e-3)\n"
-           "      --lambda-t X       temporal TV weight (default 1e-3)\n"
-           "      --lambda-l1 X      sparsity weight (default 0)\n"
-           "      --rho X            ADMM penalty scale (default 0.1)\n"
+           "      --lambda-tv X      spatial TV weight (default 1e-3; relative, see below)\n"
+           "      --lambda-t X       temporal TV weight (default 1e-5; relative)\n"
+           "      --lambda-l1 X      sparsity weight (default 0; relative)\n"
+           "      --raw-weights      the lambdas in the frame's own units instead\n"
+           "      --rho X            ADMM penalty scale (default 0.02)\n"
            "      --downsample K     bin the frame and the PSF by K first (default 1)\n"
            "      --threads N        worker threads (default 1)\n"
            "      --max-memory B     refuse problems needing more (bytes, or K/M/G suffix;\n"
            "                         default 2G)\n"
-           "      --log FILE         JSON log (iterations, objective, residual, seconds, memory)\n"
+           "      --log FILE         JSON log (iterations, objective, residual, seconds, memory);\n"
+           "                         default: beside the video, VIDEO.json\n"
+           "      --compression C    video TIFF compression: deflate (default), lzw or none\n"
            "      --time-image FILE  colour-coded time image (PNG, red = first frame, blue = last)\n"
            "  -q, --quiet            no progress or summary\n"
            CLI_IMAGE_OPTIONS_HELP
            "  -h, --help             this help\n"
            "  -V, --version          version\n\n"
+           "Weights are scale-free: applied as lambda * s (tv, l1) and lambda_t * s * N, s the\n"
+           "frame's 99.9th percentile, so the same values suit any exposure, gain and N.\n"
            "Memory: admm 16 bytes per padded voxel + 16 per sensor voxel, fista 8 + 16.\n"
            "Exit status: 0 ok, 1 the data could not be reconstructed, 2 bad usage.\n");
 }
 
 typedef struct progress_state {
     int active;
-    double t_start;
+    const char *stage; /* what is counted: "iteration", or the start search's period videos */
 } progress_state;
 
 static int progress_cb(void *data, size_t it, size_t max_it, double obj, double seconds)
@@ -65,8 +71,11 @@ static int progress_cb(void *data, size_t it, size_t max_it, double obj, double 
     progress_state *ps = data;
     if (!ps->active) return 0;
     double eta = it > 0 ? seconds * (double)(max_it - it) / (double)it : 0;
-    fprintf(stderr, "\rspincam reconstruct: iteration %zu/%zu  objective %.6g  ETA %.0f s   ", it, max_it,
-            obj, eta);
+    if (obj != 0) /* the start search reports no objective */
+        fprintf(stderr, "\rspincam reconstruct: %s %zu/%zu  objective %.6g  ETA %.0f s   ", ps->stage, it,
+                max_it, obj, eta);
+    else
+        fprintf(stderr, "\rspincam reconstruct: %s %zu/%zu  ETA %.0f s   ", ps->stage, it, max_it, eta);
     fflush(stderr);
     return 0;
 }
@@ -86,23 +95,9 @@ static int parse_bytes(const char *text, size_t *out)
     return 0;
 }
 
-/* Mean over K x K blocks (the partial blocks at the right and bottom are dropped). */
-static sc_status bin_image(const sc_image *in, size_t k, sc_image *out, sc_error *err)
-{
-    size_t w = in->width / k, h = in->height / k;
-    if (w < 2 || h < 2)
-        return sc_error_set(err, SC_ERR_INVALID, "downsampling %zux%zu by %zu leaves nothing", in->width,
-                            in->height, k);
-    sc_status st = sc_image_alloc(out, w, h, err);
-    if (st) return st;
-    for (size_t y = 0; y < h * k; y++)
-        for (size_t x = 0; x < w * k; x++) out->data[(y / k) * w + x / k] += in->data[y * in->width + x];
-    for (size_t i = 0; i < w * h; i++) out->data[i] /= (float)(k * k);
-    return SC_OK;
-}
-
 typedef struct recon_opts {
     const char *output, *psf, *calib, *log, *time_image;
+    sc_tiff_compression compression;
     double exposure, rpm, start_angle;
     int have_start, have_exposure, have_rpm, quiet;
     long frames, downsample;
@@ -114,7 +109,7 @@ typedef struct recon_opts {
 static int parse(int argc, char **argv, recon_opts *o)
 {
     enum { O_PSF = 256, O_CALIB, O_EXP, O_RPM, O_FRAMES, O_START, O_DIR, O_SOLVER, O_ITER, O_TOL, O_LTV,
-           O_LT, O_LL1, O_RHO, O_DOWN, O_THREADS, O_MEM, O_LOG, O_TIME, O_CHAN, O_MAXPIX };
+           O_LT, O_LL1, O_RHO, O_DOWN, O_THREADS, O_MEM, O_LOG, O_TIME, O_CHAN, O_MAXPIX, O_COMP, O_RAW };
     static const struct option longopts[] = {
         {"output", required_argument, NULL, 'o'}, {"psf", required_argument, NULL, O_PSF},
         {"calib", required_argument, NULL, O_CALIB}, {"exposure", required_argument, NULL, O_EXP},
@@ -125,7 +120,8 @@ static int parse(int argc, char **argv, recon_opts *o)
         {"lambda-t", required_argument, NULL, O_LT}, {"lambda-l1", required_argument, NULL, O_LL1},
         {"rho", required_argument, NULL, O_RHO}, {"downsample", required_argument, NULL, O_DOWN},
         {"threads", required_argument, NULL, O_THREADS}, {"max-memory", required_argument, NULL, O_MEM},
-        {"log", required_argument, NULL, O_LOG}, {"time-image", required_argument, NULL, O_TIME},
+        {"log", required_argument, NULL, O_LOG}, {"compression", required_argument, NULL, O_COMP},
+        {"raw-weights", no_argument, NULL, O_RAW}, {"time-image", required_argument, NULL, O_TIME},
         {"channel", required_argument, NULL, O_CHAN}, {"max-pixels", required_argument, NULL, O_MAXPIX},
         {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
@@ -193,6 +189,11 @@ static int parse(int argc, char **argv, recon_opts *o)
                 return cli_usage_error(CMD, "--max-memory '%s': expected bytes, e.g. 2G or 512M", optarg);
             break;
         case O_LOG: o->log = optarg; break;
+        case O_RAW: o->p.scale_free = 0; break;
+        case O_COMP:
+            if (sc_tiff_compression_parse(optarg, &o->compression, &err))
+                return cli_usage_error(CMD, "--compression: %s", err.message);
+            break;
         case O_TIME: o->time_image = optarg; break;
         case O_CHAN:
             if (cli_channel(CMD, optarg, &o->ropts)) return EXIT_USAGE;
@@ -232,6 +233,19 @@ int sc_cli_reconstruct(int argc, char **argv)
     if (rc) return rc;
     const char *frame_path = argv[optind];
     sc_error err;
+    /* the log goes beside the video unless named: VIDEO.tif -> VIDEO.json */
+    char log_default[4096];
+    if (!o.log) {
+        size_t len = strlen(o.output);
+        const char *dot = strrchr(o.output, '.'), *slash = strrchr(o.output, '/');
+        if (dot && (!slash || dot > slash) && (strcmp(dot, ".tif") == 0 || strcmp(dot, ".tiff") == 0))
+            len = (size_t)(dot - o.output);
+        if (len + 6 > sizeof log_default) return cli_usage_error(CMD, "-o '%s': name too long", o.output);
+        memcpy(log_default, o.output, len);
+        strcpy(log_default + len, ".json");
+        o.log = log_default;
+    }
+    if (strcmp(o.log, o.output) == 0) return cli_usage_error(CMD, "--log and -o name the same file '%s'", o.log);
     sc_image raw = {0}, frame = {0};
     sc_calibration cal = {0};
     sc_psfdict dict = {0};
@@ -245,7 +259,7 @@ int sc_cli_reconstruct(int argc, char **argv)
     }
     if (sc_image_read(frame_path, &o.ropts, 0, &raw, &err)) goto fail;
     if (o.downsample > 1) {
-        if (bin_image(&raw, (size_t)o.downsample, &frame, &err)) {
+        if (sc_solve2d_bin_frame(&raw, (size_t)o.downsample, &frame, &err)) {
             sc_error_prefix(&err, "%s", frame_path);
             goto fail;
         }
@@ -272,7 +286,7 @@ int sc_cli_reconstruct(int argc, char **argv)
     if (sweep > 1.05 * psf->period_deg && psf->period_deg > 0)
         cli_warn(CMD, "the sweep (%.1f deg) exceeds the PSF's %.0f-degree period: frames a period apart "
                  "look alike and cannot be told apart", sweep, psf->period_deg);
-    progress_state ps = {!o.quiet && cli_stderr_is_tty(), 0};
+    progress_state ps = {!o.quiet && cli_stderr_is_tty(), "iteration"};
     o.p.progress = progress_cb;
     o.p.progress_data = &ps;
     recon_info info = {frame_path, o.psf, o.calib, frame.width, frame.height, (size_t)o.downsample,
@@ -280,19 +294,34 @@ int sc_cli_reconstruct(int argc, char **argv)
     if (o.have_start) {
         rot.start_angle_deg = o.start_angle;
     } else {
-        sc_window_search ws;
-        size_t coarse = (size_t)ceil(360.0 / fmax(sweep / 6.0, 2.0));
-        if (coarse < 24) coarse = 24;
-        if (sc_solve2d_find_window(&frame, &psf->kernel, psf->kernel_cx, psf->kernel_cy, (size_t)o.downsample,
-                                   sweep, o.direction, coarse, 40, &o.p, &ws, &err))
-            goto fail;
-        rot.start_angle_deg = ws.start_angle_deg;
+        sc_start_search ss;
+        sc_start_search_params sp;
+        sc_start_search_params_init(&sp);
+        sp.period_deg = psf->period_deg > 0 ? psf->period_deg : 90;
+        sp.sweep_deg = sweep;
+        sp.direction = o.direction;
+        ps.stage = "start angle search: period video";
+        sc_status st = sc_solve2d_find_start(&frame, &psf->kernel, psf->kernel_cx, psf->kernel_cy,
+                                             (size_t)o.downsample, &sp, &o.p, &ss, &err);
+        if (ps.active) fputc('\n', stderr);
+        ps.stage = "iteration";
+        if (st) goto fail;
+        rot.start_angle_deg = ss.start_angle_deg;
         info.start_angle_searched = 1;
-        info.window_fraction = ws.window_fraction;
+        info.start_confidence = ss.confidence;
+        sc_start_search_free(&ss);
+        if (info.start_confidence < SC_START_MIN_CONFIDENCE) {
+            sc_error_set(&err, SC_ERR_NODATA,
+                         "%s: the start angle search is not confident (%.2f, below %.2f; best %.1f deg "
+                         "modulo %.0f): the frame does not show where the sweep starts, give --start-angle",
+                         frame_path, info.start_confidence, SC_START_MIN_CONFIDENCE, rot.start_angle_deg,
+                         sp.period_deg);
+            goto fail;
+        }
         if (!o.quiet)
-            fprintf(stderr, "spincam reconstruct: start angle %.1f deg from the window search (%.0f%% of the "
-                    "coarse light in the window)\n", ws.start_angle_deg, 100 * ws.window_fraction);
-        sc_window_search_free(&ws);
+            fprintf(stderr, "spincam reconstruct: start angle %.1f deg (modulo the PSF's %.0f-degree period) "
+                    "from the start angle search, confidence %.2f\n", rot.start_angle_deg, sp.period_deg,
+                    info.start_confidence);
     }
     info.start_angle_deg = rot.start_angle_deg;
     angles = malloc((size_t)o.frames * sizeof(double));
@@ -313,12 +342,12 @@ int sc_cli_reconstruct(int argc, char **argv)
     struct rusage ru;
     if (getrusage(RUSAGE_SELF, &ru) == 0) info.peak_rss_kib = ru.ru_maxrss;
     for (size_t i = 0; i < res.notes.count; i++) cli_warn(CMD, "%s", res.notes.items[i]);
-    if (recon_write_video(o.output, &res, &err)) goto fail;
+    if (recon_write_video(o.output, &res, &info, angles, o.compression, &err)) goto fail;
     if (o.time_image && recon_write_time_image(o.time_image, &res, &err)) {
         if (err.status != SC_ERR_UNSUPPORTED) goto fail;
         cli_warn(CMD, "%s", err.message);
     }
-    if (o.log && recon_write_log(o.log, &info, &o.p, &dict, &res, &err)) goto fail;
+    if (recon_write_log(o.log, &info, &o.p, &dict, &res, &err)) goto fail;
     if (!o.quiet)
         fprintf(stderr, "spincam reconstruct: %zu frames of %zux%zu, %s, %zu iterations, objective %.6g, "
                 "residual %.3g DN rms, %.2f s\n", res.frames, res.width, res.height,

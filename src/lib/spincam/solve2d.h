@@ -39,16 +39,33 @@ typedef enum sc_solver { SC_SOLVER_ADMM = 0, SC_SOLVER_FISTA = 1 } sc_solver;
 typedef int (*sc_solve2d_progress_fn)(void *data, size_t iteration, size_t max_iterations,
                                       double objective, double seconds);
 
+/* Default relative weights (scale-free, below), chosen on the simulator's video
+ * fixtures (analysis/video.md, "Weights"). */
+#define SC_SOLVE2D_LAMBDA_TV 1e-3
+#define SC_SOLVE2D_LAMBDA_T 1e-5
+
+/* Scale-free weights (scale_free = 1, the default). The objective's terms scale
+ * differently with the frame's brightness g (data term g^2, regularisers g) and with the
+ * frame count N (a frame holds 1/N of the light, Dt sums N - 1 differences), so raw
+ * weights that suit one exposure, gain or N do not suit another. With scale_free the
+ * lambdas are relative and applied as
+ *     l1, x, y:  lambda * s          t:  lambda_t * s * N
+ * with s = sc_solve2d_frame_scale(frame) (its 99.9th percentile, DN). This is the
+ * objective for the frame divided by s and the video in units of s / N (a static scene
+ * then has voxels of the frame's size), i.e. the same weights for any exposure, gain and
+ * N. The PSF side is normalised already: every kernel of a sc_psfdict sums to 1. The
+ * objective reported stays in the frame's units (with the applied weights). */
 typedef struct sc_solve2d_params {
     sc_solver solver;
-    double lambda_l1;        /* l1 weight (DN per frame) */
+    int scale_free;          /* 1: lambdas relative (above); 0: raw, in the frame's units */
+    double lambda_l1;        /* l1 weight */
     double lambda_x, lambda_y, lambda_t; /* TV weights */
     size_t max_iterations;   /* default 200 (ADMM) / 2000 (FISTA) when 0 */
     double tolerance;        /* stop when the objective changes by less than this, relative,
                                 between two evaluations; 0 = run max_iterations */
     size_t check_every;      /* objective evaluated every this many iterations (default 10) */
     double rho;              /* ADMM penalty scale s: rho_u = 2 s, rho_w = rho_d = s L / (2N);
-                                0 = automatic (0.1, tuned on the test scenes) */
+                                0 = automatic (0.02, tuned on the test scenes) */
     int monotone;            /* FISTA: reject uphill steps (objective every iteration) */
     size_t threads;          /* worker threads (FFTW + frequency loops), >= 1 */
     size_t max_memory_bytes; /* refuse before allocating above this; 0 = no limit */
@@ -70,6 +87,8 @@ typedef struct sc_solve2d_result {
     double seconds;          /* wall time of the solve (plans included) */
     double lipschitz;        /* L of the data gradient (FISTA step 1/L) */
     double rho;              /* ADMM penalty used */
+    double frame_scale;      /* s of the scale-free weights (1 when scale_free = 0) */
+    double lambda_l1, lambda_x, lambda_y, lambda_t; /* the weights applied (frame units) */
     double temporal_spread;  /* share of the kernels' spectral energy that changes with angle:
                                 0 = no temporal information; below 1e-2 is refused */
     size_t memory_bytes;     /* what sc_solve2d_memory_bytes predicted */
@@ -79,7 +98,15 @@ typedef struct sc_solve2d_result {
     sc_notes notes;          /* warnings (no temporal information...) */
 } sc_solve2d_result;
 
+/* Defaults: ADMM, scale_free = 1, lambda_x = lambda_y = SC_SOLVE2D_LAMBDA_TV,
+ * lambda_t = SC_SOLVE2D_LAMBDA_T, lambda_l1 = 0, check_every 10, one thread. */
 void sc_solve2d_params_init(sc_solve2d_params *p);
+/* The frame's brightness scale: its 99.9th percentile, else its largest |value|, else 1
+ * (a black frame): > 0 and finite for any finite frame. */
+double sc_solve2d_frame_scale(const sc_image *frame);
+/* The raw weights (frame units) that p's lambdas mean for this frame and N frames. */
+void sc_solve2d_applied_params(const sc_image *frame, size_t frames, const sc_solve2d_params *p,
+                               sc_solve2d_params *applied);
 /* Name for logs: "admm" / "fista"; parse the same names. */
 const char *sc_solver_name(sc_solver s);
 sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err);
@@ -113,22 +140,59 @@ void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x);
 /* L = 2 max_w sum_k |H_k(w)|^2 */
 double sc_video_op_lipschitz(const sc_video_op *op);
 void sc_video_op_free(sc_video_op *op);
+/* The same M and M^T by direct summation in double (slow: O(N S K^2)), the reference the
+ * FFT operator is tested against: frame (h * w) = M x; x (N * h * w) = M^T frame. */
+void sc_video_direct_forward(const sc_psfdict *dict, size_t width, size_t height, const double *x,
+                             double *frame);
+void sc_video_direct_adjoint(const sc_psfdict *dict, size_t width, size_t height, const double *frame,
+                             double *x);
 
-/* Sweep window search (paper Sec. 5): a coarse reconstruction over 360 degrees with
- * `coarse_count` kernels (angles i * 360 / coarse_count), then the start angle of the
- * window of width sweep_deg (signed by direction: +1 ccw, -1 cw) holding the most
- * reconstructed light. The caller passes a (downsampled) frame and the kernel. */
-typedef struct sc_window_search {
-    double start_angle_deg;  /* theta0 in [0, 360) */
-    double window_fraction;  /* share of the coarse video's light inside the window */
-    size_t coarse_count;
-    double *energy;          /* coarse_count values: light per coarse angle, malloc'd */
-} sc_window_search;
+/* Start angle search. With a PSF of rotational period P (90 deg for a double-axis
+ * grating) the start angle theta0 is only defined modulo P. Two "period videos" of
+ * `candidates` frames spanning one period each (ADMM, `iterations`, p's weights, the
+ * frame binned by `bin`; offset by P/2 so no boundary is judged at a video's own ends)
+ * give the light and the temporal jump |y_{j+1} - y_j|_1 at each angle. Cutting at
+ * boundary b costs the light outside the sweep window [b, b + S/P) plus the temporal
+ * variation inside it: a sweep short of P leaves a gap no light came from, and a sweep
+ * near P has its cut where the scene jumps in time (last state next to first), so the
+ * true cut leaves both outside. The start is the cheapest boundary, refined by a
+ * parabola through its neighbours.
+ *
+ * confidence = (c2 - c_best) / (2 L), c2 the cheapest cut more than P/4 from the best and
+ * L the light of one sweep frame, clamped to [0, 1]: 1 when the runner-up costs a whole
+ * disjoint jump more, near 0 for a static scene whose sweep covers the period (any start
+ * fits) or two rival starts. Below SC_START_MIN_CONFIDENCE the start is not to be
+ * trusted: ask the user for it. */
+#define SC_START_MIN_CONFIDENCE 0.15
 
-sc_status sc_solve2d_find_window(const sc_image *frame, const sc_image *kernel, double cx, double cy,
-                                 size_t scale, double sweep_deg, int direction, size_t coarse_count,
-                                 size_t iterations, const sc_solve2d_params *p,
-                                 sc_window_search *out, sc_error *err);
-void sc_window_search_free(sc_window_search *w);
+typedef struct sc_start_search_params {
+    double period_deg;   /* PSF period (default 90) */
+    double sweep_deg;    /* sweep of the exposure, > 0 (required) */
+    int direction;       /* +1 ccw (default), -1 cw */
+    size_t candidates;   /* frames per period = starts tried (default 24, even, 8..720) */
+    size_t iterations;   /* ADMM iterations per period video (default 40) */
+    size_t bin;          /* extra binning of frame and kernel; 0 (default): the longer side
+                            to about 128 px */
+} sc_start_search_params;
+
+typedef struct sc_start_search {
+    double start_angle_deg;  /* theta0 in [0, period) */
+    double confidence;       /* 0..1, see above */
+    size_t candidates, bin;
+    double *angles_deg;      /* candidates start angles, malloc'd */
+    double *objective;       /* candidates cut costs (light units), malloc'd */
+} sc_start_search;
+
+void sc_start_search_params_init(sc_start_search_params *sp);
+/* kernel: the calibrated PSF (DC at cx, cy) at the frame's scale times `scale` (the
+ * frame having been binned by `scale` already). p->progress, when set, is called after
+ * each period video (iteration 1 and 2 of 2, objective 0, seconds since the search began). */
+sc_status sc_solve2d_find_start(const sc_image *frame, const sc_image *kernel, double cx, double cy,
+                                size_t scale, const sc_start_search_params *sp, const sc_solve2d_params *p,
+                                sc_start_search *out, sc_error *err);
+void sc_start_search_free(sc_start_search *s);
+
+/* Mean over k x k blocks (partial blocks at the right and bottom dropped); out is allocated. */
+sc_status sc_solve2d_bin_frame(const sc_image *in, size_t k, sc_image *out, sc_error *err);
 
 #endif
