@@ -22,12 +22,41 @@ sc_status sc_image_local_maxima(const sc_image *img, float thr, sc_peak **peaks,
 /* Sub-pixel centre and half-maximum radius of the spot whose brightest pixel is (px, py). */
 void sc_spot_centroid(const sc_image *img, size_t px, size_t py, double background,
                       double *cx, double *cy, double *half_radius);
+/* What the star test found, to guide the lobe measurement (NULL: search freely): the
+ * lattice angle, the star's radius, and other sources' light to ignore (mask of the
+ * image's size, 1 = another source's DC spot or orders; NULL = none). */
+typedef struct sc_lobe_hint {
+    double lattice_deg;
+    double radius_px;
+    const unsigned char *others;
+} sc_lobe_hint;
 /* Measures the lobes of the source at (cx, cy) of `work` (dark-subtracted, background
  * p->background_dn still in it) and cuts its kernel; `raw` tells saturated pixels
  * (>= sat when sat > 0). SC_ERR_NODATA when no lobe rises min_lobe_snr over the noise. */
 sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double cx, double cy,
                                double dc_half_radius, double sigma, double sat,
-                               const sc_calibrate_options *opts, sc_psf *p, const char *name,
-                               sc_error *err);
+                               const sc_calibrate_options *opts, const sc_lobe_hint *hint,
+                               sc_psf *p, const char *name, sc_error *err);
+
+/* What the grating's geometry says of a spot (psf_star.c). */
+typedef struct sc_star {
+    int is_dc;                  /* its own star is there: a DC spot, not an order */
+    int rays_on_image;          /* most of its four lattice rays on the image at one radius */
+    double radius_px;           /* radius where all its on-image rays are lit best */
+    double r_lo_px, r_hi_px;    /* radial band where they stay above the noise */
+    double level;               /* the dimmest ray's mean level there, DN */
+    double brightest_neighbour; /* brightest on-ray value near that radius, DN */
+    double order_peak;          /* brightest on-ray value in the band, DN */
+} sc_star;
+/* The lattice angle (mod 90 deg, in (-45, 45]) of the orders about the spot at (cx, cy):
+ * counts of pixels 5 sigma over bg by angle, folded, beyond r_in. */
+double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, double cx, double cy, double r_in);
+/* The star test of the spot at (cx, cy) (half-max radius hr, peak above bg `peak`). */
+sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
+                       double peak, double lattice_deg, sc_star *out, sc_error *err);
+/* Marks the light of the source at (cx, cy) in mask (w x h): its DC spot (dc_radius) and
+ * every order ray (|m|, |n| <= 2) from its first-order band's inner radius r_lo out. */
+void sc_star_mask(unsigned char *mask, size_t w, size_t h, double cx, double cy, double dc_radius,
+                  double lattice_deg, double r_lo, double blur_px);
 
 #endif

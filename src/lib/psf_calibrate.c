@@ -12,7 +12,14 @@
 #include "polar.h"
 #include "alloc_large.h"
 
-#define MAX_CANDIDATES 64
+#define MAX_CANDIDATES 256 /* bright spots judged */
+#define MAX_SOURCES 64
+
+/* A spot the star test calls a DC spot. */
+typedef struct dc_spot {
+    double x, y, hr, dc_r, peak;
+    sc_star star;
+} dc_spot;
 
 void sc_calibrate_options_init(sc_calibrate_options *opts)
 {
@@ -180,23 +187,6 @@ void sc_spot_centroid(const sc_image *img, size_t px, size_t py, double backgrou
     *half_radius = sqrt((double)count / M_PI);
 }
 
-/* Is (x, y) where a grating order of an accepted source would land? Orders (m, n) up to
- * |m|, |n| <= 2 sit at atan2(n, m) from the first order: 0, 26.57, 45, 63.43 deg mod 90. */
-static int is_order_of(const sc_psf *s, double x, double y)
-{
-    double dx = x - s->x, dy = y - s->y, r = hypot(dx, dy);
-    /* out to the (2, 2) orders at 2.83 r, with margin for a spectrum's spread */
-    if (r < 0.4 * s->r_min_px || r > 3.2 * s->r_max_px)
-        return 0;
-    double a = atan2(-dy, dx) * 180.0 / M_PI - s->lobe_angle_deg[0];
-    double rem = fmod(fmod(a, 90.0) + 90.0, 90.0);
-    static const double dirs[] = {0.0, 26.565, 45.0, 63.435, 90.0};
-    for (size_t i = 0; i < sizeof dirs / sizeof dirs[0]; i++)
-        if (fabs(rem - dirs[i]) < 6.0)
-            return 1;
-    return 0;
-}
-
 sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *name,
                        const sc_calibrate_options *opts, sc_calibration *out, sc_error *err)
 {
@@ -239,7 +229,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
     out->image_height = image->height;
 
     unsigned char *mask = sc_calloc_large(n, 1);
-    out->psfs = calloc(MAX_CANDIDATES, sizeof *out->psfs);
+    out->psfs = calloc(MAX_SOURCES, sizeof *out->psfs);
     if (!mask || !out->psfs) {
         free(mask);
         sc_image_free(&owned);
@@ -255,8 +245,8 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
      * relative to the peak so thresholds stay meaningful. */
     double quant = (!image->is_float && image->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
     double floor_sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(global_max - bg) + 1e-30);
-    size_t max_sources = opts->max_sources ? opts->max_sources : MAX_CANDIDATES;
-    size_t rejected_no_lobes = 0;
+    size_t max_sources = opts->max_sources ? opts->max_sources : MAX_SOURCES;
+    size_t rejected_no_lobes = 0, rejected_orders = 0;
     sc_peak *peaks = NULL;
     size_t npeaks = 0, next = 0;
     if ((st = sc_image_local_maxima(wk, (float)(bg + 30.0 * floor_sigma), &peaks, &npeaks, err))) {
@@ -265,50 +255,97 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         sc_calibration_free(out);
         return st;
     }
-    for (int cand = 0; cand < MAX_CANDIDATES && out->count < max_sources; cand++) {
+    /* Pass 1: which spots are DC spots. Brightest first (a source's DC spot outshines its
+     * own orders); each spot is judged by its own star (psf_star.c). A spot on the order
+     * rays of a source already found and no brighter than a few times that source's
+     * orders is one of them, without the cost of its own star test. */
+    dc_spot *dcs = calloc(MAX_SOURCES, sizeof *dcs);
+    unsigned char *orders = sc_calloc_large(n, 1); /* order rays of the DC spots found */
+    if (!dcs || !orders) {
+        st = sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
+        goto fail;
+    }
+    size_t ndc = 0;
+    double lattice = 0;
+    for (int cand = 0; cand < MAX_CANDIDATES && ndc < max_sources; cand++) {
         while (next < npeaks && mask[peaks[next].i])
             next++;
         if (next == npeaks)
             break;
         size_t px = peaks[next].i % wk->width, py = peaks[next].i / wk->width;
-        double peak = peaks[next].v;
+        double peak = peaks[next].v - bg;
         double cx, cy, hr;
         sc_spot_centroid(wk, px, py, bg, &cx, &cy, &hr);
-        int explained = 0;
-        for (size_t s = 0; s < out->count; s++)
-            explained |= is_order_of(&out->psfs[s], cx, cy);
+        double dc_r = fmax(3.0 * hr + 6.0, 10.0);
         /* Mask the peak itself too: a centroid can land away from a lone hot pixel. */
-        mask_disk(mask, wk->width, wk->height, (double)px, (double)py, 3.0 * hr + 6.0);
-        if (explained) {
-            mask_disk(mask, wk->width, wk->height, cx, cy, 3.0 * hr + 6.0);
+        mask_disk(mask, wk->width, wk->height, (double)px, (double)py, dc_r);
+        mask_disk(mask, wk->width, wk->height, cx, cy, dc_r);
+        if (ndc == 0)
+            lattice = sc_star_lattice_angle(wk, bg, floor_sigma, cx, cy, dc_r);
+        int order_of_found = 0;
+        if (orders[py * wk->width + px])
+            for (size_t s = 0; s < ndc && !order_of_found; s++)
+                order_of_found = peak <= 3.0 * dcs[s].star.order_peak;
+        if (order_of_found) {
+            rejected_orders++;
             continue;
+        }
+        sc_star star;
+        if ((st = sc_star_test(wk, bg, floor_sigma, cx, cy, hr, peak, lattice, &star, err)))
+            goto fail;
+        if (!star.is_dc) {
+            if (star.radius_px > 0)
+                rejected_orders++;
+            else
+                rejected_no_lobes++;
+            continue;
+        }
+        dcs[ndc] = (dc_spot){cx, cy, hr, dc_r, peak, star};
+        sc_star_mask(orders, wk->width, wk->height, cx, cy, dc_r, lattice, star.r_lo_px, 1.0);
+        ndc++;
+    }
+    /* Pass 2: each source's lobes along its own rays, every other source's DC spot and
+     * orders masked out. */
+    for (size_t d = 0; d < ndc; d++) {
+        const dc_spot *c = &dcs[d];
+        sc_lobe_hint hint = {lattice, c->star.radius_px, NULL};
+        if (ndc > 1) {
+            memset(orders, 0, n);
+            for (size_t o = 0; o < ndc; o++)
+                if (o != d)
+                    sc_star_mask(orders, wk->width, wk->height, dcs[o].x, dcs[o].y, dcs[o].dc_r, lattice,
+                                 dcs[o].star.r_lo_px, 1.0);
+            hint.others = orders;
         }
         sc_psf *p = &out->psfs[out->count];
         memset(p, 0, sizeof *p);
-        p->x = cx;
-        p->y = cy;
+        p->x = c->x;
+        p->y = c->y;
         p->background_dn = bg;
         p->noise_dn = floor_sigma;
-        p->dc_peak_dn = peak - bg;
-        double edge = fmin(fmin(cx, cy), fmin((double)image->width - 1 - cx, (double)image->height - 1 - cy));
-        sc_status lst = sc_psf_measure_lobes(wk, image, cx, cy, hr, floor_sigma, sat, opts, p, name, err);
-        mask_disk(mask, wk->width, wk->height, cx, cy, 3.0 * hr + 6.0);
+        p->dc_peak_dn = c->peak;
+        double edge = fmin(fmin(c->x, c->y), fmin((double)image->width - 1 - c->x, (double)image->height - 1 - c->y));
+        sc_status lst = sc_psf_measure_lobes(wk, image, c->x, c->y, c->hr, floor_sigma, sat, opts, &hint, p, name, err);
         if (lst == SC_ERR_NODATA) {
             rejected_no_lobes++;
             continue;
         }
         if (lst) {
-            free(mask);
-            free(peaks);
-            sc_image_free(&owned);
-            sc_calibration_free(out);
-            return lst;
+            st = lst;
+            goto fail;
         }
-        if (edge < hr + 2.0)
+        if (edge < c->hr + 2.0)
             sc_notes_add(&out->notes, "source at (%.1f, %.1f): its DC spot touches the image border; "
-                         "its centre may be biased", cx, cy);
+                         "its centre may be biased", c->x, c->y);
         out->count++;
     }
+    if (out->count > 1 || rejected_no_lobes)
+        sc_notes_add(&out->notes, "%zu source%s calibrated; %zu bright spot%s rejected as diffraction orders "
+                     "of another source, %zu without a star of lobes of their own", out->count,
+                     out->count == 1 ? "" : "s", rejected_orders, rejected_orders == 1 ? "" : "s",
+                     rejected_no_lobes);
+    free(dcs);
+    free(orders);
     free(mask);
     free(peaks);
     sc_image_free(&owned);
@@ -323,4 +360,12 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
                             "above the background %.4g +- %.3g)", name, bg, sigma);
     }
     return SC_OK;
+fail:
+    free(dcs);
+    free(orders);
+    free(mask);
+    free(peaks);
+    sc_image_free(&owned);
+    sc_calibration_free(out);
+    return st;
 }

@@ -49,10 +49,55 @@ static void fine_lobe(const sc_image *work, double bg, double cx, double cy, dou
     *fwhm = hi >= lo ? (double)(hi - lo + 1) * step : 0;
 }
 
+/* The radial extent of the lobe at display angle `ang` (its fine centre) about (cx, cy):
+ * the run of radii around its peak rpk where a thin across-ray mean (+-1 px, 3 radii)
+ * stands 3 sigma of its noise over the background, gaps up to 8 px bridged; within
+ * 0.55..1.75 rpk (inside the DC wings, short of the second orders). Widens *lo, *hi only. */
+static void thin_extent(const sc_image *work, double bg, const unsigned char *others, double cx, double cy,
+                        double ang, double rpk, double sigma, double *lo, double *hi)
+{
+    double a = ang * M_PI / 180.0, ca = cos(a), sa = sin(a);
+    double thr = 3.0 * sigma / sqrt(4.5); /* 9 bilinear samples ~ 4.5 independent */
+    double r0 = 0.55 * rpk, r1 = 1.75 * rpk;
+    double prof_lo = rpk, prof_hi = rpk;
+    for (int dir = -1; dir <= 1; dir += 2) {
+        double gap = 0, last = rpk;
+        for (double r = rpk; r >= r0 && r <= r1; r += dir) {
+            double s = 0;
+            int c = 0;
+            for (int dr = -1; dr <= 1; dr++)
+                for (int o = -1; o <= 1; o++) {
+                    double x = cx + (r + dr) * ca + o * sa, y = cy - (r + dr) * sa + o * ca, t;
+                    long ix = lround(x), iy = lround(y);
+                    if (!sc_polar_sample_point(work, x, y, &t))
+                        continue;
+                    if (others && others[(size_t)iy * work->width + (size_t)ix])
+                        continue;
+                    s += t - bg;
+                    c++;
+                }
+            if (c == 0)
+                break; /* off the image */
+            if (s / c > thr) {
+                last = r;
+                gap = 0;
+            } else if (++gap > 8) {
+                break;
+            }
+        }
+        if (dir < 0)
+            prof_lo = last;
+        else
+            prof_hi = last;
+    }
+    *lo = fmin(*lo, prof_lo);
+    *hi = fmax(*hi, prof_hi);
+}
+
 sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double cx, double cy,
                                double hr, double sigma, double sat,
-                               const sc_calibrate_options *opts, sc_psf *p, const char *name,
-                               sc_error *err)
+                               const sc_calibrate_options *opts, const sc_lobe_hint *hint,
+                               sc_psf *p, const char *name, sc_error *err)
 {
     double bg = p->background_dn;
     double r_in = fmax(6.0, 3.0 * hr + 4.0);
@@ -72,12 +117,27 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
     }
     sc_polar_resample(work, cx, cy, r_in, DR, nr, 0.0, 360.0 / NPHI, NPHI, P, valid);
+    /* valid: 1 this source's to read, 2 on the image but another source's light, 0 off. */
+    if (hint && hint->others) {
+        /* Other sources' DC spots and orders are not this source's light: off the image,
+         * as far as this source is concerned. */
+        for (size_t j = 0; j < NPHI; j++) {
+            double a = (double)j * (2.0 * M_PI / NPHI), ca = cos(a), sa = sin(a);
+            for (size_t i = 0; i < nr; i++) {
+                double r = r_in + DR * (double)i;
+                long x = lround(cx + r * ca), y = lround(cy - r * sa);
+                if (x >= 0 && y >= 0 && x < (long)work->width && y < (long)work->height &&
+                    hint->others[(size_t)y * work->width + (size_t)x])
+                    valid[i * NPHI + j] = valid[i * NPHI + j] ? 2 : 0;
+            }
+        }
+    }
     double thr = 3.0 * sigma;
     for (size_t i = 0; i < nr; i++)
         for (size_t j = 0; j < NPHI; j++) {
             double v = P[i * NPHI + j] - bg;
-            P[i * NPHI + j] = valid[i * NPHI + j] ? v : 0;
-            if (valid[i * NPHI + j] && v > thr)
+            P[i * NPHI + j] = valid[i * NPHI + j] == 1 ? v : 0;
+            if (valid[i * NPHI + j] == 1 && v > thr)
                 A[j] += v - thr;
         }
     size_t j1 = 0;
@@ -90,6 +150,23 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         goto done;
     }
     double phi1 = (double)j1 * 360.0 / NPHI;
+    if (hint) {
+        /* The star test's lattice: the strongest of its four directions. */
+        size_t jb = 0;
+        double ab = -INFINITY;
+        for (int k = 0; k < 4; k++) {
+            long jc = lround((hint->lattice_deg + 90.0 * k) / (360.0 / NPHI));
+            double s = 0;
+            for (int dj = -2; dj <= 2; dj++)
+                s += A[(size_t)(((jc + dj) % NPHI + NPHI) % NPHI)];
+            if (s > ab) {
+                ab = s;
+                jb = (size_t)((jc % NPHI + NPHI) % NPHI);
+            }
+        }
+        phi1 = hint->lattice_deg + 90.0 * lround(((double)jb * 360.0 / NPHI - hint->lattice_deg) / 90.0);
+        phi1 = fmod(phi1 + 360.0, 360.0);
+    }
     /* Lobe 0 is order (1, 0): the first-order lobe within 45 deg of display angle 0. */
     double phi_strong = phi1;
     phi1 -= 90.0 * floor(phi1 / 90.0 + 0.5);
@@ -114,7 +191,9 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
          * others, of the same order, are searched within 25 % of it so that the DC
          * spot's wings or another source's light cannot pose as a lobe. */
         size_t ilo = 0, ihi = nr;
-        if (pass > 0 && r_ref > 0) {
+        if (hint && hint->radius_px > 0 && r_ref == 0)
+            r_ref = hint->radius_px;
+        if ((pass > 0 || hint) && r_ref > 0) {
             double a = (0.75 * r_ref - r_in) / DR, b = (1.25 * r_ref - r_in) / DR;
             ilo = a > 0 ? (size_t)a : 0;
             ihi = b < (double)nr ? (size_t)b : nr;
@@ -127,7 +206,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
             for (int dj = -4; dj <= 4; dj++) {
                 size_t j = (size_t)((jc + dj) % NPHI + NPHI) % NPHI;
                 ntot++;
-                if (valid[i * NPHI + j]) {
+                if (valid[i * NPHI + j] == 1) {
                     s += P[i * NPHI + j];
                     c++;
                     nvalid++;
@@ -139,16 +218,32 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
                 ipk = i;
             }
         }
+        /* The lobe's radial extent: where its profile stands out of the image noise (3
+         * sigma of a mean of 9 samples), not a fraction of its peak, so that a phosphor
+         * LED's lobe spans its blue line and its broad band; gaps of a few px are
+         * bridged (the dip between the two). */
         double noise_mean = 3.0 * sigma / sqrt(9.0);
-        double floor_level = fmax(0.03 * best, noise_mean);
+        double floor_level = noise_mean;
         size_t lo = ipk, hi = ipk;
         double rpk = r_in + DR * (double)ipk;
         if (pass == 0)
             r_ref = rpk;
-        while (lo > 0 && R[lo - 1] > floor_level && r_in + DR * (double)(lo - 1) > 0.55 * rpk)
-            lo--;
-        while (hi + 1 < nr && R[hi + 1] > floor_level && r_in + DR * (double)(hi + 1) < 1.75 * rpk)
-            hi++;
+        for (size_t i = ipk, gap = 0; i-- > 0 && r_in + DR * (double)i > 0.55 * rpk;) {
+            if (R[i] > floor_level) {
+                lo = i;
+                gap = 0;
+            } else if (++gap > 4) {
+                break;
+            }
+        }
+        for (size_t i = ipk + 1, gap = 0; i < nr && r_in + DR * (double)i < 1.75 * rpk; i++) {
+            if (R[i] > floor_level) {
+                hi = i;
+                gap = 0;
+            } else if (++gap > 4) {
+                break;
+            }
+        }
         /* Peak pixel over noise inside the lobe band. */
         double peakpix = 0;
         size_t band_valid = 0, band_total = 0;
@@ -157,7 +252,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
                 size_t j = (size_t)((jc + dj) % NPHI + NPHI) % NPHI;
                 band_total++;
                 if (valid[i * NPHI + j]) {
-                    band_valid++;
+                    band_valid++; /* on the image (masked or not) */
                     if (P[i * NPHI + j] > peakpix)
                         peakpix = P[i * NPHI + j];
                 }
@@ -179,6 +274,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
             if (snr > best_snr)
                 best_snr = snr;
             double rlo = r_in + DR * (double)lo, rhi = r_in + DR * (double)hi;
+            thin_extent(work, bg, hint ? hint->others : NULL, cx, cy, ang, rpk, sigma, &rlo, &rhi);
             if (measured == 0 || rlo < p->r_min_px)
                 p->r_min_px = rlo;
             if (measured == 0 || rhi > p->r_max_px)
@@ -231,6 +327,8 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
             for (size_t x = 0; x < kw; x++) {
                 size_t src = (y + (size_t)y0) * work->width + x + (size_t)x0;
                 double v = work->data[src] - bg;
+                if (hint && hint->others && hint->others[src])
+                    v = 0;
                 if (sat > 0 && raw->data[src] >= sat) {
                     v = 0;
                     nsat++;

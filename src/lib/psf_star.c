@@ -1,0 +1,267 @@
+/* Telling a point source's DC spot from the diffraction orders of another source, by the
+ * grating's geometry (DESIGN.md, "where the orders land").
+ *
+ * Every spot of the order lattice has neighbours near one radius r, 90 deg apart, so
+ * being surrounded is not enough. What sets a DC spot apart: along its own four lattice
+ * rays (90 deg apart) its first orders sit at one radius r(lambda), all four lit, of
+ * nearly equal brightness and all much dimmer than the spot itself. An order (m, n) of a
+ * source sees along its rays the source's DC spot (brighter than itself) at one radius and
+ * its other neighbours at other radii and off the rays (the tangent of the projection
+ * moves the cross orders to ~1.035 r at ~88 deg and (2, 0) to ~1.24 r for visible light),
+ * so no single radius lights all its rays. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "calib_internal.h"
+#include "polar.h"
+#include "alloc_large.h"
+
+#define STAR_SMOOTH 2 /* radial half-width of the smoothing box, px */
+
+/* Mean of the image minus bg over perpendicular offsets -half..half (px) across the ray
+ * at radius r and display angle a; 0 when any sample is off the image. */
+static int ray_mean(const sc_image *img, double bg, double cx, double cy, double ca, double sa, double r,
+                    int half, double *v)
+{
+    double s = 0, t;
+    for (int o = -half; o <= half; o++) {
+        /* the perpendicular of (cos a, -sin a) in pixel coordinates is (sin a, cos a) */
+        if (!sc_polar_sample_point(img, cx + r * ca + o * sa, cy - r * sa + o * ca, &t)) {
+            *v = 0;
+            return 0;
+        }
+        s += t - bg;
+    }
+    *v = s / (2 * half + 1);
+    return 1;
+}
+
+double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, double cx, double cy, double r_in)
+{
+    /* Pixels clearly above the noise, counted by angle folded modulo 90 deg: the four
+     * first orders (and every other order) add up at the lattice angle; another source's
+     * light seen from here spreads over many angles. Counts, not values, so that another
+     * source's bright DC spot weighs no more than its few pixels. */
+    enum { NB = 360 }; /* 0.25 deg bins over 90 deg */
+    double hist[NB] = {0};
+    double thr = bg + 5.0 * sigma;
+    for (long y = 0; y < (long)img->height; y++)
+        for (long x = 0; x < (long)img->width; x++) {
+            if (!(img->data[(size_t)y * img->width + (size_t)x] > thr))
+                continue;
+            double dx = (double)x - cx, dy = cy - (double)y, r = hypot(dx, dy);
+            if (r < r_in)
+                continue;
+            double a = atan2(dy, dx) * 180.0 / M_PI;
+            double f = fmod(fmod(a, 90.0) + 90.0, 90.0);
+            size_t b = (size_t)(f / 90.0 * NB) % NB;
+            hist[b] += 1.0;
+        }
+    /* 1 deg box smoothing, circular */
+    double best = -1;
+    size_t arg = 0;
+    for (size_t b = 0; b < NB; b++) {
+        double s = 0;
+        for (int d = -2; d <= 2; d++)
+            s += hist[(b + NB + (size_t)(NB + d)) % NB];
+        if (s > best) {
+            best = s;
+            arg = b;
+        }
+    }
+    double a = ((double)arg + 0.5) * 90.0 / NB;
+    /* Refine: the brightness-weighted mean angle of those pixels within 0.6 deg of it
+     * (a lobe is a fraction of a degree wide; the rays of the star test are 1-2 px). */
+    double sw = 0, swa = 0;
+    for (long y = 0; y < (long)img->height; y++)
+        for (long x = 0; x < (long)img->width; x++) {
+            double v = img->data[(size_t)y * img->width + (size_t)x];
+            if (!(v > thr))
+                continue;
+            double dx = (double)x - cx, dy = cy - (double)y, r = hypot(dx, dy);
+            if (r < r_in)
+                continue;
+            double f = fmod(fmod(atan2(dy, dx) * 180.0 / M_PI, 90.0) + 90.0, 90.0);
+            double d = remainder(f - a, 90.0);
+            if (fabs(d) <= 0.6) {
+                sw += v - thr;
+                swa += (v - thr) * d;
+            }
+        }
+    if (sw > 0)
+        a += swa / sw;
+    a = fmod(a + 90.0, 90.0);
+    return a > 45.0 ? a - 90.0 : a;
+}
+
+sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
+                       double peak, double lattice_deg, sc_star *out, sc_error *err)
+{
+    memset(out, 0, sizeof *out);
+    double W = (double)img->width - 1, H = (double)img->height - 1;
+    double r_in = fmax(12.0, 3.0 * hr + 6.0);
+    double r_out = fmax(fmax(hypot(cx, cy), hypot(W - cx, cy)), fmax(hypot(cx, H - cy), hypot(W - cx, H - cy)));
+    r_out = fmin(r_out, 6000.0);
+    if (r_out <= r_in + 8)
+        return SC_OK;
+    size_t nr = (size_t)(r_out - r_in);
+    double *R = sc_alloc_large(4 * nr, sizeof *R);      /* across-ray mean, +-2 px */
+    double *C = sc_alloc_large(4 * nr, sizeof *C);      /* on-ray value, +-1 px */
+    unsigned char *V = sc_alloc_large(4 * nr, 1);
+    double *S = sc_alloc_large(nr, sizeof *S);
+    if (!R || !C || !V || !S) {
+        free(R);
+        free(C);
+        free(V);
+        free(S);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    for (int k = 0; k < 4; k++) {
+        double a = (lattice_deg + 90.0 * k) * M_PI / 180.0, ca = cos(a), sa = sin(a);
+        for (size_t i = 0; i < nr; i++) {
+            double r = r_in + (double)i;
+            V[k * nr + i] = (unsigned char)ray_mean(img, bg, cx, cy, ca, sa, r, 2, &R[k * nr + i]);
+            if (V[k * nr + i])
+                ray_mean(img, bg, cx, cy, ca, sa, r, 1, &C[k * nr + i]);
+            else
+                C[k * nr + i] = 0;
+        }
+    }
+    /* Star profile: the dimmest lit ray at each radius (radially smoothed), so light that
+     * crosses one ray (another source's) cannot make a star, only all four together. */
+    double noise = sigma / sqrt(10.0); /* a 5 x 5 mean of bilinear samples */
+    double best = -INFINITY;
+    size_t ib = 0;
+    for (size_t i = 0; i < nr; i++) {
+        double m = INFINITY;
+        int lit = 0;
+        for (int k = 0; k < 4; k++) {
+            double s = 0;
+            int c = 0, ok = 1;
+            for (long d = -STAR_SMOOTH; d <= STAR_SMOOTH; d++) {
+                long j = (long)i + d;
+                if (j < 0 || j >= (long)nr)
+                    continue;
+                ok &= V[k * nr + (size_t)j];
+                s += R[k * nr + (size_t)j];
+                c++;
+            }
+            if (!ok || !c)
+                continue;
+            lit++;
+            m = fmin(m, s / c);
+        }
+        S[i] = lit ? m : -INFINITY;
+        out->rays_on_image = lit > out->rays_on_image ? lit : out->rays_on_image;
+        if (lit && S[i] > best) {
+            best = S[i];
+            ib = i;
+        }
+    }
+    if (best > 5.0 * noise) {
+        double rs = r_in + (double)ib;
+        out->radius_px = rs;
+        out->level = best;
+        /* The brightest on-ray value near the star radius in each lit direction: one far
+         * brighter than the spot itself is the DC spot this spot is an order of. */
+        double hi = 0;
+        int nl = 0;
+        for (int k = 0; k < 4; k++) {
+            double m = -INFINITY;
+            int ok = 0;
+            for (long d = -3; d <= 3; d++) {
+                long j = (long)ib + d;
+                if (j < 0 || j >= (long)nr || !V[k * nr + (size_t)j])
+                    continue;
+                ok = 1;
+                m = fmax(m, C[k * nr + (size_t)j]);
+            }
+            if (!ok)
+                continue;
+            nl++;
+            hi = fmax(hi, m);
+        }
+        out->brightest_neighbour = hi;
+        /* Band of the star: radii around the best where the dimmest ray stays above the
+         * noise (gaps of a few px allowed: a phosphor LED dips between its blue line and
+         * its broad band). */
+        size_t a = ib, b = ib, gap = 0;
+        for (size_t j = ib; j-- > 0;) {
+            if (S[j] > 3.0 * noise) {
+                a = j;
+                gap = 0;
+            } else if (++gap > 8) {
+                break;
+            }
+        }
+        gap = 0;
+        for (size_t j = ib + 1; j < nr; j++) {
+            if (S[j] > 3.0 * noise) {
+                b = j;
+                gap = 0;
+            } else if (++gap > 8) {
+                break;
+            }
+        }
+        out->r_lo_px = r_in + (double)a;
+        out->r_hi_px = r_in + (double)b;
+        double op = 0;
+        for (int k = 0; k < 4; k++)
+            for (size_t j = a; j <= b; j++)
+                if (V[k * nr + j])
+                    op = fmax(op, C[k * nr + j]);
+        out->order_peak = op;
+        /* A DC spot: its orders much dimmer than itself, none of its neighbours brighter. */
+        out->is_dc = nl > 0 && hi < 0.5 * peak && best < 0.25 * peak;
+    }
+    free(R);
+    free(C);
+    free(V);
+    free(S);
+    return SC_OK;
+}
+
+/* Sets mask pixels within `half` px of the segment from radius r0 to r1 along display
+ * angle a (deg) about (cx, cy). */
+static void mask_ray(unsigned char *mask, size_t w, size_t h, double cx, double cy, double a_deg, double r0,
+                     double r1, double half)
+{
+    double a = a_deg * M_PI / 180.0, ca = cos(a), sa = sin(a);
+    for (double r = r0; r <= r1; r += 0.5) {
+        double px = cx + r * ca, py = cy - r * sa;
+        if (px < -half || py < -half || px > (double)w - 1 + half || py > (double)h - 1 + half)
+            continue;
+        for (long y = (long)floor(py - half); y <= (long)ceil(py + half); y++) {
+            if (y < 0 || y >= (long)h)
+                continue;
+            for (long x = (long)floor(px - half); x <= (long)ceil(px + half); x++)
+                if (x >= 0 && x < (long)w && (x - px) * (x - px) + (y - py) * (y - py) <= half * half)
+                    mask[(size_t)y * w + (size_t)x] = 1;
+        }
+    }
+}
+
+void sc_star_mask(unsigned char *mask, size_t w, size_t h, double cx, double cy, double dc_radius,
+                  double lattice_deg, double r_lo, double blur_px)
+{
+    for (long y = (long)floor(cy - dc_radius); y <= (long)ceil(cy + dc_radius); y++)
+        for (long x = (long)floor(cx - dc_radius); x <= (long)ceil(cx + dc_radius); x++)
+            if (x >= 0 && y >= 0 && x < (long)w && y < (long)h &&
+                (x - cx) * (x - cx) + (y - cy) * (y - cy) <= dc_radius * dc_radius)
+                mask[(size_t)y * w + (size_t)x] = 1;
+    double r_far = hypot((double)w, (double)h) + fabs(cx) + fabs(cy);
+    /* Orders (m, n), |m|, |n| <= 2: every one lies on a ray at atan2(n, m) from the
+     * lattice angle, from sqrt(m^2 + n^2) r_lo outward (the tangent only pushes it out). */
+    for (int m = -2; m <= 2; m++)
+        for (int n = -2; n <= 2; n++) {
+            if (!m && !n)
+                continue;
+            /* rays through (2, 0) and (2, 2) are those of (1, 0) and (1, 1) */
+            if ((abs(m) == 2 && (n == 0 || abs(n) == 2)) || (abs(n) == 2 && m == 0))
+                continue;
+            double a = lattice_deg + atan2((double)n, (double)m) * 180.0 / M_PI;
+            double r0 = hypot((double)m, (double)n) * r_lo - 10.0 - 3.0 * blur_px;
+            mask_ray(mask, w, h, cx, cy, a, fmax(r0, dc_radius), r_far, 3.0 + 1.5 * blur_px);
+        }
+}
