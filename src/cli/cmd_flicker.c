@@ -35,7 +35,10 @@ static void usage(void)
            "      --exposure T        exposure time (0.95ms, 950us, 0.00095)\n"
            "      --rpm R             grating speed (15000, 15000rpm, 250rps)\n"
            "      --direction D       ccw (default) or cw, as seen in the image\n"
-           "      --source X,Y        analyse the source at X,Y (repeatable; default: all)\n"
+           "      --source X,Y        analyse the source at X,Y (repeatable; default: the\n"
+           "                          calibration's sources, re-centroided on the frame)\n"
+           "      --find-sources      find the sources in the frame alone (a DC spot with its\n"
+           "                          star of arcs), not from the calibration\n"
            "      --start-angle DEG   grating angle at exposure start (default: from the arc)\n"
            "      --method M          direct, wiener or tv (default tv)\n"
            "      --samples N         signal samples over the exposure (default: auto)\n"
@@ -57,7 +60,7 @@ typedef enum accuracy { ACCURACY_BALANCED = 0, ACCURACY_FAST, ACCURACY_BEST } ac
 typedef struct flicker_args {
     const char *psf, *calib, *json, *csv, *plot;
     double exposure_s, rpm, start_angle_deg;
-    int have_exposure, have_rpm, have_start, have_method, have_samples, quiet;
+    int have_exposure, have_rpm, have_start, have_method, have_samples, quiet, find_sources;
     accuracy accuracy;
     sc_direction direction;
     sc_point sources[MAX_SOURCES];
@@ -112,6 +115,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         {"samples", required_argument, NULL, 'n'}, {"accuracy", required_argument, NULL, 'A'},
         {"json", required_argument, NULL, 'j'}, {"csv", required_argument, NULL, 'v'},
         {"plot", required_argument, NULL, 'P'}, {"quiet", no_argument, NULL, 'q'},
+        {"find-sources", no_argument, NULL, 'F'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'X'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
@@ -175,6 +179,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'v': a->csv = optarg; break;
         case 'P': a->plot = optarg; break;
         case 'q': a->quiet = 1; break;
+        case 'F': a->find_sources = 1; break;
         case 'c':
             if (cli_channel(CMD, optarg, &a->read))
                 return EXIT_USAGE;
@@ -349,7 +354,15 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
     sc_point *points = NULL;
     size_t count = a->source_count;
     if (count == 0) {
-        if (sc_sources_find(&frame, cal, &points, &count, &err)) {
+        sc_source_options so;
+        sc_source_options_init(&so);
+        so.frame_only = a->find_sources;
+        sc_notes notes = {0};
+        sc_status st = sc_sources_select(&frame, cal, &so, &points, &count, &notes, &err);
+        for (size_t i = 0; i < notes.count; i++)
+            cli_warn(CMD, "%s: %s", path, notes.items[i]);
+        sc_notes_free(&notes);
+        if (st) {
             sc_error_prefix(&err, "%s", path);
             cli_data_error(CMD, &err);
             sc_image_free(&frame);

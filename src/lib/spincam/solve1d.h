@@ -61,9 +61,23 @@ typedef struct sc_signal {
 } sc_signal;
 
 void sc_recover_options_init(sc_recover_options *opts);
-/* Every DC spot in the frame that has lobes (positions in frame pixels, malloc'd). */
+/* How the sources of a frame are chosen. */
+typedef struct sc_source_options {
+    int frame_only;           /* 1: find them in the frame alone (default 0: the calibration's) */
+    double max_shift_px;      /* a calibrated source may have moved this far (default 6) */
+} sc_source_options;
+
+void sc_source_options_init(sc_source_options *opts);
+/* Frame-only detection: every compact DC spot in the frame with a star of arcs around it
+ * (positions in frame pixels, malloc'd). */
 sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_point **points,
                           size_t *count, sc_error *err);
+/* The sources to analyse (opts NULL = defaults): the calibration's sources seen in the
+ * frame within max_shift_px, re-centroided there; frame-only detection when asked for or
+ * when none is seen. Notes (may be NULL) say which calibrated sources are missing and what
+ * frame-only detection rejected. */
+sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, const sc_source_options *opts,
+                            sc_point **points, size_t *count, sc_notes *notes, sc_error *err);
 /* Recovers the signal of the source at (x, y). */
 sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
                             const sc_rotation *rotation, const sc_recover_options *opts,
