@@ -161,43 +161,6 @@ static sc_status solve_tv(polar_problem *p, const double *beta, double lambda_tv
     return SC_OK;
 }
 
-/* Does any point of this source's lobe arcs (peak radius, every half degree of the
- * window) fall on another source's arcs or DC spot? The grating is shared, so every
- * source's arcs span the same angles. */
-static void note_overlaps(const sc_calibration *cal, const sc_psf *psf, double x, double y,
-                          const sc_recover_options *o, double lo_deg, double sweep, sc_signal *out)
-{
-    for (size_t b = 0; b < o->n_others; b++) {
-        double bx = o->others[b].x, by = o->others[b].y;
-        if (hypot(bx - x, by - y) < 1.0)
-            continue;
-        const sc_psf *pb = sc_calibration_for(cal, bx, by);
-        double P = psf->period_deg, rA = psf->lobe_radius_px[0];
-        for (size_t k = 1; k < psf->lobe_count; k++)
-            if (psf->lobe_measured[k])
-                rA = psf->lobe_radius_px[k];
-        int hit = 0;
-        for (int q = 0; q < 4 && !hit; q++)
-            for (double th = 0; th <= fmin(sweep, P) && !hit; th += 0.5) {
-                double a = (psf->lobe_angle_deg[0] + q * P + lo_deg + th) * M_PI / 180.0;
-                double px = x + rA * cos(a), py = y - rA * sin(a);
-                double dx = px - bx, dy = py - by, rb = hypot(dx, dy);
-                if (rb < 15.0) {
-                    hit = 1;
-                    break;
-                }
-                if (rb < pb->r_min_px - 3 || rb > pb->r_max_px + 3)
-                    continue;
-                double phib = atan2(-dy, dx) * 180.0 / M_PI - pb->lobe_angle_deg[0] - lo_deg;
-                double rel = fmod(fmod(phib, P) + P, P);
-                hit = rel <= fmin(sweep, P);
-            }
-        if (hit)
-            sc_notes_add(&out->notes, "the lobe arcs of (%.1f, %.1f) cross the light of the source at "
-                         "(%.1f, %.1f): where they overlap the two signals mix", x, y, bx, by);
-    }
-}
-
 sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
                             const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
                             sc_error *err)
@@ -232,7 +195,8 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(fmaxv - bg));
     if (!(sigma > 0))
         sigma = 1.0; /* an all-constant frame: any positive weight gives the same solution */
-    polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma)};
+    polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma),
+                              opts->others, opts->n_others, cal};
     polar_problem p;
     polar_setup_info info;
     if ((st = polar_problem_build(frame, x, y, psf, rot, &so, &p, &info, err)))
@@ -392,8 +356,12 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
         sc_notes_add(&out->notes, "the start angle is ambiguous: the light is off inside the arc for "
                      "as long as the gap between the sweep's ends; give --start-angle (the signal may "
                      "be shifted in time)");
-    if (opts->n_others)
-        note_overlaps(cal, psf, x, y, opts, info.window_lo_deg, out->sweep_deg, out);
+    if (info.crossed_rows || info.crossing_mixed)
+        sc_notes_add(&out->notes, "crossing arcs: %.1f %% of the lobe samples of (%.1f, %.1f) lie on another "
+                     "source's DC spot or arcs; %s", 100.0 * info.crossed_fraction, x, y,
+                     info.crossing_mixed ? "no lobe row is clear of them, so there the two signals mix"
+                                         : "those rows get zero weight (the sweep is read on the clear ones: "
+                                           "0 % of it lost)");
     if (info.arc_contrast <= 3.0 * sigma / sqrt((double)p.rows + 1.0))
         sc_notes_add(&out->notes, "no lit arc stands out of the noise around (%.1f, %.1f): the "
                      "start angle estimate is unreliable", x, y);

@@ -86,6 +86,37 @@ static void longest_run(const unsigned char *v, long lo, long hi, size_t n, long
     *len = best;
 }
 
+/* Is the frame pixel (px, py) on another source's light: its DC spot, or one of its
+ * orders (|m|, |n| <= 2) swept over the grating angles [lo, lo + sweep] (relative to the
+ * lobe 0 angle at grating angle 0, as every source shares the grating)? */
+static int on_other_light(const polar_setup_options *o, double fx, double fy, double px, double py, double lo,
+                          double sweep, double P)
+{
+    static const struct {
+        double offset_deg, r_lo, r_hi; /* direction from lobe 0; radii in first-order units */
+    } orders[] = {{0.0, 1.0, 1.0}, {45.0, 1.41, 1.75}, {0.0, 2.0, 2.6}, {26.565, 2.23, 3.3}, {63.435, 2.23, 3.3}};
+    for (size_t b = 0; b < o->n_others; b++) {
+        double bx = o->others[b].x, by = o->others[b].y;
+        if (hypot(bx - fx, by - fy) < 1.0)
+            continue;
+        const sc_psf *pb = sc_calibration_for(o->cal, bx, by);
+        double dx = px - bx, dy = py - by, rb = hypot(dx, dy);
+        if (rb < 15.0)
+            return 1;
+        double m = 4.0 + 2.0 * (pb->angular_fwhm_deg * M_PI / 180.0) * rb;
+        double w = pb->angular_fwhm_deg + (4.0 / fmax(rb, 1.0)) * 180.0 / M_PI;
+        double rel = atan2(-dy, dx) * 180.0 / M_PI - (pb->lobe_angle_deg[0] - 0.0) - lo;
+        for (size_t k = 0; k < sizeof orders / sizeof orders[0]; k++) {
+            if (rb < orders[k].r_lo * pb->r_min_px - m || rb > orders[k].r_hi * pb->r_max_px + m)
+                continue;
+            double x = fmod(fmod(rel - orders[k].offset_deg, P) + P, P);
+            if (x <= sweep + w || x >= P - w)
+                return 1;
+        }
+    }
+    return 0;
+}
+
 typedef struct row_spectra {
     fftw_complex *K, *D; /* nf each */
     double ksum;
@@ -305,13 +336,35 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     sc_polar_resample(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
     for (size_t i = 0; i < nr * nfull; i++)
         F[i] = Fv[i] ? F[i] - o->background : 0;
+    /* Samples on another source's light: flagged 2 (on the sensor, not this source's). */
+    if (o->n_others > 1 || (o->n_others == 1 && hypot(o->others[0].x - fx, o->others[0].y - fy) >= 1.0)) {
+        /* the whole row: the fit reads the dark gap between the sweep's ends too */
+        size_t nw = nwin, on = 0, crossed = 0;
+        for (size_t q = 0; q < 4; q++)
+            for (size_t j = 0; j < n; j++) {
+                double ang = (a0 + p->psi_ref_deg + ((double)(q * n + j) + 0.5) * dphi) * M_PI / 180.0;
+                double ca = cos(ang), sa = sin(ang);
+                for (size_t i = 0; i < nr; i++) {
+                    unsigned char *v = &Fv[i * nfull + q * n + j];
+                    if (!*v)
+                        continue;
+                    double r = (double)(r0 + i);
+                    on++;
+                    if (on_other_light(o, fx, fy, fx + r * ca, fy - r * sa, lo_deg, (double)nw * dphi, P)) {
+                        *v = 2;
+                        crossed++;
+                    }
+                }
+            }
+        info->crossed_fraction = on ? (double)crossed / (double)on : 0;
+    }
 
     /* Which part of the window lies on the sensor: samples valid at every radius. */
     size_t margin = (size_t)ceil(3.0 * psf->angular_fwhm_deg / dphi) + 2;
     memset(allv, 1, nfull);
     for (size_t i = 0; i < nr; i++)
         for (size_t j = 0; j < nfull; j++)
-            allv[j] &= Fv[i * nfull + j];
+            allv[j] &= Fv[i * nfull + j] != 0;
     long lo = (long)p->win0 - (long)margin, hi = (long)(p->win0 + nwin + margin);
     long sub0 = (long)p->win0, subn = 0;
     int full = 0;
@@ -378,6 +431,9 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->fwd = fftw_plan_dft_r2c_1d((int)n, p->buf, p->spec, FFTW_ESTIMATE);
     p->inv = fftw_plan_dft_c2r_1d((int)n, p->spec, p->buf, FFTW_ESTIMATE);
     int kernel_of = -1; /* which lobe's kernel K holds */
+    /* Rows crossed by another source's light are left out (zero weight, never mixed in);
+     * if no row is clear, the crossed ones are used after all and the caller says so. */
+    for (int allow_crossed = 0; allow_crossed < 2 && p->rows == 0; allow_crossed++)
     for (size_t q = 0; q < 4; q++) {
         /* The kernel of lobe q, or of the first measured lobe (the PSF's symmetry). */
         size_t qk = (q < psf->lobe_count && psf->lobe_measured[q]) ? q : (size_t)qref;
@@ -385,11 +441,18 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
         size_t used_here = 0;
         for (size_t i = 0; i < nr; i++) {
             const unsigned char *Fvr = Fv + i * nfull;
-            size_t bad = 0;
+            size_t bad = 0, crossed = 0;
             for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
                 bad += !Fvr[wrap_index((long)(q * n) + j, nfull)];
+            for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
+                crossed += Fvr[wrap_index((long)(q * n) + j, nfull)] == 2;
             if (bad)
                 continue;
+            if (crossed && !allow_crossed) {
+                info->crossed_rows++;
+                continue;
+            }
+            info->crossing_mixed |= crossed > 0;
             if (!kernel_ready) {
                 /* k[d] at angle offset d dphi, d in (-n/2, n/2]: sample from kc - n/2 dphi. */
                 sc_polar_resample(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
@@ -408,8 +471,12 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             rs->K = spectra + 2 * p->rows * stride;
             rs->D = rs->K + stride;
             rs->ksum = ksum;
+            /* Outside the window (the dark gap between the sweep's ends) the model
+             * predicts no light: another source's light there is set to that. */
             for (size_t j = 0; j < n; j++)
-                p->buf[j] = F[i * nfull + q * n + j];
+                p->buf[j] = Fvr[q * n + j] == 2 && (j + margin < p->win0 || j >= p->win0 + p->nwin + margin)
+                                ? 0
+                                : F[i * nfull + q * n + j];
             fftw_execute_dft_r2c(p->fwd, kb, rs->K);
             fftw_execute_dft_r2c(p->fwd, p->buf, rs->D);
             p->rows++;

@@ -11,6 +11,9 @@ typedef struct polar_setup_options {
     int start_angle_given;
     double background;     /* frame background level, DN */
     double row_weight;     /* 1 / noise variance of one frame sample */
+    const sc_point *others;        /* the frame's other sources (this one is skipped) whose */
+    size_t n_others;               /* DC spots and swept orders get zero weight here, */
+    const sc_calibration *cal;     /* each with the calibration at its position */
 } polar_setup_options;
 
 typedef struct polar_setup_info {
@@ -27,6 +30,10 @@ typedef struct polar_setup_info {
     size_t window_n;                 /* its length in samples */
     double usable_fraction;          /* of the window recovered (< 1: the arc leaves the sensor) */
     int sweep_exceeds_period;
+    double crossed_fraction;         /* of this source's on-sensor lobe samples in the
+                                        window, those on another source's light */
+    size_t crossed_rows;             /* (lobe, radius) rows left out for it */
+    int crossing_mixed;              /* no row was clear: the crossed ones were used */
 } polar_setup_info;
 
 sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const sc_psf *psf,

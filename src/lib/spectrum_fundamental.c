@@ -284,7 +284,9 @@ static sc_status fundamental(const double *x, size_t n, double fs, const sc_spec
      * 100 Hz line). */
     for (unsigned d = 3; d >= 2; d--) {
         double fc = f / d;
-        if (fc < 0.75 * fs / (double)n)
+        /* within the Hann main lobe of the peak (+-2 bins of fs/n) a sub-harmonic cannot be
+         * told from the peak's own leakage (a few periods in the capture) */
+        if (fc < 0.75 * fs / (double)n || f - fc < 2.0 * fs / (double)n)
             continue;
         size_t kb = 0;
         double a = local_peak(spec, fc, &kb);
