@@ -117,6 +117,14 @@ static int on_other_light(const polar_setup_options *o, double fx, double fy, do
     return 0;
 }
 
+static int has_others(const polar_setup_options *o, double fx, double fy)
+{
+    for (size_t b = 0; b < o->n_others; b++)
+        if (hypot(o->others[b].x - fx, o->others[b].y - fy) >= 1.0)
+            return 1;
+    return 0;
+}
+
 typedef struct row_spectra {
     fftw_complex *K, *D; /* nf each */
     double ksum;
@@ -196,6 +204,29 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     /* Rotation window: the lit arc on the folded profile, unless the start is given.
      * x[m] is the light at grating angle m dphi relative to lobe 0 at angle 0. */
     size_t win0 = best_window(prof, n, nwin);
+    /* Other sources' light would pull the window towards their arcs: once a first window
+     * says which grating angles were swept, drop the samples on their light and look
+     * again (twice: the second window moves the light they cast only slightly). */
+    for (int again = 0; again < 2 && has_others(o, fx, fy); again++) {
+        memset(prof, 0, n * sizeof *prof);
+        memset(profc, 0, n * sizeof *profc);
+        double lo = ((double)win0 - 0.5) * dphi;
+        for (size_t j = 0; j < nfull; j++) {
+            double ang = (a0 + (double)j * dphi) * M_PI / 180.0, ca = cos(ang), sa = sin(ang);
+            for (size_t i = 0; i < nrc; i++) {
+                if (!Fv[i * nfull + j])
+                    continue;
+                double r = (double)r0 + (double)(i * rstep);
+                if (on_other_light(o, fx, fy, fx + r * ca, fy - r * sa, lo, (double)nwin * dphi, P))
+                    continue;
+                prof[j % n] += F[i * nfull + j] - o->background;
+                profc[j % n]++;
+            }
+        }
+        for (size_t j = 0; j < n; j++)
+            prof[j] = profc[j] ? prof[j] / (double)profc[j] : 0;
+        win0 = best_window(prof, n, nwin);
+    }
     /* Sub-sample position: a parabola through the window energy at win0 - 1, win0, win0 + 1
      * (clamped to half a sample: a plateau, as with a waveform dark at the ends, gives no
      * better). Profile sample j is the bin centred at j dphi, so the window's edge sits
@@ -337,7 +368,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     for (size_t i = 0; i < nr * nfull; i++)
         F[i] = Fv[i] ? F[i] - o->background : 0;
     /* Samples on another source's light: flagged 2 (on the sensor, not this source's). */
-    if (o->n_others > 1 || (o->n_others == 1 && hypot(o->others[0].x - fx, o->others[0].y - fy) >= 1.0)) {
+    if (has_others(o, fx, fy)) {
         /* the whole row: the fit reads the dark gap between the sweep's ends too */
         size_t nw = nwin, on = 0, crossed = 0;
         for (size_t q = 0; q < 4; q++)
