@@ -117,6 +117,26 @@ static int on_other_light(const polar_setup_options *o, double fx, double fy, do
     return 0;
 }
 
+#define MIN_KERNEL_ROW_SNR 10.0
+
+/* Each kernel row's lobe peak (within +-half samples of the lobe at n/2) over the
+ * calibration's noise in kernel units: the brightest row's peak is the lobe's brightest
+ * pixel, lobe_snr times that noise. */
+static void kernel_row_snr(const double *K, size_t nr, size_t n, size_t half, double lobe_snr, double *snr)
+{
+    double top = 0;
+    for (size_t i = 0; i < nr; i++) {
+        double peak = 0;
+        for (size_t j = n / 2 > half ? n / 2 - half : 0; j < n && j <= n / 2 + half; j++)
+            peak = fmax(peak, K[i * n + j]);
+        snr[i] = peak;
+        top = fmax(top, peak);
+    }
+    double sigma = lobe_snr > 0 && top > 0 ? top / lobe_snr : 0;
+    for (size_t i = 0; i < nr; i++)
+        snr[i] = sigma > 0 ? snr[i] / sigma : HUGE_VAL;
+}
+
 static int has_others(const polar_setup_options *o, double fx, double fy)
 {
     for (size_t b = 0; b < o->n_others; b++)
@@ -445,6 +465,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->buf = fftw_alloc_real(n);
     p->spec = fftw_alloc_complex(p->nf);
     double *K = sc_alloc_large(nr * n, sizeof *K);
+    double *Ksnr = malloc(nr * sizeof *Ksnr);
     unsigned char *Kv = sc_alloc_large(nr * n, 1);
     double *kb = fftw_alloc_real(n);
     row_spectra *rows = calloc(4 * nr, sizeof *rows);
@@ -454,7 +475,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     fftw_complex *spectra = sc_alloc_large(2 * 4 * nr * stride, sizeof *spectra);
     fftw_complex *hh = fftw_alloc_complex(p->nf), *X = fftw_alloc_complex(p->nf);
     sc_status result = SC_OK;
-    if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Kv || !kb || !rows || !spectra || !hh ||
+    if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Ksnr || !Kv || !kb || !rows || !spectra || !hh ||
         !X) {
         result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
@@ -490,6 +511,13 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                                   psf->lobe_angle_deg[qk] - (double)(n / 2) * dphi, dphi, n, K, Kv);
                 kernel_of = (int)qk;
                 kernel_ready = 1;
+                kernel_row_snr(K, nr, n, (size_t)ceil(4.0 * psf->angular_fwhm_deg / dphi) + 3, psf->lobe_snr, Ksnr);
+            }
+            /* A kernel row barely over the calibration's noise adds that noise's flat
+             * spectrum to |K(m)|^2 and so damps every fast component: leave it out. */
+            if (Ksnr[i] < MIN_KERNEL_ROW_SNR) {
+                info->faint_rows++;
+                continue;
             }
             double ksum = 0;
             for (size_t j = 0; j < n; j++) {
@@ -569,6 +597,7 @@ done:
     free(profc);
     free(allv);
     free(K);
+    free(Ksnr);
     free(Kv);
     fftw_free(kb);
     fftw_free(hh);

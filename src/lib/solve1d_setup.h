@@ -34,6 +34,7 @@ typedef struct polar_setup_info {
                                         window, those on another source's light */
     size_t crossed_rows;             /* (lobe, radius) rows left out for it */
     int crossing_mixed;              /* no row was clear: the crossed ones were used */
+    size_t faint_rows;               /* rows left out: their kernel row is too noisy */
 } polar_setup_info;
 
 sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const sc_psf *psf,
