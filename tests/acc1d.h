@@ -58,6 +58,9 @@ void acc_sim_truth(const acc_run *r, size_t index, acc_truth *t);
 /* RMS of (recovered - g truth) over g times the truth's mean, g the least-squares gain;
  * the truth of a sample is the waveform's average over the sample's interval. */
 double acc_sim_nrmse(const acc_run *r, size_t index, const sc_signal *s);
+/* Chooses the sources again as `spincam flicker` does (frame_only 0: the calibration's,
+ * re-centroided; 1: --find-sources); msg gets the first note or the error. */
+int acc_sim_select_sources(acc_run *r, int frame_only, char *msg, size_t msg_size);
 void acc_sim_free(acc_run *r);
 
 /* ---- acc1d_flicker.c ---- */

@@ -138,6 +138,27 @@ double acc_sim_nrmse(const acc_run *r, size_t index, const sc_signal *s)
     return sqrt(e2 / (double)s->n) / (g * us / (double)s->n);
 }
 
+int acc_sim_select_sources(acc_run *r, int frame_only, char *msg, size_t msg_size)
+{
+    sc_source_options o;
+    sc_source_options_init(&o);
+    o.frame_only = frame_only;
+    free(r->points);
+    r->points = NULL;
+    r->point_count = 0;
+    sc_notes notes = {0};
+    sc_error err;
+    int rc = 0;
+    if (sc_sources_select(&r->frame, &r->cal, &o, &r->points, &r->point_count, &notes, &err)) {
+        snprintf(msg, msg_size, "%s: sc_sources_select: %s", r->facts.name, err.message);
+        rc = -1;
+    } else {
+        snprintf(msg, msg_size, "%s", notes.count ? notes.items[0] : "");
+    }
+    sc_notes_free(&notes);
+    return rc;
+}
+
 void acc_sim_free(acc_run *r)
 {
     if (!r)

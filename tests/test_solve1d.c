@@ -351,13 +351,13 @@ int main(void)
         CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &rot, &o, &s, &err) == SC_OK, "%s", err.message);
         int flagged = 0;
         for (size_t i = 0; i < s.notes.count; i++)
-            flagged |= strstr(s.notes.items[i], "cross the light of the source") != NULL;
+            flagged |= strstr(s.notes.items[i], "crossing arcs") != NULL;
         CHECK(flagged, "overlap note");
         sc_signal_free(&s);
         o.n_others = 1; /* only itself: no note */
         CHECK(sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &rot, &o, &s, &err) == SC_OK, "%s", err.message);
         for (size_t i = 0; i < s.notes.count; i++)
-            CHECK(strstr(s.notes.items[i], "cross the light") == NULL, "no overlap note for itself");
+            CHECK(strstr(s.notes.items[i], "crossing arcs") == NULL, "no overlap note for itself");
         sc_signal_free(&s);
         sc_image_free(&frame);
     }

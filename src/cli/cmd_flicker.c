@@ -298,7 +298,7 @@ static double saturation_level(const sc_image *frame)
 /* Pixels at the clipping level in the band of radii the recovery reads around (x, y)
  * (the DC spot inside it may saturate harmlessly). */
 static size_t saturated_lobe_pixels(const sc_image *frame, double level, const sc_calibration *cal,
-                                    double x, double y)
+                                    double x, double y, const sc_point *others, size_t n_others)
 {
     if (!(level > 0))
         return 0;
@@ -312,7 +312,12 @@ static size_t saturated_lobe_pixels(const sc_image *frame, double level, const s
             if (!(frame->data[(size_t)v * frame->width + (size_t)u] >= level))
                 continue;
             double r = hypot((double)u - x, (double)v - y);
-            count += r >= r0 && r <= r1;
+            /* another source's clipped DC spot on this one's band is not this one's light */
+            int other_dc = 0;
+            for (size_t k = 0; k < n_others && !other_dc; k++)
+                other_dc = hypot((double)u - others[k].x, (double)v - others[k].y) < 15.0 &&
+                           hypot(others[k].x - x, others[k].y - y) >= 1.0;
+            count += r >= r0 && r <= r1 && !other_dc;
         }
     return count;
 }
@@ -394,7 +399,7 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
             *fatal = 1;
             break;
         }
-        fo.saturated_pixels = saturated_lobe_pixels(&frame, clip, cal, sig.x, sig.y);
+        fo.saturated_pixels = saturated_lobe_pixels(&frame, clip, cal, sig.x, sig.y, pts, count);
         sc_status st = sc_flicker_analyze(ctx, &sig, sc_method_name(ro.method), &fo,
                                           &res->reports[res->count], &err);
         sc_signal_free(&sig);

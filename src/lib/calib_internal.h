@@ -51,9 +51,10 @@ typedef struct sc_star {
 /* The lattice angle (mod 90 deg, in (-45, 45]) of the orders about the spot at (cx, cy):
  * counts of pixels 5 sigma over bg by angle, folded, beyond r_in. */
 double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, double cx, double cy, double r_in);
-/* The star test of the spot at (cx, cy) (half-max radius hr, peak above bg `peak`). */
+/* The star test of the spot at (cx, cy) (half-max radius hr, peak above bg `peak`,
+ * clipped: that peak is the saturation level). */
 sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
-                       double peak, double lattice_deg, sc_star *out, sc_error *err);
+                       double peak, int clipped, double lattice_deg, sc_star *out, sc_error *err);
 /* Marks the light of the source at (cx, cy) in mask (w x h): its DC spot (dc_radius) and
  * every order ray (|m|, |n| <= 2) from its first-order band's inner radius r_lo out. */
 void sc_star_mask(unsigned char *mask, size_t w, size_t h, double cx, double cy, double dc_radius,

@@ -7,6 +7,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <stdio.h>
 
 #include "calib_internal.h"
 #include "polar.h"
@@ -282,17 +283,21 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         mask_disk(mask, wk->width, wk->height, cx, cy, dc_r);
         if (ndc == 0)
             lattice = sc_star_lattice_angle(wk, bg, floor_sigma, cx, cy, dc_r);
+        /* a clipped spot's brightness says nothing: its star decides */
+        int clipped = sat > 0 && image->data[peaks[next].i] >= sat;
         int order_of_found = 0;
-        if (orders[py * wk->width + px])
+        if (orders[py * wk->width + px] && !clipped)
             for (size_t s = 0; s < ndc && !order_of_found; s++)
                 order_of_found = peak <= 3.0 * dcs[s].star.order_peak;
+        if (getenv("DBGC") && peak > 1000) fprintf(stderr, "cand (%.1f,%.1f) peak %.0f order_of_found %d inmask %d\n", cx, cy, peak, order_of_found, orders[py * wk->width + px]);
         if (order_of_found) {
             rejected_orders++;
             continue;
         }
         sc_star star;
-        if ((st = sc_star_test(wk, bg, floor_sigma, cx, cy, hr, peak, lattice, &star, err)))
+        if ((st = sc_star_test(wk, bg, floor_sigma, cx, cy, hr, peak, clipped, lattice, &star, err)))
             goto fail;
+        if (getenv("DBGC") && peak > 1000) fprintf(stderr, "  star dc %d r %.1f level %.2f nb %.2f op %.2f\n", star.is_dc, star.radius_px, star.level, star.brightest_neighbour, star.order_peak);
         if (!star.is_dc) {
             if (star.radius_px > 0)
                 rejected_orders++;

@@ -96,7 +96,7 @@ double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, doubl
 }
 
 sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
-                       double peak, double lattice_deg, sc_star *out, sc_error *err)
+                       double peak, int clipped, double lattice_deg, sc_star *out, sc_error *err)
 {
     memset(out, 0, sizeof *out);
     double W = (double)img->width - 1, H = (double)img->height - 1;
@@ -165,7 +165,7 @@ sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, 
         out->level = best;
         /* The brightest on-ray value near the star radius in each lit direction: one far
          * brighter than the spot itself is the DC spot this spot is an order of. */
-        double hi = 0;
+        double v[4];
         int nl = 0;
         for (int k = 0; k < 4; k++) {
             double m = -INFINITY;
@@ -177,11 +177,21 @@ sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, 
                 ok = 1;
                 m = fmax(m, C[k * nr + (size_t)j]);
             }
-            if (!ok)
-                continue;
-            nl++;
-            hi = fmax(hi, m);
+            if (ok)
+                v[nl++] = m;
         }
+        /* sorted descending: v[0] the brightest ray */
+        for (int a2 = 0; a2 < nl; a2++)
+            for (int b2 = a2 + 1; b2 < nl; b2++)
+                if (v[b2] > v[a2]) {
+                    double t = v[a2];
+                    v[a2] = v[b2];
+                    v[b2] = t;
+                }
+        double hi = nl ? v[0] : 0, lo = nl ? v[nl - 1] : 0;
+        /* one ray may hold another source's DC spot (a lamp on this one's lobe ray): the
+         * brightness tests read the next brightest */
+        double hi2 = nl >= 3 ? v[1] : hi;
         out->brightest_neighbour = hi;
         /* Band of the star: radii around the best where the dimmest ray stays above the
          * noise (gaps of a few px allowed: a phosphor LED dips between its blue line and
@@ -206,14 +216,35 @@ sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, 
         }
         out->r_lo_px = r_in + (double)a;
         out->r_hi_px = r_in + (double)b;
-        double op = 0;
-        for (int k = 0; k < 4; k++)
+        /* each ray's brightest value in the band; the second brightest ray, so that
+         * another source's DC spot on one ray does not count as this one's order */
+        double rp[4];
+        int nrp = 0;
+        for (int k = 0; k < 4; k++) {
+            double op = -INFINITY;
             for (size_t j = a; j <= b; j++)
                 if (V[k * nr + j])
                     op = fmax(op, C[k * nr + j]);
-        out->order_peak = op;
-        /* A DC spot: its orders much dimmer than itself, none of its neighbours brighter. */
-        out->is_dc = nl > 0 && hi < 0.5 * peak && best < 0.25 * peak;
+            if (isfinite(op))
+                rp[nrp++] = op;
+        }
+        double first = 0, second = 0;
+        for (int k = 0; k < nrp; k++) {
+            if (rp[k] > first) {
+                second = first;
+                first = rp[k];
+            } else if (rp[k] > second) {
+                second = rp[k];
+            }
+        }
+        out->order_peak = nrp >= 3 ? second : first;
+        /* A DC spot is the centre of its star: its first orders alike on every lit ray
+         * (an order's neighbours are its DC spot, far brighter, and dimmer orders), or,
+         * where another source's light lies on one ray, all much dimmer than itself. A
+         * clipped spot's true peak is unknown (a saturated calibration with well-exposed
+         * lobes): then only no neighbour may be clipped too. */
+        int alike = nl >= 2 && hi2 <= 3.0 * lo;
+        out->is_dc = nl > 0 && (clipped ? hi2 < 0.98 * peak : alike || (hi2 < 0.5 * peak && best < 0.25 * peak));
     }
     free(R);
     free(C);

@@ -359,9 +359,10 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     if (info.crossed_rows || info.crossing_mixed)
         sc_notes_add(&out->notes, "crossing arcs: %.1f %% of the lobe samples of (%.1f, %.1f) lie on another "
                      "source's DC spot or arcs; %s", 100.0 * info.crossed_fraction, x, y,
-                     info.crossing_mixed ? "no lobe row is clear of them, so there the two signals mix"
-                                         : "those rows get zero weight (the sweep is read on the clear ones: "
-                                           "0 % of it lost)");
+                     info.crossing_mixed ? "no lobe row is clear of them over the sweep, so there the two "
+                                           "signals mix (none of the sweep could be kept clear)"
+                                         : "those rows get zero weight; the whole sweep is read on the clear "
+                                           "ones (0 % of it lost)");
     if (info.arc_contrast <= 3.0 * sigma / sqrt((double)p.rows + 1.0))
         sc_notes_add(&out->notes, "no lit arc stands out of the noise around (%.1f, %.1f): the "
                      "start angle estimate is unreliable", x, y);

@@ -87,14 +87,16 @@ static void longest_run(const unsigned char *v, long lo, long hi, size_t n, long
 }
 
 /* Is the frame pixel (px, py) on another source's light: its DC spot, or one of its
- * orders (|m|, |n| <= 2) swept over the grating angles [lo, lo + sweep] (relative to the
+ * first, (1, 1) or (2, 0) orders swept over the grating angles [lo, lo + sweep] (relative to the
  * lobe 0 angle at grating angle 0, as every source shares the grating)? */
 static int on_other_light(const polar_setup_options *o, double fx, double fy, double px, double py, double lo,
                           double sweep, double P)
 {
     static const struct {
         double offset_deg, r_lo, r_hi; /* direction from lobe 0; radii in first-order units */
-    } orders[] = {{0.0, 1.0, 1.0}, {45.0, 1.41, 1.75}, {0.0, 2.0, 2.6}, {26.565, 2.23, 3.3}, {63.435, 2.23, 3.3}};
+    } orders[] = {{0.0, 1.0, 1.0}, {45.0, 1.41, 1.55}, {0.0, 2.0, 2.6}};
+    /* (2, 1) and (1, 2) are left out: e2 e1 of the light, spread over 2.2x the radius and
+     * its dispersion, some 1/40 of a first order's level per pixel */
     for (size_t b = 0; b < o->n_others; b++) {
         double bx = o->others[b].x, by = o->others[b].y;
         if (hypot(bx - fx, by - fy) < 1.0)
@@ -103,7 +105,7 @@ static int on_other_light(const polar_setup_options *o, double fx, double fy, do
         double dx = px - bx, dy = py - by, rb = hypot(dx, dy);
         if (rb < 15.0)
             return 1;
-        double m = 4.0 + 2.0 * (pb->angular_fwhm_deg * M_PI / 180.0) * rb;
+        double m = 6.0; /* the bands are already where the light stands out of the noise */
         double w = pb->angular_fwhm_deg + (4.0 / fmax(rb, 1.0)) * 180.0 / M_PI;
         double rel = atan2(-dy, dx) * 180.0 / M_PI - (pb->lobe_angle_deg[0] - 0.0) - lo;
         for (size_t k = 0; k < sizeof orders / sizeof orders[0]; k++) {
@@ -457,7 +459,6 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     } else {
         info->best_lobe_valid_fraction = 1.0;
     }
-
     p->G = calloc(p->nf, sizeof *p->G);
     p->G_frame = calloc(p->nf, sizeof *p->G_frame);
     p->h = calloc(n, sizeof *p->h);

@@ -80,6 +80,22 @@ static double annulus_max(const sc_image *img, double bg, double cx, double cy, 
     return m;
 }
 
+/* The brightest light of the source at (ax, ay) on its ring through (cx, cy), away from
+ * the candidate there (beyond `keep` px of it): the level of its arcs at that radius. */
+static double arc_level(const sc_image *frame, double bg, double ax, double ay, double cx, double cy, double keep)
+{
+    double r = hypot(cx - ax, cy - ay), m = 0, v;
+    size_t steps = (size_t)ceil(2.0 * M_PI * r);
+    for (size_t k = 0; k < steps; k++) {
+        double a = 2.0 * M_PI * (double)k / (double)steps;
+        double x = ax + r * cos(a), y = ay - r * sin(a);
+        if (hypot(x - cx, y - cy) <= keep || !sc_polar_sample_point(frame, x, y, &v))
+            continue;
+        m = fmax(m, v - bg);
+    }
+    return m;
+}
+
 /* The frame's star of a candidate DC spot: for radii r_lo..r_hi (2 px steps), the
  * angular profile folded onto 90 deg by its dimmest quarter (min over the four 90-deg
  * rotations, on-image samples only), averaged over the quarter. A DC spot's four arcs
@@ -137,7 +153,9 @@ static sc_status frame_star(const sc_image *frame, double bg, double cx, double 
             *radius = r;
         }
     }
-    if (isfinite(best2) && best2 > 0 && q2 > 0.5) {
+    /* the single-quarter reading wins where it is far brighter (the arcs near a corner
+     * are where only one quarter is on the image) */
+    if (isfinite(best2) && best2 > 0 && q2 > 0.5 && !(best > 2.0 * best2)) {
         best = best2;
         *radius = r2;
         *quality = q2;
@@ -228,12 +246,12 @@ static sc_status sources_find_noted(const sc_image *frame, const sc_calibration 
         /* Light on the lobe bands of a source already found is its arcs, unless it is a
          * spot far brighter than they are there. */
         int lobe = 0;
-        double band = INFINITY;
+        double arc = 0;
         for (size_t s2 = 0; s2 < found; s2++) {
             const sc_psf *psf = sc_calibration_for(cal, pts[s2].x, pts[s2].y);
             if (in_lobe_bands(psf, cx - pts[s2].x, cy - pts[s2].y)) {
                 lobe = 1;
-                band = fmin(band, psf->r_max_px - psf->r_min_px);
+                arc = fmax(arc, arc_level(frame, bg, pts[s2].x, pts[s2].y, cx, cy, rr));
             }
         }
         double level, radius, quality;
@@ -249,9 +267,9 @@ static sc_status sources_find_noted(const sc_image *frame, const sc_calibration 
         /* its arcs lit over the noise (a mean of ~180 minima of 4), dimmer than it, and
          * alike in every quarter on the image */
         int star = level > 2.0 * floor_sigma && level < 0.5 * peak && (quality < 0 || quality > 0.5);
-        /* On another source's arcs: a spot far more compact than that source's lobes
-         * are radially wide (a fragment of its arc is as wide as they are). */
-        if (lobe && !(star && hr < 0.1 * band)) {
+        /* On another source's arcs: a DC spot there outshines them (steady light in a few
+         * pixels), a fragment of them is as bright as they are. */
+        if (lobe && !(star && peak > 3.0 * arc)) {
             on_arcs++;
             continue;
         }
