@@ -48,9 +48,11 @@ typedef struct sc_star {
     double brightest_neighbour; /* brightest on-ray value near that radius, DN */
     double order_peak;          /* brightest on-ray value in the band, DN */
 } sc_star;
-/* The lattice angle (mod 90 deg, in (-45, 45]) of the orders about the spot at (cx, cy):
- * counts of pixels 5 sigma over bg by angle, folded, beyond r_in. */
-double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, double cx, double cy, double r_in);
+/* The lattice angle (mod 90 deg, in (-45, 45]) of the orders about the n brightest spots
+ * xy (the brightest first): counts of pixels 5 sigma over bg by angle about the spot
+ * they are nearest to, folded, beyond r_in. */
+double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
+                             double r_in);
 /* The star test of the spot at (cx, cy) (half-max radius hr, peak above bg `peak`,
  * clipped: that peak is the saturation level). */
 sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,

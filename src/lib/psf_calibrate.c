@@ -281,8 +281,23 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         /* Mask the peak itself too: a centroid can land away from a lone hot pixel. */
         mask_disk(mask, wk->width, wk->height, (double)px, (double)py, dc_r);
         mask_disk(mask, wk->width, wk->height, cx, cy, dc_r);
-        if (ndc == 0)
-            lattice = sc_star_lattice_angle(wk, bg, floor_sigma, cx, cy, dc_r);
+        if (ndc == 0 && cand == 0) {
+            /* the spots within half the brightest's level: each may be a DC spot */
+            double xy[8][2];
+            size_t nb = 0;
+            for (size_t k = 0; k < npeaks && nb < 8 && peaks[k].v - bg >= 0.5 * peak; k++) {
+                double kx = (double)(peaks[k].i % wk->width), ky = (double)(peaks[k].i / wk->width);
+                int dup = 0;
+                for (size_t o = 0; o < nb && !dup; o++)
+                    dup = hypot(kx - xy[o][0], ky - xy[o][1]) < dc_r;
+                if (!dup) {
+                    xy[nb][0] = nb ? kx : cx;
+                    xy[nb][1] = nb ? ky : cy;
+                    nb++;
+                }
+            }
+            lattice = sc_star_lattice_angle(wk, bg, floor_sigma, (const double (*)[2])xy, nb, dc_r);
+        }
         /* a clipped spot's brightness says nothing: its star decides */
         int clipped = sat > 0 && image->data[peaks[next].i] >= sat;
         int order_of_found = 0;

@@ -37,27 +37,44 @@ static int ray_mean(const sc_image *img, double bg, double cx, double cy, double
     return 1;
 }
 
-double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, double cx, double cy, double r_in)
+/* Is (x, y) nearer to spot k than to every other spot of the list? */
+static int nearest_is(const double (*xy)[2], size_t n, size_t k, double x, double y)
 {
-    /* Pixels clearly above the noise, counted by angle folded modulo 90 deg: the four
-     * first orders (and every other order) add up at the lattice angle; another source's
-     * light seen from here spreads over many angles. Counts, not values, so that another
-     * source's bright DC spot weighs no more than its few pixels. */
+    double dk = hypot(x - xy[k][0], y - xy[k][1]);
+    for (size_t o = 0; o < n; o++)
+        if (o != k && hypot(x - xy[o][0], y - xy[o][1]) < dk)
+            return 0;
+    return 1;
+}
+
+double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
+                             double r_in)
+{
+    /* Pixels clearly above the noise, counted by angle folded modulo 90 deg about the
+     * bright spot they are nearest to: each source's orders add up at the lattice angle
+     * (shared: one grating), another source's light seen from here spreads over many
+     * angles. Counts, not values, so that a bright DC spot weighs no more than its few
+     * pixels; each spot's histogram normalised, so that one large star does not decide. */
     enum { NB = 360 }; /* 0.25 deg bins over 90 deg */
-    double hist[NB] = {0};
+    double hist[NB] = {0}, one[NB];
     double thr = bg + 5.0 * sigma;
-    for (long y = 0; y < (long)img->height; y++)
-        for (long x = 0; x < (long)img->width; x++) {
-            if (!(img->data[(size_t)y * img->width + (size_t)x] > thr))
-                continue;
-            double dx = (double)x - cx, dy = cy - (double)y, r = hypot(dx, dy);
-            if (r < r_in)
-                continue;
-            double a = atan2(dy, dx) * 180.0 / M_PI;
-            double f = fmod(fmod(a, 90.0) + 90.0, 90.0);
-            size_t b = (size_t)(f / 90.0 * NB) % NB;
-            hist[b] += 1.0;
-        }
+    for (size_t k = 0; k < n; k++) {
+        memset(one, 0, sizeof one);
+        double tot = 0;
+        for (long y = 0; y < (long)img->height; y++)
+            for (long x = 0; x < (long)img->width; x++) {
+                if (!(img->data[(size_t)y * img->width + (size_t)x] > thr))
+                    continue;
+                double dx = (double)x - xy[k][0], dy = xy[k][1] - (double)y, r = hypot(dx, dy);
+                if (r < r_in || (n > 1 && !nearest_is(xy, n, k, (double)x, (double)y)))
+                    continue;
+                double f = fmod(fmod(atan2(dy, dx) * 180.0 / M_PI, 90.0) + 90.0, 90.0);
+                one[(size_t)(f / 90.0 * NB) % NB] += 1.0;
+                tot += 1.0;
+            }
+        for (size_t b = 0; b < NB && tot > 0; b++)
+            hist[b] += one[b] / tot;
+    }
     /* 1 deg box smoothing, circular */
     double best = -1;
     size_t arg = 0;
@@ -71,16 +88,17 @@ double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, doubl
         }
     }
     double a = ((double)arg + 0.5) * 90.0 / NB;
-    /* Refine: the brightness-weighted mean angle of those pixels within 0.6 deg of it
-     * (a lobe is a fraction of a degree wide; the rays of the star test are 1-2 px). */
+    /* Refine: the brightness-weighted mean angle of the pixels within 0.6 deg of it about
+     * the brightest spot (a lobe is a fraction of a degree wide; the rays of the star test
+     * are 1-2 px). */
     double sw = 0, swa = 0;
     for (long y = 0; y < (long)img->height; y++)
         for (long x = 0; x < (long)img->width; x++) {
             double v = img->data[(size_t)y * img->width + (size_t)x];
             if (!(v > thr))
                 continue;
-            double dx = (double)x - cx, dy = cy - (double)y, r = hypot(dx, dy);
-            if (r < r_in)
+            double dx = (double)x - xy[0][0], dy = xy[0][1] - (double)y, r = hypot(dx, dy);
+            if (r < r_in || (n > 1 && !nearest_is(xy, n, 0, (double)x, (double)y)))
                 continue;
             double f = fmod(fmod(atan2(dy, dx) * 180.0 / M_PI, 90.0) + 90.0, 90.0);
             double d = remainder(f - a, 90.0);
