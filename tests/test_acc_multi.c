@@ -1,0 +1,106 @@
+/* Issue 11 item 6: many lamps of any colour in one frame, on spincam's simulator (physical
+ * grating, 12-bit sensor with shot and read noise, continuous time, calibration image of
+ * the same LEDs held steady, 16 exposures averaged):
+ *   (a) red, green, blue and white-phosphor LEDs in one calibration and frame, the green
+ *       one's DC spot on the blue one's (1, 0) lobe ray inside its radial band;
+ *   (b) a white PWM LED near a corner, its rainbow streaks leaving the sensor;
+ *   (c) two green LEDs 60 px apart (their arcs lie on each other);
+ *   (d) a saturated-DC calibration image (lobes at 85 % of full scale) with three LEDs.
+ * Each: the calibration holds exactly the scene's LEDs; the sources chosen for the frame
+ * (the calibration's, and --find-sources' frame-only search) are every LED within 1 px
+ * and nothing else; where a lobe row is clear of the other LEDs' light, the recovery gives
+ * the fundamental within 0.5 %, percent flicker within 3 points, flicker index within
+ * 0.03 and a square's duty within 3 points. Where no lobe row is clear (the (a) pair on
+ * one ray, the (d) blue LED) the report says that the signals mix there and the signal is
+ * not judged: telling two signals apart on one arc needs a joint recovery of both, which
+ * the 1D path does not do. (c) is judged on its sources and on the crossing note: its
+ * rows clear of the other LED's band still see that LED's light (errors in the table). */
+#include "testutil.h"
+#include "acc1d.h"
+
+static void sources_are_the_leds(acc_run *run, int frame_only)
+{
+    const acc_facts *f = acc_sim_facts(run);
+    char msg[512];
+    int rc = acc_sim_select_sources(run, frame_only, msg, sizeof msg);
+    CHECK(rc == 0, "%s", msg);
+    size_t n;
+    const sc_point *p = acc_sim_points(run, &n);
+    CHECK(n == f->source_count, "%s (%s): %zu sources chosen for %zu LEDs (a phantom or a miss)", f->name,
+          frame_only ? "frame only" : "from the calibration", n, f->source_count);
+    for (size_t i = 0; i < f->source_count; i++) {
+        acc_truth t;
+        acc_sim_truth(run, i, &t);
+        double best = INFINITY;
+        for (size_t k = 0; k < n; k++)
+            best = fmin(best, hypot(p[k].x - t.x, p[k].y - t.y));
+        CHECK(best <= 1.0, "%s (%s): LED %zu at (%.1f, %.1f) found %.2f px away (tolerance 1 px)", f->name,
+              frame_only ? "frame only" : "from the calibration", i, t.x, t.y, best);
+    }
+}
+
+static void multi(const char *path, unsigned long seed, int judge_signals, const char *const labels[])
+{
+    acc_run *run = acc_prepare(path, seed);
+    if (!run)
+        return;
+    const acc_facts *f = acc_sim_facts(run);
+    const sc_calibration *cal = acc_sim_calibration(run);
+    CHECK(cal->count == f->source_count, "%s: %zu sources calibrated for %zu LEDs", f->name, cal->count,
+          f->source_count);
+    for (size_t i = 0; i < f->source_count; i++) {
+        acc_truth t;
+        acc_sim_truth(run, i, &t);
+        const sc_psf *p = sc_calibration_for(cal, t.x, t.y);
+        CHECK(hypot(p->x - t.x, p->y - t.y) <= 1.0, "%s: LED %zu calibrated at (%.2f, %.2f), truth (%.1f, %.1f)",
+              f->name, i, p->x, p->y, t.x, t.y);
+    }
+    sources_are_the_leds(run, 1);
+    sources_are_the_leds(run, 0);
+    size_t n;
+    const sc_point *pts = acc_sim_points(run, &n);
+    sc_recover_options o;
+    sc_recover_options_init(&o);
+    o.others = pts;
+    o.n_others = n;
+    for (size_t i = 0; i < f->source_count; i++) {
+        acc_result res;
+        acc_recover(run, i, &o, &res);
+        int pass = 1, mixed = 0, crossed = 0;
+        for (size_t k = 0; res.recovered && k < res.signal.notes.count; k++) {
+            mixed |= strstr(res.signal.notes.items[k], "signals mix") != NULL;
+            crossed |= strstr(res.signal.notes.items[k], "crossing arcs") != NULL;
+        }
+        if (judge_signals && res.ok && !mixed) {
+            pass &= acc_check_f0(run, &res, 5e-3);
+            pass &= acc_check_percent(run, &res, 3.0);
+            pass &= acc_check_index(run, &res, 0.03);
+            if (isfinite(res.truth.duty))
+                pass &= acc_check_duty(run, &res, 3.0);
+        }
+        if (!judge_signals && res.recovered)
+            CHECK(crossed, "%s: LED %zu: no note that its arcs cross the other LED's", f->name, i);
+        if (mixed)
+            fprintf(stderr, "%s: LED %zu: no lobe row clear of the other LEDs' light: not judged\n", f->name, i);
+        acc_table_line(run, &res, labels[i], NULL);
+        if (!pass || acc_verbose())
+            acc_diagnose(run, &res, pass ? NULL : "a check failed");
+        acc_result_free(&res);
+    }
+    acc_sim_free(run);
+}
+
+int main(void)
+{
+    static const char *const rgbw[] = {"(a) blue, 4 kHz square 50 %", "(a) green on blue's ray, 3 kHz sine 50 %",
+                                       "(a) red, 5 kHz square 30 %", "(a) white phosphor, 6 kHz sine 30 %"};
+    static const char *const corner[] = {"(b) white PWM near a corner, 3 kHz square 75 %"};
+    static const char *const same[] = {"(c) green, 4 kHz sine 50 %", "(c) green 60 px away, 2.5 kHz square 30 %"};
+    static const char *const satdc[] = {"(d) red, 5 kHz square 30 %", "(d) blue, 3 kHz sine 40 %",
+                                        "(d) white, 2 kHz sine 30 %"};
+    multi("tests/scenes/multi-rgbw.json", 5, 1, rgbw);
+    multi("tests/scenes/multi-corner-white.json", 5, 1, corner);
+    multi("tests/scenes/multi-same-colour.json", 5, 0, same);
+    multi("tests/scenes/multi-satdc.json", 5, 1, satdc);
+    return test_report("test_acc_multi");
+}
