@@ -27,6 +27,10 @@ static void usage(void)
            "                       image maximum)\n"
            "      --min-snr X      weakest lobe peak over the noise that counts (default 3)\n"
            "      --max-sources N  calibrate at most N sources\n"
+           "      --lines-per-mm L grating lines per mm, for the wavelength estimate (531)\n"
+           "      --focal-length F lens focal length (12mm); with --pixel-pitch the wavelength\n"
+           "      --pixel-pitch P  comes from the lobe radius (5.86um); else from the cross\n"
+           "                       orders' radius over the first orders'\n"
            "  -q, --quiet          no summary\n"
            CLI_IMAGE_OPTIONS_HELP
            "  -h, --help           this help\n"
@@ -51,6 +55,15 @@ static void summary(const sc_calibration *cal, const char *path)
             printf(" %.2f%s", p->lobe_angle_deg[k], p->lobe_measured[k] ? "" : "(off image)");
         printf(" deg; radial band %.0f-%.0f px; angular FWHM %.3f deg; lobe SNR %.1f\n",
                p->r_min_px, p->r_max_px, p->angular_fwhm_deg, p->lobe_snr);
+        if (p->wavelength_nm > 0 && p->cross_order_ratio > 0)
+            printf("    dominant wavelength ~%.0f nm (sin of the diffraction angle %.4f; cross orders at "
+                   "%.4f x the lobe radius)\n", p->wavelength_nm, p->sin_diffraction, p->cross_order_ratio);
+        else if (p->wavelength_nm > 0)
+            printf("    dominant wavelength ~%.0f nm (sin of the diffraction angle %.4f)\n", p->wavelength_nm,
+                   p->sin_diffraction);
+        else
+            printf("    dominant wavelength unknown (no cross order measured; give --focal-length and "
+                   "--pixel-pitch)\n");
     }
 }
 
@@ -61,8 +74,11 @@ int sc_cli_calibrate(int argc, char **argv)
         {"saturation", required_argument, NULL, 's'}, {"min-snr", required_argument, NULL, 'm'},
         {"max-sources", required_argument, NULL, 'n'}, {"quiet", no_argument, NULL, 'q'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'P'},
+        {"lines-per-mm", required_argument, NULL, 'L'}, {"focal-length", required_argument, NULL, 'F'},
+        {"pixel-pitch", required_argument, NULL, 'X'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     const char *output = "calib.json", *dark_path = NULL;
+    double focal_m = 0, pitch_m = 0;
     int quiet = 0;
     sc_calibrate_options copts;
     sc_calibrate_options_init(&copts);
@@ -89,6 +105,18 @@ int sc_cli_calibrate(int argc, char **argv)
                 return EXIT_USAGE;
             copts.max_sources = (size_t)lv;
             break;
+        case 'L':
+            if (cli_quantity(CMD, "--lines-per-mm", optarg, SC_UNIT_NONE, SC_POSITIVE, &copts.lines_per_mm))
+                return EXIT_USAGE;
+            break;
+        case 'F':
+            if (cli_quantity(CMD, "--focal-length", optarg, SC_UNIT_LENGTH, SC_POSITIVE, &focal_m))
+                return EXIT_USAGE;
+            break;
+        case 'X':
+            if (cli_quantity(CMD, "--pixel-pitch", optarg, SC_UNIT_LENGTH, SC_POSITIVE, &pitch_m))
+                return EXIT_USAGE;
+            break;
         case 'q': quiet = 1; break;
         case 'c':
             if (cli_channel(CMD, optarg, &ropts))
@@ -104,6 +132,10 @@ int sc_cli_calibrate(int argc, char **argv)
         default: return cli_usage_error(CMD, "unknown option '%s'", argv[optind - 1]);
         }
     }
+    if ((focal_m > 0) != (pitch_m > 0))
+        return cli_usage_error(CMD, "--focal-length and --pixel-pitch go together");
+    if (focal_m > 0)
+        copts.focal_px = focal_m / pitch_m;
     if (optind != argc - 1)
         return cli_usage_error(CMD, optind == argc ? "no calibration image given" : "expected one calibration image");
     const char *path = argv[optind];

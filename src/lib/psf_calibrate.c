@@ -27,6 +27,8 @@ void sc_calibrate_options_init(sc_calibrate_options *opts)
     opts->saturation_dn = 0;
     opts->max_sources = 0;
     opts->min_lobe_snr = 3.0;
+    opts->lines_per_mm = 531.0;
+    opts->focal_px = 0;
 }
 
 sc_status sc_image_background(const sc_image *img, double *median, double *sigma, sc_error *err)

@@ -59,6 +59,9 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
         sc_json_add_number(s, "r_max_px", p->r_max_px);
         sc_json_add_number(s, "angular_fwhm_deg", p->angular_fwhm_deg);
         sc_json_add_number(s, "lobe_snr", p->lobe_snr);
+        sc_json_add_number(s, "sin_diffraction", p->sin_diffraction);
+        sc_json_add_number(s, "wavelength_nm", p->wavelength_nm);
+        sc_json_add_number(s, "cross_order_ratio", p->cross_order_ratio);
         cJSON_AddStringToObject(s, "kernel", base);
         sc_json_add_number(s, "kernel_cx", p->kernel_cx);
         sc_json_add_number(s, "kernel_cy", p->kernel_cy);
@@ -77,7 +80,8 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
 {
     static const char *const keys[] = {"x", "y", "background_dn", "noise_dn", "dc_peak_dn",
         "dc_saturated", "saturated_pixels", "period_deg", "lobes", "r_min_px", "r_max_px",
-        "angular_fwhm_deg", "lobe_snr", "kernel", "kernel_cx", "kernel_cy", NULL};
+        "angular_fwhm_deg", "lobe_snr", "kernel", "kernel_cx", "kernel_cy",
+        "sin_diffraction", "wavelength_nm", "cross_order_ratio", NULL};
     static const char *const lobe_keys[] = {"angle_deg", "radius_px", "measured", NULL};
     sc_status st;
     sc_json_field m;
@@ -98,6 +102,16 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     if (!(p->r_max_px > p->r_min_px))
         return sc_error_set(err, SC_ERR_INVALID, "%s: sources[%zu]: r_max_px must exceed r_min_px",
                             json_path, index);
+    /* the colour fields came with issue 11: older files have none (0 = unknown) */
+    struct { const char *key; double *dst; double hi; } colour[] = {
+        {"sin_diffraction", &p->sin_diffraction, 1}, {"wavelength_nm", &p->wavelength_nm, 1e5},
+        {"cross_order_ratio", &p->cross_order_ratio, 10}};
+    for (size_t i = 0; i < sizeof colour / sizeof colour[0]; i++) {
+        if ((st = sc_json_member(f, colour[i].key, 0, &m, err)))
+            return st;
+        if (m.node && (st = sc_json_number_in(&m, 0, 0, colour[i].hi, 0, colour[i].dst, err)))
+            return st;
+    }
     if ((st = sc_json_member(f, "dc_saturated", 1, &m, err)) || (st = sc_json_bool(&m, &p->dc_saturated, err)))
         return st;
     if ((st = sc_json_member(f, "saturated_pixels", 1, &m, err)) ||

@@ -94,6 +94,58 @@ static void thin_extent(const sc_image *work, double bg, const unsigned char *ot
     *hi = fmax(*hi, prof_hi);
 }
 
+/* The peak radius of the brightest cross order (1, 1) near 45 deg from the lobes, between
+ * 1.40 and 1.75 times the first-order radius rpk (0: none 10 sigma over the noise). */
+static double cross_order_radius(const sc_image *work, double bg, const unsigned char *others, double cx,
+                                 double cy, double lobe0_deg, double rpk, double sigma)
+{
+    double best = 0, rbest = 0;
+    for (int k = 0; k < 4; k++) {
+        double a = (lobe0_deg + 45.0 + 90.0 * k) * M_PI / 180.0, ca = cos(a), sa = sin(a);
+        for (double r = 1.40 * rpk; r <= 1.75 * rpk; r += 0.5) {
+            double s = 0, t;
+            int c = 0;
+            for (int o = -1; o <= 1; o++) {
+                double x = cx + r * ca + o * sa, y = cy - r * sa + o * ca;
+                if (!sc_polar_sample_point(work, x, y, &t))
+                    continue;
+                if (others && others[(size_t)lround(y) * work->width + (size_t)lround(x)])
+                    continue;
+                s += t - bg;
+                c++;
+            }
+            if (c == 3 && s / 3 > best) {
+                best = s / 3;
+                rbest = r;
+            }
+        }
+    }
+    return best > 10.0 * sigma ? rbest : 0;
+}
+
+/* sin of the diffraction angle and the wavelength of the lobe peak (see sc_psf). With the
+ * focal length F in px: r = F tan(asin(alpha)). From the cross orders alone: their radius
+ * ratio rho = sqrt 2 sqrt(1 - alpha^2) / sqrt(1 - 2 alpha^2), so with q = rho^2 / 2,
+ * alpha^2 = (q - 1) / (2 q - 1). */
+static void colour_estimate(sc_psf *p, double rpk, double r11, const sc_calibrate_options *opts)
+{
+    double alpha = 0;
+    if (r11 > 0)
+        p->cross_order_ratio = r11 / rpk;
+    if (opts->focal_px > 0) {
+        alpha = sin(atan(rpk / opts->focal_px));
+    } else if (r11 > 0) {
+        double q = 0.5 * (r11 / rpk) * (r11 / rpk);
+        if (q > 1.0)
+            alpha = sqrt((q - 1.0) / (2.0 * q - 1.0));
+    }
+    if (!(alpha > 0 && alpha < 0.7))
+        return;
+    p->sin_diffraction = alpha;
+    if (opts->lines_per_mm > 0)
+        p->wavelength_nm = alpha * 1e6 / opts->lines_per_mm;
+}
+
 sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double cx, double cy,
                                double hr, double sigma, double sat,
                                const sc_calibrate_options *opts, const sc_lobe_hint *hint,
@@ -289,6 +341,24 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
     p->lobe_count = 4;
     p->period_deg = 90.0;
     p->lobe_snr = best_snr;
+    {
+        double rsum = 0;
+        int nm = 0;
+        for (int k = 0; k < 4; k++)
+            if (p->lobe_measured[k]) {
+                rsum += p->lobe_radius_px[k];
+                nm++;
+            }
+        double rpk = rsum / nm;
+        double lobe0 = p->lobe_angle_deg[0];
+        for (int k = 0; k < 4; k++)
+            if (p->lobe_measured[k]) {
+                lobe0 = p->lobe_angle_deg[k] - 90.0 * k;
+                break;
+            }
+        double r11 = cross_order_radius(work, bg, hint ? hint->others : NULL, cx, cy, lobe0, rpk, sigma);
+        colour_estimate(p, rpk, r11, opts);
+    }
     double off = offset_sum / (double)measured;
     for (int k = 0; k < 4; k++)
         if (!p->lobe_measured[k]) {

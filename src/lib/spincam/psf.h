@@ -33,6 +33,14 @@ typedef struct sc_psf {
     sc_image kernel;          /* background-subtracted crop centred on the source, lobes sum
                                  to 1 (saturated pixels set to 0), float */
     double kernel_cx, kernel_cy; /* the DC spot centre inside the kernel image */
+    /* Colour (DESIGN.md's grating equation): sin of the first order's diffraction angle at
+     * the lobe peak, lambda / d, and the dominant wavelength it gives; both 0 when unknown.
+     * From the focal length in pixels when the optics are given, else from the radius of
+     * the cross orders (1, 1) over that of the first orders (cross_order_ratio, 0 when
+     * they could not be measured: their ratio, sqrt 2 and a little more, sets lambda / d). */
+    double sin_diffraction;
+    double wavelength_nm;
+    double cross_order_ratio;
 } sc_psf;
 
 typedef struct sc_calibration {
@@ -47,6 +55,9 @@ typedef struct sc_calibrate_options {
     double saturation_dn;     /* <= 0: the image's maximum, if it forms a plateau */
     size_t max_sources;       /* 0 = no limit */
     double min_lobe_snr;      /* lobes weaker than this over the noise are not lobes (default 3) */
+    double lines_per_mm;      /* grating, for the wavelength estimate (default 531; <= 0 none) */
+    double focal_px;          /* focal length over pixel pitch (0 = unknown: the cross orders
+                                 give the scale) */
 } sc_calibrate_options;
 
 void sc_calibrate_options_init(sc_calibrate_options *opts);
