@@ -388,7 +388,52 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
     for (size_t i = 0; i < count; i++) {
         sc_signal sig;
         memset(&sig, 0, sizeof sig);
-        if (sc_recover_signal(&frame, cal, pts[i].x, pts[i].y, &rot, &ro, &sig, &err)) {
+        /* A lamp the calibration did not hold may be of another colour: its kernel is
+         * stretched to the lobe radius the frame shows (before any consistency check of
+         * that radius), or, when that cannot be measured, the source is refused. */
+        const sc_psf *cp = sc_calibration_for(cal, pts[i].x, pts[i].y);
+        sc_psf scaled;
+        memset(&scaled, 0, sizeof scaled);
+        sc_calibration one = *cal;
+        double scale = 1.0;
+        if (hypot(cp->x - pts[i].x, cp->y - pts[i].y) > 6.0) {
+            double rf = 0, rc = 0;
+            int nm = 0;
+            for (size_t k = 0; k < cp->lobe_count && k < SC_PSF_MAX_LOBES; k++)
+                if (cp->lobe_measured[k]) {
+                    rc += cp->lobe_radius_px[k];
+                    nm++;
+                }
+            rc = nm ? rc / nm : 0;
+            if (sc_psf_frame_lobe_radius(&frame, pts[i].x, pts[i].y, cp, &rf, &err) || !(rf > 0) || !(rc > 0)) {
+                sc_error_set(&err, SC_ERR_NODATA, "%s: source at (%.1f, %.1f): the calibration holds no lamp "
+                             "there (nearest at (%.1f, %.1f)) and the frame shows no lobe ring to scale its "
+                             "kernel to (its colour may differ)", path, pts[i].x, pts[i].y, cp->x, cp->y);
+                cli_data_error(CMD, &err);
+                failed++;
+                continue;
+            }
+            scale = rf / rc;
+            if (fabs(scale - 1.0) > 0.03) {
+                if (sc_psf_scaled(cp, scale, &scaled, &err)) {
+                    cli_data_error(CMD, &err);
+                    failed++;
+                    continue;
+                }
+                one.count = 1;
+                one.psfs = &scaled;
+            } else {
+                scale = 1.0;
+            }
+        }
+        const sc_calibration *use = scale != 1.0 ? &one : cal;
+        sc_status rst = sc_recover_signal(&frame, use, pts[i].x, pts[i].y, &rot, &ro, &sig, &err);
+        if (!rst && scale != 1.0)
+            sc_notes_add(&sig.notes, "the calibration's lamp at (%.1f, %.1f) has another colour: its kernel was "
+                         "scaled radially by %.4f to the lobe radius the frame shows (%.1f px)", cp->x, cp->y,
+                         scale, scale * cp->lobe_radius_px[0]);
+        sc_image_free(&scaled.kernel);
+        if (rst) {
             sc_error_prefix(&err, "%s: source at (%.1f, %.1f)", path, pts[i].x, pts[i].y);
             cli_data_error(CMD, &err);
             failed++;

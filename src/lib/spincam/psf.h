@@ -75,4 +75,13 @@ sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_err
 const sc_psf *sc_calibration_for(const sc_calibration *cal, double x, double y);
 void sc_calibration_free(sc_calibration *cal);
 
+/* A calibration of one colour for a source of another: the first-order lobe radius the
+ * frame shows about (x, y) (peak of the ring mean over 0.5 to 2 times psf's lobe radius;
+ * 0 when no ring stands out of the noise), and a copy of `in` stretched radially by
+ * `scale` about its DC spot (the lobe radius scales with the wavelength). *out owns a new
+ * kernel: free it with sc_image_free(&out->kernel). */
+sc_status sc_psf_frame_lobe_radius(const sc_image *frame, double x, double y, const sc_psf *psf,
+                                   double *radius, sc_error *err);
+sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *err);
+
 #endif

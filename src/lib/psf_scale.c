@@ -1,0 +1,113 @@
+/* A calibration of one colour serving a source of another (issue 11 item 4): the lobe
+ * radius scales with the wavelength (DESIGN.md, the grating equation; to first order in
+ * the small angles, exactly so for tan(asin) over the band of one source), so the kernel
+ * is stretched radially about its DC spot to the lobe radius the frame shows. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "calib_internal.h"
+#include "polar.h"
+
+#define NPHI 720
+
+sc_status sc_psf_frame_lobe_radius(const sc_image *frame, double x, double y, const sc_psf *psf,
+                                   double *radius, sc_error *err)
+{
+    *radius = 0;
+    double bg, sigma;
+    sc_status st = sc_image_background(frame, &bg, &sigma, err);
+    if (st)
+        return st;
+    double rpk = 0;
+    int nm = 0;
+    for (size_t k = 0; k < psf->lobe_count && k < SC_PSF_MAX_LOBES; k++)
+        if (psf->lobe_measured[k]) {
+            rpk += psf->lobe_radius_px[k];
+            nm++;
+        }
+    if (!nm)
+        return SC_OK;
+    rpk /= nm;
+    /* visible light spans under a factor 2 in wavelength either way */
+    double r0 = fmax(8.0, 0.5 * rpk), r1 = 2.0 * rpk;
+    size_t nr = (size_t)(r1 - r0) + 1;
+    double *ring = malloc(NPHI * sizeof *ring), *prof = calloc(nr, sizeof *prof);
+    unsigned char *ok = malloc(NPHI);
+    if (!ring || !prof || !ok) {
+        free(ring);
+        free(prof);
+        free(ok);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    double best = 0;
+    size_t ib = 0;
+    for (size_t i = 0; i < nr; i++) {
+        size_t c = sc_polar_resample(frame, x, y, r0 + (double)i, 1.0, 1, 0.0, 360.0 / NPHI, NPHI, ring, ok);
+        double s = 0;
+        for (size_t j = 0; j < NPHI; j++)
+            if (ok[j])
+                s += ring[j] - bg;
+        prof[i] = c ? s / (double)c : 0;
+    }
+    /* 5 px smoothing, then the peak: the first orders' ring outshines the cross orders'
+     * (spread over 1.4 times the circumference) */
+    for (size_t i = 2; i + 2 < nr; i++) {
+        double m = (prof[i - 2] + prof[i - 1] + prof[i] + prof[i + 1] + prof[i + 2]) / 5.0;
+        if (m > best) {
+            best = m;
+            ib = i;
+        }
+    }
+    /* a lit ring stands out of the noise of a mean over the ring's samples */
+    if (best > 5.0 * sigma / sqrt(0.25 * NPHI))
+        *radius = r0 + (double)ib;
+    free(ring);
+    free(prof);
+    free(ok);
+    return SC_OK;
+}
+
+sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *err)
+{
+    *out = *in;
+    memset(&out->kernel, 0, sizeof out->kernel);
+    size_t w = (size_t)ceil((double)in->kernel.width * scale), h = (size_t)ceil((double)in->kernel.height * scale);
+    sc_status st = sc_image_alloc(&out->kernel, w, h, err);
+    if (st)
+        return st;
+    out->kernel_cx = in->kernel_cx * scale;
+    out->kernel_cy = in->kernel_cy * scale;
+    double sum = 0;
+    for (size_t v = 0; v < h; v++)
+        for (size_t u = 0; u < w; u++) {
+            double t = 0;
+            /* the point at distance d from the centre came from distance d / scale */
+            double sx = in->kernel_cx + ((double)u - out->kernel_cx) / scale;
+            double sy = in->kernel_cy + ((double)v - out->kernel_cy) / scale;
+            sc_polar_sample_point(&in->kernel, sx, sy, &t);
+            out->kernel.data[v * w + u] = (float)t;
+            sum += t;
+        }
+    /* the band still sums to 1 (the stretch spreads each lobe over scale^2 more pixels) */
+    double band = 0, r0 = in->r_min_px * scale, r1 = in->r_max_px * scale;
+    for (size_t v = 0; v < h; v++)
+        for (size_t u = 0; u < w; u++) {
+            double r = hypot((double)u - out->kernel_cx, (double)v - out->kernel_cy);
+            if (r >= r0 && r <= r1 && out->kernel.data[v * w + u] > 0)
+                band += out->kernel.data[v * w + u];
+        }
+    (void)sum;
+    if (band > 0)
+        for (size_t i = 0; i < w * h; i++)
+            out->kernel.data[i] = (float)(out->kernel.data[i] / band);
+    out->r_min_px = r0;
+    out->r_max_px = r1;
+    for (size_t k = 0; k < SC_PSF_MAX_LOBES; k++)
+        out->lobe_radius_px[k] = in->lobe_radius_px[k] * scale;
+    /* the angular width at the stretched radius: the lens blur is not stretched, but the
+     * kernel carries it stretched; the difference is small for a few % of scale */
+    if (out->wavelength_nm > 0)
+        out->wavelength_nm = 0, out->sin_diffraction = 0; /* no longer measured */
+    return SC_OK;
+}
