@@ -277,10 +277,16 @@ static void mask_ray(unsigned char *mask, size_t w, size_t h, double cx, double 
                      double r1, double half)
 {
     double a = a_deg * M_PI / 180.0, ca = cos(a), sa = sin(a);
-    for (double r = r0; r <= r1; r += 0.5) {
+    int entered = 0;
+    /* 1 px steps with a disc of radius >= 3 px leave no gap */
+    for (double r = r0; r <= r1; r += 1.0) {
         double px = cx + r * ca, py = cy - r * sa;
-        if (px < -half || py < -half || px > (double)w - 1 + half || py > (double)h - 1 + half)
+        if (px < -half || py < -half || px > (double)w - 1 + half || py > (double)h - 1 + half) {
+            if (entered)
+                break; /* a ray from a point on the image leaves it once */
             continue;
+        }
+        entered = 1;
         for (long y = (long)floor(py - half); y <= (long)ceil(py + half); y++) {
             if (y < 0 || y >= (long)h)
                 continue;

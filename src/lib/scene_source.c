@@ -189,6 +189,9 @@ static sc_status spectrum_preset(const sc_json_field *f, const char *name, sc_li
     } else if (strcmp(name, "green") == 0) {
         s->centre_nm = 525;
         s->fwhm_nm = 30;
+    } else if (strcmp(name, "amber") == 0) {
+        s->centre_nm = 590;
+        s->fwhm_nm = 15;
     } else if (strcmp(name, "blue") == 0) {
         s->centre_nm = 465;
         s->fwhm_nm = 22;
@@ -200,7 +203,7 @@ static sc_status spectrum_preset(const sc_json_field *f, const char *name, sc_li
         s->phosphor_fwhm_nm = 110;
         s->phosphor_ratio = 2.5;
     } else {
-        return sc_scene_fail(err, f, "unknown spectrum '%s' (expected red, green, blue, white or an object)", name);
+        return sc_scene_fail(err, f, "unknown spectrum '%s' (expected red, amber, green, blue, white or an object)", name);
     }
     return SC_OK;
 }
