@@ -96,7 +96,7 @@ int main(int argc, char **argv)
         printf("pinned to CPU %d (the child process inherits it)\n\n", cpu);
     enum { DECODE, CALIBRATE, FIND, RECOVER, ANALYSE, JSON, STAGES };
     static const char *const names[STAGES] = {"decode both TIFFs", "calibrate (sc_calibrate)",
-                                              "find sources (sc_sources_find)",
+                                              "find sources (sc_sources_select)",
                                               "recover (sc_recover_signal, default tv)",
                                               "analyse (sc_flicker_analyze)", "write JSON"};
     double *t[STAGES];
@@ -129,7 +129,8 @@ int main(int argc, char **argv)
         double t2 = bench_now();
         sc_point *pts;
         size_t np;
-        if (sc_sources_find(&frame, &cal, &pts, &np, &err))
+        /* as spincam flicker chooses them: the calibration's, re-centroided */
+        if (sc_sources_select(&frame, &cal, NULL, &pts, &np, NULL, &err))
             fail(&err);
         double t3 = bench_now();
         sc_recover_options o;
