@@ -283,11 +283,16 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         /* Mask the peak itself too: a centroid can land away from a lone hot pixel. */
         mask_disk(mask, wk->width, wk->height, (double)px, (double)py, dc_r);
         mask_disk(mask, wk->width, wk->height, cx, cy, dc_r);
+        /* a clipped spot's brightness says nothing: its star decides */
+        int clipped = sat > 0 && image->data[peaks[next].i] >= sat;
         if (ndc == 0 && cand == 0) {
-            /* the spots within half the brightest's level: each may be a DC spot */
+            /* the spots within half the brightest's level (clipped: the other clipped
+             * spots; well-exposed lobes of a saturated image reach 85 % of full scale):
+             * each may be a DC spot */
             double xy[8][2];
             size_t nb = 0;
-            for (size_t k = 0; k < npeaks && nb < 8 && peaks[k].v - bg >= 0.5 * peak; k++) {
+            double level = clipped ? 0.98 * peak : 0.5 * peak;
+            for (size_t k = 0; k < npeaks && nb < 8 && peaks[k].v - bg >= level; k++) {
                 double kx = (double)(peaks[k].i % wk->width), ky = (double)(peaks[k].i / wk->width);
                 int dup = 0;
                 for (size_t o = 0; o < nb && !dup; o++)
@@ -300,8 +305,6 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
             }
             lattice = sc_star_lattice_angle(wk, bg, floor_sigma, (const double (*)[2])xy, nb, dc_r);
         }
-        /* a clipped spot's brightness says nothing: its star decides */
-        int clipped = sat > 0 && image->data[peaks[next].i] >= sat;
         int order_of_found = 0;
         if (orders[py * wk->width + px] && !clipped)
             for (size_t s = 0; s < ndc && !order_of_found; s++)

@@ -37,16 +37,6 @@ static int ray_mean(const sc_image *img, double bg, double cx, double cy, double
     return 1;
 }
 
-/* Is (x, y) nearer to spot k than to every other spot of the list? */
-static int nearest_is(const double (*xy)[2], size_t n, size_t k, double x, double y)
-{
-    double dk = hypot(x - xy[k][0], y - xy[k][1]);
-    for (size_t o = 0; o < n; o++)
-        if (o != k && hypot(x - xy[o][0], y - xy[o][1]) < dk)
-            return 0;
-    return 1;
-}
-
 double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
                              double r_in)
 {
@@ -54,27 +44,56 @@ double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, const
      * bright spot they are nearest to: each source's orders add up at the lattice angle
      * (shared: one grating), another source's light seen from here spreads over many
      * angles. Counts, not values, so that a bright DC spot weighs no more than its few
-     * pixels; each spot's histogram normalised, so that one large star does not decide. */
+     * pixels; each spot's histogram normalised, so that one large star does not decide.
+     * One pass over the image; the pixels about the brightest spot are kept for the
+     * refinement. */
     enum { NB = 360 }; /* 0.25 deg bins over 90 deg */
-    double hist[NB] = {0}, one[NB];
+    double hist[NB] = {0};
+    double *one = calloc(n * NB, sizeof *one), *tot = calloc(n, sizeof *tot);
+    size_t cap = 4096, nk = 0;
+    double *kept = malloc(2 * cap * sizeof *kept); /* folded angle, weight */
     double thr = bg + 5.0 * sigma;
-    for (size_t k = 0; k < n; k++) {
-        memset(one, 0, sizeof one);
-        double tot = 0;
-        for (long y = 0; y < (long)img->height; y++)
-            for (long x = 0; x < (long)img->width; x++) {
-                if (!(img->data[(size_t)y * img->width + (size_t)x] > thr))
-                    continue;
-                double dx = (double)x - xy[k][0], dy = xy[k][1] - (double)y, r = hypot(dx, dy);
-                if (r < r_in || (n > 1 && !nearest_is(xy, n, k, (double)x, (double)y)))
-                    continue;
-                double f = fmod(fmod(atan2(dy, dx) * 180.0 / M_PI, 90.0) + 90.0, 90.0);
-                one[(size_t)(f / 90.0 * NB) % NB] += 1.0;
-                tot += 1.0;
-            }
-        for (size_t b = 0; b < NB && tot > 0; b++)
-            hist[b] += one[b] / tot;
+    if (!one || !tot || !kept) {
+        free(one);
+        free(tot);
+        free(kept);
+        return 0;
     }
+    for (long y = 0; y < (long)img->height; y++)
+        for (long x = 0; x < (long)img->width; x++) {
+            double v = img->data[(size_t)y * img->width + (size_t)x];
+            if (!(v > thr))
+                continue;
+            size_t k = 0;
+            double dk = hypot((double)x - xy[0][0], (double)y - xy[0][1]);
+            for (size_t o = 1; o < n; o++) {
+                double d = hypot((double)x - xy[o][0], (double)y - xy[o][1]);
+                if (d < dk) {
+                    dk = d;
+                    k = o;
+                }
+            }
+            if (dk < r_in)
+                continue;
+            double f = fmod(fmod(atan2(xy[k][1] - (double)y, (double)x - xy[k][0]) * 180.0 / M_PI, 90.0) + 90.0, 90.0);
+            one[k * NB + (size_t)(f / 90.0 * NB) % NB] += 1.0;
+            tot[k] += 1.0;
+            if (k == 0) {
+                if (nk == cap) {
+                    double *g = realloc(kept, 4 * cap * sizeof *kept);
+                    if (!g)
+                        continue;
+                    kept = g;
+                    cap *= 2;
+                }
+                kept[2 * nk] = f;
+                kept[2 * nk + 1] = v - thr;
+                nk++;
+            }
+        }
+    for (size_t k = 0; k < n; k++)
+        for (size_t b = 0; b < NB && tot[k] > 0; b++)
+            hist[b] += one[k * NB + b] / tot[k];
     /* 1 deg box smoothing, circular */
     double best = -1;
     size_t arg = 0;
@@ -88,27 +107,21 @@ double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, const
         }
     }
     double a = ((double)arg + 0.5) * 90.0 / NB;
-    /* Refine: the brightness-weighted mean angle of the pixels within 0.6 deg of it about
-     * the brightest spot (a lobe is a fraction of a degree wide; the rays of the star test
-     * are 1-2 px). */
+    /* Refine: the brightness-weighted mean angle of the brightest spot's pixels within
+     * 0.6 deg of it (a lobe is a fraction of a degree wide; the star test's rays 1-2 px). */
     double sw = 0, swa = 0;
-    for (long y = 0; y < (long)img->height; y++)
-        for (long x = 0; x < (long)img->width; x++) {
-            double v = img->data[(size_t)y * img->width + (size_t)x];
-            if (!(v > thr))
-                continue;
-            double dx = (double)x - xy[0][0], dy = xy[0][1] - (double)y, r = hypot(dx, dy);
-            if (r < r_in || (n > 1 && !nearest_is(xy, n, 0, (double)x, (double)y)))
-                continue;
-            double f = fmod(fmod(atan2(dy, dx) * 180.0 / M_PI, 90.0) + 90.0, 90.0);
-            double d = remainder(f - a, 90.0);
-            if (fabs(d) <= 0.6) {
-                sw += v - thr;
-                swa += (v - thr) * d;
-            }
+    for (size_t i = 0; i < nk; i++) {
+        double d = remainder(kept[2 * i] - a, 90.0);
+        if (fabs(d) <= 0.6) {
+            sw += kept[2 * i + 1];
+            swa += kept[2 * i + 1] * d;
         }
+    }
     if (sw > 0)
         a += swa / sw;
+    free(one);
+    free(tot);
+    free(kept);
     a = fmod(a + 90.0, 90.0);
     return a > 45.0 ? a - 90.0 : a;
 }
