@@ -54,7 +54,7 @@ expect_err "no source at (5.0, 5.0)"
 expect_err "the nearest source in the frame is at (180.0, 160.0)"
 expect_status 0 "$SPINCAM" flicker "$D/frame.tif" --psf "$D/psf.tif" $DEF --source 185,160 --json "$tmp/off.json"
 expect_out "note: the source position (185.0, 160.0) was moved 5.0 px to the DC spot at (180.0, 160.0)"
-! grep -q "cross the light of the source at (185.0" "$tmp/out" || fail "snapped source: overlap note with itself"
+! grep -q "crossing arcs" "$tmp/out" || fail "snapped source: crossing note with itself"
 for k in fundamental_hz flicker_index percent_flicker; do
     [ "$(json_num $k "$tmp/off.json")" = "$(json_num $k "$tmp/auto.json")" ] ||
         fail "--source 5 px off: $k $(json_num $k "$tmp/off.json"), automatic $(json_num $k "$tmp/auto.json")"

@@ -33,13 +33,18 @@ static int brightest_near(const sc_image *f, double x, double y, double rad, siz
     return found;
 }
 
+double sc_source_snap_radius(const sc_psf *psf)
+{
+    return fmax(2.0, fmin(8.0, 0.25 * psf->r_min_px));
+}
+
 sc_status sc_source_snap(const sc_image *frame, const sc_calibration *cal, double background,
                          double sigma, double *x, double *y, sc_notes *notes, sc_error *err)
 {
     const sc_psf *psf = sc_calibration_for(cal, *x, *y);
     /* A few pixels (a position read off a viewer), and far inside the first orders so a
      * lobe is never taken for the DC spot. */
-    double snap = fmax(2.0, fmin(8.0, 0.25 * psf->r_min_px));
+    double snap = sc_source_snap_radius(psf);
     double thr = background + DETECT_SIGMA * sigma;
     size_t px = 0, py = 0;
     float v = 0;

@@ -60,6 +60,10 @@ sc_status sc_lobe_radius_check(double r_cal_px, double r_frame_px, double tol_px
  * that puts the kernel's rows off the frame's. At least 2 px. */
 double sc_lobe_radius_tolerance_px(const sc_psf *p);
 
+/* How far a point given by hand may be from its DC spot (and still be that source):
+ * a quarter of the inner lobe radius, within 2..8 px. */
+double sc_source_snap_radius(const sc_psf *psf);
+
 /* The DC spot at or near (x, y): the brightest pixel within the snap radius
  * (min(8 px, r_min / 4): a few pixels, far inside the lobes) must rise 30 sigma above the
  * background (the source finder's threshold); (x, y) moves to its centroid (with a note
