@@ -10,6 +10,10 @@
 /* Lobes fainter than this over the noise are not judged: their half maximum would sit
  * within a few sigma of the background and noise would cross it. */
 #define JUDGE_SNR 20.0
+/* Widest a stationary lobe may be across its arc: a focused lens images the source in a
+ * few px; 24 px allows a badly defocused one. A spinning frame's arcs are tens to
+ * hundreds of px long. */
+#define STATIONARY_MAX_ACROSS_PX 24.0
 
 /* Mean of the kernel over radii r-1, r, r+1 at display angle a (degrees); 0 off it. */
 static double ring_value(const sc_psf *p, double r, double a_deg, int *valid)
@@ -117,6 +121,26 @@ sc_status sc_calibration_check_stationary(const sc_calibration *cal, const char 
                                 "grating stopped at angle 0 (swapped the frame and --psf?)",
                                 name, cal->psfs[i].x, cal->psfs[i].y, s.lit_arc_deg, s.lit_arc_px,
                                 s.stationary_max_px, s.radial_fwhm_px);
+        /* The arc test needs the ring inside the kernel crop; the lobes' own angular width
+         * does not: a stationary lobe is the lens image of the source (a few px across the
+         * arc, a broadband one streaked radially, not along the arc). */
+        const sc_psf *p = &cal->psfs[i];
+        double r = p->lobe_radius_px[0];
+        for (size_t k = 0; k < p->lobe_count && k < SC_PSF_MAX_LOBES; k++)
+            if (p->lobe_measured[k]) {
+                r = p->lobe_radius_px[k];
+                break;
+            }
+        double across_px = p->angular_fwhm_deg * DEG * r;
+        if (p->lobe_snr >= JUDGE_SNR && across_px > STATIONARY_MAX_ACROSS_PX)
+            return sc_error_set(err, SC_ERR_INVALID,
+                                "%s looks like a frame taken while the grating spun: the lobes of the "
+                                "source at (%.1f, %.1f) are %.2f deg (%.0f px) wide along their arc at "
+                                "radius %.0f px, but a stationary calibration's lobes are spots (at most "
+                                "%.0f px): calibrate from an image taken with the grating stopped at "
+                                "angle 0 (swapped the frame and --psf?)",
+                                name, p->x, p->y, p->angular_fwhm_deg, across_px, r,
+                                STATIONARY_MAX_ACROSS_PX);
     }
     return SC_OK;
 }
