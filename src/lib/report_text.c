@@ -29,10 +29,12 @@ sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
     if (r->verdict && !strcmp(r->verdict, SC_VERDICT_ABOVE_LIMIT))
         fprintf(fp, "  %-30s %s\n", "verdict", r->verdict);
     fprintf(fp, "  %-30s %.6g / %.6g / %.6g\n", "min / mean / max", r->min, r->mean, r->max);
-    if (!r->flicker_detected) {
-        fprintf(fp, "  %-30s %s\n", "fundamental",
-                r->above_limit ? "n/a: flicker above the resolvable limit"
-                               : "no flicker: nothing rises above the noise");
+    if (!r->flicker_detected && r->unresolved_flicker) {
+        fprintf(fp, "  %-30s not resolved: faster than the resolvable limit (see the notes)\n", "fundamental");
+    } else if (!r->flicker_detected && r->above_limit) {
+        fprintf(fp, "  %-30s n/a: flicker above the resolvable limit (see the notes)\n", "fundamental");
+    } else if (!r->flicker_detected) {
+        fprintf(fp, "  %-30s no flicker: nothing rises above the noise\n", "fundamental");
     } else {
         const char *tb = r->timebase_reference ? "reference" : "time base";
         fprintf(fp, "  %-30s %.6f Hz +- %.2g Hz (1 sigma: noise %.2g, %s %.2g; larger: %s)\n",
@@ -102,7 +104,7 @@ sc_status sc_report_summary(FILE *fp, const sc_report_entry *entries, size_t n, 
         if (r->flicker_detected)
             fprintf(fp, "%14.4f ", r->fundamental.frequency_hz);
         else
-            fprintf(fp, "%14s ", "no flicker");
+            fprintf(fp, "%14s ", r->unresolved_flicker ? "unresolved" : "no flicker");
         cell(fp, &r->percent_flicker, 3);
         fputc(' ', fp);
         cell(fp, &r->flicker_index, 4);

@@ -33,6 +33,14 @@ typedef struct sc_psf {
     sc_image kernel;          /* background-subtracted crop centred on the source, lobes sum
                                  to 1 (saturated pixels set to 0), float */
     double kernel_cx, kernel_cy; /* the DC spot centre inside the kernel image */
+    /* Colour (DESIGN.md's grating equation): sin of the first order's diffraction angle at
+     * the lobe peak, lambda / d, and the dominant wavelength it gives; both 0 when unknown.
+     * From the focal length in pixels when the optics are given, else from the radius of
+     * the cross orders (1, 1) over that of the first orders (cross_order_ratio, 0 when
+     * they could not be measured: their ratio, sqrt 2 and a little more, sets lambda / d). */
+    double sin_diffraction;
+    double wavelength_nm;
+    double cross_order_ratio;
 } sc_psf;
 
 typedef struct sc_calibration {
@@ -47,6 +55,9 @@ typedef struct sc_calibrate_options {
     double saturation_dn;     /* <= 0: the image's maximum, if it forms a plateau */
     size_t max_sources;       /* 0 = no limit */
     double min_lobe_snr;      /* lobes weaker than this over the noise are not lobes (default 3) */
+    double lines_per_mm;      /* grating, for the wavelength estimate (default 531; <= 0 none) */
+    double focal_px;          /* focal length over pixel pitch (0 = unknown: the cross orders
+                                 give the scale) */
 } sc_calibrate_options;
 
 void sc_calibrate_options_init(sc_calibrate_options *opts);
@@ -63,5 +74,14 @@ sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_err
  * source, or the only one. */
 const sc_psf *sc_calibration_for(const sc_calibration *cal, double x, double y);
 void sc_calibration_free(sc_calibration *cal);
+
+/* A calibration of one colour for a source of another: the first-order lobe radius the
+ * frame shows about (x, y) (peak of the ring mean over 0.5 to 2 times psf's lobe radius;
+ * 0 when no ring stands out of the noise), and a copy of `in` stretched radially by
+ * `scale` about its DC spot (the lobe radius scales with the wavelength). *out owns a new
+ * kernel: free it with sc_image_free(&out->kernel). */
+sc_status sc_psf_frame_lobe_radius(const sc_image *frame, double x, double y, const sc_psf *psf,
+                                   double *radius, sc_error *err);
+sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *err);
 
 #endif
