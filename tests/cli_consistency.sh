@@ -27,7 +27,7 @@ awk -v f="$f" 'BEGIN { exit !(f > 95999 && f < 96001) }' || fail "default fixtur
 # 1. Frame and calibration image swapped.
 flick 1 "$D/psf.tif" "$D/frame.tif" $DEF
 expect_err "$D/frame.tif looks like a frame taken while the grating spun"
-expect_err "wide along their arc"
+expect_err "separate stretches"
 expect_status 1 "$SPINCAM" calibrate "$D/frame.tif" -o "$tmp/c.json"
 expect_err "$D/frame.tif looks like a frame taken while the grating spun"
 [ ! -e "$tmp/c.json" ] || fail "a refused calibration was written"

@@ -14,6 +14,9 @@
  * few px; 24 px allows a badly defocused one. A spinning frame's arcs are tens to
  * hundreds of px long. */
 #define STATIONARY_MAX_ACROSS_PX 24.0
+/* Lit stretches a stationary lobe's ring may show within +-44 deg: the lobe, and a
+ * neighbour's order or a structured (astigmatic) spot split in two. */
+#define STATIONARY_MAX_RUNS 3
 
 /* Mean of the kernel over radii r-1, r, r+1 at display angle a (degrees); 0 off it. */
 static double ring_value(const sc_psf *p, double r, double a_deg, int *valid)
@@ -47,6 +50,7 @@ static double half_width(const double *v, size_t n, size_t ipk, double step)
 void sc_lobe_shape_measure(const sc_psf *p, sc_lobe_shape *out)
 {
     out->judged = 0;
+    out->lit_runs = 0;
     out->radial_fwhm_px = out->lit_arc_px = out->lit_arc_deg = out->stationary_max_px = 0;
     int k = -1;
     for (size_t q = 0; q < p->lobe_count && q < SC_PSF_MAX_LOBES && k < 0; q++)
@@ -75,8 +79,14 @@ void sc_lobe_shape_measure(const sc_psf *p, sc_lobe_shape *out)
             ipk = j;
     }
     double lit = 0;
-    for (size_t j = 0; j < nt; j++)
-        lit += tv[j] && t[j] >= 0.5 * t[ipk];
+    size_t runs = 0;
+    for (size_t j = 0; j < nt; j++) {
+        int on = tv[j] && t[j] >= 0.5 * t[ipk];
+        lit += on;
+        /* a stretch counts from 2 steps on: one sample over half maximum is noise */
+        runs += on && j + 1 < nt && tv[j + 1] && t[j + 1] >= 0.5 * t[ipk] &&
+                (j == 0 || !(tv[j - 1] && t[j - 1] >= 0.5 * t[ipk]));
+    }
     double apk = a0 - 44.0 + (double)ipk * step;
     free(t);
     free(tv);
@@ -100,6 +110,7 @@ void sc_lobe_shape_measure(const sc_psf *p, sc_lobe_shape *out)
     out->radial_fwhm_px = half_width(rv, nr, ir, rs);
     free(rv);
     out->lit_arc_deg = lit * step;
+    out->lit_runs = runs;
     out->lit_arc_px = out->lit_arc_deg * DEG * r;
     out->stationary_max_px = 3.0 * (3.0 * out->radial_fwhm_px + 4.0);
     out->judged = 1;
@@ -112,6 +123,16 @@ sc_status sc_calibration_check_stationary(const sc_calibration *cal, const char 
     for (size_t i = 0; i < cal->count; i++) {
         sc_lobe_shape s;
         sc_lobe_shape_measure(&cal->psfs[i], &s);
+        /* A stationary lobe is one spot on its ring; a flickering source's arcs, swept,
+         * are dashed: several separate lit stretches. */
+        if (s.judged && s.lit_runs >= STATIONARY_MAX_RUNS + 1)
+            return sc_error_set(err, SC_ERR_INVALID,
+                                "%s looks like a frame taken while the grating spun: the lobe ring of "
+                                "the source at (%.1f, %.1f) is lit in %zu separate stretches over %.1f "
+                                "deg (dashed arcs of a flickering light), but a stationary "
+                                "calibration's lobe is one spot: calibrate from an image taken with "
+                                "the grating stopped at angle 0 (swapped the frame and --psf?)",
+                                name, cal->psfs[i].x, cal->psfs[i].y, s.lit_runs, s.lit_arc_deg);
         if (s.judged && s.lit_arc_px > s.stationary_max_px)
             return sc_error_set(err, SC_ERR_INVALID,
                                 "%s looks like a frame taken while the grating spun: the lobes of the "

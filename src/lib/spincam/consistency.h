@@ -26,6 +26,7 @@ extern "C" {
 typedef struct sc_lobe_shape {
     double radial_fwhm_px;    /* radial width at half maximum */
     double lit_arc_px;        /* length of arc above half the ring's maximum */
+    size_t lit_runs;          /* separate stretches of the ring above that half maximum */
     double lit_arc_deg;       /* the same in degrees */
     double stationary_max_px; /* the most lit arc a stationary lobe can have (see below) */
     int judged;               /* 0: too faint or off the kernel to judge */
