@@ -18,11 +18,11 @@ expect_out "duty: 0.502994 (high 84 of 167 cycles)"
 expect_status 0 timeout 10 "$SPINCAM" rig status --port "$tmp/tty"
 expect_out "mode: SQUARE"
 expect_status 0 timeout 10 "$SPINCAM" rig id --port "$tmp/tty"
-expect_out "SPINCAM-RIG 1 atmega328p 16000000"
+expect_out "SPINCAM-RIG 2 atmega328p 16000000"
 expect_out "port: $tmp/tty (libserialport)"
 # without the preload, libserialport 0.1.1 refuses the pty: the termios fallback
 expect_status 0 timeout 10 env -u LD_PRELOAD "$SPINCAM" rig id --port "$tmp/tty"
-expect_out "SPINCAM-RIG 1 atmega328p 16000000"
+expect_out "SPINCAM-RIG 2 atmega328p 16000000"
 expect_out "port: $tmp/tty (termios)"
 # found by libserialport but refused at sp_open (TIOCMGET): the same fallback
 expect_status 0 timeout 10 env SPINCAM_TTYPORT_SYSFS_ONLY=1 "$SPINCAM" rig id --port "$tmp/tty"

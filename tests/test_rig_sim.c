@@ -77,7 +77,7 @@ int main(int argc, char **argv)
     /* the bytes go through libserialport (tests/rig_ttyport.sh preloads the pty shim) */
     CHECK(strcmp(sc_serial_rig_driver(rig), "libserialport") == 0, "driver %s, want libserialport",
           sc_serial_rig_driver(rig));
-    CHECK(info.protocol == 1 && info.f_cpu_hz == 16000000UL, "ID: '%s'", info.banner);
+    CHECK(info.protocol == 2 && info.f_cpu_hz == 16000000UL, "ID: '%s'", info.banner);
     CHECK(strcmp(info.mcu, "atmega328p") == 0, "ID mcu '%s'", info.mcu);
 
     /* state after reset: off, 1 kHz 50 % prepared */

@@ -14,19 +14,25 @@ static void print_help(void)
            "       spincam rig status --port PORT [--baud B] [--timeout T]\n"
            "       spincam rig set    --port PORT [--freq F] [--duty D]\n"
            "                          [--mode square|on|off|burst] [--count N] [--every M]\n"
-           "       spincam rig trigger --port PORT\n"
+           "       spincam rig trigger --port PORT [--periods N]\n"
            "       spincam rig sweep  --port PORT --freqs LIST (--capture CMD | --watch DIR) ...\n"
            "                          (see 'spincam rig sweep --help')\n\n"
            "Drive the Arduino LED rig: an Arduino Uno running the spincam-rig firmware\n"
            "(LED on pin 9, camera trigger on pin 10), protocol in spincam-rig(1).\n\n"
            "  --port PORT      serial device of the Arduino (e.g. /dev/ttyACM0)\n"
            "  --baud B         baud rate (default 115200, the firmware's)\n"
-           "  --timeout T      patience per reply (default 1s; units s, ms)\n"
+           "  --timeout T      patience per reply (default 1s; units s, ms); a reply that\n"
+           "                   does not come, comes garbled or was not readable is asked\n"
+           "                   again (3 tries)\n"
+           "  --boot-wait T    how long the board may take to boot after the port opens\n"
+           "                   (default 2.5s, whatever --timeout is)\n"
            "  --freq F         LED frequency (Hz, kHz, MHz); the timer makes the nearest it can\n"
            "  --duty D         fraction of the period the LED is on, 0 < D < 1\n"
            "  --mode M         square (default after --freq), on, off, burst\n"
            "  --count N        burst: pulses per burst\n"
            "  --every M        burst: periods per burst cycle (repeat); 0 = one burst\n"
+           "  --periods N      trigger: the pulse on pin 10 lasts until the LED's high time\n"
+           "                   ends in the N-th period (default 1: the LED's high time)\n"
            "  -h, --help       this help;  -V, --version  the version\n\n"
            "set and status print the waveform the timer really makes: its frequency is\n"
            "16 MHz / (prescaler x period ticks), e.g. 95808.383234 Hz for 96 kHz.\n"
@@ -54,7 +60,16 @@ int rig_connection_option(rig_connection *conn, const char *cmd, int c, const ch
             return -1;
         }
         conn->opt.timeout_ms = (unsigned)(t * 1000 + 0.5);
-        conn->opt.boot_ms = conn->opt.timeout_ms * 2 < 2500 ? conn->opt.timeout_ms * 2 : 2500;
+        return 1;
+    case 'W':
+        /* the boot wait is the board's, not the line's: independent of --timeout */
+        if (cli_quantity(cmd, "--boot-wait", arg, SC_UNIT_TIME, SC_POSITIVE, &t))
+            return -1;
+        if (t < 0.01 || t > 600) {
+            cli_usage_error(cmd, "--boot-wait: '%s': expected 10ms to 600s", arg);
+            return -1;
+        }
+        conn->opt.boot_ms = (unsigned)(t * 1000 + 0.5);
         return 1;
     default:
         return 0;
@@ -130,12 +145,13 @@ static int cmd_device(const char *sub, int argc, char **argv)
         {"timeout", required_argument, NULL, 't'}, {"freq", required_argument, NULL, 'f'},
         {"duty", required_argument, NULL, 'd'}, {"mode", required_argument, NULL, 'm'},
         {"count", required_argument, NULL, 'n'}, {"every", required_argument, NULL, 'e'},
+        {"boot-wait", required_argument, NULL, 'W'}, {"periods", required_argument, NULL, 'N'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     rig_connection conn = {0};
     double freq = NAN, duty = NAN;
     sc_serial_rig_mode mode = SC_SERIAL_RIG_SQUARE;
     int have_mode = 0;
-    long count = 0, every = 0;
+    long count = 0, every = 0, periods = 1;
     int c;
     opterr = 0;
     optind = 1;
@@ -147,6 +163,8 @@ static int cmd_device(const char *sub, int argc, char **argv)
             continue;
         if (!is_set && strchr("fdmne", c))
             return cli_usage_error(cmd, "option '%s' is for 'spincam rig set'", argv[optind - 1]);
+        if (c == 'N' && strcmp(sub, "trigger") != 0)
+            return cli_usage_error(cmd, "option '%s' is for 'spincam rig trigger'", argv[optind - 1]);
         switch (c) {
         case 'f':
             if (cli_quantity(cmd, "--freq", optarg, SC_UNIT_FREQUENCY, SC_POSITIVE, &freq))
@@ -170,6 +188,10 @@ static int cmd_device(const char *sub, int argc, char **argv)
             break;
         case 'e':
             if (cli_integer(cmd, "--every", optarg, 0, 60000, &every))
+                return EXIT_USAGE;
+            break;
+        case 'N':
+            if (cli_integer(cmd, "--periods", optarg, 1, 255, &periods))
                 return EXIT_USAGE;
             break;
         case 'h':
@@ -208,7 +230,7 @@ static int cmd_device(const char *sub, int argc, char **argv)
         if ((st = sc_serial_rig_status(rig, &state, &err)) == SC_OK)
             rig_print_state(&state);
     } else if (strcmp(sub, "trigger") == 0) {
-        st = sc_serial_rig_trigger(rig, &err);
+        st = sc_serial_rig_trigger(rig, (unsigned)periods, &err);
     } else {
         if (!isnan(freq) || !isnan(duty))
             st = sc_serial_rig_set(rig, freq, duty, &state, &err);

@@ -4,7 +4,8 @@
  * frequency and duty come from the hardware, never from software timing. Pin 10
  * (PB2/OC1B) gives a camera trigger pulse that coincides with the first LED pulse of a
  * burst (or of the next period, on TRIGGER). A line protocol at 115200 baud, 8N1,
- * documented in spincam-rig(1): every command gets exactly one reply line. */
+ * documented in spincam-rig(1): every command gets exactly one reply line, tagged
+ * like the command (rig_protocol.h). */
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/sleep.h>
@@ -20,6 +21,10 @@
 /* Bytes from the UART receive interrupt to the main loop. */
 static volatile uint8_t rx_ring[RX_RING];
 static volatile uint8_t rx_head, rx_tail;
+static volatile uint8_t rx_lost; /* a byte came while the ring was full */
+
+/* The tag of the command being answered ("#12"), "" for an untagged one. */
+static char reply_tag[RIG_TAG_DIGITS_MAX + 2];
 
 enum mode { MODE_OFF, MODE_ON, MODE_SQUARE, MODE_BURST };
 
@@ -32,6 +37,8 @@ static volatile uint16_t burst_every;    /* periods per burst cycle, 0 = one bur
 static volatile uint16_t burst_next;     /* index of the next period in its burst cycle */
 static volatile uint8_t burst_done;      /* the single burst has been emitted */
 static volatile uint8_t trigger_pending; /* TRIGGER: fire OC1B on the next period */
+static volatile uint8_t trigger_left;    /* periods the trigger pulse still lasts */
+static uint16_t ocr1b_normal;            /* OCR1B outside a long trigger pulse */
 
 ISR(USART_RX_vect)
 {
@@ -40,6 +47,8 @@ ISR(USART_RX_vect)
     if (next != rx_tail) {
         rx_ring[rx_head] = c;
         rx_head = next;
+    } else {
+        rx_lost = 1; /* answered with an error at the end of the line */
     }
 }
 
@@ -66,8 +75,22 @@ ISR(TIMER1_COMPA_vect)
         }
     } else {
         a = 1;
-        b = trigger_pending;
-        trigger_pending = 0;
+        if (trigger_pending) {
+            /* OC1B rises at the next BOTTOM; a pulse of one period falls with the LED
+             * (OCR1B = OCR1A), a longer one is held high by OCR1B = TOP (buffered
+             * until that BOTTOM) and released here after its last period */
+            b = 1;
+            trigger_left = trigger_pending;
+            trigger_pending = 0;
+            if (trigger_left > 1)
+                OCR1B = ICR1;
+        } else if (trigger_left > 1) {
+            b = 1;
+            if (--trigger_left == 1)
+                OCR1B = ocr1b_normal;
+        } else {
+            trigger_left = 0;
+        }
         if (!b)
             TIMSK1 = 0;
     }
@@ -119,6 +142,16 @@ static void put_uint(uint32_t v)
     put_fixed(v, 0);
 }
 
+/* Ends a reply line: the command's tag, if it had one, then CR LF. */
+static void put_end(void)
+{
+    if (reply_tag[0]) {
+        put_char(' ');
+        put_str(reply_tag);
+    }
+    put_str("\r\n");
+}
+
 static void stop_timer(void)
 {
     TCCR1B = 0;
@@ -134,6 +167,8 @@ static void start_timer(uint8_t com)
     ICR1 = (uint16_t)(plan.period_ticks - 1);
     OCR1A = (uint16_t)(plan.high_ticks - 1);
     OCR1B = (uint16_t)(plan.high_ticks - 1);
+    ocr1b_normal = OCR1B;
+    trigger_pending = trigger_left = 0;
     TCNT1 = (uint16_t)(plan.period_ticks - 1);
     TCCR1A = (uint8_t)(com | _BV(WGM11));
     TCCR1B = (uint8_t)(_BV(WGM13) | _BV(WGM12) | plan.cs_bits);
@@ -189,19 +224,20 @@ static void put_state(void)
     put_uint(burst_every);
     put_str(" DONE ");
     put_uint(burst_done);
-    put_str("\r\n");
+    put_end();
 }
 
 static void put_err(const char *what)
 {
     put_str("ERR ");
     put_str(what);
-    put_str("\r\n");
+    put_end();
 }
 
 static void put_banner(void)
 {
-    put_str(RIG_BANNER "\r\n");
+    put_str(RIG_BANNER);
+    put_end();
 }
 
 static char upcase(char c)
@@ -350,23 +386,59 @@ static void cmd_mode(char *args)
     put_state();
 }
 
-static void cmd_trigger(void)
+/* TRIGGER [periods]: one pulse on pin 10 rising with the next LED period, lasting
+ * the LED's high time (1 period, the default) or until the LED's high time ends in
+ * the last of `periods` periods. */
+static void cmd_trigger(char *args)
 {
+    uint64_t periods = 1;
+    char *w = next_word(&args);
+    if ((*w && (parse_fixed(w, 0, &periods) != 0 || periods < 1 || periods > 255)) || *next_word(&args)) {
+        put_err(RIG_ERR_TRIGGER_PERIODS);
+        return;
+    }
     if (mode != MODE_SQUARE) {
         put_err("TRIGGER needs MODE SQUARE (bursts trigger by themselves)");
         return;
     }
+    if (trigger_pending || trigger_left) {
+        put_err("TRIGGER: the previous pulse is not over");
+        return;
+    }
     uint8_t sreg = SREG;
     cli();
-    trigger_pending = 1;
+    trigger_pending = (uint8_t)periods;
     TIFR1 = _BV(OCF1A);
     TIMSK1 = _BV(OCIE1A);
     SREG = sreg;
-    put_str("OK TRIGGER\r\n");
+    put_str("OK TRIGGER");
+    put_end();
+}
+
+/* Takes a trailing tag word "#n" off line into reply_tag ("" when there is none). */
+static void take_tag(char *line)
+{
+    reply_tag[0] = 0;
+    char *end = line + strlen(line);
+    while (end > line && (end[-1] == ' ' || end[-1] == '\t'))
+        end--;
+    char *w = end;
+    while (w > line && w[-1] != ' ' && w[-1] != '\t')
+        w--;
+    uint8_t digits = (uint8_t)(end - w - 1);
+    if (w[0] != '#' || digits < 1 || digits > RIG_TAG_DIGITS_MAX)
+        return;
+    for (char *p = w + 1; p < end; p++)
+        if (*p < '0' || *p > '9')
+            return;
+    memcpy(reply_tag, w, (size_t)(end - w));
+    reply_tag[end - w] = 0;
+    *w = 0;
 }
 
 static void handle_line(char *line)
 {
+    take_tag(line);
     char *args = line;
     char *w = next_word(&args);
     if (!*w)
@@ -379,8 +451,8 @@ static void handle_line(char *line)
         cmd_set(args);
     else if (strcmp(w, "MODE") == 0)
         cmd_mode(args);
-    else if (strcmp(w, "TRIGGER") == 0 && !*next_word(&args))
-        cmd_trigger();
+    else if (strcmp(w, "TRIGGER") == 0)
+        cmd_trigger(args);
     else
         put_err("unknown command (ID, STATUS, SET, MODE, TRIGGER)");
 }
@@ -401,7 +473,7 @@ static int rx_pop(uint8_t *c)
 int main(void)
 {
     static char line[LINE_MAX + 1];
-    uint8_t len = 0, overflow = 0, garbage = 0;
+    uint8_t len = 0, overflow = 0, garbage = 0, after_cr = 0;
     DDRB |= _BV(DDB1) | _BV(DDB2);
     PORTB &= (uint8_t)~(_BV(PB1) | _BV(PB2));
     uart_init();
@@ -425,17 +497,27 @@ int main(void)
             sei();
             continue;
         }
-        if (c == '\n') {
+        /* a line ends at CR, LF or CR LF (the LF of a CR LF ends nothing) */
+        uint8_t was_cr = after_cr;
+        after_cr = c == '\r';
+        if (c == '\r' || c == '\n') {
+            if (c == '\n' && was_cr)
+                continue;
             line[len] = 0;
-            if (overflow)
+            cli();
+            uint8_t lost = rx_lost;
+            rx_lost = 0;
+            sei();
+            reply_tag[0] = 0; /* a line that cannot be read is answered untagged */
+            if (lost)
+                put_err(RIG_ERR_OVERFLOW);
+            else if (overflow)
                 put_err("line too long");
             else if (garbage)
                 put_err("unreadable bytes in command (wrong baud rate?)");
             else
                 handle_line(line);
             len = overflow = garbage = 0;
-        } else if (c == '\r') {
-            continue;
         } else if (c < 0x20 || c > 0x7e) {
             garbage = 1;
         } else if (len < LINE_MAX) {

@@ -4,10 +4,20 @@
 #define SPINCAM_RIG_PROTOCOL_H
 
 /* Identification line, also sent once at every reset: name, protocol version, MCU,
- * CPU clock in Hz. */
+ * CPU clock in Hz. Protocol 2 added reply tags ("#n"), CR / CRLF line ends, the
+ * receive-overflow error and TRIGGER <periods>. */
 #define RIG_BANNER_PREFIX "SPINCAM-RIG"
-#define RIG_PROTOCOL_VERSION 1
-#define RIG_BANNER "SPINCAM-RIG 1 atmega328p 16000000"
+#define RIG_PROTOCOL_VERSION 2
+#define RIG_BANNER "SPINCAM-RIG 2 atmega328p 16000000"
+
+/* A command may end in a tag word "#n" (n: 1 to 5 digits); its reply line then ends
+ * in the same " #n", so a host can tell the reply to this command from a late reply
+ * to an earlier one. Lines the firmware cannot read (unreadable bytes, too long,
+ * bytes lost to a receive overflow) are answered untagged. */
+#define RIG_TAG_DIGITS_MAX 5
+
+#define RIG_ERR_OVERFLOW "receive overflow: bytes were lost (send one command, then wait for its reply)"
+#define RIG_ERR_TRIGGER_PERIODS "TRIGGER [periods 1..255]"
 
 #define RIG_ERR_FREQ_RANGE "frequency out of range: 0.238419..8000000 Hz"
 #define RIG_ERR_DUTY_RANGE "duty out of range: 0 < duty < 1 (MODE ON / MODE OFF for steady light)"

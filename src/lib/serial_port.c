@@ -32,6 +32,7 @@ struct sc_serial_port {
     char *name;
     unsigned char rx[RX_BUFFER]; /* bytes read but not yet returned */
     size_t rx_len;
+    int lost;                    /* a read or write failed: the device is gone */
 };
 
 static double now_ms(void)
@@ -254,8 +255,10 @@ sc_status sc_serial_port_write_line(sc_serial_port *port, const char *line, unsi
     int r;
     if (port->sp) {
         r = sp_blocking_write(port->sp, buf, n, timeout_ms ? timeout_ms : 1);
-        if (r < 0)
+        if (r < 0) {
+            port->lost = 1;
             return sp_fail(err, port->name, "write failed (device unplugged?)");
+        }
     } else {
         double deadline = now_ms() + timeout_ms;
         size_t done = 0;
@@ -265,9 +268,11 @@ sc_status sc_serial_port_write_line(sc_serial_port *port, const char *line, unsi
             if (left < 1 || poll(&pfd, 1, (int)left) <= 0)
                 break;
             ssize_t w = write(port->pty_fd, buf + done, n - done);
-            if (w < 0 && errno != EAGAIN && errno != EINTR)
+            if (w < 0 && errno != EAGAIN && errno != EINTR) {
+                port->lost = 1;
                 return sc_error_set(err, SC_ERR_IO, "%s: write failed (device unplugged?): %s", port->name,
                                     strerror(errno));
+            }
             if (w > 0)
                 done += (size_t)w;
         }
@@ -353,8 +358,10 @@ sc_status sc_serial_port_read_line(sc_serial_port *port, char *buf, size_t size,
         }
         port->rx_len = 0;
         int r = fill(port, deadline);
-        if (r < 0)
+        if (r < 0) {
+            port->lost = 1;
             return sc_error_set(err, SC_ERR_IO, "%s: read failed (device unplugged?)", port->name);
+        }
         if (r == 0) {
             buf[len] = 0;
             if (bad || too_long)
@@ -379,4 +386,9 @@ void sc_serial_port_discard(sc_serial_port *port, unsigned quiet_ms, unsigned ma
         if (r <= 0 || now_ms() >= end)
             return;
     }
+}
+
+int sc_serial_port_lost(const sc_serial_port *port)
+{
+    return port->lost;
 }

@@ -8,12 +8,16 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <time.h>
 
 struct sc_serial_rig {
     sc_serial_port *port;
     sc_serial_rig_options opt;
     unsigned long f_cpu_hz;
     int reset_seen;
+    int tagged;             /* the firmware tags its replies (protocol 2): commands carry "#n" */
+    unsigned long last_tag; /* the tag of the last command sent, 1..99999 */
+    sc_serial_rig_stats stats;
 };
 
 static const char *const mode_names[] = {"OFF", "ON", "SQUARE", "BURST"};
@@ -124,48 +128,142 @@ sc_status sc_serial_rig_parse_state(const char *line, unsigned long f_cpu_hz, sc
     return SC_OK;
 }
 
-/* Reads reply lines until one that is not an unasked banner; banners mark a reset. */
-static sc_status read_reply(sc_serial_rig *rig, int want_banner, char *reply, size_t size, sc_error *err)
+/* Splits a trailing " #n" tag off line (in place); returns n, or 0 for an untagged line. */
+static unsigned long split_tag(char *line)
 {
-    for (int lines = 0; lines < 8; lines++) {
-        sc_status st = sc_serial_port_read_line(rig->port, reply, size, rig->opt.timeout_ms, err);
+    char *hash = strrchr(line, '#');
+    if (!hash || hash == line || hash[-1] != ' ' || !hash[1] || strlen(hash + 1) > RIG_TAG_DIGITS_MAX)
+        return 0;
+    unsigned long n = 0;
+    for (const char *p = hash + 1; *p; p++) {
+        if (*p < '0' || *p > '9')
+            return 0;
+        n = n * 10 + (unsigned long)(*p - '0');
+    }
+    hash[-1] = 0;
+    return n;
+}
+
+/* How one try of an exchange ended, besides a reply. */
+enum { TRY_REPLY, TRY_SILENT, TRY_GARBLED, TRY_UNREAD, TRY_LOST, TRY_NOISE };
+
+/* Untagged: the first line that is not an unasked banner is the reply (what an old
+ * firmware, or a raw command, gets). Tagged: the reply is the line carrying `tag`;
+ * a line with another tag is a late reply to an earlier command and is dropped, an
+ * untagged banner marks a reset, an untagged ERR says the board could not read a
+ * line (ours, garbled on the way), any other line is noise and is dropped. */
+static int read_reply(sc_serial_rig *rig, unsigned long tag, int want_banner, char *reply, size_t size,
+                      sc_error *err)
+{
+    unsigned budget = rig->opt.timeout_ms;
+    for (int lines = 0; lines < 16; lines++) {
+        struct timespec t0, t1;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        sc_status st = sc_serial_port_read_line(rig->port, reply, size, budget, err);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        unsigned used = (unsigned)((t1.tv_sec - t0.tv_sec) * 1000 + (t1.tv_nsec - t0.tv_nsec) / 1000000);
+        budget = used < budget ? budget - used : 1;
+        if (st == SC_ERR_FORMAT)
+            return TRY_GARBLED;
         if (st != SC_OK)
-            return st;
+            return sc_serial_port_lost(rig->port) ? TRY_LOST : TRY_SILENT;
         if (!reply[0])
             continue;
-        if (is_banner(reply) && !want_banner) {
-            rig->reset_seen = 1;
-            continue;
+        unsigned long got = split_tag(reply);
+        if (!tag) {
+            if (is_banner(reply) && !want_banner) {
+                rig->reset_seen = 1;
+                continue;
+            }
+            return TRY_REPLY;
         }
-        return SC_OK;
+        if (got == tag)
+            return TRY_REPLY;
+        if (got) {
+            rig->stats.stale++;
+        } else if (is_banner(reply)) {
+            rig->reset_seen = 1;
+        } else if (strncmp(reply, "ERR", 3) == 0) {
+            sc_error_set(err, SC_ERR_FORMAT, "%s: the rig could not read the command: %s",
+                         sc_serial_port_name(rig->port), reply[3] ? reply + 4 : "no reason given");
+            return TRY_UNREAD;
+        } else {
+            rig->stats.noise++;
+        }
     }
-    return sc_error_set(err, SC_ERR_FORMAT, "%s: the device keeps sending lines that answer nothing",
-                        sc_serial_port_name(rig->port));
+    sc_error_set(err, SC_ERR_FORMAT, "%s: the device keeps sending lines that answer nothing",
+                 sc_serial_port_name(rig->port));
+    return TRY_NOISE;
+}
+
+/* Ends any partial line the board holds (a "\n": it answers untagged if it held
+ * bytes), then drops what is in flight. Late replies that still come are told apart
+ * by their tags. */
+static void resync(sc_serial_rig *rig)
+{
+    sc_serial_port_write_line(rig->port, "", rig->opt.timeout_ms, NULL);
+    sc_serial_port_discard(rig->port, 50, rig->opt.timeout_ms);
+}
+
+/* One command, one reply: tried up to opt.attempts times; before each retry the line
+ * is resynchronised. A garbled reply or a command the board could not read is retried
+ * like a silent one; only a port that is gone ends at once. */
+static sc_status exchange_tagged(sc_serial_rig *rig, const char *line, int tagged, int want_banner, char *reply,
+                                 size_t size, sc_error *err)
+{
+    int how = TRY_SILENT;
+    unsigned attempt;
+    for (attempt = 0; attempt < rig->opt.attempts; attempt++) {
+        if (attempt > 0) {
+            rig->stats.retries++;
+            resync(rig);
+        }
+        char out[SC_SERIAL_RIG_LINE_MAX + 16];
+        unsigned long tag = 0;
+        if (tagged) {
+            rig->last_tag = rig->last_tag % 99999 + 1;
+            tag = rig->last_tag;
+            snprintf(out, sizeof out, "%s #%lu", line, tag);
+        } else {
+            snprintf(out, sizeof out, "%s", line);
+        }
+        sc_status st = sc_serial_port_write_line(rig->port, out, rig->opt.timeout_ms, err);
+        if (st != SC_OK) {
+            sc_error_prefix(err, "'%s'", line);
+            return st;
+        }
+        how = read_reply(rig, tag, want_banner, reply, size, err);
+        if (how == TRY_REPLY)
+            return SC_OK;
+        if (how == TRY_LOST)
+            break;
+        if (how == TRY_GARBLED)
+            rig->stats.garbled++;
+        else if (how == TRY_SILENT)
+            rig->stats.timeouts++;
+        if (!tagged && how == TRY_GARBLED) {
+            /* without tags nothing tells a retry's reply from this one: stop here */
+            sc_serial_port_discard(rig->port, 50, 500);
+            attempt++;
+            break;
+        }
+    }
+    if (how != TRY_LOST && attempt > 1)
+        sc_error_prefix(err, "'%s': no usable reply in %u tries; last", line, attempt);
+    else
+        sc_error_prefix(err, "'%s'", line);
+    return how == TRY_SILENT || how == TRY_LOST ? SC_ERR_IO : SC_ERR_FORMAT;
 }
 
 static sc_status exchange(sc_serial_rig *rig, const char *line, int want_banner, char *reply, size_t size,
                           sc_error *err)
 {
-    sc_status st = SC_OK;
-    for (unsigned attempt = 0; attempt < rig->opt.attempts; attempt++) {
-        st = sc_serial_port_write_line(rig->port, line, rig->opt.timeout_ms, err);
-        if (st != SC_OK)
-            return st;
-        st = read_reply(rig, want_banner, reply, size, err);
-        if (st == SC_OK || st != SC_ERR_IO)
-            break;
-        /* a silent device may be rebooting: try again (it resets when the port opens) */
-    }
-    if (st == SC_ERR_FORMAT)
-        sc_serial_port_discard(rig->port, 50, 500);
-    if (st != SC_OK)
-        sc_error_prefix(err, "'%s'", line);
-    return st;
+    return exchange_tagged(rig, line, rig->tagged, want_banner, reply, size, err);
 }
 
 sc_status sc_serial_rig_command(sc_serial_rig *rig, const char *line, char *reply, size_t size, sc_error *err)
 {
-    return exchange(rig, line, !strcasecmp(line, "ID"), reply, size, err);
+    return exchange_tagged(rig, line, 0, !strcasecmp(line, "ID"), reply, size, err);
 }
 
 static sc_status refused(sc_serial_rig *rig, const char *cmd, const char *reply, sc_error *err)
@@ -221,7 +319,7 @@ sc_status sc_serial_rig_open(const char *path, const sc_serial_rig_options *opt,
     if (!rig->opt.timeout_ms)
         rig->opt.timeout_ms = 1000;
     if (!rig->opt.boot_ms)
-        rig->opt.boot_ms = 2500;
+        rig->opt.boot_ms = SC_SERIAL_RIG_BOOT_MS;
     if (!rig->opt.attempts)
         rig->opt.attempts = 3;
     sc_status st = sc_serial_port_open(path, rig->opt.baud, &rig->port, err);
@@ -230,17 +328,27 @@ sc_status sc_serial_rig_open(const char *path, const sc_serial_rig_options *opt,
         return st;
     }
     /* A real Uno reboots when the port opens and answers nothing for ~1.6 s, then
-     * prints its banner; a board that does not reboot answers ID at once. Ask with
-     * short patience until the boot time is over. */
+     * prints its banner; a board that does not reboot answers ID at once. Ask
+     * (untagged: any firmware version answers) with the reply patience until the boot
+     * wait, which does not depend on that patience, is over. */
     sc_serial_rig_options saved = rig->opt;
-    rig->opt.attempts = 1 + rig->opt.boot_ms / rig->opt.timeout_ms;
+    unsigned boot_tries = 1 + (rig->opt.boot_ms + rig->opt.timeout_ms - 1) / rig->opt.timeout_ms;
+    rig->opt.attempts = boot_tries > rig->opt.attempts ? boot_tries : rig->opt.attempts;
     st = sc_serial_rig_identify(rig, info, err);
     rig->opt = saved;
+    if (st == SC_OK) {
+        /* one tagged ID: every banner before its reply (the boot banner, answers to
+         * the IDs sent while booting) is behind us, so a later banner is a reset */
+        char reply[SC_SERIAL_RIG_LINE_MAX];
+        rig->tagged = 1;
+        st = exchange(rig, "ID", 1, reply, sizeof reply, err);
+    }
     if (st != SC_OK) {
         sc_serial_rig_close(rig);
         return st;
     }
     rig->reset_seen = 0;
+    memset(&rig->stats, 0, sizeof rig->stats);
     *out = rig;
     return SC_OK;
 }
@@ -291,18 +399,37 @@ sc_status sc_serial_rig_status(sc_serial_rig *rig, sc_serial_rig_state *state, s
     return state_command(rig, "STATUS", state, err);
 }
 
-sc_status sc_serial_rig_trigger(sc_serial_rig *rig, sc_error *err)
+sc_status sc_serial_rig_trigger(sc_serial_rig *rig, unsigned periods, sc_error *err)
 {
-    char reply[SC_SERIAL_RIG_LINE_MAX];
-    sc_status st = exchange(rig, "TRIGGER", 0, reply, sizeof reply, err);
+    char reply[SC_SERIAL_RIG_LINE_MAX], cmd[32] = "TRIGGER";
+    if (periods > 255)
+        return sc_error_set(err, SC_ERR_INVALID, "trigger pulse of %u periods: at most 255", periods);
+    if (periods > 1)
+        snprintf(cmd, sizeof cmd, "TRIGGER %u", periods);
+    sc_status st = exchange(rig, cmd, 0, reply, sizeof reply, err);
     if (st != SC_OK)
         return st;
-    if ((st = refused(rig, "TRIGGER", reply, err)) != SC_OK)
+    if ((st = refused(rig, cmd, reply, err)) != SC_OK)
         return st;
     if (strcmp(reply, "OK TRIGGER") != 0)
         return sc_error_set(err, SC_ERR_FORMAT, "%s: 'TRIGGER': unexpected reply '%.80s'",
                             sc_serial_port_name(rig->port), reply);
     return SC_OK;
+}
+
+void sc_serial_rig_get_stats(const sc_serial_rig *rig, sc_serial_rig_stats *stats)
+{
+    *stats = rig->stats;
+}
+
+unsigned long sc_serial_rig_f_cpu(const sc_serial_rig *rig)
+{
+    return rig->f_cpu_hz;
+}
+
+int sc_serial_rig_lost(const sc_serial_rig *rig)
+{
+    return sc_serial_port_lost(rig->port);
 }
 
 int sc_serial_rig_reset_seen(sc_serial_rig *rig)

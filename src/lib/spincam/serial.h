@@ -53,11 +53,15 @@ sc_status sc_serial_port_read_line(sc_serial_port *port, char *buf, size_t size,
                                    sc_error *err);
 /* Drops input until the line has been quiet for quiet_ms (at most max_ms in all). */
 void sc_serial_port_discard(sc_serial_port *port, unsigned quiet_ms, unsigned max_ms);
+/* Non-zero once a read or write failed on the port itself (unplugged, hung up), as
+ * opposed to a deadline passing in silence. */
+int sc_serial_port_lost(const sc_serial_port *port);
 
 /* ---- the LED rig ---- */
 
 #define SC_SERIAL_RIG_BAUD 115200
 #define SC_SERIAL_RIG_LINE_MAX 256
+#define SC_SERIAL_RIG_BOOT_MS 2500
 
 typedef struct sc_serial_rig sc_serial_rig;
 
@@ -65,10 +69,22 @@ typedef struct sc_serial_rig sc_serial_rig;
 typedef struct sc_serial_rig_options {
     int baud;              /* default SC_SERIAL_RIG_BAUD */
     unsigned timeout_ms;   /* per reply, default 1000 */
-    unsigned boot_ms;      /* wait for the reset banner after opening, default 2500 (an
-                              Uno resets when the port opens; its bootloader takes ~1.6 s) */
-    unsigned attempts;     /* tries of a command whose reply timed out, default 3 */
+    unsigned boot_ms;      /* wait for the board after opening, default SC_SERIAL_RIG_BOOT_MS
+                              (an Uno resets when the port opens; its bootloader takes
+                              ~1.6 s); independent of timeout_ms */
+    unsigned attempts;     /* tries of a command whose reply timed out, came garbled or
+                              was not readable by the board, default 3 */
 } sc_serial_rig_options;
+
+/* What the line did since the rig was opened (every command is tagged, so a late
+ * reply is recognised and dropped, never taken for the answer to a later command). */
+typedef struct sc_serial_rig_stats {
+    unsigned long retries;  /* commands sent again after a resynchronisation */
+    unsigned long timeouts; /* tries that got no reply in time */
+    unsigned long garbled;  /* tries whose reply held unreadable bytes */
+    unsigned long stale;    /* late replies to earlier commands, dropped */
+    unsigned long noise;    /* other lines that answered nothing, dropped */
+} sc_serial_rig_stats;
 
 /* What the device said it is (its ID line). */
 typedef struct sc_serial_rig_info {
@@ -116,13 +132,20 @@ sc_status sc_serial_rig_set(sc_serial_rig *rig, double freq_hz, double duty, sc_
 sc_status sc_serial_rig_set_mode(sc_serial_rig *rig, sc_serial_rig_mode mode, unsigned count, unsigned every,
                              sc_serial_rig_state *state, sc_error *err);
 sc_status sc_serial_rig_status(sc_serial_rig *rig, sc_serial_rig_state *state, sc_error *err);
-/* One camera trigger pulse with the next LED period (SQUARE mode). */
-sc_status sc_serial_rig_trigger(sc_serial_rig *rig, sc_error *err);
+/* One camera trigger pulse on pin 10 rising with the next LED period (SQUARE mode),
+ * lasting the LED's high time (periods 0 or 1) or until the LED's high time ends in
+ * the last of `periods` periods (at most 255). */
+sc_status sc_serial_rig_trigger(sc_serial_rig *rig, unsigned periods, sc_error *err);
 /* Sends one raw command line and returns its reply line (an "ERR" reply is SC_OK here). */
 sc_status sc_serial_rig_command(sc_serial_rig *rig, const char *line, char *reply, size_t size, sc_error *err);
 /* Non-zero once the device has reset since the rig was opened or since the last call
  * (its banner arrived unasked); the call clears the flag. */
 int sc_serial_rig_reset_seen(sc_serial_rig *rig);
+void sc_serial_rig_get_stats(const sc_serial_rig *rig, sc_serial_rig_stats *stats);
+/* The CPU clock the rig's banner states (Hz). */
+unsigned long sc_serial_rig_f_cpu(const sc_serial_rig *rig);
+/* sc_serial_port_lost of the rig's port. */
+int sc_serial_rig_lost(const sc_serial_rig *rig);
 const char *sc_serial_rig_mode_name(sc_serial_rig_mode mode);
 /* sc_serial_port_driver of the rig's port. */
 const char *sc_serial_rig_driver(const sc_serial_rig *rig);
