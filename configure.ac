@@ -13,6 +13,8 @@ LT_INIT([disable-static])
 AC_PATH_PROG([AVR_GCC], [avr-gcc], [])
 AC_PATH_PROG([SIMAVR_RUN], [simavr], [])
 AC_PATH_PROG([AVR_OBJCOPY], [avr-objcopy], [])
+# avrdude, optional: `make flash PORT=...` writes the rig firmware to an Uno.
+AC_PATH_PROG([AVRDUDE], [avrdude], [])
 # libsimavr runs the rig firmware in the rig tests (a simulated Arduino on a pty).
 # Its pkg-config file requires libelf.pc, which Debian's libelf1 does not ship, so
 # look for the header and the library directly.
@@ -80,5 +82,6 @@ AC_MSG_NOTICE([
     PNG plots (cairo): $have_cairo
     AVR firmware (avr-gcc): ${AVR_GCC:-no, firmware and rig simulation tests are skipped}
     simavr:          ${SIMAVR_RUN:-no} (libsimavr for the simulated-board tests: $have_simavr)
+    avrdude:         ${AVRDUDE:-no (make flash unavailable)}
     prefix:          $prefix
 ])

@@ -1,13 +1,8 @@
 # A frequency out of range is refused by the firmware on the simulated board, which
 # names its range; an achievable one reports what the timer really makes.
 . "$top_srcdir/tests/prelude.sh"
-. "$top_srcdir/tests/rig_ttyport.sh"
-elf="$top_builddir/src/firmware/spincam-rig.elf"
-"$top_builddir/tests/rig_sim" "$elf" --link "$tmp/tty" >/dev/null 2>&1 &
-sim=$!
-trap 'kill $sim 2>/dev/null || true; rm -rf "$tmp"' EXIT
-i=0
-while [ ! -e "$tmp/tty" ] && [ $i -lt 200 ]; do sleep 0.05; i=$((i + 1)); done
+. "$top_srcdir/tests/rig_simboard.sh"
+start_board
 expect_status 1 timeout 10 "$SPINCAM" rig set --port "$tmp/tty" --freq 0.1Hz
 expect_err "frequency out of range: 0.238419..8000000 Hz"
 expect_status 1 timeout 10 "$SPINCAM" rig set --port "$tmp/tty" --freq 9MHz

@@ -2,19 +2,14 @@
 # with the waveform the simulated firmware reports, analysed by `spincam flicker`;
 # the report must recover each frequency within 0.5 %.
 . "$top_srcdir/tests/prelude.sh"
-. "$top_srcdir/tests/rig_ttyport.sh"
+. "$top_srcdir/tests/rig_simboard.sh"
 for cmd in simulate flicker; do
     if ! "$SPINCAM" $cmd --help >"$tmp/help" 2>&1 || grep -q "This build does not include" "$tmp/help"; then
         echo "SKIP: 'spincam $cmd' is not in this build yet (placeholder); this test runs once it is merged"
         exit 77
     fi
 done
-elf="$top_builddir/src/firmware/spincam-rig.elf"
-"$top_builddir/tests/rig_sim" "$elf" --link "$tmp/tty" >/dev/null 2>&1 &
-sim=$!
-trap 'kill $sim 2>/dev/null || true; rm -rf "$tmp"' EXIT
-i=0
-while [ ! -e "$tmp/tty" ] && [ $i -lt 200 ]; do sleep 0.05; i=$((i + 1)); done
+start_board
 # The scene format belongs to `spincam simulate` (spincam-scene(5)); this scene holds
 # one point source with a square wave of the achieved frequency and duty.
 cat > "$tmp/capture" <<EOS

@@ -1,6 +1,7 @@
 /* spincam rig: drive the Arduino LED rig (spincam-rig firmware) over a serial port. */
 #include "cli.h"
 #include "cmd_rig.h"
+#include "cmd_rig_sweep.h"
 
 #include <getopt.h>
 #include <math.h>
@@ -16,7 +17,8 @@ static void print_help(void)
            "                          [--mode square|on|off|burst] [--count N] [--every M]\n"
            "       spincam rig trigger --port PORT [--periods N]\n"
            "       spincam rig sweep  --port PORT --freqs LIST (--capture CMD | --watch DIR) ...\n"
-           "                          (see 'spincam rig sweep --help')\n\n"
+           "                          (see 'spincam rig sweep --help')\n"
+           "       spincam rig report SWEEP.csv [--json FILE] [--plot FILE.png]\n\n"
            "Drive the Arduino LED rig: an Arduino Uno running the spincam-rig firmware\n"
            "(LED on pin 9, camera trigger on pin 10), protocol in spincam-rig(1).\n\n"
            "  --port PORT      serial device of the Arduino (e.g. /dev/ttyACM0)\n"
@@ -246,7 +248,7 @@ static int cmd_device(const char *sub, int argc, char **argv)
 int sc_cli_rig(int argc, char **argv)
 {
     if (argc < 2) {
-        return cli_usage_error("rig", "no action given (list, id, status, set, trigger, sweep)");
+        return cli_usage_error("rig", "no action given (list, id, status, set, trigger, sweep, report)");
     }
     const char *sub = argv[1];
     if (strcmp(sub, "--help") == 0 || strcmp(sub, "-h") == 0) {
@@ -259,8 +261,10 @@ int sc_cli_rig(int argc, char **argv)
         return cmd_list(argc - 1, argv + 1);
     if (strcmp(sub, "sweep") == 0)
         return rig_sweep_main(argc - 1, argv + 1);
+    if (strcmp(sub, "report") == 0)
+        return rig_report_main(argc - 1, argv + 1);
     if (strcmp(sub, "id") == 0 || strcmp(sub, "status") == 0 || strcmp(sub, "set") == 0 ||
         strcmp(sub, "trigger") == 0)
         return cmd_device(sub, argc - 1, argv + 1);
-    return cli_usage_error("rig", "unknown action '%s' (list, id, status, set, trigger, sweep)", sub);
+    return cli_usage_error("rig", "unknown action '%s' (list, id, status, set, trigger, sweep, report)", sub);
 }

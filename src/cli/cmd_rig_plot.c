@@ -6,6 +6,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 
 #ifdef HAVE_CAIRO
 #include <cairo.h>
@@ -47,10 +48,17 @@ static void frame(cairo_t *cr, const axes *a, const char *title)
     }
 }
 
-sc_status sweep_plot(const sc_rigsweep_row *rows, size_t n, double tolerance, const char *png_path, sc_error *err)
+sc_status sweep_plot(const sc_rigsweep_record *recs, size_t n, double tolerance, const char *png_path, sc_error *err)
 {
+    sc_rigsweep_row *rows = calloc(n ? n : 1, sizeof *rows);
+    if (!rows)
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", png_path);
+    for (size_t i = 0; i < n; i++)
+        rows[i] = recs[i].row;
     double lo = INFINITY, hi = -INFINITY, amax = 1.2;
     for (size_t i = 0; i < n; i++) {
+        if (!(rows[i].achieved_hz > 0))
+            continue; /* a failed step may have no achieved frequency */
         lo = fmin(lo, rows[i].achieved_hz);
         hi = fmax(hi, rows[i].achieved_hz);
         if (isfinite(rows[i].measured_hz)) {
@@ -60,8 +68,10 @@ sc_status sweep_plot(const sc_rigsweep_row *rows, size_t n, double tolerance, co
         if (isfinite(rows[i].amplitude))
             amax = fmax(amax, rows[i].amplitude * 1.1);
     }
-    if (!(lo > 0) || !isfinite(hi))
-        return sc_error_set(err, SC_ERR_NODATA, "%s: nothing to plot", png_path);
+    if (!(lo > 0) || !isfinite(hi)) {
+        free(rows);
+        return sc_error_set(err, SC_ERR_NODATA, "%s: nothing to plot (no step has an achieved frequency)", png_path);
+    }
     double l0 = floor(log10(lo) - 0.05), l1 = ceil(log10(hi) + 0.05);
     cairo_surface_t *surf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, W, H);
     cairo_t *cr = cairo_create(surf);
@@ -78,6 +88,8 @@ sc_status sweep_plot(const sc_rigsweep_row *rows, size_t n, double tolerance, co
     cairo_line_to(cr, px(&top, l1), py(&top, l1 + log10(1 + tolerance)));
     cairo_stroke(cr);
     for (size_t i = 0; i < n; i++) {
+        if (!(rows[i].achieved_hz > 0))
+            continue;
         double lx = log10(rows[i].achieved_hz);
         if (isfinite(rows[i].measured_hz) && rows[i].measured_hz > 0) {
             if (rows[i].within)
@@ -94,14 +106,15 @@ sc_status sweep_plot(const sc_rigsweep_row *rows, size_t n, double tolerance, co
         }
     }
     cairo_destroy(cr);
+    free(rows);
     sc_status st = cli_png_write(surf, png_path, err);
     cairo_surface_destroy(surf);
     return st;
 }
 #else
-sc_status sweep_plot(const sc_rigsweep_row *rows, size_t n, double tolerance, const char *png_path, sc_error *err)
+sc_status sweep_plot(const sc_rigsweep_record *recs, size_t n, double tolerance, const char *png_path, sc_error *err)
 {
-    (void)rows, (void)n, (void)tolerance;
+    (void)recs, (void)n, (void)tolerance;
     return sc_error_set(err, SC_ERR_UNSUPPORTED,
                         "%s: this spincam was built without cairo: install libcairo2-dev and configure again for plots",
                         png_path);

@@ -1,8 +1,16 @@
 /* spincam rig sweep: step the LED through frequencies, capture a frame at each, measure
- * it with `spincam flicker`, log each step durably, then report the temporal resolution. */
+ * it with `spincam flicker`, log each step durably, then report the temporal resolution.
+ *
+ * Built to be left running on a bench: every step is appended to the CSV and synced
+ * (a crash or unplug keeps what was measured, --resume skips it); a step whose rig
+ * exchange fails, whose capture fails or whose rig resets is tried again and, failing
+ * that, recorded as failed with the reason; SIGINT/SIGTERM/SIGHUP switch the LED off,
+ * end the capture's process group, remove the temporary report and exit 128+signal
+ * with one line saying what was kept. */
 #include "cli.h"
 #include "cmd_rig.h"
 #include "cmd_rig_sweep.h"
+#include "rig_child.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -16,7 +24,6 @@
 #include <string.h>
 #include <strings.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -35,25 +42,56 @@ typedef struct sweep_opts {
     const char *start_angle; /* NULL: flicker finds it from the lit arc */
     double tolerance, settle_s, step_timeout_s;
     double source_x, source_y; /* --source: the LED's position in the frame (NaN: unknown) */
+    double clock_hz;           /* --clock-hz: the board's measured clock (NaN: its banner's) */
+    int resume, force, trigger, release_port, trigger_delay_given;
+    double trigger_delay_s, trigger_width_s; /* width NaN: the LED's high time */
+    long retries;                            /* extra tries of a step */
 } sweep_opts;
+
+/* The first of SIGINT, SIGTERM, SIGHUP received (0: none). No SA_RESTART: waits return. */
+static volatile sig_atomic_t got_signal;
+
+static void on_signal(int sig)
+{
+    if (!got_signal)
+        got_signal = sig;
+}
+
+static void catch_signals(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    sigaction(SIGHUP, &sa, NULL);
+}
 
 static void print_help(void)
 {
     printf("Usage: spincam rig sweep --port PORT --freqs LIST --csv FILE\n"
            "           (--capture 'COMMAND' | --watch DIR)\n"
            "           (--psf PSF.tif | --calib calib.json) --exposure T --rpm R [--direction ccw|cw]\n"
-           "           [--duty D] [--source X,Y] [--tolerance 0.5%%] [--json FILE] [--plot FILE.png] [--frames DIR]\n"
-           "           [--settle T] [--step-timeout T] [--flicker PROGRAM] [--baud B] [--timeout T]\n\n"
+           "           [--resume | --force] [--duty D] [--source X,Y] [--tolerance 0.5%%] [--clock-hz F]\n"
+           "           [--trigger [--trigger-delay T] [--trigger-width T] | --release-port]\n"
+           "           [--json FILE] [--plot FILE.png] [--frames DIR] [--settle T] [--step-timeout T]\n"
+           "           [--retries N] [--flicker PROGRAM] [--baud B] [--timeout T] [--boot-wait T]\n\n"
            "Measure the temporal resolution of the rig: for each frequency, set the LED,\n"
-           "read back the frequency its timer really makes, capture a frame, analyse it with\n"
-           "'spincam flicker', and append a row to the CSV (flushed to disk at once, so an\n"
+           "check the frequency its timer really makes, capture a frame, analyse it with\n"
+           "'spincam flicker', and append a row to the CSV (synced to disk at once, so an\n"
            "unplug or crash loses nothing measured). Then report the highest frequency\n"
            "measured within tolerance and the amplitude response.\n\n"
            "  --freqs LIST       '100,1kHz,10kHz' or 'START:STOP:N' (N log-spaced steps);\n"
            "                     the sweep runs from the lowest frequency up\n"
+           "  --csv FILE         the sweep's log; an existing one is refused unless\n"
+           "  --resume           continues it: same plan (frequencies, duty, tolerance,\n"
+           "                     clock), finished steps skipped, failed ones tried again\n"
+           "  --force            starts it over (its rows are lost)\n"
            "  --capture COMMAND  shell command run per step; placeholders {freq} (commanded),\n"
            "                     {achieved}, {duty}, {period} (CPU cycles), {step}, {out}\n"
-           "                     (the TIFF it must write: FRAMES/step-NNN.tif)\n"
+           "                     (the TIFF it must write: FRAMES/step-NNN.tif) are inserted\n"
+           "                     as single-quoted shell words: do not quote them yourself\n"
            "  --watch DIR        instead, wait for a new *.tif in DIR after each setting\n"
            "  --frames DIR       where {out} frames go (default: the CSV's directory)\n"
            "  --psf, --calib, --exposure, --rpm, --direction, --start-angle\n"
@@ -63,13 +101,25 @@ static void print_help(void)
            "                     step takes the source nearest the previous step's choice\n"
            "  --duty D           LED duty (default 0.5)\n"
            "  --tolerance X      measured vs achieved, fraction or percent (default 0.5%%)\n"
+           "  --clock-hz F       the board's real CPU clock (measured; an Uno's resonator is\n"
+           "                     a few 0.1 %% off): commands and achieved frequencies use it\n"
+           "  --trigger          fire the rig's camera trigger (pin 10) at each step, with\n"
+           "                     the LED's next period: --trigger-delay T after the capture\n"
+           "                     command starts (default 0.5s), at once with --watch\n"
+           "  --trigger-width T  trigger pulse of at least T (default: the LED's high time)\n"
+           "  --release-port     close the port while the capture command runs (so it can\n"
+           "                     use the rig itself, e.g. 'spincam rig trigger')\n"
            "  --settle T         wait after setting the LED (default 0)\n"
            "  --step-timeout T   longest capture / watch / analysis (default 60s)\n"
+           "  --retries N        tries again of a step that failed (default 2)\n"
            "  --flicker PROGRAM  the spincam that analyses (default: this one)\n"
            "  --json FILE        the report as JSON;  --plot FILE.png  a plot (needs cairo)\n\n"
-           "If the rig resets during a step (its banner reappears), the settings are sent\n"
-           "again and the step is captured again; if it stops answering, the sweep stops\n"
-           "with the rows measured so far kept. Exit status: 0 ok, 1 failed, 2 bad usage.\n");
+           "A step is within tolerance only when the measured frequency is within it of the\n"
+           "achieved one and the achieved one is what the timer makes for the commanded one.\n"
+           "If the rig resets during a step (its banner comes, or its state is gone), it is\n"
+           "set again and the step captured again. 'spincam rig report FILE.csv' reports\n"
+           "any sweep CSV, finished or not. Exit status: 0 ok, 1 a step failed or the rig\n"
+           "was lost, 2 bad usage, 128+N after signal N (130 Ctrl-C, 143 SIGTERM).\n");
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -120,48 +170,31 @@ static double now_s(void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-/* Runs argv (no shell) with a deadline; the child gets its own process group so a
- * timeout kills everything it started. Returns its exit status, or -1 with why. */
-static int run_child(char *const argv[], double timeout_s, char *why, size_t why_size)
+/* Appends text to out as one single-quoted shell word. */
+static int shell_word(const char *text, char *out, size_t size, size_t *n)
 {
-    pid_t pid = fork();
-    if (pid < 0) {
-        snprintf(why, why_size, "cannot start '%s': %s", argv[0], strerror(errno));
+    if (*n + 1 >= size)
         return -1;
-    }
-    if (pid == 0) {
-        setpgid(0, 0);
-        execv(argv[0], argv);
-        fprintf(stderr, "spincam " CMD ": cannot run '%s': %s\n", argv[0], strerror(errno));
-        _exit(127);
-    }
-    setpgid(pid, pid);
-    double end = now_s() + timeout_s;
-    for (;;) {
-        int status;
-        pid_t r = waitpid(pid, &status, WNOHANG);
-        if (r == pid) {
-            if (WIFEXITED(status))
-                return WEXITSTATUS(status);
-            snprintf(why, why_size, "'%s' was killed by signal %d", argv[0], WTERMSIG(status));
+    out[(*n)++] = '\'';
+    for (const char *p = text; *p; p++) {
+        const char *piece = *p == '\'' ? "'\\''" : NULL;
+        size_t l = piece ? 4 : 1;
+        if (*n + l + 1 >= size)
             return -1;
-        }
-        if (r < 0 && errno != EINTR) {
-            snprintf(why, why_size, "waiting for '%s': %s", argv[0], strerror(errno));
-            return -1;
-        }
-        if (now_s() > end) {
-            kill(-pid, SIGKILL);
-            waitpid(pid, &status, 0);
-            snprintf(why, why_size, "'%s' did not finish within %g s (killed)", argv[0], timeout_s);
-            return -1;
-        }
-        struct timespec ts = {0, 10 * 1000 * 1000};
-        nanosleep(&ts, NULL);
+        if (piece)
+            memcpy(out + *n, piece, l);
+        else
+            out[*n] = *p;
+        *n += l;
     }
+    if (*n + 1 >= size)
+        return -1;
+    out[(*n)++] = '\'';
+    return 0;
 }
 
-/* Copies template into out with {freq} {achieved} {duty} {period} {step} {out} replaced. */
+/* Copies template into out with {freq} {achieved} {duty} {period} {step} {out} replaced
+ * by single-quoted shell words (a frame path with a space or a quote stays one word). */
 static int expand(const char *tmpl, const sc_rigsweep_row *row, size_t step, const char *frame, char *out, size_t size)
 {
     size_t n = 0;
@@ -186,11 +219,8 @@ static int expand(const char *tmpl, const sc_rigsweep_row *row, size_t step, con
         else
             known = 0;
         if (known) {
-            size_t l = strlen(val);
-            if (n + l >= size)
+            if (shell_word(val, out, size, &n) != 0)
                 return -1;
-            memcpy(out + n, val, l);
-            n += l;
             p = close + 1;
         } else {
             if (n + 1 >= size)
@@ -229,19 +259,13 @@ static double newest_tiff(const char *dir, double after, char *path, size_t size
     return best;
 }
 
-static double wall_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
 
 /* Waits for a TIFF newer than `since` whose size has stopped changing. */
 static int watch_frame(const sweep_opts *o, double since, char *frame, size_t size, char *why, size_t why_size)
 {
     double end = now_s() + o->step_timeout_s;
     off_t last = -1;
-    while (now_s() < end) {
+    while (now_s() < end && !got_signal) {
         double t = newest_tiff(o->watch, since, frame, size);
         if (t < 0) {
             snprintf(why, why_size, "%s: cannot read the directory: %s", o->watch, strerror(errno));
@@ -256,7 +280,7 @@ static int watch_frame(const sweep_opts *o, double since, char *frame, size_t si
         struct timespec ts = {0, 100 * 1000 * 1000};
         nanosleep(&ts, NULL);
     }
-    snprintf(why, why_size, "%s: no new TIFF within %g s", o->watch, o->step_timeout_s);
+    snprintf(why, why_size, got_signal ? "interrupted" : "%s: no new TIFF within %g s", o->watch, o->step_timeout_s);
     return -1;
 }
 
@@ -302,20 +326,25 @@ static int analyse(const sweep_opts *o, const char *self, const char *frame, con
     }
     argv[n] = NULL;
     unlink(json_tmp);
-    int rc = run_child(argv, o->step_timeout_s, why, why_size);
+    int rc = rig_child_run(argv, o->step_timeout_s, &got_signal, NULL, NULL, why, why_size);
     if (rc != 0) {
         if (rc > 0)
             snprintf(why, why_size, "'spincam flicker %s' failed (exit status %d)", frame, rc);
+        if (rc == -2)
+            snprintf(why, why_size, "interrupted");
+        unlink(json_tmp);
         return -1;
     }
     char *text = NULL;
     size_t size = 0;
     sc_error err;
-    if (sc_file_read_all(json_tmp, 16 << 20, &text, &size, &err) != SC_OK) {
+    sc_status st = sc_file_read_all(json_tmp, 16 << 20, &text, &size, &err);
+    unlink(json_tmp);
+    if (st != SC_OK) {
         snprintf(why, why_size, "flicker report: %s", err.message);
         return -1;
     }
-    sc_status st = sc_rigsweep_take_flicker(sweep, text, frame, row, &err);
+    st = sc_rigsweep_take_flicker(sweep, text, frame, row, &err);
     free(text);
     if (st != SC_OK) {
         snprintf(why, why_size, "%s", err.message);
@@ -324,55 +353,368 @@ static int analyse(const sweep_opts *o, const char *self, const char *frame, con
     return 0;
 }
 
-static int write_row(FILE *csv, size_t step, const sc_rigsweep_row *r, const char *frame)
-{
-    fprintf(csv, "%zu,%.6f,%.9f,%lu,%.6f,", step, r->commanded_hz, r->achieved_hz, r->period_cycles, r->duty);
-    if (isnan(r->measured_hz))
-        fprintf(csv, ",,");
-    else
-        fprintf(csv, "%.9f,%.6g,", r->measured_hz, r->rel_error);
-    if (isnan(r->percent_flicker))
-        fprintf(csv, ",");
-    else
-        fprintf(csv, "%.6g,", r->percent_flicker);
-    if (isnan(r->amplitude))
-        fprintf(csv, ",");
-    else
-        fprintf(csv, "%.6g,", r->amplitude);
-    fprintf(csv, "%d,", r->within);
-    if (isfinite(r->source_x) && isfinite(r->source_y))
-        fprintf(csv, "%.6g,%.6g,", r->source_x, r->source_y);
-    else
-        fprintf(csv, ",,");
-    fprintf(csv, "%s\n", frame);
-    /* each step reaches the disk before the next one starts */
-    return (fflush(csv) == 0 && fsync(fileno(csv)) == 0) ? 0 : -1;
-}
+/* ---- the CSV ---- */
 
-/* Sets the LED for row->commanded_hz (mode SQUARE) and fills the achieved fields. */
-static sc_status set_led(sc_serial_rig *rig, const sweep_opts *o, sc_rigsweep_row *row, sc_error *err)
+/* Appends one record and syncs it: each step reaches the disk before the next starts. */
+static int append_record(FILE *csv, const sc_rigsweep_record *rec, sc_error *err)
 {
-    sc_serial_rig_state s;
-    sc_status st = sc_serial_rig_set(rig, row->commanded_hz, o->duty, &s, err);
-    if (st == SC_OK && s.mode != SC_SERIAL_RIG_SQUARE)
-        st = sc_serial_rig_set_mode(rig, SC_SERIAL_RIG_SQUARE, 0, 0, &s, err);
-    if (st != SC_OK)
-        return st;
-    row->achieved_hz = s.freq_hz;
-    row->period_cycles = s.period_cycles;
-    row->duty = s.duty;
-    return SC_OK;
-}
-
-/* After a capture: is the LED still doing what was set? 1 yes, 0 the rig reset, -1 error. */
-static int still_set(sc_serial_rig *rig, const sc_rigsweep_row *row, sc_error *err)
-{
-    sc_serial_rig_state s;
-    if (sc_serial_rig_status(rig, &s, err) != SC_OK)
+    static char line[2 * PATH_MAX + 1024];
+    if (sc_rigsweep_csv_format(rec, line, sizeof line, err) != SC_OK)
         return -1;
-    if (sc_serial_rig_reset_seen(rig) || s.mode != SC_SERIAL_RIG_SQUARE || s.period_cycles != row->period_cycles)
-        return 0;
-    return 1;
+    if (fputs(line, csv) < 0 || fflush(csv) != 0 || fsync(fileno(csv)) != 0) {
+        sc_error_set(err, SC_ERR_IO, "cannot write: %s", strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+/* Syncs the directory holding path, so a new file's name is on disk too. */
+static void sync_parent(const char *path)
+{
+    char dir[PATH_MAX];
+    snprintf(dir, sizeof dir, "%s", path);
+    char *slash = strrchr(dir, '/');
+    if (slash == dir)
+        slash[1] = 0;
+    else if (slash)
+        *slash = 0;
+    else
+        strcpy(dir, ".");
+    int fd = open(dir, O_RDONLY | O_DIRECTORY);
+    if (fd >= 0) {
+        fsync(fd);
+        close(fd);
+    }
+}
+
+static int near(double a, double b, double rel)
+{
+    return fabs(a - b) <= rel * fmax(fabs(a), fabs(b)) + 1e-6;
+}
+
+/* The records of an existing CSV, checked against this sweep's plan. Returns 0 (the
+ * CSV's text length up to its last complete line in *complete), or an exit status. */
+static int load_existing(const sweep_opts *o, sc_rigsweep_record **recs, size_t *n, size_t *complete,
+                         size_t *file_size)
+{
+    char *text = NULL;
+    size_t size = 0;
+    sc_error err;
+    if (sc_file_read_all(o->csv, (size_t)1 << 30, &text, &size, &err) != SC_OK)
+        return cli_data_error(CMD, &err);
+    *file_size = size;
+    sc_status st = sc_rigsweep_csv_parse(text, size, o->csv, recs, n, complete, &err);
+    free(text);
+    if (st != SC_OK)
+        return cli_data_error(CMD, &err);
+    for (size_t i = 0; i < *n; i++) {
+        const sc_rigsweep_record *r = &(*recs)[i];
+        const char *what = NULL;
+        char have[64] = "", want[64] = "";
+        if (r->step >= o->nfreqs) {
+            fprintf(stderr, "spincam " CMD ": %s holds step %zu, this sweep has %zu steps (--freqs): a different plan;"
+                            " give --force to start over\n", o->csv, r->step, o->nfreqs);
+            free(*recs);
+            return EXIT_DATA;
+        }
+        if (!near(r->row.commanded_hz, o->freqs[r->step], 1e-9))
+            what = "frequency", snprintf(have, sizeof have, "%.6f Hz", r->row.commanded_hz),
+            snprintf(want, sizeof want, "%.6f Hz", o->freqs[r->step]);
+        else if (!near(r->commanded_duty, o->duty, 1e-9))
+            what = "duty", snprintf(have, sizeof have, "%.6f", r->commanded_duty),
+            snprintf(want, sizeof want, "%.6f", o->duty);
+        else if (!near(r->tolerance, o->tolerance, 1e-6))
+            what = "tolerance", snprintf(have, sizeof have, "%.6g", r->tolerance),
+            snprintf(want, sizeof want, "%.6g", o->tolerance);
+        if (what) {
+            fprintf(stderr, "spincam " CMD ": %s: step %zu was measured with %s %s, this sweep asks for %s: a"
+                            " different plan; give --force to start over\n", o->csv, r->step, what, have, want);
+            free(*recs);
+            return EXIT_DATA;
+        }
+    }
+    return 0;
+}
+
+/* Removes temporary flicker reports left in dir by sweeps that were killed. */
+static void remove_stale_temporaries(const char *dir)
+{
+    DIR *d = opendir(dir);
+    if (!d)
+        return;
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        long pid;
+        char tail[16];
+        if (sscanf(e->d_name, ".spincam-sweep-%ld.%15s", &pid, tail) != 2 || strcmp(tail, "json") != 0 || pid <= 0)
+            continue;
+        if (kill((pid_t)pid, 0) == 0 || errno != ESRCH)
+            continue; /* its sweep still runs */
+        char full[PATH_MAX];
+        snprintf(full, sizeof full, "%s/%s", dir, e->d_name);
+        if (unlink(full) == 0)
+            cli_warn(CMD, "removed %s, left by a sweep that was killed", full);
+    }
+    closedir(d);
+}
+
+/* ---- the rig ---- */
+
+typedef struct sweep_rig {
+    sc_serial_rig *rig; /* NULL while released (--release-port) */
+    double f_cpu;       /* the clock the firmware plans with (its banner) */
+    double clock_hz;    /* the board's real clock */
+} sweep_rig;
+
+static int rig_open(const sweep_opts *o, sweep_rig *r, sc_error *err)
+{
+    sc_serial_rig_info info;
+    if (sc_serial_rig_open(o->conn.port, &o->conn.opt, &r->rig, &info, err) != SC_OK)
+        return -1;
+    r->f_cpu = (double)info.f_cpu_hz;
+    r->clock_hz = isnan(o->clock_hz) ? r->f_cpu : o->clock_hz;
+    return 0;
+}
+
+/* How a step's rig exchange ended. */
+enum { RIG_OK = 0, RIG_RESET = 1, RIG_FAILED = -1, RIG_LOST = -2 };
+
+static int rig_failure(const sweep_rig *r)
+{
+    return sc_serial_rig_lost(r->rig) ? RIG_LOST : RIG_FAILED;
+}
+
+/* Sets the LED for row->commanded_hz (MODE SQUARE) and checks every answer: SET must
+ * give the timer plan for the commanded frequency, MODE must keep that plan (a board
+ * that reset between the two is back at its 1 kHz default) and no banner may come in
+ * between. Fills the achieved fields with the board's real clock. */
+static int set_led(sweep_rig *r, const sweep_opts *o, sc_rigsweep_row *row, char *why, size_t why_size)
+{
+    sc_error err;
+    sc_serial_rig_state s1, s2;
+    /* the firmware counts its own clock: ask for the frequency that its clock makes real */
+    double send = row->commanded_hz * r->f_cpu / r->clock_hz;
+    sc_serial_rig_reset_seen(r->rig);
+    if (sc_serial_rig_set(r->rig, send, o->duty, &s1, &err) != SC_OK ||
+        sc_serial_rig_set_mode(r->rig, SC_SERIAL_RIG_SQUARE, 0, 0, &s2, &err) != SC_OK) {
+        snprintf(why, why_size, "%s", err.message);
+        return rig_failure(r);
+    }
+    double made = r->f_cpu / (double)s1.period_cycles;
+    if (!(fabs(made / send - 1) <= sc_rigsweep_plan_slack(send, s1.period_cycles))) {
+        snprintf(why, why_size, "the rig answered SET FREQ %.6f with %.6f Hz (%lu cycles), not its timer's plan", send,
+                 made, s1.period_cycles);
+        return RIG_RESET;
+    }
+    if (sc_serial_rig_reset_seen(r->rig) || s2.mode != SC_SERIAL_RIG_SQUARE || s2.period_cycles != s1.period_cycles ||
+        s2.high_cycles != s1.high_cycles) {
+        snprintf(why, why_size, "the rig reset while being set (after SET: %lu cycles; after MODE: %s, %lu cycles)",
+                 s1.period_cycles, sc_serial_rig_mode_name(s2.mode), s2.period_cycles);
+        return RIG_RESET;
+    }
+    row->achieved_hz = r->clock_hz / (double)s2.period_cycles;
+    row->period_cycles = s2.period_cycles;
+    row->duty = s2.duty;
+    return RIG_OK;
+}
+
+/* After a capture: is the LED still doing what was set? */
+static int still_set(sweep_rig *r, const sc_rigsweep_row *row, char *why, size_t why_size)
+{
+    sc_serial_rig_state s;
+    sc_error err;
+    if (sc_serial_rig_status(r->rig, &s, &err) != SC_OK) {
+        snprintf(why, why_size, "%s", err.message);
+        return rig_failure(r);
+    }
+    if (sc_serial_rig_reset_seen(r->rig) || s.mode != SC_SERIAL_RIG_SQUARE || s.period_cycles != row->period_cycles) {
+        snprintf(why, why_size, "the rig reset during the capture (now %s, %lu cycles)", sc_serial_rig_mode_name(s.mode),
+                 s.period_cycles);
+        return RIG_RESET;
+    }
+    return RIG_OK;
+}
+
+/* Trigger pulse length in LED periods: it lasts (periods - 1) periods + the high time. */
+static long trigger_periods(const sweep_opts *o, const sc_rigsweep_row *row)
+{
+    if (isnan(o->trigger_width_s))
+        return 1;
+    double period = 1 / row->achieved_hz;
+    double n = ceil((o->trigger_width_s - row->duty * period) / period - 1e-9) + 1;
+    return n < 1 ? 1 : n > 1e6 ? 1000000 : (long)n;
+}
+
+typedef struct trigger_tick {
+    sweep_rig *r;
+    double at_s;
+    long periods;
+    int fired, failed;
+    char why[512];
+} trigger_tick;
+
+static void fire_trigger(trigger_tick *t)
+{
+    sc_error err;
+    t->fired = 1;
+    if (sc_serial_rig_trigger(t->r->rig, (unsigned)t->periods, &err) != SC_OK) {
+        t->failed = 1;
+        snprintf(t->why, sizeof t->why, "TRIGGER: %s", err.message);
+    }
+}
+
+static void on_tick(void *arg, double elapsed_s)
+{
+    trigger_tick *t = arg;
+    if (!t->fired && elapsed_s >= t->at_s)
+        fire_trigger(t);
+}
+
+static void nap_s(double s)
+{
+    double end = now_s() + s;
+    while (!got_signal && now_s() < end) {
+        double left = end - now_s();
+        struct timespec ts = {(time_t)left, (long)((left - floor(left)) * 1e9)};
+        nanosleep(&ts, NULL);
+    }
+}
+
+/* ---- one step ---- */
+
+typedef struct sweep_ctx {
+    const sweep_opts *o;
+    sweep_rig *r;
+    sc_rigsweep *sweep;
+    const char *self, *frames, *json_tmp;
+} sweep_ctx;
+
+/* Gets the frame of one attempt. 0 captured, -1 failed (why), -2 interrupted. */
+static int capture(sweep_ctx *c, sc_rigsweep_record *rec, char *why, size_t why_size)
+{
+    const sweep_opts *o = c->o;
+    sc_rigsweep_row *row = &rec->row;
+    trigger_tick tt;
+    memset(&tt, 0, sizeof tt);
+    tt.r = c->r;
+    tt.at_s = o->trigger_delay_s;
+    tt.periods = trigger_periods(o, row);
+    if (o->trigger && tt.periods > 255) {
+        snprintf(why, why_size, "--trigger-width %g s is %ld LED periods at %.6f Hz; the rig's pulse lasts at most 255",
+                 o->trigger_width_s, tt.periods, row->achieved_hz);
+        return -1;
+    }
+    if (!o->capture) {
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts); /* file times are wall-clock */
+        double since = ts.tv_sec + ts.tv_nsec * 1e-9;
+        if (o->trigger) {
+            fire_trigger(&tt);
+            if (tt.failed) {
+                snprintf(why, why_size, "%s", tt.why);
+                return -1;
+            }
+        }
+        int got = watch_frame(o, since, rec->frame, sizeof rec->frame, why, why_size);
+        return got_signal ? -2 : got;
+    }
+    snprintf(rec->frame, sizeof rec->frame, "%s/step-%03zu.tif", c->frames, rec->step);
+    static char cmdline[16384];
+    if (expand(o->capture, row, rec->step, rec->frame, cmdline, sizeof cmdline) != 0) {
+        snprintf(why, why_size, "--capture: the command is too long once expanded");
+        return -1;
+    }
+    unlink(rec->frame); /* a frame left by an earlier try must not pass for this one */
+    if (o->release_port) {
+        sc_serial_rig_close(c->r->rig);
+        c->r->rig = NULL;
+    }
+    char shell[] = "/bin/sh", dash_c[] = "-c";
+    char *sh[] = {shell, dash_c, cmdline, NULL};
+    int rc = rig_child_run(sh, o->step_timeout_s, &got_signal, o->trigger ? on_tick : NULL, &tt, why, why_size);
+    if (o->release_port) {
+        sc_error err;
+        if (rig_open(o, c->r, &err) != 0) {
+            snprintf(why, why_size, "reopening the port after the capture: %s", err.message);
+            return -3;
+        }
+    }
+    if (rc == -2)
+        return -2;
+    if (rc > 0)
+        snprintf(why, why_size, "the capture command failed (exit status %d): %s", rc, cmdline);
+    if (rc != 0)
+        return -1;
+    if (o->trigger && !tt.fired) {
+        snprintf(why, why_size, "the capture command ended before --trigger-delay %g s: no trigger was sent",
+                 o->trigger_delay_s);
+        return -1;
+    }
+    if (tt.failed) {
+        snprintf(why, why_size, "%s", tt.why);
+        return -1;
+    }
+    if (access(rec->frame, R_OK) != 0) {
+        snprintf(why, why_size, "the capture command wrote no %s", rec->frame);
+        return -1;
+    }
+    return 0;
+}
+
+/* One step, tried up to 1 + --retries times. Returns RIG_OK (rec measured or failed
+ * with a reason), RIG_LOST (the port is gone: rec failed), or -3 interrupted. */
+static int run_step(sweep_ctx *c, sc_rigsweep_record *rec)
+{
+    const sweep_opts *o = c->o;
+    sc_rigsweep_row *row = &rec->row;
+    char why[PATH_MAX + 600] = "";
+    for (long attempt = 0; attempt <= o->retries; attempt++) {
+        if (got_signal)
+            return -3;
+        if (attempt > 0)
+            cli_warn(CMD, "step %zu (%.6f Hz): %s; trying again (%ld of %ld)", rec->step, row->commanded_hz, why,
+                     attempt + 1, o->retries + 1);
+        sc_rigsweep_row_init(row, o->freqs[rec->step]);
+        rec->frame[0] = 0;
+        int r = set_led(c->r, o, row, why, sizeof why);
+        if (got_signal)
+            return -3;
+        if (r == RIG_LOST)
+            break;
+        if (r != RIG_OK)
+            continue;
+        if (o->settle_s > 0)
+            nap_s(o->settle_s);
+        int got = capture(c, rec, why, sizeof why);
+        if (got == -2 || got_signal)
+            return -3;
+        if (got == -3) {
+            r = RIG_LOST;
+            break;
+        }
+        if (got != 0) {
+            /* a capture command that fails is no rig fault, but may be passing: again */
+            continue;
+        }
+        r = still_set(c->r, row, why, sizeof why);
+        if (r == RIG_LOST)
+            break;
+        if (r != RIG_OK)
+            continue;
+        if (analyse(o, c->self, rec->frame, c->json_tmp, c->sweep, row, why, sizeof why) != 0) {
+            if (got_signal)
+                return -3;
+            break; /* the frame is what it is: analysing it again gives the same */
+        }
+        rec->failed = 0;
+        rec->reason[0] = 0;
+        return RIG_OK;
+    }
+    rec->failed = 1;
+    snprintf(rec->reason, sizeof rec->reason, "%s", why);
+    row->measured_hz = NAN;
+    row->within = 0;
+    return c->r->rig && sc_serial_rig_lost(c->r->rig) ? RIG_LOST : (c->r->rig ? RIG_OK : RIG_LOST);
 }
 
 static int parse_args(sweep_opts *o, int argc, char **argv)
@@ -389,6 +731,11 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         {"direction", required_argument, NULL, 'D'}, {"tolerance", required_argument, NULL, 'T'},
         {"start-angle", required_argument, NULL, 'A'}, {"source", required_argument, NULL, 'X'},
         {"settle", required_argument, NULL, 'S'}, {"step-timeout", required_argument, NULL, 'O'},
+        {"boot-wait", required_argument, NULL, 'W'}, {"resume", no_argument, NULL, 'R'},
+        {"force", no_argument, NULL, 'Z'}, {"clock-hz", required_argument, NULL, 'K'},
+        {"trigger", no_argument, NULL, 'G'}, {"trigger-delay", required_argument, NULL, 'g'},
+        {"trigger-width", required_argument, NULL, 'H'}, {"release-port", no_argument, NULL, 'E'},
+        {"retries", required_argument, NULL, 'Y'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
     double v;
@@ -474,6 +821,29 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
             if (cli_quantity(CMD, "--step-timeout", optarg, SC_UNIT_TIME, SC_POSITIVE, &o->step_timeout_s))
                 return EXIT_USAGE;
             break;
+        case 'R': o->resume = 1; break;
+        case 'Z': o->force = 1; break;
+        case 'G': o->trigger = 1; break;
+        case 'E': o->release_port = 1; break;
+        case 'K':
+            if (cli_quantity(CMD, "--clock-hz", optarg, SC_UNIT_FREQUENCY, SC_POSITIVE, &o->clock_hz))
+                return EXIT_USAGE;
+            if (o->clock_hz < 1e6 || o->clock_hz > 1e8)
+                return cli_usage_error(CMD, "--clock-hz: '%s': expected the board's CPU clock, 1 to 100 MHz", optarg);
+            break;
+        case 'g':
+            if (cli_quantity(CMD, "--trigger-delay", optarg, SC_UNIT_TIME, SC_NONNEGATIVE, &o->trigger_delay_s))
+                return EXIT_USAGE;
+            o->trigger_delay_given = 1;
+            break;
+        case 'H':
+            if (cli_quantity(CMD, "--trigger-width", optarg, SC_UNIT_TIME, SC_POSITIVE, &o->trigger_width_s))
+                return EXIT_USAGE;
+            break;
+        case 'Y':
+            if (cli_integer(CMD, "--retries", optarg, 0, 100, &o->retries))
+                return EXIT_USAGE;
+            break;
         case 'h':
             print_help();
             return -1;
@@ -500,7 +870,46 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         return cli_usage_error(CMD, "give exactly one of --psf and --calib (for 'spincam flicker')");
     if (!o->exposure || !o->rpm)
         return cli_usage_error(CMD, "--exposure and --rpm are required (for 'spincam flicker')");
+    if (o->resume && o->force)
+        return cli_usage_error(CMD, "--resume continues the CSV, --force starts it over: give one");
+    if (o->trigger && o->release_port)
+        return cli_usage_error(CMD, "--trigger fires the trigger from the sweep, --release-port leaves the port to"
+                                    " the capture command: give one");
+    if (!o->trigger && (o->trigger_delay_given || !isnan(o->trigger_width_s)))
+        return cli_usage_error(CMD, "--trigger-delay and --trigger-width need --trigger");
+    if (o->release_port && !o->capture)
+        return cli_usage_error(CMD, "--release-port is for a --capture command that uses the rig");
     return 0;
+}
+
+/* What the interrupted sweep says, in one line, before exiting 128 + signal. */
+static int interrupted(const sweep_opts *o, sweep_rig *r, size_t kept, size_t total)
+{
+    int sig = got_signal;
+    const char *led = "the LED state is unknown (the rig did not answer)";
+    sc_error err;
+    if (!r->rig)
+        rig_open(o, r, &err);
+    if (r->rig && sc_serial_rig_set_mode(r->rig, SC_SERIAL_RIG_OFF, 0, 0, NULL, &err) == SC_OK)
+        led = "LED off";
+    sc_serial_rig_close(r->rig);
+    r->rig = NULL;
+    fprintf(stderr, "spincam " CMD ": interrupted by %s: %s, capture ended; %zu of %zu steps measured and kept in %s"
+                    " (continue with --resume)\n", sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP",
+            led, kept, total, o->csv);
+    return 128 + sig;
+}
+
+/* How many steps of the plan have a measured (not failed) latest record. */
+static size_t count_measured(sc_rigsweep_record *recs, size_t n, const sweep_opts *o, unsigned char *done)
+{
+    memset(done, 0, o->nfreqs);
+    for (size_t i = 0; i < n; i++)
+        done[recs[i].step] = !recs[i].failed; /* the last record of a step counts */
+    size_t k = 0;
+    for (size_t i = 0; i < o->nfreqs; i++)
+        k += done[i];
+    return k;
 }
 
 int rig_sweep_main(int argc, char **argv)
@@ -512,6 +921,10 @@ int rig_sweep_main(int argc, char **argv)
     o.step_timeout_s = 60;
     o.direction = "ccw";
     o.source_x = o.source_y = NAN;
+    o.clock_hz = NAN;
+    o.trigger_delay_s = 0.5;
+    o.trigger_width_s = NAN;
+    o.retries = 2;
     int r = parse_args(&o, argc, argv);
     if (r)
         return r < 0 ? EXIT_OK : r;
@@ -541,121 +954,177 @@ int rig_sweep_main(int argc, char **argv)
     char json_tmp[PATH_MAX + 32];
     snprintf(json_tmp, sizeof json_tmp, "%s/.spincam-sweep-%ld.json", frames, (long)getpid());
 
-    sc_serial_rig *rig;
-    if (rig_connect(&o.conn, CMD, &rig, NULL) != SC_OK)
-        return EXIT_DATA;
-    FILE *csv = fopen(o.csv, "w");
-    if (!csv) {
-        fprintf(stderr, "spincam " CMD ": %s: cannot create: %s\n", o.csv, strerror(errno));
-        sc_serial_rig_close(rig);
+    /* The CSV: never truncated unless --force; --resume reads what it holds. */
+    static unsigned char done[MAX_STEPS];
+    sc_rigsweep_record *recs = NULL;
+    size_t nrecs = 0, complete = 0, file_size = 0;
+    struct stat st;
+    int exists = stat(o.csv, &st) == 0;
+    if (exists && !S_ISREG(st.st_mode)) {
+        fprintf(stderr, "spincam " CMD ": %s: not a regular file (the CSV must be a file)\n", o.csv);
         return EXIT_DATA;
     }
-    fprintf(csv, "step,commanded_hz,achieved_hz,period_cycles,duty,measured_hz,relative_error,"
-                 "percent_flicker,amplitude_response,within_tolerance,source_x,source_y,frame\n");
-    fflush(csv);
+    if (exists && st.st_size > 0 && !o.force) {
+        if (!o.resume) {
+            fprintf(stderr, "spincam " CMD ": %s already exists: give --resume to continue that sweep, or --force to"
+                            " start over (its rows would be lost)\n", o.csv);
+            return EXIT_DATA;
+        }
+        if ((r = load_existing(&o, &recs, &nrecs, &complete, &file_size)) != 0)
+            return r;
+    }
+    size_t cap = nrecs + o.nfreqs * (size_t)(o.retries + 2) + 1;
+    sc_rigsweep_record *grown = realloc(recs, cap * sizeof *recs);
+    if (!grown) {
+        free(recs);
+        fprintf(stderr, "spincam " CMD ": out of memory\n");
+        return EXIT_DATA;
+    }
+    recs = grown;
 
-    static sc_rigsweep_row rows[MAX_STEPS];
-    size_t nrows = 0;
-    int status = EXIT_OK;
-    sc_rigsweep sweep;
-    sc_error init_err;
-    if (sc_rigsweep_init(&sweep, o.tolerance, o.source_x, o.source_y, &init_err) != SC_OK) {
-        fclose(csv);
-        sc_serial_rig_close(rig);
-        return cli_data_error(CMD, &init_err);
+    catch_signals();
+    remove_stale_temporaries(frames);
+    sweep_rig rig = {0};
+    sc_error err;
+    if (rig_open(&o, &rig, &err) != 0) {
+        free(recs);
+        return cli_data_error(CMD, &err);
     }
-    for (size_t i = 0; i < o.nfreqs && status == EXIT_OK; i++) {
-        sc_rigsweep_row *row = &rows[nrows];
-        sc_rigsweep_row_init(row, o.freqs[i]);
-        char frame[PATH_MAX], why[PATH_MAX + 128];
-        sc_error err;
-        int done = 0;
-        for (int attempt = 0; attempt < 2 && !done && status == EXIT_OK; attempt++) {
-            double since = wall_s();
-            if (set_led(rig, &o, row, &err) != SC_OK) {
-                fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): %s\n", i, row->commanded_hz, err.message);
-                status = EXIT_DATA;
-                break;
-            }
-            sc_serial_rig_reset_seen(rig);
-            if (o.settle_s > 0) {
-                struct timespec ts = {(time_t)o.settle_s, (long)((o.settle_s - floor(o.settle_s)) * 1e9)};
-                nanosleep(&ts, NULL);
-            }
-            int got;
-            if (o.capture) {
-                char cmdline[8192];
-                snprintf(frame, sizeof frame, "%s/step-%03zu.tif", frames, i);
-                if (expand(o.capture, row, i, frame, cmdline, sizeof cmdline) != 0) {
-                    fprintf(stderr, "spincam " CMD ": --capture: the command is too long once expanded\n");
-                    status = EXIT_DATA;
-                    break;
-                }
-                char shell[] = "/bin/sh", dash_c[] = "-c";
-                char *sh[] = {shell, dash_c, cmdline, NULL};
-                int rc = run_child(sh, o.step_timeout_s, why, sizeof why);
-                if (rc > 0)
-                    snprintf(why, sizeof why, "the capture command failed (exit status %d): %s", rc, cmdline);
-                got = rc == 0 ? 0 : -1;
-                if (got == 0 && access(frame, R_OK) != 0) {
-                    snprintf(why, sizeof why, "the capture command wrote no %s", frame);
-                    got = -1;
-                }
-            } else {
-                got = watch_frame(&o, since, frame, sizeof frame, why, sizeof why);
-            }
-            if (got != 0) {
-                fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): %s\n", i, row->commanded_hz, why);
-                status = EXIT_DATA;
-                break;
-            }
-            int ok = still_set(rig, row, &err);
-            if (ok < 0) {
-                fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): the rig stopped answering during the capture (%s); stopping\n",
-                        i, row->commanded_hz, err.message);
-                status = EXIT_DATA;
-                break;
-            }
-            if (ok == 0) {
-                if (attempt == 0)
-                    cli_warn(CMD, "step %zu (%.6f Hz): the rig reset during the capture; setting it again and capturing again",
-                             i, row->commanded_hz);
-                else {
-                    fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): the rig reset again during the capture; stopping\n",
-                            i, row->commanded_hz);
-                    status = EXIT_DATA;
-                }
-                continue;
-            }
-            done = 1;
+    for (size_t i = 0; i < nrecs; i++)
+        if (!near(recs[i].clock_hz, rig.clock_hz, 1e-9)) {
+            fprintf(stderr, "spincam " CMD ": %s: step %zu was measured with a board clock of %.3f Hz, this sweep uses"
+                            " %.3f Hz (%s): a different plan; give --force to start over\n", o.csv, recs[i].step,
+                    recs[i].clock_hz, rig.clock_hz, isnan(o.clock_hz) ? "the rig's banner" : "--clock-hz");
+            sc_serial_rig_close(rig.rig);
+            free(recs);
+            return EXIT_DATA;
         }
-        if (!done)
-            break;
-        if (analyse(&o, self, frame, json_tmp, &sweep, row, why, sizeof why) != 0) {
-            fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): %s\n", i, row->commanded_hz, why);
-            status = EXIT_DATA;
-            break;
+    int fd = open(o.csv, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | (o.force ? O_TRUNC : 0), 0666);
+    FILE *csv = fd >= 0 ? fdopen(fd, "a") : NULL;
+    if (!csv) {
+        fprintf(stderr, "spincam " CMD ": %s: cannot open: %s\n", o.csv, strerror(errno));
+        if (fd >= 0)
+            close(fd);
+        sc_serial_rig_close(rig.rig);
+        free(recs);
+        return EXIT_DATA;
+    }
+    if (complete < file_size) {
+        /* a line cut by a crash in the middle of a write: never a finished row */
+        cli_warn(CMD, "%s: its last line is unfinished (%zu bytes, cut by a crash?): dropped", o.csv,
+                 file_size - complete);
+        if (ftruncate(fd, (off_t)complete) != 0) {
+            fprintf(stderr, "spincam " CMD ": %s: cannot drop the unfinished line: %s\n", o.csv, strerror(errno));
+            fclose(csv);
+            sc_serial_rig_close(rig.rig);
+            free(recs);
+            return EXIT_DATA;
         }
-        if (write_row(csv, i, row, frame) != 0) {
+    }
+    if (nrecs == 0 && complete == 0) {
+        fprintf(csv, "%s\n", sc_rigsweep_csv_header());
+        if (fflush(csv) != 0 || fsync(fd) != 0) {
             fprintf(stderr, "spincam " CMD ": %s: cannot write: %s\n", o.csv, strerror(errno));
+            fclose(csv);
+            sc_serial_rig_close(rig.rig);
+            free(recs);
+            return EXIT_DATA;
+        }
+        sync_parent(o.csv);
+    }
+
+    sc_rigsweep sweep;
+    if (sc_rigsweep_init(&sweep, o.tolerance, o.source_x, o.source_y, &err) != SC_OK) {
+        fclose(csv);
+        sc_serial_rig_close(rig.rig);
+        free(recs);
+        return cli_data_error(CMD, &err);
+    }
+    size_t kept = count_measured(recs, nrecs, &o, done);
+    if (nrecs) {
+        /* the amplitude reference and the LED's position come from the kept steps */
+        size_t nl = nrecs;
+        sc_rigsweep_record *latest = malloc(nrecs * sizeof *latest);
+        if (latest) {
+            memcpy(latest, recs, nrecs * sizeof *latest);
+            nl = sc_rigsweep_records_latest(latest, nrecs);
+            sc_rigsweep_resume(&sweep, latest, nl);
+            free(latest);
+        }
+        fprintf(stderr, "spincam " CMD ": resuming %s: %zu of %zu steps measured, %zu to go\n", o.csv, kept, o.nfreqs,
+                o.nfreqs - kept);
+    }
+
+    sweep_ctx ctx = {&o, &rig, &sweep, self, frames, json_tmp};
+    int status = EXIT_OK, lost = 0;
+    size_t failed = 0;
+    for (size_t i = 0; i < o.nfreqs && !lost; i++) {
+        if (done[i])
+            continue;
+        if (got_signal)
+            break;
+        sc_rigsweep_record *rec = &recs[nrecs];
+        memset(rec, 0, sizeof *rec);
+        rec->step = i;
+        rec->commanded_duty = o.duty;
+        rec->clock_hz = rig.clock_hz;
+        rec->tolerance = o.tolerance;
+        int res = run_step(&ctx, rec);
+        if (res == -3)
+            break; /* interrupted: nothing half-measured is written */
+        if (res == RIG_LOST) {
+            fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): the rig stopped answering (%s); stopping\n", i,
+                    rec->row.commanded_hz, rec->reason);
+            lost = 1;
+        } else if (rec->failed) {
+            fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): failed: %s\n", i, rec->row.commanded_hz, rec->reason);
+        }
+        if (append_record(csv, rec, &err) != 0) {
+            fprintf(stderr, "spincam " CMD ": %s: %s\n", o.csv, err.message);
             status = EXIT_DATA;
             break;
         }
-        nrows++;
+        nrecs++;
+        if (rec->failed)
+            failed++;
+        else
+            kept++;
     }
     unlink(json_tmp);
     fclose(csv);
-    if (status == EXIT_OK)
-        sc_serial_rig_set_mode(rig, SC_SERIAL_RIG_OFF, 0, 0, NULL, NULL);
-    sc_serial_rig_close(rig);
-    if (status != EXIT_OK) {
-        fprintf(stderr, "spincam " CMD ": %zu of %zu steps measured and kept in %s\n", nrows, o.nfreqs, o.csv);
-        return status;
+    if (got_signal) {
+        free(recs);
+        return interrupted(&o, &rig, kept, o.nfreqs);
     }
-    sc_error err;
-    if (sweep_report(rows, nrows, o.tolerance, o.json, &err) != SC_OK)
+    if (rig.rig && !lost)
+        sc_serial_rig_set_mode(rig.rig, SC_SERIAL_RIG_OFF, 0, 0, NULL, NULL);
+    sc_serial_rig_stats stats = {0};
+    if (rig.rig)
+        sc_serial_rig_get_stats(rig.rig, &stats);
+    sc_serial_rig_close(rig.rig);
+    if (stats.retries || stats.stale || stats.noise)
+        cli_warn(CMD, "the serial line needed %lu retries (%lu timeouts, %lu garbled replies); %lu late replies and"
+                      " %lu noise lines were dropped", stats.retries, stats.timeouts, stats.garbled, stats.stale,
+                 stats.noise);
+    if (status != EXIT_OK || lost) {
+        fprintf(stderr, "spincam " CMD ": %zu of %zu steps measured and kept in %s\n", kept, o.nfreqs, o.csv);
+        free(recs);
+        return EXIT_DATA;
+    }
+    size_t nl = sc_rigsweep_records_latest(recs, nrecs);
+    if (sweep_report(recs, nl, o.tolerance, o.json, &err) != SC_OK) {
+        free(recs);
         return cli_data_error(CMD, &err);
-    if (o.plot && sweep_plot(rows, nrows, o.tolerance, o.plot, &err) != SC_OK)
+    }
+    if (o.plot && sweep_plot(recs, nl, o.tolerance, o.plot, &err) != SC_OK) {
+        free(recs);
         return cli_data_error(CMD, &err);
+    }
+    free(recs);
+    if (failed) {
+        fprintf(stderr, "spincam " CMD ": %zu of %zu steps failed (reasons in %s); run again with --resume to measure"
+                        " them\n", failed, o.nfreqs, o.csv);
+        return EXIT_DATA;
+    }
     return EXIT_OK;
 }

@@ -7,11 +7,14 @@
 #include <spincam/error.h>
 #include <spincam/rigsweep.h>
 
-/* Text report on stdout; JSON report written atomically to json_path (if not NULL). */
-sc_status sweep_report(const sc_rigsweep_row *rows, size_t n, double tolerance, const char *json_path,
+/* Text report on stdout of the latest record per step (sc_rigsweep_records_latest);
+ * JSON report written atomically to json_path (if not NULL). */
+sc_status sweep_report(const sc_rigsweep_record *recs, size_t n, double tolerance, const char *json_path,
                        sc_error *err);
 /* PNG of measured vs commanded frequency and amplitude response; SC_ERR_UNSUPPORTED
  * without cairo. */
-sc_status sweep_plot(const sc_rigsweep_row *rows, size_t n, double tolerance, const char *png_path, sc_error *err);
+sc_status sweep_plot(const sc_rigsweep_record *recs, size_t n, double tolerance, const char *png_path, sc_error *err);
+/* spincam rig report SWEEP.csv [--json FILE] [--plot FILE.png] */
+int rig_report_main(int argc, char **argv);
 
 #endif

@@ -35,6 +35,9 @@ void sc_rigsweep_score(sc_rigsweep *sweep, sc_rigsweep_row *row)
     if (isfinite(row->measured_hz) && isfinite(row->achieved_hz) && row->achieved_hz > 0) {
         row->rel_error = row->measured_hz / row->achieved_hz - 1;
         row->within = fabs(row->rel_error) <= sweep->tolerance;
+        if (row->period_cycles &&
+            !(fabs(row->achieved_hz / row->commanded_hz - 1) <= sc_rigsweep_plan_slack(row->commanded_hz, row->period_cycles)))
+            row->within = 0; /* the rig made something else than was asked */
     }
     if (isnan(sweep->reference_percent) && isfinite(row->measured_hz) && isfinite(row->percent_flicker) &&
         row->percent_flicker > 0)
@@ -111,11 +114,40 @@ sc_status sc_rigsweep_take_flicker(sc_rigsweep *sweep, const char *json_text, co
     return SC_OK;
 }
 
+double sc_rigsweep_plan_slack(double commanded_hz, unsigned long period_cycles)
+{
+    /* Prescaler 1: the period is k cycles, the nearest of k and k + 1 in frequency is
+     * within 1/(2k) of the request (relative), below 0.5/(k-1). A larger prescaler is
+     * taken only when the previous one (at most 8x smaller) cannot reach, so its
+     * period has more than 65536/8 = 8192 ticks. The request travels with 6 decimals. */
+    double ticks = period_cycles < 8192 ? (double)period_cycles : 8192.0;
+    if (ticks < 2)
+        ticks = 2;
+    return 0.5 / (ticks - 1) + 1e-6 / commanded_hz + 1e-9;
+}
+
+void sc_rigsweep_resume(sc_rigsweep *sweep, const sc_rigsweep_record *recs, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        const sc_rigsweep_row *r = &recs[i].row;
+        if (recs[i].failed)
+            continue;
+        if (isnan(sweep->reference_percent) && isfinite(r->measured_hz) && isfinite(r->percent_flicker) &&
+            r->percent_flicker > 0 && isfinite(r->amplitude) && r->amplitude > 0)
+            sweep->reference_percent = r->percent_flicker / r->amplitude;
+        if (isfinite(r->source_x) && isfinite(r->source_y)) {
+            sweep->track_x = r->source_x;
+            sweep->track_y = r->source_y;
+        }
+    }
+}
+
 void sc_rigsweep_summarize(const sc_rigsweep_row *rows, size_t n, sc_rigsweep_summary *out)
 {
     memset(out, 0, sizeof *out);
     out->steps = n;
     out->highest_within_hz = out->contiguous_within_hz = out->amplitude_at_highest = NAN;
+    out->lowest_hz = n == 0 ? NAN : isfinite(rows[0].achieved_hz) ? rows[0].achieved_hz : rows[0].commanded_hz;
     int broken = 0;
     for (size_t i = 0; i < n; i++) {
         if (isfinite(rows[i].measured_hz))

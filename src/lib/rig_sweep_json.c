@@ -6,11 +6,21 @@
 #include <math.h>
 #include <stdlib.h>
 
-static cJSON *step_object(const sc_rigsweep_row *r)
+static cJSON *step_object(const sc_rigsweep_row *r, const sc_rigsweep_record *rec)
 {
     cJSON *s = cJSON_CreateObject();
     if (!s)
         return NULL;
+    if (rec) {
+        sc_json_add_number(s, "step", (double)rec->step);
+        sc_json_add_number(s, "clock_hz", rec->clock_hz);
+        if (!cJSON_AddStringToObject(s, "status", rec->failed ? "failed" : "ok") ||
+            (rec->failed && !cJSON_AddStringToObject(s, "reason", rec->reason)) ||
+            (rec->frame[0] && !cJSON_AddStringToObject(s, "frame", rec->frame))) {
+            cJSON_Delete(s);
+            return NULL;
+        }
+    }
     sc_json_add_number(s, "commanded_hz", r->commanded_hz);
     sc_json_add_number(s, "achieved_hz", r->achieved_hz);
     sc_json_add_number(s, "period_cycles", (double)r->period_cycles);
@@ -29,12 +39,20 @@ static cJSON *step_object(const sc_rigsweep_row *r)
     return s;
 }
 
-sc_status sc_rigsweep_report_json(const sc_rigsweep_row *rows, size_t n, double tolerance, char **text,
-                                  sc_error *err)
+static sc_status report_json(const sc_rigsweep_row *rows, const sc_rigsweep_record *recs, size_t n,
+                             double tolerance, char **text, sc_error *err)
 {
     *text = NULL;
     sc_rigsweep_summary sum;
-    sc_rigsweep_summarize(rows, n, &sum);
+    sc_rigsweep_row *tmp = NULL;
+    if (!rows && n) {
+        if (!(tmp = malloc(n * sizeof *tmp)))
+            return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the sweep report");
+        for (size_t i = 0; i < n; i++)
+            tmp[i] = recs[i].row;
+    }
+    sc_rigsweep_summarize(rows ? rows : tmp, n, &sum);
+    free(tmp);
     cJSON *root = cJSON_CreateObject();
     cJSON *steps = root ? cJSON_CreateArray() : NULL;
     int ok = root && steps && cJSON_AddStringToObject(root, "schema", SC_RIGSWEEP_SCHEMA);
@@ -54,7 +72,7 @@ sc_status sc_rigsweep_report_json(const sc_rigsweep_row *rows, size_t n, double 
     }
     cJSON *arr = ok ? cJSON_GetObjectItemCaseSensitive(root, "steps") : NULL;
     for (size_t i = 0; ok && i < n; i++) {
-        cJSON *s = step_object(&rows[i]);
+        cJSON *s = step_object(rows ? &rows[i] : &recs[i].row, recs ? &recs[i] : NULL);
         ok = s && cJSON_AddItemToArray(arr, s);
         if (!ok)
             cJSON_Delete(s);
@@ -64,4 +82,16 @@ sc_status sc_rigsweep_report_json(const sc_rigsweep_row *rows, size_t n, double 
     if (!*text)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the sweep report");
     return SC_OK;
+}
+
+sc_status sc_rigsweep_report_json(const sc_rigsweep_row *rows, size_t n, double tolerance, char **text,
+                                  sc_error *err)
+{
+    return report_json(rows, NULL, n, tolerance, text, err);
+}
+
+sc_status sc_rigsweep_report_json_records(const sc_rigsweep_record *recs, size_t n, double tolerance, char **text,
+                                          sc_error *err)
+{
+    return report_json(NULL, recs, n, tolerance, text, err);
 }
