@@ -1,1 +1,73 @@
-exit 77
+# Resuming a sweep CSV, `spincam rig report` of an unfinished one, and --clock-hz.
+. "$top_srcdir/tests/prelude.sh"
+. "$top_srcdir/tests/rig_simboard.sh"
+make_standins
+start_proxied
+run() { want=$1; shift; expect_status "$want" timeout 60 "$tmp/sweep" --timeout 500ms --capture "$tmp/capture {step} {achieved} {out}" "$@"; }
+# a sweep whose capture fails at step 2 (a camera that is not ready): recorded failed
+cat > "$tmp/capture-flaky" <<EOS
+#!/bin/sh
+[ "\$1" = 2 ] && [ ! -e "$tmp/camera-ready" ] && { echo "camera busy" >&2; exit 3; }
+exec "$tmp/capture" "\$@"
+EOS
+chmod +x "$tmp/capture-flaky"
+expect_status 1 timeout 60 "$tmp/sweep" --timeout 500ms --freqs 100,1kHz,2kHz,4kHz --retries 1 \
+    --capture "$tmp/capture-flaky {step} {achieved} {out}" --csv "$tmp/s.csv"
+expect_err "step 2 (2000.000000 Hz): failed: the capture command failed (exit status 3)"
+grep -q '^2,failed,' "$tmp/s.csv" || { cat "$tmp/s.csv"; fail "failed row"; }
+
+# the unfinished sweep has a report: text, JSON, never nan
+expect_status 0 "$SPINCAM" rig report "$tmp/s.csv" --json "$tmp/s.json"
+expect_out "temporal-resolution sweep: 4 steps (3 measured, 1 failed), tolerance 0.5 %"
+expect_out "failed: the capture command failed (exit status 3)"
+expect_out "highest frequency measured within 0.5 %: 4000.000000 Hz (every step up to 1000.000000 Hz)"
+if grep -qi nan "$tmp/out" "$tmp/s.json"; then cat "$tmp/out"; fail "nan in the report"; fi
+grep -q '"status":[[:space:]]*"failed"' "$tmp/s.json" || fail "JSON: failed step"
+
+# a crash in the middle of a write leaves an unfinished last line: reported without
+# it, and dropped (never a finished row) when the sweep resumes
+cp "$tmp/s.csv" "$tmp/s.full"
+printf '3,ok,4000.000000,0.5000' >> "$tmp/s.csv"
+expect_status 0 "$SPINCAM" rig report "$tmp/s.csv"
+expect_err "its last line is unfinished"
+
+# --resume with another plan: refused, both values named
+run 1 --freqs 100,1kHz,2kHz,4kHz --duty 0.25 --csv "$tmp/s.csv" --resume
+expect_err "step 0 was measured with duty 0.500000, this sweep asks for 0.250000: a different plan"
+run 1 --freqs 100,1500,2kHz,4kHz --csv "$tmp/s.csv" --resume
+expect_err "step 1 was measured with frequency 1000.000000 Hz, this sweep asks for 1500.000000 Hz"
+run 1 --freqs 100,1kHz,2kHz,4kHz --clock-hz 16.032MHz --csv "$tmp/s.csv" --resume
+expect_err "a board clock of 16000000.000 Hz, this sweep uses 16032000.000 Hz (--clock-hz)"
+run 1 --freqs 100,1kHz --csv "$tmp/s.csv" --resume
+expect_err "holds step 2, this sweep has 2 steps"
+
+# resumed: the unfinished line dropped, only step 2 measured again, the kept rows
+# byte for byte what they were
+: > "$tmp/captures.log"
+touch "$tmp/camera-ready"
+run 0 --freqs 100,1kHz,2kHz,4kHz --csv "$tmp/s.csv" --resume
+expect_err "resuming $tmp/s.csv: 3 of 4 steps measured, 1 to go"
+expect_err "its last line is unfinished (23 bytes, cut by a crash?): dropped"
+[ "$(cat "$tmp/captures.log")" = 2 ] || { cat "$tmp/captures.log"; fail "resume measured other steps"; }
+head -c "$(wc -c < "$tmp/s.full")" "$tmp/s.csv" | cmp -s - "$tmp/s.full" || fail "the kept rows changed"
+expect_out "highest frequency measured within 0.5 %: 4000.000000 Hz (every step up to 4000.000000 Hz)"
+expect_status 0 "$SPINCAM" rig report "$tmp/s.csv"
+expect_out "4 steps (4 measured, 0 failed)"
+
+# the lowest step outside tolerance: the report says so, never "up to nan Hz"
+awk -F, 'BEGIN { OFS = "," } NR == 2 { $14 = 0 } { print }' "$tmp/s.csv" > "$tmp/low.csv"
+expect_status 0 "$SPINCAM" rig report "$tmp/low.csv"
+expect_out "highest frequency measured within 0.5 %: 4000.000000 Hz (the lowest step, 100.000000 Hz, was not within it)"
+# not a sweep CSV
+printf 'a,b\n1,2\n' > "$tmp/other.csv"
+expect_status 1 "$SPINCAM" rig report "$tmp/other.csv"
+expect_err "$tmp/other.csv: not a spincam rig sweep CSV"
+expect_status 2 "$SPINCAM" rig report
+
+# --clock-hz: a board 0.2 % fast. The sweep asks the firmware for f x 16 MHz / clock so
+# that the real frequency is f; achieved = clock / period, recorded with the clock.
+: > "$tmp/proxy.log"
+run 0 --freqs 100,1kHz --clock-hz 16.032MHz --csv "$tmp/clk.csv"
+grep -q '^H SET FREQ 99.800399 DUTY 0.500000 #' "$tmp/proxy.log" || { grep '^H SET' "$tmp/proxy.log"; fail "SET with the clock"; }
+# 16e6 / 99.800399 = 160320.6 cycles: the timer makes 160320 (/8 x 20040); 16032000 / 160320 = 100 Hz
+grep -q '^0,ok,100.000000,0.500000,16032000.000,0.005,100.000000000,160320,' "$tmp/clk.csv" || { cat "$tmp/clk.csv"; fail "clock row"; }
