@@ -4,9 +4,13 @@
 #include "rig_board.h"
 #include "testutil.h"
 
+#include <fcntl.h>
 #include <math.h>
+#include <poll.h>
 #include <spincam/serial.h>
+#include <termios.h>
 #include <time.h>
+#include <unistd.h>
 
 #define F_CPU 16000000.0
 #define MAX_EDGES 64
@@ -53,6 +57,80 @@ static void check_waveform(const sc_serial_rig_state *s, const char *what)
     fprintf(stderr, "%s: STATUS %.6f Hz duty %.6f (period %lu, high %lu cycles); edges: %d periods, %d highs, %.6f Hz\n",
             what, s->freq_hz, s->duty, s->period_cycles, s->high_cycles, periods, highs, measured);
     CHECK_NEAR(measured, s->freq_hz, 1e-9 * s->freq_hz, "frequency from the edges");
+}
+
+/* ---- the raw line, for what the rig module never sends ---- */
+
+static int raw_open(const char *path)
+{
+    int fd = open(path, O_RDWR | O_NOCTTY);
+    struct termios tio;
+    if (fd >= 0 && tcgetattr(fd, &tio) == 0) {
+        cfmakeraw(&tio);
+        tcsetattr(fd, TCSANOW, &tio);
+    }
+    return fd;
+}
+
+static void raw_send(int fd, const char *s, size_t n)
+{
+    while (n) {
+        ssize_t w = write(fd, s, n);
+        if (w <= 0)
+            return;
+        s += w;
+        n -= (size_t)w;
+    }
+}
+
+/* What the board says until it has been quiet for quiet_ms: lines joined by '|'
+ * (CR LF removed); returns the number of lines. */
+static int raw_replies(int fd, char *out, size_t size, int quiet_ms)
+{
+    size_t n = 0;
+    int lines = 0;
+    out[0] = 0;
+    for (;;) {
+        struct pollfd p = {.fd = fd, .events = POLLIN};
+        if (poll(&p, 1, quiet_ms) <= 0)
+            break;
+        char c;
+        if (read(fd, &c, 1) != 1)
+            break;
+        if (c == '\r')
+            continue;
+        if (n + 2 >= size)
+            break;
+        if (c == '\n') {
+            out[n++] = '|';
+            lines++;
+        } else {
+            out[n++] = c;
+        }
+        out[n] = 0;
+    }
+    return lines;
+}
+
+/* The trigger pin's pulse (rise, fall) in a fresh edge block, and whether the LED rose
+ * at the same cycle; 0 when found. */
+static int trigger_pulse(unsigned long long *rise, unsigned long long *fall, int *with_led)
+{
+    rig_edge all[MAX_EDGES];
+    int complete;
+    int n = rig_board_edges(&board, all, MAX_EDGES, 4.0, &complete);
+    *rise = *fall = 0;
+    *with_led = 0;
+    for (int i = 0; i < n; i++) {
+        if (all[i].pin == 2 && all[i].level == 1 && !*rise)
+            *rise = all[i].cycle;
+        else if (all[i].pin == 2 && all[i].level == 0 && *rise && !*fall)
+            *fall = all[i].cycle;
+    }
+    for (int i = 0; i < n; i++)
+        if (all[i].pin == 1 && all[i].level == 1 && all[i].cycle == *rise)
+            *with_led = 1;
+    return *rise && *fall ? 0 : -1;
 }
 
 int main(int argc, char **argv)
@@ -177,6 +255,88 @@ int main(int argc, char **argv)
     /* after all that, the board still answers and the 1 kHz-default plan is untouched by refusals */
     CHECK(sc_serial_rig_status(rig, &s, &err) == SC_OK && s.mode == SC_SERIAL_RIG_OFF && s.period_cycles == 1600,
           "status after refusals: mode %d period %lu", s.mode, s.period_cycles);
+
+    /* TRIGGER: the pulse on pin 10 rises with an LED period; by default it lasts the
+     * LED's high time, TRIGGER 3 until the high time of the 3rd period ends. 20 Hz at
+     * 0.25: the pulse cannot rise before the 37.5 ms low phase is over, time enough to
+     * start the edge block after the reply. */
+    CHECK(sc_serial_rig_set(rig, 20, 0.25, &s, &err) == SC_OK, "SET 20 Hz: %s", err.message);
+    CHECK(sc_serial_rig_set_mode(rig, SC_SERIAL_RIG_SQUARE, 0, 0, &s, &err) == SC_OK, "MODE SQUARE: %s", err.message);
+    CHECK(s.period_cycles == 800000 && s.high_cycles == 200000, "20 Hz: period %lu high %lu", s.period_cycles,
+          s.high_cycles);
+    {
+        unsigned long long rise, fall;
+        int with_led;
+        CHECK(sc_serial_rig_trigger(rig, 1, &err) == SC_OK, "TRIGGER: %s", err.message);
+        CHECK(trigger_pulse(&rise, &fall, &with_led) == 0, "TRIGGER: no pulse on pin 10");
+        CHECK(with_led, "TRIGGER: the pulse does not rise with the LED");
+        CHECK(fall - rise == 200000, "TRIGGER: pulse of %llu cycles, want the high time 200000", fall - rise);
+        CHECK(sc_serial_rig_trigger(rig, 3, &err) == SC_OK, "TRIGGER 3: %s", err.message);
+        CHECK(trigger_pulse(&rise, &fall, &with_led) == 0, "TRIGGER 3: no pulse on pin 10");
+        CHECK(with_led, "TRIGGER 3: the pulse does not rise with the LED");
+        /* the rise is the hardware's; the fall comes from the compare-match interrupt,
+         * late by its entry (a few dozen cycles, never early) */
+        CHECK(fall - rise >= 2 * 800000 + 200000 && fall - rise <= 2 * 800000 + 200000 + 100,
+              "TRIGGER 3: pulse of %llu cycles, want 2 periods + high = 1800000 (+ up to 100)", fall - rise);
+        fprintf(stderr, "trigger pulses: 200000 and %llu cycles\n", fall - rise);
+        CHECK(sc_serial_rig_trigger(rig, 256, &err) == SC_ERR_INVALID, "TRIGGER 256 accepted");
+        char answer[SC_SERIAL_RIG_LINE_MAX];
+        CHECK(sc_serial_rig_command(rig, "TRIGGER 0", answer, sizeof answer, &err) == SC_OK, "TRIGGER 0: %s",
+              err.message);
+        CHECK_CONTAINS(answer, "ERR TRIGGER [periods 1..255]");
+    }
+
+    /* the line itself, raw: CR, LF and CR LF end a command (one reply each), a tag
+     * comes back, an unreadable line is answered untagged, a receive overflow is
+     * answered with an error line and the board reads the next command again */
+    sc_serial_rig_close(rig);
+    rig = NULL;
+    {
+        int fd = raw_open(board.link);
+        CHECK(fd >= 0, "raw open of %s", board.link);
+        char got[4096];
+        raw_send(fd, "ID\r", 3);
+        CHECK(raw_replies(fd, got, sizeof got, 200) == 1 && strcmp(got, "SPINCAM-RIG 2 atmega328p 16000000|") == 0,
+              "CR: '%s'", got);
+        raw_send(fd, "ID\r\n", 4);
+        CHECK(raw_replies(fd, got, sizeof got, 200) == 1 && strcmp(got, "SPINCAM-RIG 2 atmega328p 16000000|") == 0,
+              "CR LF: '%s'", got);
+        raw_send(fd, "ID\n", 3);
+        CHECK(raw_replies(fd, got, sizeof got, 200) == 1, "LF: '%s'", got);
+        raw_send(fd, "status #4711\r\n", 14);
+        CHECK(raw_replies(fd, got, sizeof got, 200) == 1 && strncmp(got, "OK MODE SQUARE ", 15) == 0 &&
+                  strstr(got, " DONE 0 #4711|"),
+              "tagged STATUS: '%s'", got);
+        raw_send(fd, "\x01ID #7\n", 8);
+        CHECK(raw_replies(fd, got, sizeof got, 200) == 1 &&
+                  strcmp(got, "ERR unreadable bytes in command (wrong baud rate?)|") == 0,
+              "unreadable, untagged: '%s'", got);
+        /* 100 commands in one go: the board answers each with a 120-byte line, 12 times
+         * longer than the command, so its 128-byte receive ring overflows */
+        char burst[1200];
+        size_t bl = 0;
+        for (int i = 0; i < 100; i++)
+            bl += (size_t)snprintf(burst + bl, sizeof burst - bl, "STATUS\n");
+        raw_send(fd, burst, bl);
+        int lines = raw_replies(fd, got, sizeof got, 500);
+        CHECK(strstr(got, "ERR receive overflow: bytes were lost (send one command, then wait for its reply)|") != NULL,
+              "no overflow error in %d replies", lines);
+        CHECK(lines < 100, "%d replies to 100 commands after an overflow", lines);
+        fprintf(stderr, "receive overflow: %d replies to 100 commands\n", lines);
+        /* what is left of the lost lines ends at the host's line reset ("\n", as the rig
+         * module sends before a retry); then the board reads commands again */
+        raw_send(fd, "\n", 1);
+        raw_replies(fd, got, sizeof got, 200);
+        raw_send(fd, "ID #9\n", 6);
+        CHECK(raw_replies(fd, got, sizeof got, 200) == 1 && strcmp(got, "SPINCAM-RIG 2 atmega328p 16000000 #9|") == 0,
+              "after the overflow: '%s'", got);
+        close(fd);
+    }
+    CHECK(sc_serial_rig_open(board.link, &opt, &rig, &info, &err) == SC_OK, "reopen: %s", err.message);
+    if (!rig) {
+        rig_board_stop(&board);
+        return test_report("test_rig_sim");
+    }
 
     /* a reset: the banner comes unasked, the state is the reset state again */
     CHECK(sc_serial_rig_set(rig, 5000, 0.5, &s, &err) == SC_OK, "SET 5 kHz: %s", err.message);

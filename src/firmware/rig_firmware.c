@@ -37,8 +37,7 @@ static volatile uint16_t burst_every;    /* periods per burst cycle, 0 = one bur
 static volatile uint16_t burst_next;     /* index of the next period in its burst cycle */
 static volatile uint8_t burst_done;      /* the single burst has been emitted */
 static volatile uint8_t trigger_pending; /* TRIGGER: fire OC1B on the next period */
-static volatile uint8_t trigger_left;    /* periods the trigger pulse still lasts */
-static uint16_t ocr1b_normal;            /* OCR1B outside a long trigger pulse */
+static volatile uint8_t trigger_left;    /* periods a long trigger pulse still lasts */
 
 ISR(USART_RX_vect)
 {
@@ -74,29 +73,44 @@ ISR(TIMER1_COMPA_vect)
             TIMSK1 = 0;
         }
     } else {
+        /* TRIGGER: OC1B is connected for the next period, so it rises at its BOTTOM
+         * with the LED, exactly. A pulse of one period falls with the LED in hardware
+         * (OCR1B = OCR1A) and is disconnected at the next compare match. A longer one
+         * is taken over by the port at that BOTTOM (TIMER1_OVF_vect) and released here,
+         * at the end of the LED's high time in its last period (late by this
+         * interrupt's entry, some 30 cycles). */
+        uint8_t keep = 0;
         a = 1;
         if (trigger_pending) {
-            /* OC1B rises at the next BOTTOM; a pulse of one period falls with the LED
-             * (OCR1B = OCR1A), a longer one is held high by OCR1B = TOP (buffered
-             * until that BOTTOM) and released here after its last period */
-            b = 1;
-            trigger_left = trigger_pending;
+            b = keep = 1;
+            trigger_left = trigger_pending > 1 ? trigger_pending : 0;
             trigger_pending = 0;
-            if (trigger_left > 1)
-                OCR1B = ICR1;
-        } else if (trigger_left > 1) {
-            b = 1;
-            if (--trigger_left == 1)
-                OCR1B = ocr1b_normal;
-        } else {
-            trigger_left = 0;
+            if (trigger_left) {
+                TIFR1 = _BV(TOV1);
+                TIMSK1 |= _BV(TOIE1);
+            }
+        } else if (trigger_left) {
+            keep = 1;
+            if (--trigger_left == 0) {
+                PORTB &= (uint8_t)~_BV(PB2);
+                keep = 0;
+            }
         }
-        if (!b)
+        if (!keep)
             TIMSK1 = 0;
     }
     TCCR1A = (uint8_t)((a ? _BV(COM1A1) : 0) | (b ? _BV(COM1B1) : 0) | _BV(WGM11));
     if (b)
-        TIMSK1 = _BV(OCIE1A); /* come back to disconnect OC1B after its pulse */
+        TIMSK1 |= _BV(OCIE1A); /* come back to disconnect OC1B after its pulse */
+}
+
+/* A long trigger pulse has just risen (BOTTOM of its first period): the port holds the
+ * pin high, OC1B is disconnected so its compare match does not end the pulse. */
+ISR(TIMER1_OVF_vect)
+{
+    PORTB |= _BV(PB2);
+    TCCR1A = (uint8_t)(TCCR1A & ~(_BV(COM1B1) | _BV(COM1B0)));
+    TIMSK1 &= (uint8_t)~_BV(TOIE1);
 }
 
 static void uart_init(void)
@@ -167,7 +181,6 @@ static void start_timer(uint8_t com)
     ICR1 = (uint16_t)(plan.period_ticks - 1);
     OCR1A = (uint16_t)(plan.high_ticks - 1);
     OCR1B = (uint16_t)(plan.high_ticks - 1);
-    ocr1b_normal = OCR1B;
     trigger_pending = trigger_left = 0;
     TCNT1 = (uint16_t)(plan.period_ticks - 1);
     TCCR1A = (uint8_t)(com | _BV(WGM11));
@@ -399,6 +412,11 @@ static void cmd_trigger(char *args)
     }
     if (mode != MODE_SQUARE) {
         put_err("TRIGGER needs MODE SQUARE (bursts trigger by themselves)");
+        return;
+    }
+    if (periods > 1 && (rig_plan_high_cycles(&plan) < RIG_TRIGGER_MIN_HIGH_CYCLES ||
+                        rig_plan_period_cycles(&plan) < 2 * RIG_TRIGGER_MIN_HIGH_CYCLES)) {
+        put_err(RIG_ERR_TRIGGER_LONG);
         return;
     }
     if (trigger_pending || trigger_left) {

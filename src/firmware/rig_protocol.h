@@ -18,6 +18,10 @@
 
 #define RIG_ERR_OVERFLOW "receive overflow: bytes were lost (send one command, then wait for its reply)"
 #define RIG_ERR_TRIGGER_PERIODS "TRIGGER [periods 1..255]"
+/* A trigger pulse longer than one period is held by the overflow interrupt, which must
+ * run before the LED's high time ends. */
+#define RIG_TRIGGER_MIN_HIGH_CYCLES 100UL
+#define RIG_ERR_TRIGGER_LONG "TRIGGER <periods> needs an LED high time of at least 100 CPU cycles"
 
 #define RIG_ERR_FREQ_RANGE "frequency out of range: 0.238419..8000000 Hz"
 #define RIG_ERR_DUTY_RANGE "duty out of range: 0 < duty < 1 (MODE ON / MODE OFF for steady light)"
