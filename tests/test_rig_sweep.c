@@ -5,6 +5,9 @@
 #include <string.h>
 #include <cjson/cJSON.h>
 #include <spincam/rigsweep.h>
+#include <stdlib.h>
+
+#include "rig_plan.h"
 
 #include "testutil.h"
 
@@ -125,5 +128,102 @@ int main(void)
                                    &err) == SC_ERR_NODATA,
           "no source");
     CHECK_CONTAINS(err.message, "e.json: the flicker analysis found no source");
+
+    /* The timer plan's slack holds every plan the firmware makes (rig_plan.c, the
+     * firmware's own code), 0.25 Hz to 8 MHz, and is far tighter than a reset: the
+     * default 1 kHz plan (16000 cycles) for any other commanded frequency 0.01 % off. */
+    double worst = 0;
+    for (int i = 0; i <= 4000; i++) {
+        double f = 0.25 * pow(8e6 / 0.25, i / 4000.0);
+        rig_plan plan;
+        uint64_t uhz = (uint64_t)llround(f * 1e6);
+        if (rig_plan_make(uhz, 500000, &plan) != 0)
+            continue;
+        unsigned long period = rig_plan_period_cycles(&plan);
+        double made = 16e6 / (double)period, gap = fabs(made / f - 1), slack = sc_rigsweep_plan_slack(f, period);
+        CHECK(gap <= slack, "%.6f Hz: the plan makes %.6f Hz (%lu cycles), %.3g off, slack %.3g", f, made, period, gap,
+              slack);
+        if (gap / slack > worst)
+            worst = gap / slack;
+    }
+    fprintf(stderr, "plan slack: the worst plan uses %.3f of it\n", worst);
+    CHECK(worst > 0.5, "the slack is loose: the worst plan uses only %.3f of it", worst);
+    const double not_1k[] = {100, 500, 999.8, 1000.2, 2000, 96000};
+    for (int i = 0; i < 6; i++)
+        CHECK(fabs(1000.0 / not_1k[i] - 1) > sc_rigsweep_plan_slack(not_1k[i], 16000), "a reset to 1 kHz passes for %g Hz",
+              not_1k[i]);
+    /* scored: a step whose rig reset to its 1 kHz default is never within tolerance,
+     * even when the camera measures the 1 kHz the LED really made */
+    sc_rigsweep_init(&sweep, 0.005, NAN, NAN, &err);
+    sc_rigsweep_row_init(&row, 100);
+    row.achieved_hz = 1000;
+    row.period_cycles = 16000;
+    row.measured_hz = 1000;
+    sc_rigsweep_score(&sweep, &row);
+    CHECK(!row.within && fabs(row.rel_error) < 1e-12, "achieved 1000 Hz for 100 Hz counted within tolerance");
+    sc_rigsweep_row_init(&row, 96000);
+    row.achieved_hz = 16e6 / 167;
+    row.period_cycles = 167;
+    row.measured_hz = row.achieved_hz * 1.001;
+    sc_rigsweep_score(&sweep, &row);
+    CHECK(row.within, "96 kHz as 16 MHz / 167 (0.2 %% off the command) is the plan: within");
+
+    /* the CSV: quoted text fields survive a round trip; an unfinished last line is not
+     * taken; the last line of a step counts */
+    static sc_rigsweep_record recs[4];
+    static char csv[8192];
+    size_t len = (size_t)snprintf(csv, sizeof csv, "%s\n", sc_rigsweep_csv_header());
+    const size_t steps[4] = {0, 1, 0, 2};
+    for (int i = 0; i < 4; i++) {
+        memset(&recs[i], 0, sizeof recs[i]);
+        recs[i].step = steps[i];
+        recs[i].failed = i == 0 || i == 3;
+        recs[i].commanded_duty = 0.5;
+        recs[i].clock_hz = 16e6;
+        recs[i].tolerance = 0.005;
+        sc_rigsweep_row_init(&recs[i].row, 100.0 * (double)(steps[i] + 1));
+        if (!recs[i].failed) {
+            recs[i].row.achieved_hz = recs[i].row.commanded_hz;
+            recs[i].row.period_cycles = (unsigned long)(16e6 / recs[i].row.achieved_hz);
+            recs[i].row.measured_hz = recs[i].row.commanded_hz * 1.001;
+            recs[i].row.within = 1;
+        }
+        snprintf(recs[i].frame, sizeof recs[i].frame, "dir, \"quoted\"\nline/step-%zu.tif", steps[i]);
+        if (recs[i].failed)
+            snprintf(recs[i].reason, sizeof recs[i].reason, "the rig said \"no\",\nthen nothing");
+        CHECK(sc_rigsweep_csv_format(&recs[i], csv + len, sizeof csv - len, &err) == SC_OK, "format: %s", err.message);
+        len += strlen(csv + len);
+    }
+    size_t full = len;
+    len += (size_t)snprintf(csv + len, sizeof csv - len, "3,ok,400.000000,0.5");
+    sc_rigsweep_record *back = NULL;
+    size_t nback = 0, complete = 0;
+    CHECK(sc_rigsweep_csv_parse(csv, len, "t.csv", &back, &nback, &complete, &err) == SC_OK, "parse: %s", err.message);
+    CHECK(nback == 4 && complete == full, "parsed %zu records, %zu of %zu bytes complete (want 4, %zu)", nback, complete,
+          len, full);
+    if (nback == 4) {
+        CHECK(strcmp(back[1].frame, recs[1].frame) == 0, "frame '%s'", back[1].frame);
+        CHECK(strcmp(back[0].reason, "the rig said \"no\", then nothing") == 0, "reason '%s'", back[0].reason);
+        CHECK(back[0].failed && !back[1].failed && back[1].row.period_cycles == 80000 && back[1].row.within,
+              "fields back");
+        CHECK(isnan(back[0].row.achieved_hz) && isnan(back[0].row.measured_hz), "unknown numbers stay unknown");
+        CHECK_NEAR(back[2].row.measured_hz, 100.1, 1e-9, "measured back");
+        size_t m = sc_rigsweep_records_latest(back, nback);
+        CHECK(m == 3 && back[0].step == 0 && !back[0].failed && back[1].step == 1 && back[2].step == 2 && back[2].failed,
+              "latest per step: %zu records", m);
+    }
+    free(back);
+    char bad[512];
+    snprintf(bad, sizeof bad, "%s\n0,maybe,100,0.5,16000000,0.005,,,,,,,,0,,,\"\",\"\"\n", sc_rigsweep_csv_header());
+    CHECK(sc_rigsweep_csv_parse(bad, strlen(bad), "bad.csv", &back, &nback, &complete, &err) == SC_ERR_FORMAT,
+          "status 'maybe' accepted");
+    CHECK_CONTAINS(err.message, "bad.csv: line 2: status 'maybe': expected ok or failed");
+    snprintf(bad, sizeof bad, "%s\n0,ok,100,0.5,16000000,0.005,nan,,,,,,,0,,,\"\",\"\"\n", sc_rigsweep_csv_header());
+    CHECK(sc_rigsweep_csv_parse(bad, strlen(bad), "bad.csv", &back, &nback, &complete, &err) == SC_ERR_FORMAT,
+          "nan accepted");
+    CHECK_CONTAINS(err.message, "bad.csv: line 2: achieved_hz 'nan' is not a number");
+    CHECK(sc_rigsweep_csv_parse("step,commanded_hz\n", 18, "old.csv", &back, &nback, &complete, &err) == SC_ERR_FORMAT,
+          "an older layout accepted");
+    CHECK_CONTAINS(err.message, "old.csv: a sweep CSV of another layout");
     return test_report("test_rig_sweep");
 }

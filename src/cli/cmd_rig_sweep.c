@@ -464,6 +464,7 @@ typedef struct sweep_rig {
     sc_serial_rig *rig; /* NULL while released (--release-port) */
     double f_cpu;       /* the clock the firmware plans with (its banner) */
     double clock_hz;    /* the board's real clock */
+    int released;       /* the port was closed and opened again during this step */
 } sweep_rig;
 
 static int rig_open(const sweep_opts *o, sweep_rig *r, sc_error *err)
@@ -528,8 +529,9 @@ static int still_set(sweep_rig *r, const sc_rigsweep_row *row, char *why, size_t
         return rig_failure(r);
     }
     if (sc_serial_rig_reset_seen(r->rig) || s.mode != SC_SERIAL_RIG_SQUARE || s.period_cycles != row->period_cycles) {
-        snprintf(why, why_size, "the rig reset during the capture (now %s, %lu cycles)", sc_serial_rig_mode_name(s.mode),
-                 s.period_cycles);
+        snprintf(why, why_size, "the rig reset during the capture (now %s, %lu cycles)%s", sc_serial_rig_mode_name(s.mode),
+                 s.period_cycles,
+                 r->released ? "; with --release-port a board that resets when its port opens loses its settings" : "");
         return RIG_RESET;
     }
     return RIG_OK;
@@ -628,6 +630,7 @@ static int capture(sweep_ctx *c, sc_rigsweep_record *rec, char *why, size_t why_
     if (o->release_port) {
         sc_serial_rig_close(c->r->rig);
         c->r->rig = NULL;
+        c->r->released = 1;
     }
     char shell[] = "/bin/sh", dash_c[] = "-c";
     char *sh[] = {shell, dash_c, cmdline, NULL};

@@ -124,6 +124,19 @@ static speed_t termios_speed(int baud)
     return B0;
 }
 
+/* Keeps DTR up when the port closes (no HUPCL). An Uno resets on DTR's rising edge
+ * through its auto-reset capacitor: with DTR kept up, only the first open after the
+ * board is plugged in resets it, and the LED keeps running between commands and while
+ * a sweep leaves the port to its capture command. */
+static void keep_dtr_on_close(int fd)
+{
+    struct termios tio;
+    if (fd >= 0 && tcgetattr(fd, &tio) == 0 && (tio.c_cflag & HUPCL)) {
+        tio.c_cflag &= ~(tcflag_t)HUPCL;
+        tcsetattr(fd, TCSANOW, &tio);
+    }
+}
+
 static sc_status open_pty(sc_serial_port *p, const char *path, int baud, sc_error *err)
 {
     if (!is_pty_path(path))
@@ -138,6 +151,7 @@ static sc_status open_pty(sc_serial_port *p, const char *path, int baud, sc_erro
         return sc_error_set(err, SC_ERR_IO, "%s: not a terminal: %s", path, strerror(errno));
     cfmakeraw(&tio);
     tio.c_cflag |= CLOCAL | CREAD;
+    tio.c_cflag &= ~(tcflag_t)HUPCL; /* see keep_dtr_on_close */
     speed_t sp = termios_speed(baud);
     if (sp != B0) {
         cfsetispeed(&tio, sp);
@@ -214,6 +228,8 @@ sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, 
         sc_serial_port_close(p);
         return st;
     }
+    if (fd >= 0)
+        keep_dtr_on_close(fd);
     sp_flush(p->sp, SP_BUF_INPUT);
     *out = p;
     return SC_OK;
