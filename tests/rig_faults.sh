@@ -67,6 +67,7 @@ expect_status 0 timeout 20 "$SPINCAM" rig id --port "$tmp/tty" --timeout 500ms
 expect_out "SPINCAM-RIG 2 atmega328p 16000000"
 stop_board
 start_proxied --boot 1.6
-expect_status 1 timeout 20 "$SPINCAM" rig id --port "$tmp/tty" --timeout 500ms --boot-wait 800ms
-expect_err "no reply within 500 ms"
+# a boot wait shorter than the boot: 3 tries of 300 ms (about 1 s) end before 1.6 s
+expect_status 1 timeout 20 "$SPINCAM" rig id --port "$tmp/tty" --timeout 300ms --boot-wait 300ms
+expect_err "no reply within 300 ms"
 stop_board

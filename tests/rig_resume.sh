@@ -23,6 +23,11 @@ expect_out "failed: the capture command failed (exit status 3)"
 expect_out "highest frequency measured within 0.5 %: 4000.000000 Hz (every step up to 1000.000000 Hz)"
 if grep -qi nan "$tmp/out" "$tmp/s.json"; then cat "$tmp/out"; fail "nan in the report"; fi
 grep -q '"status":[[:space:]]*"failed"' "$tmp/s.json" || fail "JSON: failed step"
+if "$SPINCAM" rig report "$tmp/s.csv" --plot "$tmp/s.png" >/dev/null 2>"$tmp/err"; then
+    [ "$(head -c 8 "$tmp/s.png" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] || fail "--plot: not a PNG"
+else
+    expect_err "built without cairo"
+fi
 
 # a crash in the middle of a write leaves an unfinished last line: reported without
 # it, and dropped (never a finished row) when the sweep resumes
