@@ -18,7 +18,8 @@
  * --boot S  from the first host byte, for S seconds, host bytes are dropped and the
  *           board says nothing, then the board resets (an Uno in its bootloader after
  *           the port opened)
- * --log FILE  "H line" per host line, "B line" per board line, "F what" per fault.
+ * --log FILE  "H line" per host line, "B line" per board line, "F what" per fault
+ *             (appended, so a test may empty it between runs).
  * Runs until SIGTERM. */
 #include <errno.h>
 #include <fcntl.h>
@@ -174,7 +175,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: rig_proxy --board PTY --link PATH [--sim-pid PID] [--log FILE] [--boot S] [--fault CMD@N:ACTION]...\n");
         return 2;
     }
-    if (log_path && !(log_file = fopen(log_path, "w")))
+    if (log_path && !(log_file = fopen(log_path, "a")))
         return 1;
     int board = open_raw(board_path);
     if (board < 0) {

@@ -30,6 +30,7 @@ start_proxied() {
     "$top_builddir/tests/rig_sim" "$elf" --link "$tmp/board" >/dev/null 2>&1 &
     sim=$!
     wait_link "$tmp/board"
+    : > "$tmp/proxy.log"
     "$top_builddir/tests/rig_proxy" --board "$tmp/board" --link "$tmp/tty" --sim-pid "$sim" --log "$tmp/proxy.log" "$@" &
     proxy=$!
     wait_link "$tmp/tty"

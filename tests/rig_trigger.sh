@@ -68,3 +68,25 @@ expect_status 0 timeout 60 "$tmp/sweep" --timeout 500ms --freqs 100 --frames "$f
 grep -qF ",\"$frames/step-000.tif\",\"\"" "$tmp/q.csv" || { cat "$tmp/q.csv"; fail "frame field"; }
 expect_status 0 "$SPINCAM" rig report "$tmp/q.csv" --json "$tmp/q.json"
 grep -qF "it's/step-000.tif" "$tmp/q.json" || { cat "$tmp/q.json"; fail "frame name through the CSV"; }
+
+# --watch with --trigger: the sweep fires the trigger at once and waits for the frame a
+# camera (here a loop watching the proxy's log for the board's "OK TRIGGER") writes
+mkdir "$tmp/cam"
+: > "$tmp/proxy.log"
+(
+    n=0
+    while [ $n -lt 2 ] && [ -d "$tmp/cam" ]; do
+        c=$(grep -a -c '^B OK TRIGGER' "$tmp/proxy.log" || true)
+        if [ "$c" -gt "$n" ]; then
+            n=$c
+            grep -a '^B OK MODE SQUARE' "$tmp/proxy.log" | tail -1 | awk '{ printf "%s", $5 }' > "$tmp/cam/.part"
+            mv "$tmp/cam/.part" "$tmp/cam/frame-$n.tif"
+        fi
+        sleep 0.05
+    done
+) &
+camera=$!
+expect_status 0 timeout 60 "$tmp/sweep" --timeout 500ms --freqs 100,1kHz --trigger --watch "$tmp/cam" --csv "$tmp/w.csv"
+wait "$camera" || true
+grep -q '^0,ok,100.000000,.*,"[^"]*/cam/frame-1.tif",""$' "$tmp/w.csv" && grep -q '^1,ok,1000.000000,.*frame-2.tif' "$tmp/w.csv" \
+    || { cat "$tmp/w.csv"; fail "watched, triggered sweep"; }

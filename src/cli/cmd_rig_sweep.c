@@ -280,7 +280,10 @@ static int watch_frame(const sweep_opts *o, double since, char *frame, size_t si
         struct timespec ts = {0, 100 * 1000 * 1000};
         nanosleep(&ts, NULL);
     }
-    snprintf(why, why_size, got_signal ? "interrupted" : "%s: no new TIFF within %g s", o->watch, o->step_timeout_s);
+    if (got_signal)
+        snprintf(why, why_size, "interrupted");
+    else
+        snprintf(why, why_size, "%s: no new TIFF within %g s", o->watch, o->step_timeout_s);
     return -1;
 }
 
