@@ -71,3 +71,11 @@ start_proxied --boot 1.6
 expect_status 1 timeout 20 "$SPINCAM" rig id --port "$tmp/tty" --timeout 300ms --boot-wait 300ms
 expect_err "no reply within 300 ms"
 stop_board
+
+# the reply to the first ID cut (its first byte lost, as an input flush at open can do
+# to a banner): asked once more, identified
+start_proxied --fault ID@1:cut
+expect_status 0 timeout 20 "$SPINCAM" rig id --port "$tmp/tty" --timeout 500ms
+expect_out "SPINCAM-RIG 2 atmega328p 16000000"
+grep -q '^B SPINCAM-RIG 2' "$tmp/proxy.log" || fail "no banner passed"
+stop_board

@@ -11,6 +11,7 @@
  *         noise      a line of text that answers nothing, just before the reply
  *         delay=MS   the reply, and everything after it, held back MS milliseconds
  *         junk-in    5 bytes that are not text inside the command, before its line end
+ *         cut        the first byte of the reply lost (a line cut by an input flush)
  *         reset      the board resets (SIGUSR1 to --sim-pid) once its reply is through;
  *                    host bytes are held 300 ms so the next command meets the new boot
  *         reset-quiet  the same, and the boot banner is swallowed (a reset seen only in
@@ -36,7 +37,7 @@
 #define MAX_RULES 16
 #define QUEUE 65536
 
-enum action { JUNK, NOISE, DELAY, JUNK_IN, RESET, RESET_QUIET };
+enum action { JUNK, NOISE, DELAY, JUNK_IN, RESET, RESET_QUIET, CUT };
 
 typedef struct rule {
     char cmd[16];
@@ -125,6 +126,8 @@ static int parse_rule(const char *text, rule *r)
         r->action = RESET;
     else if (!strcmp(a, "reset-quiet"))
         r->action = RESET_QUIET;
+    else if (!strcmp(a, "cut"))
+        r->action = CUT;
     else
         return -1;
     return r->n >= 1 ? 0 : -1;
@@ -193,9 +196,14 @@ int main(int argc, char **argv)
     int keep = open(ptsname(m), O_RDWR | O_NOCTTY);
     signal(SIGTERM, on_term);
     signal(SIGINT, on_term);
-    /* what the board said before anyone listened (its first banner) is not for the host */
-    usleep(100000);
-    tcflush(board, TCIFLUSH);
+    /* what the board says before anyone listens (its first banner) is not for the host:
+     * wait for that line (a loaded machine may take a while to start the simulation) */
+    for (double end = now_s() + 5; now_s() < end;) {
+        struct pollfd pb = {.fd = board, .events = POLLIN};
+        char c;
+        if (poll(&pb, 1, 50) > 0 && read(board, &c, 1) == 1 && c == '\n')
+            break;
+    }
     unlink(link_path);
     if (symlink(ptsname(m), link_path) != 0)
         return 1;
@@ -203,7 +211,7 @@ int main(int argc, char **argv)
     long seen[MAX_RULES] = {0};
     char hline[512], bline[512];
     size_t hlen = 0, blen = 0;
-    int before_reply[3] = {0, 0, 0}; /* JUNK, NOISE, DELAY armed */
+    int before_reply[4] = {0, 0, 0, 0}; /* JUNK, NOISE, DELAY, CUT armed */
     long delay_ms = 0;
     double delay_until = 0, host_hold_until = 0;
     int reset_after_line = 0, swallow_line = 0, booting = 0;
@@ -257,6 +265,7 @@ int main(int argc, char **argv)
                         case JUNK_IN: push_str(&to_board, (const char *)junk, sizeof junk, when); break;
                         case RESET: reset_after_line = 1; break;
                         case RESET_QUIET: reset_after_line = 2; break;
+                        case CUT: before_reply[3] = 1; break;
                         }
                     }
                 }
@@ -276,6 +285,10 @@ int main(int argc, char **argv)
                     swallow_line = 0;
                     logline("F", "the boot banner swallowed");
                 }
+                continue;
+            }
+            if (before_reply[3]) {
+                before_reply[3] = 0;
                 continue;
             }
             if (before_reply[0]) {

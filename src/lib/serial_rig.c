@@ -335,6 +335,13 @@ sc_status sc_serial_rig_open(const char *path, const sc_serial_rig_options *opt,
     unsigned boot_tries = 1 + (rig->opt.boot_ms + rig->opt.timeout_ms - 1) / rig->opt.timeout_ms;
     rig->opt.attempts = boot_tries > rig->opt.attempts ? boot_tries : rig->opt.attempts;
     st = sc_serial_rig_identify(rig, info, err);
+    if (st == SC_ERR_FORMAT) {
+        /* a banner cut in two by the input flush at open, or a noise line: ask once
+         * more before calling the device something else */
+        resync(rig);
+        rig->opt.attempts = saved.attempts;
+        st = sc_serial_rig_identify(rig, info, err);
+    }
     rig->opt = saved;
     if (st == SC_OK) {
         /* one tagged ID: every banner before its reply (the boot banner, answers to
