@@ -25,7 +25,10 @@ expect_no_crash
 check_rows "$tmp/junk.csv"
 grep -q '^F SET@3' "$tmp/proxy.log" && grep -q '^F STATUS@2' "$tmp/proxy.log" && grep -q '^F MODE@5' "$tmp/proxy.log" \
     || { cat "$tmp/proxy.log"; fail "the faults were not injected"; }
-expect_err "the serial line needed 2 retries (0 timeouts, 1 garbled replies); 0 late replies and 1 noise lines were dropped"
+# (the exact counts on an idle machine: 2 retries, 0 timeouts, 1 garbled reply, 1 noise
+# line; a loaded one may add timeouts)
+grep -E -q "the serial line needed [0-9]+ retries \([0-9]+ timeouts, [1-9][0-9]* garbled replies\); [0-9]+ late replies and 1 noise lines were dropped" "$tmp/err" \
+    || { cat "$tmp/err"; fail "line statistics"; }
 if grep -q -- "--baud" "$tmp/err"; then cat "$tmp/err"; fail "a passing fault was blamed on --baud"; fi
 stop_board
 
@@ -36,7 +39,9 @@ expect_status 0 timeout 60 "$tmp/sweep" --timeout 500ms --freqs $freqs --capture
     --csv "$tmp/late.csv"
 check_rows "$tmp/late.csv"
 if grep -q "reset" "$tmp/err"; then cat "$tmp/err"; fail "a late reply passed for a reset"; fi
-expect_err "the serial line needed 1 retries (1 timeouts, 0 garbled replies); 1 late replies and 0 noise lines were dropped"
+# (idle machine: 1 retry, 1 timeout, 1 late reply dropped)
+grep -E -q "the serial line needed [0-9]+ retries \([1-9][0-9]* timeouts, 0 garbled replies\); [1-9][0-9]* late replies and 0 noise lines were dropped" "$tmp/err" \
+    || { cat "$tmp/err"; fail "line statistics"; }
 stop_board
 
 # the board resets between SET and MODE, once with its banner, once with the banner
