@@ -32,6 +32,7 @@ struct sc_serial_port {
     char *name;
     unsigned char rx[RX_BUFFER]; /* bytes read but not yet returned */
     size_t rx_len;
+    int lost;                    /* a read or write failed: the device is gone */
 };
 
 static double now_ms(void)
@@ -123,6 +124,19 @@ static speed_t termios_speed(int baud)
     return B0;
 }
 
+/* Keeps DTR up when the port closes (no HUPCL). An Uno resets on DTR's rising edge
+ * through its auto-reset capacitor: with DTR kept up, only the first open after the
+ * board is plugged in resets it, and the LED keeps running between commands and while
+ * a sweep leaves the port to its capture command. */
+static void keep_dtr_on_close(int fd)
+{
+    struct termios tio;
+    if (fd >= 0 && tcgetattr(fd, &tio) == 0 && (tio.c_cflag & HUPCL)) {
+        tio.c_cflag &= ~(tcflag_t)HUPCL;
+        tcsetattr(fd, TCSANOW, &tio);
+    }
+}
+
 static sc_status open_pty(sc_serial_port *p, const char *path, int baud, sc_error *err)
 {
     if (!is_pty_path(path))
@@ -137,6 +151,7 @@ static sc_status open_pty(sc_serial_port *p, const char *path, int baud, sc_erro
         return sc_error_set(err, SC_ERR_IO, "%s: not a terminal: %s", path, strerror(errno));
     cfmakeraw(&tio);
     tio.c_cflag |= CLOCAL | CREAD;
+    tio.c_cflag &= ~(tcflag_t)HUPCL; /* see keep_dtr_on_close */
     speed_t sp = termios_speed(baud);
     if (sp != B0) {
         cfsetispeed(&tio, sp);
@@ -213,6 +228,8 @@ sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, 
         sc_serial_port_close(p);
         return st;
     }
+    if (fd >= 0)
+        keep_dtr_on_close(fd);
     sp_flush(p->sp, SP_BUF_INPUT);
     *out = p;
     return SC_OK;
@@ -254,8 +271,10 @@ sc_status sc_serial_port_write_line(sc_serial_port *port, const char *line, unsi
     int r;
     if (port->sp) {
         r = sp_blocking_write(port->sp, buf, n, timeout_ms ? timeout_ms : 1);
-        if (r < 0)
+        if (r < 0) {
+            port->lost = 1;
             return sp_fail(err, port->name, "write failed (device unplugged?)");
+        }
     } else {
         double deadline = now_ms() + timeout_ms;
         size_t done = 0;
@@ -265,9 +284,11 @@ sc_status sc_serial_port_write_line(sc_serial_port *port, const char *line, unsi
             if (left < 1 || poll(&pfd, 1, (int)left) <= 0)
                 break;
             ssize_t w = write(port->pty_fd, buf + done, n - done);
-            if (w < 0 && errno != EAGAIN && errno != EINTR)
+            if (w < 0 && errno != EAGAIN && errno != EINTR) {
+                port->lost = 1;
                 return sc_error_set(err, SC_ERR_IO, "%s: write failed (device unplugged?): %s", port->name,
                                     strerror(errno));
+            }
             if (w > 0)
                 done += (size_t)w;
         }
@@ -353,8 +374,10 @@ sc_status sc_serial_port_read_line(sc_serial_port *port, char *buf, size_t size,
         }
         port->rx_len = 0;
         int r = fill(port, deadline);
-        if (r < 0)
+        if (r < 0) {
+            port->lost = 1;
             return sc_error_set(err, SC_ERR_IO, "%s: read failed (device unplugged?)", port->name);
+        }
         if (r == 0) {
             buf[len] = 0;
             if (bad || too_long)
@@ -379,4 +402,9 @@ void sc_serial_port_discard(sc_serial_port *port, unsigned quiet_ms, unsigned ma
         if (r <= 0 || now_ms() >= end)
             return;
     }
+}
+
+int sc_serial_port_lost(const sc_serial_port *port)
+{
+    return port->lost;
 }
