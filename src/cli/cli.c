@@ -1,6 +1,7 @@
 #include "cli.h"
 #include "config.h"
 
+
 #include <errno.h>
 #include <limits.h>
 #include <stdarg.h>
@@ -93,4 +94,24 @@ int cli_max_pixels(const char *cmd, const char *text, sc_image_read_options *opt
         return 1;
     opts->max_pixels = (size_t)v;
     return 0;
+}
+
+int cli_check_outputs(const char *cmd, const cli_output *outs, size_t n, int *to_stdout)
+{
+    *to_stdout = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (!outs[i].path)
+            continue;
+        for (size_t j = 0; j < i; j++)
+            if (outs[j].path && strcmp(outs[i].path, outs[j].path) == 0)
+                return cli_usage_error(cmd, "%s and %s both name '%s'", outs[j].option, outs[i].option,
+                                       outs[i].path);
+        *to_stdout |= sc_output_is_stdout(outs[i].path);
+        sc_error err;
+        if (sc_atomic_check(outs[i].path, outs[i].flags, &err) != SC_OK) {
+            sc_error_prefix(&err, "%s", outs[i].option);
+            return cli_data_error(cmd, &err);
+        }
+    }
+    return EXIT_OK;
 }

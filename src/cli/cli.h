@@ -4,6 +4,7 @@
 #define SPINCAM_CLI_H
 
 #include <spincam/error.h>
+#include <spincam/fileio.h>
 #include <spincam/units.h>
 
 enum { EXIT_OK = 0, EXIT_DATA = 1, EXIT_USAGE = 2 };
@@ -32,6 +33,19 @@ int cli_quantity(const char *cmd, const char *option, const char *text, sc_unit_
 int cli_integer(const char *cmd, const char *option, const char *text, long min, long max, long *value);
 /* True when stderr is a terminal (progress displays only then). */
 int cli_stderr_is_tty(void);
+
+/* One output file of a command: the option that names it, the path (NULL when not
+ * asked for) and SC_OUTPUT_TEXT or SC_OUTPUT_BINARY. */
+typedef struct cli_output {
+    const char *option;
+    const char *path;
+    int flags;
+} cli_output;
+/* Checks a command's outputs before it computes anything: at most one is "-" (standard
+ * output), no two are the same path, none is a directory or in a directory that cannot be
+ * written, no binary output goes to a terminal. Prints the error and returns EXIT_USAGE or
+ * EXIT_DATA, else EXIT_OK with *to_stdout telling whether one of them is "-". */
+int cli_check_outputs(const char *cmd, const cli_output *outs, size_t n, int *to_stdout);
 
 #include <spincam/image.h>
 /* --channel luminance|red|green|blue and --max-pixels N, shared by every command that

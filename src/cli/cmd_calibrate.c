@@ -106,6 +106,12 @@ int sc_cli_calibrate(int argc, char **argv)
     }
     if (optind != argc - 1)
         return cli_usage_error(CMD, optind == argc ? "no calibration image given" : "expected one calibration image");
+    if (sc_output_is_stdout(output))
+        return cli_usage_error(CMD, "-o -: the kernel TIFFs are written beside the calibration; give a file name");
+    const cli_output outs[] = {{"-o", output, SC_OUTPUT_TEXT}};
+    int to_stdout, rc = cli_check_outputs(CMD, outs, 1, &to_stdout);
+    if (rc != EXIT_OK)
+        return rc;
     const char *path = argv[optind];
     sc_error err;
     sc_image img = {0}, dark = {0};

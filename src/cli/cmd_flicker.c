@@ -208,7 +208,13 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         return cli_usage_error(CMD, "--plot: spincam was built without cairo: install libcairo2-dev and "
                                     "configure again");
 #endif
-    return EXIT_OK;
+    const cli_output outs[] = {{"--json", a->json, SC_OUTPUT_TEXT}, {"--csv", a->csv, SC_OUTPUT_TEXT},
+                               {"--plot", a->plot, SC_OUTPUT_BINARY}};
+    int to_stdout, rc = cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
+    /* An output on standard output replaces the text report there. */
+    if (to_stdout)
+        a->quiet = 1;
+    return rc;
 }
 
 /* A DC spot whose centre lies this close to the calibration image's border is cut off:

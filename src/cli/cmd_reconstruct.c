@@ -214,7 +214,10 @@ static int parse(int argc, char **argv, recon_opts *o)
     if (!o->have_rpm) return cli_usage_error(CMD, "--rpm is required");
     if (!o->frames) return cli_usage_error(CMD, "--frames is required");
     if (!o->output) return cli_usage_error(CMD, "-o VIDEO.tif is required");
-    return 0;
+    const cli_output outs[] = {{"-o", o->output, SC_OUTPUT_BINARY}, {"--time-image", o->time_image, SC_OUTPUT_BINARY},
+                               {"--log", o->log, SC_OUTPUT_TEXT}};
+    int to_stdout;
+    return cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
 }
 
 int sc_cli_reconstruct(int argc, char **argv)
@@ -237,6 +240,8 @@ int sc_cli_reconstruct(int argc, char **argv)
     sc_psfdict dict = {0};
     sc_solve2d_result res = {0};
     double *angles = NULL;
+    sc_atomic_file outs[3];
+    memset(outs, 0, sizeof outs);
     int status = EXIT_DATA;
     sc_rotation rot = {o.rpm, o.exposure, o.direction, 0, 0};
     if (sc_rotation_check(&rot, &err)) {
@@ -313,12 +318,20 @@ int sc_cli_reconstruct(int argc, char **argv)
     struct rusage ru;
     if (getrusage(RUSAGE_SELF, &ru) == 0) info.peak_rss_kib = ru.ru_maxrss;
     for (size_t i = 0; i < res.notes.count; i++) cli_warn(CMD, "%s", res.notes.items[i]);
-    if (recon_write_video(o.output, &res, &err)) goto fail;
-    if (o.time_image && recon_write_time_image(o.time_image, &res, &err)) {
+    /* One transaction: the video, the time image and the log (last) replace their files
+     * together or not at all. */
+    if (sc_atomic_begin(&outs[0], o.output, SC_OUTPUT_BINARY, &err) || recon_write_video(&outs[0], &res, &err))
+        goto fail;
+    if (o.time_image && (sc_atomic_begin(&outs[1], o.time_image, SC_OUTPUT_BINARY, &err) ||
+                         recon_write_time_image(&outs[1], &res, &err))) {
         if (err.status != SC_ERR_UNSUPPORTED) goto fail;
         cli_warn(CMD, "%s", err.message);
+        sc_atomic_abort(&outs[1]);
     }
-    if (o.log && recon_write_log(o.log, &info, &o.p, &dict, &res, &err)) goto fail;
+    if (o.log && (sc_atomic_begin(&outs[2], o.log, SC_OUTPUT_TEXT, &err) ||
+                  recon_write_log(&outs[2], &info, &o.p, &dict, &res, &err)))
+        goto fail;
+    if (sc_atomic_commit_all(outs, 3, &err)) goto fail;
     if (!o.quiet)
         fprintf(stderr, "spincam reconstruct: %zu frames of %zux%zu, %s, %zu iterations, objective %.6g, "
                 "residual %.3g DN rms, %.2f s\n", res.frames, res.width, res.height,
@@ -328,6 +341,7 @@ int sc_cli_reconstruct(int argc, char **argv)
 fail:
     status = cli_data_error(CMD, &err);
 done:
+    for (int i = 0; i < 3; i++) sc_atomic_abort(&outs[i]);
     free(angles);
     sc_solve2d_result_free(&res);
     sc_psfdict_free(&dict);

@@ -2,6 +2,7 @@
 #ifndef SPINCAM_CMD_RECONSTRUCT_H
 #define SPINCAM_CMD_RECONSTRUCT_H
 
+#include <spincam/fileio.h>
 #include <spincam/psfdict.h>
 #include <spincam/solve2d.h>
 
@@ -16,11 +17,14 @@ typedef struct recon_info {
     long peak_rss_kib;
 } recon_info;
 
-/* Writes the N-page float32 TIFF. */
-sc_status recon_write_video(const char *path, const sc_solve2d_result *r, sc_error *err);
+/* Each writes into an output opened by sc_atomic_begin and commits nothing: the command
+ * renames the video, the time image and the log (last) together. */
+/* The N-page float32 TIFF. */
+sc_status recon_write_video(sc_atomic_file *out, const sc_solve2d_result *r, sc_error *err);
 /* Colour-coded time image (hue = time, brightness = light); SC_ERR_UNSUPPORTED without cairo. */
-sc_status recon_write_time_image(const char *path, const sc_solve2d_result *r, sc_error *err);
-sc_status recon_write_log(const char *path, const recon_info *info, const sc_solve2d_params *p,
+sc_status recon_write_time_image(sc_atomic_file *out, const sc_solve2d_result *r, sc_error *err);
+/* The JSON log. */
+sc_status recon_write_log(sc_atomic_file *out, const recon_info *info, const sc_solve2d_params *p,
                           const sc_psfdict *dict, const sc_solve2d_result *r, sc_error *err);
 
 #endif

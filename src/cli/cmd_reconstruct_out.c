@@ -18,13 +18,13 @@
 #include <cairo.h>
 #endif
 
-sc_status recon_write_video(const char *path, const sc_solve2d_result *r, sc_error *err)
+sc_status recon_write_video(sc_atomic_file *out, const sc_solve2d_result *r, sc_error *err)
 {
     sc_image *pages = calloc(r->frames, sizeof *pages);
     if (!pages) return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     for (size_t k = 0; k < r->frames; k++)
         pages[k] = (sc_image){r->width, r->height, r->video + k * r->width * r->height, 32, 1};
-    sc_status st = sc_image_write(path, pages, r->frames, SC_SAMPLE_FLOAT32, err);
+    sc_status st = sc_image_write_to(out, pages, r->frames, SC_SAMPLE_FLOAT32, err);
     free(pages);
     return st;
 }
@@ -41,8 +41,9 @@ static void time_colour(double u, double rgb[3])
 }
 #endif
 
-sc_status recon_write_time_image(const char *path, const sc_solve2d_result *r, sc_error *err)
+sc_status recon_write_time_image(sc_atomic_file *out, const sc_solve2d_result *r, sc_error *err)
 {
+    const char *path = out->path;
 #ifdef HAVE_CAIRO
     size_t w = r->width, h = r->height, s = w * h;
     double *acc = calloc(3 * s, sizeof(double));
@@ -79,7 +80,7 @@ sc_status recon_write_time_image(const char *path, const sc_solve2d_result *r, s
     }
     cairo_surface_mark_dirty(surf);
     free(acc);
-    sc_status st = cli_png_write(surf, path, err);
+    sc_status st = cli_png_write_to(surf, out, err);
     cairo_surface_destroy(surf);
     return st;
 #else
@@ -90,7 +91,7 @@ sc_status recon_write_time_image(const char *path, const sc_solve2d_result *r, s
 #endif
 }
 
-sc_status recon_write_log(const char *path, const recon_info *in, const sc_solve2d_params *p,
+sc_status recon_write_log(sc_atomic_file *out, const recon_info *in, const sc_solve2d_params *p,
                           const sc_psfdict *dict, const sc_solve2d_result *r, sc_error *err)
 {
     cJSON *root = cJSON_CreateObject();
@@ -140,7 +141,7 @@ sc_status recon_write_log(const char *path, const recon_info *in, const sc_solve
     }
     cJSON *notes = cJSON_AddArrayToObject(root, "notes");
     for (size_t i = 0; i < r->notes.count; i++) cJSON_AddItemToArray(notes, cJSON_CreateString(r->notes.items[i]));
-    sc_status st = sc_json_write_file(path, root, err);
+    sc_status st = sc_json_write_to(out, root, err);
     cJSON_Delete(root);
     return st;
 }

@@ -8,8 +8,7 @@
 #include <string.h>
 #include <spincam/fileio.h>
 
-sc_status sweep_report(const sc_rigsweep_row *rows, size_t n, double tolerance, const char *json_path,
-                       sc_error *err)
+static void print_report(const sc_rigsweep_row *rows, size_t n, double tolerance)
 {
     sc_rigsweep_summary sum;
     sc_rigsweep_summarize(rows, n, &sum);
@@ -32,6 +31,13 @@ sc_status sweep_report(const sc_rigsweep_row *rows, size_t n, double tolerance, 
     else
         printf("highest frequency measured within %.3g %%: %.6f Hz (every step up to %.6f Hz)\n", tolerance * 100,
                sum.highest_within_hz, sum.contiguous_within_hz);
+}
+
+sc_status sweep_report(const sc_rigsweep_row *rows, size_t n, double tolerance, int print_table,
+                       const char *json_path, sc_error *err)
+{
+    if (print_table)
+        print_report(rows, n, tolerance);
     if (!json_path)
         return SC_OK;
     char *text;

@@ -345,8 +345,12 @@ static int write_row(FILE *csv, size_t step, const sc_rigsweep_row *r, const cha
     else
         fprintf(csv, ",,");
     fprintf(csv, "%s\n", frame);
-    /* each step reaches the disk before the next one starts */
-    return (fflush(csv) == 0 && fsync(fileno(csv)) == 0) ? 0 : -1;
+    /* each step reaches the disk before the next one starts (a pipe or a device has no
+     * disk to reach: fsync is for regular files) */
+    struct stat st;
+    if (fflush(csv) != 0 || ferror(csv) || fstat(fileno(csv), &st) != 0)
+        return -1;
+    return S_ISREG(st.st_mode) && fsync(fileno(csv)) != 0 ? -1 : 0;
 }
 
 /* Sets the LED for row->commanded_hz (mode SQUARE) and fills the achieved fields. */
@@ -538,18 +542,27 @@ int rig_sweep_main(int argc, char **argv)
         else
             strcpy(frames, ".");
     }
-    char json_tmp[PATH_MAX + 32];
+    /* The CSV is a journal appended step by step (a failed sweep keeps what it measured),
+     * so it is written in place; the JSON and the plot are ordinary outputs. */
+    const cli_output outs[] = {{"--csv", o.csv, SC_OUTPUT_TEXT}, {"--json", o.json, SC_OUTPUT_TEXT},
+                               {"--plot", o.plot, SC_OUTPUT_BINARY}};
+    int to_stdout, checked = cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
+    if (checked != EXIT_OK)
+        return checked;
+    static char json_tmp[PATH_MAX + 32]; /* static: listed for signal cleanup while in use */
     snprintf(json_tmp, sizeof json_tmp, "%s/.spincam-sweep-%ld.json", frames, (long)getpid());
 
     sc_serial_rig *rig;
     if (rig_connect(&o.conn, CMD, &rig, NULL) != SC_OK)
         return EXIT_DATA;
-    FILE *csv = fopen(o.csv, "w");
+    int csv_is_stdout = sc_output_is_stdout(o.csv);
+    FILE *csv = csv_is_stdout ? stdout : fopen(o.csv, "w");
     if (!csv) {
         fprintf(stderr, "spincam " CMD ": %s: cannot create: %s\n", o.csv, strerror(errno));
         sc_serial_rig_close(rig);
         return EXIT_DATA;
     }
+    int json_tmp_slot = sc_output_pending_add(json_tmp);
     fprintf(csv, "step,commanded_hz,achieved_hz,period_cycles,duty,measured_hz,relative_error,"
                  "percent_flicker,amplitude_response,within_tolerance,source_x,source_y,frame\n");
     fflush(csv);
@@ -560,7 +573,9 @@ int rig_sweep_main(int argc, char **argv)
     sc_rigsweep sweep;
     sc_error init_err;
     if (sc_rigsweep_init(&sweep, o.tolerance, o.source_x, o.source_y, &init_err) != SC_OK) {
-        fclose(csv);
+        sc_output_pending_forget(json_tmp_slot);
+        if (!csv_is_stdout)
+            fclose(csv);
         sc_serial_rig_close(rig);
         return cli_data_error(CMD, &init_err);
     }
@@ -644,7 +659,11 @@ int rig_sweep_main(int argc, char **argv)
         nrows++;
     }
     unlink(json_tmp);
-    fclose(csv);
+    sc_output_pending_forget(json_tmp_slot);
+    if (csv_is_stdout ? fflush(csv) != 0 : fclose(csv) != 0) {
+        fprintf(stderr, "spincam " CMD ": %s: cannot write: %s\n", o.csv, strerror(errno));
+        status = EXIT_DATA;
+    }
     if (status == EXIT_OK)
         sc_serial_rig_set_mode(rig, SC_SERIAL_RIG_OFF, 0, 0, NULL, NULL);
     sc_serial_rig_close(rig);
@@ -653,7 +672,7 @@ int rig_sweep_main(int argc, char **argv)
         return status;
     }
     sc_error err;
-    if (sweep_report(rows, nrows, o.tolerance, o.json, &err) != SC_OK)
+    if (sweep_report(rows, nrows, o.tolerance, !to_stdout, o.json, &err) != SC_OK)
         return cli_data_error(CMD, &err);
     if (o.plot && sweep_plot(rows, nrows, o.tolerance, o.plot, &err) != SC_OK)
         return cli_data_error(CMD, &err);

@@ -95,6 +95,11 @@ int sc_cli_simulate(int argc, char **argv)
     if (!out_path)
         return cli_usage_error(cmd, "no output frame given (-o FRAME.tif)");
     const char *scene_path = argv[optind];
+    const cli_output outputs[] = {{"-o", out_path, SC_OUTPUT_BINARY}, {"--psf-out", psf_path, SC_OUTPUT_BINARY},
+                                  {"--truth", truth_path, SC_OUTPUT_TEXT}};
+    int to_stdout, rc = cli_check_outputs(cmd, outputs, sizeof outputs / sizeof outputs[0], &to_stdout);
+    if (rc != EXIT_OK)
+        return rc;
 
     sc_error err = {0};
     sc_notes notes = {0};
@@ -106,8 +111,15 @@ int sc_cli_simulate(int argc, char **argv)
     int status = EXIT_OK;
     sc_image frame = {0}, psf = {0};
     sc_render_info info, pinfo;
+    /* One transaction: the frame, the calibration image, the truth video and the truth JSON
+     * (last) are renamed into place only when all are written; a failure replaces none. */
+    enum { OUT_FRAME, OUT_PSF, OUT_VIDEO, OUT_TRUTH, OUT_COUNT };
+    sc_atomic_file outs[OUT_COUNT];
+    memset(outs, 0, sizeof outs);
     if (sc_simulate_frame(&scene, &opts, &frame, &info, &notes, &err) != SC_OK ||
-        sc_image_write(out_path, &frame, 1, info.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &err) != SC_OK) {
+        sc_atomic_begin(&outs[OUT_FRAME], out_path, SC_OUTPUT_BINARY, &err) != SC_OK ||
+        sc_image_write_to(&outs[OUT_FRAME], &frame, 1, info.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32,
+                          &err) != SC_OK) {
         status = cli_data_error(cmd, &err);
         goto done;
     }
@@ -116,15 +128,22 @@ int sc_cli_simulate(int argc, char **argv)
                 "brightest lobe pixel %.6g electrons\n",
                 info.substeps, info.lit_substeps, info.splats, info.energy_e, info.peak_lobe_e);
     if (psf_path && (sc_simulate_calibration(&scene, &opts, &psf, &pinfo, &err) != SC_OK ||
-                     sc_image_write(psf_path, &psf, 1, pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &err) != SC_OK)) {
+                     sc_atomic_begin(&outs[OUT_PSF], psf_path, SC_OUTPUT_BINARY, &err) != SC_OK ||
+                     sc_image_write_to(&outs[OUT_PSF], &psf, 1,
+                                       pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &err) != SC_OK)) {
         status = cli_data_error(cmd, &err);
         goto done;
     }
-    if (truth_path && sc_simulate_write_truth(&scene, &opts, truth_path, &err) != SC_OK) {
+    if (truth_path && sc_simulate_truth_write_to(&scene, &opts, truth_path, &outs[OUT_TRUTH], &outs[OUT_VIDEO],
+                                                 &err) != SC_OK) {
         status = cli_data_error(cmd, &err);
         goto done;
     }
+    if (sc_atomic_commit_all(outs, OUT_COUNT, &err) != SC_OK)
+        status = cli_data_error(cmd, &err);
 done:
+    for (int i = 0; i < OUT_COUNT; i++)
+        sc_atomic_abort(&outs[i]);
     for (size_t i = 0; i < notes.count; i++)
         cli_warn(cmd, "%s", notes.items[i]);
     sc_notes_free(&notes);

@@ -2,8 +2,12 @@
 #include "cli.h"
 #include "config.h"
 
+#include <errno.h>
+#include <signal.h>
 #include <stdio.h>
 #include <string.h>
+
+#include <spincam/fileio.h>
 #ifdef __GLIBC__
 #include <malloc.h>
 #endif
@@ -35,6 +39,45 @@ static void print_help(void)
            "not be analysed, 2 bad usage. See spincam(1) and spincam-COMMAND(1).\n");
 }
 
+/* A signal that ends the process first removes the temporaries of unfinished outputs,
+ * then ends it as the signal would have (SA_RESETHAND restored the default action; the
+ * signal, blocked while its handler runs, is delivered again on return). */
+static void on_fatal_signal(int sig)
+{
+    sc_output_remove_pending();
+    raise(sig);
+}
+
+static void install_signal_cleanup(void)
+{
+    static const int sigs[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE, SIGQUIT};
+    for (size_t i = 0; i < sizeof sigs / sizeof sigs[0]; i++) {
+        struct sigaction old, sa;
+        /* A signal the caller ignores (nohup, a shell's background job) stays ignored. */
+        if (sigaction(sigs[i], NULL, &old) == 0 && old.sa_handler == SIG_IGN)
+            continue;
+        memset(&sa, 0, sizeof sa);
+        sa.sa_handler = on_fatal_signal;
+        sa.sa_flags = SA_RESETHAND;
+        sigemptyset(&sa.sa_mask);
+        sigaction(sigs[i], &sa, NULL);
+    }
+}
+
+/* The text report and "-" outputs go through stdout's buffer: a full disk or a closed
+ * pipe shows only when it is flushed, and must not end in exit status 0. */
+static int close_stdout(int status)
+{
+    errno = 0;
+    if (fflush(stdout) != 0 || ferror(stdout)) {
+        if (status != EXIT_OK)
+            return status; /* the command has reported its failure, this is likely it */
+        fprintf(stderr, "spincam: standard output: write error: %s\n", strerror(errno ? errno : EIO));
+        return status == EXIT_OK ? EXIT_DATA : status;
+    }
+    return status;
+}
+
 int main(int argc, char **argv)
 {
 #ifdef __GLIBC__
@@ -51,13 +94,14 @@ int main(int argc, char **argv)
     const char *name = argv[1];
     if (strcmp(name, "--help") == 0 || strcmp(name, "-h") == 0 || strcmp(name, "help") == 0) {
         print_help();
-        return EXIT_OK;
+        return close_stdout(EXIT_OK);
     }
     if (strcmp(name, "--version") == 0 || strcmp(name, "-V") == 0)
-        return cli_version(NULL);
+        return close_stdout(cli_version(NULL));
+    install_signal_cleanup();
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (strcmp(name, commands[i].name) == 0)
-            return commands[i].run(argc - 1, argv + 1);
+            return close_stdout(commands[i].run(argc - 1, argv + 1));
     fprintf(stderr, "spincam: '%s' is not a spincam command\nTry 'spincam --help'.\n", name);
     return EXIT_USAGE;
 }

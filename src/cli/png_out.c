@@ -3,23 +3,29 @@
 #ifdef HAVE_CAIRO
 #include <stdio.h>
 
-#include <spincam/fileio.h>
-
 static cairo_status_t write_stream(void *closure, const unsigned char *data, unsigned int length)
 {
     return fwrite(data, 1, length, (FILE *)closure) == length ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
 }
 
+sc_status cli_png_write_to(cairo_surface_t *surf, sc_atomic_file *out, sc_error *err)
+{
+    cairo_status_t cs = cairo_surface_write_to_png_stream(surf, write_stream, out->fp);
+    if (cs != CAIRO_STATUS_SUCCESS)
+        return sc_error_set(err, SC_ERR_IO, "%s: cannot write the PNG: %s",
+                            out->is_stdout ? "standard output" : out->path, cairo_status_to_string(cs));
+    return SC_OK;
+}
+
 sc_status cli_png_write(cairo_surface_t *surf, const char *path, sc_error *err)
 {
     sc_atomic_file af;
-    sc_status st = sc_atomic_begin(&af, path, err);
+    sc_status st = sc_atomic_begin(&af, path, SC_OUTPUT_BINARY, err);
     if (st)
         return st;
-    cairo_status_t cs = cairo_surface_write_to_png_stream(surf, write_stream, af.fp);
-    if (cs != CAIRO_STATUS_SUCCESS) {
+    if ((st = cli_png_write_to(surf, &af, err))) {
         sc_atomic_abort(&af);
-        return sc_error_set(err, SC_ERR_IO, "%s: cannot write the PNG: %s", path, cairo_status_to_string(cs));
+        return st;
     }
     return sc_atomic_commit(&af, err);
 }

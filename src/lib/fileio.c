@@ -1,106 +1,332 @@
+/* Output files (see spincam/fileio.h): stdout, in-place writes to non-regular files, and
+ * temporaries renamed over regular files, listed for signal cleanup. */
 #include <spincam/fileio.h>
 
 #include <errno.h>
+#include <fcntl.h>
+#include <stdatomic.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
-sc_status sc_atomic_begin(sc_atomic_file *f, const char *path, sc_error *err)
+/* Symbolic links followed before giving up, as the kernel's own limit (ELOOP). */
+#define MAX_LINK_HOPS 40
+
+int sc_output_is_stdout(const char *path)
+{
+    return path && strcmp(path, "-") == 0;
+}
+
+static const char *shown(const sc_atomic_file *f)
+{
+    return f->is_stdout ? "standard output" : f->path;
+}
+
+/* The file a path ends up naming: symbolic links followed one hop at a time (a relative
+ * link is relative to its own directory), so a dangling link names the file to create.
+ * *exists tells whether that file exists, with its lstat in *st. Returns a malloc'd path. */
+static char *resolve_target(const char *path, struct stat *st, int *exists, sc_error *err)
+{
+    char *cur = strdup(path);
+    if (!cur) {
+        sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", path);
+        return NULL;
+    }
+    for (int hop = 0; hop <= MAX_LINK_HOPS; hop++) {
+        if (lstat(cur, st) != 0) {
+            if (errno == ENOENT) {
+                *exists = 0;
+                return cur;
+            }
+            sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", path, strerror(errno));
+            free(cur);
+            return NULL;
+        }
+        if (!S_ISLNK(st->st_mode)) {
+            *exists = 1;
+            return cur;
+        }
+        size_t cap = (size_t)st->st_size + 2 > 256 ? (size_t)st->st_size + 2 : 256;
+        char *link = malloc(cap);
+        ssize_t n = link ? readlink(cur, link, cap - 1) : -1;
+        if (n < 0 || (size_t)n >= cap - 1) {
+            int e = link ? (n < 0 ? errno : ENAMETOOLONG) : ENOMEM;
+            free(link);
+            free(cur);
+            sc_error_set(err, SC_ERR_IO, "%s: cannot follow the symbolic link: %s", path, strerror(e));
+            return NULL;
+        }
+        link[n] = '\0';
+        const char *slash = strrchr(cur, '/');
+        char *next;
+        if (link[0] == '/' || !slash) {
+            next = link;
+        } else {
+            size_t dir = (size_t)(slash - cur) + 1;
+            next = malloc(dir + (size_t)n + 1);
+            if (next) {
+                memcpy(next, cur, dir);
+                memcpy(next + dir, link, (size_t)n + 1);
+            }
+            free(link);
+        }
+        free(cur);
+        cur = next;
+        if (!cur) {
+            sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", path);
+            return NULL;
+        }
+    }
+    free(cur);
+    sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", path, strerror(ELOOP));
+    return NULL;
+}
+
+/* The checks every output passes before anything is created. */
+static sc_status refuse(const char *path, const struct stat *st, int exists, int flags, sc_error *err)
+{
+    if (sc_output_is_stdout(path)) {
+        if ((flags & SC_OUTPUT_BINARY) && isatty(STDOUT_FILENO))
+            return sc_error_set(err, SC_ERR_IO, "standard output is a terminal: refusing to write binary data "
+                                "to it (redirect it to a file or a pipe)");
+        return SC_OK;
+    }
+    if (exists && S_ISDIR(st->st_mode))
+        return sc_error_set(err, SC_ERR_IO, "%s: is a directory, not an output file", path);
+    return SC_OK;
+}
+
+sc_status sc_atomic_check(const char *path, int flags, sc_error *err)
+{
+    if (sc_output_is_stdout(path))
+        return refuse(path, NULL, 0, flags, err);
+    struct stat st;
+    int exists;
+    char *target = resolve_target(path, &st, &exists, err);
+    if (!target)
+        return err ? err->status : SC_ERR_IO;
+    sc_status status = refuse(path, &st, exists, flags, err);
+    if (!status && !exists) {
+        /* The temporary goes beside the target: its directory must be writable. */
+        char *slash = strrchr(target, '/');
+        if (slash)
+            slash[1] = '\0';
+        const char *dir = slash ? target : ".";
+        if (access(dir, W_OK | X_OK) != 0)
+            status = sc_error_set(err, SC_ERR_IO, "%s: cannot create output file: %s", path, strerror(errno));
+    }
+    free(target);
+    return status;
+}
+
+/* Six characters from the pid, the clock and a counter: O_EXCL makes a collision a retry,
+ * never a clobber, so the name needs to be unlikely, not secret. */
+static void temporary_name(char *tmp, size_t size, const char *target)
+{
+    static atomic_uint counter;
+    static const char digits[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    uint64_t v = (uint64_t)getpid() * 0x9E3779B97F4A7C15u ^ (uint64_t)ts.tv_nsec * 0xBF58476D1CE4E5B9u ^
+                 ((uint64_t)atomic_fetch_add(&counter, 1) + 1) * 0x94D049BB133111EBu ^ (uint64_t)ts.tv_sec;
+    char suffix[7];
+    for (int i = 0; i < 6; i++, v /= 62)
+        suffix[i] = digits[v % 62];
+    suffix[6] = '\0';
+    snprintf(tmp, size, "%s.tmp%s", target, suffix);
+}
+
+static void release(sc_atomic_file *f)
+{
+    /* A claimed slot's name is in use by a signal handler: leave it to the dying process. */
+    if (f->pending && !sc_output_pending_forget(f->pending - 1))
+        f->tmp_path = NULL;
+    free(f->path);
+    free(f->target);
+    free(f->tmp_path);
+    memset(f, 0, sizeof *f);
+}
+
+static sc_status begin_temporary(sc_atomic_file *f, sc_error *err)
+{
+    size_t size = strlen(f->target) + 16;
+    f->tmp_path = malloc(size);
+    if (!f->tmp_path)
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", f->path);
+    for (int attempt = 0; attempt < 100; attempt++) {
+        temporary_name(f->tmp_path, size, f->target);
+        /* Listed before it exists: a signal between open and the listing would leak it. */
+        f->pending = sc_output_pending_add(f->tmp_path) + 1;
+        if (!f->pending)
+            return sc_error_set(err, SC_ERR_LIMIT, "%s: too many output files open at once", f->path);
+        int fd = open(f->tmp_path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+        if (fd >= 0) {
+            f->fp = fdopen(fd, "wb");
+            if (f->fp)
+                return SC_OK;
+            int e = errno;
+            close(fd);
+            unlink(f->tmp_path);
+            return sc_error_set(err, SC_ERR_IO, "%s: cannot open output file: %s", f->path, strerror(e));
+        }
+        int e = errno;
+        sc_output_pending_forget(f->pending - 1);
+        f->pending = 0;
+        if (e != EEXIST)
+            return sc_error_set(err, SC_ERR_IO, "%s: cannot create output file: %s", f->path, strerror(e));
+    }
+    return sc_error_set(err, SC_ERR_IO, "%s: cannot create output file: no free temporary name", f->path);
+}
+
+sc_status sc_atomic_begin(sc_atomic_file *f, const char *path, int flags, sc_error *err)
 {
     memset(f, 0, sizeof *f);
-    size_t n = strlen(path);
+    sc_status status;
+    if (sc_output_is_stdout(path)) {
+        if ((status = refuse(path, NULL, 0, flags, err)))
+            return status;
+        f->path = strdup(path);
+        if (!f->path)
+            return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        f->fp = stdout;
+        f->in_place = f->is_stdout = 1;
+        return SC_OK;
+    }
+    struct stat st;
+    int exists;
     f->path = strdup(path);
-    f->tmp_path = malloc(n + 16);
-    if (!f->path || !f->tmp_path) {
-        free(f->path);
-        free(f->tmp_path);
-        memset(f, 0, sizeof *f);
-        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", path);
+    f->target = f->path ? resolve_target(path, &st, &exists, err) : NULL;
+    if (!f->target) {
+        status = f->path ? (err ? err->status : SC_ERR_IO) : sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        release(f);
+        return status;
     }
-    /* Same directory as the destination, so rename() stays on one file system. */
-    /* mkstemp's template: six 'X' after a ".tmp" suffix */
-    snprintf(f->tmp_path, n + 16, "%s.tmp%s", path, "XX" "XX" "XX");
-    int fd = mkstemp(f->tmp_path);
-    if (fd < 0) {
-        int e = errno;
-        free(f->path);
-        free(f->tmp_path);
-        memset(f, 0, sizeof *f);
-        return sc_error_set(err, SC_ERR_IO, "%s: cannot create output file: %s", path, strerror(e));
+    if ((status = refuse(path, &st, exists, flags, err))) {
+        release(f);
+        return status;
     }
-    f->fp = fdopen(fd, "wb");
-    if (!f->fp) {
-        int e = errno;
-        close(fd);
-        unlink(f->tmp_path);
-        free(f->path);
-        free(f->tmp_path);
-        memset(f, 0, sizeof *f);
-        return sc_error_set(err, SC_ERR_IO, "%s: cannot open output file: %s", path, strerror(e));
+    if (exists && !S_ISREG(st.st_mode)) {
+        /* A device, FIFO or socket is the destination itself: write into it. */
+        int fd = open(f->target, O_WRONLY | O_NOCTTY | O_CLOEXEC);
+        f->fp = fd >= 0 ? fdopen(fd, "wb") : NULL;
+        if (!f->fp) {
+            int e = errno;
+            if (fd >= 0)
+                close(fd);
+            status = sc_error_set(err, SC_ERR_IO, "%s: cannot open output file: %s", path, strerror(e));
+            release(f);
+            return status;
+        }
+        f->in_place = 1;
+        return SC_OK;
     }
+    if ((status = begin_temporary(f, err)))
+        release(f);
+    return status;
+}
+
+sc_status sc_atomic_finish(sc_atomic_file *f, sc_error *err)
+{
+    if (!f->path)
+        return sc_error_set(err, SC_ERR_IO, "output file was not opened");
+    if (f->finished)
+        return SC_OK;
+    int failed = 0, e = 0;
+    if (f->fp) {
+        errno = 0;
+        if (fflush(f->fp) != 0 || ferror(f->fp)) {
+            failed = 1;
+            e = errno ? errno : EIO;
+        }
+        if (!f->is_stdout) {
+            errno = 0;
+            if (fclose(f->fp) != 0 && !failed) {
+                failed = 1;
+                e = errno ? errno : EIO;
+            }
+        }
+        f->fp = NULL;
+    }
+    if (failed) {
+        sc_status st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", shown(f), strerror(e));
+        sc_atomic_abort(f);
+        return st;
+    }
+    f->finished = 1;
     return SC_OK;
+}
+
+/* Renames a finished temporary into place, then releases f. */
+static sc_status rename_into_place(sc_atomic_file *f, sc_error *err)
+{
+    sc_status st = SC_OK;
+    if (f->tmp_path && rename(f->tmp_path, f->target) != 0) {
+        st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", f->path, strerror(errno));
+        unlink(f->tmp_path);
+    }
+    release(f);
+    return st;
 }
 
 sc_status sc_atomic_commit(sc_atomic_file *f, sc_error *err)
 {
-    if (!f->tmp_path)
-        return sc_error_set(err, SC_ERR_IO, "output file was not opened");
-    int failed = 0, e = 0;
-    if (f->fp) {
-        if (fflush(f->fp) != 0 || ferror(f->fp)) {
-            failed = 1;
-            e = errno;
-        }
-        if (fclose(f->fp) != 0 && !failed) {
-            failed = 1;
-            e = errno;
-        }
-        f->fp = NULL;
-    }
-    /* mkstemp gives 0600; outputs should get the usual umask-based mode. */
-    mode_t mask = umask(0);
-    umask(mask);
-    if (!failed && chmod(f->tmp_path, 0666 & ~mask) != 0) {
-        failed = 1;
-        e = errno;
-    }
-    if (!failed && rename(f->tmp_path, f->path) != 0) {
-        failed = 1;
-        e = errno;
-    }
+    sc_status st = sc_atomic_finish(f, err);
+    if (st)
+        return st;
+    return rename_into_place(f, err);
+}
+
+sc_status sc_atomic_commit_all(sc_atomic_file *files, size_t n, sc_error *err)
+{
     sc_status st = SC_OK;
-    if (failed) {
-        unlink(f->tmp_path);
-        st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", f->path, strerror(e));
+    for (size_t i = 0; i < n && !st; i++)
+        if (files[i].path)
+            st = sc_atomic_finish(&files[i], err);
+    if (st) {
+        for (size_t i = 0; i < n; i++)
+            sc_atomic_abort(&files[i]);
+        return st;
     }
-    free(f->path);
-    free(f->tmp_path);
-    f->path = f->tmp_path = NULL;
+    size_t done = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (!files[i].path)
+            continue;
+        if (!st) {
+            st = rename_into_place(&files[i], err);
+            done += !st;
+        } else {
+            sc_atomic_abort(&files[i]);
+        }
+    }
+    if (st && done)
+        sc_error_prefix(err, "%zu of %zu outputs were already replaced", done, n);
     return st;
 }
 
 void sc_atomic_abort(sc_atomic_file *f)
 {
-    if (f->fp)
+    if (f->fp && !f->is_stdout)
         fclose(f->fp);
+    f->fp = NULL;
     if (f->tmp_path)
         unlink(f->tmp_path);
-    free(f->path);
-    free(f->tmp_path);
-    memset(f, 0, sizeof *f);
+    release(f);
 }
 
 sc_status sc_atomic_write(const char *path, const void *data, size_t size, sc_error *err)
 {
     sc_atomic_file f;
-    sc_status st = sc_atomic_begin(&f, path, err);
+    sc_status st = sc_atomic_begin(&f, path, SC_OUTPUT_TEXT, err);
     if (st)
         return st;
     if (size && fwrite(data, 1, size, f.fp) != size) {
         int e = errno;
+        st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", shown(&f), strerror(e));
         sc_atomic_abort(&f);
-        return sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", path, strerror(e));
+        return st;
     }
     return sc_atomic_commit(&f, err);
 }

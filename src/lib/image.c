@@ -20,6 +20,7 @@
 #include <tiffio.h>
 #include <spincam/fileio.h>
 #include "alloc_large.h"
+#include "tiff_memory.h"
 
 /* ---- libtiff message capture ---- */
 
@@ -617,32 +618,37 @@ static sc_status write_page(TIFF *tif, const tiff_capture *cap, const char *path
     return st;
 }
 
-sc_status sc_image_write(const char *path, const sc_image *pages, size_t count, sc_sample_format format,
-                         sc_error *err)
+sc_status sc_image_write_to(sc_atomic_file *out, const sc_image *pages, size_t count, sc_sample_format format,
+                            sc_error *err)
 {
+    const char *path = out->is_stdout ? "standard output" : out->path;
     if (format != SC_SAMPLE_UINT16 && format != SC_SAMPLE_FLOAT32)
         return sc_error_set(err, SC_ERR_INVALID, "%s: unknown sample format %d", path, (int)format);
     sc_status st = check_pages(path, pages, count, err);
     if (st)
         return st;
-    sc_atomic_file af;
-    st = sc_atomic_begin(&af, path, err);
-    if (st)
-        return st;
-    /* libtiff writes through its own descriptor; the temporary only reserves the name. */
-    fclose(af.fp);
-    af.fp = NULL;
     uint64_t total = 0;
     for (size_t p = 0; p < count; p++)
         total += (uint64_t)pages[p].width * pages[p].height * (format == SC_SAMPLE_FLOAT32 ? 4 : 2);
+    /* Classic TIFF offsets are 32-bit; BigTIFF when the raw data could approach 4 GiB. */
+    const char *mode = total > ((uint64_t)3 << 30) ? "w8" : "w";
     tiff_capture cap;
     capture_begin(&cap);
-    /* Classic TIFF offsets are 32-bit; BigTIFF when the raw data could approach 4 GiB. */
-    TIFF *tif = TIFFOpen(af.tmp_path, total > ((uint64_t)3 << 30) ? "w8" : "w");
+    TIFF *tif;
+    sc_tiff_memory mem = {0};
+    if (out->tmp_path) {
+        /* libtiff writes through its own descriptor; the temporary only reserves the name. */
+        fclose(out->fp);
+        out->fp = NULL;
+        tif = TIFFOpen(out->tmp_path, mode);
+    } else {
+        /* Standard output, a FIFO or a device cannot seek back: assemble, then write. */
+        tif = sc_tiff_memory_open(&mem, path, mode);
+    }
     if (!tif) {
         st = tiff_fail(err, SC_ERR_IO, &cap, path, "cannot create the TIFF file");
         capture_end();
-        sc_atomic_abort(&af);
+        free(mem.data);
         return st;
     }
     for (size_t p = 0; p < count && !st; p++)
@@ -651,7 +657,20 @@ sc_status sc_image_write(const char *path, const sc_image *pages, size_t count, 
     if (!st && cap.error[0])
         st = tiff_fail(err, SC_ERR_IO, &cap, path, "error while writing");
     capture_end();
-    if (st) {
+    if (!st && !out->tmp_path && fwrite(mem.data, 1, mem.size, out->fp) != mem.size)
+        st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", path, strerror(errno));
+    free(mem.data);
+    return st;
+}
+
+sc_status sc_image_write(const char *path, const sc_image *pages, size_t count, sc_sample_format format,
+                         sc_error *err)
+{
+    sc_atomic_file af;
+    sc_status st = sc_atomic_begin(&af, path, SC_OUTPUT_BINARY, err);
+    if (st)
+        return st;
+    if ((st = sc_image_write_to(&af, pages, count, format, err))) {
         sc_atomic_abort(&af);
         return st;
     }

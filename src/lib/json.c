@@ -1,6 +1,7 @@
 /* JSON files on cJSON: parsing with line:column errors, located getters, atomic writes. */
 #include <spincam/json.h>
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -197,22 +198,32 @@ sc_status sc_json_read_file(const char *path, cJSON **root, sc_error *err)
     return SC_OK;
 }
 
-sc_status sc_json_write_file(const char *path, const cJSON *root, sc_error *err)
+sc_status sc_json_write_to(sc_atomic_file *out, const cJSON *root, sc_error *err)
 {
+    const char *path = out->is_stdout ? "standard output" : out->path;
     char *text = cJSON_Print(root);
     if (!text)
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory while formatting JSON", path);
     size_t n = strlen(text);
-    char *withnl = realloc(text, n + 2);
-    if (!withnl) {
-        free(text);
-        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory while formatting JSON", path);
+    int bad = fwrite(text, 1, n, out->fp) != n || fputc('\n', out->fp) == EOF;
+    int e = errno;
+    free(text);
+    if (bad)
+        return sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", path, strerror(e));
+    return SC_OK;
+}
+
+sc_status sc_json_write_file(const char *path, const cJSON *root, sc_error *err)
+{
+    sc_atomic_file af;
+    sc_status st = sc_atomic_begin(&af, path, SC_OUTPUT_TEXT, err);
+    if (st)
+        return st;
+    if ((st = sc_json_write_to(&af, root, err))) {
+        sc_atomic_abort(&af);
+        return st;
     }
-    withnl[n] = '\n';
-    withnl[n + 1] = '\0';
-    sc_status st = sc_atomic_write(path, withnl, n + 1, err);
-    free(withnl);
-    return st;
+    return sc_atomic_commit(&af, err);
 }
 
 void sc_json_root(sc_json_field *out, const char *file, const cJSON *root)

@@ -1,4 +1,5 @@
 /* calib.json and its kernel TIFFs. */
+#include <spincam/fileio.h>
 #include <spincam/json.h>
 #include <spincam/psf.h>
 
@@ -20,24 +21,37 @@ static void kernel_path(const char *json_path, size_t i, char *full, size_t size
     *base = slash ? slash + 1 : full;
 }
 
+/* The JSON and its kernels are one transaction: every file is written to its temporary
+ * first, the kernels are renamed into place, and the JSON last, so a failure leaves the old
+ * calibration whole (no orphan kernels, no old JSON beside new kernels) and an unusable
+ * path (a directory) is refused before anything is written. */
 sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, sc_error *err)
 {
+    if (sc_output_is_stdout(json_path))
+        return sc_error_set(err, SC_ERR_INVALID, "-: the calibration's kernels are written beside its "
+                            "JSON; give a file name");
+    sc_atomic_file *outs = calloc(cal->count + 1, sizeof *outs);
     cJSON *root = cJSON_CreateObject();
+    if (!outs || !root) {
+        free(outs);
+        cJSON_Delete(root);
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", json_path);
+    }
+    sc_atomic_file *json_out = &outs[cal->count];
+    sc_status st = sc_atomic_begin(json_out, json_path, SC_OUTPUT_TEXT, err);
     cJSON_AddStringToObject(root, "schema", CALIB_SCHEMA);
     sc_json_add_number(root, "image_width", (double)cal->image_width);
     sc_json_add_number(root, "image_height", (double)cal->image_height);
     sc_json_add_number(root, "saturation_dn", cal->saturation_dn);
     cJSON *srcs = cJSON_AddArrayToObject(root, "sources");
     char path[4096];
-    for (size_t i = 0; i < cal->count; i++) {
+    for (size_t i = 0; i < cal->count && !st; i++) {
         const sc_psf *p = &cal->psfs[i];
         const char *base;
         kernel_path(json_path, i, path, sizeof path, &base);
-        sc_status st = sc_image_write(path, &p->kernel, 1, SC_SAMPLE_FLOAT32, err);
-        if (st) {
-            cJSON_Delete(root);
-            return st;
-        }
+        if ((st = sc_atomic_begin(&outs[i], path, SC_OUTPUT_BINARY, err)) ||
+            (st = sc_image_write_to(&outs[i], &p->kernel, 1, SC_SAMPLE_FLOAT32, err)))
+            break;
         cJSON *s = cJSON_CreateObject();
         sc_json_add_number(s, "x", p->x);
         sc_json_add_number(s, "y", p->y);
@@ -67,8 +81,15 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
     cJSON *notes = cJSON_AddArrayToObject(root, "notes");
     for (size_t i = 0; i < cal->notes.count; i++)
         cJSON_AddItemToArray(notes, cJSON_CreateString(cal->notes.items[i]));
-    sc_status st = sc_json_write_file(json_path, root, err);
+    if (!st)
+        st = sc_json_write_to(json_out, root, err);
     cJSON_Delete(root);
+    if (!st)
+        st = sc_atomic_commit_all(outs, cal->count + 1, err);
+    else
+        for (size_t i = 0; i <= cal->count; i++)
+            sc_atomic_abort(&outs[i]);
+    free(outs);
     return st;
 }
 

@@ -22,7 +22,7 @@ sc_status sc_report_write_csv(const char *path, const sc_report_entry *entries, 
                               sc_error *err)
 {
     sc_atomic_file af;
-    sc_status st = sc_atomic_begin(&af, path, err);
+    sc_status st = sc_atomic_begin(&af, path, SC_OUTPUT_TEXT, err);
     if (st != SC_OK)
         return st;
     FILE *fp = af.fp;

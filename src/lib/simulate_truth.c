@@ -2,6 +2,7 @@
  * each source and its lobes are, and for video scenes a truth video. */
 #include "simulate_render.h"
 
+#include <spincam/fileio.h>
 #include <spincam/json.h>
 
 #include <math.h>
@@ -220,8 +221,8 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
     return o;
 }
 
-static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, size_t frames, const char *path,
-                             sc_error *err)
+static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, size_t frames,
+                             sc_atomic_file *out, sc_error *err)
 {
     size_t W = sc->sensor.width, H = sc->sensor.height, n = W * H;
     sc_image *pages = calloc(frames, sizeof *pages);
@@ -244,7 +245,7 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
             pages[p].data[j] = (float)acc[j];
     }
     if (st == SC_OK)
-        st = sc_image_write(path, pages, frames, SC_SAMPLE_FLOAT32, err);
+        st = sc_image_write_to(out, pages, frames, SC_SAMPLE_FLOAT32, err);
     for (size_t p = 0; pages && p < frames; p++)
         sc_image_free(&pages[p]);
     free(pages);
@@ -252,9 +253,14 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
     return st;
 }
 
-sc_status sc_simulate_write_truth(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
-                                  sc_error *err)
+sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
+                                     sc_atomic_file *json_out, sc_atomic_file *video_out, sc_error *err)
 {
+    memset(json_out, 0, sizeof *json_out);
+    memset(video_out, 0, sizeof *video_out);
+    if (sc_scene_is_video(sc) && sc_output_is_stdout(json_path))
+        return sc_error_set(err, SC_ERR_INVALID, "-: the truth of a video scene has its video beside its "
+                            "JSON; give a file name");
     sc_render_source *rs = NULL;
     sc_status st = sc_render_sources_prepare(sc, &rs, err);
     if (st != SC_OK)
@@ -304,7 +310,8 @@ sc_status sc_simulate_write_truth(const sc_scene *sc, const sc_simulate_options 
     add_metrics(root, &m);
     double xy[2] = {sc->sources[0].path.start[0], sc->sources[0].path.start[1]};
     cJSON_AddItemToObject(root, "source_xy", cJSON_CreateDoubleArray(xy, 2));
-    if (sc_scene_is_video(sc)) {
+    st = sc_atomic_begin(json_out, json_path, SC_OUTPUT_TEXT, err);
+    if (st == SC_OK && sc_scene_is_video(sc)) {
         size_t frames = sc->video_frames;
         size_t len = strlen(json_path);
         char *video = malloc(len + 16);
@@ -315,7 +322,9 @@ sc_status sc_simulate_write_truth(const sc_scene *sc, const sc_simulate_options 
             if (len > 5 && strcmp(video + len - 5, ".json") == 0)
                 video[len - 5] = '\0';
             strcat(video, ".video.tif");
-            st = write_video(sc, rs, frames, video, err);
+            st = sc_atomic_begin(video_out, video, SC_OUTPUT_BINARY, err);
+            if (st == SC_OK)
+                st = write_video(sc, rs, frames, video_out, err);
             const char *base = strrchr(video, '/');
             cJSON *v = cJSON_AddObjectToObject(root, "video");
             cJSON_AddStringToObject(v, "file", base ? base + 1 : video);
@@ -325,8 +334,22 @@ sc_status sc_simulate_write_truth(const sc_scene *sc, const sc_simulate_options 
         }
     }
     if (st == SC_OK)
-        st = sc_json_write_file(json_path, root, err);
+        st = sc_json_write_to(json_out, root, err);
+    if (st != SC_OK) {
+        sc_atomic_abort(video_out);
+        sc_atomic_abort(json_out);
+    }
     cJSON_Delete(root);
     sc_render_sources_free(sc, rs);
     return st;
+}
+
+sc_status sc_simulate_write_truth(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
+                                  sc_error *err)
+{
+    sc_atomic_file outs[2]; /* the video, then the JSON that names it */
+    sc_status st = sc_simulate_truth_write_to(sc, opts, json_path, &outs[1], &outs[0], err);
+    if (st != SC_OK)
+        return st;
+    return sc_atomic_commit_all(outs, 2, err);
 }

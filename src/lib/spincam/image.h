@@ -67,8 +67,14 @@ sc_status sc_image_read(const char *path, const sc_image_read_options *opts, siz
 /* Reads every page; *pages is a malloc'd array of *count images (free each, then the array). */
 sc_status sc_image_read_all(const char *path, const sc_image_read_options *opts,
                             sc_image **pages, size_t *count, sc_error *err);
-/* Writes count pages (all the same size not required) atomically. */
+/* Writes count pages (all the same size not required) as one output (spincam/fileio.h:
+ * "-" is standard output, a device is written in place, a file is replaced atomically). */
 sc_status sc_image_write(const char *path, const sc_image *pages, size_t count,
                          sc_sample_format format, sc_error *err);
+struct sc_atomic_file;
+/* Writes the TIFF into an output opened by sc_atomic_begin, without committing it (for
+ * several outputs committed together). On failure the caller aborts the output. */
+sc_status sc_image_write_to(struct sc_atomic_file *out, const sc_image *pages, size_t count,
+                            sc_sample_format format, sc_error *err);
 
 #endif

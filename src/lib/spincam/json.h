@@ -28,8 +28,11 @@ typedef struct sc_json_field {
 /* Parses a file; *root is freed by the caller with cJSON_Delete. Syntax errors give the
  * line and column. */
 sc_status sc_json_read_file(const char *path, cJSON **root, sc_error *err);
-/* Writes root to path atomically. */
+/* Writes root to path as one output (spincam/fileio.h: "-", devices, atomic replace). */
 sc_status sc_json_write_file(const char *path, const cJSON *root, sc_error *err);
+struct sc_atomic_file;
+/* Writes root into an output opened by sc_atomic_begin, without committing it. */
+sc_status sc_json_write_to(struct sc_atomic_file *out, const cJSON *root, sc_error *err);
 
 /* The root as a field. */
 void sc_json_root(sc_json_field *out, const char *file, const cJSON *root);

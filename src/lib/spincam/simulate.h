@@ -80,6 +80,13 @@ size_t sc_simulate_substeps(const sc_scene *scene);
  * it, N pages of the scene without the grating, float32, electrons per step). */
 sc_status sc_simulate_write_truth(const sc_scene *scene, const sc_simulate_options *opts,
                                   const char *json_path, sc_error *err);
+struct sc_atomic_file;
+/* The same as outputs of a caller's transaction (spincam/fileio.h): begins json_out on
+ * json_path and, for a video scene, video_out on the video beside it (zeroed otherwise),
+ * writes both and commits neither. On failure both are aborted. */
+sc_status sc_simulate_truth_write_to(const sc_scene *scene, const sc_simulate_options *opts,
+                                     const char *json_path, struct sc_atomic_file *json_out,
+                                     struct sc_atomic_file *video_out, sc_error *err);
 
 /* Flicker metrics of a waveform over [0, E], computed as the truth writes them. */
 typedef struct sc_wave_metrics {
