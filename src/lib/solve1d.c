@@ -386,7 +386,17 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
         double ang = p.psi_ref_deg + ((double)j + 0.5) * p.dphi_deg;
         out->t_s[k] = sc_rotation_time_at(&r, ang);
         double v = xs[j];
-        out->value[k] = isfinite(v) ? v : 0;
+        if (!isfinite(v)) {
+            /* A numeric failure of the solve: report it, never hide it as a dark sample. */
+            free(beta);
+            free(xs);
+            free(H);
+            polar_problem_free(&p);
+            sc_signal_free(out);
+            return sc_error_set(err, SC_ERR_NUMERIC, "the signal recovered at (%.1f, %.1f) has a non-finite "
+                                "sample (%zu of %zu)", x, y, k, nout);
+        }
+        out->value[k] = v;
     }
     if (info.start_ambiguous)
         sc_notes_add(&out->notes, "the start angle is ambiguous: the light is off inside the arc for "

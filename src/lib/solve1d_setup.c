@@ -10,6 +10,7 @@
 #include "polar.h"
 #include "solve1d_setup.h"
 #include "alloc_large.h"
+#include "lib_init.h"
 
 void polar_apply_normal(polar_problem *p, const double *x, double *out)
 {
@@ -29,10 +30,12 @@ void polar_filter_b(polar_problem *p, const double *H, double *out)
 
 void polar_problem_free(polar_problem *p)
 {
+    sc_fftw_lock();
     if (p->fwd)
         fftw_destroy_plan(p->fwd);
     if (p->inv)
         fftw_destroy_plan(p->inv);
+    sc_fftw_unlock();
     fftw_free(p->buf);
     fftw_free(p->spec);
     fftw_free(p->b);
@@ -375,8 +378,10 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
         result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
     }
+    sc_fftw_lock();
     p->fwd = fftw_plan_dft_r2c_1d((int)n, p->buf, p->spec, FFTW_ESTIMATE);
     p->inv = fftw_plan_dft_c2r_1d((int)n, p->spec, p->buf, FFTW_ESTIMATE);
+    sc_fftw_unlock();
     int kernel_of = -1; /* which lobe's kernel K holds */
     for (size_t q = 0; q < 4; q++) {
         /* The kernel of lobe q, or of the first measured lobe (the PSF's symmetry). */

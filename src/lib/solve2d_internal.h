@@ -63,9 +63,7 @@ size_t sc_parallel_parts(size_t threads, size_t count);
 size_t sc_parallel_part(size_t threads, size_t count, size_t begin);
 /* The block DCT scratch of worker part (n x SC_VIDEO_DCT_COLS floats, FFTW-aligned). */
 float *sc_video_op_dct_scratch(const sc_video_op *op, size_t part);
-/* FFTW's planner is not thread-safe: every plan is made under this lock. */
-void sc_fftw_lock(void);
-void sc_fftw_unlock(void);
+#include "lib_init.h" /* sc_fftw_lock: every plan is made under it */
 double sc_now_seconds(void);
 
 #endif

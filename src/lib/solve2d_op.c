@@ -9,24 +9,6 @@
 #include <string.h>
 #include <time.h>
 
-static pthread_mutex_t fftw_mutex = PTHREAD_MUTEX_INITIALIZER;
-static pthread_once_t fftw_threads_once = PTHREAD_ONCE_INIT;
-static int fftw_threads_ok = 0;
-
-static void init_fftw_threads(void)
-{
-    fftw_threads_ok = fftwf_init_threads();
-}
-
-void sc_fftw_lock(void)
-{
-    pthread_mutex_lock(&fftw_mutex);
-}
-
-void sc_fftw_unlock(void)
-{
-    pthread_mutex_unlock(&fftw_mutex);
-}
 
 double sc_now_seconds(void)
 {
@@ -200,7 +182,7 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
         op->dct_fwd_scale[j] = sqrt(1.0 / ((j == 0 ? 4.0 : 2.0) * (double)op->n));
         op->dct_inv_scale[j] = j == 0 ? 2.0 * op->dct_fwd_scale[0] : op->dct_fwd_scale[j];
     }
-    pthread_once(&fftw_threads_once, init_fftw_threads);
+    int fftw_threads_ok = sc_lib_fftwf_threads();
     sc_fftw_lock();
     if (fftw_threads_ok) fftwf_plan_with_nthreads((int)op->threads);
     unsigned flags = FFTW_ESTIMATE;

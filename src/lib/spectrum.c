@@ -11,6 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "lib_init.h"
+
 #define PLAN_CACHE 8
 
 /* One transform size: aligned buffers and the plans that use them. */
@@ -28,6 +30,7 @@ struct sc_spectrum_context {
 
 sc_status sc_spectrum_context_new(sc_spectrum_context **ctx, sc_error *err)
 {
+    sc_lib_init();
     *ctx = calloc(1, sizeof **ctx);
     if (!*ctx)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the spectrum context");
@@ -36,10 +39,12 @@ sc_status sc_spectrum_context_new(sc_spectrum_context **ctx, sc_error *err)
 
 static void entry_clear(plan_entry *e)
 {
+    sc_fftw_lock();
     if (e->r2c)
         fftw_destroy_plan(e->r2c);
     if (e->c2r)
         fftw_destroy_plan(e->c2r);
+    sc_fftw_unlock();
     fftw_free(e->real);
     fftw_free(e->cplx);
     memset(e, 0, sizeof *e);
@@ -71,8 +76,10 @@ static plan_entry *plans_for(sc_spectrum_context *ctx, size_t n, sc_error *err)
         sc_error_set(err, SC_ERR_NOMEM, "out of memory for a %zu-point FFT", n);
         return NULL;
     }
+    sc_fftw_lock();
     e->r2c = fftw_plan_dft_r2c_1d((int)n, e->real, e->cplx, FFTW_ESTIMATE);
     e->c2r = fftw_plan_dft_c2r_1d((int)n, e->cplx, e->real, FFTW_ESTIMATE);
+    sc_fftw_unlock();
     if (!e->r2c || !e->c2r) {
         entry_clear(e);
         sc_error_set(err, SC_ERR_NUMERIC, "FFTW could not plan a %zu-point transform", n);

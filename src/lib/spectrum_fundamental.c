@@ -12,6 +12,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "lib_init.h"
+
 /* Least-squares workspace for one model order. */
 typedef struct harmonic_fit {
     const double *x;
@@ -405,9 +407,7 @@ static sc_status fundamental(const double *x, size_t n, double fs, const sc_spec
 sc_status sc_spectrum_fundamental(const double *x, size_t n, double fs, const sc_spectrum *spec,
                                   double f_max_hz, sc_fundamental *out, sc_error *err)
 {
-    /* GSL's default handler aborts the process; a library must return instead. */
-    gsl_error_handler_t *old = gsl_set_error_handler_off();
-    sc_status st = fundamental(x, n, fs, spec, f_max_hz, out, err);
-    gsl_set_error_handler(old);
-    return st;
+    /* GSL's default handler aborts the process: the library turns it off once. */
+    sc_lib_init();
+    return fundamental(x, n, fs, spec, f_max_hz, out, err);
 }
