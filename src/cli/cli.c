@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 int cli_usage_error(const char *cmd, const char *fmt, ...)
@@ -102,7 +103,11 @@ int cli_check_outputs(const char *cmd, const cli_output *outs, size_t n, int *to
     for (size_t i = 0; i < n; i++) {
         if (!outs[i].path)
             continue;
-        for (size_t j = 0; j < i; j++)
+        /* Two outputs on one file would leave only the last; a device may take both. */
+        struct stat st;
+        int shareable = !sc_output_is_stdout(outs[i].path) && stat(outs[i].path, &st) == 0 &&
+                        !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode);
+        for (size_t j = 0; j < i && !shareable; j++)
             if (outs[j].path && strcmp(outs[i].path, outs[j].path) == 0)
                 return cli_usage_error(cmd, "%s and %s both name '%s'", outs[j].option, outs[i].option,
                                        outs[i].path);
