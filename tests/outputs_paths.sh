@@ -58,6 +58,14 @@ ln -s loop.json links/loop.json
 expect_status 1 flick -q --json links/loop.json
 expect_err "links/loop.json"
 expect_err "symbolic links"
+# A link to the process's own standard output (what /dev/stdout is; made here, so a
+# regression replaces only this link) is standard output, never replaced.
+ln -s /proc/self/fd/1 links/stdout
+if [ -e links/stdout ]; then
+    expect_status 0 flick -q --json links/stdout
+    [ -L links/stdout ] || fail "the link to standard output was replaced"
+    cmp -s "$tmp/out" ref.json || fail "--json LINK-TO-STDOUT did not write standard output"
+fi
 no_temporaries "symbolic links"
 
 # A FIFO is written in place (the reader gets the bytes, the FIFO stays a FIFO).

@@ -13,7 +13,7 @@ sc_status cli_png_write_to(cairo_surface_t *surf, sc_atomic_file *out, sc_error 
     cairo_status_t cs = cairo_surface_write_to_png_stream(surf, write_stream, out->fp);
     if (cs != CAIRO_STATUS_SUCCESS)
         return sc_error_set(err, SC_ERR_IO, "%s: cannot write the PNG: %s",
-                            out->is_stdout ? "standard output" : out->path, cairo_status_to_string(cs));
+                            sc_atomic_name(out), cairo_status_to_string(cs));
     return SC_OK;
 }
 

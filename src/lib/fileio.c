@@ -20,9 +20,9 @@ int sc_output_is_stdout(const char *path)
     return path && strcmp(path, "-") == 0;
 }
 
-static const char *shown(const sc_atomic_file *f)
+const char *sc_atomic_name(const sc_atomic_file *f)
 {
-    return f->is_stdout ? "standard output" : f->path;
+    return sc_output_is_stdout(f->path) ? "standard output" : f->path;
 }
 
 /* The file a path ends up naming: symbolic links followed one hop at a time (a relative
@@ -85,31 +85,58 @@ static char *resolve_target(const char *path, struct stat *st, int *exists, sc_e
     return NULL;
 }
 
-/* The checks every output passes before anything is created. */
-static sc_status refuse(const char *path, const struct stat *st, int exists, int flags, sc_error *err)
+enum output_kind { KIND_STDOUT, KIND_IN_PLACE, KIND_REPLACE };
+
+/* What path names, as the kernel's open() would follow it: standard output (also a path
+ * that is the very file standard output writes, such as /dev/stdout), a non-regular file
+ * written in place, or a regular file (or none yet) to replace: then *target is the file
+ * at the end of its symbolic links (malloc'd). Directories and binary data for a terminal
+ * are refused. */
+static sc_status classify(const char *path, int flags, enum output_kind *kind, char **target, sc_error *err)
 {
-    if (sc_output_is_stdout(path)) {
+    *target = NULL;
+    struct stat st, out;
+    int is_stdout = sc_output_is_stdout(path);
+    int exists = !is_stdout && stat(path, &st) == 0;
+    if (!is_stdout && !exists && errno != ENOENT)
+        return sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", path, strerror(errno));
+    if (exists && S_ISDIR(st.st_mode))
+        return sc_error_set(err, SC_ERR_IO, "%s: is a directory, not an output file", path);
+    if (exists && fstat(STDOUT_FILENO, &out) == 0 && out.st_dev == st.st_dev && out.st_ino == st.st_ino)
+        is_stdout = 1;
+    if (is_stdout) {
         if ((flags & SC_OUTPUT_BINARY) && isatty(STDOUT_FILENO))
             return sc_error_set(err, SC_ERR_IO, "standard output is a terminal: refusing to write binary data "
                                 "to it (redirect it to a file or a pipe)");
+        *kind = KIND_STDOUT;
         return SC_OK;
     }
-    if (exists && S_ISDIR(st->st_mode))
-        return sc_error_set(err, SC_ERR_IO, "%s: is a directory, not an output file", path);
+    if (exists && !S_ISREG(st.st_mode)) {
+        *kind = KIND_IN_PLACE;
+        return SC_OK;
+    }
+    struct stat lst;
+    int found;
+    *target = resolve_target(path, &lst, &found, err);
+    if (!*target)
+        return err ? err->status : SC_ERR_IO;
+    /* The name reached by reading the links must be the file open() reaches (links of
+     * /proc, such as /proc/self/fd/N, need not name it). */
+    if (found != exists || (exists && (lst.st_dev != st.st_dev || lst.st_ino != st.st_ino))) {
+        free(*target);
+        *target = NULL;
+        return sc_error_set(err, SC_ERR_IO, "%s: cannot tell which file its symbolic links name", path);
+    }
+    *kind = KIND_REPLACE;
     return SC_OK;
 }
 
 sc_status sc_atomic_check(const char *path, int flags, sc_error *err)
 {
-    if (sc_output_is_stdout(path))
-        return refuse(path, NULL, 0, flags, err);
-    struct stat st;
-    int exists;
-    char *target = resolve_target(path, &st, &exists, err);
-    if (!target)
-        return err ? err->status : SC_ERR_IO;
-    sc_status status = refuse(path, &st, exists, flags, err);
-    if (!status && !exists) {
+    enum output_kind kind;
+    char *target;
+    sc_status status = classify(path, flags, &kind, &target, err);
+    if (!status && kind == KIND_REPLACE) {
         /* The temporary goes beside the target: its directory must be writable. */
         char *slash = strrchr(target, '/');
         if (slash)
@@ -184,33 +211,23 @@ static sc_status begin_temporary(sc_atomic_file *f, sc_error *err)
 sc_status sc_atomic_begin(sc_atomic_file *f, const char *path, int flags, sc_error *err)
 {
     memset(f, 0, sizeof *f);
-    sc_status status;
-    if (sc_output_is_stdout(path)) {
-        if ((status = refuse(path, NULL, 0, flags, err)))
-            return status;
-        f->path = strdup(path);
-        if (!f->path)
-            return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    enum output_kind kind;
+    sc_status status = classify(path, flags, &kind, &f->target, err);
+    if (status)
+        return status;
+    f->path = strdup(path);
+    if (!f->path) {
+        release(f);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    if (kind == KIND_STDOUT) {
         f->fp = stdout;
         f->in_place = f->is_stdout = 1;
         return SC_OK;
     }
-    struct stat st;
-    int exists;
-    f->path = strdup(path);
-    f->target = f->path ? resolve_target(path, &st, &exists, err) : NULL;
-    if (!f->target) {
-        status = f->path ? (err ? err->status : SC_ERR_IO) : sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-        release(f);
-        return status;
-    }
-    if ((status = refuse(path, &st, exists, flags, err))) {
-        release(f);
-        return status;
-    }
-    if (exists && !S_ISREG(st.st_mode)) {
+    if (kind == KIND_IN_PLACE) {
         /* A device, FIFO or socket is the destination itself: write into it. */
-        int fd = open(f->target, O_WRONLY | O_NOCTTY | O_CLOEXEC);
+        int fd = open(path, O_WRONLY | O_NOCTTY | O_CLOEXEC);
         f->fp = fd >= 0 ? fdopen(fd, "wb") : NULL;
         if (!f->fp) {
             int e = errno;
@@ -251,7 +268,7 @@ sc_status sc_atomic_finish(sc_atomic_file *f, sc_error *err)
         f->fp = NULL;
     }
     if (failed) {
-        sc_status st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", shown(f), strerror(e));
+        sc_status st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", sc_atomic_name(f), strerror(e));
         sc_atomic_abort(f);
         return st;
     }
@@ -324,7 +341,7 @@ sc_status sc_atomic_write(const char *path, const void *data, size_t size, sc_er
         return st;
     if (size && fwrite(data, 1, size, f.fp) != size) {
         int e = errno;
-        st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", shown(&f), strerror(e));
+        st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", sc_atomic_name(&f), strerror(e));
         sc_atomic_abort(&f);
         return st;
     }

@@ -621,7 +621,7 @@ static sc_status write_page(TIFF *tif, const tiff_capture *cap, const char *path
 sc_status sc_image_write_to(sc_atomic_file *out, const sc_image *pages, size_t count, sc_sample_format format,
                             sc_error *err)
 {
-    const char *path = out->is_stdout ? "standard output" : out->path;
+    const char *path = sc_atomic_name(out);
     if (format != SC_SAMPLE_UINT16 && format != SC_SAMPLE_FLOAT32)
         return sc_error_set(err, SC_ERR_INVALID, "%s: unknown sample format %d", path, (int)format);
     sc_status st = check_pages(path, pages, count, err);

@@ -200,7 +200,7 @@ sc_status sc_json_read_file(const char *path, cJSON **root, sc_error *err)
 
 sc_status sc_json_write_to(sc_atomic_file *out, const cJSON *root, sc_error *err)
 {
-    const char *path = out->is_stdout ? "standard output" : out->path;
+    const char *path = sc_atomic_name(out);
     char *text = cJSON_Print(root);
     if (!text)
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory while formatting JSON", path);

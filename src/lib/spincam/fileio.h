@@ -1,7 +1,8 @@
 /* Output files: what a path names decides how spincam writes it.
  *
- *  - "-" is standard output. Binary outputs (SC_OUTPUT_BINARY: TIFF, PNG) are refused
- *    when standard output is a terminal.
+ *  - "-" is standard output, and so is a path naming the file standard output already
+ *    writes (/dev/stdout). Binary outputs (SC_OUTPUT_BINARY: TIFF, PNG) are refused when
+ *    standard output is a terminal.
  *  - A regular file, or a path that does not exist yet, gets a temporary file in the same
  *    directory that is renamed over it only when complete, so an error or a signal never
  *    leaves a half-written output. A symbolic link is followed (hop by hop, dangling links
@@ -39,6 +40,8 @@ typedef struct sc_atomic_file {
 
 /* True for "-", the name of standard output. */
 int sc_output_is_stdout(const char *path);
+/* The output's name for messages: its path, or "standard output" for "-". */
+const char *sc_atomic_name(const sc_atomic_file *f);
 /* Refuses what sc_atomic_begin would refuse (a directory, a missing parent, binary data to
  * a terminal) without creating anything: lets a program fail before a long computation. */
 sc_status sc_atomic_check(const char *path, int flags, sc_error *err);
