@@ -13,12 +13,17 @@ cat >scene.json <<'JSON'
               "waveform": {"type": "square", "frequency": "20kHz", "duty": 0.3}}]}
 JSON
 mkfifo stuck
-# Job control gives the background job default signal dispositions (a non-interactive
-# shell would start it with SIGINT ignored, and spincam keeps an ignored signal ignored).
-set -m
+# A non-interactive shell starts background jobs with SIGINT ignored, and spincam keeps
+# an ignored signal ignored: env --default-signal (or job control) restores the default.
+if env --default-signal=INT true 2>/dev/null; then
+    launch="env --default-signal=INT"
+else
+    launch=""
+    set -m
+fi
 for sig in INT TERM HUP; do
     mkdir "run-$sig"
-    "$SPINCAM" simulate scene.json -o "run-$sig/frame.tif" --truth "run-$sig/truth.json" --psf-out stuck &
+    $launch "$SPINCAM" simulate scene.json -o "run-$sig/frame.tif" --truth "run-$sig/truth.json" --psf-out stuck &
     pid=$!
     # Wait (up to 20 s) until the frame's temporary exists: the write is under way.
     i=0
@@ -37,7 +42,7 @@ for sig in INT TERM HUP; do
     left=$(ls "run-$sig")
     [ -z "$left" ] || fail "SIG$sig left: $left"
 done
-set +m
+[ -n "$launch" ] || set +m
 [ -p stuck ] || fail "the FIFO was replaced"
 
 # An ignored signal stays ignored (nohup-style callers): the run then completes.
