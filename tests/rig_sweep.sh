@@ -53,6 +53,15 @@ grep -q '"highest_within_tolerance_hz":[[:space:]]*2000' "$tmp/sweep.json" || { 
 # amplitude response relative to the lowest step: (1 + 100/2000) / (1 + 2000/2000) = 0.525
 grep -q '^2,2000.000000,.*,0.525,1,' "$tmp/sweep.csv" || { cat "$tmp/sweep.csv"; fail "amplitude response"; }
 
+# --csv -: the journal on standard output, in place of the text table (frames in --frames).
+expect_status 0 timeout 60 "$SPINCAM" rig sweep --port "$tmp/tty" --timeout 500ms --freqs 100,1kHz,2kHz,96kHz \
+    --capture "$tmp/capture {step} {achieved} {out}" --flicker "$tmp/flicker" --frames "$tmp" \
+    --psf psf.tif --exposure 1ms --rpm 15000 --csv - --tolerance 0.5%
+[ "$(wc -l < "$tmp/out")" = 5 ] || { cat "$tmp/out"; fail "--csv - should print a header and 4 rows"; }
+head -n 1 "$tmp/out" | grep -q '^step,commanded_hz,' || fail "--csv - lacks the CSV header"
+! grep -q 'temporal-resolution sweep' "$tmp/out" || fail "--csv - mixed the text table into the CSV"
+[ ! -e ./- ] || fail "--csv - created a file named '-'"
+
 # a flicker report without sources: the step fails with the frame named, exit 1
 cat > "$tmp/flicker0" <<'EOS'
 #!/bin/sh
