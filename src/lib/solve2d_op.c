@@ -194,7 +194,9 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     if (fftw_threads_ok) fftwf_plan_with_nthreads(1);
     sc_fftw_unlock();
     if (!op->r2c_many || !op->c2r_many || !r2c_table || !op->r2c_frame || !op->c2r_frame) {
+        sc_fftw_lock();
         if (r2c_table) fftwf_destroy_plan(r2c_table);
+        sc_fftw_unlock();
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NUMERIC, "video operator: FFTW could not make a plan");
     }
