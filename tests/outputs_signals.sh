@@ -37,7 +37,8 @@ for sig in INT TERM HUP; do
     wait $pid
     got=$?
     set -e
-    want=$((128 + $(kill -l "$sig")))
+    case $sig in INT) num=2 ;; TERM) num=15 ;; HUP) num=1 ;; esac
+    want=$((128 + num))
     [ "$got" = "$want" ] || fail "SIG$sig: exit status $got, expected $want (death by the signal)"
     left=$(ls "run-$sig")
     [ -z "$left" ] || fail "SIG$sig left: $left"
