@@ -119,7 +119,7 @@ int sc_cli_simulate(int argc, char **argv)
     if (sc_simulate_frame(&scene, &opts, &frame, &info, &notes, &err) != SC_OK ||
         sc_atomic_begin(&outs[OUT_FRAME], out_path, SC_OUTPUT_BINARY, &err) != SC_OK ||
         sc_image_write_to(&outs[OUT_FRAME], &frame, 1, info.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32,
-                          &err) != SC_OK) {
+                          NULL, &err) != SC_OK) {
         status = cli_data_error(cmd, &err);
         goto done;
     }
@@ -130,7 +130,7 @@ int sc_cli_simulate(int argc, char **argv)
     if (psf_path && (sc_simulate_calibration(&scene, &opts, &psf, &pinfo, &err) != SC_OK ||
                      sc_atomic_begin(&outs[OUT_PSF], psf_path, SC_OUTPUT_BINARY, &err) != SC_OK ||
                      sc_image_write_to(&outs[OUT_PSF], &psf, 1,
-                                       pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &err) != SC_OK)) {
+                                       pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, NULL, &err) != SC_OK)) {
         status = cli_data_error(cmd, &err);
         goto done;
     }

@@ -50,7 +50,7 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
         const char *base;
         kernel_path(json_path, i, path, sizeof path, &base);
         if ((st = sc_atomic_begin(&outs[i], path, SC_OUTPUT_BINARY, err)) ||
-            (st = sc_image_write_to(&outs[i], &p->kernel, 1, SC_SAMPLE_FLOAT32, err)))
+            (st = sc_image_write_to(&outs[i], &p->kernel, 1, SC_SAMPLE_FLOAT32, NULL, err)))
             break;
         cJSON *s = cJSON_CreateObject();
         sc_json_add_number(s, "x", p->x);

@@ -245,7 +245,7 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
             pages[p].data[j] = (float)acc[j];
     }
     if (st == SC_OK)
-        st = sc_image_write_to(out, pages, frames, SC_SAMPLE_FLOAT32, err);
+        st = sc_image_write_to(out, pages, frames, SC_SAMPLE_FLOAT32, NULL, err);
     for (size_t p = 0; pages && p < frames; p++)
         sc_image_free(&pages[p]);
     free(pages);
