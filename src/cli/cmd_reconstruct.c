@@ -233,9 +233,10 @@ int sc_cli_reconstruct(int argc, char **argv)
     if (rc) return rc;
     const char *frame_path = argv[optind];
     sc_error err;
-    /* the log goes beside the video unless named: VIDEO.tif -> VIDEO.json */
+    /* the log goes beside the video unless named: VIDEO.tif -> VIDEO.json (a video on
+     * standard output has no "beside": no log unless --log names one) */
     char log_default[4096];
-    if (!o.log) {
+    if (!o.log && !sc_output_is_stdout(o.output)) {
         size_t len = strlen(o.output);
         const char *dot = strrchr(o.output, '.'), *slash = strrchr(o.output, '/');
         if (dot && (!slash || dot > slash) && (strcmp(dot, ".tif") == 0 || strcmp(dot, ".tiff") == 0))
@@ -245,12 +246,19 @@ int sc_cli_reconstruct(int argc, char **argv)
         strcpy(log_default + len, ".json");
         o.log = log_default;
     }
-    if (strcmp(o.log, o.output) == 0) return cli_usage_error(CMD, "--log and -o name the same file '%s'", o.log);
+    if (o.log && strcmp(o.log, o.output) == 0)
+        return cli_usage_error(CMD, "--log and -o name the same file '%s'", o.log);
+    const cli_output checked[] = {{"-o", o.output, SC_OUTPUT_BINARY}, {"--time-image", o.time_image, SC_OUTPUT_BINARY},
+                                  {"--log", o.log, SC_OUTPUT_TEXT}};
+    int to_stdout;
+    if ((rc = cli_check_outputs(CMD, checked, sizeof checked / sizeof checked[0], &to_stdout))) return rc;
     sc_image raw = {0}, frame = {0};
     sc_calibration cal = {0};
     sc_psfdict dict = {0};
     sc_solve2d_result res = {0};
     double *angles = NULL;
+    sc_atomic_file outs[3];
+    memset(outs, 0, sizeof outs);
     int status = EXIT_DATA;
     sc_rotation rot = {o.rpm, o.exposure, o.direction, 0, 0};
     if (sc_rotation_check(&rot, &err)) {
@@ -342,12 +350,21 @@ int sc_cli_reconstruct(int argc, char **argv)
     struct rusage ru;
     if (getrusage(RUSAGE_SELF, &ru) == 0) info.peak_rss_kib = ru.ru_maxrss;
     for (size_t i = 0; i < res.notes.count; i++) cli_warn(CMD, "%s", res.notes.items[i]);
-    if (recon_write_video(o.output, &res, &info, angles, o.compression, &err)) goto fail;
-    if (o.time_image && recon_write_time_image(o.time_image, &res, &err)) {
+    /* One transaction: the video, the time image and the log (last) replace their files
+     * together or not at all. */
+    if (sc_atomic_begin(&outs[0], o.output, SC_OUTPUT_BINARY, &err) ||
+        recon_write_video(&outs[0], &res, &info, angles, o.compression, &err))
+        goto fail;
+    if (o.time_image && (sc_atomic_begin(&outs[1], o.time_image, SC_OUTPUT_BINARY, &err) ||
+                         recon_write_time_image(&outs[1], &res, &err))) {
         if (err.status != SC_ERR_UNSUPPORTED) goto fail;
         cli_warn(CMD, "%s", err.message);
+        sc_atomic_abort(&outs[1]);
     }
-    if (recon_write_log(o.log, &info, &o.p, &dict, &res, &err)) goto fail;
+    if (o.log && (sc_atomic_begin(&outs[2], o.log, SC_OUTPUT_TEXT, &err) ||
+                  recon_write_log(&outs[2], &info, &o.p, &dict, &res, &err)))
+        goto fail;
+    if (sc_atomic_commit_all(outs, 3, &err)) goto fail;
     if (!o.quiet)
         fprintf(stderr, "spincam reconstruct: %zu frames of %zux%zu, %s, %zu iterations, objective %.6g, "
                 "residual %.3g DN rms, %.2f s\n", res.frames, res.width, res.height,
@@ -357,6 +374,7 @@ int sc_cli_reconstruct(int argc, char **argv)
 fail:
     status = cli_data_error(CMD, &err);
 done:
+    for (int i = 0; i < 3; i++) sc_atomic_abort(&outs[i]);
     free(angles);
     sc_solve2d_result_free(&res);
     sc_psfdict_free(&dict);
