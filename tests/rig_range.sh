@@ -1,13 +1,8 @@
 # A frequency out of range is refused by the firmware on the simulated board, which
 # names its range; an achievable one reports what the timer really makes.
 . "$top_srcdir/tests/prelude.sh"
-. "$top_srcdir/tests/rig_ttyport.sh"
-elf="$top_builddir/src/firmware/spincam-rig.elf"
-"$top_builddir/tests/rig_sim" "$elf" --link "$tmp/tty" >/dev/null 2>&1 &
-sim=$!
-trap 'kill $sim 2>/dev/null || true; rm -rf "$tmp"' EXIT
-i=0
-while [ ! -e "$tmp/tty" ] && [ $i -lt 200 ]; do sleep 0.05; i=$((i + 1)); done
+. "$top_srcdir/tests/rig_simboard.sh"
+start_board
 expect_status 1 timeout 10 "$SPINCAM" rig set --port "$tmp/tty" --freq 0.1Hz
 expect_err "frequency out of range: 0.238419..8000000 Hz"
 expect_status 1 timeout 10 "$SPINCAM" rig set --port "$tmp/tty" --freq 9MHz
@@ -18,11 +13,11 @@ expect_out "duty: 0.502994 (high 84 of 167 cycles)"
 expect_status 0 timeout 10 "$SPINCAM" rig status --port "$tmp/tty"
 expect_out "mode: SQUARE"
 expect_status 0 timeout 10 "$SPINCAM" rig id --port "$tmp/tty"
-expect_out "SPINCAM-RIG 1 atmega328p 16000000"
+expect_out "SPINCAM-RIG 2 atmega328p 16000000"
 expect_out "port: $tmp/tty (libserialport)"
 # without the preload, libserialport 0.1.1 refuses the pty: the termios fallback
 expect_status 0 timeout 10 env -u LD_PRELOAD "$SPINCAM" rig id --port "$tmp/tty"
-expect_out "SPINCAM-RIG 1 atmega328p 16000000"
+expect_out "SPINCAM-RIG 2 atmega328p 16000000"
 expect_out "port: $tmp/tty (termios)"
 # found by libserialport but refused at sp_open (TIOCMGET): the same fallback
 expect_status 0 timeout 10 env SPINCAM_TTYPORT_SYSFS_ONLY=1 "$SPINCAM" rig id --port "$tmp/tty"
