@@ -28,21 +28,52 @@ static int is_banner(const char *line)
     return strncmp(line, RIG_BANNER_PREFIX " ", strlen(RIG_BANNER_PREFIX) + 1) == 0;
 }
 
+/* A whole decimal number: digits only (no sign, fraction, exponent or blanks), at most
+ * max. The rig prints its counters with put_uint, so anything else is not the protocol;
+ * checking before converting keeps huge or fractional text from being truncated. */
+static int parse_count(const char *text, unsigned long long max, unsigned long long *out)
+{
+    unsigned long long v = 0;
+    if (!*text)
+        return 0;
+    for (const char *c = text; *c; c++) {
+        if (*c < '0' || *c > '9')
+            return 0;
+        unsigned d = (unsigned)(*c - '0');
+        if (v > (max - d) / 10)
+            return 0;
+        v = v * 10 + d;
+    }
+    *out = v;
+    return 1;
+}
+
 sc_status sc_serial_rig_parse_banner(const char *line, sc_serial_rig_info *info, sc_error *err)
 {
     sc_serial_rig_info tmp;
     memset(&tmp, 0, sizeof tmp);
-    char name[16];
-    int used = 0;
-    if (sscanf(line, "%15s %d %31s %lu%n", name, &tmp.protocol, tmp.mcu, &tmp.f_cpu_hz, &used) != 4 ||
-        strcmp(name, RIG_BANNER_PREFIX) != 0 || line[used] != 0)
+    char copy[SC_SERIAL_RIG_LINE_MAX];
+    snprintf(copy, sizeof copy, "%s", line);
+    char *save = NULL;
+    char *name = strtok_r(copy, " ", &save);
+    char *proto = strtok_r(NULL, " ", &save);
+    char *mcu = strtok_r(NULL, " ", &save);
+    char *clock = strtok_r(NULL, " ", &save);
+    unsigned long long protocol, f_cpu;
+    if (!name || strcmp(name, RIG_BANNER_PREFIX) != 0 || !proto || !mcu || !clock || strtok_r(NULL, " ", &save) ||
+        strlen(mcu) >= sizeof tmp.mcu || !parse_count(proto, 1000000, &protocol) ||
+        !parse_count(clock, 1000000000000ULL, &f_cpu))
         return sc_error_set(err, SC_ERR_FORMAT, "not a spincam rig: it answered '%.80s' to ID", line);
-    if (tmp.protocol != RIG_PROTOCOL_VERSION)
+    if (protocol != RIG_PROTOCOL_VERSION)
         return sc_error_set(err, SC_ERR_UNSUPPORTED,
-                            "the rig speaks protocol %d, this spincam speaks %d: flash the firmware of this spincam",
-                            tmp.protocol, RIG_PROTOCOL_VERSION);
-    if (tmp.f_cpu_hz < 1000000UL || tmp.f_cpu_hz > 100000000UL)
-        return sc_error_set(err, SC_ERR_FORMAT, "the rig reports a CPU clock of %lu Hz", tmp.f_cpu_hz);
+                            "the rig speaks protocol %llu, this spincam speaks %d: flash the firmware of this spincam",
+                            protocol, RIG_PROTOCOL_VERSION);
+    if (f_cpu < 1000000ULL || f_cpu > 100000000ULL)
+        return sc_error_set(err, SC_ERR_FORMAT, "the rig reports a CPU clock of %llu Hz (expected 1 to 100 MHz)",
+                            f_cpu);
+    tmp.protocol = (int)protocol;
+    tmp.f_cpu_hz = (unsigned long)f_cpu;
+    snprintf(tmp.mcu, sizeof tmp.mcu, "%s", mcu);
     snprintf(tmp.banner, sizeof tmp.banner, "%s", line);
     if (info)
         *info = tmp;
@@ -70,7 +101,6 @@ sc_status sc_serial_rig_parse_state(const char *line, unsigned long f_cpu_hz, sc
         char *v = strtok_r(NULL, " ", &save);
         if (!v)
             return sc_error_set(err, SC_ERR_FORMAT, "state line: '%s' has no value in '%.80s'", w, line);
-        char *end = NULL;
         if (key_is(w, "MODE")) {
             int m = -1;
             for (int i = 0; i < 4; i++)
@@ -82,30 +112,45 @@ sc_status sc_serial_rig_parse_state(const char *line, unsigned long f_cpu_hz, sc
             seen |= 1;
             continue;
         }
-        double x = strtod(v, &end);
-        if (!*v || *end || !isfinite(x) || x < 0)
-            return sc_error_set(err, SC_ERR_FORMAT, "state line: %s '%s' is not a number", w, v);
-        if (key_is(w, "FREQ"))
-            s.reported_freq_hz = x, seen |= 2;
-        else if (key_is(w, "DUTY"))
-            s.reported_duty = x, seen |= 4;
-        else if (key_is(w, "PRESCALER"))
-            s.prescaler = (unsigned)x, seen |= 8;
-        else if (key_is(w, "TOP"))
-            s.top = (unsigned)x, seen |= 16;
-        else if (key_is(w, "OCR"))
-            s.ocr = (unsigned)x, seen |= 32;
-        else if (key_is(w, "PERIOD"))
-            s.period_cycles = (unsigned long)x, seen |= 64;
-        else if (key_is(w, "HIGH"))
-            s.high_cycles = (unsigned long)x, seen |= 128;
-        else if (key_is(w, "BURST"))
-            s.burst_count = (unsigned)x;
-        else if (key_is(w, "EVERY"))
-            s.burst_every = (unsigned)x;
-        else if (key_is(w, "DONE"))
-            s.burst_done = x != 0;
-        /* other keys: a newer firmware may add fields; ignore them */
+        /* The fields and what the firmware (a 16-bit timer, prescaler 1..1024) can hold:
+         * each is range-checked as text before it is converted. */
+        unsigned long long count = 0;
+        if (key_is(w, "FREQ") || key_is(w, "DUTY")) {
+            char *end = NULL;
+            double x = strtod(v, &end);
+            int duty = key_is(w, "DUTY");
+            if (*end || !isfinite(x) || x < 0 || x > (duty ? 1.0 : 1e9))
+                return sc_error_set(err, SC_ERR_FORMAT, "state line: %s '%s' is not a number in [0, %s]", w, v,
+                                    duty ? "1" : "1e9");
+            if (duty)
+                s.reported_duty = x, seen |= 4;
+            else
+                s.reported_freq_hz = x, seen |= 2;
+            continue;
+        }
+        static const struct { const char *key; unsigned long long max; unsigned bit; } counts[] = {
+            {"PRESCALER", 1024, 8}, {"TOP", 65535, 16}, {"OCR", 65535, 32},
+            {"PERIOD", 1024ULL * 65536, 64}, {"HIGH", 1024ULL * 65536, 128},
+            {"BURST", 65535, 0}, {"EVERY", 65535, 0}, {"DONE", 1, 0}};
+        size_t k = 0;
+        while (k < sizeof counts / sizeof counts[0] && !key_is(w, counts[k].key))
+            k++;
+        if (k == sizeof counts / sizeof counts[0])
+            continue; /* other keys: a newer firmware may add fields; ignore them */
+        if (!parse_count(v, counts[k].max, &count))
+            return sc_error_set(err, SC_ERR_FORMAT, "state line: %s '%s' is not a whole number in [0, %llu]", w, v,
+                                counts[k].max);
+        seen |= counts[k].bit;
+        switch (k) {
+        case 0: s.prescaler = (unsigned)count; break;
+        case 1: s.top = (unsigned)count; break;
+        case 2: s.ocr = (unsigned)count; break;
+        case 3: s.period_cycles = (unsigned long)count; break;
+        case 4: s.high_cycles = (unsigned long)count; break;
+        case 5: s.burst_count = (unsigned)count; break;
+        case 6: s.burst_every = (unsigned)count; break;
+        default: s.burst_done = count != 0; break;
+        }
     }
     if (seen != 255)
         return sc_error_set(err, SC_ERR_FORMAT, "state line lacks MODE, FREQ, DUTY, PRESCALER, TOP, OCR, PERIOD or HIGH: '%.80s'",
