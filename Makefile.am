@@ -56,3 +56,4 @@ include $(srcdir)/am/solve1d.am
 include $(srcdir)/am/flicker.am
 include $(srcdir)/am/video.am
 include $(srcdir)/am/rig.am
+include $(srcdir)/am/harden.am

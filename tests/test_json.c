@@ -60,9 +60,11 @@ static sc_status read_scene(const char *path, mini_scene *s, sc_error *err)
         st = sc_error_set(err, SC_ERR_LIMIT, "too many sources");
         goto done;
     }
-    for (size_t i = 0; i < s->nsources && !st; i++) {
+    size_t i = 0;
+    const cJSON *node_i;
+    cJSON_ArrayForEach(node_i, arr.node) {
         sc_json_field src, wave;
-        sc_json_element(&arr, i, &src);
+        sc_json_element(&arr, i, node_i, &src);
         s->duty[i] = 0.5;
         if ((st = sc_json_check_object(&src, src_keys, err)) || (st = sc_json_member(&src, "position", 1, &f, err)) ||
             (st = sc_json_numbers(&f, 2, s->pos[i], err)) || (st = sc_json_member(&src, "waveform", 1, &wave, err)) ||
@@ -72,6 +74,7 @@ static sc_status read_scene(const char *path, mini_scene *s, sc_error *err)
             (st = sc_json_quantity(&f, SC_UNIT_FREQUENCY, SC_POSITIVE, &s->freq_hz[i], err)) ||
             (st = sc_json_opt_number_in(&wave, "duty", 0, 1, 1, 0, &s->duty[i], err)))
             break;
+        i++;
     }
 done:
     cJSON_Delete(doc);

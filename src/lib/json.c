@@ -120,27 +120,85 @@ static void line_col(const char *text, size_t pos, size_t *line, size_t *col)
 }
 
 /* Duplicate keys: cJSON keeps both and lookups see only the first, so the second
- * would be silently ignored. Walks the whole tree once after parsing. */
-static sc_status check_duplicates(const char *file, const cJSON *node, const char *path, sc_error *err)
+ * would be silently ignored. Each object's keys are sorted (with their positions) and
+ * neighbours compared, so the check is O(n log n) in the document however wide an
+ * object is; the scratch array is shared by the whole walk. */
+typedef struct key_ref {
+    const char *key;
+    size_t pos; /* position among the object's members: ties sort in document order */
+} key_ref;
+
+typedef struct dup_scratch {
+    key_ref *refs;
+    size_t cap;
+} dup_scratch;
+
+static int key_ref_cmp(const void *a, const void *b)
+{
+    const key_ref *x = a, *y = b;
+    int c = strcmp(x->key, y->key);
+    if (c)
+        return c;
+    return (x->pos > y->pos) - (x->pos < y->pos);
+}
+
+/* The first duplicate in document order (the later of the two members), or NULL. */
+static const char *first_duplicate(const cJSON *obj, dup_scratch *sc, sc_error *err, int *nomem)
+{
+    size_t n = 0;
+    for (const cJSON *c = obj->child; c; c = c->next)
+        n++;
+    if (n < 2)
+        return NULL;
+    if (n > sc->cap) {
+        key_ref *grown = realloc(sc->refs, n * sizeof *grown);
+        if (!grown) {
+            *nomem = 1;
+            sc_error_set(err, SC_ERR_NOMEM, "out of memory checking for duplicate keys");
+            return NULL;
+        }
+        sc->refs = grown;
+        sc->cap = n;
+    }
+    size_t i = 0;
+    for (const cJSON *c = obj->child; c; c = c->next, i++)
+        sc->refs[i] = (key_ref){ c->string ? c->string : "", i };
+    qsort(sc->refs, n, sizeof *sc->refs, key_ref_cmp);
+    const char *dup = NULL;
+    size_t dup_pos = (size_t)-1;
+    for (i = 1; i < n; i++)
+        if (strcmp(sc->refs[i].key, sc->refs[i - 1].key) == 0 && sc->refs[i].pos < dup_pos) {
+            dup = sc->refs[i].key;
+            dup_pos = sc->refs[i].pos;
+        }
+    return dup;
+}
+
+static sc_status check_duplicates(const char *file, const cJSON *node, const char *path, dup_scratch *sc,
+                                  sc_error *err)
 {
     char sub[SC_JSON_PATH_MAX];
+    if (cJSON_IsObject(node)) {
+        int nomem = 0;
+        const char *dup = first_duplicate(node, sc, err, &nomem);
+        if (nomem)
+            return SC_ERR_NOMEM;
+        if (dup) {
+            child_path(sub, path, dup);
+            return sc_error_set(err, SC_ERR_FORMAT, "%s: %s: duplicate key", file, sub);
+        }
+    }
     size_t i = 0;
     for (const cJSON *c = node->child; c; c = c->next, i++) {
-        if (cJSON_IsObject(node)) {
-            for (const cJSON *d = node->child; d != c; d = d->next)
-                if (d->string && c->string && strcmp(d->string, c->string) == 0) {
-                    child_path(sub, path, c->string);
-                    return sc_error_set(err, SC_ERR_FORMAT, "%s: %s: duplicate key", file, sub);
-                }
+        if (!cJSON_IsObject(c) && !cJSON_IsArray(c))
+            continue;
+        if (cJSON_IsObject(node))
             child_path(sub, path, c->string ? c->string : "");
-        } else {
+        else
             snprintf(sub, sizeof sub, "%s[%zu]", path, i);
-        }
-        if (cJSON_IsObject(c) || cJSON_IsArray(c)) {
-            sc_status st = check_duplicates(file, c, sub, err);
-            if (st)
-                return st;
-        }
+        sc_status st = check_duplicates(file, c, sub, sc, err);
+        if (st)
+            return st;
     }
     return SC_OK;
 }
@@ -188,7 +246,9 @@ sc_status sc_json_read_file(const char *path, cJSON **root, sc_error *err)
         return SC_ERR_FORMAT;
     }
     free(text);
-    st = check_duplicates(path, doc, "", err);
+    dup_scratch scratch = { NULL, 0 };
+    st = check_duplicates(path, doc, "", &scratch, err);
+    free(scratch.refs);
     if (st) {
         cJSON_Delete(doc);
         return st;
@@ -275,11 +335,11 @@ sc_status sc_json_array(const sc_json_field *f, size_t *count, sc_error *err)
     return SC_OK;
 }
 
-void sc_json_element(const sc_json_field *arr, size_t i, sc_json_field *out)
+void sc_json_element(const sc_json_field *arr, size_t i, const cJSON *node, sc_json_field *out)
 {
     out->file = arr->file;
     snprintf(out->path, sizeof out->path, "%s[%zu]", arr->path, i);
-    out->node = arr->node ? cJSON_GetArrayItem(arr->node, (int)i) : NULL;
+    out->node = node;
 }
 
 sc_status sc_json_number(const sc_json_field *f, double *out, sc_error *err)
@@ -428,12 +488,15 @@ sc_status sc_json_numbers(const sc_json_field *f, size_t n, double *out, sc_erro
         return sc_error_set(err, SC_ERR_INVALID, "%s: must be an array of %zu numbers (got %zu elements)",
                             where(f, w, sizeof w), n, count);
     }
-    for (size_t i = 0; i < n; i++) {
+    size_t i = 0;
+    const cJSON *node;
+    cJSON_ArrayForEach(node, f->node) {
         sc_json_field e;
-        sc_json_element(f, i, &e);
+        sc_json_element(f, i, node, &e);
         st = sc_json_number(&e, &out[i], err);
         if (st)
             return st;
+        i++;
     }
     return SC_OK;
 }

@@ -8,6 +8,12 @@
 #include <string.h>
 
 #define CALIB_SCHEMA "spincam-calibration/1"
+/* Range checks on load. Levels (DN) are the image's own numbers: 16-bit cameras reach
+ * 65535, float images any scale, but nothing real comes near a billion; a larger level
+ * (noise_dn 1e30) is a damaged or hostile file, and would overflow float kernels. */
+#define CALIB_MAX_DN 1e9
+#define CALIB_MAX_SIDE ((size_t)1 << 20)
+#define CALIB_MAX_PX ((double)CALIB_MAX_SIDE)
 
 /* "dir/calib.json" + i -> "dir/calib.kernel<i>.tif" (full path) and its base name. */
 static void kernel_path(const char *json_path, size_t i, char *full, size_t size, const char **base)
@@ -83,13 +89,17 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     sc_json_field m;
     if ((st = sc_json_check_object(f, keys, err)))
         return st;
+    /* Each number and the range a calibration can hold: positions within the largest
+     * image (2^20 px a side), levels within CALIB_MAX_DN. Add new fields here. */
     struct { const char *key; double *dst; double lo, hi; } nums[] = {
-        {"x", &p->x, -1e7, 1e7}, {"y", &p->y, -1e7, 1e7},
-        {"background_dn", &p->background_dn, -1e30, 1e30}, {"noise_dn", &p->noise_dn, 0, 1e30},
-        {"dc_peak_dn", &p->dc_peak_dn, -1e30, 1e30}, {"period_deg", &p->period_deg, 1, 360},
-        {"r_min_px", &p->r_min_px, 0, 1e6}, {"r_max_px", &p->r_max_px, 0, 1e6},
-        {"angular_fwhm_deg", &p->angular_fwhm_deg, 0, 360}, {"lobe_snr", &p->lobe_snr, 0, 1e30},
-        {"kernel_cx", &p->kernel_cx, -1e7, 1e7}, {"kernel_cy", &p->kernel_cy, -1e7, 1e7}};
+        {"x", &p->x, -CALIB_MAX_PX, CALIB_MAX_PX}, {"y", &p->y, -CALIB_MAX_PX, CALIB_MAX_PX},
+        {"background_dn", &p->background_dn, -CALIB_MAX_DN, CALIB_MAX_DN},
+        {"noise_dn", &p->noise_dn, 0, CALIB_MAX_DN},
+        {"dc_peak_dn", &p->dc_peak_dn, -CALIB_MAX_DN, CALIB_MAX_DN}, {"period_deg", &p->period_deg, 1, 360},
+        {"r_min_px", &p->r_min_px, 0, CALIB_MAX_PX}, {"r_max_px", &p->r_max_px, 0, CALIB_MAX_PX},
+        {"angular_fwhm_deg", &p->angular_fwhm_deg, 0, 360}, {"lobe_snr", &p->lobe_snr, 0, 1e12},
+        {"kernel_cx", &p->kernel_cx, -CALIB_MAX_PX, CALIB_MAX_PX},
+        {"kernel_cy", &p->kernel_cy, -CALIB_MAX_PX, CALIB_MAX_PX}};
     for (size_t i = 0; i < sizeof nums / sizeof nums[0]; i++) {
         if ((st = sc_json_member(f, nums[i].key, 1, &m, err)) ||
             (st = sc_json_number_in(&m, nums[i].lo, 0, nums[i].hi, 0, nums[i].dst, err)))
@@ -110,9 +120,11 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
         return sc_error_set(err, SC_ERR_INVALID, "%s: %s: must hold 1 to %d lobes", json_path, m.path,
                             SC_PSF_MAX_LOBES);
     p->lobe_count = nl;
-    for (size_t k = 0; k < nl; k++) {
+    size_t k = 0;
+    const cJSON *node_k;
+    cJSON_ArrayForEach(node_k, m.node) {
         sc_json_field l, v;
-        sc_json_element(&m, k, &l);
+        sc_json_element(&m, k, node_k, &l);
         if ((st = sc_json_check_object(&l, lobe_keys, err)) ||
             (st = sc_json_member(&l, "angle_deg", 1, &v, err)) ||
             (st = sc_json_number_in(&v, -360, 0, 360, 0, &p->lobe_angle_deg[k], err)) ||
@@ -121,6 +133,7 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
             (st = sc_json_member(&l, "measured", 1, &v, err)) ||
             (st = sc_json_bool(&v, &p->lobe_measured[k], err)))
             return st;
+        k++;
     }
     const char *kname;
     if ((st = sc_json_member(f, "kernel", 1, &m, err)) || (st = sc_json_string(&m, &kname, err)))
@@ -161,11 +174,25 @@ sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_err
         st = sc_error_set(err, SC_ERR_FORMAT, "%s: schema: '%s' is not %s", json_path, schema, CALIB_SCHEMA);
         goto fail;
     }
-    if ((st = sc_json_member(&r, "image_width", 1, &m, err)) || (st = sc_json_size(&m, 1 << 20, &cal->image_width, err)) ||
-        (st = sc_json_member(&r, "image_height", 1, &m, err)) || (st = sc_json_size(&m, 1 << 20, &cal->image_height, err)) ||
-        (st = sc_json_member(&r, "saturation_dn", 1, &m, err)) || (st = sc_json_number(&m, &v, err)))
-        goto fail;
-    cal->saturation_dn = v;
+    /* The top-level numbers and their ranges (0 = saturation unknown). */
+    struct { const char *key; size_t *size; double *num; double lo, hi; } fields[] = {
+        {"image_width", &cal->image_width, NULL, 1, (double)CALIB_MAX_SIDE},
+        {"image_height", &cal->image_height, NULL, 1, (double)CALIB_MAX_SIDE},
+        {"saturation_dn", NULL, &cal->saturation_dn, 0, CALIB_MAX_DN}};
+    for (size_t i = 0; i < sizeof fields / sizeof fields[0]; i++) {
+        if ((st = sc_json_member(&r, fields[i].key, 1, &m, err)) ||
+            (st = sc_json_number_in(&m, fields[i].lo, 0, fields[i].hi, 0, &v, err)))
+            goto fail;
+        if (fields[i].size && v != floor(v)) {
+            st = sc_error_set(err, SC_ERR_INVALID, "%s: %s: must be a whole number of pixels (got %.15g)",
+                              json_path, fields[i].key, v);
+            goto fail;
+        }
+        if (fields[i].size)
+            *fields[i].size = (size_t)v;
+        else
+            *fields[i].num = v;
+    }
     if ((st = sc_json_member(&r, "sources", 1, &m, err)) || (st = sc_json_array(&m, &n, err)))
         goto fail;
     if (n == 0) {
@@ -177,12 +204,15 @@ sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_err
         st = sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", json_path);
         goto fail;
     }
-    for (size_t i = 0; i < n; i++) {
+    size_t i = 0;
+    const cJSON *node_i;
+    cJSON_ArrayForEach(node_i, m.node) {
         sc_json_field s;
-        sc_json_element(&m, i, &s);
+        sc_json_element(&m, i, node_i, &s);
         cal->count = i + 1;
         if ((st = load_source(&s, json_path, i, &cal->psfs[i], err)))
             goto fail;
+        i++;
     }
     cJSON_Delete(root);
     return SC_OK;

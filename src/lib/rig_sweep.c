@@ -50,14 +50,15 @@ static double number_or_nan(const cJSON *obj, const char *key)
     return cJSON_IsNumber(v) && isfinite(v->valuedouble) ? v->valuedouble : NAN;
 }
 
-/* The index of the LED among n sources: nearest (x, y) when known, else the one with
+/* The index of the LED among the sources (and its node in *chosen): nearest (x, y) when known, else the one with
  * the largest percent flicker (a source without flicker counts as 0). */
-static size_t choose_source(const cJSON *sources, size_t n, double x, double y)
+static size_t choose_source(const cJSON *sources, double x, double y, const cJSON **chosen)
 {
-    size_t best = 0;
+    size_t best = 0, i = 0;
     double best_score = -INFINITY;
-    for (size_t i = 0; i < n; i++) {
-        const cJSON *s = cJSON_GetArrayItem(sources, (int)i);
+    const cJSON *s;
+    *chosen = sources->child;
+    cJSON_ArrayForEach(s, sources) {
         double score;
         if (isfinite(x)) {
             double sx = number_or_nan(s, "x"), sy = number_or_nan(s, "y");
@@ -69,7 +70,9 @@ static size_t choose_source(const cJSON *sources, size_t n, double x, double y)
         if (score > best_score) {
             best_score = score;
             best = i;
+            *chosen = s;
         }
+        i++;
     }
     return best;
 }
@@ -94,8 +97,8 @@ sc_status sc_rigsweep_take_flicker(sc_rigsweep *sweep, const char *json_text, co
         return st;
     }
     size_t n = (size_t)cJSON_GetArraySize(sources);
-    size_t k = choose_source(sources, n, sweep->track_x, sweep->track_y);
-    const cJSON *src = cJSON_GetArrayItem(sources, (int)k);
+    const cJSON *src;
+    size_t k = choose_source(sources, sweep->track_x, sweep->track_y, &src);
     row->sources = n;
     row->source_index = k;
     row->measured_hz = number_or_nan(src, "fundamental_hz");

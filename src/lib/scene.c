@@ -89,12 +89,15 @@ static sc_status parse_effects(const sc_json_field *f, unsigned *effects, sc_err
                                         "saturation", "all", NULL};
     size_t n;
     SC_TRY(sc_json_array(f, &n, err));
-    for (size_t i = 0; i < n; i++) {
+    size_t i = 0;
+    const cJSON *node_i;
+    cJSON_ArrayForEach(node_i, f->node) {
         sc_json_field e;
         int k;
-        sc_json_element(f, i, &e);
+        sc_json_element(f, i, node_i, &e);
         SC_TRY(sc_json_enum(&e, names, &k, err));
         *effects |= k == 5 ? 0x1fu : 1u << k;
+        i++;
     }
     return SC_OK;
 }
@@ -181,10 +184,13 @@ static sc_status parse_optics(const sc_json_field *obj, const char *dir, sc_opti
             SC_TRY(sc_json_array(&f, &n, err));
             if (n < 1 || n > SC_SCENE_MAX_ORDER_EFF)
                 return sc_scene_fail(err, &f, "must hold 1 to %d numbers (|order| 0, 1, ...)", SC_SCENE_MAX_ORDER_EFF);
-            for (size_t i = 0; i < n; i++) {
+            size_t i = 0;
+            const cJSON *node_i;
+            cJSON_ArrayForEach(node_i, f.node) {
                 sc_json_field e;
-                sc_json_element(&f, i, &e);
+                sc_json_element(&f, i, node_i, &e);
                 SC_TRY(sc_json_number_in(&e, 0, 0, 1, 0, &o->eff[i], err));
+                i++;
             }
             o->eff_count = n;
         }
@@ -246,10 +252,18 @@ static sc_status parse_rotation(const sc_json_field *obj, sc_scene_rotation *r, 
     SC_TRY(sc_json_quantity(&f, SC_UNIT_SPEED, SC_ANY_SIGN, &r->schedule.rpm, err));
     if (!(r->schedule.rpm > 0))
         return sc_scene_fail(err, &f, "must be positive (the turning sense is 'direction')");
+    if (r->schedule.rpm > SC_SCENE_MAX_RPM)
+        return sc_scene_fail(err, &f, "%.6g rpm is beyond any motor (at most %.0f rpm)", r->schedule.rpm,
+                             SC_SCENE_MAX_RPM);
     SC_TRY(sc_json_member(obj, "exposure", 1, &f, err));
     SC_TRY(sc_json_quantity(&f, SC_UNIT_TIME, SC_ANY_SIGN, &r->schedule.exposure_s, err));
     if (!(r->schedule.exposure_s > 0))
         return sc_scene_fail(err, &f, "must be a positive time");
+    /* The renderer's work grows with the sweep; ten turns is far past the PSF's period. */
+    double sweep = r->schedule.rpm * 6.0 * r->schedule.exposure_s;
+    if (sweep > SC_SCENE_MAX_SWEEP_DEG)
+        return sc_scene_fail(err, &f, "the sweep (rpm x 6 x exposure = %.6g deg) exceeds %.0f deg (ten turns)",
+                             sweep, SC_SCENE_MAX_SWEEP_DEG);
     r->schedule.direction = SC_CCW;
     SC_TRY(sc_json_member(obj, "direction", 0, &f, err));
     if (f.node) {

@@ -20,10 +20,13 @@ static sc_status parse_number_list(const sc_json_field *f, size_t min_count, dou
     if (!*out)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     *count = n;
-    for (size_t i = 0; i < n; i++) {
+    size_t i = 0;
+    const cJSON *node_i;
+    cJSON_ArrayForEach(node_i, f->node) {
         sc_json_field e;
-        sc_json_element(f, i, &e);
+        sc_json_element(f, i, node_i, &e);
         SC_TRY(sc_json_number(&e, &(*out)[i], err));
+        i++;
     }
     return SC_OK;
 }
@@ -84,15 +87,18 @@ static sc_status parse_strobe(const sc_json_field *obj, sc_waveform *w, sc_error
     if (!w->flash_start_s || !w->flash_width_s)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     w->count = n;
-    for (size_t i = 0; i < n; i++) {
+    size_t i = 0;
+    const cJSON *node_i;
+    cJSON_ArrayForEach(node_i, f.node) {
         sc_json_field e;
         double v[2];
-        sc_json_element(&f, i, &e);
+        sc_json_element(&f, i, node_i, &e);
         SC_TRY(sc_json_numbers(&e, 2, v, err));
         if (!(v[1] > 0))
             return sc_scene_fail(err, &e, "a flash is [start_s, width_s] with width > 0");
         w->flash_start_s[i] = v[0];
         w->flash_width_s[i] = v[1];
+        i++;
     }
     w->high = 1;
     SC_TRY(sc_json_opt_number_in(obj, "high", 0, 0, 1e12, 0, &w->high, err));
@@ -167,10 +173,13 @@ sc_status sc_scene_parse_waveform(const sc_json_field *obj, sc_waveform *w, sc_e
         if (!w->terms)
             return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         w->count = n;
-        for (size_t i = 0; i < n; i++) {
+        size_t i = 0;
+        const cJSON *node_i;
+        cJSON_ArrayForEach(node_i, f.node) {
             sc_json_field e;
-            sc_json_element(&f, i, &e);
+            sc_json_element(&f, i, node_i, &e);
             SC_TRY(sc_scene_parse_waveform(&e, &w->terms[i], err));
+            i++;
         }
         break;
     }
@@ -450,10 +459,13 @@ sc_status sc_scene_parse_sources(const sc_json_field *arr, const char *dir, sc_s
     if (!scene->sources)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     scene->source_count = n;
-    for (size_t i = 0; i < n; i++) {
+    size_t i = 0;
+    const cJSON *node_i;
+    cJSON_ArrayForEach(node_i, arr->node) {
         sc_json_field e;
-        sc_json_element(arr, i, &e);
+        sc_json_element(arr, i, node_i, &e);
         SC_TRY(parse_source(&e, dir, &scene->sources[i], err));
+        i++;
     }
     return SC_OK;
 }

@@ -41,8 +41,11 @@ sc_status sc_json_member(const sc_json_field *obj, const char *key, int required
                          sc_json_field *out, sc_error *err);
 /* Requires an array; *count = its length. */
 sc_status sc_json_array(const sc_json_field *f, size_t *count, sc_error *err);
-/* arr[i] -> out (arr must be an array, i < its length). */
-void sc_json_element(const sc_json_field *arr, size_t i, sc_json_field *out);
+/* The located element i of arr, whose node is `node` (the caller walks the array with
+ * cJSON_ArrayForEach, so a loop over n elements costs O(n), not O(n^2)):
+ *   size_t i = 0; const cJSON *node;
+ *   cJSON_ArrayForEach(node, arr.node) { sc_json_element(&arr, i, node, &e); ...; i++; } */
+void sc_json_element(const sc_json_field *arr, size_t i, const cJSON *node, sc_json_field *out);
 
 /* Typed getters on a present node. */
 sc_status sc_json_number(const sc_json_field *f, double *out, sc_error *err);

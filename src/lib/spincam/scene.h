@@ -27,6 +27,9 @@
 #include <spincam/rotation.h>
 
 #define SC_SCENE_MAX_ORDER_EFF 8
+/* Scene rotation limits: a motor speed and a sweep per exposure nothing real exceeds. */
+#define SC_SCENE_MAX_RPM 1e6
+#define SC_SCENE_MAX_SWEEP_DEG 3600.0
 
 /* ---- Brightness waveforms L(t) >= 0, t in seconds from the start of the exposure ---- */
 typedef enum sc_wave_kind {
