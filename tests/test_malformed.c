@@ -36,6 +36,8 @@ typedef struct craft {
     uint32_t tile;           /* 0 = strips */
     int zero_counts;         /* every byte count 0 */
     int cut_data;            /* drop the second half of the pixel data */
+    uint16_t compression;    /* 0 = none */
+    uint32_t stored;         /* > 0: every block stores this many bytes, whatever it decodes to */
 } craft;
 
 typedef struct bytes {
@@ -65,6 +67,8 @@ static void craft_write(const char *path, const craft *c)
     if (block_bytes > UINT32_MAX)
         block_bytes = UINT32_MAX;
     /* Huge headers point at data that is not there: never write more than 1 MiB. */
+    if (c->stored)
+        block_bytes = c->stored;
     uint64_t data_bytes = block_bytes * nblocks;
     if (data_bytes > ((uint64_t)1 << 20))
         data_bytes = 16;
@@ -79,7 +83,7 @@ static void craft_write(const char *path, const craft *c)
     ENTRY(256, 4, 1, c->width);
     ENTRY(257, 4, 1, c->height);
     ENTRY(258, 3, 1, c->bits);
-    ENTRY(259, 3, 1, 1);
+    ENTRY(259, 3, 1, c->compression ? c->compression : 1);
     ENTRY(262, 3, 1, c->photometric);
     if (!c->tile)
         ENTRY(273, 4, nblocks, off_value);
@@ -275,6 +279,63 @@ int main(void)
     craft_write(p, &c);
     refused(p, SC_OK, p);
 
+    /* Samples per pixel count against the pixel limit (issue 16: 12000 samples per pixel
+     * took 198 MB under a limit of 8100 pixels), bit depth against the memory limit. */
+    craft_init(&c, 90, 90);
+    c.samples = 12000;
+    p = tmp_path("samples.tif");
+    craft_write(p, &c);
+    o.max_pixels = 8100;
+    CHECK(sc_image_read(p, &o, 0, &img, &err) == SC_ERR_LIMIT, "12000 samples per pixel passed 8100 pixels");
+    CHECK_CONTAINS(err.message, "90x90 pixels of 12000 samples = 97200000 samples, over the limit of 8100");
+    craft_init(&c, 300, 200);
+    c.samples = 3;
+    c.photometric = PHOTOMETRIC_RGB;
+    p = tmp_path("rgb.tif");
+    craft_write(p, &c);
+    o.max_pixels = 180000;
+    CHECK(sc_image_read(p, &o, 0, &img, &err) == SC_OK, "an RGB file of 180000 samples refused: %s", err.message);
+    sc_image_free(&img);
+    o.max_pixels = 179999;
+    CHECK(sc_image_read(p, &o, 0, &img, &err) == SC_ERR_LIMIT, "an RGB file of 180000 samples passed 179999");
+    /* 300x200: 240000 bytes of float image plus one strip of raw samples (libtiff chops
+     * an uncompressed single strip into ~8 KiB pieces, so the strip is small here). */
+    o.max_pixels = 0;
+    o.max_bytes = 240000;
+    sc_status mst = sc_image_read(p, &o, 0, &img, &err);
+    CHECK(mst == SC_ERR_LIMIT, "the memory limit was ignored (status %d)", (int)mst);
+    if (mst == SC_OK)
+        sc_image_free(&img);
+    CHECK_CONTAINS(err.message, "reading this 300x200 image (16-bit, 3 samples per pixel) needs 0.2 MiB, over the memory limit of 0.2 MiB");
+    o.max_bytes = 480000;
+    CHECK(sc_image_read(p, &o, 0, &img, &err) == SC_OK, "a file within the memory limit refused: %s", err.message);
+    sc_image_free(&img);
+    o.max_bytes = 0;
+
+    /* Strip byte counts checked before allocation: a few stored bytes cannot fill a
+     * 16384x16384 strip (issue 16: a 363-byte file asked malloc for 3.46 GB). The data
+     * are not there, so any read would fail; the point is the message and that ASan sees
+     * no gigabyte allocation. */
+    craft_init(&c, 16384, 16384);
+    c.compression = COMPRESSION_ADOBE_DEFLATE;
+    c.stored = 12;
+    p = tmp_path("deflate-bomb.tif");
+    craft_write(p, &c);
+    refused(p, SC_ERR_FORMAT, "strip 0 stores 12 bytes but must decode to 536870912 (more than its compression can expand)");
+    craft_init(&c, 64, 64);
+    c.rows_per_strip = 16;
+    c.stored = 1000; /* a 16-row strip of 16-bit samples holds 2048 bytes */
+    p = tmp_path("short-raw.tif");
+    craft_write(p, &c);
+    refused(p, SC_ERR_FORMAT, "strip 0 stores 1000 bytes but must decode to 2048 (uncompressed)");
+    craft_init(&c, 64, 64);
+    c.rows_per_strip = 16;
+    c.compression = COMPRESSION_LZW;
+    c.stored = 1;
+    p = tmp_path("lzw-bomb.tif");
+    craft_write(p, &c);
+    refused(p, SC_OK, p); /* 2048 bytes from 1 is within the slack: libtiff's decoder refuses it */
+
     /* Zero-size strips and tiles. */
     craft_init(&c, 40, 30);
     c.rows_per_strip = 8;
@@ -357,7 +418,8 @@ int main(void)
                            "half.tif", "cut-strips.tif", "crafted-ok.tif", "huge.tif", "wide.tif", "max.tif",
                            "zero-width.tif", "limit.tif", "huge-tile.tif", "zero-strips.tif", "zero-strip.tif",
                            "zero-tiles.tif", "palette.tif", "bilevel.tif", "signed.tif", "white.tif",
-                           "12bit.tif", "double.tif", "nan.tif", "inf.tif" };
+                           "12bit.tif", "double.tif", "nan.tif", "inf.tif", "samples.tif", "rgb.tif",
+                           "deflate-bomb.tif", "short-raw.tif", "lzw-bomb.tif" };
     for (size_t i = 0; i < sizeof made / sizeof made[0]; i++)
         unlink(tmp_path(made[i]));
     CHECK(rmdir(dir) == 0, "temporary directory %s not empty", dir);

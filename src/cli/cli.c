@@ -3,6 +3,7 @@
 
 #include <errno.h>
 #include <limits.h>
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -92,5 +93,47 @@ int cli_max_pixels(const char *cmd, const char *text, sc_image_read_options *opt
     if (cli_integer(cmd, "--max-pixels", text, 1, LONG_MAX, &v))
         return 1;
     opts->max_pixels = (size_t)v;
+    return 0;
+}
+
+size_t cli_default_max_memory(void)
+{
+    /* The smaller of 4 GiB and half the physical memory: a run that would need more is
+     * refused with a message instead of driving the machine into swap. */
+    size_t limit = (size_t)4 << 30;
+    long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+    if (pages > 0 && page > 0) {
+        double half = 0.5 * (double)pages * (double)page;
+        if (half < (double)limit)
+            limit = (size_t)half;
+    }
+    return limit;
+}
+
+int cli_max_memory(const char *cmd, const char *text, size_t *bytes)
+{
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(text, &end);
+    double mul = 1;
+    if (end != text) {
+        switch (*end) {
+        case 'K': case 'k': mul = 1024.0, end++; break;
+        case 'M': case 'm': mul = 1048576.0, end++; break;
+        case 'G': case 'g': mul = 1073741824.0, end++; break;
+        case 'T': case 't': mul = 1099511627776.0, end++; break;
+        default: break;
+        }
+        if (mul > 1 && end[0] == 'i' && end[1] == 'B')
+            end += 2;
+        else if (*end == 'B')
+            end++;
+    }
+    double b = v * mul;
+    if (end == text || *end || errno == ERANGE || !isfinite(b) || b < 1024.0 || b > 9.0e18) {
+        cli_usage_error(cmd, "--max-memory: '%s': expected a size of at least 1K, e.g. 512M or 4G", text);
+        return 1;
+    }
+    *bytes = (size_t)b;
     return 0;
 }

@@ -38,8 +38,17 @@ int cli_stderr_is_tty(void);
  * reads images. Return non-zero after printing a usage error. */
 int cli_channel(const char *cmd, const char *text, sc_image_read_options *opts);
 int cli_max_pixels(const char *cmd, const char *text, sc_image_read_options *opts);
+/* --max-memory B (bytes, or with a K/M/G/T suffix, binary): one parser and one default
+ * for every subcommand. The default is the smaller of 4 GiB and half the physical memory. */
+size_t cli_default_max_memory(void);
+int cli_max_memory(const char *cmd, const char *text, size_t *bytes);
+#define CLI_MAX_MEMORY_HELP                                                                 \
+    "      --max-memory B   refuse inputs and problems needing more memory than B (bytes,\n"  \
+    "                       or K/M/G suffix; default the smaller of 4G and half of RAM)\n"
 #define CLI_IMAGE_OPTIONS_HELP                                                              \
     "      --channel C      RGB images: luminance (default), red, green or blue\n"           \
-    "      --max-pixels N   refuse image pages larger than N pixels (default 268435456)\n"
+    "      --max-pixels N   refuse image pages of more than N samples (a pixel counts its\n" \
+    "                       samples; default 268435456)\n"                                  \
+    CLI_MAX_MEMORY_HELP
 
 #endif

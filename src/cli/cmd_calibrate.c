@@ -61,13 +61,14 @@ int sc_cli_calibrate(int argc, char **argv)
         {"saturation", required_argument, NULL, 's'}, {"min-snr", required_argument, NULL, 'm'},
         {"max-sources", required_argument, NULL, 'n'}, {"quiet", no_argument, NULL, 'q'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'P'},
-        {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
+        {"max-memory", required_argument, NULL, 'M'}, {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     const char *output = "calib.json", *dark_path = NULL;
     int quiet = 0;
     sc_calibrate_options copts;
     sc_calibrate_options_init(&copts);
     sc_image_read_options ropts;
     sc_image_read_options_init(&ropts);
+    ropts.max_bytes = cli_default_max_memory();
     int c;
     long lv;
     opterr = 0;
@@ -96,6 +97,10 @@ int sc_cli_calibrate(int argc, char **argv)
             break;
         case 'P':
             if (cli_max_pixels(CMD, optarg, &ropts))
+                return EXIT_USAGE;
+            break;
+        case 'M':
+            if (cli_max_memory(CMD, optarg, &ropts.max_bytes))
                 return EXIT_USAGE;
             break;
         case 'h': usage(); return EXIT_OK;

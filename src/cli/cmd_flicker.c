@@ -113,6 +113,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         {"json", required_argument, NULL, 'j'}, {"csv", required_argument, NULL, 'v'},
         {"plot", required_argument, NULL, 'P'}, {"quiet", no_argument, NULL, 'q'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'X'},
+        {"max-memory", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
     long lv;
@@ -182,6 +183,13 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'X':
             if (cli_max_pixels(CMD, optarg, &a->read))
                 return EXIT_USAGE;
+            break;
+        case 'M':
+            /* One budget for the images read and for each recovery's working arrays
+             * (which --samples sizes). */
+            if (cli_max_memory(CMD, optarg, &a->read.max_bytes))
+                return EXIT_USAGE;
+            a->recover.max_memory_bytes = a->read.max_bytes;
             break;
         case 'h': usage(); *done = 1; return EXIT_OK;
         case 'V': *done = 1; return cli_version(CMD);
@@ -432,6 +440,7 @@ int sc_cli_flicker(int argc, char **argv)
     a.direction = SC_CCW;
     sc_recover_options_init(&a.recover);
     sc_image_read_options_init(&a.read);
+    a.read.max_bytes = a.recover.max_memory_bytes = cli_default_max_memory();
     int done, rc = parse_args(argc, argv, &a, &done);
     if (rc != EXIT_OK || done)
         return rc;

@@ -43,8 +43,6 @@ static void usage(void)
            "      --rho X            ADMM penalty scale (default 0.1)\n"
            "      --downsample K     bin the frame and the PSF by K first (default 1)\n"
            "      --threads N        worker threads (default 1)\n"
-           "      --max-memory B     refuse problems needing more (bytes, or K/M/G suffix;\n"
-           "                         default 2G)\n"
            "      --log FILE         JSON log (iterations, objective, residual, seconds, memory)\n"
            "      --time-image FILE  colour-coded time image (PNG, red = first frame, blue = last)\n"
            "  -q, --quiet            no progress or summary\n"
@@ -68,21 +66,6 @@ static int progress_cb(void *data, size_t it, size_t max_it, double obj, double 
     fprintf(stderr, "\rspincam reconstruct: iteration %zu/%zu  objective %.6g  ETA %.0f s   ", it, max_it,
             obj, eta);
     fflush(stderr);
-    return 0;
-}
-
-static int parse_bytes(const char *text, size_t *out)
-{
-    char *end;
-    double v = strtod(text, &end);
-    double mul = 1;
-    if (*end == 'K' || *end == 'k') mul = 1024.0, end++;
-    else if (*end == 'M' || *end == 'm') mul = 1048576.0, end++;
-    else if (*end == 'G' || *end == 'g') mul = 1073741824.0, end++;
-    if (*end == 'i' && end[1] == 'B') end += 2;
-    else if (*end == 'B') end++;
-    if (end == text || *end || !(v > 0) || !isfinite(v * mul)) return -1;
-    *out = (size_t)(v * mul);
     return 0;
 }
 
@@ -189,8 +172,8 @@ static int parse(int argc, char **argv, recon_opts *o)
             o->p.threads = (size_t)lv;
             break;
         case O_MEM:
-            if (parse_bytes(optarg, &o->p.max_memory_bytes))
-                return cli_usage_error(CMD, "--max-memory '%s': expected bytes, e.g. 2G or 512M", optarg);
+            if (cli_max_memory(CMD, optarg, &o->p.max_memory_bytes)) return EXIT_USAGE;
+            o->ropts.max_bytes = o->p.max_memory_bytes;
             break;
         case O_LOG: o->log = optarg; break;
         case O_TIME: o->time_image = optarg; break;
@@ -222,10 +205,9 @@ int sc_cli_reconstruct(int argc, char **argv)
     recon_opts o = {0};
     o.direction = SC_CCW;
     o.downsample = 1;
-    o.p.max_memory_bytes = (size_t)2 << 30;
     sc_solve2d_params_init(&o.p);
-    o.p.max_memory_bytes = (size_t)2 << 30;
     sc_image_read_options_init(&o.ropts);
+    o.p.max_memory_bytes = o.ropts.max_bytes = cli_default_max_memory();
     int rc = parse(argc, argv, &o);
     if (rc == -1) return EXIT_OK;
     if (rc == -2) return cli_version(CMD);

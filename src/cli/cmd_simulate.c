@@ -21,6 +21,8 @@ static void usage(void)
            "      --seed N           random seed of the noise (default 1)\n"
            "      --time-model M     continuous (the scene's default) or discrete (N_E steps)\n"
            "      --time-steps N     N_E for the discrete model\n"
+           "      --max-memory B     refuse a frame or truth video needing more memory (bytes, or\n"
+           "                         K/M/G suffix; default the smaller of 4G and half of RAM)\n"
            "  -v, --verbose          print the number of sub-steps and splats\n"
            "  -h, --help             this help\n"
            "  -V, --version          the version\n\n"
@@ -37,12 +39,14 @@ int sc_cli_simulate(int argc, char **argv)
                                              {"time-model", required_argument, NULL, 'm'},
                                              {"time-steps", required_argument, NULL, 'n'},
                                              {"verbose", no_argument, NULL, 'v'},
+                                             {"max-memory", required_argument, NULL, 'M'},
                                              {"help", no_argument, NULL, 'h'},
                                              {"version", no_argument, NULL, 'V'},
                                              {NULL, 0, NULL, 0}};
     const char *out_path = NULL, *psf_path = NULL, *truth_path = NULL;
     sc_simulate_options opts;
     sc_simulate_options_init(&opts);
+    opts.max_memory_bytes = cli_default_max_memory();
     int verbose = 0, c;
     long v;
     opterr = 0;
@@ -78,6 +82,10 @@ int sc_cli_simulate(int argc, char **argv)
             break;
         case 'v':
             verbose = 1;
+            break;
+        case 'M':
+            if (cli_max_memory(cmd, optarg, &opts.max_memory_bytes))
+                return EXIT_USAGE;
             break;
         case 'h':
             usage();

@@ -86,6 +86,7 @@ void sc_image_read_options_init(sc_image_read_options *opts)
 {
     opts->channel = SC_CHANNEL_LUMINANCE;
     opts->max_pixels = 0;
+    opts->max_bytes = 0;
 }
 
 sc_status sc_image_alloc(sc_image *img, size_t width, size_t height, sc_error *err)
@@ -185,6 +186,7 @@ typedef struct page_layout {
     uint16_t bits, samples, format, photometric, planar;
     int tiled;
     uint32_t block_w, block_h; /* tile size, or (width, rows per strip) */
+    uint64_t block_bytes;      /* decoded size of one full strip or tile */
     double weight[4];          /* contribution of samples 0..3 to the output value */
 } page_layout;
 
@@ -247,7 +249,9 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
     if (L->planar != PLANARCONFIG_CONTIG && L->planar != PLANARCONFIG_SEPARATE)
         return sc_error_set(err, SC_ERR_FORMAT, "%s: unknown planar configuration %u", ctx, (unsigned)L->planar);
 
-    /* The pixel limit, before any allocation; the product of two uint32 fits uint64. */
+    /* The pixel limit, before any allocation; the product of two uint32 fits uint64.
+     * Every sample counts: the decoder holds them all before reducing a pixel to one
+     * value, so 12000 samples per pixel cost what 12000 pixels do. */
     size_t max = opts->max_pixels ? opts->max_pixels : SC_IMAGE_DEFAULT_MAX_PIXELS;
     uint64_t npix = (uint64_t)L->width * L->height;
     if (npix > (uint64_t)max)
@@ -255,6 +259,11 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
                             "%s: image is %" PRIu32 "x%" PRIu32 " = %" PRIu64
                             " pixels, over the limit of %zu pixels (--max-pixels raises it)",
                             ctx, L->width, L->height, npix, max);
+    if (npix > (uint64_t)max / L->samples)
+        return sc_error_set(err, SC_ERR_LIMIT,
+                            "%s: image is %" PRIu32 "x%" PRIu32 " pixels of %u samples = %.0f samples, over the "
+                            "limit of %zu (--max-pixels counts every sample of a pixel; it raises the limit)",
+                            ctx, L->width, L->height, (unsigned)L->samples, (double)npix * L->samples, max);
 
     L->tiled = TIFFIsTiled(tif);
     if (L->tiled) {
@@ -276,6 +285,19 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
         L->block_w = L->width;
         L->block_h = rps < L->height ? rps : L->height;
     }
+
+    /* What decoding holds at once: the float image and one block of raw samples (the
+     * bit depth and every sample counted), refused before anything is allocated. */
+    uint64_t per_pixel = L->planar == PLANARCONFIG_CONTIG ? L->samples : 1;
+    L->block_bytes = (uint64_t)L->block_w * L->block_h * per_pixel * (L->bits / 8);
+    uint64_t need = npix * sizeof(float) + L->block_bytes;
+    if (opts->max_bytes && need > (uint64_t)opts->max_bytes)
+        return sc_error_set(err, SC_ERR_LIMIT,
+                            "%s: reading this %" PRIu32 "x%" PRIu32 " image (%u-bit, %u sample%s per pixel) needs "
+                            "%.1f MiB, over the memory limit of %.1f MiB (--max-memory raises it)",
+                            ctx, L->width, L->height, (unsigned)L->bits, (unsigned)L->samples,
+                            L->samples == 1 ? "" : "s", (double)need / 1048576.0,
+                            (double)opts->max_bytes / 1048576.0);
 
     if (L->photometric == PHOTOMETRIC_MINISBLACK) {
         L->weight[0] = 1;
@@ -310,18 +332,7 @@ static sc_status decode_block(tiff_reader *r, const char *ctx, const page_layout
                               float *out, sc_error *err)
 {
     const char *kind = L->tiled ? "tile" : "strip";
-    uint64_t count = TIFFGetStrileByteCount(r->tif, block);
-    uint64_t offset = TIFFGetStrileOffset(r->tif, block);
     char what[160];
-    if (count == 0) {
-        snprintf(what, sizeof what, "%s %" PRIu32 " is empty (byte count 0)", kind, block);
-        return tiff_fail(err, SC_ERR_FORMAT, &r->cap, ctx, what);
-    }
-    if (offset > r->file_size || count > r->file_size - offset)
-        return sc_error_set(err, SC_ERR_FORMAT,
-                            "%s: file is truncated (%s %" PRIu32 " needs bytes up to %" PRIu64
-                            ", the file has %" PRIu64 ")",
-                            ctx, kind, block, offset + count, r->file_size);
     tmsize_t got = L->tiled ? TIFFReadEncodedTile(r->tif, block, buf, expected)
                             : TIFFReadEncodedStrip(r->tif, block, buf, expected);
     if (got != expected) {
@@ -370,6 +381,64 @@ static sc_status decode_block(tiff_reader *r, const char *ctx, const page_layout
                 dst[i] += (float)(L->weight[plane] * sample_value(px, L));
             }
         }
+    }
+    return SC_OK;
+}
+
+/* How far a codec can expand its input at most (decoded / stored bytes), or 0 when it
+ * has no small bound (JPEG, LZMA, ZSTD...: those are held to the memory limit only).
+ * Deflate tops out at 1032:1; LZW's strings grow by one byte per 12-bit code, so a
+ * table of 4094 codes yields at most ~1300:1; PackBits repeats one byte 128 times. */
+static uint64_t max_expansion(uint16_t compression)
+{
+    switch (compression) {
+    case COMPRESSION_NONE: return 1;
+    case COMPRESSION_ADOBE_DEFLATE:
+    case COMPRESSION_DEFLATE: return 1100;
+    case COMPRESSION_LZW: return 2048;
+    case COMPRESSION_PACKBITS: return 128;
+    default: return 0;
+    }
+}
+
+/* Every strip or tile the page is made of, before anything is allocated: present, inside
+ * the file, and able to decode to its size (a 166-byte file must not make us allocate
+ * gigabytes for strips whose few stored bytes cannot possibly fill them). */
+static sc_status check_blocks(tiff_reader *r, const char *ctx, const page_layout *L, sc_error *err)
+{
+    const char *kind = L->tiled ? "tile" : "strip";
+    uint16_t compression = COMPRESSION_NONE;
+    TIFFGetFieldDefaulted(r->tif, TIFFTAG_COMPRESSION, &compression);
+    uint64_t ratio = max_expansion(compression);
+    uint32_t blocks = L->tiled ? TIFFNumberOfTiles(r->tif) : TIFFNumberOfStrips(r->tif);
+    uint32_t per_plane = L->planar == PLANARCONFIG_SEPARATE && L->samples ? blocks / L->samples : blocks;
+    char what[160];
+    for (uint32_t b = 0; b < blocks; b++) {
+        uint64_t count = TIFFGetStrileByteCount(r->tif, b);
+        uint64_t offset = TIFFGetStrileOffset(r->tif, b);
+        if (count == 0) {
+            snprintf(what, sizeof what, "%s %" PRIu32 " is empty (byte count 0)", kind, b);
+            return tiff_fail(err, SC_ERR_FORMAT, &r->cap, ctx, what);
+        }
+        if (offset > r->file_size || count > r->file_size - offset)
+            return sc_error_set(err, SC_ERR_FORMAT,
+                                "%s: file is truncated (%s %" PRIu32 " needs bytes up to %" PRIu64
+                                ", the file has %" PRIu64 ")",
+                                ctx, kind, b, offset + count, r->file_size);
+        if (!ratio)
+            continue;
+        uint64_t decoded = L->block_bytes;
+        if (!L->tiled && per_plane) {
+            uint64_t y0 = (uint64_t)(b % per_plane) * L->block_h;
+            if (y0 < L->height && L->height - y0 < L->block_h)
+                decoded = L->block_bytes / L->block_h * (L->height - y0);
+        }
+        /* The slack covers tiny blocks, whose codec headers dominate. */
+        if (ratio == 1 ? count < decoded : decoded > count * ratio + 4096)
+            return sc_error_set(err, SC_ERR_FORMAT,
+                                "%s: %s %" PRIu32 " stores %" PRIu64 " bytes but must decode to %" PRIu64
+                                " (%s); the file is damaged", ctx, kind, b, count, decoded,
+                                ratio == 1 ? "uncompressed" : "more than its compression can expand");
     }
     return SC_OK;
 }
@@ -432,6 +501,9 @@ static sc_status read_page(tiff_reader *r, const sc_image_read_options *opts, si
     if (r->cap.repaired[0])
         return sc_error_set(err, SC_ERR_FORMAT, "%s: strip or tile byte counts are missing or wrong (libtiff: %s)",
                             ctx, r->cap.repaired);
+    st = check_blocks(r, ctx, &L, err);
+    if (st)
+        return st;
     st = sc_image_alloc(out, L.width, L.height, err);
     if (st) {
         sc_error_prefix(err, "%s", ctx);
@@ -518,9 +590,15 @@ sc_status sc_image_read_all(const char *path, const sc_image_read_options *opts,
         reader_close(&r);
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", path);
     }
+    /* The pages are held together: each is read within what the earlier ones left. */
+    sc_image_read_options left = *opts;
     size_t n = 0;
-    for (; n < r.pages && !st; n++)
-        st = read_page(&r, opts, n, &all[n], err);
+    for (; n < r.pages && !st; n++) {
+        st = read_page(&r, &left, n, &all[n], err);
+        size_t held = all[n].width * all[n].height * sizeof(float);
+        if (!st && left.max_bytes)
+            left.max_bytes = held < left.max_bytes ? left.max_bytes - held : 1;
+    }
     reader_close(&r);
     if (st) {
         for (size_t i = 0; i < n; i++)

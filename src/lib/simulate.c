@@ -17,6 +17,7 @@ void sc_simulate_options_init(sc_simulate_options *o)
     o->seed = 1;
     o->time_model = -1;
     o->time_steps = 0;
+    o->max_memory_bytes = 0;
 }
 
 static sc_status object_points(const sc_source *src, sc_render_source *rs, sc_error *err)
@@ -198,8 +199,15 @@ static sc_status check_sources(const sc_scene *sc, const sc_render_source *rs, s
     return SC_OK;
 }
 
-static sc_status alloc_acc(const sc_scene *sc, double **acc, sc_error *err)
+/* The render holds a double accumulator and the float frame: refused over the limit. */
+static sc_status alloc_acc(const sc_scene *sc, size_t max_bytes, double **acc, sc_error *err)
 {
+    double need = (double)sc->sensor.width * (double)sc->sensor.height * (sizeof **acc + sizeof(float));
+    *acc = NULL;
+    if (max_bytes && need > (double)max_bytes)
+        return sc_error_set(err, SC_ERR_LIMIT, "%s: rendering the %zux%zu frame needs %.0f MiB, over the memory "
+                            "limit of %.0f MiB (--max-memory raises it)", sc->path, sc->sensor.width,
+                            sc->sensor.height, need / 1048576.0, (double)max_bytes / 1048576.0);
     *acc = calloc(sc->sensor.width * sc->sensor.height, sizeof **acc);
     return *acc ? SC_OK : sc_error_set(err, SC_ERR_NOMEM, "out of memory for a %zux%zu frame", sc->sensor.width, sc->sensor.height);
 }
@@ -270,7 +278,7 @@ sc_status sc_simulate_frame(const sc_scene *sc, const sc_simulate_options *opts,
     double *acc = NULL;
     gsl_rng *rng = NULL;
     memset(out, 0, sizeof *out);
-    if ((st = check_sources(sc, rs, notes, err)) != SC_OK || (st = alloc_acc(sc, &acc, err)) != SC_OK)
+    if ((st = check_sources(sc, rs, notes, err)) != SC_OK || (st = alloc_acc(sc, opts->max_memory_bytes, &acc, err)) != SC_OK)
         goto done;
     int model = opts->time_model >= 0 ? opts->time_model : (int)sc->time_model;
     size_t N;
@@ -348,7 +356,7 @@ sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options 
     size_t n = sc->sensor.width * sc->sensor.height;
     double *acc = NULL;
     gsl_rng *rng = NULL;
-    if ((st = alloc_acc(sc, &acc, err)) != SC_OK)
+    if ((st = alloc_acc(sc, opts->max_memory_bytes, &acc, err)) != SC_OK)
         goto done;
     double E = sc->rotation.schedule.exposure_s;
     for (size_t i = 0; i < sc->source_count; i++) {

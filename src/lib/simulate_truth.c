@@ -221,9 +221,15 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
 }
 
 static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, size_t frames, const char *path,
-                             sc_error *err)
+                             size_t max_bytes, sc_error *err)
 {
     size_t W = sc->sensor.width, H = sc->sensor.height, n = W * H;
+    /* Every page is held until the file is written: bounded before the first. */
+    double need = (double)n * ((double)frames * sizeof(float) + sizeof(double));
+    if (max_bytes && need > (double)max_bytes)
+        return sc_error_set(err, SC_ERR_LIMIT, "%s: the truth video (%zu frames of %zux%zu) needs %.0f MiB, over "
+                            "the memory limit of %.0f MiB (fewer video_frames, or --max-memory raises it)",
+                            sc->path, frames, W, H, need / 1048576.0, (double)max_bytes / 1048576.0);
     sc_image *pages = calloc(frames, sizeof *pages);
     double *acc = malloc(n * sizeof *acc);
     sc_status st = pages && acc ? SC_OK : sc_error_set(err, SC_ERR_NOMEM, "out of memory for the truth video");
@@ -315,7 +321,7 @@ sc_status sc_simulate_write_truth(const sc_scene *sc, const sc_simulate_options 
             if (len > 5 && strcmp(video + len - 5, ".json") == 0)
                 video[len - 5] = '\0';
             strcat(video, ".video.tif");
-            st = write_video(sc, rs, frames, video, err);
+            st = write_video(sc, rs, frames, video, opts ? opts->max_memory_bytes : 0, err);
             const char *base = strrchr(video, '/');
             cJSON *v = cJSON_AddObjectToObject(root, "video");
             cJSON_AddStringToObject(v, "file", base ? base + 1 : video);

@@ -232,7 +232,8 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(fmaxv - bg));
     if (!(sigma > 0))
         sigma = 1.0; /* an all-constant frame: any positive weight gives the same solution */
-    polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma)};
+    polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma),
+                              opts->max_memory_bytes};
     polar_problem p;
     polar_setup_info info;
     if ((st = polar_problem_build(frame, x, y, psf, rot, &so, &p, &info, err)))

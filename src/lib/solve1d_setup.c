@@ -140,6 +140,16 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     const size_t rstep = 3;
     size_t nrc = (nr + rstep - 1) / rstep;
     size_t nbig = nr > nrc ? nr : nrc;
+    /* The working arrays below, all sized by the sample count and the radial band, are
+     * checked against the memory limit before any is allocated. */
+    double stride_est = (double)((n / 2 + 1 + 3) & ~(size_t)3);
+    double need_bytes = (double)nbig * nfull * (sizeof(double) + 1) + (double)nr * n * (sizeof(double) + 1) +
+                  8.0 * nr * stride_est * sizeof(fftw_complex) + 16.0 * n * sizeof(double);
+    if (o->max_bytes && need_bytes > (double)o->max_bytes)
+        return sc_error_set(err, SC_ERR_LIMIT,
+                            "%zu angular samples per period over a %zu px radial band need %.0f MiB, over "
+                            "the memory limit of %.0f MiB (fewer --samples, or --max-memory raises it)",
+                            n, nr, need_bytes / 1048576.0, (double)o->max_bytes / 1048576.0);
     double *F = sc_alloc_large(nbig * nfull, sizeof *F);
     unsigned char *Fv = sc_alloc_large(nbig * nfull, 1);
     double *prof = calloc(n, sizeof *prof);

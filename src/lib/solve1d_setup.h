@@ -11,6 +11,7 @@ typedef struct polar_setup_options {
     int start_angle_given;
     double background;     /* frame background level, DN */
     double row_weight;     /* 1 / noise variance of one frame sample */
+    size_t max_bytes;      /* refuse a problem whose arrays need more; 0 = no limit */
 } polar_setup_options;
 
 typedef struct polar_setup_info {

@@ -9,7 +9,10 @@
  * chosen), strips or tiles, any page of a multi-page file and any compression libtiff
  * decodes. Palette, bilevel, min-is-white, signed and other layouts are refused with a
  * message, as are files libtiff would only read by guessing lost strip byte counts.
- * Header dimensions are checked against max_pixels before anything is allocated.
+ * Before anything is allocated, the header is checked against max_pixels (counting
+ * every sample) and max_bytes (counting the bit depth), and every strip or tile against
+ * the file: present, inside it, and not claiming to decode to more than its codec can
+ * expand its stored bytes (none 1:1, deflate ~1000:1, LZW, PackBits).
  * Float images holding NaN or Inf are rejected, naming the first such pixel: a
  * non-finite value in a camera frame means a broken pipeline upstream, and masking it
  * would hide that.
@@ -47,7 +50,10 @@ typedef enum sc_channel {
 
 typedef struct sc_image_read_options {
     sc_channel channel;  /* which channel of an RGB image; ignored for mono */
-    size_t max_pixels;   /* 0 = SC_IMAGE_DEFAULT_MAX_PIXELS */
+    size_t max_pixels;   /* samples per page (a pixel counts its samples per pixel);
+                            0 = SC_IMAGE_DEFAULT_MAX_PIXELS */
+    size_t max_bytes;    /* memory a page's decoding may hold (the float image plus one
+                            strip or tile of raw samples); 0 = no limit beyond max_pixels */
 } sc_image_read_options;
 
 typedef enum sc_sample_format { SC_SAMPLE_UINT16, SC_SAMPLE_FLOAT32 } sc_sample_format;

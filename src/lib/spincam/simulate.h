@@ -51,6 +51,8 @@ typedef struct sc_simulate_options {
     unsigned long seed;       /* GSL RNG seed (only noise uses it) */
     int time_model;           /* -1 = the scene's, else SC_TIME_CONTINUOUS / DISCRETE */
     size_t time_steps;        /* N_E override for the discrete model (0 = the scene's) */
+    size_t max_memory_bytes;  /* refuse (SC_ERR_LIMIT) a frame or truth video needing more;
+                                 0 = no limit */
 } sc_simulate_options;
 
 void sc_simulate_options_init(sc_simulate_options *opts);

@@ -31,6 +31,8 @@ typedef struct sc_recover_options {
     int start_angle_given;    /* 1: use rotation->start_angle_deg, else estimate it */
     const struct sc_point *others; /* the frame's other sources (may include this one), */
     size_t n_others;               /* to warn when their arcs cross this source's */
+    size_t max_memory_bytes;  /* refuse (SC_ERR_LIMIT, before allocating) a recovery whose
+                                 working arrays need more; 0 = no limit */
 } sc_recover_options;
 
 /* A recovered time signal. Values are frame DN per sample carried by the calibrated
