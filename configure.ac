@@ -54,8 +54,24 @@ AC_ARG_ENABLE([werror], [AS_HELP_STRING([--enable-werror], [treat compiler warni
 AC_ARG_ENABLE([sanitizers], [AS_HELP_STRING([--enable-sanitizers], [build with AddressSanitizer and UBSan])],
   [], [enable_sanitizers=no])
 
-WARN_CFLAGS="-Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wvla -Wpointer-arith -Wformat=2 -Wundef -Wcast-align -Wwrite-strings -Wno-unused-parameter -Wno-format-truncation"
+# Warnings: each flag is probed, so that gcc and clang (and versions of either) get the
+# ones they know. A probe compiles with -Werror, which turns clang's "unknown warning
+# option" into a failure; gcc accepts any unknown -Wno-X silently, so a -Wno-X flag is
+# probed through its positive form.
+WARN_CFLAGS=""
+for warn_flag in -Wall -Wextra -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wvla -Wpointer-arith \
+    -Wformat=2 -Wundef -Wcast-align -Wwrite-strings -Wno-unused-parameter -Wno-format-truncation; do
+  warn_probe=`echo "$warn_flag" | sed 's/^-Wno-/-W/'`
+  AC_MSG_CHECKING([whether $CC accepts $warn_flag])
+  warn_save_CFLAGS=$CFLAGS
+  CFLAGS="$CFLAGS -Werror $warn_probe"
+  AC_COMPILE_IFELSE([AC_LANG_PROGRAM([], [])],
+    [WARN_CFLAGS="$WARN_CFLAGS $warn_flag"; AC_MSG_RESULT([yes])], [AC_MSG_RESULT([no])])
+  CFLAGS=$warn_save_CFLAGS
+done
 AS_IF([test "x$enable_werror" = xyes], [WARN_CFLAGS="$WARN_CFLAGS -Werror"])
+# clang builds the fuzz targets (make fuzz); nothing else needs it.
+AC_PATH_PROG([CLANG], [clang], [])
 AC_SUBST([WARN_CFLAGS])
 SAN_CFLAGS=""
 SAN_LDFLAGS=""
@@ -75,6 +91,7 @@ AC_MSG_NOTICE([
     compiler:        $CC $CFLAGS
     warnings:        $WARN_CFLAGS
     sanitizers:      $enable_sanitizers
+    fuzz targets (make fuzz, clang): ${CLANG:-no}
     fftw3 / fftw3f:  yes (with threads)
     libtiff, gsl, libserialport, cJSON: yes
     PNG plots (cairo): $have_cairo
