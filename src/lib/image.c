@@ -33,6 +33,10 @@ typedef struct tiff_capture {
 static _Thread_local tiff_capture *capture_now;
 static pthread_once_t handlers_once = PTHREAD_ONCE_INIT;
 
+/* SC_PRINTF(2, 0): fmt is a printf format whose arguments come as a va_list. */
+static void on_tiff_error(const char *module, const char *fmt, va_list ap) SC_PRINTF(2, 0);
+static void on_tiff_warning(const char *module, const char *fmt, va_list ap) SC_PRINTF(2, 0);
+
 static void on_tiff_error(const char *module, const char *fmt, va_list ap)
 {
     (void)module; /* libtiff's module is a function name or the file name: noise here */
