@@ -33,6 +33,7 @@ typedef struct sweep_opts {
     const char *capture, *watch, *csv, *json, *plot, *frames, *flicker;
     const char *psf, *calib, *exposure, *rpm, *direction;
     const char *start_angle; /* NULL: flicker finds it from the lit arc */
+    const char *max_memory;  /* NULL: flicker's default */
     double tolerance, settle_s, step_timeout_s;
     double source_x, source_y; /* --source: the LED's position in the frame (NaN: unknown) */
 } sweep_opts;
@@ -56,7 +57,7 @@ static void print_help(void)
            "                     (the TIFF it must write: FRAMES/step-NNN.tif)\n"
            "  --watch DIR        instead, wait for a new *.tif in DIR after each setting\n"
            "  --frames DIR       where {out} frames go (default: the CSV's directory)\n"
-           "  --psf, --calib, --exposure, --rpm, --direction, --start-angle\n"
+           "  --psf, --calib, --exposure, --rpm, --direction, --start-angle, --max-memory\n"
            "                       passed to 'spincam flicker'\n"
            "  --source X,Y       the LED's position in the frame (pixels); by default the\n"
            "                     first step takes the source flickering most; every later\n"
@@ -267,7 +268,7 @@ static int analyse(const sweep_opts *o, const char *self, const char *frame, con
 {
     /* execv wants char *const[]: the strings are copied into one writable buffer */
     static char buf[8 * PATH_MAX];
-    const char *args[16];
+    const char *args[20];
     int n = 0;
     args[n++] = self;
     args[n++] = "flicker";
@@ -286,9 +287,13 @@ static int analyse(const sweep_opts *o, const char *self, const char *frame, con
         args[n++] = "--start-angle";
         args[n++] = o->start_angle;
     }
+    if (o->max_memory) {
+        args[n++] = "--max-memory";
+        args[n++] = o->max_memory;
+    }
     args[n++] = "--json";
     args[n++] = json_tmp;
-    char *argv[16];
+    char *argv[20];
     size_t used = 0;
     for (int i = 0; i < n; i++) {
         size_t l = strlen(args[i]) + 1;
@@ -389,6 +394,7 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         {"direction", required_argument, NULL, 'D'}, {"tolerance", required_argument, NULL, 'T'},
         {"start-angle", required_argument, NULL, 'A'}, {"source", required_argument, NULL, 'X'},
         {"settle", required_argument, NULL, 'S'}, {"step-timeout", required_argument, NULL, 'O'},
+        {"max-memory", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
     double v;
@@ -430,6 +436,13 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
                 return EXIT_USAGE;
             o->rpm = optarg;
             break;
+        case 'M': {
+            size_t bytes;
+            if (cli_max_memory(CMD, optarg, &bytes))
+                return EXIT_USAGE;
+            o->max_memory = optarg;
+            break;
+        }
         case 'A':
             if (cli_quantity(CMD, "--start-angle", optarg, SC_UNIT_ANGLE, SC_ANY_SIGN, &v))
                 return EXIT_USAGE;
