@@ -198,9 +198,9 @@ static void note_overlaps(const sc_calibration *cal, const sc_psf *psf, double x
     }
 }
 
-sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
-                            const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
-                            sc_error *err)
+static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
+                                const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
+                                sc_error *err)
 {
     sc_recover_options defaults;
     if (!opts) {
@@ -403,4 +403,17 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
     free(H);
     polar_problem_free(&p);
     return SC_OK;
+}
+
+/* Notes may be added before a failure is found: on error the signal is freed here, so
+ * that a caller has nothing to free (found by fuzz_flicker: a lobe arc off the sensor
+ * leaked its notes). */
+sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
+                            const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
+                            sc_error *err)
+{
+    sc_status st = recover_signal(frame, cal, x, y, rot, opts, out, err);
+    if (st)
+        sc_signal_free(out);
+    return st;
 }

@@ -66,7 +66,8 @@ void sc_recover_options_init(sc_recover_options *opts);
 /* Every DC spot in the frame that has lobes (positions in frame pixels, malloc'd). */
 sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_point **points,
                           size_t *count, sc_error *err);
-/* Recovers the signal of the source at (x, y). */
+/* Recovers the signal of the source at (x, y); free it with sc_signal_free. On error
+ * *out holds nothing to free. */
 sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
                             const sc_rotation *rotation, const sc_recover_options *opts,
                             sc_signal *out, sc_error *err);
