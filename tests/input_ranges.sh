@@ -58,3 +58,23 @@ expect_err "$tmp/dup.json: notes[0].k4000: duplicate key"
 notes=$(wide 5000 "")
 sed "s/\"notes\":[^]]*]/\"notes\": [$notes]/" "$tmp/cal.json" >"$tmp/wide.json"
 flick 0 "$tmp/wide.json"
+
+# --max-memory: one parser on every subcommand (bad values are usage errors), and a
+# limit below what an input needs refuses it before reading, naming the MiB.
+for cmd in calibrate flicker reconstruct simulate; do
+    expect_status 2 "$SPINCAM" $cmd --max-memory 12parsecs x
+    expect_err "--max-memory: '12parsecs': expected a size of at least 1K"
+done
+expect_status 2 "$SPINCAM" rig sweep --max-memory 0.5K
+expect_err "--max-memory: '0.5K'"
+# the calibration image is 2056x1542 16-bit: 12.1 MiB of floats
+expect_status 1 "$SPINCAM" calibrate "$fixtures/default/psf.tif" --max-memory 8M -o "$tmp/m.json"
+expect_err "needs 12.2 MiB, over the memory limit of 8.0 MiB (--max-memory raises it)"
+expect_status 0 "$SPINCAM" calibrate "$fixtures/default/psf.tif" --max-memory 64M -o "$tmp/m.json" -q
+expect_status 1 "$SPINCAM" flicker "$frame" --calib "$tmp/cal.json" --exposure 0.95ms --rpm 15000 -q \
+    --samples 65536 --max-memory 256M
+expect_err "angular samples per period over a"
+expect_err "over the memory limit of 256 MiB (fewer --samples, or --max-memory raises it)"
+scene 64 15000
+expect_status 1 "$SPINCAM" simulate "$tmp/s.json" -o "$tmp/s.tif" --max-memory 16K
+expect_err "rendering the 64x64 frame needs 0.0469 MiB, over the memory limit of 0.0156 MiB"

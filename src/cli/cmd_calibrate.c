@@ -61,7 +61,8 @@ int sc_cli_calibrate(int argc, char **argv)
         {"saturation", required_argument, NULL, 's'}, {"min-snr", required_argument, NULL, 'm'},
         {"max-sources", required_argument, NULL, 'n'}, {"quiet", no_argument, NULL, 'q'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'P'},
-        {"max-memory", required_argument, NULL, 'M'}, {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
+        {"max-memory", required_argument, NULL, 'M'}, {"help", no_argument, NULL, 'h'},
+        {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     const char *output = "calib.json", *dark_path = NULL;
     int quiet = 0;
     sc_calibrate_options copts;

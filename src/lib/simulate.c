@@ -205,8 +205,8 @@ static sc_status alloc_acc(const sc_scene *sc, size_t max_bytes, double **acc, s
     double need = (double)sc->sensor.width * (double)sc->sensor.height * (sizeof **acc + sizeof(float));
     *acc = NULL;
     if (max_bytes && need > (double)max_bytes)
-        return sc_error_set(err, SC_ERR_LIMIT, "%s: rendering the %zux%zu frame needs %.0f MiB, over the memory "
-                            "limit of %.0f MiB (--max-memory raises it)", sc->path, sc->sensor.width,
+        return sc_error_set(err, SC_ERR_LIMIT, "%s: rendering the %zux%zu frame needs %.3g MiB, over the memory "
+                            "limit of %.3g MiB (--max-memory raises it)", sc->path, sc->sensor.width,
                             sc->sensor.height, need / 1048576.0, (double)max_bytes / 1048576.0);
     *acc = calloc(sc->sensor.width * sc->sensor.height, sizeof **acc);
     return *acc ? SC_OK : sc_error_set(err, SC_ERR_NOMEM, "out of memory for a %zux%zu frame", sc->sensor.width, sc->sensor.height);

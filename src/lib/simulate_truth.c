@@ -227,8 +227,8 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
     /* Every page is held until the file is written: bounded before the first. */
     double need = (double)n * ((double)frames * sizeof(float) + sizeof(double));
     if (max_bytes && need > (double)max_bytes)
-        return sc_error_set(err, SC_ERR_LIMIT, "%s: the truth video (%zu frames of %zux%zu) needs %.0f MiB, over "
-                            "the memory limit of %.0f MiB (fewer video_frames, or --max-memory raises it)",
+        return sc_error_set(err, SC_ERR_LIMIT, "%s: the truth video (%zu frames of %zux%zu) needs %.3g MiB, over "
+                            "the memory limit of %.3g MiB (fewer video_frames, or --max-memory raises it)",
                             sc->path, frames, W, H, need / 1048576.0, (double)max_bytes / 1048576.0);
     sc_image *pages = calloc(frames, sizeof *pages);
     double *acc = malloc(n * sizeof *acc);
