@@ -57,3 +57,4 @@ include $(srcdir)/am/flicker.am
 include $(srcdir)/am/video.am
 include $(srcdir)/am/rig.am
 include $(srcdir)/am/harden.am
+include $(srcdir)/am/consistency.am

@@ -35,7 +35,10 @@ static void usage(void)
            "      --exposure T        exposure time (0.95ms, 950us, 0.00095)\n"
            "      --rpm R             grating speed (15000, 15000rpm, 250rps)\n"
            "      --direction D       ccw (default) or cw, as seen in the image\n"
-           "      --source X,Y        analyse the source at X,Y (repeatable; default: all)\n"
+           "      --source X,Y        analyse the source at X,Y (repeatable; default: the\n"
+           "                          calibration's sources, re-centroided on the frame)\n"
+           "      --find-sources      find the sources in the frame alone (a DC spot with its\n"
+           "                          star of arcs), not from the calibration\n"
            "      --start-angle DEG   grating angle at exposure start (default: from the arc)\n"
            "      --method M          direct, wiener or tv (default tv)\n"
            "      --samples N         signal samples over the exposure (default: auto)\n"
@@ -57,7 +60,7 @@ typedef enum accuracy { ACCURACY_BALANCED = 0, ACCURACY_FAST, ACCURACY_BEST } ac
 typedef struct flicker_args {
     const char *psf, *calib, *json, *csv, *plot;
     double exposure_s, rpm, start_angle_deg;
-    int have_exposure, have_rpm, have_start, have_method, have_samples, quiet;
+    int have_exposure, have_rpm, have_start, have_method, have_samples, quiet, find_sources;
     accuracy accuracy;
     sc_direction direction;
     sc_point sources[MAX_SOURCES];
@@ -112,6 +115,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         {"samples", required_argument, NULL, 'n'}, {"accuracy", required_argument, NULL, 'A'},
         {"json", required_argument, NULL, 'j'}, {"csv", required_argument, NULL, 'v'},
         {"plot", required_argument, NULL, 'P'}, {"quiet", no_argument, NULL, 'q'},
+        {"find-sources", no_argument, NULL, 'F'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'X'},
         {"max-memory", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
@@ -176,6 +180,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'v': a->csv = optarg; break;
         case 'P': a->plot = optarg; break;
         case 'q': a->quiet = 1; break;
+        case 'F': a->find_sources = 1; break;
         case 'c':
             if (cli_channel(CMD, optarg, &a->read))
                 return EXIT_USAGE;
@@ -301,7 +306,7 @@ static double saturation_level(const sc_image *frame)
 /* Pixels at the clipping level in the band of radii the recovery reads around (x, y)
  * (the DC spot inside it may saturate harmlessly). */
 static size_t saturated_lobe_pixels(const sc_image *frame, double level, const sc_calibration *cal,
-                                    double x, double y)
+                                    double x, double y, const sc_point *others, size_t n_others)
 {
     if (!(level > 0))
         return 0;
@@ -315,7 +320,12 @@ static size_t saturated_lobe_pixels(const sc_image *frame, double level, const s
             if (!(frame->data[(size_t)v * frame->width + (size_t)u] >= level))
                 continue;
             double r = hypot((double)u - x, (double)v - y);
-            count += r >= r0 && r <= r1;
+            /* another source's clipped DC spot on this one's band is not this one's light */
+            int other_dc = 0;
+            for (size_t k = 0; k < n_others && !other_dc; k++)
+                other_dc = hypot((double)u - others[k].x, (double)v - others[k].y) < 15.0 &&
+                           hypot(others[k].x - x, others[k].y - y) >= 1.0;
+            count += r >= r0 && r <= r1 && !other_dc;
         }
     return count;
 }
@@ -357,7 +367,15 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
     sc_point *points = NULL;
     size_t count = a->source_count;
     if (count == 0) {
-        if (sc_sources_find(&frame, cal, &points, &count, &err)) {
+        sc_source_options so;
+        sc_source_options_init(&so);
+        so.frame_only = a->find_sources;
+        sc_notes notes = {0};
+        sc_status st = sc_sources_select(&frame, cal, &so, &points, &count, &notes, &err);
+        for (size_t i = 0; i < notes.count; i++)
+            cli_warn(CMD, "%s: %s", path, notes.items[i]);
+        sc_notes_free(&notes);
+        if (st) {
             sc_error_prefix(&err, "%s", path);
             cli_data_error(CMD, &err);
             sc_image_free(&frame);
@@ -378,7 +396,52 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
     for (size_t i = 0; i < count; i++) {
         sc_signal sig;
         memset(&sig, 0, sizeof sig);
-        if (sc_recover_signal(&frame, cal, pts[i].x, pts[i].y, &rot, &ro, &sig, &err)) {
+        /* A lamp the calibration did not hold may be of another colour: its kernel is
+         * stretched to the lobe radius the frame shows (before any consistency check of
+         * that radius), or, when that cannot be measured, the source is refused. */
+        const sc_psf *cp = sc_calibration_for(cal, pts[i].x, pts[i].y);
+        sc_psf scaled;
+        memset(&scaled, 0, sizeof scaled);
+        sc_calibration one = *cal;
+        double scale = 1.0;
+        if (hypot(cp->x - pts[i].x, cp->y - pts[i].y) > 6.0) {
+            double rf = 0, rc = 0;
+            int nm = 0;
+            for (size_t k = 0; k < cp->lobe_count && k < SC_PSF_MAX_LOBES; k++)
+                if (cp->lobe_measured[k]) {
+                    rc += cp->lobe_radius_px[k];
+                    nm++;
+                }
+            rc = nm ? rc / nm : 0;
+            if (sc_psf_frame_lobe_radius(&frame, pts[i].x, pts[i].y, cp, &rf, &err) || !(rf > 0) || !(rc > 0)) {
+                sc_error_set(&err, SC_ERR_NODATA, "%s: source at (%.1f, %.1f): the calibration holds no lamp "
+                             "there (nearest at (%.1f, %.1f)) and the frame shows no lobe ring to scale its "
+                             "kernel to (its colour may differ)", path, pts[i].x, pts[i].y, cp->x, cp->y);
+                cli_data_error(CMD, &err);
+                failed++;
+                continue;
+            }
+            scale = rf / rc;
+            if (fabs(scale - 1.0) > 0.03) {
+                if (sc_psf_scaled(cp, scale, &scaled, &err)) {
+                    cli_data_error(CMD, &err);
+                    failed++;
+                    continue;
+                }
+                one.count = 1;
+                one.psfs = &scaled;
+            } else {
+                scale = 1.0;
+            }
+        }
+        const sc_calibration *use = scale != 1.0 ? &one : cal;
+        sc_status rst = sc_recover_signal(&frame, use, pts[i].x, pts[i].y, &rot, &ro, &sig, &err);
+        if (!rst && scale != 1.0)
+            sc_notes_add(&sig.notes, "the calibration's lamp at (%.1f, %.1f) has another colour: its kernel was "
+                         "scaled radially by %.4f to the lobe radius the frame shows (%.1f px)", cp->x, cp->y,
+                         scale, scale * cp->lobe_radius_px[0]);
+        sc_image_free(&scaled.kernel);
+        if (rst) {
             sc_error_prefix(&err, "%s: source at (%.1f, %.1f)", path, pts[i].x, pts[i].y);
             cli_data_error(CMD, &err);
             failed++;
@@ -389,7 +452,7 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
             *fatal = 1;
             break;
         }
-        fo.saturated_pixels = saturated_lobe_pixels(&frame, clip, cal, sig.x, sig.y);
+        fo.saturated_pixels = saturated_lobe_pixels(&frame, clip, cal, sig.x, sig.y, pts, count);
         sc_status st = sc_flicker_analyze(ctx, &sig, sc_method_name(ro.method), &fo,
                                           &res->reports[res->count], &err);
         sc_signal_free(&sig);

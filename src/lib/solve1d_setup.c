@@ -3,6 +3,8 @@
  * accumulating the diagonal normal equations over the usable (lobe, radius) rows. */
 #include <gsl/gsl_sort.h>
 #include <gsl/gsl_statistics_double.h>
+#include <spincam/consistency.h>
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -84,6 +86,74 @@ static void longest_run(const unsigned char *v, long lo, long hi, size_t n, long
     }
     *start = bs;
     *len = best;
+}
+
+/* Is the frame pixel (px, py) on another source's light: its DC spot, or one of its
+ * first, (1, 1) or (2, 0) orders swept over the grating angles [lo, lo + sweep] (relative to the
+ * lobe 0 angle at grating angle 0, as every source shares the grating)? */
+/* A listed point within the snap radius of this source is this source: a position given
+ * by hand is moved to the DC spot (sc_source_snap), the list keeps it as typed. */
+static int is_self(const polar_setup_options *o, double fx, double fy, double bx, double by)
+{
+    return hypot(bx - fx, by - fy) < sc_source_snap_radius(sc_calibration_for(o->cal, fx, fy));
+}
+
+static int on_other_light(const polar_setup_options *o, double fx, double fy, double px, double py, double lo,
+                          double sweep, double P)
+{
+    static const struct {
+        double offset_deg, r_lo, r_hi; /* direction from lobe 0; radii in first-order units */
+    } orders[] = {{0.0, 1.0, 1.0}, {45.0, 1.41, 1.55}, {0.0, 2.0, 2.6}};
+    /* (2, 1) and (1, 2) are left out: e2 e1 of the light, spread over 2.2x the radius and
+     * its dispersion, some 1/40 of a first order's level per pixel */
+    for (size_t b = 0; b < o->n_others; b++) {
+        double bx = o->others[b].x, by = o->others[b].y;
+        if (is_self(o, fx, fy, bx, by))
+            continue;
+        const sc_psf *pb = sc_calibration_for(o->cal, bx, by);
+        double dx = px - bx, dy = py - by, rb = hypot(dx, dy);
+        if (rb < 15.0)
+            return 1;
+        double m = 6.0; /* the bands are already where the light stands out of the noise */
+        double w = pb->angular_fwhm_deg + (4.0 / fmax(rb, 1.0)) * 180.0 / M_PI;
+        double rel = atan2(-dy, dx) * 180.0 / M_PI - (pb->lobe_angle_deg[0] - 0.0) - lo;
+        for (size_t k = 0; k < sizeof orders / sizeof orders[0]; k++) {
+            if (rb < orders[k].r_lo * pb->r_min_px - m || rb > orders[k].r_hi * pb->r_max_px + m)
+                continue;
+            double x = fmod(fmod(rel - orders[k].offset_deg, P) + P, P);
+            if (x <= sweep + w || x >= P - w)
+                return 1;
+        }
+    }
+    return 0;
+}
+
+#define MIN_KERNEL_ROW_SNR 10.0
+
+/* Each kernel row's lobe peak (within +-half samples of the lobe at n/2) over the
+ * calibration's noise in kernel units: the brightest row's peak is the lobe's brightest
+ * pixel, lobe_snr times that noise. */
+static void kernel_row_snr(const double *K, size_t nr, size_t n, size_t half, double lobe_snr, double *snr)
+{
+    double top = 0;
+    for (size_t i = 0; i < nr; i++) {
+        double peak = 0;
+        for (size_t j = n / 2 > half ? n / 2 - half : 0; j < n && j <= n / 2 + half; j++)
+            peak = fmax(peak, K[i * n + j]);
+        snr[i] = peak;
+        top = fmax(top, peak);
+    }
+    double sigma = lobe_snr > 0 && top > 0 ? top / lobe_snr : 0;
+    for (size_t i = 0; i < nr; i++)
+        snr[i] = sigma > 0 ? snr[i] / sigma : HUGE_VAL;
+}
+
+static int has_others(const polar_setup_options *o, double fx, double fy)
+{
+    for (size_t b = 0; b < o->n_others; b++)
+        if (!is_self(o, fx, fy, o->others[b].x, o->others[b].y))
+            return 1;
+    return 0;
 }
 
 typedef struct row_spectra {
@@ -175,6 +245,29 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     /* Rotation window: the lit arc on the folded profile, unless the start is given.
      * x[m] is the light at grating angle m dphi relative to lobe 0 at angle 0. */
     size_t win0 = best_window(prof, n, nwin);
+    /* Other sources' light would pull the window towards their arcs: once a first window
+     * says which grating angles were swept, drop the samples on their light and look
+     * again (twice: the second window moves the light they cast only slightly). */
+    for (int again = 0; again < 2 && has_others(o, fx, fy); again++) {
+        memset(prof, 0, n * sizeof *prof);
+        memset(profc, 0, n * sizeof *profc);
+        double lo = ((double)win0 - 0.5) * dphi;
+        for (size_t j = 0; j < nfull; j++) {
+            double ang = (a0 + (double)j * dphi) * M_PI / 180.0, ca = cos(ang), sa = sin(ang);
+            for (size_t i = 0; i < nrc; i++) {
+                if (!Fv[i * nfull + j])
+                    continue;
+                double r = (double)r0 + (double)(i * rstep);
+                if (on_other_light(o, fx, fy, fx + r * ca, fy - r * sa, lo, (double)nwin * dphi, P))
+                    continue;
+                prof[j % n] += F[i * nfull + j] - o->background;
+                profc[j % n]++;
+            }
+        }
+        for (size_t j = 0; j < n; j++)
+            prof[j] = profc[j] ? prof[j] / (double)profc[j] : 0;
+        win0 = best_window(prof, n, nwin);
+    }
     /* Sub-sample position: a parabola through the window energy at win0 - 1, win0, win0 + 1
      * (clamped to half a sample: a plateau, as with a waveform dark at the ends, gives no
      * better). Profile sample j is the bin centred at j dphi, so the window's edge sits
@@ -315,13 +408,35 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     sc_polar_resample(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
     for (size_t i = 0; i < nr * nfull; i++)
         F[i] = Fv[i] ? F[i] - o->background : 0;
+    /* Samples on another source's light: flagged 2 (on the sensor, not this source's). */
+    if (has_others(o, fx, fy)) {
+        /* the whole row: the fit reads the dark gap between the sweep's ends too */
+        size_t nw = nwin, on = 0, crossed = 0;
+        for (size_t q = 0; q < 4; q++)
+            for (size_t j = 0; j < n; j++) {
+                double ang = (a0 + p->psi_ref_deg + ((double)(q * n + j) + 0.5) * dphi) * M_PI / 180.0;
+                double ca = cos(ang), sa = sin(ang);
+                for (size_t i = 0; i < nr; i++) {
+                    unsigned char *v = &Fv[i * nfull + q * n + j];
+                    if (!*v)
+                        continue;
+                    double r = (double)(r0 + i);
+                    on++;
+                    if (on_other_light(o, fx, fy, fx + r * ca, fy - r * sa, lo_deg, (double)nw * dphi, P)) {
+                        *v = 2;
+                        crossed++;
+                    }
+                }
+            }
+        info->crossed_fraction = on ? (double)crossed / (double)on : 0;
+    }
 
     /* Which part of the window lies on the sensor: samples valid at every radius. */
     size_t margin = (size_t)ceil(3.0 * psf->angular_fwhm_deg / dphi) + 2;
     memset(allv, 1, nfull);
     for (size_t i = 0; i < nr; i++)
         for (size_t j = 0; j < nfull; j++)
-            allv[j] &= Fv[i * nfull + j];
+            allv[j] &= Fv[i * nfull + j] != 0;
     long lo = (long)p->win0 - (long)margin, hi = (long)(p->win0 + nwin + margin);
     long sub0 = (long)p->win0, subn = 0;
     int full = 0;
@@ -363,7 +478,6 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     } else {
         info->best_lobe_valid_fraction = 1.0;
     }
-
     p->G = calloc(p->nf, sizeof *p->G);
     p->G_frame = calloc(p->nf, sizeof *p->G_frame);
     p->h = calloc(n, sizeof *p->h);
@@ -371,6 +485,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->buf = fftw_alloc_real(n);
     p->spec = fftw_alloc_complex(p->nf);
     double *K = sc_alloc_large(nr * n, sizeof *K);
+    double *Ksnr = malloc(nr * sizeof *Ksnr);
     unsigned char *Kv = sc_alloc_large(nr * n, 1);
     double *kb = fftw_alloc_real(n);
     row_spectra *rows = calloc(4 * nr, sizeof *rows);
@@ -380,7 +495,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     fftw_complex *spectra = sc_alloc_large(2 * 4 * nr * stride, sizeof *spectra);
     fftw_complex *hh = fftw_alloc_complex(p->nf), *X = fftw_alloc_complex(p->nf);
     sc_status result = SC_OK;
-    if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Kv || !kb || !rows || !spectra || !hh ||
+    if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Ksnr || !Kv || !kb || !rows || !spectra || !hh ||
         !X) {
         result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
@@ -388,6 +503,9 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->fwd = fftw_plan_dft_r2c_1d((int)n, p->buf, p->spec, FFTW_ESTIMATE);
     p->inv = fftw_plan_dft_c2r_1d((int)n, p->spec, p->buf, FFTW_ESTIMATE);
     int kernel_of = -1; /* which lobe's kernel K holds */
+    /* Rows crossed by another source's light are left out (zero weight, never mixed in);
+     * if no row is clear, the crossed ones are used after all and the caller says so. */
+    for (int allow_crossed = 0; allow_crossed < 2 && p->rows == 0; allow_crossed++)
     for (size_t q = 0; q < 4; q++) {
         /* The kernel of lobe q, or of the first measured lobe (the PSF's symmetry). */
         size_t qk = (q < psf->lobe_count && psf->lobe_measured[q]) ? q : (size_t)qref;
@@ -395,17 +513,31 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
         size_t used_here = 0;
         for (size_t i = 0; i < nr; i++) {
             const unsigned char *Fvr = Fv + i * nfull;
-            size_t bad = 0;
+            size_t bad = 0, crossed = 0;
             for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
                 bad += !Fvr[wrap_index((long)(q * n) + j, nfull)];
+            for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
+                crossed += Fvr[wrap_index((long)(q * n) + j, nfull)] == 2;
             if (bad)
                 continue;
+            if (crossed && !allow_crossed) {
+                info->crossed_rows++;
+                continue;
+            }
+            info->crossing_mixed |= crossed > 0;
             if (!kernel_ready) {
                 /* k[d] at angle offset d dphi, d in (-n/2, n/2]: sample from kc - n/2 dphi. */
                 sc_polar_resample(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
                                   psf->lobe_angle_deg[qk] - (double)(n / 2) * dphi, dphi, n, K, Kv);
                 kernel_of = (int)qk;
                 kernel_ready = 1;
+                kernel_row_snr(K, nr, n, (size_t)ceil(4.0 * psf->angular_fwhm_deg / dphi) + 3, psf->lobe_snr, Ksnr);
+            }
+            /* A kernel row barely over the calibration's noise adds that noise's flat
+             * spectrum to |K(m)|^2 and so damps every fast component: leave it out. */
+            if (Ksnr[i] < MIN_KERNEL_ROW_SNR) {
+                info->faint_rows++;
+                continue;
             }
             double ksum = 0;
             for (size_t j = 0; j < n; j++) {
@@ -418,8 +550,12 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             rs->K = spectra + 2 * p->rows * stride;
             rs->D = rs->K + stride;
             rs->ksum = ksum;
+            /* Outside the window (the dark gap between the sweep's ends) the model
+             * predicts no light: another source's light there is set to that. */
             for (size_t j = 0; j < n; j++)
-                p->buf[j] = F[i * nfull + q * n + j];
+                p->buf[j] = Fvr[q * n + j] == 2 && (j + margin < p->win0 || j >= p->win0 + p->nwin + margin)
+                                ? 0
+                                : F[i * nfull + q * n + j];
             fftw_execute_dft_r2c(p->fwd, kb, rs->K);
             fftw_execute_dft_r2c(p->fwd, p->buf, rs->D);
             p->rows++;
@@ -481,6 +617,7 @@ done:
     free(profc);
     free(allv);
     free(K);
+    free(Ksnr);
     free(Kv);
     fftw_free(kb);
     fftw_free(hh);
