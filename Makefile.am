@@ -58,3 +58,4 @@ include $(srcdir)/am/video.am
 include $(srcdir)/am/rig.am
 include $(srcdir)/am/harden.am
 include $(srcdir)/am/consistency.am
+include $(srcdir)/am/outputs.am

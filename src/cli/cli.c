@@ -1,6 +1,7 @@
 #include "cli.h"
 #include "config.h"
 
+
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
@@ -8,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 int cli_usage_error(const char *cmd, const char *fmt, ...)
@@ -136,4 +138,28 @@ int cli_max_memory(const char *cmd, const char *text, size_t *bytes)
     }
     *bytes = (size_t)b;
     return 0;
+}
+
+int cli_check_outputs(const char *cmd, const cli_output *outs, size_t n, int *to_stdout)
+{
+    *to_stdout = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (!outs[i].path)
+            continue;
+        /* Two outputs on one file would leave only the last; a device may take both. */
+        struct stat st;
+        int shareable = !sc_output_is_stdout(outs[i].path) && stat(outs[i].path, &st) == 0 &&
+                        !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode);
+        for (size_t j = 0; j < i && !shareable; j++)
+            if (outs[j].path && strcmp(outs[i].path, outs[j].path) == 0)
+                return cli_usage_error(cmd, "%s and %s both name '%s'", outs[j].option, outs[i].option,
+                                       outs[i].path);
+        *to_stdout |= sc_output_is_stdout(outs[i].path);
+        sc_error err;
+        if (sc_atomic_check(outs[i].path, outs[i].flags, &err) != SC_OK) {
+            sc_error_prefix(&err, "%s", outs[i].option);
+            return cli_data_error(cmd, &err);
+        }
+    }
+    return EXIT_OK;
 }
