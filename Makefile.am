@@ -57,5 +57,6 @@ include $(srcdir)/am/flicker.am
 include $(srcdir)/am/video.am
 include $(srcdir)/am/rig.am
 include $(srcdir)/am/limits.am
+include $(srcdir)/am/harden.am
 include $(srcdir)/am/consistency.am
 include $(srcdir)/am/outputs.am

@@ -75,7 +75,7 @@ int sc_cli_calibrate(int argc, char **argv)
         {"max-sources", required_argument, NULL, 'n'}, {"quiet", no_argument, NULL, 'q'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'P'},
         {"lines-per-mm", required_argument, NULL, 'L'}, {"focal-length", required_argument, NULL, 'F'},
-        {"pixel-pitch", required_argument, NULL, 'X'},
+        {"pixel-pitch", required_argument, NULL, 'X'}, {"max-memory", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     const char *output = "calib.json", *dark_path = NULL;
     double focal_m = 0, pitch_m = 0;
@@ -84,6 +84,7 @@ int sc_cli_calibrate(int argc, char **argv)
     sc_calibrate_options_init(&copts);
     sc_image_read_options ropts;
     sc_image_read_options_init(&ropts);
+    ropts.max_bytes = cli_default_max_memory();
     int c;
     long lv;
     opterr = 0;
@@ -124,6 +125,10 @@ int sc_cli_calibrate(int argc, char **argv)
             break;
         case 'P':
             if (cli_max_pixels(CMD, optarg, &ropts))
+                return EXIT_USAGE;
+            break;
+        case 'M':
+            if (cli_max_memory(CMD, optarg, &ropts.max_bytes))
                 return EXIT_USAGE;
             break;
         case 'h': usage(); return EXIT_OK;

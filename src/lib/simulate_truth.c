@@ -222,9 +222,15 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
 }
 
 static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, size_t frames,
-                             sc_atomic_file *out, sc_error *err)
+                             sc_atomic_file *out, size_t max_bytes, sc_error *err)
 {
     size_t W = sc->sensor.width, H = sc->sensor.height, n = W * H;
+    /* Every page is held until the file is written: bounded before the first. */
+    double need = (double)n * ((double)frames * sizeof(float) + sizeof(double));
+    if (max_bytes && need > (double)max_bytes)
+        return sc_error_set(err, SC_ERR_LIMIT, "%s: the truth video (%zu frames of %zux%zu) needs %.3g MiB, over "
+                            "the memory limit of %.3g MiB (fewer video_frames, or --max-memory raises it)",
+                            sc->path, frames, W, H, need / 1048576.0, (double)max_bytes / 1048576.0);
     sc_image *pages = calloc(frames, sizeof *pages);
     double *acc = malloc(n * sizeof *acc);
     sc_status st = pages && acc ? SC_OK : sc_error_set(err, SC_ERR_NOMEM, "out of memory for the truth video");
@@ -324,7 +330,7 @@ sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_optio
             strcat(video, ".video.tif");
             st = sc_atomic_begin(video_out, video, SC_OUTPUT_BINARY, err);
             if (st == SC_OK)
-                st = write_video(sc, rs, frames, video_out, err);
+                st = write_video(sc, rs, frames, video_out, opts ? opts->max_memory_bytes : 0, err);
             const char *base = strrchr(video, '/');
             cJSON *v = cJSON_AddObjectToObject(root, "video");
             cJSON_AddStringToObject(v, "file", base ? base + 1 : video);

@@ -85,9 +85,9 @@ static double frame_noise_sigma(const polar_problem *p, sc_method method, double
     return sqrt(s / (double)p->n);
 }
 
-sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
-                            const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
-                            sc_error *err)
+static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
+                                const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
+                                sc_error *err)
 {
     sc_recover_options defaults;
     if (!opts) {
@@ -130,7 +130,7 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
         return st;
     }
     polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma),
-                              opts->others, opts->n_others, cal};
+                              opts->others, opts->n_others, cal, opts->max_memory_bytes};
     polar_problem p;
     polar_setup_info info;
     if ((st = polar_problem_build(frame, x, y, psf, rot, &so, &p, &info, err)))
@@ -347,5 +347,18 @@ sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, do
         polar_problem_free(&p);
         sc_signal_free(out);
     }
+    return st;
+}
+
+/* Notes may be added before a failure is found: on error the signal is freed here, so
+ * that a caller has nothing to free (found by fuzz_flicker: a lobe arc off the sensor
+ * leaked its notes). */
+sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
+                            const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
+                            sc_error *err)
+{
+    sc_status st = recover_signal(frame, cal, x, y, rot, opts, out, err);
+    if (st)
+        sc_signal_free(out);
     return st;
 }

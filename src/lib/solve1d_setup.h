@@ -14,6 +14,7 @@ typedef struct polar_setup_options {
     const sc_point *others;        /* the frame's other sources (this one is skipped) whose */
     size_t n_others;               /* DC spots and swept orders get zero weight here, */
     const sc_calibration *cal;     /* each with the calibration at its position */
+    size_t max_bytes;      /* refuse a problem whose arrays need more; 0 = no limit */
 } polar_setup_options;
 
 typedef struct polar_setup_info {

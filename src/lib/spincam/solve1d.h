@@ -31,6 +31,8 @@ typedef struct sc_recover_options {
     int start_angle_given;    /* 1: use rotation->start_angle_deg, else estimate it */
     const struct sc_point *others; /* the frame's other sources (may include this one), */
     size_t n_others;               /* to warn when their arcs cross this source's */
+    size_t max_memory_bytes;  /* refuse (SC_ERR_LIMIT, before allocating) a recovery whose
+                                 working arrays need more; 0 = no limit */
 } sc_recover_options;
 
 /* A recovered time signal. Values are frame DN per sample carried by the calibrated
@@ -85,7 +87,8 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
  * frame-only detection rejected. */
 sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, const sc_source_options *opts,
                             sc_point **points, size_t *count, sc_notes *notes, sc_error *err);
-/* Recovers the signal of the source at (x, y). */
+/* Recovers the signal of the source at (x, y); free it with sc_signal_free. On error
+ * *out holds nothing to free. */
 sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
                             const sc_rotation *rotation, const sc_recover_options *opts,
                             sc_signal *out, sc_error *err);
