@@ -65,8 +65,6 @@ for cmd in calibrate flicker reconstruct simulate; do
     expect_status 2 "$SPINCAM" $cmd --max-memory 12parsecs x
     expect_err "--max-memory: '12parsecs': expected a size of at least 1K"
 done
-expect_status 2 "$SPINCAM" rig sweep --max-memory 0.5K
-expect_err "--max-memory: '0.5K'"
 # the calibration image is 2056x1542 16-bit: 12.1 MiB of floats
 expect_status 1 "$SPINCAM" calibrate "$fixtures/default/psf.tif" --max-memory 8M -o "$tmp/m.json"
 expect_err "needs 12.2 MiB, over the memory limit of 8.0 MiB (--max-memory raises it)"

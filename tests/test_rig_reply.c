@@ -56,8 +56,8 @@ int main(void)
     }
 
     sc_serial_rig_info info;
-    CHECK(sc_serial_rig_parse_banner("SPINCAM-RIG 1 atmega328p 16000000", &info, &err) == SC_OK, "%s", err.message);
-    CHECK(info.f_cpu_hz == 16000000UL && info.protocol == 1 && strcmp(info.mcu, "atmega328p") == 0, "banner fields");
+    CHECK(sc_serial_rig_parse_banner("SPINCAM-RIG 2 atmega328p 16000000", &info, &err) == SC_OK, "%s", err.message);
+    CHECK(info.f_cpu_hz == 16000000UL && info.protocol == 2 && strcmp(info.mcu, "atmega328p") == 0, "banner fields");
     static const char *const bad_banners[] = {
         "SPINCAM-RIG 1 atmega328p 1.6e7", "SPINCAM-RIG 1 atmega328p 16000000.5",
         "SPINCAM-RIG 99999999999999999999 atmega328p 16000000", "SPINCAM-RIG 1 atmega328p -16000000",
