@@ -95,7 +95,7 @@ void sc_lobe_shape_measure(const sc_psf *p, sc_lobe_shape *out)
     /* Across the arc at the peak angle: from half the radius to 1.5x, 0.25 px steps. */
     double rs = 0.25, r0 = 0.5 * r;
     size_t nr = (size_t)(r / rs) + 1, ir = 0;
-    double *rv = malloc(nr * sizeof *rv);
+    double *rv = calloc(nr, sizeof *rv);
     if (!rv)
         return;
     for (size_t i = 0; i < nr; i++) {
