@@ -23,7 +23,10 @@ expect_out "failed: the capture command failed (exit status 3)"
 expect_out "highest frequency measured within 0.5 %: 4000.000000 Hz (every step up to 1000.000000 Hz)"
 if grep -qi nan "$tmp/out" "$tmp/s.json"; then cat "$tmp/out"; fail "nan in the report"; fi
 grep -q '"status":[[:space:]]*"failed"' "$tmp/s.json" || fail "JSON: failed step"
-if "$SPINCAM" rig report "$tmp/s.csv" --plot "$tmp/s.png" >/dev/null 2>"$tmp/err"; then
+# fontconfig (under cairo's text) keeps its cache to the end: a sanitizer build's leak
+# check would count it against us, so it is off for this one run
+if ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0" "$SPINCAM" rig report "$tmp/s.csv" \
+    --plot "$tmp/s.png" >/dev/null 2>"$tmp/err"; then
     [ "$(head -c 8 "$tmp/s.png" | od -An -tx1 | tr -d ' \n')" = 89504e470d0a1a0a ] || fail "--plot: not a PNG"
 else
     expect_err "built without cairo"
