@@ -38,8 +38,8 @@ start_proxied() {
 stop_board() {
     # their exit status does not matter (a sanitizer build's leak report makes it non-zero),
     # and under set -e a failing last command of an && list would end the test
-    if [ -n "$proxy" ]; then kill "$proxy" 2>/dev/null; wait "$proxy" 2>/dev/null || :; fi
-    if [ -n "$sim" ]; then kill "$sim" 2>/dev/null; wait "$sim" 2>/dev/null || :; fi
+    if [ -n "$proxy" ]; then kill "$proxy" 2>/dev/null || :; wait "$proxy" 2>/dev/null || :; fi
+    if [ -n "$sim" ]; then kill "$sim" 2>/dev/null || :; wait "$sim" 2>/dev/null || :; fi
     proxy=
     sim=
     rm -f "$tmp/tty" "$tmp/board"
