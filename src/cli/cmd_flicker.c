@@ -337,7 +337,7 @@ static int load_calibration(const flicker_args *a, sc_calibration *cal)
 {
     sc_error err;
     if (a->calib) {
-        if (sc_calibration_load(a->calib, cal, &err))
+        if (sc_calibration_load_limited(a->calib, &a->read, cal, &err))
             return cli_data_error(CMD, &err);
         return check_calibration(a->calib, cal);
     }

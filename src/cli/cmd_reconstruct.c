@@ -259,7 +259,7 @@ int sc_cli_reconstruct(int argc, char **argv)
         raw = (sc_image){0};
     }
     if (o.calib) {
-        if (sc_calibration_load(o.calib, &cal, &err)) goto fail;
+        if (sc_calibration_load_limited(o.calib, &o.ropts, &cal, &err)) goto fail;
     } else {
         sc_image psf_img = {0};
         sc_calibrate_options copts;

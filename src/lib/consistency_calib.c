@@ -10,6 +10,12 @@
 /* Lobes fainter than this over the noise are not judged: their half maximum would sit
  * within a few sigma of the background and noise would cross it. */
 #define JUDGE_SNR 20.0
+/* The lobes' width along their arc (the calibration's angular FWHM, measured on the lobe
+ * averaged over its radial band) is judged from 10 x noise: its half maximum then sits
+ * 5 sigma over the background, which noise crosses on one sample in 3 million. A frame
+ * taken while the grating spun spreads each lobe's light over its arc, so its lobes are
+ * faint: at 20 x noise the frames of a multi-lamp capture went unjudged. */
+#define ACROSS_JUDGE_SNR 10.0
 /* Widest a stationary lobe may be across its arc: a focused lens images the source in a
  * few px; 24 px allows a badly defocused one. A spinning frame's arcs are tens to
  * hundreds of px long. */
@@ -153,7 +159,7 @@ sc_status sc_calibration_check_stationary(const sc_calibration *cal, const char 
                 break;
             }
         double across_px = p->angular_fwhm_deg * DEG * r;
-        if (p->lobe_snr >= JUDGE_SNR && across_px > STATIONARY_MAX_ACROSS_PX)
+        if (p->lobe_snr >= ACROSS_JUDGE_SNR && across_px > STATIONARY_MAX_ACROSS_PX)
             return sc_error_set(err, SC_ERR_INVALID,
                                 "%s looks like a frame taken while the grating spun: the lobes of the "
                                 "source at (%.1f, %.1f) are %.2f deg (%.0f px) wide along their arc at "

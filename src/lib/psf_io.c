@@ -1,4 +1,5 @@
 /* calib.json and its kernel TIFFs. */
+#include <spincam/consistency.h>
 #include <spincam/fileio.h>
 #include <spincam/json.h>
 #include <spincam/psf.h>
@@ -102,8 +103,8 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
     return st;
 }
 
-static sc_status load_source(const sc_json_field *f, const char *json_path, size_t index, sc_psf *p,
-                             sc_error *err)
+static sc_status load_source(const sc_json_field *f, const char *json_path, size_t index,
+                             const sc_image_read_options *limits, sc_psf *p, sc_error *err)
 {
     static const char *const keys[] = {"x", "y", "background_dn", "noise_dn", "dc_peak_dn",
         "dc_saturated", "saturated_pixels", "period_deg", "lobes", "r_min_px", "r_max_px",
@@ -179,7 +180,7 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
         snprintf(path, sizeof path, "%s", kname);
     else
         snprintf(path, sizeof path, "%.*s/%s", (int)(slash - json_path), json_path, kname);
-    if ((st = sc_image_read(path, NULL, 0, &p->kernel, err)))
+    if ((st = sc_image_read(path, limits, 0, &p->kernel, err)))
         return st;
     if (!(p->kernel_cx >= 0 && p->kernel_cy >= 0 && p->kernel_cx <= (double)p->kernel.width - 1 &&
           p->kernel_cy <= (double)p->kernel.height - 1))
@@ -190,6 +191,19 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
 
 sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_error *err)
 {
+    return sc_calibration_load_limited(json_path, NULL, cal, err);
+}
+
+sc_status sc_calibration_load_limited(const char *json_path, const sc_image_read_options *limits,
+                                      sc_calibration *cal, sc_error *err)
+{
+    /* A kernel is mono float: only the caller's size limits apply to it, not its channel. */
+    sc_image_read_options kernel_limits;
+    sc_image_read_options_init(&kernel_limits);
+    if (limits) {
+        kernel_limits.max_pixels = limits->max_pixels;
+        kernel_limits.max_bytes = limits->max_bytes;
+    }
     static const char *const keys[] = {"schema", "image_width", "image_height", "saturation_dn",
                                        "sources", "notes", NULL};
     memset(cal, 0, sizeof *cal);
@@ -245,14 +259,19 @@ sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_err
         sc_json_field s;
         sc_json_element(&m, i, node_i, &s);
         cal->count = i + 1;
-        if ((st = load_source(&s, json_path, i, &cal->psfs[i], err)))
+        if ((st = load_source(&s, json_path, i, &kernel_limits, &cal->psfs[i], err)))
             goto fail;
         i++;
     }
     cJSON_Delete(root);
+    /* What sc_calibrate refuses must not come back through a saved (or hand-edited)
+     * file: its kernels and lobe widths are judged as the image's were. */
+    if ((st = sc_calibration_check_stationary(cal, json_path, err)))
+        goto fail_loaded;
     return SC_OK;
 fail:
     cJSON_Delete(root);
+fail_loaded:
     sc_calibration_free(cal);
     return st;
 }

@@ -70,6 +70,11 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
 sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, sc_error *err);
 /* Reads what sc_calibration_save wrote (kernel paths relative to the JSON's directory). */
 sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_error *err);
+/* The same, reading the kernels within the caller's pixel and memory limits (limits NULL:
+ * the library's defaults, as sc_calibration_load). Both refuse a calibration whose lobes
+ * are not stationary (sc_calibration_check_stationary, spincam/consistency.h). */
+sc_status sc_calibration_load_limited(const char *json_path, const sc_image_read_options *limits,
+                                      sc_calibration *cal, sc_error *err);
 /* The calibration to use for a source at (x, y) of a frame: the nearest calibrated
  * source, or the only one. */
 const sc_psf *sc_calibration_for(const sc_calibration *cal, double x, double y);
