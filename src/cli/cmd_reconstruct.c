@@ -11,6 +11,7 @@
 #include <time.h>
 
 #include <spincam/image.h>
+#include <spincam/consistency.h>
 #include <spincam/psf.h>
 #include <spincam/rotation.h>
 
@@ -248,16 +249,6 @@ int sc_cli_reconstruct(int argc, char **argv)
         goto done;
     }
     if (sc_image_read(frame_path, &o.ropts, 0, &raw, &err)) goto fail;
-    if (o.downsample > 1) {
-        if (sc_solve2d_bin_frame(&raw, (size_t)o.downsample, &frame, &err)) {
-            sc_error_prefix(&err, "%s", frame_path);
-            goto fail;
-        }
-        sc_image_free(&raw);
-    } else {
-        frame = raw;
-        raw = (sc_image){0};
-    }
     if (o.calib) {
         if (sc_calibration_load_limited(o.calib, &o.ropts, &cal, &err)) goto fail;
     } else {
@@ -268,6 +259,23 @@ int sc_cli_reconstruct(int argc, char **argv)
         sc_status st = sc_calibrate(&psf_img, NULL, o.psf, &copts, &cal, &err);
         sc_image_free(&psf_img);
         if (st) goto fail;
+    }
+    /* The library's consistency checks, as spincam flicker has them: a calibration image
+     * given as the frame, options whose sweep the arcs contradict, another lens. */
+    rot.start_angle_deg = o.have_start ? o.start_angle : 0;
+    if (sc_frame_check(&raw, &cal, &rot, o.have_start, &err)) {
+        sc_error_prefix(&err, "%s", frame_path);
+        goto fail;
+    }
+    if (o.downsample > 1) {
+        if (sc_solve2d_bin_frame(&raw, (size_t)o.downsample, &frame, &err)) {
+            sc_error_prefix(&err, "%s", frame_path);
+            goto fail;
+        }
+        sc_image_free(&raw);
+    } else {
+        frame = raw;
+        raw = (sc_image){0};
     }
     for (size_t i = 0; i < cal.notes.count; i++) cli_warn(CMD, "%s", cal.notes.items[i]);
     const sc_psf *psf = sc_calibration_for(&cal, (double)frame.width * o.downsample / 2.0,

@@ -101,6 +101,16 @@ sc_status sc_frame_check_source(const sc_image *frame, const sc_psf *psf, double
                                 const sc_rotation *rot, int start_given, double background,
                                 double sigma, sc_error *err);
 
+/* The checks for a caller that uses the whole frame (spincam reconstruct): the frame's
+ * size against the calibration image's (when it holds several sources: one source's PSF
+ * serves a frame of any size), then sc_frame_check_source on every point source
+ * the frame shows (sc_sources_select: the calibration's sources seen in the frame, else
+ * the DC spots with a star of arcs the frame alone shows). A frame showing no point
+ * source (an extended scene) passes: there is nothing to compare. The first failure is
+ * returned, prefixed with the source's position. */
+sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const sc_rotation *rot,
+                         int start_given, sc_error *err);
+
 /* A light steady within what one frame can tell: its samples' excess spread over their
  * noise, read as a sine's modulation (sqrt(2) excess std / mean), is below 3 % (the
  * IEEE 1789 no-observable-effect limit at 90 Hz, the lowest that applies at or above

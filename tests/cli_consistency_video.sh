@@ -1,0 +1,48 @@
+# spincam reconstruct refuses what does not add up with the library's checks (issue 13,
+# sc_frame_check): a calibration image as the frame, --rpm contradicting the arcs, a sweep
+# past the period, a calibration from a spinning frame; a consistent small scene passes.
+. "$top_srcdir/tests/prelude.sh"
+
+D="$fixtures/default"
+recon() { # recon STATUS FRAME PSF-OPTION PSF [OPTIONS]: nothing written when refused
+    want=$1 frame=$2 popt=$3 psf=$4
+    shift 4
+    expect_status "$want" "$SPINCAM" reconstruct "$frame" "$popt" "$psf" --frames 4 -o "$tmp/v.tif" \
+        --log "$tmp/v.json" -q "$@"
+    expect_no_crash
+    if [ "$want" = 1 ]; then
+        [ ! -e "$tmp/v.tif" ] && [ ! -e "$tmp/v.json" ] || fail "a refused input left a video or log"
+    fi
+    rm -f "$tmp/v.tif" "$tmp/v.json"
+}
+
+recon 1 "$D/psf.tif" --psf "$D/psf.tif" --exposure 0.95ms --rpm 15000
+expect_err "source at (180.0, 160.0): the lobes in the frame are stationary"
+expect_err "looks like a calibration image"
+recon 1 "$D/psf.tif" --psf "$D/frame.tif" --exposure 0.95ms --rpm 15000
+expect_err "$D/frame.tif looks like a frame taken while the grating spun"
+recon 1 "$D/frame.tif" --psf "$D/psf.tif" --exposure 0.95ms --rpm 1500
+expect_err "--rpm 1500 and --exposure 0.95 ms sweep 8.55 deg, but the arcs in the frame span 85."
+recon 1 "$D/frame.tif" --psf "$D/psf.tif" --exposure 0.95ms --rpm 150000
+expect_err "sweep 855 deg, past the PSF's 90 deg period"
+expect_err "largest exposure that fits is 0.1 ms"
+# a saved calibration whose kernel is a spinning frame
+expect_status 0 "$SPINCAM" calibrate "$D/psf.tif" -o "$tmp/cal.json"
+sed -e 's/cal.kernel0/spin.kernel0/' "$tmp/cal.json" >"$tmp/spin.json"
+cp "$D/frame.tif" "$tmp/spin.kernel0.tif"
+recon 1 "$D/frame.tif" --calib "$tmp/spin.json" --exposure 0.95ms --rpm 15000
+expect_err "$tmp/spin.json looks like a frame taken while the grating spun"
+
+# Consistent: a small star scene (one lamp, 200x160) reconstructs.
+cat >"$tmp/star.json" <<JSON
+{"sensor": {"width": 200, "height": 160, "preset": "mv-2056x1542", "effects": ["all"]},
+ "optics": {"psf": "star", "lobes": 4, "radius_px": 40, "width_px": 1.5},
+ "rotation": {"rpm": 15000, "exposure": "0.95ms", "direction": "ccw", "start_angle": "-4deg"},
+ "sources": [{"position": [90, 80], "photons": 3e6, "waveform": {"type": "square", "frequency": "5kHz", "duty": 0.5}}]}
+JSON
+"$SPINCAM" simulate "$tmp/star.json" -o "$tmp/star.tif" --psf-out "$tmp/star.psf.tif" --seed 3 2>"$tmp/sim.err" ||
+    { cat "$tmp/sim.err" >&2; fail "simulate the star scene"; }
+recon 0 "$tmp/star.tif" --psf "$tmp/star.psf.tif" --exposure 0.95ms --rpm 15000 --start-angle -4 --iterations 5
+# and the same frame with the rpm ten times too high is refused there too
+recon 1 "$tmp/star.tif" --psf "$tmp/star.psf.tif" --exposure 0.95ms --rpm 150000 --start-angle -4
+expect_err "past the PSF's 90 deg period"
