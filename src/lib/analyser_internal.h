@@ -1,0 +1,41 @@
+/* Internal: the analyser's per-frame checks (analyser_checks.c) and its state. */
+#ifndef SPINCAM_ANALYSER_INTERNAL_H
+#define SPINCAM_ANALYSER_INTERNAL_H
+
+#include <pthread.h>
+#include <spincam/analyser.h>
+#include <spincam/spectrum.h>
+
+struct sc_analyser {
+    const sc_calibration *cal;     /* borrowed */
+    sc_analyser_options opts;      /* opts.sources points at sources below */
+    sc_point *sources;             /* copied from the options */
+    sc_recover_options recover;    /* the preset applied */
+    sc_flicker_options flicker;
+    char *calibration_name;        /* copied; "" when none */
+    sc_notes notes;
+    /* Spectrum contexts (FFTW plans per length) not in use by a run: a run takes one
+     * (or makes one when none is free) and puts it back, so plans are reused across
+     * frames and threads never share one. */
+    pthread_mutex_t pool_lock;
+    sc_spectrum_context **pool;
+    size_t pool_count, pool_cap;
+};
+
+/* Notes about cut-off sources of the calibration; SC_ERR_INVALID when all are cut off. */
+sc_status analyser_check_calibration(const sc_calibration *cal, const char *name, sc_notes *notes,
+                                     sc_error *err);
+/* The frame's clipping level: a plateau of >= 3 pixels at exactly the maximum of an
+ * integer image; 0 = none. */
+double analyser_saturation_level(const sc_image *frame);
+/* Pixels at the clipping level in the band of radii the recovery reads around (x, y),
+ * leaving out other sources' DC spots. */
+size_t analyser_saturated_lobe_pixels(const sc_image *frame, double level, const sc_calibration *cal,
+                                      double x, double y, const sc_point *others, size_t n_others);
+
+/* Borrows a spectrum context from the pool (a new one when none is free) and gives it
+ * back; both thread-safe. */
+sc_status analyser_context_take(sc_analyser *an, sc_spectrum_context **ctx, sc_error *err);
+void analyser_context_give(sc_analyser *an, sc_spectrum_context *ctx);
+
+#endif

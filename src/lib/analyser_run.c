@@ -1,0 +1,227 @@
+/* One frame through the analyser: choose the sources, give each the kernel of its colour,
+ * recover its signal, count its clipped lobe pixels, analyse it, and calibrate the frame's
+ * time base on a reference source. */
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+#include <spincam/analyser.h>
+
+#include "analyser_internal.h"
+
+/* A source farther than this from every calibrated lamp is a lamp the calibration did not
+ * hold (sc_source_options' default re-centroiding radius). */
+#define OTHER_LAMP_PX 6.0
+/* A lobe radius within this fraction of the calibrated one is the same colour: the
+ * kernel is used as it is. */
+#define SAME_COLOUR_RADIUS 0.03
+/* The reference source is the analysed source nearest the given position, within this. */
+#define REFERENCE_NEAR_PX 5
+
+void sc_frame_reports_free(sc_frame_reports *fr)
+{
+    for (size_t i = 0; i < fr->count; i++)
+        sc_flicker_report_free(&fr->reports[i]);
+    free(fr->reports);
+    free(fr->source);
+    free(fr->failures);
+    sc_notes_free(&fr->notes);
+    memset(fr, 0, sizeof *fr);
+}
+
+static void drop_reports(sc_frame_reports *fr)
+{
+    for (size_t i = 0; i < fr->count; i++)
+        sc_flicker_report_free(&fr->reports[i]);
+    fr->count = 0;
+}
+
+static sc_status add_failure(sc_frame_reports *fr, size_t source, sc_point at, const sc_error *why,
+                             sc_error *err)
+{
+    sc_source_failure *f = realloc(fr->failures, (fr->failure_count + 1) * sizeof *f);
+    if (!f)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the reports");
+    fr->failures = f;
+    f[fr->failure_count++] = (sc_source_failure){source, at.x, at.y, *why};
+    return SC_OK;
+}
+
+/* The sources to analyse: the options' own, or those the frame shows. */
+static sc_status choose_sources(const sc_analyser *an, const sc_image *frame, const char *name,
+                                sc_point **points, size_t *count, sc_frame_reports *fr, sc_error *err)
+{
+    *points = NULL;
+    *count = an->opts.source_count;
+    if (*count)
+        return SC_OK;
+    sc_source_options so;
+    sc_source_options_init(&so);
+    so.frame_only = an->opts.find_sources;
+    sc_notes notes = {0};
+    sc_status st = sc_sources_select(frame, an->cal, &so, points, count, &notes, err);
+    for (size_t i = 0; i < notes.count; i++)
+        if (sc_notes_add(&fr->notes, "%s: %s", name, notes.items[i]) && !st)
+            st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    sc_notes_free(&notes);
+    if (st) {
+        free(*points);
+        *points = NULL;
+        sc_error_prefix(err, "%s", name);
+    }
+    return st;
+}
+
+/* A lamp the calibration did not hold may be of another colour: its kernel is stretched
+ * to the lobe radius the frame shows (before any consistency check of that radius), or,
+ * when that cannot be measured, the source is refused. *scale is 1 when the calibration
+ * is used as it is; otherwise *one (holding *scaled) is the calibration to use. */
+static sc_status kernel_for_colour(const sc_image *frame, const sc_calibration *cal, sc_point at,
+                                   const char *name, sc_psf *scaled, sc_calibration *one, double *scale,
+                                   sc_error *err)
+{
+    const sc_psf *cp = sc_calibration_for(cal, at.x, at.y);
+    memset(scaled, 0, sizeof *scaled);
+    *one = *cal;
+    *scale = 1.0;
+    if (hypot(cp->x - at.x, cp->y - at.y) <= OTHER_LAMP_PX)
+        return SC_OK;
+    double rf = 0, rc = 0;
+    int nm = 0;
+    for (size_t k = 0; k < cp->lobe_count && k < SC_PSF_MAX_LOBES; k++)
+        if (cp->lobe_measured[k]) {
+            rc += cp->lobe_radius_px[k];
+            nm++;
+        }
+    rc = nm ? rc / nm : 0;
+    if (sc_psf_frame_lobe_radius(frame, at.x, at.y, cp, &rf, err) || !(rf > 0) || !(rc > 0))
+        return sc_error_set(err, SC_ERR_NODATA, "%s: source at (%.1f, %.1f): the calibration holds no lamp "
+                            "there (nearest at (%.1f, %.1f)) and the frame shows no lobe ring to scale its "
+                            "kernel to (its colour may differ)", name, at.x, at.y, cp->x, cp->y);
+    if (fabs(rf / rc - 1.0) <= SAME_COLOUR_RADIUS)
+        return SC_OK;
+    sc_status st = sc_psf_scaled(cp, rf / rc, scaled, err);
+    if (st)
+        return st;
+    *scale = rf / rc;
+    one->count = 1;
+    one->psfs = scaled;
+    return SC_OK;
+}
+
+/* Recovers and analyses source i of pts; a failure of that source alone is *why
+ * (returned as SC_OK with *failed set), anything else an error. */
+static sc_status analyse_source(sc_analyser *an, sc_spectrum_context *ctx, const sc_image *frame,
+                                const char *name, const sc_point *pts, size_t count, size_t i, double clip,
+                                sc_flicker_report *report, int *failed, sc_error *why)
+{
+    const sc_calibration *cal = an->cal;
+    sc_recover_options ro = an->recover;
+    ro.others = pts;
+    ro.n_others = count;
+    sc_psf scaled;
+    sc_calibration one;
+    double scale;
+    *failed = 1;
+    if (kernel_for_colour(frame, cal, pts[i], name, &scaled, &one, &scale, why))
+        return SC_OK;
+    sc_signal sig;
+    memset(&sig, 0, sizeof sig);
+    const sc_psf *cp = sc_calibration_for(cal, pts[i].x, pts[i].y);
+    sc_status rst = sc_recover_signal(frame, scale != 1.0 ? &one : cal, pts[i].x, pts[i].y, &an->opts.rotation,
+                                      &ro, &sig, why);
+    if (!rst && scale != 1.0)
+        sc_notes_add(&sig.notes, "the calibration's lamp at (%.1f, %.1f) has another colour: its kernel was "
+                     "scaled radially by %.4f to the lobe radius the frame shows (%.1f px)", cp->x, cp->y,
+                     scale, scale * cp->lobe_radius_px[0]);
+    sc_image_free(&scaled.kernel);
+    if (rst) {
+        sc_error_prefix(why, "%s: source at (%.1f, %.1f)", name, pts[i].x, pts[i].y);
+        return SC_OK;
+    }
+    sc_flicker_options fo = an->flicker;
+    fo.saturated_pixels = analyser_saturated_lobe_pixels(frame, clip, cal, sig.x, sig.y, pts, count);
+    sc_status st = sc_flicker_analyze(ctx, &sig, sc_method_name(ro.method), &fo, report, why);
+    sc_signal_free(&sig);
+    if (st) {
+        sc_error_prefix(why, "%s: source at (%.1f, %.1f)", name, pts[i].x, pts[i].y);
+        return SC_OK;
+    }
+    *failed = 0;
+    return SC_OK;
+}
+
+/* Each frame has its own time base: the reference is looked for among its own sources. */
+static sc_status apply_reference(const sc_analyser *an, const char *name, sc_frame_reports *fr, sc_error *err)
+{
+    const sc_point *ref = &an->opts.reference;
+    size_t best = SIZE_MAX;
+    double bd = INFINITY;
+    for (size_t i = 0; i < fr->count; i++) {
+        double d = hypot(fr->reports[i].x - ref->x, fr->reports[i].y - ref->y);
+        if (d < bd) {
+            bd = d;
+            best = i;
+        }
+    }
+    if (!(bd <= REFERENCE_NEAR_PX))
+        return sc_error_set(err, SC_ERR_INVALID, "%s: --reference %.1f,%.1f: no analysed source within "
+                            "%d px (nearest at %.1f px)", name, ref->x, ref->y, REFERENCE_NEAR_PX, bd);
+    sc_status st = sc_flicker_reference(fr->reports, fr->count, best, an->opts.reference_hz, err);
+    if (st)
+        sc_error_prefix(err, "%s: --reference", name);
+    return st;
+}
+
+static sc_status run_sources(sc_analyser *an, sc_spectrum_context *ctx, const sc_image *frame, const char *name,
+                             const sc_point *pts, size_t count, sc_frame_reports *fr, sc_error *err)
+{
+    fr->reports = count ? calloc(count, sizeof *fr->reports) : NULL;
+    fr->source = count ? calloc(count, sizeof *fr->source) : NULL;
+    if (count && (!fr->reports || !fr->source))
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the reports");
+    double clip = analyser_saturation_level(frame);
+    for (size_t i = 0; i < count; i++) {
+        sc_error why;
+        int failed;
+        sc_status st = analyse_source(an, ctx, frame, name, pts, count, i, clip, &fr->reports[fr->count],
+                                      &failed, &why);
+        if (st)
+            return st;
+        if (failed) {
+            if ((st = add_failure(fr, i, pts[i], &why, err)))
+                return st;
+            continue;
+        }
+        fr->source[fr->count++] = i;
+    }
+    return SC_OK;
+}
+
+sc_status sc_analyser_run(sc_analyser *an, const sc_image *frame, const char *name, sc_frame_reports *out,
+                          sc_error *err)
+{
+    memset(out, 0, sizeof *out);
+    if (!an || !frame || !frame->data)
+        return sc_error_set(err, SC_ERR_INVALID, "no analyser or no frame");
+    if (!name)
+        name = "frame";
+    sc_point *found;
+    size_t count;
+    sc_status st = choose_sources(an, frame, name, &found, &count, out, err);
+    if (st)
+        return st;
+    sc_spectrum_context *ctx;
+    if ((st = analyser_context_take(an, &ctx, err))) {
+        free(found);
+        return st;
+    }
+    st = run_sources(an, ctx, frame, name, found ? found : an->sources, count, out, err);
+    analyser_context_give(an, ctx);
+    free(found);
+    if (!st && an->opts.reference_given && out->count)
+        st = apply_reference(an, name, out, err);
+    if (st)
+        drop_reports(out);
+    return st;
+}
