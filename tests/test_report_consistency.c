@@ -151,6 +151,104 @@ int main(void)
     release(&x);
     synth_free(&s);
 
+    /* Each remaining note of the analysis, produced by a case made for it (closed forms:
+     * a Gaussian impulse of std 4 samples at 10 kS/s with stated noise 0.01 puts the
+     * resolvable limit near 974 Hz) and absent from the plain 1 kHz sine above (`quiet`,
+     * analysed again here), which must give none of them. */
+    static const char *const notes[] = {"exceeds the resolvable limit",
+                                        "above the resolvable limit is harmonic",
+                                        "is stronger than the in-band candidate",
+                                        "flicker above the resolvable limit: energy at",
+                                        "SVM: the component at",
+                                        "with those components and",
+                                        "periods of the record"};
+    enum { N_NOTES = sizeof notes / sizeof notes[0] };
+    rendered quiet;
+    synth_make(&s, n, fs, wave_sine, sine, 0.001, rng);
+    synth_gaussian_impulse(&s, 1.0);
+    render(&s, 0, &quiet);
+    for (size_t k = 0; k < N_NOTES; k++)
+        CHECK(!has(&quiet, notes[k]), "1 kHz sine at 20 kS/s: note '%s'", notes[k]);
+    release(&quiet);
+    synth_free(&s);
+
+    /* [0] A 1300 Hz sine blurred by the impulse, above the ~974 Hz limit: its frequency
+     * stands, the note says it exceeds the limit; a 600 Hz one under it gets no note. */
+    const double fs10 = 10000;
+    const double f_exceed[2] = {1300, 600};
+    for (int j = 0; j < 2; j++) {
+        double q[3] = {0.9, f_exceed[j], 0};
+        synth_make(&s, n, fs10, wave_sine, q, 0.001, rng);
+        synth_gaussian_impulse(&s, 4.0);
+        synth_blur(&s);
+        s.noise_sigma = 0.01;
+        render(&s, 0, &x);
+        check_consistent(&x, "blurred sine");
+        CHECK(x.ok && x.r.resolvable_hz > 900 && x.r.resolvable_hz < 1050, "blurred sine: limit %g, want ~974 Hz",
+              x.ok ? x.r.resolvable_hz : 0);
+        CHECK(has(&x, notes[0]) == (j == 0), "%g Hz blurred, limit ~974 Hz: 'exceeds' note %s", f_exceed[j],
+              j == 0 ? "missing" : "given");
+        release(&x);
+        synth_free(&s);
+    }
+    /* [1] A 400 Hz 0/1 square, impulse of std 2 (limit ~1950 Hz): its 5th harmonic at
+     * 2 kHz lies above the limit and is only noted as a harmonic. */
+    double sq400[5] = {0.5, 400, 0, 0, 1};
+    synth_make_avg(&s, n, fs10, wave_pulse, sq400, 0.0, NULL);
+    synth_gaussian_impulse(&s, 2.0);
+    synth_blur(&s);
+    for (size_t i = 0; i < s.n; i++)
+        s.value[i] += gsl_ran_gaussian(rng, 0.0005);
+    s.noise_sigma = 0.002;
+    render(&s, 0, &x);
+    check_consistent(&x, "blurred square");
+    CHECK(has(&x, "the energy at 2000 Hz above the resolvable limit is harmonic 5 of the in-band fundamental (400 Hz)"),
+          "400 Hz square: no harmonic note");
+    CHECK(x.ok && x.r.flicker_detected && !x.r.above_limit, "400 Hz square: its harmonic raised the above-limit flag");
+    release(&x);
+    synth_free(&s);
+    /* [2], [3] The recovery's linear (unregularised) samples hold a 2.5 kHz line of 0.5
+     * above the ~974 Hz limit: with a 0.05 line at 300 Hz in band, the in-band candidate
+     * is not the flicker; with a steady in-band signal, the energy itself is noted. */
+    for (int j = 0; j < 2; j++) {
+        double in_band[3] = {j == 0 ? 0.05 : 0, 300, 0}, tones[4] = {j == 0 ? 0.05 : 0, 300, 0.5, 2500};
+        sc_signal lin;
+        synth_make(&s, n, fs10, wave_sine, in_band, 0.001, rng);
+        synth_make(&lin, n, fs10, wave_two_tones, tones, 0.001, rng);
+        s.linear_value = lin.value;
+        lin.value = NULL;
+        synth_gaussian_impulse(&s, 4.0);
+        s.noise_sigma = 0.002;
+        render(&s, 0, &x);
+        check_consistent(&x, "linear samples above the limit");
+        CHECK(has(&x, notes[2]) == (j == 0), "2.5 kHz in the linear samples, %s in band: 'stronger' note %s",
+              j == 0 ? "300 Hz" : "nothing", j == 0 ? "missing" : "given");
+        CHECK(has(&x, notes[3]) == (j == 1), "2.5 kHz in the linear samples, %s in band: 'energy at' note %s",
+              j == 0 ? "300 Hz" : "nothing", j == 1 ? "missing" : "given");
+        CHECK(x.ok && !x.r.flicker_detected && x.r.above_limit, "2.5 kHz above the limit: reported as in-band flicker");
+        release(&x);
+        free(s.linear_value);
+        s.linear_value = NULL;
+        synth_free(&s);
+        synth_free(&lin);
+    }
+    /* [4], [5] A 2 kHz sine sits on SVM's cut within its frequency's uncertainty. */
+    double on_cut[3] = {0.2, 2000, 0.3};
+    synth_make(&s, n, fs, wave_sine, on_cut, 0.001, rng);
+    synth_gaussian_impulse(&s, 1.0);
+    render(&s, 0, &x);
+    CHECK(has(&x, notes[4]) && has(&x, notes[5]), "2 kHz sine: no SVM cut notes");
+    release(&x);
+    synth_free(&s);
+    /* [6] 15 Hz over a 0.1 s record: 1.5 periods. */
+    double slow[3] = {0.2, 15, 0.3};
+    synth_make(&s, n, fs, wave_sine, slow, 0.001, rng);
+    synth_gaussian_impulse(&s, 1.0);
+    render(&s, 0, &x);
+    CHECK(has(&x, "the fundamental (15 Hz) spans 1.50 periods of the record"), "15 Hz in 0.1 s: no periods note");
+    release(&x);
+    synth_free(&s);
+
     gsl_rng_free(rng);
     return test_report("test_report_consistency");
 }

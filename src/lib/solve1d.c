@@ -158,11 +158,7 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
         sc_notes_add(&out->notes, "the lobe arcs of (%.1f, %.1f) leave the sensor: only %.0f %% of the "
                      "sweep could be read; the signal covers that part of the exposure", x, y,
                      100.0 * info.usable_fraction);
-    if (info.sweep_exceeds_period)
-        sc_notes_add(&out->notes, "the sweep (%.1f deg) exceeds the PSF's period (%.0f deg): the "
-                     "first and last %.1f deg of the exposure overlap and cannot be told apart; "
-                     "only one period is recovered", out->sweep_deg, psf->period_deg,
-                     out->sweep_deg - psf->period_deg);
+    /* A sweep past the PSF's period never gets here: sc_frame_check_source refuses it. */
     if (p.rows == 0) {
         double frac = info.best_lobe_valid_fraction;
         polar_problem_free(&p);
