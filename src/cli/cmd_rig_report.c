@@ -11,8 +11,8 @@
 #include <string.h>
 #include <spincam/fileio.h>
 
-sc_status sweep_report(const sc_rigsweep_record *recs, size_t n, double tolerance, const char *json_path,
-                       sc_error *err)
+sc_status sweep_report(const sc_rigsweep_record *recs, size_t n, double tolerance, FILE *text,
+                       const char *json_path, sc_error *err)
 {
     sc_rigsweep_row *rows = calloc(n ? n : 1, sizeof *rows);
     if (!rows)
@@ -24,47 +24,49 @@ sc_status sweep_report(const sc_rigsweep_record *recs, size_t n, double toleranc
     }
     sc_rigsweep_summary sum;
     sc_rigsweep_summarize(rows, n, &sum);
-    printf("temporal-resolution sweep: %zu steps (%zu measured, %zu failed), tolerance %.3g %%\n", n, n - failed,
-           failed, tolerance * 100);
-    printf("%5s %14s %16s %16s %10s %10s %s\n", "step", "commanded_hz", "achieved_hz", "measured_hz", "error_%",
-           "amplitude", "ok");
-    for (size_t i = 0; i < n; i++) {
-        const sc_rigsweep_row *r = &rows[i];
-        char achieved[32] = "-";
-        if (isfinite(r->achieved_hz))
-            snprintf(achieved, sizeof achieved, "%.6f", r->achieved_hz);
-        if (recs[i].failed)
-            printf("%5zu %14.6f %16s %16s %10s %10s failed: %s\n", recs[i].step, r->commanded_hz, achieved, "-", "-",
-                   "-", recs[i].reason);
-        else if (isnan(r->measured_hz))
-            printf("%5zu %14.6f %16s %16s %10s %10s %s\n", recs[i].step, r->commanded_hz, achieved, "none", "-", "-",
-                   "no");
-        else if (isnan(r->amplitude))
-            printf("%5zu %14.6f %16s %16.6f %10.4f %10s %s\n", recs[i].step, r->commanded_hz, achieved, r->measured_hz,
-                   r->rel_error * 100, "-", r->within ? "yes" : "no");
+    if (text) {
+        fprintf(text, "temporal-resolution sweep: %zu steps (%zu measured, %zu failed), tolerance %.3g %%\n", n, n - failed,
+               failed, tolerance * 100);
+        fprintf(text, "%5s %14s %16s %16s %10s %10s %s\n", "step", "commanded_hz", "achieved_hz", "measured_hz", "error_%",
+               "amplitude", "ok");
+        for (size_t i = 0; i < n; i++) {
+            const sc_rigsweep_row *r = &rows[i];
+            char achieved[32] = "-";
+            if (isfinite(r->achieved_hz))
+                snprintf(achieved, sizeof achieved, "%.6f", r->achieved_hz);
+            if (recs[i].failed)
+                fprintf(text, "%5zu %14.6f %16s %16s %10s %10s failed: %s\n", recs[i].step, r->commanded_hz, achieved, "-", "-",
+                       "-", recs[i].reason);
+            else if (isnan(r->measured_hz))
+                fprintf(text, "%5zu %14.6f %16s %16s %10s %10s %s\n", recs[i].step, r->commanded_hz, achieved, "none", "-", "-",
+                       "no");
+            else if (isnan(r->amplitude))
+                fprintf(text, "%5zu %14.6f %16s %16.6f %10.4f %10s %s\n", recs[i].step, r->commanded_hz, achieved, r->measured_hz,
+                       r->rel_error * 100, "-", r->within ? "yes" : "no");
+            else
+                fprintf(text, "%5zu %14.6f %16s %16.6f %10.4f %10.4f %s\n", recs[i].step, r->commanded_hz, achieved,
+                       r->measured_hz, r->rel_error * 100, r->amplitude, r->within ? "yes" : "no");
+        }
+        if (isnan(sum.highest_within_hz))
+            fprintf(text, "no frequency was measured within %.3g %%\n", tolerance * 100);
+        else if (isnan(sum.contiguous_within_hz))
+            fprintf(text, "highest frequency measured within %.3g %%: %.6f Hz (the lowest step, %.6f Hz, was not within it)\n",
+                   tolerance * 100, sum.highest_within_hz, sum.lowest_hz);
         else
-            printf("%5zu %14.6f %16s %16.6f %10.4f %10.4f %s\n", recs[i].step, r->commanded_hz, achieved,
-                   r->measured_hz, r->rel_error * 100, r->amplitude, r->within ? "yes" : "no");
+            fprintf(text, "highest frequency measured within %.3g %%: %.6f Hz (every step up to %.6f Hz)\n", tolerance * 100,
+                   sum.highest_within_hz, sum.contiguous_within_hz);
     }
-    if (isnan(sum.highest_within_hz))
-        printf("no frequency was measured within %.3g %%\n", tolerance * 100);
-    else if (isnan(sum.contiguous_within_hz))
-        printf("highest frequency measured within %.3g %%: %.6f Hz (the lowest step, %.6f Hz, was not within it)\n",
-               tolerance * 100, sum.highest_within_hz, sum.lowest_hz);
-    else
-        printf("highest frequency measured within %.3g %%: %.6f Hz (every step up to %.6f Hz)\n", tolerance * 100,
-               sum.highest_within_hz, sum.contiguous_within_hz);
     free(rows);
     if (!json_path)
         return SC_OK;
-    char *text;
-    sc_status st = sc_rigsweep_report_json_records(recs, n, tolerance, &text, err);
+    char *json;
+    sc_status st = sc_rigsweep_report_json_records(recs, n, tolerance, &json, err);
     if (st != SC_OK) {
         sc_error_prefix(err, "%s", json_path);
         return st;
     }
-    st = sc_atomic_write(json_path, text, strlen(text), err);
-    free(text);
+    st = sc_atomic_write(json_path, json, strlen(json), err);
+    free(json);
     return st;
 }
 
@@ -137,7 +139,8 @@ int rig_report_main(int argc, char **argv)
         free(recs);
         return EXIT_DATA;
     }
-    st = sweep_report(recs, n, tolerance, json, &err);
+    /* a JSON report on standard output replaces the text one there */
+    st = sweep_report(recs, n, tolerance, json && sc_output_is_stdout(json) ? NULL : stdout, json, &err);
     if (st == SC_OK && plot)
         st = sweep_plot(recs, n, tolerance, plot, &err);
     free(recs);

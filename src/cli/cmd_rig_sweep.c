@@ -60,7 +60,8 @@ static void print_help(void)
            "           [--resume | --force] [--duty D] [--source X,Y] [--tolerance 0.5%%] [--clock-hz F]\n"
            "           [--trigger [--trigger-delay T] [--trigger-width T] | --release-port]\n"
            "           [--json FILE] [--plot FILE.png] [--frames DIR] [--settle T] [--step-timeout T]\n"
-           "           [--retries N] [--flicker PROGRAM] [--baud B] [--timeout T] [--boot-wait T]\n\n"
+           "           [--retries N] [--flicker PROGRAM] [--max-memory BYTES] [--baud B] [--timeout T]\n"
+           "           [--boot-wait T]\n\n"
            "Measure the temporal resolution of the rig: for each frequency, set the LED,\n"
            "check the frequency its timer really makes, capture a frame, analyse it with\n"
            "'spincam flicker', and append a row to the CSV (synced to disk at once, so an\n"
@@ -72,6 +73,9 @@ static void print_help(void)
            "  --resume           continues it: same plan (frequencies, duty, tolerance,\n"
            "                     clock), finished steps skipped, failed ones tried again\n"
            "  --force            starts it over (its rows are lost)\n"
+           "                     --csv - streams the rows to standard output as they are\n"
+           "                     measured (also a FIFO or device: written in place), with\n"
+           "                     no text report there; such a sweep cannot be resumed\n"
            "  --capture COMMAND  shell command run per step; placeholders {freq} (commanded),\n"
            "                     {achieved}, {duty}, {period} (CPU cycles), {step}, {out}\n"
            "                     (the TIFF it must write: FRAMES/step-NNN.tif) are inserted\n"
@@ -97,6 +101,8 @@ static void print_help(void)
            "  --step-timeout T   longest capture / watch / analysis (default 60s)\n"
            "  --retries N        tries again of a step that failed (default 2)\n"
            "  --flicker PROGRAM  the spincam that analyses (default: this one)\n"
+           "  --max-memory BYTES memory limit of each analysis (passed to flicker) and of\n"
+           "                     the CSV read by --resume (default min(4G, RAM/2))\n"
            "  --json FILE        the report as JSON;  --plot FILE.png  a plot (needs cairo)\n\n"
            "A step is within tolerance only when the measured frequency is within it of the\n"
            "achieved one and the achieved one is what the timer makes for the commanded one.\n"
@@ -149,13 +155,14 @@ static int parse_freqs(sweep_opts *o, const char *text)
 
 /* ---- the CSV ---- */
 
-/* Appends one record and syncs it: each step reaches the disk before the next starts. */
-static int append_record(FILE *csv, const sc_rigsweep_record *rec, sc_error *err)
+/* Appends one record and flushes it; a journal file is synced too, so each step reaches
+ * the disk before the next starts (a stream, standard output or a FIFO, cannot be). */
+static int append_record(FILE *csv, int journal, const sc_rigsweep_record *rec, sc_error *err)
 {
     static char line[2 * PATH_MAX + 1024];
     if (sc_rigsweep_csv_format(rec, line, sizeof line, err) != SC_OK)
         return -1;
-    if (fputs(line, csv) < 0 || fflush(csv) != 0 || fsync(fileno(csv)) != 0) {
+    if (fputs(line, csv) < 0 || fflush(csv) != 0 || (journal && fsync(fileno(csv)) != 0)) {
         sc_error_set(err, SC_ERR_IO, "cannot write: %s", strerror(errno));
         return -1;
     }
@@ -194,7 +201,9 @@ static int load_existing(const sweep_opts *o, sc_rigsweep_record **recs, size_t 
     char *text = NULL;
     size_t size = 0;
     sc_error err;
-    if (sc_file_read_all(o->csv, (size_t)1 << 30, &text, &size, &err) != SC_OK)
+    size_t limit = o->max_memory_bytes && o->max_memory_bytes < ((size_t)1 << 30) ? o->max_memory_bytes
+                                                                                 : (size_t)1 << 30;
+    if (sc_file_read_all(o->csv, limit, &text, &size, &err) != SC_OK)
         return cli_data_error(CMD, &err);
     *file_size = size;
     sc_status st = sc_rigsweep_csv_parse(text, size, o->csv, recs, n, complete, &err);
@@ -270,7 +279,7 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         {"force", no_argument, NULL, 'Z'}, {"clock-hz", required_argument, NULL, 'K'},
         {"trigger", no_argument, NULL, 'G'}, {"trigger-delay", required_argument, NULL, 'g'},
         {"trigger-width", required_argument, NULL, 'H'}, {"release-port", no_argument, NULL, 'E'},
-        {"retries", required_argument, NULL, 'Y'},
+        {"retries", required_argument, NULL, 'Y'}, {"max-memory", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
     double v;
@@ -379,6 +388,11 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
             if (cli_integer(CMD, "--retries", optarg, 0, 100, &o->retries))
                 return EXIT_USAGE;
             break;
+        case 'M':
+            if (cli_max_memory(CMD, optarg, &o->max_memory_bytes))
+                return EXIT_USAGE;
+            o->max_memory = optarg;
+            break;
         case 'h':
             print_help();
             return -1;
@@ -414,7 +428,21 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         return cli_usage_error(CMD, "--trigger-delay and --trigger-width need --trigger");
     if (o->release_port && !o->capture)
         return cli_usage_error(CMD, "--release-port is for a --capture command that uses the rig");
-    return 0;
+    if (sc_output_is_stdout(o->csv) && (o->resume || o->force))
+        return cli_usage_error(CMD, "--csv -: the rows stream to standard output as they are measured, where "
+                                    "no sweep can be continued or started over: %s needs the CSV file that "
+                                    "keeps the sweep (--csv FILE)", o->resume ? "--resume" : "--force");
+    const cli_output outs[] = {{"--csv", o->csv, SC_OUTPUT_TEXT}, {"--json", o->json, SC_OUTPUT_TEXT},
+                               {"--plot", o->plot, SC_OUTPUT_BINARY}};
+    int to_stdout;
+    return cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
+}
+
+/* The CSV is a stream (standard output, a FIFO, a device), not a resumable journal. */
+static int stream_only(const sweep_opts *o)
+{
+    struct stat st;
+    return sc_output_is_stdout(o->csv) || (stat(o->csv, &st) == 0 && !S_ISREG(st.st_mode));
 }
 
 /* What the interrupted sweep says, in one line, before exiting 128 + signal. */
@@ -430,8 +458,9 @@ static int interrupted(const sweep_opts *o, sweep_rig *r, size_t kept, size_t to
     sc_serial_rig_close(r->rig);
     r->rig = NULL;
     fprintf(stderr, "spincam " CMD ": interrupted by %s: %s, capture ended; %zu of %zu steps measured and kept in %s"
-                    " (continue with --resume)\n", sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP",
-            led, kept, total, o->csv);
+                    "%s\n", sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP",
+            led, kept, total, sc_output_is_stdout(o->csv) ? "standard output" : o->csv,
+            stream_only(o) ? "" : " (continue with --resume)");
     return 128 + sig;
 }
 
@@ -460,6 +489,7 @@ int rig_sweep_main(int argc, char **argv)
     o.trigger_delay_s = 0.5;
     o.trigger_width_s = NAN;
     o.retries = 2;
+    o.max_memory_bytes = cli_default_max_memory();
     int r = parse_args(&o, argc, argv);
     if (r)
         return r < 0 ? EXIT_OK : r;
@@ -475,9 +505,24 @@ int rig_sweep_main(int argc, char **argv)
         }
         self[l] = 0;
     }
+    /* A stream (standard output, a FIFO, a device) gets the rows as they are measured,
+     * through the output helper, which writes it in place; a file is the sweep's journal:
+     * appended, synced, resumable. */
+    struct stat st;
+    int exists = stat(o.csv, &st) == 0;
+    int stream = sc_output_is_stdout(o.csv) || (exists && !S_ISREG(st.st_mode));
+    if (stream && (o.resume || o.force)) {
+        fprintf(stderr, "spincam " CMD ": %s is not a regular file: its rows stream out as they are measured, "
+                        "and such a sweep cannot be %s; give a CSV file\n", o.csv,
+                o.resume ? "continued (--resume)" : "started over (--force)");
+        return EXIT_USAGE;
+    }
+    const char *csv_name = sc_output_is_stdout(o.csv) ? "standard output" : o.csv;
     char frames[PATH_MAX];
     if (o.frames) {
         snprintf(frames, sizeof frames, "%s", o.frames);
+    } else if (sc_output_is_stdout(o.csv)) {
+        strcpy(frames, ".");
     } else {
         snprintf(frames, sizeof frames, "%s", o.csv);
         char *slash = strrchr(frames, '/');
@@ -493,13 +538,7 @@ int rig_sweep_main(int argc, char **argv)
     static unsigned char done[MAX_STEPS];
     sc_rigsweep_record *recs = NULL;
     size_t nrecs = 0, complete = 0, file_size = 0;
-    struct stat st;
-    int exists = stat(o.csv, &st) == 0;
-    if (exists && !S_ISREG(st.st_mode)) {
-        fprintf(stderr, "spincam " CMD ": %s: not a regular file (the CSV must be a file)\n", o.csv);
-        return EXIT_DATA;
-    }
-    if (exists && st.st_size > 0 && !o.force) {
+    if (!stream && exists && st.st_size > 0 && !o.force) {
         if (!o.resume) {
             fprintf(stderr, "spincam " CMD ": %s already exists: give --resume to continue that sweep, or --force to"
                             " start over (its rows would be lost)\n", o.csv);
@@ -534,8 +573,21 @@ int rig_sweep_main(int argc, char **argv)
             free(recs);
             return EXIT_DATA;
         }
-    int fd = open(o.csv, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | (o.force ? O_TRUNC : 0), 0666);
-    FILE *csv = fd >= 0 ? fdopen(fd, "a") : NULL;
+    sc_atomic_file csv_stream = {0};
+    int fd = -1;
+    FILE *csv = NULL;
+    if (stream) {
+        if (sc_atomic_begin(&csv_stream, o.csv, SC_OUTPUT_TEXT, &err) != SC_OK) {
+            sc_serial_rig_close(rig.rig);
+            free(recs);
+            return cli_data_error(CMD, &err);
+        }
+        csv = csv_stream.fp;
+        fd = fileno(csv);
+    } else {
+        fd = open(o.csv, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | (o.force ? O_TRUNC : 0), 0666);
+        csv = fd >= 0 ? fdopen(fd, "a") : NULL;
+    }
     if (!csv) {
         fprintf(stderr, "spincam " CMD ": %s: cannot open: %s\n", o.csv, strerror(errno));
         if (fd >= 0)
@@ -558,19 +610,26 @@ int rig_sweep_main(int argc, char **argv)
     }
     if (nrecs == 0 && complete == 0) {
         fprintf(csv, "%s\n", sc_rigsweep_csv_header());
-        if (fflush(csv) != 0 || fsync(fd) != 0) {
-            fprintf(stderr, "spincam " CMD ": %s: cannot write: %s\n", o.csv, strerror(errno));
-            fclose(csv);
+        if (fflush(csv) != 0 || (!stream && fsync(fd) != 0)) {
+            fprintf(stderr, "spincam " CMD ": %s: cannot write: %s\n", csv_name, strerror(errno));
+            if (stream)
+                sc_atomic_abort(&csv_stream);
+            else
+                fclose(csv);
             sc_serial_rig_close(rig.rig);
             free(recs);
             return EXIT_DATA;
         }
-        sync_parent(o.csv);
+        if (!stream)
+            sync_parent(o.csv);
     }
 
     sc_rigsweep sweep;
     if (sc_rigsweep_init(&sweep, o.tolerance, o.source_x, o.source_y, &err) != SC_OK) {
-        fclose(csv);
+        if (stream)
+            sc_atomic_abort(&csv_stream);
+        else
+            fclose(csv);
         sc_serial_rig_close(rig.rig);
         free(recs);
         return cli_data_error(CMD, &err);
@@ -614,8 +673,8 @@ int rig_sweep_main(int argc, char **argv)
         } else if (rec->failed) {
             fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): failed: %s\n", i, rec->row.commanded_hz, rec->reason);
         }
-        if (append_record(csv, rec, &err) != 0) {
-            fprintf(stderr, "spincam " CMD ": %s: %s\n", o.csv, err.message);
+        if (append_record(csv, !stream, rec, &err) != 0) {
+            fprintf(stderr, "spincam " CMD ": %s: %s\n", csv_name, err.message);
             status = EXIT_DATA;
             break;
         }
@@ -626,7 +685,13 @@ int rig_sweep_main(int argc, char **argv)
             kept++;
     }
     unlink(json_tmp);
-    fclose(csv);
+    if (!stream) {
+        fclose(csv);
+    } else if (sc_atomic_commit(&csv_stream, &err) != SC_OK && status == EXIT_OK) {
+        /* a write error on the stream (a closed pipe, a full device) */
+        fprintf(stderr, "spincam " CMD ": %s\n", err.message);
+        status = EXIT_DATA;
+    }
     if (rig_sweep_signal) {
         free(recs);
         return interrupted(&o, &rig, kept, o.nfreqs);
@@ -642,12 +707,14 @@ int rig_sweep_main(int argc, char **argv)
                       " %lu noise lines were dropped", stats.retries, stats.timeouts, stats.garbled, stats.stale,
                  stats.noise);
     if (status != EXIT_OK || lost) {
-        fprintf(stderr, "spincam " CMD ": %zu of %zu steps measured and kept in %s\n", kept, o.nfreqs, o.csv);
+        fprintf(stderr, "spincam " CMD ": %zu of %zu steps measured and kept in %s\n", kept, o.nfreqs, csv_name);
         free(recs);
         return EXIT_DATA;
     }
     size_t nl = sc_rigsweep_records_latest(recs, nrecs);
-    if (sweep_report(recs, nl, o.tolerance, o.json, &err) != SC_OK) {
+    /* The text report goes to standard output unless the CSV or the JSON stream there. */
+    int text_free = !sc_output_is_stdout(o.csv) && !(o.json && sc_output_is_stdout(o.json));
+    if (sweep_report(recs, nl, o.tolerance, text_free ? stdout : NULL, o.json, &err) != SC_OK) {
         free(recs);
         return cli_data_error(CMD, &err);
     }
@@ -657,8 +724,8 @@ int rig_sweep_main(int argc, char **argv)
     }
     free(recs);
     if (failed) {
-        fprintf(stderr, "spincam " CMD ": %zu of %zu steps failed (reasons in %s); run again with --resume to measure"
-                        " them\n", failed, o.nfreqs, o.csv);
+        fprintf(stderr, "spincam " CMD ": %zu of %zu steps failed (reasons in %s); %s\n", failed, o.nfreqs, csv_name,
+                stream ? "run again to measure them" : "run again with --resume to measure them");
         return EXIT_DATA;
     }
     return EXIT_OK;

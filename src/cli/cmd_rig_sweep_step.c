@@ -150,7 +150,7 @@ static int analyse(const sweep_opts *o, const char *self, const char *frame, con
 {
     /* execv wants char *const[]: the strings are copied into one writable buffer */
     static char buf[8 * PATH_MAX];
-    const char *args[16];
+    const char *args[20];
     int n = 0;
     args[n++] = self;
     args[n++] = "flicker";
@@ -169,9 +169,14 @@ static int analyse(const sweep_opts *o, const char *self, const char *frame, con
         args[n++] = "--start-angle";
         args[n++] = o->start_angle;
     }
+    if (o->max_memory) {
+        args[n++] = "--max-memory";
+        args[n++] = o->max_memory;
+    }
+    args[n++] = "-q"; /* the report is read from the JSON */
     args[n++] = "--json";
     args[n++] = json_tmp;
-    char *argv[16];
+    char *argv[sizeof args / sizeof args[0]];
     size_t used = 0;
     for (int i = 0; i < n; i++) {
         size_t l = strlen(args[i]) + 1;

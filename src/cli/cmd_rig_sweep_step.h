@@ -25,6 +25,8 @@ typedef struct sweep_opts {
     int resume, force, trigger, release_port, trigger_delay_given;
     double trigger_delay_s, trigger_width_s; /* width NaN: the LED's high time */
     long retries;                            /* extra tries of a step */
+    const char *max_memory;                  /* --max-memory as given: passed to flicker */
+    size_t max_memory_bytes;                 /* and the bound of the CSV read for --resume */
 } sweep_opts;
 
 /* The first of SIGINT, SIGTERM, SIGHUP the sweep received (0: none); every wait of a

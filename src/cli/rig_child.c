@@ -62,6 +62,9 @@ static void supervise(char *const argv[], pid_t sweep)
         sa.sa_handler = SIG_DFL;
         sigaction(SIGTERM, &sa, NULL);
         sigaction(SIGHUP, &sa, NULL);
+        /* The sweep's standard output holds its report, or its CSV rows (--csv -): what a
+         * capture command or the analysis prints goes to standard error. */
+        dup2(STDERR_FILENO, STDOUT_FILENO);
         execv(argv[0], argv);
         fprintf(stderr, "spincam rig sweep: cannot run '%s': %s\n", argv[0], strerror(errno));
         _exit(127);

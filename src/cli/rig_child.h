@@ -15,7 +15,8 @@ typedef struct rig_child {
 /* Called about every 10 ms while waiting, with the seconds since the start. */
 typedef void (*rig_child_tick)(void *arg, double elapsed_s);
 
-/* Runs argv (execv, no PATH search) and waits: its exit status (>= 0); -1 with why when
+/* Runs argv (execv, no PATH search; its standard output goes to standard error) and
+ * waits: its exit status (>= 0); -1 with why when
  * it could not run, was killed by a signal, or outlived timeout_s (its group is
  * killed); -2 when *stop became non-zero (its group got SIGTERM, then SIGKILL after
  * 2 s). tick may be NULL. */
