@@ -112,7 +112,12 @@ int sc_cli_simulate(int argc, char **argv)
     sc_error err = {0};
     sc_notes notes = {0};
     sc_scene scene;
-    if (sc_scene_load(scene_path, &scene, &notes, &err) != SC_OK) {
+    /* The images the scene names and the renders its loading makes share the memory
+     * limit of the frame's render. */
+    sc_image_read_options limits;
+    sc_image_read_options_init(&limits);
+    limits.max_bytes = opts.max_memory_bytes;
+    if (sc_scene_load_limited(scene_path, &limits, &scene, &notes, &err) != SC_OK) {
         sc_notes_free(&notes);
         return cli_data_error(cmd, &err);
     }

@@ -722,54 +722,119 @@ sc_status sc_tiff_compression_parse(const char *text, sc_tiff_compression *out, 
     return SC_OK;
 }
 
+struct sc_image_pages {
+    sc_atomic_file *out;
+    const char *path;
+    TIFF *tif;
+    tiff_capture cap;    /* libtiff's first error over the whole file */
+    sc_tiff_memory mem;  /* the file assembled in memory for an output that cannot seek */
+    size_t count, next;  /* pages announced, pages written */
+    sc_sample_format format;
+    sc_image_write_options wo;
+};
+
+/* Each call captures libtiff's messages into the writer's buffer, keeping earlier ones. */
+static void capture_resume(tiff_capture *cap)
+{
+    pthread_once(&handlers_once, install_handlers);
+    capture_now = cap;
+}
+
+sc_status sc_image_pages_begin(sc_atomic_file *out, size_t count, uint64_t raw_bytes, sc_sample_format format,
+                               const sc_image_write_options *wo, sc_image_pages **writer, sc_error *err)
+{
+    *writer = NULL;
+    const char *path = sc_atomic_name(out);
+    if (format != SC_SAMPLE_UINT16 && format != SC_SAMPLE_FLOAT32)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: unknown sample format %d", path, (int)format);
+    if (count == 0)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: no pages to write", path);
+    sc_image_pages *w = calloc(1, sizeof *w);
+    if (!w)
+        return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", path);
+    w->out = out;
+    w->path = path;
+    w->count = count;
+    w->format = format;
+    if (wo)
+        w->wo = *wo;
+    else
+        sc_image_write_options_init(&w->wo);
+    /* Classic TIFF offsets are 32-bit; BigTIFF when the raw data could approach 4 GiB. */
+    const char *mode = raw_bytes > ((uint64_t)3 << 30) ? "w8" : "w";
+    capture_begin(&w->cap);
+    if (out->tmp_path) {
+        /* libtiff writes through its own descriptor; the temporary only reserves the name. */
+        fclose(out->fp);
+        out->fp = NULL;
+        w->tif = TIFFOpen(out->tmp_path, mode);
+    } else {
+        /* Standard output, a FIFO or a device cannot seek back: assemble, then write. */
+        w->tif = sc_tiff_memory_open(&w->mem, path, mode);
+    }
+    sc_status st = w->tif ? SC_OK : tiff_fail(err, SC_ERR_IO, &w->cap, path, "cannot create the TIFF file");
+    capture_end();
+    if (st) {
+        free(w->mem.data);
+        free(w);
+        return st;
+    }
+    *writer = w;
+    return SC_OK;
+}
+
+sc_status sc_image_pages_add(sc_image_pages *w, const sc_image *page, sc_error *err)
+{
+    if (w->next == w->count)
+        return sc_error_set(err, SC_ERR_INVALID, "%s: more pages than the %zu announced", w->path, w->count);
+    sc_status st = check_pages(w->path, page, 1, err);
+    if (st)
+        return st;
+    capture_resume(&w->cap);
+    st = write_page(w->tif, &w->cap, w->path, page, w->next, w->count, w->format, &w->wo, err);
+    capture_end();
+    w->next += st == SC_OK;
+    return st;
+}
+
+sc_status sc_image_pages_end(sc_image_pages *w, sc_error *err)
+{
+    if (!w)
+        return SC_OK;
+    sc_status st = SC_OK;
+    if (w->next != w->count)
+        st = sc_error_set(err, SC_ERR_INVALID, "%s: %zu of the %zu pages announced were written", w->path,
+                          w->next, w->count);
+    capture_resume(&w->cap);
+    TIFFClose(w->tif);
+    if (!st && w->cap.error[0])
+        st = tiff_fail(err, SC_ERR_IO, &w->cap, w->path, "error while writing");
+    capture_end();
+    if (!st && !w->out->tmp_path && fwrite(w->mem.data, 1, w->mem.size, w->out->fp) != w->mem.size)
+        st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", w->path, strerror(errno));
+    free(w->mem.data);
+    free(w);
+    return st;
+}
+
 sc_status sc_image_write_to(sc_atomic_file *out, const sc_image *pages, size_t count, sc_sample_format format,
                             const sc_image_write_options *wo, sc_error *err)
 {
     const char *path = sc_atomic_name(out);
-    sc_image_write_options defaults;
-    if (!wo) {
-        sc_image_write_options_init(&defaults);
-        wo = &defaults;
-    }
-    if (format != SC_SAMPLE_UINT16 && format != SC_SAMPLE_FLOAT32)
-        return sc_error_set(err, SC_ERR_INVALID, "%s: unknown sample format %d", path, (int)format);
     sc_status st = check_pages(path, pages, count, err);
     if (st)
         return st;
     uint64_t total = 0;
     for (size_t p = 0; p < count; p++)
         total += (uint64_t)pages[p].width * pages[p].height * (format == SC_SAMPLE_FLOAT32 ? 4 : 2);
-    /* Classic TIFF offsets are 32-bit; BigTIFF when the raw data could approach 4 GiB. */
-    const char *mode = total > ((uint64_t)3 << 30) ? "w8" : "w";
-    tiff_capture cap;
-    capture_begin(&cap);
-    TIFF *tif;
-    sc_tiff_memory mem = {0};
-    if (out->tmp_path) {
-        /* libtiff writes through its own descriptor; the temporary only reserves the name. */
-        fclose(out->fp);
-        out->fp = NULL;
-        tif = TIFFOpen(out->tmp_path, mode);
-    } else {
-        /* Standard output, a FIFO or a device cannot seek back: assemble, then write. */
-        tif = sc_tiff_memory_open(&mem, path, mode);
-    }
-    if (!tif) {
-        st = tiff_fail(err, SC_ERR_IO, &cap, path, "cannot create the TIFF file");
-        capture_end();
-        free(mem.data);
+    sc_image_pages *w;
+    if ((st = sc_image_pages_begin(out, count, total, format, wo, &w, err)))
         return st;
-    }
     for (size_t p = 0; p < count && !st; p++)
-        st = write_page(tif, &cap, path, &pages[p], p, count, format, wo, err);
-    TIFFClose(tif);
-    if (!st && cap.error[0])
-        st = tiff_fail(err, SC_ERR_IO, &cap, path, "error while writing");
-    capture_end();
-    if (!st && !out->tmp_path && fwrite(mem.data, 1, mem.size, out->fp) != mem.size)
-        st = sc_error_set(err, SC_ERR_IO, "%s: cannot write output file: %s", path, strerror(errno));
-    free(mem.data);
-    return st;
+        st = sc_image_pages_add(w, &pages[p], err);
+    sc_error end_err;
+    sc_status end = sc_image_pages_end(w, st ? &end_err : err);
+    return st ? st : end;
 }
 
 sc_status sc_image_write(const char *path, const sc_image *pages, size_t count, sc_sample_format format,

@@ -372,7 +372,15 @@ static sc_status resolve_brightness(sc_scene *s, sc_error *err)
         alone.background_e = 0;
         sc_image img;
         sc_render_info info;
-        SC_TRY(sc_simulate_frame(&alone, NULL, &img, &info, NULL, err));
+        /* the render is sensor-sized: bounded by the caller's memory limit before it starts */
+        sc_simulate_options so;
+        sc_simulate_options_init(&so);
+        so.max_memory_bytes = s->image_limits.max_bytes;
+        sc_status st = sc_simulate_frame(&alone, &so, &img, &info, NULL, err);
+        if (st != SC_OK) {
+            sc_error_prefix(err, "sources[%zu].peak_lobe_electrons (a render sets its brightness)", i);
+            return st;
+        }
         sc_image_free(&img);
         if (!(info.peak_lobe_e > 0))
             return sc_error_set(err, SC_ERR_INVALID,
@@ -385,7 +393,19 @@ static sc_status resolve_brightness(sc_scene *s, sc_error *err)
 
 sc_status sc_scene_load(const char *path, sc_scene *s, sc_notes *notes, sc_error *err)
 {
+    return sc_scene_load_limited(path, NULL, s, notes, err);
+}
+
+sc_status sc_scene_load_limited(const char *path, const sc_image_read_options *limits, sc_scene *s,
+                                sc_notes *notes, sc_error *err)
+{
     memset(s, 0, sizeof *s);
+    /* a sprite or a PSF image is read as luminance: only the size limits are the caller's */
+    sc_image_read_options_init(&s->image_limits);
+    if (limits) {
+        s->image_limits.max_pixels = limits->max_pixels;
+        s->image_limits.max_bytes = limits->max_bytes;
+    }
     cJSON *root = NULL;
     SC_TRY(sc_json_read_file(path, &root, err));
     s->path = strdup(path);

@@ -350,7 +350,8 @@ void sc_path_position(const sc_path *p, double t, double *x, double *y)
 
 /* ---- sources ---- */
 
-static sc_status parse_source(const sc_json_field *f, const char *dir, sc_source *src, sc_error *err)
+static sc_status parse_source(const sc_json_field *f, const char *dir, const sc_image_read_options *limits,
+                              sc_source *src, sc_error *err)
 {
     static const char *const kinds[] = {"point", "disk", "sprite", "text", NULL};
     static const char *const keys[] = {"type", "name", "position", "path", "photons", "spectrum", "waveform",
@@ -416,7 +417,7 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, sc_source
         char *file = sc_scene_join_path(dir, name);
         if (!file)
             return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-        sc_status st = sc_image_read(file, NULL, 0, &src->sprite, err);
+        sc_status st = sc_image_read(file, limits, 0, &src->sprite, err);
         free(file);
         if (st != SC_OK)
             return st;
@@ -467,7 +468,7 @@ sc_status sc_scene_parse_sources(const sc_json_field *arr, const char *dir, sc_s
     cJSON_ArrayForEach(node_i, arr->node) {
         sc_json_field e;
         sc_json_element(arr, i, node_i, &e);
-        SC_TRY(parse_source(&e, dir, &scene->sources[i], err));
+        SC_TRY(parse_source(&e, dir, &scene->image_limits, &scene->sources[i], err));
         i++;
     }
     return SC_OK;

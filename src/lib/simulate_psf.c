@@ -141,7 +141,13 @@ static sc_status measured_samples(const sc_scene *sc, sample_buf *b, sc_error *e
 {
     const sc_optics *o = &sc->optics;
     sc_image img = {0};
-    sc_status st = sc_image_read(o->psf_path, NULL, 0, &img, err);
+    /* luminance, within the limits the scene was loaded with (zero for a scene built by
+     * hand: the defaults) */
+    sc_image_read_options ro;
+    sc_image_read_options_init(&ro);
+    ro.max_pixels = sc->image_limits.max_pixels;
+    ro.max_bytes = sc->image_limits.max_bytes;
+    sc_status st = sc_image_read(o->psf_path, &ro, 0, &img, err);
     if (st != SC_OK)
         return st;
     size_t n = img.width * img.height, best = 0;

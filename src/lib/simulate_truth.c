@@ -225,15 +225,21 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
                              sc_atomic_file *out, size_t max_bytes, sc_error *err)
 {
     size_t W = sc->sensor.width, H = sc->sensor.height, n = W * H;
-    /* Every page is held until the file is written: bounded before the first. */
-    double need = (double)n * ((double)frames * sizeof(float) + sizeof(double));
+    /* Written page by page: one page and its accumulator are held at a time (an output
+     * that cannot seek, a FIFO or a device, also holds the compressed file). */
+    double need = (double)n * (sizeof(float) + sizeof(double));
     if (max_bytes && need > (double)max_bytes)
-        return sc_error_set(err, SC_ERR_LIMIT, "%s: the truth video (%zu frames of %zux%zu) needs %.3g MiB, over "
-                            "the memory limit of %.3g MiB (fewer video_frames, or --max-memory raises it)",
-                            sc->path, frames, W, H, need / 1048576.0, (double)max_bytes / 1048576.0);
-    sc_image *pages = calloc(frames, sizeof *pages);
+        return sc_error_set(err, SC_ERR_LIMIT, "%s: a page of the truth video (%zux%zu) needs %.3g MiB, over "
+                            "the memory limit of %.3g MiB (a smaller sensor, or --max-memory raises it)",
+                            sc->path, W, H, need / 1048576.0, (double)max_bytes / 1048576.0);
+    sc_image page = {0};
     double *acc = malloc(n * sizeof *acc);
-    sc_status st = pages && acc ? SC_OK : sc_error_set(err, SC_ERR_NOMEM, "out of memory for the truth video");
+    sc_status st = acc ? sc_image_alloc(&page, W, H, err)
+                       : sc_error_set(err, SC_ERR_NOMEM, "out of memory for the truth video");
+    sc_image_pages *writer = NULL;
+    if (st == SC_OK)
+        st = sc_image_pages_begin(out, frames, (uint64_t)n * frames * sizeof(float), SC_SAMPLE_FLOAT32, NULL,
+                                  &writer, err);
     double E = sc->rotation.schedule.exposure_s, dt = E / (double)frames;
     for (size_t p = 0; p < frames && st == SC_OK; p++) {
         memset(acc, 0, n * sizeof *acc);
@@ -246,15 +252,16 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
             if (e > 0)
                 sc_render_object(acc, W, H, &rs[i], x, y, e);
         }
-        st = sc_image_alloc(&pages[p], W, H, err);
-        for (size_t j = 0; j < n && st == SC_OK; j++)
-            pages[p].data[j] = (float)acc[j];
+        for (size_t j = 0; j < n; j++)
+            page.data[j] = (float)acc[j];
+        st = sc_image_pages_add(writer, &page, err);
     }
-    if (st == SC_OK)
-        st = sc_image_write_to(out, pages, frames, SC_SAMPLE_FLOAT32, NULL, err);
-    for (size_t p = 0; pages && p < frames; p++)
-        sc_image_free(&pages[p]);
-    free(pages);
+    if (writer) {
+        sc_error end_err;
+        sc_status end = sc_image_pages_end(writer, st ? &end_err : err);
+        st = st ? st : end;
+    }
+    sc_image_free(&page);
     free(acc);
     return st;
 }

@@ -29,6 +29,7 @@
 #define SPINCAM_IMAGE_H
 
 #include <stddef.h>
+#include <stdint.h>
 #include <spincam/error.h>
 
 /* Default pixel limit per page: 2^28 (about 16384 x 16384). */
@@ -101,5 +102,18 @@ struct sc_atomic_file;
  * aborts the output. */
 sc_status sc_image_write_to(struct sc_atomic_file *out, const sc_image *pages, size_t count,
                             sc_sample_format format, const sc_image_write_options *wo, sc_error *err);
+
+/* The same, one page at a time, so that a video larger than memory never needs all its
+ * pages at once: begin with the number of pages and their raw size in bytes (over 3 GiB:
+ * BigTIFF), add each page in order, end (always frees the writer; an error if fewer pages
+ * came than announced). wo, and the descriptions it points to, must stay valid until the
+ * end. An output that cannot seek (standard output, a FIFO, a device) still holds the
+ * compressed file in memory until the end. On any failure the caller aborts the output. */
+typedef struct sc_image_pages sc_image_pages;
+sc_status sc_image_pages_begin(struct sc_atomic_file *out, size_t count, uint64_t raw_bytes,
+                               sc_sample_format format, const sc_image_write_options *wo,
+                               sc_image_pages **writer, sc_error *err);
+sc_status sc_image_pages_add(sc_image_pages *writer, const sc_image *page, sc_error *err);
+sc_status sc_image_pages_end(sc_image_pages *writer, sc_error *err);
 
 #endif

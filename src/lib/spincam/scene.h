@@ -211,6 +211,9 @@ typedef struct sc_scene {
     sc_calibration_spec calibration;
     double substep_px;       /* sub-step rule: max motion per sub-step (default 0.5 px) */
     size_t video_frames;     /* truth video pages for extended scenes */
+    sc_image_read_options image_limits; /* the loader's caller's limits on the images the scene
+                                           names (sprites, a measured PSF), read at load or
+                                           at render time */
 } sc_scene;
 
 /* Sensor presets by name ("canon-5d3-iso800", "mv-2056x1542"); SC_ERR_INVALID if unknown.
@@ -220,6 +223,13 @@ sc_status sc_sensor_preset(const char *name, sc_sensor *out, sc_error *err);
 /* Reads and checks a scene file. Errors name the file and the field path. Notes (a sweep
  * longer than the PSF's rotational period) are appended to notes (may be NULL). */
 sc_status sc_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
+/* The same within the caller's limits (NULL: the library's defaults, as sc_scene_load): the
+ * images the scene names (sprites, a measured PSF) are read within limits->max_pixels and
+ * limits->max_bytes, and the renders that turn peak_lobe_electrons into photons (one
+ * sensor-sized image each) are refused before they start when they need more than
+ * limits->max_bytes (0: no limit). */
+sc_status sc_scene_load_limited(const char *path, const sc_image_read_options *limits, sc_scene *scene,
+                                sc_notes *notes, sc_error *err);
 void sc_scene_free(sc_scene *scene);
 
 /* Position of a source's path at time t. */
