@@ -5,9 +5,9 @@ AM_CPPFLAGS = -D_XOPEN_SOURCE=700 -I$(top_srcdir)/src/lib -I$(top_builddir)
 AM_CFLAGS = -std=c11 $(WARN_CFLAGS) $(SAN_CFLAGS)
 AM_LDFLAGS = $(SAN_LDFLAGS)
 DEP_CFLAGS = $(FFTW3_CFLAGS) $(FFTW3F_CFLAGS) $(TIFF_CFLAGS) $(GSL_CFLAGS) \
-	$(SERIALPORT_CFLAGS) $(CJSON_CFLAGS) $(CAIRO_CFLAGS)
+	$(SERIALPORT_CFLAGS) $(CJSON_CFLAGS) $(NETTLE_CFLAGS) $(CAIRO_CFLAGS)
 DEP_LIBS = $(FFTW3_LIBS) $(FFTW3F_LIBS) $(TIFF_LIBS) $(GSL_LIBS) \
-	$(SERIALPORT_LIBS) $(CJSON_LIBS) $(CAIRO_LIBS) -lpthread -lm
+	$(SERIALPORT_LIBS) $(CJSON_LIBS) $(NETTLE_LIBS) $(CAIRO_LIBS) -lpthread -lm
 
 lib_LTLIBRARIES = src/lib/libspincam.la
 src_lib_libspincam_la_SOURCES =
@@ -58,5 +58,6 @@ include $(srcdir)/am/video.am
 include $(srcdir)/am/rig.am
 include $(srcdir)/am/limits.am
 include $(srcdir)/am/harden.am
+include $(srcdir)/am/reports.am
 include $(srcdir)/am/consistency.am
 include $(srcdir)/am/outputs.am

@@ -32,6 +32,8 @@ need_pkg([TIFF], [libtiff-4 >= 4.1.0], [libtiff-dev])
 need_pkg([GSL], [gsl >= 2.5], [libgsl-dev])
 need_pkg([SERIALPORT], [libserialport >= 0.1.1], [libserialport-dev])
 need_pkg([CJSON], [libcjson >= 1.7.10], [libcjson-dev])
+# nettle: the SHA-256 of the calibration file a report names (sha256_* since 2.0).
+need_pkg([NETTLE], [nettle >= 3.4], [nettle-dev])
 # FFTW's threads libraries have no pkg-config file of their own.
 AC_CHECK_LIB([fftw3_threads], [fftw_init_threads], [FFTW3_LIBS="-lfftw3_threads $FFTW3_LIBS"],
   [AC_MSG_ERROR([libfftw3_threads not found: install the Debian package libfftw3-dev])], [$FFTW3_LIBS -lpthread])

@@ -21,7 +21,7 @@ JSON
 no_nan() {
     [ -s "$1" ] || fail "$1: no JSON report written"
     ! grep -E -i -q ':[[:space:]]*-?(nan|inf)' "$1" || fail "$1: NaN or infinity in the JSON"
-    grep -q '"schema":[[:space:]]*"spincam-flicker/1"' "$1" || fail "$1: no schema"
+    grep -q '"schema":[[:space:]]*"spincam-flicker/2"' "$1" || fail "$1: no schema"
 }
 run() { expect_status "$1" "$SPINCAM" flicker "$2" --psf "$3" --exposure 0.95ms --rpm 15000 ${4:-}; }
 
@@ -38,8 +38,8 @@ grep -q '"saturated_pixels":[[:space:]]*0' "$tmp/good.j" || fail "good scene: sa
 grep -q '"unresolved_flicker":[[:space:]]*false' "$tmp/good.j" || fail "good scene: unresolved flicker reported"
 grep -q '"usable_fraction":[[:space:]]*1,' "$tmp/good.j" || fail "good scene: usable fraction not 1"
 grep -q '"start_angle_estimated":[[:space:]]*true' "$tmp/good.j" || fail "good scene: start angle not flagged as estimated"
-# The CSV carries the signal, the recovery's impulse response (unit sum) and the spectrum.
-run 0 "$tmp/good.tif" "$tmp/good.psf.tif" "--csv $tmp/good.csv -q"
+# The series CSV carries the signal, the recovery's impulse response (unit sum) and the spectrum.
+run 0 "$tmp/good.tif" "$tmp/good.psf.tif" "--series $tmp/good.csv -q"
 awk -F, '$3 == "impulse" { s += $6; n++ } END { exit !(n > 2 && s > 0.999 && s < 1.001) }' "$tmp/good.csv" ||
     fail "good scene: impulse rows missing or not of unit sum"
 grep -q ',signal,' "$tmp/good.csv" && grep -q ',spectrum,' "$tmp/good.csv" || fail "good scene: CSV series missing"

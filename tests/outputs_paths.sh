@@ -4,6 +4,8 @@
 . "$top_srcdir/tests/prelude.sh"
 
 cd "$tmp"
+# The report's timestamp from a fixed clock: outputs of two runs compare equal.
+SOURCE_DATE_EPOCH=1700000000; export SOURCE_DATE_EPOCH
 cat >scene.json <<'JSON'
 {"sensor": {"width": 160, "height": 120},
  "optics": {"psf": "star", "lobes": 4, "radius_px": 30, "width_px": 1},
@@ -14,7 +16,7 @@ JSON
 expect_status 0 "$SPINCAM" simulate scene.json -o frame.tif --psf-out psf.tif
 flick() { "$SPINCAM" flicker frame.tif --psf psf.tif --exposure 0.95ms --rpm 15000 --direction cw "$@"; }
 expect_status 0 flick -q --json ref.json --csv ref.csv
-grep -q '"schema":[[:space:]]*"spincam-flicker/1"' ref.json || fail "reference JSON lacks its schema"
+grep -q '"schema":[[:space:]]*"spincam-flicker/2"' ref.json || fail "reference JSON lacks its schema"
 no_temporaries() {
     if find "$tmp" -name '*.tmp*' | grep -q .; then find "$tmp" -name '*.tmp*' >&2; fail "temporary left: $1"; fi
 }

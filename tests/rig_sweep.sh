@@ -30,6 +30,7 @@ grep -q '^3,.*,0,10,10,"[^"]*step-003.tif",""$' "$tmp/sweep.csv" || { cat "$tmp/
 grep -q '^1,ok,1000.000000,0.500000,16000000.000,0.005,1000.000000000,16000,0.500000,1000.000000000,0,' "$tmp/sweep.csv" || { cat "$tmp/sweep.csv"; fail "1 kHz row"; }
 expect_out "highest frequency measured within 0.5 %: 2000.000000 Hz (every step up to 2000.000000 Hz)"
 grep -q '"highest_within_tolerance_hz":[[:space:]]*2000' "$tmp/sweep.json" || { cat "$tmp/sweep.json"; fail "JSON report"; }
+grep -q '"tolerance_percent":[[:space:]]*0.5,' "$tmp/sweep.json" || { cat "$tmp/sweep.json"; fail "tolerance in percent"; }
 # amplitude response relative to the lowest step: (1 + 100/2000) / (1 + 2000/2000) = 0.525
 grep -q '^2,ok,2000.000000,.*,0.525,1,' "$tmp/sweep.csv" || { cat "$tmp/sweep.csv"; fail "amplitude response"; }
 # step 1 was captured twice (the reset), every other step once

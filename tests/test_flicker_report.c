@@ -2,7 +2,11 @@
  * NaN), CSV layout, text report contents. */
 #define _XOPEN_SOURCE 700
 #include <spincam/report.h>
+#include <spincam/digest.h>
 #include <spincam/fileio.h>
+
+#include <math.h>
+#include <stdlib.h>
 
 #include "flicker_synth.h"
 #include "testutil.h"
@@ -28,7 +32,7 @@ static void test_json(const sc_report_entry *e, const char *dir)
     char path[512];
     snprintf(path, sizeof path, "%s/report.json", dir);
     sc_error err;
-    CHECK(sc_report_write_json(path, e, 2, &err) == SC_OK, "%s", err.message);
+    CHECK(sc_report_write_json(path, NULL, e, 2, &err) == SC_OK, "%s", err.message);
     char *text = NULL;
     size_t size = 0;
     CHECK(sc_file_read_all(path, 1 << 24, &text, &size, &err) == SC_OK, "%s", err.message);
@@ -66,15 +70,15 @@ static void test_json(const sc_report_entry *e, const char *dir)
     CHECK(cJSON_GetObjectItem(b, "percent_flicker")->valuedouble < 1, "DC percent flicker");
     cJSON_Delete(root);
     free(text);
-    CHECK(sc_report_write_json("/nonexistent-dir/x.json", e, 2, &err) != SC_OK, "write to a missing dir");
+    CHECK(sc_report_write_json("/nonexistent-dir/x.json", NULL, e, 2, &err) != SC_OK, "write to a missing dir");
 }
 
-static void test_csv(const sc_report_entry *e, const char *dir)
+static void test_series(const sc_report_entry *e, const char *dir)
 {
     char path[512];
-    snprintf(path, sizeof path, "%s/report.csv", dir);
+    snprintf(path, sizeof path, "%s/series.csv", dir);
     sc_error err;
-    CHECK(sc_report_write_csv(path, e, 2, &err) == SC_OK, "%s", err.message);
+    CHECK(sc_report_write_series(path, e, 2, &err) == SC_OK, "%s", err.message);
     FILE *fp = fopen(path, "r");
     CHECK(fp != NULL, "CSV missing");
     if (!fp)
@@ -92,6 +96,131 @@ static void test_csv(const sc_report_entry *e, const char *dir)
     CHECK(signal == 2000, "signal rows %zu", signal);
     CHECK(spectrum == want_spec, "spectrum rows %zu, want %zu", spectrum, want_spec);
     CHECK(rows == signal + spectrum, "other rows");
+}
+
+/* Splits one CSV line (no quoted commas in these rows) into at most max cells. */
+static size_t split(char *line, char **cells, size_t max)
+{
+    size_t n = 0;
+    line[strcspn(line, "\r\n")] = 0;
+    for (char *p = line; n < max;) {
+        cells[n++] = p;
+        char *c = strchr(p, ',');
+        if (!c)
+            break;
+        *c = 0;
+        p = c + 1;
+    }
+    return n;
+}
+
+/* --csv: the header is the JSON keys, each row's cells the JSON values (empty = null). */
+static void test_metrics_table(const sc_report_entry *e, const char *dir)
+{
+    char path[512], jpath[512];
+    snprintf(path, sizeof path, "%s/metrics.csv", dir);
+    snprintf(jpath, sizeof jpath, "%s/metrics.json", dir);
+    sc_error err;
+    CHECK(sc_report_write_csv(path, e, 2, &err) == SC_OK, "%s", err.message);
+    CHECK(sc_report_write_json(jpath, NULL, e, 2, &err) == SC_OK, "%s", err.message);
+    char *text = NULL, *json = NULL;
+    size_t size;
+    CHECK(sc_file_read_all(path, 1 << 20, &text, &size, &err) == SC_OK, "%s", err.message);
+    CHECK(sc_file_read_all(jpath, 1 << 24, &json, &size, &err) == SC_OK, "%s", err.message);
+    if (!text || !json)
+        return;
+    cJSON *root = cJSON_Parse(json);
+    cJSON *src = cJSON_GetObjectItem(root, "sources");
+    char *lines[4] = {0};
+    size_t nl = 0;
+    for (char *p = strtok(text, "\n"); p && nl < 4; p = strtok(NULL, "\n"))
+        lines[nl++] = p;
+    CHECK(nl == 3, "header and two rows, got %zu lines", nl);
+    char *head[64], *row[64];
+    size_t nh = split(lines[0], head, 64);
+    const char *const *cols = sc_report_csv_columns();
+    size_t nc = 0;
+    while (cols[nc])
+        nc++;
+    CHECK(nh == nc && nc >= 20, "header has %zu columns, the table %zu", nh, nc);
+    for (size_t k = 0; k < 2 && k + 1 < nl; k++) {
+        cJSON *o = cJSON_GetArrayItem(src, (int)k);
+        size_t nr = split(lines[k + 1], row, 64);
+        CHECK(nr == nh, "row %zu has %zu cells", k, nr);
+        for (size_t c = 0; c < nh && c < nr; c++) {
+            const cJSON *v = cJSON_GetObjectItem(o, head[c]);
+            CHECK(v != NULL, "column %s is not a JSON key", head[c]);
+            if (!v)
+                continue;
+            if (cJSON_IsNull(v))
+                CHECK(row[c][0] == 0, "%s: null in JSON, '%s' in CSV", head[c], row[c]);
+            else if (cJSON_IsNumber(v))
+                CHECK(fabs(strtod(row[c], NULL) - v->valuedouble) <= 1e-8 * fabs(v->valuedouble) + 1e-12,
+                      "%s row %zu: %s vs %.17g", head[c], k, row[c], v->valuedouble);
+            else if (cJSON_IsBool(v))
+                CHECK(!strcmp(row[c], cJSON_IsTrue(v) ? "true" : "false"), "%s: %s", head[c], row[c]);
+            else if (cJSON_IsString(v))
+                CHECK(!strcmp(row[c], v->valuestring), "%s: '%s' vs '%s'", head[c], row[c], v->valuestring);
+        }
+    }
+    /* One unit convention: no fraction hides under a bare name. */
+    cJSON *a = cJSON_GetArrayItem(src, 0);
+    CHECK(cJSON_GetObjectItem(a, "duty_cycle_percent") && !cJSON_GetObjectItem(a, "duty_cycle"),
+          "duty cycle key");
+    CHECK_NEAR(cJSON_GetObjectItem(a, "resolvable_tolerance_percent")->valuedouble, 10, 1e-12, "tolerance %%");
+    cJSON_Delete(root);
+    free(text);
+    free(json);
+}
+
+/* The run object: rig settings with their origins, the calibration's SHA-256. */
+static void test_run(const sc_report_entry *e, const char *dir)
+{
+    char path[512], cal[512];
+    snprintf(path, sizeof path, "%s/run.json", dir);
+    snprintf(cal, sizeof cal, "%s/abc.json", dir);
+    FILE *fp = fopen(cal, "w");
+    fputs("abc", fp);
+    fclose(fp);
+    sc_report_run run;
+    memset(&run, 0, sizeof run);
+    run.command = "flicker";
+    run.version = "9.9";
+    run.rpm = 15000;
+    run.rpm_origin = SC_ORIGIN_CALIBRATION;
+    run.direction = -1;
+    run.direction_origin = SC_ORIGIN_OPTION;
+    run.exposure_s = 0.95e-3;
+    run.exposure_origin = SC_ORIGIN_EXIF;
+    run.calibration_file = cal;
+    run.method = "tv";
+    sc_error err;
+    CHECK(sc_file_sha256(cal, run.calibration_sha256, &err) == SC_OK, "%s", err.message);
+    /* FIPS 180-2's first example. */
+    CHECK(!strcmp(run.calibration_sha256, "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"),
+          "sha256(abc) = %s", run.calibration_sha256);
+    CHECK(sc_file_sha256("/nonexistent/x", run.calibration_sha256 + 0 * 0, &err) == SC_ERR_IO &&
+          strstr(err.message, "/nonexistent/x"), "missing file named");
+    CHECK(sc_file_sha256(cal, run.calibration_sha256, &err) == SC_OK, "%s", err.message);
+    setenv("SOURCE_DATE_EPOCH", "1700000000", 1);
+    sc_report_run_stamp(&run);
+    CHECK(!strcmp(run.timestamp_utc, "2023-11-14T22:13:20Z"), "stamp %s", run.timestamp_utc);
+    CHECK(sc_report_write_json(path, &run, e, 2, &err) == SC_OK, "%s", err.message);
+    char *text = NULL;
+    size_t size;
+    CHECK(sc_file_read_all(path, 1 << 24, &text, &size, &err) == SC_OK, "%s", err.message);
+    cJSON *root = text ? cJSON_Parse(text) : NULL;
+    cJSON *r = cJSON_GetObjectItem(root, "run");
+    CHECK(cJSON_IsObject(r), "run object");
+    CHECK(!strcmp(cJSON_GetObjectItem(r, "direction")->valuestring, "cw"), "direction");
+    CHECK(!strcmp(cJSON_GetObjectItem(r, "rpm_origin")->valuestring, "calibration"), "rpm origin");
+    CHECK(!strcmp(cJSON_GetObjectItem(r, "exposure_origin")->valuestring, "exif"), "exposure origin");
+    CHECK_NEAR(cJSON_GetObjectItem(r, "rpm")->valuedouble, 15000, 0, "rpm");
+    cJSON *c = cJSON_GetObjectItem(r, "calibration");
+    CHECK(!strcmp(cJSON_GetObjectItem(c, "sha256")->valuestring, run.calibration_sha256), "sha in JSON");
+    CHECK(cJSON_IsObject(cJSON_GetObjectItem(r, "options")), "options");
+    cJSON_Delete(root);
+    free(text);
 }
 
 static void test_text(const sc_report_entry *e, const char *dir)
@@ -112,7 +241,8 @@ static void test_text(const sc_report_entry *e, const char *dir)
                           "fundamental", "120.000000 Hz", "periods captured", "harmonics",
                           "percent flicker", "flicker index", "IEEE 1789-2015", "high risk",
                           "SVM", "PstLM", "n/a: needs a record of >= 20 s", "JA10", "duty cycle",
-                          "min / mean / max", "no flicker", "ieee1789", NULL};
+                          "min / mean / max", "no flicker", "ieee1789", "percent_flicker",
+                          "flicker_index", "fundamental_hz", NULL};
     for (int i = 0; must[i]; i++)
         CHECK_CONTAINS(buf, must[i]);
     CHECK(!strstr(buf, "nan"), "nan in text report");
@@ -124,9 +254,11 @@ int main(void)
     CHECK(mkdtemp(dir) != NULL, "mkdtemp");
     sc_flicker_report r[2];
     make_reports(r);
-    sc_report_entry e[2] = {{"a.tif", 0, &r[0]}, {"b.tif", 0, &r[1]}};
+    sc_report_entry e[2] = {{"a.tif", 0, &r[0], SC_ORIGIN_OPTION}, {"b.tif", 0, &r[1], SC_ORIGIN_EXIF}};
     test_json(e, dir);
-    test_csv(e, dir);
+    test_series(e, dir);
+    test_metrics_table(e, dir);
+    test_run(e, dir);
     test_text(e, dir);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);

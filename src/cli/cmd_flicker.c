@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <spincam/digest.h>
 #include <spincam/flicker.h>
 #include <spincam/psf.h>
 #include <spincam/report.h>
@@ -49,8 +50,10 @@ static void usage(void)
            "      --exposure-uncertainty U  relative 1-sigma of --exposure (default 0.1%%)\n"
            "      --reference X,Y=FREQ  the source at X,Y flickers at FREQ (e.g. the rig's LED):\n"
            "                          calibrates the time base of every source on it\n"
-           "      --json FILE         write the report as JSON (schema spincam-flicker/1)\n"
-           "      --csv FILE          write signals and spectra as CSV\n"
+           "      --json FILE         write the report as JSON (schema spincam-flicker/2)\n"
+           "      --csv FILE          write the metrics table as CSV (one row per source and\n"
+           "                          frame, columns named by their JSON keys)\n"
+           "      --series FILE       write the waveforms, impulse responses and spectra as CSV\n"
            "      --plot FILE         write waveform, spectrum and IEEE 1789 chart as PNG\n"
            "  -q, --quiet             no text report on stdout\n"
            CLI_IMAGE_OPTIONS_HELP
@@ -63,9 +66,9 @@ static void usage(void)
 typedef enum accuracy { ACCURACY_BALANCED = 0, ACCURACY_FAST, ACCURACY_BEST } accuracy;
 
 typedef struct flicker_args {
-    const char *psf, *calib, *json, *csv, *plot;
+    const char *psf, *calib, *json, *csv, *series, *plot;
     double exposure_s, rpm, start_angle_deg;
-    int have_exposure, have_rpm, have_start, have_method, have_samples, quiet, find_sources;
+    int have_exposure, have_rpm, have_direction, have_start, have_method, have_samples, quiet, find_sources;
     accuracy accuracy;
     double rpm_uncertainty, exposure_uncertainty;
     int have_reference;
@@ -161,6 +164,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         {"samples", required_argument, NULL, 'n'}, {"accuracy", required_argument, NULL, 'A'},
         {"json", required_argument, NULL, 'j'}, {"csv", required_argument, NULL, 'v'},
         {"plot", required_argument, NULL, 'P'}, {"quiet", no_argument, NULL, 'q'},
+        {"series", required_argument, NULL, 'S'},
         {"rpm-uncertainty", required_argument, NULL, 'U'},
         {"exposure-uncertainty", required_argument, NULL, 'E'},
         {"reference", required_argument, NULL, 'R'},
@@ -191,6 +195,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'd':
             if (sc_direction_parse(optarg, &a->direction, &err))
                 return cli_usage_error(CMD, "--direction: %s", err.message);
+            a->have_direction = 1;
             break;
         case 's':
             if (a->source_count == MAX_SOURCES)
@@ -239,6 +244,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
             break;
         case 'j': a->json = optarg; break;
         case 'v': a->csv = optarg; break;
+        case 'S': a->series = optarg; break;
         case 'P': a->plot = optarg; break;
         case 'q': a->quiet = 1; break;
         case 'F': a->find_sources = 1; break;
@@ -283,7 +289,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
                                     "configure again");
 #endif
     const cli_output outs[] = {{"--json", a->json, SC_OUTPUT_TEXT}, {"--csv", a->csv, SC_OUTPUT_TEXT},
-                               {"--plot", a->plot, SC_OUTPUT_BINARY}};
+                               {"--series", a->series, SC_OUTPUT_TEXT}, {"--plot", a->plot, SC_OUTPUT_BINARY}};
     int to_stdout, rc = cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
     /* An output on standard output replaces the text report there. */
     if (to_stdout)
@@ -531,7 +537,7 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
             failed++;
             continue;
         }
-        res->entries[res->count] = (sc_report_entry){path, i, &res->reports[res->count]};
+        res->entries[res->count] = (sc_report_entry){path, i, &res->reports[res->count], SC_ORIGIN_OPTION};
         res->count++;
     }
     free(points);
@@ -573,13 +579,62 @@ static int apply_reference(const flicker_args *a, results *res)
     return EXIT_OK;
 }
 
+static const char *const ACCURACY_NAMES[] = {[ACCURACY_BALANCED] = "balanced", [ACCURACY_FAST] = "fast",
+                                             [ACCURACY_BEST] = "best"};
+
+/* What the report rests on: program, rig settings and their origins, the calibration file
+ * and its SHA-256, every option in effect. */
+static int fill_run(const flicker_args *a, sc_report_run *run)
+{
+    static const char *const channels[] = {"luminance", "red", "green", "blue"};
+    memset(run, 0, sizeof *run);
+    run->command = CMD;
+    run->version = PACKAGE_VERSION;
+    sc_report_run_stamp(run);
+    run->rpm = a->rpm;
+    run->rpm_origin = SC_ORIGIN_OPTION;
+    run->direction = (int)a->direction;
+    run->direction_origin = a->have_direction ? SC_ORIGIN_OPTION : SC_ORIGIN_DEFAULT;
+    run->exposure_s = a->exposure_s;
+    run->exposure_origin = SC_ORIGIN_OPTION;
+    run->calibration_file = a->calib ? a->calib : a->psf;
+    run->calibration_kind = a->calib ? "calibration json" : "psf image";
+    sc_error err;
+    if (sc_file_sha256(run->calibration_file, run->calibration_sha256, &err))
+        return cli_data_error(CMD, &err);
+    run->method = sc_method_name(a->recover.method);
+    run->accuracy = ACCURACY_NAMES[a->accuracy];
+    run->samples = a->recover.samples;
+    run->max_iterations = a->recover.max_iterations;
+    run->tolerance = a->recover.tolerance;
+    run->start_angle_given = a->have_start;
+    run->start_angle_deg = a->start_angle_deg;
+    run->rpm_uncertainty = a->rpm_uncertainty;
+    run->exposure_uncertainty = a->exposure_uncertainty;
+    run->reference_given = a->have_reference;
+    run->reference_x = a->reference.x;
+    run->reference_y = a->reference.y;
+    run->reference_hz = a->reference_hz;
+    run->find_sources = a->find_sources;
+    run->sources_given = a->source_count;
+    run->sources = a->sources;
+    run->channel = channels[a->read.channel + 1];
+    run->max_pixels = a->read.max_pixels ? a->read.max_pixels : SC_IMAGE_DEFAULT_MAX_PIXELS;
+    run->max_memory_bytes = a->read.max_bytes;
+    return EXIT_OK;
+}
+
 static int write_outputs(const flicker_args *a, const results *res, size_t frames)
 {
     sc_error err;
     /* Entries point into the reports array, which may have moved while growing. */
     for (size_t i = 0; i < res->count; i++)
         res->entries[i].report = &res->reports[i];
+    sc_report_run run;
+    if (fill_run(a, &run) != EXIT_OK)
+        return EXIT_DATA;
     if (!a->quiet) {
+        sc_report_text_run(stdout, &run, &err);
         for (size_t i = 0; i < res->count; i++) {
             if (i)
                 putchar('\n');
@@ -590,9 +645,11 @@ static int write_outputs(const flicker_args *a, const results *res, size_t frame
             sc_report_summary(stdout, res->entries, res->count, &err);
         }
     }
-    if (a->json && sc_report_write_json(a->json, res->entries, res->count, &err))
+    if (a->json && sc_report_write_json(a->json, &run, res->entries, res->count, &err))
         return cli_data_error(CMD, &err);
     if (a->csv && sc_report_write_csv(a->csv, res->entries, res->count, &err))
+        return cli_data_error(CMD, &err);
+    if (a->series && sc_report_write_series(a->series, res->entries, res->count, &err))
         return cli_data_error(CMD, &err);
     if (a->plot && res->count && plot_flicker_png(a->plot, res->entries, res->count, &err))
         return cli_data_error(CMD, &err);

@@ -1,18 +1,24 @@
-/* The JSON report: {"schema": "spincam-flicker/1", "sources": [ ... ]}. Numbers that are
- * not available are null with a "<name>_na" string saying why; NaN is never written. */
+/* The JSON report: {"schema": "spincam-flicker/2", "run": {...}, "sources": [ ... ]}.
+ * Numbers that are not available are null with a "<name>_na" string saying why; NaN is
+ * never written. Units: see spincam/report.h (a percentage has "percent" in its key). */
 #include <spincam/report.h>
 #include <spincam/json.h>
 
 #include <math.h>
 
-static void add_metric(cJSON *o, const char *name, const sc_metric *m)
+static void add_scaled_metric(cJSON *o, const char *name, const sc_metric *m, double scale)
 {
-    sc_json_add_number(o, name, m->available ? m->value : NAN);
+    sc_json_add_number(o, name, m->available ? scale * m->value : NAN);
     if (!m->available) {
         char key[64];
         snprintf(key, sizeof key, "%s_na", name);
         cJSON_AddStringToObject(o, key, m->reason);
     }
+}
+
+static void add_metric(cJSON *o, const char *name, const sc_metric *m)
+{
+    add_scaled_metric(o, name, m, 1.0);
 }
 
 static cJSON *ieee_object(const sc_ieee1789 *v)
@@ -43,6 +49,8 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     sc_json_add_number(o, "y", r->y);
     sc_json_add_number(o, "sample_rate_hz", r->sample_rate_hz);
     sc_json_add_number(o, "exposure_s", r->exposure_s);
+    if (e->exposure_origin)
+        cJSON_AddStringToObject(o, "exposure_origin", e->exposure_origin);
     sc_json_add_number(o, "record_s", r->record_s);
     sc_json_add_number(o, "sweep_deg", r->sweep_deg);
     sc_json_add_number(o, "start_angle_deg", r->start_angle_deg);
@@ -65,7 +73,7 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     cJSON_AddNumberToObject(o, "whole_periods", (double)r->whole_periods);
     sc_json_add_number(o, "resolvable_hz", r->resolvable_hz);
     sc_json_add_number(o, "resolvable_factor", r->resolvable_factor);
-    sc_json_add_number(o, "resolvable_tolerance", r->resolvable_tolerance);
+    sc_json_add_number(o, "resolvable_tolerance_percent", 100 * r->resolvable_tolerance);
     cJSON_AddStringToObject(o, "resolvable_basis", r->resolvable_basis ? r->resolvable_basis : "");
     sc_json_add_number(o, "transfer_fundamental", r->transfer_fundamental);
     cJSON_AddStringToObject(o, "verdict", r->verdict ? r->verdict : "");
@@ -84,7 +92,7 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     cJSON_AddItemToObject(o, "ieee1789_detail", ieee_object(&r->ieee1789));
     add_metric(o, "svm", &r->svm);
     add_metric(o, "pstlm", &r->pstlm);
-    add_metric(o, "duty_cycle", &r->duty_cycle);
+    add_scaled_metric(o, "duty_cycle_percent", &r->duty_cycle, 100.0);
     cJSON *ja = cJSON_AddArrayToObject(o, "ja10");
     for (size_t b = 0; ja && b < SC_JA10_BANDS; b++) {
         cJSON *band = cJSON_CreateObject();
@@ -123,12 +131,19 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     return o;
 }
 
-sc_status sc_report_write_json(const char *path, const sc_report_entry *entries, size_t n,
-                               sc_error *err)
+sc_status sc_report_write_json(const char *path, const sc_report_run *run,
+                               const sc_report_entry *entries, size_t n, sc_error *err)
 {
     cJSON *root = cJSON_CreateObject();
-    cJSON *arr = root ? cJSON_AddArrayToObject(root, "sources") : NULL;
-    if (!root || !cJSON_AddStringToObject(root, "schema", SC_REPORT_SCHEMA) || !arr) {
+    int ok = root && cJSON_AddStringToObject(root, "schema", SC_REPORT_SCHEMA);
+    if (ok && run) {
+        cJSON *ro = sc_report_json_run(run);
+        ok = ro && cJSON_AddItemToObject(root, "run", ro);
+        if (!ok)
+            cJSON_Delete(ro);
+    }
+    cJSON *arr = ok ? cJSON_AddArrayToObject(root, "sources") : NULL;
+    if (!arr) {
         cJSON_Delete(root);
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory for the JSON report", path);
     }

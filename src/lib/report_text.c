@@ -21,8 +21,13 @@ sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
     const sc_fundamental *f = &r->fundamental;
     fprintf(fp, "%s, source %zu at (%.2f, %.2f)\n", e->frame ? e->frame : "signal", e->source, r->x, r->y);
     fprintf(fp, "  %-30s %.6g S/s\n", "sample rate", r->sample_rate_hz);
-    fprintf(fp, "  %-30s %.6g ms (%zu samples, sweep %.2f deg)\n", "exposure", r->exposure_s * 1e3,
+    fprintf(fp, "  %-30s %.6g ms (%zu samples, sweep %.2f deg)", "exposure", r->exposure_s * 1e3,
             r->samples, r->sweep_deg);
+    if (e->exposure_origin && strcmp(e->exposure_origin, SC_ORIGIN_OPTION))
+        fprintf(fp, ", from the %s", !strcmp(e->exposure_origin, SC_ORIGIN_EXIF) ? "frame's EXIF ExposureTime"
+                                     : !strcmp(e->exposure_origin, SC_ORIGIN_CALIBRATION) ? "calibration"
+                                     : e->exposure_origin);
+    fputc('\n', fp);
     fprintf(fp, "  %-30s %.6g Hz (fs/2 = %.6g Hz; amplitudes within %.0f %% below it)\n",
             "resolvable limit", r->resolvable_hz, 0.5 * r->sample_rate_hz,
             100 * r->resolvable_tolerance);
@@ -84,33 +89,49 @@ sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
     return SC_OK;
 }
 
-static void cell(FILE *fp, const sc_metric *m, int digits)
+static void cell(FILE *fp, const sc_metric *m, int width, int digits)
 {
     if (m->available)
-        fprintf(fp, "%9.*f", digits, m->value);
+        fprintf(fp, "%*.*f", width, digits, m->value);
     else
-        fprintf(fp, "%9s", "n/a");
+        fprintf(fp, "%*s", width, "n/a");
 }
 
 sc_status sc_report_summary(FILE *fp, const sc_report_entry *entries, size_t n, sc_error *err)
 {
-    fprintf(fp, "%-24s %3s %17s %13s %9s %9s  %s\n", "frame", "src", "position", "fundamental_hz",
-            "mod_pct", "fi", "ieee1789");
+    /* The column names are the JSON keys (and the --csv metrics table's header). */
+    fprintf(fp, "%-24s %6s %9s %9s %14s %15s %13s  %s\n", "frame", "source", "x", "y", "fundamental_hz",
+            "percent_flicker", "flicker_index", "ieee1789");
     for (size_t i = 0; i < n; i++) {
         const sc_flicker_report *r = entries[i].report;
-        char pos[40];
-        snprintf(pos, sizeof pos, "(%.1f, %.1f)", r->x, r->y);
-        fprintf(fp, "%-24s %3zu %17s ", entries[i].frame ? entries[i].frame : "-", entries[i].source, pos);
+        fprintf(fp, "%-24s %6zu %9.2f %9.2f ", entries[i].frame ? entries[i].frame : "-", entries[i].source,
+                r->x, r->y);
         if (r->flicker_detected)
             fprintf(fp, "%14.4f ", r->fundamental.frequency_hz);
         else
             fprintf(fp, "%14s ", r->unresolved_flicker ? "unresolved" : "no flicker");
-        cell(fp, &r->percent_flicker, 3);
+        cell(fp, &r->percent_flicker, 15, 3);
         fputc(' ', fp);
-        cell(fp, &r->flicker_index, 4);
+        cell(fp, &r->flicker_index, 13, 4);
         fprintf(fp, "  %s\n", sc_ieee1789_name(r->ieee1789.verdict));
     }
     if (ferror(fp))
         return sc_error_set(err, SC_ERR_IO, "cannot write the summary");
+    return SC_OK;
+}
+
+sc_status sc_report_text_run(FILE *fp, const sc_report_run *run, sc_error *err)
+{
+    fprintf(fp, "spincam %s %s, %s\n", run->command ? run->command : "", run->version ? run->version : "",
+            run->timestamp_utc);
+    fprintf(fp, "  %-30s %.6g rpm (%s), %s (%s), exposure %.6g ms (%s)\n", "rig", run->rpm, run->rpm_origin,
+            run->direction < 0 ? "cw" : "ccw", run->direction_origin, run->exposure_s * 1e3,
+            run->exposure_origin);
+    if (run->calibration_file)
+        fprintf(fp, "  %-30s %s (%s, sha256 %.16s...)\n", "calibration", run->calibration_file,
+                run->calibration_kind ? run->calibration_kind : "", run->calibration_sha256);
+    fputc('\n', fp);
+    if (ferror(fp))
+        return sc_error_set(err, SC_ERR_IO, "cannot write the report");
     return SC_OK;
 }

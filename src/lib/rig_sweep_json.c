@@ -57,7 +57,7 @@ static sc_status report_json(const sc_rigsweep_row *rows, const sc_rigsweep_reco
     cJSON *steps = root ? cJSON_CreateArray() : NULL;
     int ok = root && steps && cJSON_AddStringToObject(root, "schema", SC_RIGSWEEP_SCHEMA);
     if (ok) {
-        sc_json_add_number(root, "tolerance", tolerance);
+        sc_json_add_number(root, "tolerance_percent", 100 * tolerance);
         sc_json_add_number(root, "highest_within_tolerance_hz", sum.highest_within_hz);
         sc_json_add_number(root, "contiguous_within_tolerance_hz", sum.contiguous_within_hz);
         sc_json_add_number(root, "amplitude_at_highest", sum.amplitude_at_highest);
