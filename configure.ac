@@ -40,6 +40,12 @@ AC_CHECK_LIB([fftw3_threads], [fftw_init_threads], [FFTW3_LIBS="-lfftw3_threads 
 AC_CHECK_LIB([fftw3f_threads], [fftwf_init_threads], [FFTW3F_LIBS="-lfftw3f_threads $FFTW3F_LIBS"],
   [AC_MSG_ERROR([libfftw3f_threads not found: install the Debian package libfftw3-dev])], [$FFTW3F_LIBS -lpthread])
 AC_SEARCH_LIBS([cos], [m])
+# libtiff hands EXIF rationals back as float or double depending on its version; 4.5
+# says which (TIFFFieldSetGetSize).
+save_LIBS=$LIBS
+LIBS="$TIFF_LIBS $LIBS"
+AC_CHECK_FUNCS([TIFFFieldSetGetSize])
+LIBS=$save_LIBS
 AC_CHECK_HEADERS([sys/mman.h])
 
 # cairo draws the --plot figures; without it spincam still builds and says how to get plots.

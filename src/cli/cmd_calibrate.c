@@ -8,12 +8,14 @@
 #include <string.h>
 
 #include <spincam/psf.h>
+#include <spincam/rotation.h>
 
 static const char *const CMD = "calibrate";
 
 static void usage(void)
 {
-    printf("Usage: spincam calibrate PSF.tif [--dark DARK.tif] [-o calib.json]\n\n"
+    printf("Usage: spincam calibrate PSF.tif [--dark DARK.tif] [-o calib.json]\n"
+           "                         [--rpm R] [--direction D] [--exposure T]\n\n"
            "Calibrates the PSF from a stationary image of one or more point sources seen\n"
            "through the grating at angle 0: finds each DC spot to sub-pixel accuracy,\n"
            "subtracts the background, detects saturated pixels (kept out of the model),\n"
@@ -31,6 +33,9 @@ static void usage(void)
            "      --focal-length F lens focal length (12mm); with --pixel-pitch the wavelength\n"
            "      --pixel-pitch P  comes from the lobe radius (5.86um); else from the cross\n"
            "                       orders' radius over the first orders'\n"
+           "      --rpm R          the rig's grating speed, stored as the default for flicker\n"
+           "      --direction D    ccw or cw, the rig's turning direction, stored likewise\n"
+           "      --exposure T     the camera's exposure (0.95ms), stored likewise\n"
            "  -q, --quiet          no summary\n"
            CLI_IMAGE_OPTIONS_HELP
            "  -h, --help           this help\n"
@@ -45,6 +50,16 @@ static void summary(const sc_calibration *cal, const char *path)
     if (cal->saturation_dn > 0)
         printf(", saturation at %.6g DN", cal->saturation_dn);
     printf(")\n");
+    if (cal->rig.rpm > 0 || cal->rig.exposure_s > 0 || cal->rig.direction) {
+        printf("  rig defaults for flicker:");
+        if (cal->rig.rpm > 0)
+            printf(" %.6g rpm", cal->rig.rpm);
+        if (cal->rig.direction)
+            printf(" %s", cal->rig.direction < 0 ? "cw" : "ccw");
+        if (cal->rig.exposure_s > 0)
+            printf(" exposure %.6g ms", cal->rig.exposure_s * 1e3);
+        printf("\n");
+    }
     for (size_t i = 0; i < cal->count; i++) {
         const sc_psf *p = &cal->psfs[i];
         printf("  source %zu at (%.2f, %.2f): DC peak %.4g DN%s, background %.4g DN, noise %.3g DN\n",
@@ -76,9 +91,13 @@ int sc_cli_calibrate(int argc, char **argv)
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'P'},
         {"lines-per-mm", required_argument, NULL, 'L'}, {"focal-length", required_argument, NULL, 'F'},
         {"pixel-pitch", required_argument, NULL, 'X'}, {"max-memory", required_argument, NULL, 'M'},
+        {"rpm", required_argument, NULL, 'r'}, {"direction", required_argument, NULL, 'D'},
+        {"exposure", required_argument, NULL, 'e'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     const char *output = "calib.json", *dark_path = NULL;
     double focal_m = 0, pitch_m = 0;
+    sc_rig_defaults rig = {0, 0, 0};
+    sc_error err;
     int quiet = 0;
     sc_calibrate_options copts;
     sc_calibrate_options_init(&copts);
@@ -118,6 +137,26 @@ int sc_cli_calibrate(int argc, char **argv)
             if (cli_quantity(CMD, "--pixel-pitch", optarg, SC_UNIT_LENGTH, SC_POSITIVE, &pitch_m))
                 return EXIT_USAGE;
             break;
+        case 'r':
+            if (cli_quantity(CMD, "--rpm", optarg, SC_UNIT_SPEED, SC_POSITIVE, &rig.rpm))
+                return EXIT_USAGE;
+            if (rig.rpm > 1e6)
+                return cli_usage_error(CMD, "--rpm: %g rpm is absurd (at most 1e+06)", rig.rpm);
+            break;
+        case 'e':
+            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &rig.exposure_s))
+                return EXIT_USAGE;
+            if (rig.exposure_s > 10)
+                return cli_usage_error(CMD, "--exposure: %g s is absurd for a spinning-grating frame (at most "
+                                            "10 s)", rig.exposure_s);
+            break;
+        case 'D': {
+            sc_direction dir;
+            if (sc_direction_parse(optarg, &dir, &err))
+                return cli_usage_error(CMD, "--direction: %s", err.message);
+            rig.direction = (int)dir;
+            break;
+        }
         case 'q': quiet = 1; break;
         case 'c':
             if (cli_channel(CMD, optarg, &ropts))
@@ -150,7 +189,6 @@ int sc_cli_calibrate(int argc, char **argv)
     if (rc != EXIT_OK)
         return rc;
     const char *path = argv[optind];
-    sc_error err;
     sc_image img = {0}, dark = {0};
     if (sc_image_read(path, &ropts, 0, &img, &err))
         return cli_data_error(CMD, &err);
@@ -166,6 +204,7 @@ int sc_cli_calibrate(int argc, char **argv)
         return cli_data_error(CMD, &err);
     for (size_t i = 0; i < cal.notes.count; i++)
         cli_warn(CMD, "%s: %s", path, cal.notes.items[i]);
+    cal.rig = rig;
     st = sc_calibration_save(&cal, output, &err);
     if (st) {
         sc_calibration_free(&cal);

@@ -26,7 +26,7 @@ static const char *const CMD = "flicker";
 static void usage(void)
 {
     printf("Usage: spincam flicker FRAME.tif... (--psf PSF.tif | --calib calib.json)\n"
-           "                       --exposure T --rpm R [OPTIONS]\n\n"
+           "                       [--exposure T] [--rpm R] [OPTIONS]\n\n"
            "Recovers the light signal of every point source in each frame from the lobes'\n"
            "arcs and reports its flicker: fundamental frequency with its uncertainty,\n"
            "harmonics, percent flicker, flicker index, IEEE 1789-2015 verdict, SVM estimate,\n"
@@ -34,9 +34,12 @@ static void usage(void)
            "Options:\n"
            "      --psf FILE          stationary point-source image to calibrate from\n"
            "      --calib FILE        calibration written by 'spincam calibrate'\n"
-           "      --exposure T        exposure time (0.95ms, 950us, 0.00095)\n"
-           "      --rpm R             grating speed (15000, 15000rpm, 250rps)\n"
-           "      --direction D       ccw (default) or cw, as seen in the image\n"
+           "      --exposure T        exposure time (0.95ms, 950us, 0.00095; default: the frame's\n"
+           "                          EXIF ExposureTime, else the --calib file's rig block)\n"
+           "      --rpm R             grating speed (15000, 15000rpm, 250rps; default: the\n"
+           "                          --calib file's rig block)\n"
+           "      --direction D       ccw or cw, as seen in the image (default: the --calib\n"
+           "                          file's rig block, else ccw)\n"
            "      --source X,Y        analyse the source at X,Y (repeatable; default: the\n"
            "                          calibration's sources, re-centroided on the frame)\n"
            "      --find-sources      find the sources in the frame alone (a DC spot with its\n"
@@ -75,6 +78,8 @@ typedef struct flicker_args {
     sc_point reference;
     double reference_hz;
     sc_direction direction;
+    const char *rpm_origin, *direction_origin;
+    const char *exposure_origin; /* of the first frame (each frame has its own) */
     sc_point sources[MAX_SOURCES];
     size_t source_count;
     sc_recover_options recover;
@@ -274,11 +279,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         return cli_usage_error(CMD, "no frame given");
     if (!a->psf == !a->calib)
         return cli_usage_error(CMD, "give exactly one of --psf PSF.tif or --calib calib.json");
-    if (!a->have_exposure)
-        return cli_usage_error(CMD, "--exposure is required (e.g. --exposure 0.95ms)");
-    if (!a->have_rpm)
-        return cli_usage_error(CMD, "--rpm is required (e.g. --rpm 15000)");
-    if (a->exposure_s > MAX_EXPOSURE_S)
+    if (a->have_exposure && a->exposure_s > MAX_EXPOSURE_S)
         return cli_usage_error(CMD, "--exposure: %g s is absurd for a spinning-grating frame (at most %g s)",
                                a->exposure_s, MAX_EXPOSURE_S);
     if (a->rpm > MAX_RPM)
@@ -325,17 +326,69 @@ static int check_calibration(const char *name, const sc_calibration *cal)
     return EXIT_OK;
 }
 
-/* The lobes must move some pixels during the exposure, or the options are wrong. */
-static int check_sweep(const flicker_args *a, const sc_calibration *cal)
+/* rpm and direction: the options, else the calibration's rig block (direction: else ccw). */
+static int resolve_rig(flicker_args *a, const sc_calibration *cal)
 {
-    double sweep_deg = 6.0 * a->rpm * a->exposure_s, r = 0;
+    a->rpm_origin = a->direction_origin = SC_ORIGIN_OPTION;
+    if (!a->have_rpm) {
+        if (!(cal->rig.rpm > 0))
+            return cli_usage_error(CMD, "--rpm is required (e.g. --rpm 15000)%s",
+                                   a->calib ? ": the calibration holds no rig speed (calibrate --rpm R stores one)"
+                                            : ", or a --calib file made with calibrate --rpm R");
+        a->rpm = cal->rig.rpm;
+        a->rpm_origin = SC_ORIGIN_CALIBRATION;
+    }
+    if (!a->have_direction) {
+        a->direction = cal->rig.direction ? (sc_direction)cal->rig.direction : SC_CCW;
+        a->direction_origin = cal->rig.direction ? SC_ORIGIN_CALIBRATION : SC_ORIGIN_DEFAULT;
+    }
+    return EXIT_OK;
+}
+
+/* The exposure of one frame: --exposure, else the frame's EXIF ExposureTime, else the
+ * calibration's rig block. */
+static int resolve_exposure(const flicker_args *a, const sc_calibration *cal, const char *path,
+                            double *exposure_s, const char **origin)
+{
+    sc_error err;
+    double exif = 0;
+    if (sc_image_exposure_time(path, &exif, &err))
+        return cli_data_error(CMD, &err);
+    if (a->have_exposure) {
+        if (exif > 0 && fabs(exif - a->exposure_s) > 0.01 * a->exposure_s)
+            cli_warn(CMD, "%s: --exposure %.6g ms differs from the frame's EXIF ExposureTime %.6g ms: using "
+                     "--exposure", path, a->exposure_s * 1e3, exif * 1e3);
+        *exposure_s = a->exposure_s;
+        *origin = SC_ORIGIN_OPTION;
+    } else if (exif > 0) {
+        if (exif > MAX_EXPOSURE_S)
+            return cli_usage_error(CMD, "%s: EXIF ExposureTime %g s is absurd for a spinning-grating frame (at "
+                                        "most %g s): give --exposure", path, exif, MAX_EXPOSURE_S);
+        *exposure_s = exif;
+        *origin = SC_ORIGIN_EXIF;
+    } else if (cal->rig.exposure_s > 0) {
+        *exposure_s = cal->rig.exposure_s;
+        *origin = SC_ORIGIN_CALIBRATION;
+    } else {
+        return cli_usage_error(CMD, "--exposure is required (e.g. --exposure 0.95ms): %s has no EXIF "
+                                    "ExposureTime and %s", path,
+                               a->calib ? "the calibration no rig exposure (calibrate --exposure T stores one)"
+                                        : "--psf carries no rig settings");
+    }
+    return EXIT_OK;
+}
+
+/* The lobes must move some pixels during the exposure, or the options are wrong. */
+static int check_sweep(const flicker_args *a, double exposure_s, const sc_calibration *cal)
+{
+    double sweep_deg = 6.0 * a->rpm * exposure_s, r = 0;
     for (size_t i = 0; i < cal->count; i++)
         r = fmax(r, cal->psfs[i].r_max_px);
     double arc_px = sweep_deg * M_PI / 180.0 * r;
     if (r > 0 && arc_px < 8.0)
         return cli_usage_error(CMD, "--rpm %g with --exposure %g s sweeps %.3g deg: the lobes (radius %.0f px) "
                                     "move %.2g px, too little to recover a signal (check both options)",
-                               a->rpm, a->exposure_s, sweep_deg, r, arc_px);
+                               a->rpm, exposure_s, sweep_deg, r, arc_px);
     return EXIT_OK;
 }
 
@@ -428,8 +481,8 @@ static int results_grow(results *r)
 }
 
 /* Recovers and analyses every source of one frame; returns the number that failed. */
-static size_t analyse_frame(const char *path, const flicker_args *a, const sc_calibration *cal,
-                            sc_spectrum_context *ctx, results *res, int *fatal)
+static size_t analyse_frame(const char *path, const flicker_args *a, double exposure_s, const char *exposure_origin,
+                            const sc_calibration *cal, sc_spectrum_context *ctx, results *res, int *fatal)
 {
     sc_error err;
     sc_image frame = {0};
@@ -456,14 +509,14 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
         }
     }
     const sc_point *pts = points ? points : a->sources;
-    sc_rotation rot = {a->rpm, a->exposure_s, a->direction, a->have_start ? a->start_angle_deg : 0, 0};
+    sc_rotation rot = {a->rpm, exposure_s, a->direction, a->have_start ? a->start_angle_deg : 0, 0};
     sc_recover_options ro = a->recover;
     ro.start_angle_given = a->have_start;
     ro.others = pts;
     ro.n_others = count;
     sc_flicker_options fo;
     sc_flicker_options_init(&fo);
-    fo.exposure_s = a->exposure_s;
+    fo.exposure_s = exposure_s;
     fo.rpm_uncertainty = a->rpm_uncertainty;
     fo.exposure_uncertainty = a->exposure_uncertainty;
     double clip = saturation_level(&frame);
@@ -537,7 +590,7 @@ static size_t analyse_frame(const char *path, const flicker_args *a, const sc_ca
             failed++;
             continue;
         }
-        res->entries[res->count] = (sc_report_entry){path, i, &res->reports[res->count], SC_ORIGIN_OPTION};
+        res->entries[res->count] = (sc_report_entry){path, i, &res->reports[res->count], exposure_origin};
         res->count++;
     }
     free(points);
@@ -592,11 +645,11 @@ static int fill_run(const flicker_args *a, sc_report_run *run)
     run->version = PACKAGE_VERSION;
     sc_report_run_stamp(run);
     run->rpm = a->rpm;
-    run->rpm_origin = SC_ORIGIN_OPTION;
+    run->rpm_origin = a->rpm_origin;
     run->direction = (int)a->direction;
-    run->direction_origin = a->have_direction ? SC_ORIGIN_OPTION : SC_ORIGIN_DEFAULT;
+    run->direction_origin = a->direction_origin;
     run->exposure_s = a->exposure_s;
-    run->exposure_origin = SC_ORIGIN_OPTION;
+    run->exposure_origin = a->exposure_origin;
     run->calibration_file = a->calib ? a->calib : a->psf;
     run->calibration_kind = a->calib ? "calibration json" : "psf image";
     sc_error err;
@@ -671,7 +724,12 @@ int sc_cli_flicker(int argc, char **argv)
         return rc;
     sc_calibration cal;
     memset(&cal, 0, sizeof cal);
-    if ((rc = load_calibration(&a, &cal)) != EXIT_OK || (rc = check_sweep(&a, &cal)) != EXIT_OK) {
+    size_t frames = (size_t)(argc - optind);
+    char **paths = argv + optind;
+    /* The first frame's exposure is checked before any work; the others' as they come. */
+    if ((rc = load_calibration(&a, &cal)) != EXIT_OK || (rc = resolve_rig(&a, &cal)) != EXIT_OK ||
+        (rc = resolve_exposure(&a, &cal, paths[0], &a.exposure_s, &a.exposure_origin)) != EXIT_OK ||
+        (rc = check_sweep(&a, a.exposure_s, &cal)) != EXIT_OK) {
         sc_calibration_free(&cal);
         return rc;
     }
@@ -684,10 +742,16 @@ int sc_cli_flicker(int argc, char **argv)
     results res = {0};
     size_t failed = 0;
     int fatal = 0;
-    size_t frames = (size_t)(argc - optind);
-    char **paths = argv + optind;
-    for (size_t f = 0; f < frames && !fatal; f++)
-        failed += analyse_frame(paths[f], &a, &cal, ctx, &res, &fatal);
+    for (size_t f = 0; f < frames && !fatal; f++) {
+        double exposure_s = a.exposure_s;
+        const char *origin = a.exposure_origin;
+        if (f > 0 && (resolve_exposure(&a, &cal, paths[f], &exposure_s, &origin) != EXIT_OK ||
+                      check_sweep(&a, exposure_s, &cal) != EXIT_OK)) {
+            failed++;
+            continue;
+        }
+        failed += analyse_frame(paths[f], &a, exposure_s, origin, &cal, ctx, &res, &fatal);
+    }
     if (fatal) {
         sc_error_set(&err, SC_ERR_NOMEM, "out of memory for the reports");
         rc = cli_data_error(CMD, &err);

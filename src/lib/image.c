@@ -543,6 +543,43 @@ static sc_status check_options(const char *path, const sc_image_read_options *op
     return SC_OK;
 }
 
+sc_status sc_image_exposure_time(const char *path, double *seconds, sc_error *err)
+{
+    *seconds = 0;
+    tiff_reader r;
+    sc_status st = reader_open(&r, path, err);
+    if (st)
+        return st;
+    uint64_t exif = 0;
+    /* A damaged EXIF directory is not worth refusing the frame for: the exposure is then
+     * simply not known from the file. */
+    if (TIFFGetField(r.tif, TIFFTAG_EXIFIFD, &exif) && exif > 0 && exif < r.file_size &&
+        TIFFReadEXIFDirectory(r.tif, exif)) {
+        /* Storage of the rational: float in libtiff 4.5's EXIF table, double in others. */
+        union { float f; double d; } v = {0};
+        int as_float = 0;
+#ifdef HAVE_TIFFFIELDSETGETSIZE
+        const TIFFField *fip = TIFFFindField(r.tif, EXIFTAG_EXPOSURETIME, TIFF_ANY);
+        as_float = fip && TIFFFieldSetGetSize(fip) == 4;
+#endif
+        if (TIFFGetField(r.tif, EXIFTAG_EXPOSURETIME, &v)) {
+            double t = v.d;
+            if (as_float) {
+                /* The rational (95/100000) came through a float: its 7 significant digits
+                 * give back the camera's number without float noise (0.00095, not
+                 * 0.0009500000160). */
+                char buf[32];
+                snprintf(buf, sizeof buf, "%.7g", (double)v.f);
+                t = strtod(buf, NULL);
+            }
+            if (isfinite(t) && t > 0)
+                *seconds = t;
+        }
+    }
+    reader_close(&r);
+    return SC_OK;
+}
+
 sc_status sc_image_count_pages(const char *path, size_t *pages, sc_error *err)
 {
     tiff_reader r;

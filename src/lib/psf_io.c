@@ -87,6 +87,16 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
         sc_json_add_number(s, "kernel_cy", p->kernel_cy);
         cJSON_AddItemToArray(srcs, s);
     }
+    const sc_rig_defaults *rig = &cal->rig;
+    if (rig->rpm > 0 || rig->exposure_s > 0 || rig->direction) {
+        cJSON *ro = cJSON_AddObjectToObject(root, "rig");
+        if (ro && rig->rpm > 0)
+            sc_json_add_number(ro, "rpm", rig->rpm);
+        if (ro && rig->exposure_s > 0)
+            sc_json_add_number(ro, "exposure_s", rig->exposure_s);
+        if (ro && rig->direction)
+            cJSON_AddStringToObject(ro, "direction", rig->direction < 0 ? "cw" : "ccw");
+    }
     cJSON *notes = cJSON_AddArrayToObject(root, "notes");
     for (size_t i = 0; i < cal->notes.count; i++)
         cJSON_AddItemToArray(notes, cJSON_CreateString(cal->notes.items[i]));
@@ -188,10 +198,35 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     return SC_OK;
 }
 
+/* The optional rig block: {"rpm": R, "exposure_s": E, "direction": "ccw"|"cw"}, each key
+ * optional, within what flicker itself accepts (1e6 rpm, 10 s). */
+static sc_status load_rig(const sc_json_field *root, sc_rig_defaults *rig, sc_error *err)
+{
+    static const char *const keys[] = {"rpm", "exposure_s", "direction", NULL};
+    static const char *const dirs[] = {"ccw", "cw", NULL};
+    sc_json_field b, d;
+    sc_status st;
+    memset(rig, 0, sizeof *rig);
+    if ((st = sc_json_member(root, "rig", 0, &b, err)) || !b.node)
+        return st;
+    int k;
+    if ((st = sc_json_check_object(&b, keys, err)) ||
+        (st = sc_json_opt_number_in(&b, "rpm", 0, 1, 1e6, 0, &rig->rpm, err)) ||
+        (st = sc_json_opt_number_in(&b, "exposure_s", 0, 1, 10, 0, &rig->exposure_s, err)) ||
+        (st = sc_json_member(&b, "direction", 0, &d, err)))
+        return st;
+    if (d.node) {
+        if ((st = sc_json_enum(&d, dirs, &k, err)))
+            return st;
+        rig->direction = k == 0 ? 1 : -1;
+    }
+    return SC_OK;
+}
+
 sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_error *err)
 {
     static const char *const keys[] = {"schema", "image_width", "image_height", "saturation_dn",
-                                       "sources", "notes", NULL};
+                                       "sources", "notes", "rig", NULL};
     memset(cal, 0, sizeof *cal);
     cJSON *root;
     sc_status st = sc_json_read_file(json_path, &root, err);
@@ -228,6 +263,8 @@ sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_err
         else
             *fields[i].num = v;
     }
+    if ((st = load_rig(&r, &cal->rig, err)))
+        goto fail;
     if ((st = sc_json_member(&r, "sources", 1, &m, err)) || (st = sc_json_array(&m, &n, err)))
         goto fail;
     if (n == 0) {

@@ -65,6 +65,9 @@ void sc_image_read_options_init(sc_image_read_options *opts);
 sc_status sc_image_alloc(sc_image *img, size_t width, size_t height, sc_error *err);
 void sc_image_free(sc_image *img);
 
+/* The exposure time the camera wrote into the TIFF's EXIF directory (ExposureTime, s),
+ * or *seconds = 0 when the file has none. Errors only for a file that is not a TIFF. */
+sc_status sc_image_exposure_time(const char *path, double *seconds, sc_error *err);
 /* Number of pages (directories) in a TIFF file. */
 sc_status sc_image_count_pages(const char *path, size_t *pages, sc_error *err);
 /* Reads page `page` (0-based) into *out (caller frees with sc_image_free). opts may be NULL. */

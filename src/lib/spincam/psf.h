@@ -43,12 +43,21 @@ typedef struct sc_psf {
     double cross_order_ratio;
 } sc_psf;
 
+/* The rig settings a calibration may carry (calibrate --rpm --direction --exposure), so
+ * that a frame taken on that rig needs no more options; 0 = not given. */
+typedef struct sc_rig_defaults {
+    double rpm;               /* grating speed, rpm */
+    double exposure_s;        /* the camera's exposure, s */
+    int direction;            /* +1 ccw, -1 cw (sc_direction) */
+} sc_rig_defaults;
+
 typedef struct sc_calibration {
     size_t count;             /* number of sources */
     sc_psf *psfs;
     size_t image_width, image_height; /* of the calibration image */
     double saturation_dn;     /* level treated as saturated (0 = unknown) */
     sc_notes notes;           /* warnings (lobes cut by the border, saturation...) */
+    sc_rig_defaults rig;      /* the "rig" block of calib.json (all 0 when absent) */
 } sc_calibration;
 
 typedef struct sc_calibrate_options {
