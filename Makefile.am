@@ -61,3 +61,4 @@ include $(srcdir)/am/harden.am
 include $(srcdir)/am/reports.am
 include $(srcdir)/am/consistency.am
 include $(srcdir)/am/outputs.am
+include $(srcdir)/am/analyser.am

@@ -6,6 +6,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 
 void sc_report_run_stamp(sc_report_run *run)
@@ -23,6 +24,36 @@ void sc_report_run_stamp(sc_report_run *run)
         strftime(run->timestamp_utc, sizeof run->timestamp_utc, "%Y-%m-%dT%H:%M:%SZ", &tm);
     else
         run->timestamp_utc[0] = '\0';
+}
+
+void sc_report_run_init(sc_report_run *run, const char *command, const char *version,
+                        const sc_analyser_options *o, const sc_recover_options *ro)
+{
+    memset(run, 0, sizeof *run);
+    run->command = command;
+    run->version = version;
+    sc_report_run_stamp(run);
+    run->rpm = o->rotation.rpm;
+    run->direction = (int)o->rotation.direction;
+    run->exposure_s = o->rotation.exposure_s;
+    run->rpm_origin = run->direction_origin = run->exposure_origin = SC_ORIGIN_OPTION;
+    run->method = sc_method_name(ro ? ro->method : o->method);
+    run->accuracy = sc_accuracy_name(o->accuracy);
+    run->samples = ro ? ro->samples : o->samples;
+    run->max_iterations = ro ? ro->max_iterations : 0;
+    run->tolerance = ro ? ro->tolerance : NAN;
+    run->start_angle_given = o->start_angle_given;
+    run->start_angle_deg = o->rotation.start_angle_deg;
+    run->rpm_uncertainty = o->rpm_uncertainty;
+    run->exposure_uncertainty = o->exposure_uncertainty;
+    run->reference_given = o->reference_given;
+    run->reference_x = o->reference.x;
+    run->reference_y = o->reference.y;
+    run->reference_hz = o->reference_hz;
+    run->find_sources = o->find_sources;
+    run->sources_given = o->source_count;
+    run->sources = o->sources;
+    run->max_memory_bytes = o->max_memory_bytes;
 }
 
 static void add_string(cJSON *o, const char *key, const char *v)

@@ -15,6 +15,7 @@
 #include <stdio.h>
 #include <cjson/cJSON.h>
 #include <spincam/error.h>
+#include <spincam/analyser.h>
 #include <spincam/flicker.h>
 
 #ifdef __cplusplus
@@ -63,6 +64,13 @@ typedef struct sc_report_run {
     size_t max_pixels, max_memory_bytes;
 } sc_report_run;
 
+/* Fills run from an analyser's settings: command and version as given, the rotation
+ * (rpm, direction, exposure), method, preset, samples, iterations, tolerance, start angle,
+ * uncertainties, reference, sources; origins "option", the time stamped now. recover
+ * (may be NULL) is what the analyser resolved (sc_analyser_recover_options). The caller
+ * adds the origins, the calibration file and the image options. */
+void sc_report_run_init(sc_report_run *run, const char *command, const char *version,
+                        const sc_analyser_options *opts, const sc_recover_options *recover);
 /* Fills run->timestamp_utc with the current time, or SOURCE_DATE_EPOCH when set (for
  * reproducible reports). */
 void sc_report_run_stamp(sc_report_run *run);
