@@ -125,6 +125,114 @@ static void all_variants(void)
     fprintf(stderr, "round-tripped %d variants\n", files);
 }
 
+/* A DNG as raw converters write it: a reduced RGB preview in the main directory, the
+ * 16-bit Bayer mosaic (pattern given) in a SubIFD; or the mosaic in the main directory. */
+static int write_dng(const char *path, uint32_t w, uint32_t h, const uint8_t pattern[4], int in_subifd)
+{
+    TIFF *tif = TIFFOpen(path, "w");
+    if (!tif)
+        return -1;
+    if (in_subifd) {
+        uint64_t sub[1] = {0};
+        TIFFSetField(tif, TIFFTAG_SUBFILETYPE, FILETYPE_REDUCEDIMAGE);
+        TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, 4);
+        TIFFSetField(tif, TIFFTAG_IMAGELENGTH, 2);
+        TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, 8);
+        TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, 3);
+        TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_RGB);
+        TIFFSetField(tif, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+        TIFFSetField(tif, TIFFTAG_SUBIFD, 1, sub);
+        unsigned char prev[12] = {200, 200, 200, 200, 200, 200, 200, 200, 200, 200, 200, 200};
+        for (uint32_t y = 0; y < 2; y++)
+            TIFFWriteScanline(tif, prev, y, 0);
+        if (!TIFFWriteDirectory(tif))
+            return TIFFClose(tif), -1;
+    }
+    uint16_t dim[2] = {2, 2};
+    TIFFSetField(tif, TIFFTAG_SUBFILETYPE, 0);
+    TIFFSetField(tif, TIFFTAG_IMAGEWIDTH, w);
+    TIFFSetField(tif, TIFFTAG_IMAGELENGTH, h);
+    TIFFSetField(tif, TIFFTAG_BITSPERSAMPLE, 16);
+    TIFFSetField(tif, TIFFTAG_SAMPLESPERPIXEL, 1);
+    TIFFSetField(tif, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_CFA);
+    TIFFSetField(tif, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+    TIFFSetField(tif, TIFFTAG_CFAREPEATPATTERNDIM, dim);
+    TIFFSetField(tif, TIFFTAG_CFAPATTERN, 4, pattern);
+    uint16_t *row = malloc(w * sizeof *row);
+    for (uint32_t y = 0; y < h; y++) {
+        /* colour c of cell (X, Y) holds 1000 c + 10 X + Y + 1, the green of the cell's
+         * bottom row 2 more */
+        for (uint32_t x = 0; x < w; x++) {
+            int c = pattern[(y % 2) * 2 + x % 2];
+            row[x] = (uint16_t)(1000 * c + 10 * (x / 2) + y / 2 + 1 + (c == 1 && y % 2 ? 2 : 0));
+        }
+        TIFFWriteScanline(tif, row, y, 0);
+    }
+    free(row);
+    int ok = TIFFWriteDirectory(tif);
+    TIFFClose(tif);
+    return ok ? 0 : -1;
+}
+
+static void dng_cfa(void)
+{
+    static const uint8_t rggb[4] = {0, 1, 1, 2}, gbrg[4] = {1, 2, 0, 1};
+    for (int sub = 0; sub < 2; sub++)
+        for (int pat = 0; pat < 2; pat++) {
+            const uint8_t *p = pat ? gbrg : rggb;
+            char name[32];
+            snprintf(name, sizeof name, "raw%d%d.dng", sub, pat);
+            const char *path = tmp_path(name);
+            CHECK(write_dng(path, 10, 6, p, sub) == 0, "libtiff wrote no DNG");
+            const sc_channel chans[] = {SC_CHANNEL_RED, SC_CHANNEL_GREEN, SC_CHANNEL_BLUE, SC_CHANNEL_LUMINANCE};
+            for (int c = 0; c < 4; c++) {
+                sc_image_read_options o;
+                sc_image_read_options_init(&o);
+                o.channel = chans[c];
+                sc_image img = {0};
+                sc_error err;
+                CHECK(sc_image_read(path, &o, 0, &img, &err) == SC_OK, "%s: %s", path, err.message);
+                CHECK(img.width == 5 && img.height == 3, "plane %zux%zu, want 5x3", img.width, img.height);
+                for (size_t y = 0; y < img.height && img.data; y++)
+                    for (size_t x = 0; x < img.width; x++) {
+                        double base = 10.0 * (double)x + (double)y + 1;
+                        /* the greens of a cell: one in the top row, one in the bottom (+2) */
+                        double want = c == 0 ? base : c == 1 ? 1000 + base + 1 : c == 2 ? 2000 + base
+                                      : (base + (1000 + base + 1) * 2 + 2000 + base) / 4;
+                        CHECK(fabs(img.data[y * img.width + x] - want) < 1e-3, "%s channel %d (%zu,%zu): %g want %g",
+                              path, c, x, y, img.data[y * img.width + x], want);
+                    }
+                sc_image_free(&img);
+            }
+            unlink(path);
+        }
+}
+
+/* int16 (negatives), uint32 and float64 (numpy's default) mono frames, strips and tiles,
+ * with and without compression. */
+static void wider_types(void)
+{
+    const struct { uint16_t bits, format; const char *name; } types[] = {
+        {16, SAMPLEFORMAT_INT, "int16"}, {32, SAMPLEFORMAT_UINT, "uint32"}, {32, SAMPLEFORMAT_INT, "int32"},
+        {64, SAMPLEFORMAT_IEEEFP, "float64"}};
+    for (size_t t = 0; t < 4; t++)
+        for (int tiled = 0; tiled < 2; tiled++)
+            for (int deflate = 0; deflate < 2; deflate++) {
+                gen_spec g;
+                gen_spec_init(&g, 37, 19, types[t].bits);
+                g.format = types[t].format;
+                g.tile = tiled ? 16 : 0;
+                g.rows_per_strip = tiled ? 0 : 3;
+                g.compression = deflate ? COMPRESSION_ADOBE_DEFLATE : COMPRESSION_NONE;
+                g.samples = t == 3 && deflate ? 3 : 1; /* and an RGB float64 */
+                g.photometric = g.samples == 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK;
+                char label[96];
+                snprintf(label, sizeof label, "%s %s %s spp=%u", types[t].name, tiled ? "tiles16" : "rps3",
+                         deflate ? "deflate" : "none", g.samples);
+                round_trip(&g, label);
+            }
+}
+
 static void multi_page_read(void)
 {
     const char *path = tmp_path("pages.tif");
@@ -286,6 +394,8 @@ int main(void)
         perror("mkdtemp");
         return 1;
     }
+    wider_types();
+    dng_cfa();
     all_variants();
     multi_page_read();
     write_uint16_rounding();

@@ -367,10 +367,10 @@ int main(void)
     CHECK(gen_write(p, &g, 1) == 0, "libtiff wrote no bilevel file");
     refused(p, SC_ERR_UNSUPPORTED, "bilevel (1-bit) images are not supported");
     gen_spec_init(&g, 16, 8, 16);
-    g.format = SAMPLEFORMAT_INT;
+    g.format = SAMPLEFORMAT_COMPLEXINT;
     p = tmp_path("signed.tif");
-    CHECK(gen_write(p, &g, 1) == 0, "libtiff wrote no signed file");
-    refused(p, SC_ERR_UNSUPPORTED, "signed integer samples are not supported");
+    CHECK(gen_write(p, &g, 1) == 0, "libtiff wrote no complex file");
+    refused(p, SC_ERR_UNSUPPORTED, "16-bit untyped or complex samples are not supported");
     gen_spec_init(&g, 16, 8, 16);
     g.photometric = PHOTOMETRIC_MINISWHITE;
     p = tmp_path("white.tif");
@@ -383,10 +383,19 @@ int main(void)
     refused(p, SC_ERR_UNSUPPORTED, "12-bit unsigned samples are not supported");
     craft_init(&c, 8, 8);
     c.bits = 64;
-    c.format = SAMPLEFORMAT_IEEEFP;
+    c.format = SAMPLEFORMAT_UINT;
     p = tmp_path("double.tif");
     craft_write(p, &c);
-    refused(p, SC_ERR_UNSUPPORTED, "64-bit float samples are not supported");
+    refused(p, SC_ERR_UNSUPPORTED, "64-bit unsigned samples are not supported");
+    /* JPEG and PNG: named, with the reason and the conversion to make. */
+    p = tmp_path("photo.tif");
+    write_bytes(p, "\xff\xd8\xff\xe0\0\x10JFIF\0\1\1\0", 16);
+    refused(p, SC_ERR_UNSUPPORTED, "a JPEG file, not a TIFF: JPEG's gamma curve and lossy compression");
+    refused(p, SC_ERR_UNSUPPORTED, "16-bit TIFF");
+    p = tmp_path("shot.png");
+    write_bytes(p, "\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16);
+    refused(p, SC_ERR_UNSUPPORTED, "a PNG file, not a TIFF");
+    refused(p, SC_ERR_UNSUPPORTED, "convert in.png -depth 16");
 
     /* Non-finite floats: named by pixel and page. */
     gen_spec_init(&g, 12, 6, 32);
@@ -419,7 +428,7 @@ int main(void)
                            "zero-width.tif", "limit.tif", "huge-tile.tif", "zero-strips.tif", "zero-strip.tif",
                            "zero-tiles.tif", "palette.tif", "bilevel.tif", "signed.tif", "white.tif",
                            "12bit.tif", "double.tif", "nan.tif", "inf.tif", "samples.tif", "rgb.tif",
-                           "deflate-bomb.tif", "short-raw.tif", "lzw-bomb.tif" };
+                           "deflate-bomb.tif", "short-raw.tif", "lzw-bomb.tif", "photo.tif", "shot.png" };
     for (size_t i = 0; i < sizeof made / sizeof made[0]; i++)
         unlink(tmp_path(made[i]));
     CHECK(rmdir(dir) == 0, "temporary directory %s not empty", dir);

@@ -12,7 +12,7 @@
 
 typedef struct gen_spec {
     uint32_t width, height;
-    uint16_t bits;        /* 8, 16, 32 (float); others for refusal tests */
+    uint16_t bits;        /* 8, 16, 32 (float, or an integer with format set), 64 (float) */
     uint16_t format;      /* SAMPLEFORMAT_UINT, _INT, _IEEEFP */
     uint16_t samples;     /* 1, 3 (RGB), 4 (RGBA) */
     uint16_t photometric; /* PHOTOMETRIC_MINISBLACK, _RGB, ... */
@@ -29,7 +29,7 @@ static void gen_spec_init(gen_spec *s, uint32_t w, uint32_t h, uint16_t bits)
     s->width = w;
     s->height = h;
     s->bits = bits;
-    s->format = bits == 32 ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT;
+    s->format = bits == 32 || bits == 64 ? SAMPLEFORMAT_IEEEFP : SAMPLEFORMAT_UINT;
     s->samples = 1;
     s->photometric = PHOTOMETRIC_MINISBLACK;
     s->planar = PLANARCONFIG_CONTIG;
@@ -41,6 +41,13 @@ static void gen_spec_init(gen_spec *s, uint32_t w, uint32_t h, uint16_t bits)
  * patterns include negatives, a subnormal and a value near FLT_MAX. */
 static double gen_value(const gen_spec *g, uint32_t x, uint32_t y, int s, int p)
 {
+    unsigned u16 = (x * 2579u + y * 7919u + (unsigned)s * 12345u + (unsigned)p * 999u) % 65536u;
+    /* Signed 16-bit: the whole range, negatives included. */
+    if (g->format == SAMPLEFORMAT_INT && g->bits == 16)
+        return (double)u16 - 32768.0;
+    /* 32-bit integers: up to 2^24 (what a float holds exactly), the high bytes used. */
+    if (g->format != SAMPLEFORMAT_IEEEFP && g->bits == 32)
+        return (double)u16 * 256.0;
     if (g->bits == 8)
         return (double)((x * 7u + y * 13u + (unsigned)s * 50u + (unsigned)p * 31u) % 256u);
     if (g->bits == 16)
@@ -54,7 +61,15 @@ static double gen_value(const gen_spec *g, uint32_t x, uint32_t y, int s, int p)
 
 static void gen_store(const gen_spec *g, unsigned char *dst, double v)
 {
-    if (g->bits == 8) {
+    if (g->format == SAMPLEFORMAT_INT && g->bits == 16) {
+        int16_t i = (int16_t)v;
+        memcpy(dst, &i, 2);
+    } else if (g->format != SAMPLEFORMAT_IEEEFP && g->bits == 32) {
+        uint32_t u = (uint32_t)v;
+        memcpy(dst, &u, 4);
+    } else if (g->bits == 64) {
+        memcpy(dst, &v, 8);
+    } else if (g->bits == 8) {
         dst[0] = (unsigned char)v;
     } else if (g->bits == 16) {
         uint16_t u = (uint16_t)v;

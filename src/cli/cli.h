@@ -60,7 +60,8 @@ int cli_max_memory(const char *cmd, const char *text, size_t *bytes);
     "      --max-memory B   refuse inputs and problems needing more memory than B (bytes,\n"  \
     "                       or K/M/G suffix; default the smaller of 4G and half of RAM)\n"
 #define CLI_IMAGE_OPTIONS_HELP                                                              \
-    "      --channel C      RGB images: luminance (default), red, green or blue\n"           \
+    "      --channel C      RGB and raw (DNG/CFA) images: luminance (default), red, green\n" \
+    "                       or blue\n"                                                      \
     "      --max-pixels N   refuse image pages of more than N samples (a pixel counts its\n" \
     "                       samples; default 268435456)\n"                                  \
     CLI_MAX_MEMORY_HELP

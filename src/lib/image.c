@@ -155,6 +155,18 @@ static sc_status reader_open(tiff_reader *r, const char *path, sc_error *err)
     fclose(fp);
     if (got < 4)
         return sc_error_set(err, SC_ERR_FORMAT, "%s: not a TIFF file (only %zu bytes long)", path, got);
+    /* Formats people reach for first, told apart by their signatures. */
+    if (magic[0] == 0xFF && magic[1] == 0xD8 && magic[2] == 0xFF)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED,
+                            "%s: a JPEG file, not a TIFF: JPEG's gamma curve and lossy compression destroy the "
+                            "light levels the recovery reads. Save the camera's linear raw data as a 16-bit TIFF "
+                            "instead (a raw file: dcraw -4 -T, or its DNG as it is)", path);
+    if (got >= 8 && !memcmp(magic, "\x89PNG\r\n\x1a\n", 8))
+        return sc_error_set(err, SC_ERR_UNSUPPORTED,
+                            "%s: a PNG file, not a TIFF: PNGs are usually 8-bit and gamma-encoded, which bends "
+                            "the light levels. Save the camera's linear data as a 16-bit TIFF; a PNG that is "
+                            "linear 16-bit converts without loss (convert in.png -depth 16 -compress none "
+                            "out.tif)", path);
     int le = magic[0] == 'I' && magic[1] == 'I' && (magic[2] == 42 || magic[2] == 43) && magic[3] == 0;
     int be = magic[0] == 'M' && magic[1] == 'M' && magic[2] == 0 && (magic[3] == 42 || magic[3] == 43);
     if (!le && !be)
@@ -193,6 +205,8 @@ typedef struct page_layout {
     uint32_t block_w, block_h; /* tile size, or (width, rows per strip) */
     uint64_t block_bytes;      /* decoded size of one full strip or tile */
     double weight[4];          /* contribution of samples 0..3 to the output value */
+    int cfa;                   /* 1: a colour filter array (raw mosaic), reduced after decoding */
+    uint8_t cfa_pattern[4];    /* the 2x2 pattern's colours (0 red, 1 green, 2 blue), row-major */
 } page_layout;
 
 static const char *photometric_name(uint16_t p)
@@ -201,6 +215,7 @@ static const char *photometric_name(uint16_t p)
     case PHOTOMETRIC_MINISWHITE: return "min-is-white grayscale";
     case PHOTOMETRIC_PALETTE: return "palette";
     case PHOTOMETRIC_MASK: return "transparency mask";
+    case 34892: return "DNG linear raw"; /* PhotometricInterpretation LinearRaw */
     case PHOTOMETRIC_SEPARATED: return "separated (CMYK)";
     case PHOTOMETRIC_YCBCR: return "YCbCr";
     case PHOTOMETRIC_CIELAB: return "CIE L*a*b*";
@@ -208,6 +223,67 @@ static const char *photometric_name(uint16_t p)
     case PHOTOMETRIC_LOGLUV: return "LogLuv";
     default: return "unknown";
     }
+}
+
+/* A raw mosaic's 2x2 pattern (CFARepeatPatternDim 2x2, CFAPattern of red 0, green 1,
+ * blue 2: the Bayer layouts every raw camera and DNG writer uses). */
+static sc_status read_cfa_pattern(TIFF *tif, const char *ctx, page_layout *L, sc_error *err)
+{
+    uint16_t *dim = NULL;
+    uint8_t *pat = NULL;
+    uint16_t n = 0;
+    /* libtiff 4.5 knows both tags as fixed-size arrays (the dimension's count is 2). */
+    if (!TIFFGetField(tif, TIFFTAG_CFAREPEATPATTERNDIM, &dim) || !dim)
+        return sc_error_set(err, SC_ERR_FORMAT, "%s: raw colour filter array without a CFARepeatPatternDim tag",
+                            ctx);
+    if (dim[0] != 2 || dim[1] != 2)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED, "%s: a %ux%u colour filter pattern is not supported (expected "
+                            "a 2x2 Bayer pattern)", ctx, (unsigned)dim[0], (unsigned)dim[1]);
+    if (!TIFFGetField(tif, TIFFTAG_CFAPATTERN, &n, &pat) || !pat || n != 4)
+        return sc_error_set(err, SC_ERR_FORMAT, "%s: raw colour filter array without a 4-entry CFAPattern tag", ctx);
+    int count[3] = {0, 0, 0};
+    for (int i = 0; i < 4; i++) {
+        if (pat[i] > 2)
+            return sc_error_set(err, SC_ERR_UNSUPPORTED, "%s: CFAPattern colour %u is not red, green or blue", ctx,
+                                (unsigned)pat[i]);
+        L->cfa_pattern[i] = pat[i];
+        count[pat[i]]++;
+    }
+    if (count[0] != 1 || count[1] != 2 || count[2] != 1)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED, "%s: the CFA pattern is not a Bayer pattern (one red, two "
+                            "green, one blue)", ctx);
+    L->cfa = 1;
+    return SC_OK;
+}
+
+/* The colour plane of a Bayer mosaic at half resolution: each 2x2 cell gives one pixel
+ * (red or blue: its sample; green: the mean of its two; luminance: the mean of all four),
+ * so plane pixel (x, y) is the cell whose top-left mosaic pixel is (2x, 2y). */
+static sc_status cfa_plane(sc_image *img, const page_layout *L, sc_channel channel, sc_error *err)
+{
+    size_t w = img->width / 2, h = img->height / 2;
+    if (w == 0 || h == 0)
+        return sc_error_set(err, SC_ERR_FORMAT, "colour filter array of %zux%zu pixels holds no 2x2 cell",
+                            img->width, img->height);
+    sc_image plane = {0};
+    sc_status st = sc_image_alloc(&plane, w, h, err);
+    if (st)
+        return st;
+    for (size_t y = 0; y < h; y++)
+        for (size_t x = 0; x < w; x++) {
+            double acc = 0;
+            int used = 0;
+            for (int k = 0; k < 4; k++) {
+                if (channel != SC_CHANNEL_LUMINANCE && L->cfa_pattern[k] != (uint8_t)channel)
+                    continue;
+                acc += img->data[(2 * y + (size_t)(k / 2)) * img->width + 2 * x + (size_t)(k % 2)];
+                used++;
+            }
+            plane.data[y * w + x] = (float)(acc / used);
+        }
+    sc_image_free(img);
+    *img = plane;
+    return SC_OK;
 }
 
 /* Reads and checks the tags of the current directory; nothing is allocated. */
@@ -232,22 +308,28 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
                             "%s: palette (indexed colour) images are not supported; convert to grayscale", ctx);
     if (L->bits == 1)
         return sc_error_set(err, SC_ERR_UNSUPPORTED, "%s: bilevel (1-bit) images are not supported", ctx);
-    if (L->photometric != PHOTOMETRIC_MINISBLACK && L->photometric != PHOTOMETRIC_RGB)
+    if (L->photometric == PHOTOMETRIC_CFA) {
+        sc_status st = read_cfa_pattern(tif, ctx, L, err);
+        if (st)
+            return st;
+    } else if (L->photometric != PHOTOMETRIC_MINISBLACK && L->photometric != PHOTOMETRIC_RGB) {
         return sc_error_set(err, SC_ERR_UNSUPPORTED,
-                            "%s: %s images are not supported (expected min-is-black grayscale or RGB)", ctx,
-                            photometric_name(L->photometric));
-    if (L->format == SAMPLEFORMAT_INT)
+                            "%s: %s images are not supported (expected min-is-black grayscale, RGB or a raw "
+                            "colour filter array)", ctx, photometric_name(L->photometric));
+    }
+    int ok_int = (L->format == SAMPLEFORMAT_UINT || L->format == SAMPLEFORMAT_INT) &&
+                 (L->bits == 8 || L->bits == 16 || L->bits == 32);
+    int ok_float = L->format == SAMPLEFORMAT_IEEEFP && (L->bits == 32 || L->bits == 64);
+    if (!ok_int && !ok_float)
         return sc_error_set(err, SC_ERR_UNSUPPORTED,
-                            "%s: signed integer samples are not supported (expected unsigned 8/16-bit or 32-bit float)",
-                            ctx);
-    int ok_uint = L->format == SAMPLEFORMAT_UINT && (L->bits == 8 || L->bits == 16);
-    int ok_float = L->format == SAMPLEFORMAT_IEEEFP && L->bits == 32;
-    if (!ok_uint && !ok_float)
-        return sc_error_set(err, SC_ERR_UNSUPPORTED,
-                            "%s: %u-bit %s samples are not supported (expected unsigned 8/16-bit or 32-bit float)",
-                            ctx, (unsigned)L->bits,
+                            "%s: %u-bit %s samples are not supported (expected 8/16/32-bit integers or 32/64-bit "
+                            "float)", ctx, (unsigned)L->bits,
                             L->format == SAMPLEFORMAT_IEEEFP ? "float"
-                            : L->format == SAMPLEFORMAT_UINT ? "unsigned" : "untyped or complex");
+                            : L->format == SAMPLEFORMAT_UINT ? "unsigned"
+                            : L->format == SAMPLEFORMAT_INT ? "signed" : "untyped or complex");
+    if (L->cfa && L->samples != 1)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED, "%s: a colour filter array of %u samples per pixel is not "
+                            "supported (expected 1)", ctx, (unsigned)L->samples);
     if (L->samples == 0 || (L->photometric == PHOTOMETRIC_RGB && L->samples < 3))
         return sc_error_set(err, SC_ERR_FORMAT, "%s: %u samples per pixel do not fit a %s image", ctx,
                             (unsigned)L->samples, L->photometric == PHOTOMETRIC_RGB ? "RGB" : "grayscale");
@@ -304,7 +386,7 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
                             L->samples == 1 ? "" : "s", (double)need / 1048576.0,
                             (double)opts->max_bytes / 1048576.0);
 
-    if (L->photometric == PHOTOMETRIC_MINISBLACK) {
+    if (L->photometric == PHOTOMETRIC_MINISBLACK || L->cfa) {
         L->weight[0] = 1;
     } else if (opts->channel == SC_CHANNEL_LUMINANCE) {
         L->weight[0] = 0.2126;
@@ -316,18 +398,33 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
     return SC_OK;
 }
 
+/* One sample in the file's own type (libtiff has swapped it to the host's byte order). */
 static double sample_value(const unsigned char *p, const page_layout *L)
 {
-    if (L->bits == 8)
-        return p[0];
-    if (L->bits == 16) {
+    int is_signed = L->format == SAMPLEFORMAT_INT;
+    if (L->format == SAMPLEFORMAT_IEEEFP) {
+        if (L->bits == 64) {
+            double d;
+            memcpy(&d, p, sizeof d);
+            return d;
+        }
+        float f;
+        memcpy(&f, p, sizeof f);
+        return f;
+    }
+    switch (L->bits) {
+    case 8: return is_signed ? (double)(int8_t)p[0] : (double)p[0];
+    case 16: {
         uint16_t v;
         memcpy(&v, p, sizeof v);
-        return v;
+        return is_signed ? (double)(int16_t)v : (double)v;
     }
-    float f;
-    memcpy(&f, p, sizeof f);
-    return f;
+    default: {
+        uint32_t v;
+        memcpy(&v, p, sizeof v);
+        return is_signed ? (double)(int32_t)v : (double)v;
+    }
+    }
 }
 
 /* Decodes one strip or tile (index `block`, top-left (x0, y0), of plane `plane` when
@@ -358,7 +455,8 @@ static sc_status decode_block(tiff_reader *r, const char *ctx, const page_layout
     if (cols > L->width - x0)
         cols = L->width - x0;
     size_t used = per_pixel < 4 ? per_pixel : 4; /* samples past RGBA never carry weight */
-    if (per_pixel == 1 && L->weight[0] == 1 && L->planar == PLANARCONFIG_CONTIG && L->bits == 16) {
+    if (per_pixel == 1 && L->weight[0] == 1 && L->planar == PLANARCONFIG_CONTIG && L->bits == 16 &&
+        L->format == SAMPLEFORMAT_UINT) {
         /* The common case, a mono 16-bit camera frame: a plain conversion loop. */
         for (uint32_t j = 0; j < rows; j++) {
             const unsigned char *row = buf + (size_t)j * row_bytes;
@@ -482,6 +580,27 @@ static sc_status decode_page(tiff_reader *r, const char *ctx, const page_layout 
     return st;
 }
 
+/* A DNG keeps a reduced preview in its main directory and the raw mosaic in a SubIFD:
+ * when the page is a reduced image with SubIFDs, move to the first full-resolution one. */
+static void enter_raw_subifd(TIFF *tif, tdir_t page)
+{
+    uint32_t subtype = 0;
+    uint16_t nsub = 0;
+    uint64_t *subs = NULL;
+    if (!TIFFGetField(tif, TIFFTAG_SUBFILETYPE, &subtype) || !(subtype & FILETYPE_REDUCEDIMAGE) ||
+        !TIFFGetField(tif, TIFFTAG_SUBIFD, &nsub, &subs) || nsub == 0 || !subs)
+        return;
+    uint64_t off[16];
+    size_t n = nsub < 16 ? nsub : 16;
+    memcpy(off, subs, n * sizeof off[0]); /* libtiff frees subs on the next directory change */
+    for (size_t i = 0; i < n; i++) {
+        uint32_t st = 0;
+        if (TIFFSetSubDirectory(tif, off[i]) && (!TIFFGetField(tif, TIFFTAG_SUBFILETYPE, &st) || st == 0))
+            return;
+    }
+    TIFFSetDirectory(tif, page);
+}
+
 static sc_status read_page(tiff_reader *r, const sc_image_read_options *opts, size_t page, sc_image *out,
                            sc_error *err)
 {
@@ -498,6 +617,7 @@ static sc_status read_page(tiff_reader *r, const sc_image_read_options *opts, si
     r->cap.repaired[0] = '\0';
     if (!TIFFSetDirectory(r->tif, (tdir_t)page))
         return tiff_fail(err, SC_ERR_FORMAT, &r->cap, ctx, "cannot read the image directory");
+    enter_raw_subifd(r->tif, (tdir_t)page);
     page_layout L;
     sc_status st = read_layout(r, ctx, opts, &L, err);
     if (st)
@@ -516,6 +636,11 @@ static sc_status read_page(tiff_reader *r, const sc_image_read_options *opts, si
     }
     st = decode_page(r, ctx, &L, out->data, err);
     if (st) {
+        sc_image_free(out);
+        return st;
+    }
+    if (L.cfa && (st = cfa_plane(out, &L, opts->channel, err))) {
+        sc_error_prefix(err, "%s", ctx);
         sc_image_free(out);
         return st;
     }

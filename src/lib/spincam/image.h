@@ -4,11 +4,15 @@
  * Values are the file's own numbers (DN for integer TIFFs, unscaled), held as float:
  * exact for 8- and 16-bit integers and for float32.
  *
- * Reading accepts 8/16-bit unsigned and 32-bit IEEE float samples, one sample per pixel
+ * Reading accepts 8/16/32-bit unsigned or signed integer and 32/64-bit IEEE float
+ * samples (held as float: integers beyond 2^24 lose their low bits), one sample per pixel
  * or RGB/RGBA (reduced to luminance 0.2126 R + 0.7152 G + 0.0722 B unless a channel is
  * chosen), strips or tiles, any page of a multi-page file and any compression libtiff
- * decodes. Palette, bilevel, min-is-white, signed and other layouts are refused with a
- * message, as are files libtiff would only read by guessing lost strip byte counts.
+ * decodes. A 2x2 Bayer colour filter array (a DNG's raw SubIFD, or CFA tags in the main
+ * directory) becomes one colour plane at half resolution: the channel's sample of each
+ * cell (green: the mean of two; luminance: the mean of all four). JPEG and PNG files are
+ * refused by their signatures with the reason and the conversion to make. Palette,
+ * bilevel, min-is-white, complex and other layouts are refused with a message, as are files libtiff would only read by guessing lost strip byte counts.
  * Before anything is allocated, the header is checked against max_pixels (counting
  * every sample) and max_bytes (counting the bit depth), and every strip or tile against
  * the file: present, inside it, and not claiming to decode to more than its codec can
