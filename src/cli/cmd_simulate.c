@@ -21,8 +21,9 @@ static void usage(void)
            "      --seed N           random seed of the noise (default 1)\n"
            "      --time-model M     continuous (the scene's default) or discrete (N_E steps)\n"
            "      --time-steps N     N_E for the discrete model\n"
-           "      --max-memory B     refuse a frame or truth video needing more memory (bytes, or\n"
-           "                         K/M/G suffix; default the smaller of 4G and half of RAM)\n"
+           "      --max-memory B     refuse a frame, a truth video page, a scene's image or a\n"
+           "                         brightness render needing more memory (bytes, or K/M/G\n"
+           "                         suffix; default the smaller of 4G and half of RAM)\n"
            "  -v, --verbose          print the number of sub-steps and splats\n"
            "  -h, --help             this help\n"
            "  -V, --version          the version\n\n"
@@ -112,7 +113,12 @@ int sc_cli_simulate(int argc, char **argv)
     sc_error err = {0};
     sc_notes notes = {0};
     sc_scene scene;
-    if (sc_scene_load(scene_path, &scene, &notes, &err) != SC_OK) {
+    /* The images the scene names and the renders its loading makes share the memory
+     * limit of the frame's render. */
+    sc_image_read_options limits;
+    sc_image_read_options_init(&limits);
+    limits.max_bytes = opts.max_memory_bytes;
+    if (sc_scene_load_limited(scene_path, &limits, &scene, &notes, &err) != SC_OK) {
         sc_notes_free(&notes);
         return cli_data_error(cmd, &err);
     }
