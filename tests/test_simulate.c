@@ -4,6 +4,7 @@
 #include "testutil.h"
 
 #include <math.h>
+#include <tiffio.h>
 
 /* A star PSF well inside a small sensor: every lobe lands whatever the angle. */
 #define STAR_SCENE(extra_sensor, extra_optics, extra_rot, wave, extra_top)                       \
@@ -409,6 +410,18 @@ static void test_extended(void)
     free(pages);
     double want = 1e6 * sc_waveform_integral(&s.sources[0].waveform, 0, E) / E;
     CHECK_NEAR(total / want, 1.0, 1e-6, "truth video: total / (photons x mean level)");
+    /* written as the reconstructed videos are: no floating-point predictor (readers
+     * without extra codecs, e.g. Debian's python3-tifffile, cannot undo it) */
+    TIFF *tif = TIFFOpen("/tmp/spincam-test-truth.video.tif", "r");
+    CHECK(tif != NULL, "libtiff cannot open the truth video");
+    if (tif) {
+        uint16_t pred = 0, comp = 0;
+        TIFFGetFieldDefaulted(tif, TIFFTAG_PREDICTOR, &pred);
+        TIFFGetFieldDefaulted(tif, TIFFTAG_COMPRESSION, &comp);
+        CHECK(pred == PREDICTOR_NONE, "truth video predictor %u, want none", pred);
+        CHECK(comp == COMPRESSION_ADOBE_DEFLATE, "truth video compression %u, want deflate", comp);
+        TIFFClose(tif);
+    }
     remove("/tmp/spincam-test-truth.json");
     remove("/tmp/spincam-test-truth.video.tif");
     sc_scene_free(&s);

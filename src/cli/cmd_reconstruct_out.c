@@ -45,7 +45,7 @@ sc_status recon_write_video(sc_atomic_file *out, const sc_solve2d_result *r, con
     sc_image_write_options wo;
     sc_image_write_options_init(&wo);
     wo.compression = compression;
-    wo.predictor = 0; /* the float predictor needs a codec many readers lack */
+    wo.predictor = SC_TIFF_PREDICTOR_NONE; /* the float predictor needs a codec many readers lack */
     wo.descriptions = desc;
     sc_status st = sc_image_write_to(out, pages, r->frames, SC_SAMPLE_FLOAT32, &wo, err);
     free(pages), free(text), free(desc);

@@ -11,7 +11,8 @@
 static void usage(void)
 {
     printf("Usage: spincam simulate SCENE.json -o FRAME.tif [--psf-out PSF.tif] [--truth TRUTH.json]\n"
-           "                        [--seed N] [--time-model continuous|discrete] [--time-steps N]\n\n"
+           "                        [--seed N] [--time-model continuous|discrete] [--time-steps N]\n"
+           "                        [--compression deflate|lzw|none]\n\n"
            "Renders the frame a camera with a spinning diffraction grating records of the scene,\n"
            "with only the effects the scene names (noise, saturation, quantisation, blur...).\n\n"
            "Options:\n"
@@ -21,6 +22,8 @@ static void usage(void)
            "      --seed N           random seed of the noise (default 1)\n"
            "      --time-model M     continuous (the scene's default) or discrete (N_E steps)\n"
            "      --time-steps N     N_E for the discrete model\n"
+           "      --compression C    TIFF compression of every image: deflate (default), lzw or\n"
+           "                         none (float32 images have no predictor: any reader opens them)\n"
            "      --max-memory B     refuse a frame or truth video needing more memory (bytes, or\n"
            "                         K/M/G suffix; default the smaller of 4G and half of RAM)\n"
            "  -v, --verbose          print the number of sub-steps and splats\n"
@@ -40,6 +43,7 @@ int sc_cli_simulate(int argc, char **argv)
                                              {"time-steps", required_argument, NULL, 'n'},
                                              {"verbose", no_argument, NULL, 'v'},
                                              {"max-memory", required_argument, NULL, 'M'},
+                                             {"compression", required_argument, NULL, 'c'},
                                              {"help", no_argument, NULL, 'h'},
                                              {"version", no_argument, NULL, 'V'},
                                              {NULL, 0, NULL, 0}};
@@ -83,6 +87,12 @@ int sc_cli_simulate(int argc, char **argv)
         case 'v':
             verbose = 1;
             break;
+        case 'c': {
+            sc_error cerr = {0};
+            if (sc_tiff_compression_parse(optarg, &opts.compression, &cerr) != SC_OK)
+                return cli_usage_error(cmd, "--compression: %s", cerr.message);
+            break;
+        }
         case 'M':
             if (cli_max_memory(cmd, optarg, &opts.max_memory_bytes))
                 return EXIT_USAGE;
@@ -124,10 +134,12 @@ int sc_cli_simulate(int argc, char **argv)
     enum { OUT_FRAME, OUT_PSF, OUT_VIDEO, OUT_TRUTH, OUT_COUNT };
     sc_atomic_file outs[OUT_COUNT];
     memset(outs, 0, sizeof outs);
+    sc_image_write_options wo;
+    sc_simulate_write_options(&opts, &wo);
     if (sc_simulate_frame(&scene, &opts, &frame, &info, &notes, &err) != SC_OK ||
         sc_atomic_begin(&outs[OUT_FRAME], out_path, SC_OUTPUT_BINARY, &err) != SC_OK ||
         sc_image_write_to(&outs[OUT_FRAME], &frame, 1, info.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32,
-                          NULL, &err) != SC_OK) {
+                          &wo, &err) != SC_OK) {
         status = cli_data_error(cmd, &err);
         goto done;
     }
@@ -138,7 +150,7 @@ int sc_cli_simulate(int argc, char **argv)
     if (psf_path && (sc_simulate_calibration(&scene, &opts, &psf, &pinfo, &err) != SC_OK ||
                      sc_atomic_begin(&outs[OUT_PSF], psf_path, SC_OUTPUT_BINARY, &err) != SC_OK ||
                      sc_image_write_to(&outs[OUT_PSF], &psf, 1,
-                                       pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, NULL, &err) != SC_OK)) {
+                                       pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &wo, &err) != SC_OK)) {
         status = cli_data_error(cmd, &err);
         goto done;
     }

@@ -670,7 +670,8 @@ static sc_status write_page(TIFF *tif, const tiff_capture *cap, const char *path
                     : wo->compression == SC_TIFF_LZW ? COMPRESSION_LZW : COMPRESSION_ADOBE_DEFLATE;
     TIFFSetField(tif, TIFFTAG_COMPRESSION, comp);
     /* Differencing neighbours makes smooth images compress far better. */
-    if (wo->predictor && comp != COMPRESSION_NONE)
+    if (comp != COMPRESSION_NONE &&
+        (wo->predictor == SC_TIFF_PREDICTOR_ALL || (wo->predictor == SC_TIFF_PREDICTOR_INTEGER && !is_float)))
         TIFFSetField(tif, TIFFTAG_PREDICTOR, (uint16_t)(is_float ? PREDICTOR_FLOATINGPOINT : PREDICTOR_HORIZONTAL));
     if (wo->descriptions && wo->descriptions[page])
         TIFFSetField(tif, TIFFTAG_IMAGEDESCRIPTION, wo->descriptions[page]);
@@ -709,7 +710,7 @@ static sc_status write_page(TIFF *tif, const tiff_capture *cap, const char *path
 void sc_image_write_options_init(sc_image_write_options *wo)
 {
     wo->compression = SC_TIFF_DEFLATE;
-    wo->predictor = 1;
+    wo->predictor = SC_TIFF_PREDICTOR_ALL;
     wo->descriptions = NULL;
 }
 

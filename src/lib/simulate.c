@@ -18,6 +18,14 @@ void sc_simulate_options_init(sc_simulate_options *o)
     o->time_model = -1;
     o->time_steps = 0;
     o->max_memory_bytes = 0;
+    o->compression = SC_TIFF_DEFLATE;
+}
+
+void sc_simulate_write_options(const sc_simulate_options *opts, sc_image_write_options *wo)
+{
+    sc_image_write_options_init(wo);
+    wo->compression = opts ? opts->compression : SC_TIFF_DEFLATE;
+    wo->predictor = SC_TIFF_PREDICTOR_INTEGER;
 }
 
 static sc_status object_points(const sc_source *src, sc_render_source *rs, sc_error *err)

@@ -222,8 +222,9 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
 }
 
 static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, size_t frames,
-                             sc_atomic_file *out, size_t max_bytes, sc_error *err)
+                             sc_atomic_file *out, const sc_simulate_options *opts, sc_error *err)
 {
+    size_t max_bytes = opts ? opts->max_memory_bytes : 0;
     size_t W = sc->sensor.width, H = sc->sensor.height, n = W * H;
     /* Every page is held until the file is written: bounded before the first. */
     double need = (double)n * ((double)frames * sizeof(float) + sizeof(double));
@@ -251,7 +252,11 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
             pages[p].data[j] = (float)acc[j];
     }
     if (st == SC_OK)
-        st = sc_image_write_to(out, pages, frames, SC_SAMPLE_FLOAT32, NULL, err);
+    {
+        sc_image_write_options wo;
+        sc_simulate_write_options(opts, &wo);
+        st = sc_image_write_to(out, pages, frames, SC_SAMPLE_FLOAT32, &wo, err);
+    }
     for (size_t p = 0; pages && p < frames; p++)
         sc_image_free(&pages[p]);
     free(pages);
@@ -330,7 +335,7 @@ sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_optio
             strcat(video, ".video.tif");
             st = sc_atomic_begin(video_out, video, SC_OUTPUT_BINARY, err);
             if (st == SC_OK)
-                st = write_video(sc, rs, frames, video_out, opts ? opts->max_memory_bytes : 0, err);
+                st = write_video(sc, rs, frames, video_out, opts, err);
             const char *base = strrchr(video, '/');
             cJSON *v = cJSON_AddObjectToObject(root, "video");
             cJSON_AddStringToObject(v, "file", base ? base + 1 : video);

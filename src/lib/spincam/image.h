@@ -80,11 +80,16 @@ sc_status sc_image_write(const char *path, const sc_image *pages, size_t count,
 
 /* How sc_image_write_opts encodes the pages. */
 typedef enum sc_tiff_compression { SC_TIFF_DEFLATE = 0, SC_TIFF_LZW, SC_TIFF_NONE } sc_tiff_compression;
+/* Predictors: horizontal for 16-bit, floating-point for float32. The floating-point one
+ * needs a codec that some readers lack (Debian's python3-tifffile without imagecodecs). */
+enum {
+    SC_TIFF_PREDICTOR_NONE = 0,
+    SC_TIFF_PREDICTOR_ALL = 1,     /* both */
+    SC_TIFF_PREDICTOR_INTEGER = 2  /* horizontal for 16-bit, none for float32 */
+};
 typedef struct sc_image_write_options {
     sc_tiff_compression compression;
-    int predictor;   /* 1: difference neighbours before compressing (horizontal for 16-bit,
-                        floating-point for float32: the latter needs a codec that some
-                        readers lack, e.g. Debian's python3-tifffile without imagecodecs) */
+    int predictor;   /* SC_TIFF_PREDICTOR_*: difference neighbours before compressing */
     const char *const *descriptions; /* per page ImageDescription (count strings, entries
                                         may be NULL), or NULL for none */
 } sc_image_write_options;

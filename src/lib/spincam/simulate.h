@@ -53,7 +53,13 @@ typedef struct sc_simulate_options {
     size_t time_steps;        /* N_E override for the discrete model (0 = the scene's) */
     size_t max_memory_bytes;  /* refuse (SC_ERR_LIMIT) a frame or truth video needing more;
                                  0 = no limit */
+    sc_tiff_compression compression; /* of every TIFF written (frame, calibration, truth
+                                        video); float32 pages without a predictor, so that
+                                        readers without extra codecs open them */
 } sc_simulate_options;
+
+/* How the simulator's TIFFs are encoded under opts (NULL: the defaults). */
+void sc_simulate_write_options(const sc_simulate_options *opts, sc_image_write_options *wo);
 
 void sc_simulate_options_init(sc_simulate_options *opts);
 
