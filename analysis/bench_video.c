@@ -70,10 +70,11 @@ static void render(sc_image *frame, float *truth, sc_psfdict *dict)
 static double bench_rho = 0; /* 0: the library's default penalty */
 
 static point solve(const sc_image *frame, const sc_psfdict *dict, const float *truth, sc_solver s,
-                   size_t iters, size_t threads)
+                   size_t iters, size_t threads, int plain)
 {
     sc_solve2d_params p;
     sc_solve2d_params_init(&p);
+    if (plain) p.relaxation = 1;
     if (bench_rho > 0) p.rho = bench_rho;
     p.solver = s;
     p.max_iterations = iters;
@@ -167,21 +168,75 @@ static void plot(const char *path, const point *pts, size_t n, int motion)
 
 /* ADMM and FISTA side by side in one run, one thread each, interleaved (the load of a
  * shared machine hits both alike); time is CPU seconds of the solve (one thread: what it
- * costs, whatever else the machine runs), wall seconds beside it. */
+ * costs, whatever else the machine runs), the median of REPS runs, wall seconds beside it.
+ * Plain ADMM (relaxation 1, the solver before over-relaxation) runs alongside as the
+ * baseline. FISTA's 100-1000 points are curve points, run once. */
+enum { REPS = 3 };
+
+static const char *solver_label(int s) { return s == 1 ? "fista" : s == 2 ? "admm (plain)" : "admm"; }
+
+static void report_reach(const char *what, const point *pts, size_t np, int solver, const point *ref)
+{
+    int hit_psnr = 0, hit_obj = 0;
+    for (size_t i = 0; i < np; i++) {
+        if (pts[i].solver != solver) continue;
+        if (!hit_psnr && pts[i].psnr >= ref->psnr) {
+            printf("%s reaches FISTA 2000's PSNR at %zu iterations in %.3f CPU s: %.1fx sooner.\n", what,
+                   pts[i].iterations, pts[i].cpu, ref->cpu / pts[i].cpu);
+            hit_psnr = 1;
+        }
+        if (!hit_obj && pts[i].objective <= ref->objective) {
+            printf("%s reaches FISTA 2000's objective at %zu iterations in %.3f CPU s: %.1fx sooner.\n", what,
+                   pts[i].iterations, pts[i].cpu, ref->cpu / pts[i].cpu);
+            hit_obj = 1;
+        }
+    }
+    double best = 0;
+    size_t at = 0;
+    for (size_t i = 0; i < np; i++)
+        if (pts[i].solver == solver && pts[i].psnr > best) best = pts[i].psnr, at = pts[i].iterations;
+    if (!hit_psnr)
+        printf("%s does not reach FISTA 2000's PSNR within its last point (best %.2f dB at %zu iterations).\n",
+               what, best, at);
+    if (!hit_obj) printf("%s does not reach FISTA 2000's objective within its last point.\n", what);
+}
+
 static int scene(const char *png_psnr, const char *png_motion)
 {
     sc_image frame;
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
     render(&frame, truth, &dict);
-    size_t ai[] = {10, 20, 30, 40, 60, 80, 120, 200}, fi[] = {100, 300, 1000, 2000};
-    size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0];
-    point pts[16];
-    for (size_t i = 0; i < na || i < nf; i++) {
-        if (i < nf) pts[na + i] = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1);
-        if (i < na) pts[i] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1);
+    size_t ai[] = {10, 20, 30, 40, 60, 80, 120, 160, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
+    size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0], npl = sizeof pi / sizeof pi[0];
+    size_t np = na + nf + npl;
+    point pts[32];
+    double cpu[32][REPS], wall[32][REPS];
+    for (int rep = 0; rep < REPS; rep++) {
+        size_t longest = na > nf ? na : nf;
+        for (size_t i = 0; i < longest; i++) {
+            if (i < nf && (rep == 0 || i + 1 == nf)) {
+                point q = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1, 0);
+                pts[na + i] = q, cpu[na + i][rep] = q.cpu, wall[na + i][rep] = q.seconds;
+            }
+            if (i < na) {
+                point q = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1, 0);
+                pts[i] = q, cpu[i][rep] = q.cpu, wall[i][rep] = q.seconds;
+            }
+            if (i < npl) {
+                point q = solve(&frame, &dict, truth, SC_SOLVER_ADMM, pi[i], 1, 1);
+                q.solver = 2;
+                pts[na + nf + i] = q, cpu[na + nf + i][rep] = q.cpu, wall[na + nf + i][rep] = q.seconds;
+            }
+        }
     }
-    size_t np = na + nf;
+    for (size_t i = 0; i < np; i++) {
+        int once = pts[i].solver == 1 && i + 1 != na + nf;
+        if (once) continue;
+        qsort(cpu[i], REPS, sizeof(double), cmpd);
+        qsort(wall[i], REPS, sizeof(double), cmpd);
+        pts[i].cpu = cpu[i][REPS / 2], pts[i].seconds = wall[i][REPS / 2];
+    }
     float *flat = malloc(W * H * N * sizeof(float));
     for (size_t i = 0; i < W * H; i++) {
         double m = 0;
@@ -191,26 +246,20 @@ static int scene(const char *png_psnr, const char *png_motion)
     printf("Static video (every frame the truth's temporal mean, no motion): %.2f dB, motion correlation 0.\n\n",
            vt_psnr(flat, truth, W * H * N));
     free(flat);
-    printf("| solver | iterations | CPU s | wall s | PSNR (dB) | motion corr. | objective |\n"
-           "|---|---:|---:|---:|---:|---:|---:|\n");
-    for (size_t i = 0; i < np; i++)
-        printf("| %s | %zu | %.3f | %.3f | %.2f | %.3f | %.6g |\n", pts[i].solver ? "fista" : "admm",
-               pts[i].iterations, pts[i].cpu, pts[i].seconds, pts[i].psnr, pts[i].motion, pts[i].objective);
-    /* the first ADMM run reaching FISTA-2000's PSNR */
-    point f2000 = pts[np - 1];
-    double t_admm = -1;
-    size_t it_admm = 0;
-    for (size_t i = 0; i < na; i++)
-        if (pts[i].psnr >= f2000.psnr && t_admm < 0) t_admm = pts[i].cpu, it_admm = pts[i].iterations;
-    printf("\nFISTA 2000 iterations: %.2f dB, motion correlation %.3f, in %.2f CPU s. ", f2000.psnr,
-           f2000.motion, f2000.cpu);
-    if (t_admm > 0)
-        printf("ADMM reaches that PSNR at %zu iterations in %.3f CPU s: %.1fx sooner.\n", it_admm, t_admm,
-               f2000.cpu / t_admm);
-    else
-        printf("ADMM does not reach it within 200 iterations.\n");
-    plot(png_psnr, pts, np, 0);
-    plot(png_motion, pts, np, 1);
+    printf("| solver | iterations | CPU s (median of %d) | wall s | PSNR (dB) | motion corr. | objective |\n"
+           "|---|---:|---:|---:|---:|---:|---:|\n", REPS);
+    for (size_t i = 0; i < np; i++) {
+        int once = pts[i].solver == 1 && i + 1 != na + nf;
+        printf("| %s | %zu | %.3f%s | %.3f | %.2f | %.3f | %.6g |\n", solver_label(pts[i].solver), pts[i].iterations,
+               pts[i].cpu, once ? " (1 run)" : "", pts[i].seconds, pts[i].psnr, pts[i].motion, pts[i].objective);
+    }
+    point f2000 = pts[na + nf - 1];
+    printf("\nFISTA 2000 iterations: %.2f dB, motion correlation %.3f, objective %.6g, in %.2f CPU s.\n", f2000.psnr,
+           f2000.motion, f2000.objective, f2000.cpu);
+    report_reach("ADMM (relaxation 1.8)", pts, np, 0, &f2000);
+    report_reach("Plain ADMM", pts, np, 2, &f2000);
+    plot(png_psnr, pts, na + nf, 0);
+    plot(png_motion, pts, na + nf, 1);
     free(truth), free(frame.data);
     sc_psfdict_free(&dict);
     return 0;
@@ -273,18 +322,18 @@ static int threads(void)
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
     render(&frame, truth, &dict);
-    enum { REPS = 7 };
-    double t1[REPS], t2[REPS], cpu[2] = {0, 0}, wall[2] = {0, 0};
-    for (int rep = 0; rep < REPS; rep++) {
+    enum { TREPS = 7 };
+    double t1[TREPS], t2[TREPS], cpu[2] = {0, 0}, wall[2] = {0, 0};
+    for (int rep = 0; rep < TREPS; rep++) {
         double c0 = cpu_seconds();
-        t1[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 1).seconds;
+        t1[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 1, 0).seconds;
         double c1 = cpu_seconds();
-        t2[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 2).seconds;
+        t2[rep] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 50, 2, 0).seconds;
         double c2 = cpu_seconds();
         cpu[0] += c1 - c0, cpu[1] += c2 - c1, wall[0] += t1[rep], wall[1] += t2[rep];
     }
-    qsort(t1, REPS, sizeof(double), cmpd);
-    qsort(t2, REPS, sizeof(double), cmpd);
+    qsort(t1, TREPS, sizeof(double), cmpd);
+    qsort(t2, TREPS, sizeof(double), cmpd);
     double load[3] = {0, 0, 0};
     FILE *f = fopen("/proc/loadavg", "r");
     if (f) {
@@ -294,7 +343,7 @@ static int threads(void)
     printf("Threads (ADMM, 50 iterations, median of %d interleaved runs): 1 worker %.3f s, 2 workers "
            "%.3f s, speed-up %.2fx. Cores the process got (CPU s / wall s): %.2f with 1 worker, %.2f "
            "with 2; load average %.2f on %ld cores.\n",
-           REPS, t1[REPS / 2], t2[REPS / 2], t1[REPS / 2] / t2[REPS / 2], cpu[0] / wall[0], cpu[1] / wall[1],
+           TREPS, t1[TREPS / 2], t2[TREPS / 2], t1[TREPS / 2] / t2[TREPS / 2], cpu[0] / wall[0], cpu[1] / wall[1],
            load[0], sysconf(_SC_NPROCESSORS_ONLN));
     free(truth), free(frame.data);
     sc_psfdict_free(&dict);
@@ -309,7 +358,7 @@ static int profile(const char *solver, size_t iters, size_t threads)
     sc_psfdict dict;
     render(&frame, truth, &dict);
     point pt = solve(&frame, &dict, truth, strcmp(solver, "fista") == 0 ? SC_SOLVER_FISTA : SC_SOLVER_ADMM,
-                     iters, threads);
+                     iters, threads, 0);
     printf("%s %zu iterations, %zu threads: %.3f s (%.2f ms per iteration), PSNR %.2f dB, objective %.6g\n",
            solver, iters, threads, pt.seconds, 1e3 * pt.seconds / (double)iters, pt.psnr, pt.objective);
     free(truth), free(frame.data);

@@ -68,11 +68,18 @@ static void test_scene(vt_scene_kind kind, double over_static, int same_objectiv
           pa, over_static, sp);
     CHECK(pf >= sp + over_static, "%s FISTA PSNR %.2f dB not %.1f dB over the static video's %.2f", name,
           pf, over_static, sp);
-    /* both solvers minimise the same objective: they must reach the same value (on the
-     * strobe FISTA's approximate TV prox stalls 0.4 % above: ADMM must be no higher) */
-    if (!same_objective) CHECK(oa <= of * (1 + 1e-3), "%s: ADMM 200 objective %.8g above FISTA 2000's %.8g", name, oa, of);
-    else CHECK(fabs(oa - of) <= 1e-3 * of, "%s: ADMM 200 objective %.8g vs FISTA 2000's %.8g (rel %.2g)", name, oa,
-          of, fabs(oa - of) / of);
+    /* both solvers minimise the same objective. FISTA's approximate (Kamilov) TV prox stalls
+     * above the minimum (ball 0.27 %, strobe 0.6 %: the same at 6000 iterations), so ADMM
+     * must be no higher than FISTA, and at the minimum: within 1e-3 of its own 1000-iteration
+     * value (ball). */
+    CHECK(oa <= of * (1 + 1e-3), "%s: ADMM 200 objective %.8g above FISTA 2000's %.8g", name, oa, of);
+    if (same_objective) {
+        double olong;
+        run(kind, SC_SOLVER_ADMM, 1000, -1, -1, 0, 0, &olong, NULL);
+        CHECK(fabs(oa - olong) <= 1e-3 * olong, "%s: ADMM 200 objective %.8g vs ADMM 1000's %.8g (rel %.2g)", name,
+              oa, olong, fabs(oa - olong) / olong);
+        CHECK(olong <= oa * (1 + 1e-6), "%s: ADMM 1000 objective %.8g above ADMM 200's %.8g", name, olong, oa);
+    }
     /* objective decrease: ADMM from iteration 30 on (within float noise), monotone FISTA everywhere */
     for (size_t i = 1; i < ra.trace_count; i++) {
         if (ra.trace[i].iteration < 30) continue;
@@ -101,7 +108,7 @@ int main(int argc, char **argv)
     }
     /* default (scale-free) weights; margins over the static video measured in
      * analysis/video.md ("Unit scenes") */
-    test_scene(VT_BALL, 2.0, 1);  /* measured +7.2 dB, objectives 7e-4 apart */
-    test_scene(VT_STROBE, 0.2, 0); /* measured +0.45 dB: 9-px lobes do not separate the dense strobe */
+    test_scene(VT_BALL, 2.0, 1);  /* measured +7.4 dB; ADMM 200 7e-4 above ADMM 1000, 0.2 % below FISTA 2000 */
+    test_scene(VT_STROBE, 0.2, 0); /* measured +0.47 dB: 9-px lobes do not separate the dense strobe */
     return test_report("test_solve2d");
 }

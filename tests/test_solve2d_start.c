@@ -1,8 +1,8 @@
 /* The start angle search on rendered bouncing-ball scenes: sweeps of 45, 80 and 88 deg
  * (period 90) and starts across the period. A start is either found (within 4 deg modulo
  * 90, confidence at or above SC_START_MIN_CONFIDENCE) or refused (confidence below it);
- * a wrong start is never passed as confident. A static scene whose sweep nearly covers
- * the period holds no cue and must be refused. */
+ * a wrong start is never passed as confident. A static scene, and a time-symmetric one
+ * (across and back), whose sweep nearly covers the period hold no cue and must be refused. */
 #include "testutil.h"
 #include "video_scenes.h"
 
@@ -14,9 +14,9 @@ static double mod_dist(double a, double b, double period)
     return d > period / 2 ? period - d : d;
 }
 
-/* Renders the ball (or, static, the ball held at its start) seen from `start` deg over
- * `sweep` deg, then searches. Returns the search's confidence; *found its start. */
-static double search(double sweep, double start, int is_static, double *found)
+/* Renders the scene seen from `start` deg over `sweep` deg, then searches. Returns the
+ * search's confidence; *found its start. */
+static double search(double sweep, double start, vt_scene_kind kind, double *found)
 {
     size_t w = 48, h = 40, n = 8;
     sc_image k, frame;
@@ -27,7 +27,7 @@ static double search(double sweep, double start, int is_static, double *found)
     sc_image ks = {k0.size, k0.size, k0.kernels, 32, 1};
     float *truth = malloc(w * h * n * sizeof(float));
     sc_psfdict dict;
-    vt_render(is_static ? VT_STILL : VT_BALL, &ks, (double)k0.radius, w, h, n, sweep, 6, 0.002, 11, &frame,
+    vt_render(kind, &ks, (double)k0.radius, w, h, n, sweep, 6, 0.002, 11, &frame,
               truth, &dict);
     sc_start_search_params sp;
     sc_start_search_params_init(&sp);
@@ -56,7 +56,7 @@ int main(void)
     size_t refused = 0;
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 4; j++) {
-            double found = -1, conf = search(sweeps[i], starts[j], 0, &found);
+            double found = -1, conf = search(sweeps[i], starts[j], VT_BALL, &found);
             double err = mod_dist(found, starts[j], 90);
             if (getenv("VT_VERBOSE"))
                 fprintf(stderr, "sweep %g start %g: found %.2f (off %.2f) confidence %.3f\n", sweeps[i],
@@ -71,9 +71,23 @@ int main(void)
             }
         }
     double found;
-    double conf = search(88, 30, 1, &found);
+    double conf = search(88, 30, VT_STILL, &found);
     CHECK(conf < SC_START_MIN_CONFIDENCE, "static scene, sweep 88: confidence %.3f (found %.1f) not refused",
           conf, found);
-    if (getenv("VT_VERBOSE")) fprintf(stderr, "static: found %.2f confidence %.3f; %zu refused\n", found, conf, refused);
+    if (getenv("VT_VERBOSE")) fprintf(stderr, "static: found %.2f confidence %.3f\n", found, conf);
+    /* time-symmetric (across and back, ending where it began): no jump to find, two mirror
+     * cuts; refused, or else found right */
+    const double rsweep[3] = {88, 88, 80}, rstart[3] = {30, 60, 30};
+    for (int i = 0; i < 3; i++) {
+        conf = search(rsweep[i], rstart[i], VT_RETURN, &found);
+        if (getenv("VT_VERBOSE"))
+            fprintf(stderr, "there and back, sweep %g start %g: found %.2f confidence %.3f\n", rsweep[i], rstart[i],
+                    found, conf);
+        CHECK(conf < SC_START_MIN_CONFIDENCE || mod_dist(found, rstart[i], 90) <= 4.0,
+              "there and back, sweep %g start %g: found %.2f with confidence %.3f", rsweep[i], rstart[i], found, conf);
+        if (rsweep[i] > 80.5)
+            CHECK(conf < SC_START_MIN_CONFIDENCE, "there and back, sweep %g start %g: confidence %.3f not refused",
+                  rsweep[i], rstart[i], conf);
+    }
     return test_report("test_solve2d_start");
 }

@@ -10,14 +10,21 @@
 #include <gsl/gsl_rng.h>
 #include <spincam/solve2d.h>
 
-/* VT_STILL: the ball held at its start position (a static scene) */
-typedef enum { VT_BALL, VT_STROBE, VT_STILL } vt_scene_kind;
+/* VT_STILL: the ball held at its start position (a static scene); VT_RETURN: a ball
+ * going across and back at constant speed, ending where it started (a time-symmetric
+ * scene: no jump between its last and first states) */
+typedef enum { VT_BALL, VT_STROBE, VT_STILL, VT_RETURN } vt_scene_kind;
 
 /* Truth value of frame k (of n) at pixel (x, y) at sub-time u in [0, 1) within the frame. */
 static inline double vt_scene_value(vt_scene_kind kind, size_t w, size_t h, size_t n, size_t k,
                                     double u, size_t x, size_t y)
 {
     double t = kind == VT_STILL ? 0 : ((double)k + u) / (double)n; /* 0..1 over the exposure */
+    if (kind == VT_RETURN) {
+        double there = t < 0.5 ? 2 * t : 2 - 2 * t;
+        double d = hypot((double)x - (8 + there * ((double)w - 16)), (double)y - 0.5 * (double)h);
+        return d < 3.0 ? 1.0 : (d < 4.0 ? 4.0 - d : 0.0);
+    }
     if (kind == VT_BALL || kind == VT_STILL) {
         /* a ball of radius 3.5 crossing the frame, bouncing off the bottom at t = 0.6 */
         double bx = 8 + t * ((double)w - 16), floor_y = (double)h - 8, top = 8;

@@ -82,7 +82,7 @@ size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *di
     double fl = sizeof(float);
     double op = 2 * n * pf * fl + 4 * pf * fl;          /* table + work + frame buffers */
     double extra = solver == SC_SOLVER_FISTA ? 4 * n * s * fl  /* x, x_prev, y, gradient */
-                                             : 2 * n * pf * fl + 4 * n * s * fl; /* x, dw; 3 duals + w */
+                                             : 2 * n * pf * fl + 8 * n * s * fl; /* x, dw; 3 duals, 4 z, w */
     double total = op + extra + 2.0 * (double)n * (double)dict->size * (double)dict->size * fl;
     return total > (double)SIZE_MAX ? SIZE_MAX : (size_t)total;
 }
@@ -154,6 +154,8 @@ static sc_status check_inputs(const sc_image *frame, const sc_psfdict *dict, con
     for (int i = 0; i < 4; i++)
         if (!(lams[i] >= 0) || !isfinite(lams[i]))
             return sc_error_set(err, SC_ERR_INVALID, "regularisation weights must be finite and >= 0");
+    if (!(p->relaxation >= 0) || !(p->relaxation < 2))
+        return sc_error_set(err, SC_ERR_INVALID, "ADMM relaxation %g must be in (0, 2) (0: the default)", p->relaxation);
     if (!(p->rho >= 0) || !isfinite(p->rho))
         return sc_error_set(err, SC_ERR_INVALID, "ADMM penalty rho must be finite and >= 0");
     for (size_t i = 0; i < frame->width * frame->height; i++)

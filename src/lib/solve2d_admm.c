@@ -16,7 +16,12 @@
  * is d' = v - z = clip(v) and the x-update needs z - d' = v - 2 clip(v), which is folded
  * into the right-hand side while the dual is updated. Differences of weight 0 keep a zero
  * dual and contribute D x, so their duals are not stored: x, y and t duals live on the
- * sensor grid only. */
+ * sensor grid only.
+ *
+ * Over-relaxation (Boyd et al. 2011, 3.4.3): every split sees alpha A x + (1 - alpha) z
+ * instead of A x, z its last value, so the sensor-grid z of the w, x, y and t splits are
+ * kept (the data split's is u). Weight-0 differences keep z = D x (an added proximal term
+ * rho_d |D (x - x_prev)|^2 on them, which the x-update's circulant system absorbs). */
 #include "solve2d_solvers.h"
 
 #include <complex.h>
@@ -35,7 +40,9 @@ typedef struct admm {
     float *dx, *dy, *dt;       /* sensor volumes, duals of the TV splits */
     float *u, *eta;            /* padded frames: data split and its dual */
     float *mx;                 /* padded frame: M x */
+    float *zw, *zx, *zy, *zt;  /* sensor volumes: the splits' last z (over-relaxation) */
     double rho_u, rho_w, rho_d;
+    float alpha;               /* over-relaxation: A x replaced by alpha A x + (1 - alpha) z */
     double *lxy;               /* fc: 4 sin^2(pi fx / wp) + 4 sin^2(pi fy / hp) */
     double *lt;                /* n: 4 sin^2(pi j / 2n) */
     size_t parts;              /* frame blocks of the right-hand side pass (threads used) */
@@ -53,13 +60,14 @@ static inline float clampf(float v, float t)
 
 /* Dual update of a split z = prox(v), v = D x + d, for m differences whose D x is dx:
  * d' = clip(v, t) (stored) and q = z - d' = v - 2 d' (returned for the right-hand side). */
-static void tv_dual_row(const float *dx, float *d, float *q, size_t m, float t)
+static void tv_dual_row(const float *dx, float *d, float *zp, float *q, size_t m, float t, float alpha)
 {
     for (size_t i = 0; i < m; i++) {
-        float v = dx[i] + d[i];
-        float c = clampf(v, t);
+        float v = alpha * dx[i] + (1 - alpha) * zp[i] + d[i];
+        float c = clampf(v, t), z = v - c;
         d[i] = c;
-        q[i] = v - 2 * c;
+        zp[i] = z;
+        q[i] = z - c;
     }
 }
 
@@ -69,14 +77,14 @@ static void t_edge_q(const admm *a, size_t k, float *q)
 {
     const sc_video_op *op = a->op;
     size_t w = op->w, h = op->h, wp = op->wp, ff = op->frame_floats;
-    float tt = (float)(a->p->lambda_t / a->rho_d);
+    float tt = (float)(a->p->lambda_t / a->rho_d), al = a->alpha;
     for (size_t y = 0; y < op->hp; y++) {
         const float *x = a->x + k * ff + y * op->wr, *xp = x - ff;
         float *qr = q + y * wp;
         size_t et = y < h ? w : 0;
-        const float *d = a->dt + ((k - 1) * h + y) * w;
+        const float *d = a->dt + ((k - 1) * h + y) * w, *zp = a->zt + ((k - 1) * h + y) * w;
         for (size_t i = 0; i < et; i++) {
-            float v = x[i] - xp[i] + d[i];
+            float v = al * (x[i] - xp[i]) + (1 - al) * zp[i] + d[i];
             qr[i] = v - 2 * clampf(v, tt);
         }
         for (size_t i = et; i < wp; i++) qr[i] = x[i] - xp[i];
@@ -90,7 +98,8 @@ static void rhs_range(size_t k0, size_t k1, void *data)
     admm *a = data;
     const sc_video_op *op = a->op;
     size_t w = op->w, h = op->h, wp = op->wp, hp = op->hp, wr = op->wr, n = op->n;
-    float rw = (float)a->rho_w, rd = (float)a->rho_d, mu = (float)(a->p->lambda_l1 / a->rho_w);
+    float rw = (float)a->rho_w, rd = (float)a->rho_d;
+    float mu = (float)(a->p->lambda_l1 / a->rho_w), al = a->alpha;
     float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
     float tt = (float)(a->p->lambda_t / a->rho_d);
     float *buf = a->rhs_buf + sc_parallel_part(op->threads, n, k0) * (4 * wr + hp * wp);
@@ -112,14 +121,16 @@ static void rhs_range(size_t k0, size_t k1, void *data)
             int row_in = y < h;
             /* w split: prox of [w >= 0] + l1 on the sensor, w = 0 off it */
             size_t lim = row_in ? w : 0;
+            float *zwr = row_in ? a->zw + (k * h + y) * w : NULL;
             for (size_t i = 0; i < lim; i++) {
-                float v = xr[i] + dwr[i];
-                float z = v - mu > 0 ? v - mu : 0.0f;
-                dwr[i] = v - z;
-                rr[i] = rw * (z - (v - z));
+                float v = al * xr[i] + (1 - al) * zwr[i] + dwr[i];
+                float z = v - mu > 0 ? v - mu : 0.0f, c = v - z;
+                dwr[i] = c;
+                zwr[i] = z;
+                rr[i] = rw * (z - c);
             }
-            for (size_t i = lim; i < wp; i++) {
-                float v = xr[i] + dwr[i];
+            for (size_t i = lim; i < wp; i++) { /* w = 0 off the sensor */
+                float v = al * xr[i] + dwr[i];
                 dwr[i] = v;
                 rr[i] = -rw * v;
             }
@@ -129,14 +140,14 @@ static void rhs_range(size_t k0, size_t k1, void *data)
             size_t ex = row_in && w > 1 ? w - 1 : 0;
             for (size_t i = 0; i + 1 < wp; i++) diff[i] = xr[i + 1] - xr[i];
             diff[wp - 1] = xr[0] - xr[wp - 1];
-            if (ex) tv_dual_row(diff, a->dx + (k * h + y) * w, qx, ex, tx);
+            if (ex) tv_dual_row(diff, a->dx + (k * h + y) * w, a->zx + (k * h + y) * w, qx, ex, tx, al);
             for (size_t i = ex; i < wp; i++) qx[i] = diff[i];
             rr[0] += rd * (qx[wp - 1] - qx[0]);
             for (size_t i = 1; i < wp; i++) rr[i] += rd * (qx[i - 1] - qx[i]);
             /* y edges from this row to the next */
             size_t ey = y + 1 < h ? w : 0;
             for (size_t i = 0; i < wp; i++) diff[i] = xn[i] - xr[i];
-            if (ey) tv_dual_row(diff, a->dy + (k * h + y) * w, qrow, ey, ty);
+            if (ey) tv_dual_row(diff, a->dy + (k * h + y) * w, a->zy + (k * h + y) * w, qrow, ey, ty, al);
             for (size_t i = ey; i < wp; i++) qrow[i] = diff[i];
             for (size_t i = 0; i < wp; i++) rr[i] += rd * (qprev[i] - qrow[i]);
             float *tmp = qprev;
@@ -151,7 +162,7 @@ static void rhs_range(size_t k0, size_t k1, void *data)
             const float *xt = xr + op->frame_floats;
             size_t et = row_in ? w : 0;
             for (size_t i = 0; i < wp; i++) diff[i] = xt[i] - xr[i];
-            if (et) tv_dual_row(diff, a->dt + (k * h + y) * w, qrow, et, tt);
+            if (et) tv_dual_row(diff, a->dt + (k * h + y) * w, a->zt + (k * h + y) * w, qrow, et, tt, al);
             for (size_t i = et; i < wp; i++) qrow[i] = diff[i];
             for (size_t i = 0; i < wp; i++) {
                 rr[i] += rd * (qtr[i] - qrow[i]);
@@ -258,11 +269,11 @@ static void current_w(const admm *a, float *out)
 static void data_update(admm *a)
 {
     const sc_video_op *op = a->op;
-    double ru = a->rho_u;
+    double ru = a->rho_u, al = a->alpha;
     for (size_t y = 0; y < op->hp; y++)
         for (size_t i = 0; i < op->wp; i++) {
             size_t idx = y * op->wr + i;
-            double v = (double)a->mx[idx] + a->eta[idx];
+            double v = al * a->mx[idx] + (1 - al) * a->u[idx] + a->eta[idx];
             double u = (y < op->h && i < op->w) ? (2.0 * a->image[y * op->w + i] + ru * v) / (2.0 + ru)
                                                  : v;
             a->u[idx] = (float)u;
@@ -284,7 +295,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     admm a = {.op = op, .p = p, .image = frame};
     a.x = fftwf_malloc(n * ff * sizeof(float));
     a.dw = calloc(n * ff, sizeof(float));
-    a.dx = calloc(3 * n * s, sizeof(float));
+    a.dx = calloc(7 * n * s, sizeof(float));
     a.u = calloc(3 * ff, sizeof(float));
     a.lxy = malloc(op->fc * sizeof(double));
     a.lt = malloc(n * sizeof(double));
@@ -299,6 +310,10 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     memset(a.x, 0, n * ff * sizeof(float));
     a.dy = a.dx + n * s;
     a.dt = a.dy + n * s;
+    a.zw = a.dt + n * s;
+    a.zx = a.zw + n * s;
+    a.zy = a.zx + n * s;
+    a.zt = a.zy + n * s;
     a.eta = a.u + ff;
     a.mx = a.eta + ff;
     size_t wc = op->wp / 2 + 1;
@@ -317,6 +332,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.rho_u = 2.0 * scale;
     a.rho_w = a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
     out->rho = a.rho_w;
+    a.alpha = (float)(p->relaxation > 0 ? p->relaxation : SC_SOLVE2D_RELAXATION);
     if (sc_video_op_to_dct(op)) {
         admm_free(&a, mframe);
         return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not plan the DCT along t");

@@ -137,6 +137,7 @@ sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, 
     sc_solve2d_params p = *pin;
     p.solver = SC_SOLVER_ADMM;
     p.max_iterations = sp->iterations;
+    p.relaxation = 1; /* plain ADMM: the confidence threshold was set on its period videos */
     p.tolerance = 0;
     p.max_memory_bytes = 0;
     p.progress = NULL;

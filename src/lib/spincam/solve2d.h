@@ -18,11 +18,12 @@
  *  - SC_SOLVER_ADMM (default): splits u = Mx (data), w = x (>= 0, l1, support), and
  *    z = Dx x, Dy x, Dt x. The x-update is exact: a DCT-II along t and an FFT in space
  *    make the normal matrix diagonal plus rank one per (spatial frequency), solved by
- *    Sherman-Morrison in O(N). The answer returned is w (feasible: >= 0 exactly).
+ *    Sherman-Morrison in O(N). Over-relaxed (alpha 1.8 by default). The answer returned
+ *    is w (feasible: >= 0 exactly).
  *
  * Memory (float32, P = padded frame pixels (width + 2r)(height + 2r) rounded up to an
  * FFT-friendly size, S = width * height, N frames; see sc_solve2d_memory_bytes):
- *   FISTA: 8 P N + 16 S N bytes;  ADMM: 16 P N + 16 S N bytes (plus O(P) per-frame buffers),
+ *   FISTA: 8 P N + 16 S N bytes;  ADMM: 16 P N + 32 S N bytes (plus O(P) per-frame buffers),
  *   P counting the padded frame as hp * 2 (wp / 2 + 1) floats (FFTW in-place layout). */
 #ifndef SPINCAM_SOLVE2D_H
 #define SPINCAM_SOLVE2D_H
@@ -43,6 +44,9 @@ typedef int (*sc_solve2d_progress_fn)(void *data, size_t iteration, size_t max_i
  * fixtures (analysis/video.md, "Weights"). */
 #define SC_SOLVE2D_LAMBDA_TV 1e-3
 #define SC_SOLVE2D_LAMBDA_T 1e-5
+/* Default ADMM over-relaxation (analysis/video.md: 1.8 reaches plain ADMM's objective at
+ * 200 iterations in about 80) */
+#define SC_SOLVE2D_RELAXATION 1.8
 
 /* Scale-free weights (scale_free = 1, the default). The objective's terms scale
  * differently with the frame's brightness g (data term g^2, regularisers g) and with the
@@ -66,6 +70,9 @@ typedef struct sc_solve2d_params {
     size_t check_every;      /* objective evaluated every this many iterations (default 10) */
     double rho;              /* ADMM penalty scale s: rho_u = 2 s, rho_w = rho_d = s L / (2N);
                                 0 = automatic (0.02, tuned on the test scenes) */
+    double relaxation;       /* ADMM over-relaxation alpha in (0, 2): A x replaced by
+                                alpha A x + (1 - alpha) z in the split updates (Boyd et al.
+                                2011, 3.4.3); 0 = SC_SOLVE2D_RELAXATION, 1 = plain ADMM */
     int monotone;            /* FISTA: reject uphill steps (objective every iteration) */
     size_t threads;          /* worker threads (FFTW + frequency loops), >= 1 */
     size_t max_memory_bytes; /* refuse before allocating above this; 0 = no limit */
@@ -161,8 +168,9 @@ void sc_video_direct_adjoint(const sc_psfdict *dict, size_t width, size_t height
  * confidence = (c2 - c_best) / (2 L), c2 the cheapest cut more than P/4 from the best and
  * L the light of one sweep frame, clamped to [0, 1]: 1 when the runner-up costs a whole
  * disjoint jump more, near 0 for a static scene whose sweep covers the period (any start
- * fits) or two rival starts. Below SC_START_MIN_CONFIDENCE the start is not to be
- * trusted: ask the user for it. */
+ * fits), a time-symmetric one (it ends where it began: no jump) or two rival starts.
+ * Below SC_START_MIN_CONFIDENCE the start is not to be trusted: ask the user for it. The
+ * period videos use plain ADMM (relaxation 1), the estimator this threshold was set on. */
 #define SC_START_MIN_CONFIDENCE 0.15
 
 typedef struct sc_start_search_params {
