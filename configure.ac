@@ -32,12 +32,20 @@ need_pkg([TIFF], [libtiff-4 >= 4.1.0], [libtiff-dev])
 need_pkg([GSL], [gsl >= 2.5], [libgsl-dev])
 need_pkg([SERIALPORT], [libserialport >= 0.1.1], [libserialport-dev])
 need_pkg([CJSON], [libcjson >= 1.7.10], [libcjson-dev])
+# nettle: the SHA-256 of the calibration file a report names (sha256_* since 2.0).
+need_pkg([NETTLE], [nettle >= 3.4], [nettle-dev])
 # FFTW's threads libraries have no pkg-config file of their own.
 AC_CHECK_LIB([fftw3_threads], [fftw_init_threads], [FFTW3_LIBS="-lfftw3_threads $FFTW3_LIBS"],
   [AC_MSG_ERROR([libfftw3_threads not found: install the Debian package libfftw3-dev])], [$FFTW3_LIBS -lpthread])
 AC_CHECK_LIB([fftw3f_threads], [fftwf_init_threads], [FFTW3F_LIBS="-lfftw3f_threads $FFTW3F_LIBS"],
   [AC_MSG_ERROR([libfftw3f_threads not found: install the Debian package libfftw3-dev])], [$FFTW3F_LIBS -lpthread])
 AC_SEARCH_LIBS([cos], [m])
+# libtiff hands EXIF rationals back as float or double depending on its version; 4.5
+# says which (TIFFFieldSetGetSize).
+save_LIBS=$LIBS
+LIBS="$TIFF_LIBS $LIBS"
+AC_CHECK_FUNCS([TIFFFieldSetGetSize])
+LIBS=$save_LIBS
 AC_CHECK_HEADERS([sys/mman.h])
 
 # cairo draws the --plot figures; without it spincam still builds and says how to get plots.

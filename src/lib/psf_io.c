@@ -1,4 +1,5 @@
 /* calib.json and its kernel TIFFs. */
+#include <spincam/consistency.h>
 #include <spincam/fileio.h>
 #include <spincam/json.h>
 #include <spincam/psf.h>
@@ -87,6 +88,16 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
         sc_json_add_number(s, "kernel_cy", p->kernel_cy);
         cJSON_AddItemToArray(srcs, s);
     }
+    const sc_rig_defaults *rig = &cal->rig;
+    if (rig->rpm > 0 || rig->exposure_s > 0 || rig->direction) {
+        cJSON *ro = cJSON_AddObjectToObject(root, "rig");
+        if (ro && rig->rpm > 0)
+            sc_json_add_number(ro, "rpm", rig->rpm);
+        if (ro && rig->exposure_s > 0)
+            sc_json_add_number(ro, "exposure_s", rig->exposure_s);
+        if (ro && rig->direction)
+            cJSON_AddStringToObject(ro, "direction", rig->direction < 0 ? "cw" : "ccw");
+    }
     cJSON *notes = cJSON_AddArrayToObject(root, "notes");
     for (size_t i = 0; i < cal->notes.count; i++)
         cJSON_AddItemToArray(notes, cJSON_CreateString(cal->notes.items[i]));
@@ -102,8 +113,8 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
     return st;
 }
 
-static sc_status load_source(const sc_json_field *f, const char *json_path, size_t index, sc_psf *p,
-                             sc_error *err)
+static sc_status load_source(const sc_json_field *f, const char *json_path, size_t index,
+                             const sc_image_read_options *limits, sc_psf *p, sc_error *err)
 {
     static const char *const keys[] = {"x", "y", "background_dn", "noise_dn", "dc_peak_dn",
         "dc_saturated", "saturated_pixels", "period_deg", "lobes", "r_min_px", "r_max_px",
@@ -179,7 +190,7 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
         snprintf(path, sizeof path, "%s", kname);
     else
         snprintf(path, sizeof path, "%.*s/%s", (int)(slash - json_path), json_path, kname);
-    if ((st = sc_image_read(path, NULL, 0, &p->kernel, err)))
+    if ((st = sc_image_read(path, limits, 0, &p->kernel, err)))
         return st;
     if (!(p->kernel_cx >= 0 && p->kernel_cy >= 0 && p->kernel_cx <= (double)p->kernel.width - 1 &&
           p->kernel_cy <= (double)p->kernel.height - 1))
@@ -188,10 +199,48 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     return SC_OK;
 }
 
+/* The optional rig block: {"rpm": R, "exposure_s": E, "direction": "ccw"|"cw"}, each key
+ * optional, within what flicker itself accepts (1e6 rpm, 10 s). */
+static sc_status load_rig(const sc_json_field *root, sc_rig_defaults *rig, sc_error *err)
+{
+    static const char *const keys[] = {"rpm", "exposure_s", "direction", NULL};
+    static const char *const dirs[] = {"ccw", "cw", NULL};
+    sc_json_field b, d;
+    sc_status st;
+    memset(rig, 0, sizeof *rig);
+    if ((st = sc_json_member(root, "rig", 0, &b, err)) || !b.node)
+        return st;
+    int k;
+    if ((st = sc_json_check_object(&b, keys, err)) ||
+        (st = sc_json_opt_number_in(&b, "rpm", 0, 1, 1e6, 0, &rig->rpm, err)) ||
+        (st = sc_json_opt_number_in(&b, "exposure_s", 0, 1, 10, 0, &rig->exposure_s, err)) ||
+        (st = sc_json_member(&b, "direction", 0, &d, err)))
+        return st;
+    if (d.node) {
+        if ((st = sc_json_enum(&d, dirs, &k, err)))
+            return st;
+        rig->direction = k == 0 ? 1 : -1;
+    }
+    return SC_OK;
+}
+
 sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_error *err)
 {
+    return sc_calibration_load_limited(json_path, NULL, cal, err);
+}
+
+sc_status sc_calibration_load_limited(const char *json_path, const sc_image_read_options *limits,
+                                      sc_calibration *cal, sc_error *err)
+{
+    /* A kernel is mono float: only the caller's size limits apply to it, not its channel. */
+    sc_image_read_options kernel_limits;
+    sc_image_read_options_init(&kernel_limits);
+    if (limits) {
+        kernel_limits.max_pixels = limits->max_pixels;
+        kernel_limits.max_bytes = limits->max_bytes;
+    }
     static const char *const keys[] = {"schema", "image_width", "image_height", "saturation_dn",
-                                       "sources", "notes", NULL};
+                                       "sources", "notes", "rig", NULL};
     memset(cal, 0, sizeof *cal);
     cJSON *root;
     sc_status st = sc_json_read_file(json_path, &root, err);
@@ -228,6 +277,8 @@ sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_err
         else
             *fields[i].num = v;
     }
+    if ((st = load_rig(&r, &cal->rig, err)))
+        goto fail;
     if ((st = sc_json_member(&r, "sources", 1, &m, err)) || (st = sc_json_array(&m, &n, err)))
         goto fail;
     if (n == 0) {
@@ -245,14 +296,19 @@ sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_err
         sc_json_field s;
         sc_json_element(&m, i, node_i, &s);
         cal->count = i + 1;
-        if ((st = load_source(&s, json_path, i, &cal->psfs[i], err)))
+        if ((st = load_source(&s, json_path, i, &kernel_limits, &cal->psfs[i], err)))
             goto fail;
         i++;
     }
     cJSON_Delete(root);
+    /* What sc_calibrate refuses must not come back through a saved (or hand-edited)
+     * file: its kernels and lobe widths are judged as the image's were. */
+    if ((st = sc_calibration_check_stationary(cal, json_path, err)))
+        goto fail_loaded;
     return SC_OK;
 fail:
     cJSON_Delete(root);
+fail_loaded:
     sc_calibration_free(cal);
     return st;
 }

@@ -43,12 +43,21 @@ typedef struct sc_psf {
     double cross_order_ratio;
 } sc_psf;
 
+/* The rig settings a calibration may carry (calibrate --rpm --direction --exposure), so
+ * that a frame taken on that rig needs no more options; 0 = not given. */
+typedef struct sc_rig_defaults {
+    double rpm;               /* grating speed, rpm */
+    double exposure_s;        /* the camera's exposure, s */
+    int direction;            /* +1 ccw, -1 cw (sc_direction) */
+} sc_rig_defaults;
+
 typedef struct sc_calibration {
     size_t count;             /* number of sources */
     sc_psf *psfs;
     size_t image_width, image_height; /* of the calibration image */
     double saturation_dn;     /* level treated as saturated (0 = unknown) */
     sc_notes notes;           /* warnings (lobes cut by the border, saturation...) */
+    sc_rig_defaults rig;      /* the "rig" block of calib.json (all 0 when absent) */
 } sc_calibration;
 
 typedef struct sc_calibrate_options {
@@ -70,6 +79,11 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
 sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, sc_error *err);
 /* Reads what sc_calibration_save wrote (kernel paths relative to the JSON's directory). */
 sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_error *err);
+/* The same, reading the kernels within the caller's pixel and memory limits (limits NULL:
+ * the library's defaults, as sc_calibration_load). Both refuse a calibration whose lobes
+ * are not stationary (sc_calibration_check_stationary, spincam/consistency.h). */
+sc_status sc_calibration_load_limited(const char *json_path, const sc_image_read_options *limits,
+                                      sc_calibration *cal, sc_error *err);
 /* The calibration to use for a source at (x, y) of a frame: the nearest calibrated
  * source, or the only one. */
 const sc_psf *sc_calibration_for(const sc_calibration *cal, double x, double y);
