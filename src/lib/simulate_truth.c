@@ -222,8 +222,9 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
 }
 
 static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, size_t frames,
-                             sc_atomic_file *out, size_t max_bytes, sc_error *err)
+                             sc_atomic_file *out, const sc_simulate_options *opts, sc_error *err)
 {
+    size_t max_bytes = opts ? opts->max_memory_bytes : 0;
     size_t W = sc->sensor.width, H = sc->sensor.height, n = W * H;
     /* Written page by page: one page and its accumulator are held at a time (an output
      * that cannot seek, a FIFO or a device, also holds the compressed file). */
@@ -237,8 +238,10 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
     sc_status st = acc ? sc_image_alloc(&page, W, H, err)
                        : sc_error_set(err, SC_ERR_NOMEM, "out of memory for the truth video");
     sc_image_pages *writer = NULL;
+    sc_image_write_options wo;
+    sc_simulate_write_options(opts, &wo);
     if (st == SC_OK)
-        st = sc_image_pages_begin(out, frames, (uint64_t)n * frames * sizeof(float), SC_SAMPLE_FLOAT32, NULL,
+        st = sc_image_pages_begin(out, frames, (uint64_t)n * frames * sizeof(float), SC_SAMPLE_FLOAT32, &wo,
                                   &writer, err);
     double E = sc->rotation.schedule.exposure_s, dt = E / (double)frames;
     for (size_t p = 0; p < frames && st == SC_OK; p++) {
@@ -337,7 +340,7 @@ sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_optio
             strcat(video, ".video.tif");
             st = sc_atomic_begin(video_out, video, SC_OUTPUT_BINARY, err);
             if (st == SC_OK)
-                st = write_video(sc, rs, frames, video_out, opts ? opts->max_memory_bytes : 0, err);
+                st = write_video(sc, rs, frames, video_out, opts, err);
             const char *base = strrchr(video, '/');
             cJSON *v = cJSON_AddObjectToObject(root, "video");
             cJSON_AddStringToObject(v, "file", base ? base + 1 : video);
