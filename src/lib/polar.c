@@ -1,3 +1,5 @@
+/* M_PI is X/Open. */
+#define _XOPEN_SOURCE 700
 #include "polar.h"
 
 #include <math.h>
@@ -36,6 +38,69 @@ size_t sc_polar_resample(const sc_image *img, double cx, double cy, double r0, d
             double r = r0 + (double)i * dr;
             double v;
             int ok = sc_polar_sample_point(img, cx + r * c, cy - r * s, &v);
+            out[i * nphi + j] = v;
+            if (valid)
+                valid[i * nphi + j] = (unsigned char)ok;
+            count += (size_t)ok;
+        }
+    }
+    return count;
+}
+
+/* Lanczos-4 weights (sinc windowed by a 4-lobe sinc, normalised to unit sum) of the eight
+ * pixels floor(x) - 3 .. floor(x) + 4 for a point at fraction t past floor(x). sin(pi (t -
+ * k)) alternates in sign with k, so two sines serve all eight taps. */
+static void lanczos4_weights(double t, double *w)
+{
+    double s1 = sin(M_PI * t), s4 = sin(M_PI * t / 4.0), c4 = cos(M_PI * t / 4.0), sum = 0;
+    for (int k = -3; k <= 4; k++) {
+        double x = t - (double)k, v;
+        if (fabs(x) < 1e-9) {
+            v = 1.0;
+        } else {
+            /* sin(pi x) = (-1)^k sin(pi t); sin(pi x / 4) by the angle difference */
+            double sp = (k & 1) ? -s1 : s1;
+            double ak = M_PI * (double)k / 4.0;
+            double sq = s4 * cos(ak) - c4 * sin(ak);
+            v = 4.0 * sp * sq / (M_PI * M_PI * x * x);
+        }
+        w[k + 3] = v;
+        sum += v;
+    }
+    for (int k = 0; k < 8; k++)
+        w[k] /= sum;
+}
+
+int sc_polar_sample_point_fine(const sc_image *img, double x, double y, double *v)
+{
+    if (!(x >= 3 && y >= 3 && x < (double)img->width - 5 && y < (double)img->height - 5))
+        return sc_polar_sample_point(img, x, y, v);
+    long ix = (long)floor(x), iy = (long)floor(y);
+    double wx[8], wy[8], s = 0;
+    lanczos4_weights(x - (double)ix, wx);
+    lanczos4_weights(y - (double)iy, wy);
+    const float *row = img->data + (size_t)(iy - 3) * img->width + (size_t)(ix - 3);
+    for (int j = 0; j < 8; j++, row += img->width) {
+        double rs = 0;
+        for (int i = 0; i < 8; i++)
+            rs += wx[i] * row[i];
+        s += wy[j] * rs;
+    }
+    *v = s;
+    return 1;
+}
+
+size_t sc_polar_resample_fine(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
+                              double phi0_deg, double dphi_deg, size_t nphi, double *out, unsigned char *valid)
+{
+    const double d2r = M_PI / 180.0;
+    size_t count = 0;
+    for (size_t j = 0; j < nphi; j++) {
+        double phi = (phi0_deg + (double)j * dphi_deg) * d2r;
+        double c = cos(phi), s = sin(phi);
+        for (size_t i = 0; i < nr; i++) {
+            double r = r0 + (double)i * dr, v;
+            int ok = sc_polar_sample_point_fine(img, cx + r * c, cy - r * s, &v);
             out[i * nphi + j] = v;
             if (valid)
                 valid[i * nphi + j] = (unsigned char)ok;

@@ -21,4 +21,14 @@ size_t sc_polar_resample(const sc_image *img, double cx, double cy, double r0, d
                          size_t nr, double phi0_deg, double dphi_deg, size_t nphi,
                          double *out, unsigned char *valid);
 
+/* The same with Lanczos-4 interpolation (8 x 8 pixels; bilinear within 4 px of the
+ * border). Bilinear interpolation is a low-pass whose strength depends on where the point
+ * falls between pixels: none at a pixel centre, cos(pi nu) halfway. A stationary lobe
+ * (the calibration kernel) is read at one such phase, a spinning frame's arc at all of
+ * them, so the frame lost up to 10 % more of a 0.17 cycle/px component than the kernel
+ * showed (issue 12: 0.894 against 0.955 at 300 kHz on the paper rig). Lanczos-4 keeps
+ * a blurred image's components to 0.3 cycle/px within 1 % at any phase. */
+int sc_polar_sample_point_fine(const sc_image *img, double x, double y, double *v);
+size_t sc_polar_resample_fine(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
+                              double phi0_deg, double dphi_deg, size_t nphi, double *out, unsigned char *valid);
 #endif

@@ -86,6 +86,14 @@ sc_status sc_render_sources_prepare(const sc_scene *sc, sc_render_source **out, 
         sc_status st = sc_simulate_psf_samples(sc, i, &rs[i].psf, err);
         if (st == SC_OK)
             st = object_points(&sc->sources[i], &rs[i], err);
+        rs[i].blurred = sc->optics.blur_sigma_px > 0;
+        if (st == SC_OK && rs[i].blurred) {
+            rs[i].splat_weights = malloc(6 * (SC_SPLAT_PHASES + 1) * sizeof *rs[i].splat_weights);
+            if (!rs[i].splat_weights)
+                st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+            for (size_t k = 0; st == SC_OK && k <= SC_SPLAT_PHASES; k++)
+                sc_splat_weights((double)k / SC_SPLAT_PHASES, rs[i].splat_weights + 6 * k);
+        }
         if (st != SC_OK) {
             sc_render_sources_free(sc, rs);
             return st;
@@ -102,6 +110,7 @@ void sc_render_sources_free(const sc_scene *sc, sc_render_source *rs)
     for (size_t i = 0; i < sc->source_count; i++) {
         sc_psf_samples_free(&rs[i].psf);
         free(rs[i].points);
+        free(rs[i].splat_weights);
     }
     free(rs);
 }

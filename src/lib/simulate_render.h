@@ -10,7 +10,16 @@ typedef struct sc_render_source {
     sc_psf_samples psf;
     size_t point_count;
     float *points; /* ox, oy, w triples */
+    int blurred;   /* the lens blur follows: PSF points placed with Lanczos weights */
+    double *splat_weights; /* blurred: 6 weights at each of SC_SPLAT_PHASES + 1 phases */
 } sc_render_source;
+
+/* Sub-pixel phases tabulated for the Lanczos placement (1/1024 px: its weights change by
+ * < 2e-3 between neighbours). */
+#define SC_SPLAT_PHASES 1024
+/* Lanczos-3 weights (unit sum) of the six pixels floor(X) - 2 .. floor(X) + 3 for a point
+ * at fraction t past floor(X). */
+void sc_splat_weights(double t, double *w);
 
 sc_status sc_render_sources_prepare(const sc_scene *scene, sc_render_source **out, sc_error *err);
 void sc_render_sources_free(const sc_scene *scene, sc_render_source *rs);

@@ -1,3 +1,5 @@
+/* M_PI is X/Open. */
+#define _XOPEN_SOURCE 700
 /* Placing rotated PSF samples: bilinear splats into a double accumulator, and the blur. */
 #include "simulate_render.h"
 
@@ -29,6 +31,59 @@ static inline void splat(double *acc, long W, long H, double X, double Y, double
         }
 }
 
+/* sin(pi (t - k)) alternates in sign with k; sin(pi (t - k) / 3) by the angle difference. */
+void sc_splat_weights(double t, double *w)
+{
+    double s1 = sin(M_PI * t), s3 = sin(M_PI * t / 3.0), c3 = cos(M_PI * t / 3.0), sum = 0;
+    static const double sk[6] = {-0.86602540378443865, -0.86602540378443865, 0, 0.86602540378443865,
+                                 0.86602540378443865, 0}; /* sin(pi k / 3), k = -2..3 */
+    static const double ck[6] = {-0.5, 0.5, 1, 0.5, -0.5, -1}; /* cos(pi k / 3) */
+    for (int k = -2; k <= 3; k++) {
+        double x = t - (double)k, v;
+        if (fabs(x) < 1e-9)
+            v = 1.0;
+        else
+            v = 3.0 * ((k & 1) ? -s1 : s1) * (s3 * ck[k + 2] - c3 * sk[k + 2]) / (M_PI * M_PI * x * x);
+        w[k + 2] = v;
+        sum += v;
+    }
+    for (int k = 0; k < 6; k++)
+        w[k] /= sum;
+}
+
+/* A point placed before the lens blur: with the blur applied afterwards, the pixel values
+ * are the blur kernel, sampled at the pixels, interpolated to the point's sub-pixel
+ * position with these weights. Bilinear weights make that a linear interpolation, a
+ * low-pass whose strength depends on the position (none at a pixel centre, cos(pi nu)
+ * halfway between): the stationary calibration image, every point of a lobe at one
+ * phase, then differed from a spinning frame, which averages over all phases, by up to
+ * 10 % of a 0.17 cycle/px component (issue 12). Lanczos-3 keeps components up to
+ * 0.3 cycle/px within 2.2 % at any phase. */
+static inline void splat_lanczos(double *acc, long W, long H, const double *table, double X, double Y, double v)
+{
+    double fx = floor(X), fy = floor(Y);
+    const double *wx = table + 6 * lround((X - fx) * SC_SPLAT_PHASES);
+    const double *wy = table + 6 * lround((Y - fy) * SC_SPLAT_PHASES);
+    long ix = (long)fx - 2, iy = (long)fy - 2;
+    if (ix >= 0 && iy >= 0 && ix + 5 < W && iy + 5 < H) {
+        double *p = acc + iy * W + ix;
+        for (int j = 0; j < 6; j++, p += W) {
+            double b = v * wy[j];
+            for (int i = 0; i < 6; i++)
+                p[i] += b * wx[i];
+        }
+        return;
+    }
+    if (ix < -6 || iy < -6 || ix > W || iy > H)
+        return;
+    for (int j = 0; j < 6; j++)
+        for (int i = 0; i < 6; i++) {
+            long x = ix + i, y = iy + j;
+            if (x >= 0 && y >= 0 && x < W && y < H)
+                acc[y * W + x] += v * wx[i] * wy[j];
+        }
+}
+
 size_t sc_render_place(double *acc, size_t width, size_t height, const sc_render_source *rs, double x,
                        double y, double theta_deg, double electrons)
 {
@@ -40,10 +95,16 @@ size_t sc_render_place(double *acc, size_t width, size_t height, const sc_render
         double px = x + rs->points[3 * p], py = y + rs->points[3 * p + 1];
         double e = electrons * rs->points[3 * p + 2];
         /* Rotating counter-clockwise as displayed (y down): (dx, dy) -> (dx c + dy s, -dx s + dy c). */
-        for (size_t k = 0; k < n; k++) {
-            double dx = smp[k].dx, dy = smp[k].dy;
-            splat(acc, W, H, px + dx * c + dy * s, py - dx * s + dy * c, e * smp[k].weight);
-        }
+        if (rs->blurred)
+            for (size_t k = 0; k < n; k++) {
+                double dx = smp[k].dx, dy = smp[k].dy;
+                splat_lanczos(acc, W, H, rs->splat_weights, px + dx * c + dy * s, py - dx * s + dy * c, e * smp[k].weight);
+            }
+        else
+            for (size_t k = 0; k < n; k++) {
+                double dx = smp[k].dx, dy = smp[k].dy;
+                splat(acc, W, H, px + dx * c + dy * s, py - dx * s + dy * c, e * smp[k].weight);
+            }
     }
     return n * rs->point_count;
 }
@@ -93,8 +154,9 @@ sc_status sc_render_blur(double *acc, size_t W, size_t H, double sigma, sc_error
         for (size_t y = 0; y < H; y++)
             line[y] = acc[y * W + x];
         blur_line(line, tmp, H, 1, k, r);
+        /* light is not negative: the Lanczos placement's small undershoot is cut off */
         for (size_t y = 0; y < H; y++)
-            acc[y * W + x] = tmp[y];
+            acc[y * W + x] = tmp[y] > 0 ? tmp[y] : 0;
     }
     free(k);
     free(line);

@@ -23,6 +23,7 @@ struct sc_recovery_model {
     double level;       /* mean recovered level: the probes' mean */
     size_t trim;        /* samples left out at each end of the window */
     double *noise_amp;  /* nf: sqrt of the noise spectrum of beta the frame's noise gives */
+    int kernel_resolved; /* the kernel's spectrum has died out by fs/2: no sample box */
 };
 
 double linear_transfer(const polar_problem *p, sc_method method, double lambda, size_t m)
@@ -63,6 +64,9 @@ sc_status recovery_model_new(polar_problem *p, sc_method method, double lambda,
         na[k] = gf > 0 ? m->p.G[k] / sqrt(gf) : sqrt(fmax(m->p.G[k], 0));
     }
     m->noise_amp = na;
+    /* resolved: the lobe's FWHM spans two samples or more (a Gaussian lobe then keeps
+     * < 3 % of its amplitude at fs/2, and its alias at 1 - u is negligible below 0.3 fs) */
+    m->kernel_resolved = m->p.lobe_fwhm_deg >= 2.0 * m->p.dphi_deg;
     *out = m;
     return SC_OK;
 }
@@ -76,10 +80,18 @@ void recovery_model_free(struct sc_recovery_model *m)
     free(m);
 }
 
-/* A sample is the light integrated over its interval, not the light at an instant: a
- * sinusoid of u cycles per sample keeps sin(pi u) / (pi u) of its amplitude. */
-static double sample_box(double u)
+/* What a sample holds of a sinusoid of u cycles per sample. The frame's arcs are the
+ * light convolved with the lobe's continuous angular profile k; the model convolves the
+ * samples with k read at the sample spacing. When k is resolved by that spacing (its
+ * spectrum gone by fs/2, the default one sample per pixel of arc), both agree at every
+ * frequency below fs/2 and a sample is the light's value at its instant: measured on the
+ * noise-free paper rig, a full-depth sine comes back with 1.04 of its amplitude at
+ * u = 0.25, not the 0.90 of an interval average. A coarser spacing (--samples) aliases
+ * k; then the sample is taken as the interval's average, sin(pi u) / (pi u), a bound. */
+static double sample_box(const struct sc_recovery_model *m, double u)
 {
+    if (m->kernel_resolved)
+        return 1.0;
     return u > 0 ? sin(M_PI * u) / (M_PI * u) : 1.0;
 }
 
@@ -95,7 +107,7 @@ static double linear_probe(const struct sc_recovery_model *m, double cycles_per_
     for (int i = 0; i < 2; i++)
         t[i] = linear_transfer(p, m->method, m->lambda, k + i) *
                linear_compensation(p, m->method, m->lambda, k + i);
-    return ((1 - w) * t[0] + w * t[1]) * sample_box(cycles_per_sample);
+    return ((1 - w) * t[0] + w * t[1]) * sample_box(m, cycles_per_sample);
 }
 
 /* Least-squares amplitudes of sinusoids of known frequencies (with a mean) over x[lo, hi):
@@ -176,7 +188,7 @@ static sc_status tv_probe(struct sc_recovery_model *m, size_t k, const double *u
     for (size_t j = 0; j < p->nwin; j++) {
         double v = 1.0;
         for (size_t i = 0; i < k; i++)
-            v += depth[i] * sample_box(u[i]) * cos(omega[i] * (double)(p->win0 + j) + phase[i]);
+            v += depth[i] * sample_box(m, u[i]) * cos(omega[i] * (double)(p->win0 + j) + phase[i]);
         x[p->win0 + j] = m->level * v;
     }
     polar_apply_normal(p, x, beta);

@@ -164,6 +164,21 @@ typedef struct row_spectra {
     double ksum;
 } row_spectra;
 
+/* The noise floor of the kernel's power spectrum: the median of G over the top fifth of
+ * the band, where a lobe resolved by the samples has no power left (noise-free paper
+ * rig: 3e-4 of G(0) at fs/2) and the calibration's noise (white in the samples, shot
+ * noise on the lobe included) is all there is (16 averaged exposures: 0.09 of G(0)). */
+static double kernel_noise_floor(const double *G, size_t nf, double *work)
+{
+    size_t lo = (4 * nf) / 5, c = 0;
+    for (size_t m = lo; m < nf; m++)
+        work[c++] = G[m];
+    if (c < 8)
+        return 0;
+    gsl_sort(work, 1, c);
+    return gsl_stats_median_from_sorted_data(work, 1, c);
+}
+
 sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const sc_psf *psf,
                               const sc_rotation *rot, const polar_setup_options *o,
                               polar_problem *p, polar_setup_info *info, sc_error *err)
@@ -199,6 +214,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->n = n;
     p->nf = n / 2 + 1;
     p->dphi_deg = dphi;
+    p->lobe_fwhm_deg = psf->angular_fwhm_deg;
     p->nwin = nwin;
     info->sweep_exceeds_period = sweep > P;
     info->usable_fraction = 1.0;
@@ -408,7 +424,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->psi_ref_deg = lo_deg - (double)p->win0 * dphi;
     info->window_lo_deg = lo_deg;
     info->window_n = nwin;
-    sc_polar_resample(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
+    sc_polar_resample_fine(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
     for (size_t i = 0; i < nr * nfull; i++)
         F[i] = Fv[i] ? F[i] - o->background : 0;
     /* Samples on another source's light: flagged 2 (on the sensor, not this source's). */
@@ -532,7 +548,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             info->crossing_mixed |= crossed > 0;
             if (!kernel_ready) {
                 /* k[d] at angle offset d dphi, d in (-n/2, n/2]: sample from kc - n/2 dphi. */
-                sc_polar_resample(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
+                sc_polar_resample_fine(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
                                   psf->lobe_angle_deg[qk] - (double)(n / 2) * dphi, dphi, n, K, Kv);
                 kernel_of = (int)qk;
                 kernel_ready = 1;
@@ -607,6 +623,16 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             }
             wsum += w * rs->ksum * rs->ksum;
         }
+        /* The kernel is the calibration image's lobe with its noise: |K|^2 carries that
+         * noise's power on top of the lobe's. Left in, it damps every component the lobe
+         * passes weakly: on the paper rig (calibration averaged over 16 exposures) a
+         * 300 kHz sine came back at 0.88 of its amplitude, 1.05 with a noise-free
+         * calibration (issue 12). b = sum w K' D is unbiased (the kernel's noise is
+         * independent of the frame's), so only G is corrected, never below a tenth of its
+         * raw value (where the lobe is below the noise the regulariser decides). */
+        double gnoise = kernel_noise_floor(p->G, p->nf, p->buf);
+        for (size_t m = 0; m < p->nf; m++)
+            p->G[m] = fmax(p->G[m] - gnoise, 0.1 * p->G[m]);
         if (pass == 1 && wsum > 0) {
             for (size_t m = 0; m < p->nf; m++)
                 p->spec[m] = hh[m] / wsum / (double)n;
