@@ -238,10 +238,17 @@ static size_t study_scene(const char *path, int runs, int seeds, const config *c
 
 static void write_table(FILE *fp, const result *res, size_t n)
 {
-    fprintf(fp, "| scene | level | method | samples | iterations | wall ms | CPU ms | freq error (rel) | "
-                "Mod%% error (pts) | NRMSE |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n");
+    fprintf(fp, "| scene | level | method | samples | iterations | wall ms | CPU ms | CPU / baseline | "
+                "freq error (rel) | Mod%% error (pts) | NRMSE |\n"
+                "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (size_t i = 0; i < n; i++) {
         const result *r = &res[i];
+        /* the baseline, measured in the same run: direct at auto samples, same scene and level */
+        double base = NAN;
+        for (size_t j = 0; j < n; j++)
+            if (res[j].level == r->level && strcmp(res[j].scene, r->scene) == 0 &&
+                res[j].cfg.method == SC_METHOD_DIRECT && res[j].cfg.samples == 0)
+                base = res[j].cpu_ms;
         char it[16] = "-", fe[48];
         if (r->cfg.method == SC_METHOD_TV)
             snprintf(it, sizeof it, "%zu", r->cfg.iterations);
@@ -251,9 +258,9 @@ static void write_table(FILE *fp, const result *res, size_t n)
             snprintf(fe, sizeof fe, "%.2e (%d missed)", r->freq_rel, r->misses);
         else
             snprintf(fe, sizeof fe, "%.2e", r->freq_rel);
-        fprintf(fp, "| %s | %s | %s | %zu%s | %s | %.1f | %.1f | %s | %.2f | %.3f |\n", r->scene,
+        fprintf(fp, "| %s | %s | %s | %zu%s | %s | %.1f | %.1f | %.2f | %s | %.2f | %.3f |\n", r->scene,
                 level_name[r->level], sc_method_name(r->cfg.method), r->n, r->cfg.samples ? "" : " (auto)",
-                it, r->ms, r->cpu_ms, fe, r->pf_err, r->nrmse);
+                it, r->ms, r->cpu_ms, r->cpu_ms / base, fe, r->pf_err, r->nrmse);
     }
 }
 

@@ -22,6 +22,11 @@ sc_status sc_image_local_maxima(const sc_image *img, float thr, sc_peak **peaks,
 /* Sub-pixel centre and half-maximum radius of the spot whose brightest pixel is (px, py). */
 void sc_spot_centroid(const sc_image *img, size_t px, size_t py, double background,
                       double *cx, double *cy, double *half_radius);
+/* The frame's DC spot near (*cx, *cy) located by fitting the calibration's own DC spot to it
+ * (shift, scale, offset; pixels at >= 0.98 frame_max left out): a saturated spot's
+ * half-maximum centroid is off by up to 0.15 px (white40k_cw), which warps the time axis.
+ * Returns 1 and moves (*cx, *cy) when the fit holds, else 0 and leaves them. */
+int sc_spot_refine(const sc_image *frame, const sc_psf *psf, double frame_max, double *cx, double *cy);
 /* What the star test found, to guide the lobe measurement (NULL: search freely): the
  * lattice angle, the star's radius, and other sources' light to ignore (mask of the
  * image's size, 1 = another source's DC spot or orders; NULL = none). */

@@ -3,9 +3,10 @@
  * Sample (i, j) is at radius r0 + i dr and display angle phi0 + j dphi (degrees), i.e. at
  * pixel (cx + r cos phi, cy - r sin phi). Values are bilinear interpolations of the
  * float image: exact for images linear across a pixel, error <= h^2/8 |f''| otherwise
- * (h = 1 px), and the same interpolation is applied to frame and kernel so the model
- * and the data see the same smoothing. (Bilinear sampling is done here on the float
- * image directly; GSL's interp2d would need a double copy of every frame.) */
+ * (h = 1 px). The same interpolation applied to frame and kernel does not give them the
+ * same smoothing (see sc_polar_resample_fine): the recovery's band and kernel are read
+ * with Lanczos-4, the coarse searches bilinearly. (Both sample the float image directly;
+ * GSL's interp2d would need a double copy of every frame.) */
 #ifndef SPINCAM_POLAR_H
 #define SPINCAM_POLAR_H
 
@@ -27,7 +28,7 @@ size_t sc_polar_resample(const sc_image *img, double cx, double cy, double r0, d
  * (the calibration kernel) is read at one such phase, a spinning frame's arc at all of
  * them, so the frame lost up to 10 % more of a 0.17 cycle/px component than the kernel
  * showed (issue 12: 0.894 against 0.955 at 300 kHz on the paper rig). Lanczos-4 keeps
- * a blurred image's components to 0.3 cycle/px within 1 % at any phase. */
+ * components up to 0.25 cycle/px within 1 % at any phase (2 % at 0.3). */
 int sc_polar_sample_point_fine(const sc_image *img, double x, double y, double *v);
 size_t sc_polar_resample_fine(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
                               double phi0_deg, double dphi_deg, size_t nphi, double *out, unsigned char *valid);

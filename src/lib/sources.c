@@ -329,6 +329,9 @@ sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, co
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     size_t found = 0;
     long win = (long)ceil(opts->max_shift_px);
+    float frame_max = -INFINITY;
+    for (size_t i = 0; i < frame->width * frame->height; i++)
+        frame_max = frame->data[i] > frame_max ? frame->data[i] : frame_max;
     double thr = 30.0 * fmax(sigma, 1.0 / sqrt(12.0));
     for (size_t s = 0; s < cal->count; s++) {
         const sc_psf *p = &cal->psfs[s];
@@ -355,6 +358,9 @@ sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, co
                              "over the background within %.0f px)", p->x, p->y, opts->max_shift_px);
             continue;
         }
+        /* the calibration's own spot, fitted, places a saturated frame spot better than
+         * its half-maximum centroid */
+        sc_spot_refine(frame, p, frame_max, &cx, &cy);
         pts[found].x = cx;
         pts[found].y = cy;
         found++;
