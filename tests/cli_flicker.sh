@@ -16,7 +16,7 @@ expect_status 2 "$SPINCAM" flicker "$tmp/bad.tif" --exposure 1ms --rpm 15000
 expect_err "--psf"
 expect_status 2 "$SPINCAM" flicker "$tmp/bad.tif" --psf a.tif --calib b.json --exposure 1ms --rpm 15000
 expect_err "exactly one"
-expect_status 2 "$SPINCAM" flicker "$tmp/bad.tif" --psf "$tmp/bad.tif" --rpm 15000
+expect_status 2 "$SPINCAM" flicker "$fixtures/default/frame.tif" --psf "$fixtures/default/psf.tif" --rpm 15000
 expect_err "--exposure is required"
 expect_status 2 "$SPINCAM" flicker "$tmp/bad.tif" --psf "$tmp/bad.tif" --exposure 1ms
 expect_err "--rpm is required"
