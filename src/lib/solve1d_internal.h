@@ -17,6 +17,7 @@ typedef struct polar_problem {
     size_t nf;         /* n / 2 + 1 frequencies */
     double dphi_deg;
     double lobe_fwhm_deg; /* the calibrated lobe's angular FWHM */
+    double kernel_noise_floor; /* the calibration noise's share of G (flat, per frequency) */
     double psi_ref_deg;  /* grating angle of x[0], modulo the period */
     size_t win0, nwin; /* the sweep window: x[win0 .. win0 + nwin) (indices mod n) */
     double *G;         /* nf */

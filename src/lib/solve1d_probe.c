@@ -26,6 +26,13 @@ struct sc_recovery_model {
     int kernel_resolved; /* the kernel's spectrum has died out by fs/2: no sample box */
 };
 
+/* The share of G(m) that is the lobe's, not the calibration noise's: what a component at
+ * m keeps of its amplitude in b / G. */
+static double lobe_share(const polar_problem *p, size_t m)
+{
+    return p->G[m] > 0 ? fmax(p->G[m] - p->kernel_noise_floor, 0) / p->G[m] : 0;
+}
+
 double linear_transfer(const polar_problem *p, sc_method method, double lambda, size_t m)
 {
     if (method == SC_METHOD_DIRECT)
@@ -106,7 +113,7 @@ static double linear_probe(const struct sc_recovery_model *m, double cycles_per_
     double w = u - (double)k, t[2];
     for (int i = 0; i < 2; i++)
         t[i] = linear_transfer(p, m->method, m->lambda, k + i) *
-               linear_compensation(p, m->method, m->lambda, k + i);
+               linear_compensation(p, m->method, m->lambda, k + i) * lobe_share(p, k + i);
     return ((1 - w) * t[0] + w * t[1]) * sample_box(m, cycles_per_sample);
 }
 
@@ -191,7 +198,12 @@ static sc_status tv_probe(struct sc_recovery_model *m, size_t k, const double *u
             v += depth[i] * sample_box(m, u[i]) * cos(omega[i] * (double)(p->win0 + j) + phase[i]);
         x[p->win0 + j] = m->level * v;
     }
-    polar_apply_normal(p, x, beta);
+    /* the frame's b holds the lobe's part of G only (see lobe_share) */
+    memcpy(p->buf, x, n * sizeof *x);
+    fftw_execute_dft_r2c(p->fwd, p->buf, p->spec);
+    for (size_t q = 0; q < p->nf; q++)
+        p->spec[q] *= p->G[q] * lobe_share(p, q) / (double)n;
+    fftw_execute_dft_c2r(p->inv, p->spec, beta);
     for (size_t j = 0; j < n; j++)
         p->buf[j] = gsl_ran_gaussian_ziggurat(rng, 1.0);
     fftw_execute_dft_r2c(p->fwd, p->buf, p->spec);

@@ -162,19 +162,43 @@ static int has_others(const polar_setup_options *o, double fx, double fy)
 typedef struct row_spectra {
     fftw_complex *K, *D; /* nf each */
     double ksum;
+    size_t lobe, radius; /* which lobe q and radius index i the row is */
+    double weight;       /* its weight in the normal equations */
 } row_spectra;
 
-/* The noise floor of the kernel's power spectrum: the median of G over the top fifth of
- * the band, where a lobe resolved by the samples has no power left (noise-free paper
- * rig: 3e-4 of G(0) at fs/2) and the calibration's noise (white in the samples, shot
- * noise on the lobe included) is all there is (16 averaged exposures: 0.09 of G(0)). */
-static double kernel_noise_floor(const double *G, size_t nf, double *work)
+/* The calibration noise's power in G per frequency, from the rows themselves: a lobe's
+ * profile changes slowly with radius (its spectrum profile), the noise of one radius is
+ * its own. The second difference across radii, K_i - (K_{i-1} + K_{i+1}) / 2, keeps the
+ * noise (1.5 times its power, for independent rows) and cancels the lobe, and what the
+ * image edge or a mask cuts off alike at neighbouring radii (the power at the top of the
+ * band is not all noise: white40k_cw's kernel, cut by the image corner, holds real power
+ * there). The floor is its weighted power's median over the upper half of the band, where
+ * the lobe's curvature across radii is smallest; rows without both neighbours are left
+ * out. Adjacent radii share interpolated pixels, so this under- rather than over-states
+ * the noise. */
+static double kernel_noise_floor(const row_spectra *rows, size_t nrows, size_t nf, double *acc, double *work)
 {
-    size_t lo = (4 * nf) / 5, c = 0;
-    for (size_t m = lo; m < nf; m++)
-        work[c++] = G[m];
-    if (c < 8)
+    size_t used = 0;
+    double wsum = 0, wused = 0;
+    for (size_t m = 0; m < nf; m++)
+        acc[m] = 0;
+    for (size_t r = 0; r < nrows; r++) {
+        wsum += rows[r].weight;
+        if (r == 0 || r + 1 >= nrows || rows[r - 1].lobe != rows[r].lobe || rows[r + 1].lobe != rows[r].lobe ||
+            rows[r - 1].radius + 1 != rows[r].radius || rows[r + 1].radius != rows[r].radius + 1)
+            continue;
+        for (size_t m = 0; m < nf; m++) {
+            fftw_complex d = rows[r].K[m] - 0.5 * (rows[r - 1].K[m] + rows[r + 1].K[m]);
+            acc[m] += rows[r].weight * (creal(d) * creal(d) + cimag(d) * cimag(d)) / 1.5;
+        }
+        used++;
+        wused += rows[r].weight;
+    }
+    if (used < 4 || !(wused > 0))
         return 0;
+    size_t c = 0;
+    for (size_t m = nf / 2; m < nf; m++)
+        work[c++] = acc[m] * wsum / wused; /* scaled to every row's weight */
     gsl_sort(work, 1, c);
     return gsl_stats_median_from_sorted_data(work, 1, c);
 }
@@ -571,6 +595,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             rs->K = spectra + 2 * p->rows * stride;
             rs->D = rs->K + stride;
             rs->ksum = ksum;
+            rs->lobe = q;
+            rs->radius = i;
             /* Outside the window (the dark gap between the sweep's ends) the model
              * predicts no light: another source's light there is set to that. */
             for (size_t j = 0; j < n; j++)
@@ -615,6 +641,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 double var = e2 / ((double)n * (double)n);
                 w = 1.0 / fmax(var, 0.25 / o->row_weight);
             }
+            rows[r].weight = w;
             for (size_t m = 0; m < p->nf; m++) {
                 double a = creal(rs->K[m]), c = cimag(rs->K[m]);
                 p->G[m] += w * (a * a + c * c);
@@ -624,15 +651,19 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             wsum += w * rs->ksum * rs->ksum;
         }
         /* The kernel is the calibration image's lobe with its noise: |K|^2 carries that
-         * noise's power on top of the lobe's. Left in, it damps every component the lobe
-         * passes weakly: on the paper rig (calibration averaged over 16 exposures) a
-         * 300 kHz sine came back at 0.88 of its amplitude, 1.05 with a noise-free
-         * calibration (issue 12). b = sum w K' D is unbiased (the kernel's noise is
-         * independent of the frame's), so only G is corrected, never below a tenth of its
-         * raw value (where the lobe is below the noise the regulariser decides). */
-        double gnoise = kernel_noise_floor(p->G, p->nf, p->buf);
-        for (size_t m = 0; m < p->nf; m++)
-            p->G[m] = fmax(p->G[m] - gnoise, 0.1 * p->G[m]);
+         * noise's power on top of the lobe's, while b = sum w K' D holds only the lobe's
+         * (the kernel's noise is independent of the frame's). So b / G returns a
+         * component at m with G_lobe(m) / G(m) of its amplitude: on the paper rig
+         * (calibration averaged over 16 exposures) a 300 kHz sine came back at 0.88, 1.05
+         * with a noise-free calibration (issue 12). The recovery keeps G (dividing by the
+         * difference would amplify the noise where the lobe is below it); the floor is
+         * kept for the transfer the probes and the limit measure. */
+        if (pass == 1) {
+            double *acc = malloc(2 * p->nf * sizeof *acc);
+            if (acc)
+                p->kernel_noise_floor = kernel_noise_floor(rows, p->rows, p->nf, acc, acc + p->nf);
+            free(acc);
+        }
         if (pass == 1 && wsum > 0) {
             for (size_t m = 0; m < p->nf; m++)
                 p->spec[m] = hh[m] / wsum / (double)n;

@@ -306,6 +306,17 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
     return sources_find_noted(frame, cal, points, count, NULL, err);
 }
 
+/* Any pixel within 3 px of (cx, cy) at the frame's maximum (within 2 %). */
+static int spot_saturated(const sc_image *frame, double cx, double cy, float frame_max)
+{
+    for (long y = lround(cy) - 3; y <= lround(cy) + 3; y++)
+        for (long x = lround(cx) - 3; x <= lround(cx) + 3; x++)
+            if (x >= 0 && y >= 0 && x < (long)frame->width && y < (long)frame->height &&
+                frame->data[(size_t)y * frame->width + (size_t)x] >= 0.98f * frame_max)
+                return 1;
+    return 0;
+}
+
 sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, const sc_source_options *opts,
                             sc_point **points, size_t *count, sc_notes *notes, sc_error *err)
 {
@@ -358,9 +369,20 @@ sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, co
                              "over the background within %.0f px)", p->x, p->y, opts->max_shift_px);
             continue;
         }
-        /* the calibration's own spot, fitted, places a saturated frame spot better than
-         * its half-maximum centroid */
-        sc_spot_refine(frame, p, frame_max, &cx, &cy);
+        /* A frame spot with saturated pixels has lost its top, and its half-maximum
+         * centroid is off by up to 0.15 px (white40k_cw: 120.35 for 120.2), which warps the
+         * time axis (-0.037 % in frequency there); the calibration, exposed below
+         * saturation, measured the same static source (DESIGN.md: same camera and source
+         * position): within a pixel its position stands. An unsaturated frame spot is
+         * placed by fitting the calibration's spot to it. */
+        if (spot_saturated(frame, cx, cy, frame_max)) {
+            if (!p->dc_saturated && hypot(cx - p->x, cy - p->y) <= 1.0) {
+                cx = p->x;
+                cy = p->y;
+            }
+        } else {
+            sc_spot_refine(frame, p, frame_max, &cx, &cy);
+        }
         pts[found].x = cx;
         pts[found].y = cy;
         found++;
