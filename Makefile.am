@@ -60,3 +60,4 @@ include $(srcdir)/am/limits.am
 include $(srcdir)/am/harden.am
 include $(srcdir)/am/consistency.am
 include $(srcdir)/am/outputs.am
+include $(srcdir)/am/architectures.am

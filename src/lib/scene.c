@@ -315,7 +315,7 @@ static sc_status parse_scene(const sc_json_field *root, const char *dir, sc_scen
 {
     static const char *const keys[] = {"schema", "comment", "optics", "rotation", "time_model", "time_steps",
                                        "sources", "sensor", "background_e", "calibration", "substep_px",
-                                       "video_frames", NULL};
+                                       "video_frames", "capture", NULL};
     static const char *const models[] = {"continuous", "discrete", NULL};
     sc_json_field f;
     SC_TRY(sc_json_check_object(root, keys, err));
@@ -350,6 +350,9 @@ static sc_status parse_scene(const sc_json_field *root, const char *dir, sc_scen
         SC_TRY(parse_calibration(&f, &s->calibration, err));
     SC_TRY(sc_json_member(root, "sources", 1, &f, err));
     SC_TRY(sc_scene_parse_sources(&f, dir, s, err));
+    SC_TRY(sc_json_member(root, "capture", 0, &f, err));
+    if (f.node)
+        SC_TRY(sc_scene_parse_capture(&f, dir, s, err));
     if (s->calibration.exposure != SC_CALIB_SCALE && !(s->sensor.full_well_e > 0))
         return sc_scene_fail(err, root, "calibration: a peak fraction needs the sensor's full_well_e");
     return SC_OK;
@@ -418,7 +421,7 @@ sc_status sc_scene_load(const char *path, sc_scene *s, sc_notes *notes, sc_error
                     : s->optics.kind == SC_PSF_STAR   ? 360.0 / s->optics.lobes
                                                       : 360.0;
     double sweep = sc_rotation_sweep_deg(&s->rotation.schedule);
-    if (notes && sweep > period)
+    if (notes && sweep > period && s->capture.arch == SC_ARCH_SPINNING_GRATING)
         sc_notes_add(notes, "%s: the sweep (%.4g deg) exceeds the PSF's %.4g deg period: the frame's time encoding is ambiguous",
                      path, sweep, period);
     return SC_OK;
@@ -439,6 +442,7 @@ void sc_scene_free(sc_scene *s)
     }
     free(s->sources);
     free(s->optics.psf_path);
+    free(s->capture.diffuser_path);
     free(s->path);
     memset(s, 0, sizeof *s);
 }

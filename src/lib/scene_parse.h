@@ -15,6 +15,9 @@
 /* sources[] of the scene file; `dir` is the scene's folder for relative file names. */
 sc_status sc_scene_parse_sources(const sc_json_field *arr, const char *dir, sc_scene *scene,
                                  sc_error *err);
+/* The "capture" object (after sensor, rotation and sources: its defaults use them). */
+sc_status sc_scene_parse_capture(const sc_json_field *obj, const char *dir, sc_scene *scene,
+                                 sc_error *err);
 sc_status sc_scene_parse_waveform(const sc_json_field *f, sc_waveform *w, sc_error *err);
 /* A path relative to dir (dir "" or NULL: unchanged); malloc'd. */
 char *sc_scene_join_path(const char *dir, const char *name);

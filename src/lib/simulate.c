@@ -154,7 +154,7 @@ size_t sc_simulate_substeps(const sc_scene *sc)
  * frames > 1 it gives the average of that many exposures, drawn directly: a sum of N
  * Poisson counts of mean e is a Poisson count of mean N e, and N read noises add to a
  * Gaussian of sigma sqrt(N) sigma_read; saturation and quantisation act on the average. */
-static void apply_sensor(const sc_sensor *s, const double *acc, float *out, size_t n, size_t frames, gsl_rng *rng)
+void sc_render_apply_sensor(const sc_sensor *s, const double *acc, float *out, size_t n, size_t frames, gsl_rng *rng)
 {
     unsigned fx = s->effects;
     double dn_max = ldexp(1.0, s->bit_depth) - 1, N = (double)frames;
@@ -213,7 +213,7 @@ static sc_status alloc_acc(const sc_scene *sc, size_t max_bytes, double **acc, s
 }
 
 /* Brightest value of acc farther than `guard` px from every source (all of it if guard 0). */
-static double peak_outside(const sc_scene *sc, const double *acc, double guard)
+double sc_render_peak_outside(const sc_scene *sc, const double *acc, double guard)
 {
     double best = 0;
     size_t W = sc->sensor.width, H = sc->sensor.height;
@@ -252,10 +252,10 @@ static sc_status finish(const sc_scene *sc, double *acc, gsl_rng *rng, sc_image 
         energy += acc[i];
     if (info) {
         info->energy_e = energy;
-        info->peak_lobe_e = peak_outside(sc, acc, SC_CALIB_DC_GUARD_PX);
+        info->peak_lobe_e = sc_render_peak_outside(sc, acc, SC_CALIB_DC_GUARD_PX);
         info->is_uint16 = (sc->sensor.effects & SC_EFFECT_QUANTISATION) != 0;
     }
-    apply_sensor(&sc->sensor, acc, out->data, n, 1, rng);
+    sc_render_apply_sensor(&sc->sensor, acc, out->data, n, 1, rng);
     return SC_OK;
 }
 
@@ -271,6 +271,8 @@ sc_status sc_simulate_frame(const sc_scene *sc, const sc_simulate_options *opts,
     if (!info)
         info = &local;
     memset(info, 0, sizeof *info);
+    if (sc->capture.arch != SC_ARCH_SPINNING_GRATING)
+        return sc_simulate_gated_frame(sc, opts, out, info, notes, err); /* opts set above */
     sc_render_source *rs = NULL;
     sc_status st = sc_render_sources_prepare(sc, &rs, err);
     if (st != SC_OK)
@@ -371,7 +373,7 @@ sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options 
         goto done;
     double scale = sc->calibration.value;
     if (sc->calibration.exposure != SC_CALIB_SCALE) {
-        double peak = peak_outside(sc, acc, sc->calibration.exposure == SC_CALIB_LOBE_FRACTION ? SC_CALIB_DC_GUARD_PX : 0);
+        double peak = sc_render_peak_outside(sc, acc, sc->calibration.exposure == SC_CALIB_LOBE_FRACTION ? SC_CALIB_DC_GUARD_PX : 0);
         if (!(peak > 0)) {
             st = sc_error_set(err, SC_ERR_NODATA, "%s: the calibration image would be black", sc->path);
             goto done;
@@ -392,7 +394,7 @@ sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options 
     }
     /* A stream of its own, so the calibration's noise is independent of the frame's. */
     gsl_rng_set(rng, opts->seed ^ 0x9e3779b9UL);
-    apply_sensor(&sc->sensor, acc, out->data, n, sc->calibration.frames_averaged, rng);
+    sc_render_apply_sensor(&sc->sensor, acc, out->data, n, sc->calibration.frames_averaged, rng);
     int quantised = (sc->sensor.effects & SC_EFFECT_QUANTISATION) != 0;
     info->substeps = 1;
     info->lit_substeps = 1;

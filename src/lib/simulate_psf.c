@@ -1,5 +1,5 @@
 /* PSF samples: the stationary PSF (grating angle 0) as weighted points about the source. */
-#include <spincam/simulate.h>
+#include "simulate_render.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -137,26 +137,27 @@ static sc_status grating_samples(const sc_scene *sc, const sc_light_spectrum *sp
     return SC_OK;
 }
 
-static sc_status measured_samples(const sc_scene *sc, sample_buf *b, sc_error *err)
+/* Pixels of a TIFF above threshold x its maximum, as samples about (cx, cy) (NaN: the
+ * brightest pixel, or the image centre when centre_default is 1), summing to efficiency. */
+static sc_status image_samples(const char *path, double threshold, double cx, double cy, int centre_default,
+                               double efficiency, sample_buf *b, sc_error *err)
 {
-    const sc_optics *o = &sc->optics;
     sc_image img = {0};
-    sc_status st = sc_image_read(o->psf_path, NULL, 0, &img, err);
+    sc_status st = sc_image_read(path, NULL, 0, &img, err);
     if (st != SC_OK)
         return st;
     size_t n = img.width * img.height, best = 0;
     for (size_t i = 1; i < n; i++)
         if (img.data[i] > img.data[best])
             best = i;
-    double vmax = img.data[best], thr = o->threshold * vmax;
+    double vmax = img.data[best], thr = threshold * vmax;
     if (!(vmax > 0)) {
         sc_image_free(&img);
-        return sc_error_set(err, SC_ERR_INVALID, "%s: the measured PSF is black", o->psf_path);
+        return sc_error_set(err, SC_ERR_INVALID, "%s: the measured PSF is black", path);
     }
-    double cx = o->centre[0], cy = o->centre[1];
-    if (!isfinite(cx)) {
-        cx = (double)(best % img.width);
-        cy = (double)(best / img.width);
+    if (!isfinite(cx) || !isfinite(cy)) {
+        cx = centre_default ? 0.5 * ((double)img.width - 1) : (double)(best % img.width);
+        cy = centre_default ? 0.5 * ((double)img.height - 1) : (double)(best / img.width);
     }
     double sum = 0;
     for (size_t i = 0; i < n; i++)
@@ -165,10 +166,56 @@ static sc_status measured_samples(const sc_scene *sc, sample_buf *b, sc_error *e
     for (size_t i = 0; i < n && st == SC_OK; i++)
         if (img.data[i] > thr)
             st = push(b, (double)(i % img.width) - cx, (double)(i / img.width) - cy,
-                      o->efficiency * (img.data[i] - thr) / sum, err);
+                      efficiency * (img.data[i] - thr) / sum, err);
     sc_image_free(&img);
     if (st == SC_OK)
-        st = add_order(b->s, 0, 0, 0, 0, 0, b->s->r_max_px, o->efficiency, err);
+        st = add_order(b->s, 0, 0, 0, 0, 0, b->s->r_max_px, efficiency, err);
+    return st;
+}
+
+static sc_status measured_samples(const sc_scene *sc, sample_buf *b, sc_error *err)
+{
+    const sc_optics *o = &sc->optics;
+    return image_samples(o->psf_path, o->threshold, o->centre[0], o->centre[1], 0, o->efficiency, b, err);
+}
+
+/* The rolling-shutter diffuser: a TIFF (origin its centre unless given) or a caustic. */
+static sc_status diffuser_samples(const sc_scene *sc, sample_buf *b, sc_error *err)
+{
+    const sc_capture *c = &sc->capture;
+    if (c->diffuser_path)
+        return image_samples(c->diffuser_path, 0.001, c->diffuser_centre[0], c->diffuser_centre[1], 1,
+                             c->diffuser_efficiency, b, err);
+    double *img;
+    size_t S = c->caustic_size_px;
+    sc_status st = sc_caustic_image(S, c->caustic_corr_px, c->caustic_spread_px, c->caustic_seed, &img, err);
+    double h = 0.5 * (double)S;
+    for (size_t i = 0; i < S * S && st == SC_OK; i++)
+        if (img[i] > 0)
+            st = push(b, (double)(i % S) - h, (double)(i / S) - h, c->diffuser_efficiency * img[i], err);
+    free(img);
+    if (st == SC_OK)
+        st = add_order(b->s, 0, 0, 0, 0, 0, b->s->r_max_px, c->diffuser_efficiency, err);
+    return st;
+}
+
+/* The banding capture's lens: a uniform disk (defocus), samples on a lattice of at most
+ * 1 px (finer for small disks), sharing the light equally. */
+static sc_status defocus_samples(const sc_scene *sc, sample_buf *b, sc_error *err)
+{
+    double R = sc->capture.defocus_radius_px, hs = fmin(1.0, R / 4);
+    long k = (long)ceil(R / hs);
+    size_t n = 0;
+    for (long j = -k; j <= k; j++)
+        for (long i = -k; i <= k; i++)
+            n += hypot((double)i * hs, (double)j * hs) <= R;
+    sc_status st = SC_OK;
+    for (long j = -k; j <= k && st == SC_OK; j++)
+        for (long i = -k; i <= k && st == SC_OK; i++)
+            if (hypot((double)i * hs, (double)j * hs) <= R)
+                st = push(b, (double)i * hs, (double)j * hs, 1.0 / (double)n, err);
+    if (st == SC_OK)
+        st = add_order(b->s, 0, 0, 0, 0, 0, R, 1.0, err);
     return st;
 }
 
@@ -258,6 +305,12 @@ sc_status sc_simulate_psf_samples(const sc_scene *sc, size_t index, sc_psf_sampl
     sample_buf b = {out, 0, 0, 0};
     radius_window(sc, src, &b.r_lo, &b.r_hi);
     sc_status st = SC_OK;
+    if (sc->capture.arch == SC_ARCH_RS_DIFFUSER || sc->capture.arch == SC_ARCH_RS_BANDING) {
+        st = sc->capture.arch == SC_ARCH_RS_DIFFUSER ? diffuser_samples(sc, &b, err) : defocus_samples(sc, &b, err);
+        if (st != SC_OK)
+            sc_psf_samples_free(out);
+        return st;
+    }
     switch (sc->optics.kind) {
     case SC_PSF_GRATING:
         st = grating_samples(sc, &src->spectrum, &b, err);

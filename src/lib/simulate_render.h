@@ -2,6 +2,7 @@
 #ifndef SPINCAM_SIMULATE_RENDER_H
 #define SPINCAM_SIMULATE_RENDER_H
 
+#include <gsl/gsl_rng.h>
 #include <spincam/simulate.h>
 
 /* A source ready to render: its PSF samples and the points that make up its object
@@ -29,5 +30,19 @@ int sc_text_supported(const char *text, char *bad);
 sc_status sc_text_points(const char *text, double dot_px, float **points, size_t *count, sc_error *err);
 /* Separable Gaussian blur in place (zero outside the image). */
 sc_status sc_render_blur(double *acc, size_t width, size_t height, double sigma, sc_error *err);
+
+/* A generated diffuser caustic (simulate_diffuser.c): size x size doubles summing to 1,
+ * the PSF's origin at (size / 2, size / 2). */
+sc_status sc_caustic_image(size_t size, double corr_px, double spread_px, unsigned long seed, double **out,
+                           sc_error *err);
+/* The row-gated render of sc_simulate_frame (rolling shutter, ROI): out is rows_out x width. */
+sc_status sc_simulate_gated_frame(const sc_scene *scene, const sc_simulate_options *opts, sc_image *out,
+                                  sc_render_info *info, sc_notes *notes, sc_error *err);
+/* The sensor model (shot noise ... quantisation, as the scene names them) on n electrons,
+ * the average of `frames` exposures. */
+void sc_render_apply_sensor(const sc_sensor *s, const double *acc, float *out, size_t n, size_t frames,
+                            gsl_rng *rng);
+/* Brightest value farther than guard px from every source (simulate.c). */
+double sc_render_peak_outside(const sc_scene *scene, const double *acc, double guard);
 
 #endif

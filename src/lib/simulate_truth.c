@@ -6,6 +6,7 @@
 #include <spincam/json.h>
 
 #include <math.h>
+#include <spincam/capture.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -290,6 +291,19 @@ sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_optio
     cJSON_AddNumberToObject(root, "time_steps", (double)steps);
     sc_json_add_number(root, "rotation_per_step_deg", steps ? sc_rotation_sweep_deg(rot) / (double)steps : NAN);
     sc_json_add_number(root, "exposure_s", E);
+    {
+        cJSON *cap = cJSON_AddObjectToObject(root, "capture");
+        cJSON_AddStringToObject(cap, "architecture", sc_architecture_name(sc->capture.arch));
+        sc_capture_gate g;
+        if (sc->capture.arch != SC_ARCH_SPINNING_GRATING && sc_capture_gate_build(sc, &g, NULL) == SC_OK) {
+            sc_json_add_number(cap, "row_time_s", sc->capture.row_time_s);
+            cJSON_AddNumberToObject(cap, "steps", (double)g.steps);
+            sc_json_add_number(cap, "step_s", g.step_s);
+            cJSON_AddNumberToObject(cap, "window_steps", (double)g.window_steps);
+            cJSON_AddNumberToObject(cap, "frame_rows", (double)g.rows_out);
+            sc_capture_gate_free(&g);
+        }
+    }
     sc_json_add_number(root, "rpm", rot->rpm);
     cJSON_AddStringToObject(root, "direction", rot->direction == SC_CCW ? "ccw" : "cw");
     sc_json_add_number(root, "start_angle_deg", sc_scene_angle_at(&sc->rotation, 0));

@@ -198,8 +198,42 @@ typedef struct sc_calibration_spec {
     size_t frames_averaged;  /* noisy frames averaged (1 = none) */
 } sc_calibration_spec;
 
+/* ---- Capture architecture (opt-in; spincam-scene(5), CAPTURE) ----
+ * How the camera turns the light into a frame. The spinning grating (default) integrates
+ * the whole sensor over the exposure while the PSF turns. The others gate rows in time:
+ * a rolling shutter exposes row r over [r, r + exposure_rows) row times; an ROI reads
+ * `roi_rows` rows again and again, each readout exposed for one frame time. Every
+ * architecture sees the same scene, photons (per the scene's exposure E), sensor and
+ * noise; the time axis runs from 0 with the photon rate photons / E. */
+typedef enum sc_architecture {
+    SC_ARCH_SPINNING_GRATING, /* the scene's optics turning with the rotation (today's model) */
+    SC_ARCH_RS_DIFFUSER,      /* rolling shutter behind a diffuser (a caustic PSF), no rotation */
+    SC_ARCH_ROI_GRATING,      /* a few rows read fast through the scene's optics held still */
+    SC_ARCH_RS_BANDING        /* rolling shutter, no optics: a defocused disk of the lamp */
+} sc_architecture;
+
+typedef struct sc_capture {
+    sc_architecture arch;
+    double row_time_s;        /* rolling shutter: one row time; ROI: the time to read one
+                                 row (a readout of roi_rows rows takes roi_rows of them) */
+    size_t exposure_rows;     /* rolling shutter: each row's exposure, in row times */
+    size_t roi_rows, roi_first_row; /* ROI: rows read, first of them */
+    double defocus_radius_px; /* banding: radius of the lamp's blur disk */
+    char *diffuser_path;      /* diffuser from a TIFF (resolved), else a generated caustic */
+    double diffuser_centre[2];/* the PSF's origin in that TIFF; NaN = its centre */
+    size_t caustic_size_px;   /* generated caustic: square extent, pixels */
+    double caustic_corr_px;   /* correlation length of the diffuser's random surface */
+    double caustic_spread_px; /* rms ray deflection at the sensor */
+    unsigned long caustic_seed;
+    double diffuser_efficiency; /* light the diffuser passes (default 1) */
+} sc_capture;
+
+/* Name of an architecture as the scene file spells it. */
+const char *sc_architecture_name(sc_architecture a);
+
 typedef struct sc_scene {
     char *path;              /* the scene file (copied), for messages */
+    sc_capture capture;      /* default: the spinning grating */
     sc_optics optics;
     sc_scene_rotation rotation;
     sc_time_model time_model;
