@@ -101,7 +101,7 @@ double sc_solve2d_eval(sc_video_op *op, const float *frame, const float *x,
 {
     sc_video_op_forward(op, x, mx);
     double d = 0;
-    for (size_t i = 0; i < op->w * op->h; i++) {
+    for (size_t i = 0; i < op->w * op->mh; i++) {
         double r = (double)frame[i] - mx[i];
         d += r * r;
     }
@@ -166,6 +166,12 @@ static sc_status check_inputs(const sc_image *frame, const sc_psfdict *dict, con
 sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_solve2d_params *pin,
                      sc_solve2d_result *out, sc_error *err)
 {
+    return sc_solve2d_gated(frame, dict, NULL, pin, out, err);
+}
+
+sc_status sc_solve2d_gated(const sc_image *frame, const sc_psfdict *dict, const sc_video_gate *gate,
+                           const sc_solve2d_params *pin, sc_solve2d_result *out, sc_error *err)
+{
     memset(out, 0, sizeof *out);
     sc_solve2d_params p = *pin;
     if (p.max_iterations == 0) p.max_iterations = p.solver == SC_SOLVER_FISTA ? 2000 : 200;
@@ -173,7 +179,14 @@ sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_sol
     if (p.threads == 0) p.threads = 1;
     sc_status st = check_inputs(frame, dict, &p, err);
     if (st) return st;
-    size_t need = sc_solve2d_memory_bytes(frame->width, frame->height, dict, p.solver);
+    if (gate && frame->height != gate->rows_out)
+        return sc_error_set(err, SC_ERR_INVALID, "the frame has %zu rows but the capture's gate reads %zu",
+                            frame->height, gate->rows_out);
+    if (gate && p.solver == SC_SOLVER_ADMM)
+        return sc_error_set(err, SC_ERR_INVALID, "ADMM's closed-form x-update holds for the spinning grating's sum "
+                            "of convolutions only; solve a row-gated (rolling-shutter, ROI) frame with FISTA");
+    size_t vh = gate ? gate->height : frame->height; /* the video's rows */
+    size_t need = sc_solve2d_memory_bytes(frame->width, vh, dict, p.solver);
     if (p.max_memory_bytes && need > p.max_memory_bytes)
         return sc_error_set(err, SC_ERR_LIMIT,
                             "%zu x %zu x %zu frames needs %.0f MiB with the %s solver, over the "
@@ -187,12 +200,13 @@ sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_sol
     out->lambda_y = p.lambda_y, out->lambda_t = p.lambda_t;
     double t0 = sc_now_seconds();
     out->width = frame->width;
-    out->height = frame->height;
+    out->height = vh;
     out->frames = dict->count;
     out->memory_bytes = need;
     out->stop_reason = "iterations";
     sc_video_op *op = NULL;
-    st = sc_video_op_create(frame->width, frame->height, dict, p.threads, &op, err);
+    st = gate ? sc_video_op_create_gated(frame->width, dict, gate, p.threads, &op, err)
+              : sc_video_op_create(frame->width, frame->height, dict, p.threads, &op, err);
     if (st) return st;
     out->lipschitz = op->lipschitz;
     out->temporal_spread = op->temporal_spread;
@@ -207,7 +221,7 @@ sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_sol
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NODATA, "the PSF dictionary holds no light");
     }
-    out->video = calloc(frame->width * frame->height * dict->count, sizeof(float));
+    out->video = calloc(frame->width * vh * dict->count, sizeof(float));
     if (!out->video) {
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the %zu-frame video", dict->count);
@@ -217,7 +231,7 @@ sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_sol
     sc_video_op_free(op);
     out->seconds = sc_now_seconds() - t0;
     if (st == SC_OK) {
-        for (size_t i = 0; i < frame->width * frame->height * dict->count; i++)
+        for (size_t i = 0; i < frame->width * vh * dict->count; i++)
             if (!isfinite(out->video[i])) {
                 st = sc_error_set(err, SC_ERR_NUMERIC, "the %s solver diverged (non-finite voxel)",
                                   sc_solver_name(p.solver));

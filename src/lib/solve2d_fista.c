@@ -10,7 +10,8 @@
 sc_status sc_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                            sc_solve2d_result *out, double t0, sc_error *err)
 {
-    size_t w = op->w, h = op->h, n = op->n, s = w * h, vol = s * n;
+    size_t w = op->w, h = op->h, n = op->n, vol = w * h * n;
+    size_t s = w * op->mh; /* measured pixels (the sensor's unless a row gate reads fewer or more) */
     float *x = out->video; /* current iterate, returned */
     float *x_old = calloc(vol, sizeof(float));
     float *y = calloc(vol, sizeof(float));

@@ -25,6 +25,12 @@ struct sc_video_op {
     double *dct_fwd_scale;  /* n: orthonormal DCT-II factors c_j */
     double *dct_inv_scale;  /* n: factors before FFTW's REDFT01 for the orthonormal inverse */
     int dct_mode;
+    /* row gate (NULL src_row: none, mh = h): frame row m = sum_k gate_w[k mh + m] x
+     * (C_k x_k) row src_row[m] */
+    size_t mh;              /* rows of the measured frame */
+    size_t *src_row;        /* mh */
+    float *gate_w;          /* n * mh */
+    double kernel_gain2;    /* max_k max_w |H_k(w)|^2: ||C_k||^2 of the largest kernel */
     double lipschitz;       /* 2 max_w sum_k |H_k(w)|^2 */
     double temporal_spread; /* share of the kernels' spectral energy that varies with angle */
     fftwf_plan r2c_many, c2r_many, r2c_frame, c2r_frame;

@@ -160,6 +160,7 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     size_t r = dict->radius;
     op->w = width;
     op->h = height;
+    op->mh = height;
     op->n = dict->count;
     op->threads = threads < 1 ? 1 : threads;
     op->wp = sc_solve2d_good_size(width + (r < width ? r : width - 1));
@@ -216,6 +217,7 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
             const float *c = op->table + k * op->frame_floats + 2 * f;
             double complex hk = c[0] + I * c[1];
             sum2 += creal(hk * conj(hk));
+            op->kernel_gain2 = fmax(op->kernel_gain2, creal(hk * conj(hk)) * pp * pp);
             mean += hk;
         }
         mean /= (double)op->n;
@@ -343,8 +345,137 @@ void sc_video_op_apply_spectra(sc_video_op *op)
     fftwf_execute(op->c2r_frame);
 }
 
+sc_status sc_video_op_create_gated(size_t width, const sc_psfdict *dict, const sc_video_gate *gate,
+                                   size_t threads, sc_video_op **out, sc_error *err)
+{
+    *out = NULL;
+    if (!gate || gate->rows_out < 1 || gate->height < 1 || !gate->src_row || !gate->weights)
+        return sc_error_set(err, SC_ERR_INVALID, "gated video operator: empty gate");
+    for (size_t m = 0; m < gate->rows_out; m++)
+        if (gate->src_row[m] >= gate->height)
+            return sc_error_set(err, SC_ERR_INVALID, "gated video operator: row %zu reads sensor row %zu of %zu",
+                                m, gate->src_row[m], gate->height);
+    sc_video_op *op;
+    sc_status st = sc_video_op_create(width, gate->height, dict, threads, &op, err);
+    if (st) return st;
+    size_t n = op->n, mh = gate->rows_out;
+    op->mh = mh;
+    op->src_row = malloc(mh * sizeof *op->src_row);
+    op->gate_w = malloc(n * mh * sizeof *op->gate_w);
+    if (!op->src_row || !op->gate_w) {
+        sc_video_op_free(op);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    memcpy(op->src_row, gate->src_row, mh * sizeof *op->src_row);
+    for (size_t i = 0; i < n * mh; i++) op->gate_w[i] = (float)gate->weights[i];
+    /* Gershgorin on M M^T: entry ((m, c), (m', c')) is sum_k w_km w_km' A_k(src m - src m',
+     * c - c') with A_k the kernel's autocorrelation, and sum over c' of |A_k(dr, .)| is at
+     * most B_k(dr), the autocorrelation of the kernel's |row sums|. So
+     *   ||M||^2 <= max_m sum_k w_km sum_m' w_km' B_k(src m - src m'),
+     * tight for kernels spread over rows (where ||C_k||^2 max_m sum_k w_km^2 is not). */
+    size_t ks = dict->size, nb = 2 * ks - 1;
+    double *g = calloc(mh, sizeof *g), *rs = malloc(ks * sizeof *rs), *B = malloc(nb * sizeof *B);
+    size_t *nz = malloc(mh * sizeof *nz);
+    if (!g || !rs || !B || !nz) {
+        free(g), free(rs), free(B), free(nz);
+        sc_video_op_free(op);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    for (size_t k = 0; k < n; k++) {
+        const float *kern = dict->kernels + k * ks * ks;
+        for (size_t j = 0; j < ks; j++) {
+            rs[j] = 0;
+            for (size_t i = 0; i < ks; i++) rs[j] += fabs((double)kern[j * ks + i]);
+        }
+        for (size_t d = 0; d < nb; d++) {
+            long dr = (long)d - (long)(ks - 1);
+            B[d] = 0;
+            for (long j = 0; j < (long)ks; j++)
+                if (j + dr >= 0 && j + dr < (long)ks) B[d] += rs[j] * rs[j + dr];
+        }
+        const double *wk = gate->weights + k * mh;
+        size_t cnt = 0;
+        for (size_t m = 0; m < mh; m++)
+            if (wk[m] != 0) nz[cnt++] = m;
+        for (size_t a = 0; a < cnt; a++) {
+            double acc = 0;
+            for (size_t b = 0; b < cnt; b++) {
+                long dr = (long)gate->src_row[nz[a]] - (long)gate->src_row[nz[b]];
+                if (dr > -(long)ks && dr < (long)ks) acc += fabs(wk[nz[b]]) * B[dr + (long)(ks - 1)];
+            }
+            g[nz[a]] += fabs(wk[nz[a]]) * acc;
+        }
+    }
+    double gmax = 0;
+    for (size_t m = 0; m < mh; m++) gmax = fmax(gmax, g[m]);
+    free(g), free(rs), free(B), free(nz);
+    op->lipschitz = 2.0 * gmax;
+    /* the time information is the gate's, whatever the kernels */
+    op->temporal_spread = 1.0;
+    *out = op;
+    return SC_OK;
+}
+
+/* Multiplies the n spectra in op->work by H_k (conj = 0) or conj(H_k) (plain table). */
+static void multiply_spectra(sc_video_op *op, int conj_h)
+{
+    float sgn = conj_h ? -1.0f : 1.0f;
+    for (size_t k = 0; k < op->n; k++) {
+        const float *t = op->table + k * op->frame_floats;
+        float *x = op->work + k * op->frame_floats;
+        for (size_t f = 0; f < op->fc; f++) {
+            float hr = t[2 * f], hi = sgn * t[2 * f + 1], xr = x[2 * f], xi = x[2 * f + 1];
+            x[2 * f] = hr * xr - hi * xi;
+            x[2 * f + 1] = hr * xi + hi * xr;
+        }
+    }
+}
+
+/* Gated M: convolve every frame, then each measured row gathers its sensor row over k. */
+static void gated_forward(sc_video_op *op, const float *x, float *frame)
+{
+    sc_video_pad(op, x, op->work, op->n);
+    fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
+    multiply_spectra(op, 0);
+    fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
+    memset(frame, 0, op->mh * op->w * sizeof *frame);
+    for (size_t k = 0; k < op->n; k++) {
+        const float *wk = op->gate_w + k * op->mh, *vk = op->work + k * op->frame_floats;
+        for (size_t m = 0; m < op->mh; m++) {
+            if (wk[m] == 0) continue;
+            const float *src = vk + op->src_row[m] * op->wr;
+            float *dst = frame + m * op->w;
+            for (size_t i = 0; i < op->w; i++) dst[i] += wk[m] * src[i];
+        }
+    }
+}
+
+/* Gated M^T: scatter each measured row back to its sensor row per frame, then correlate. */
+static void gated_adjoint(sc_video_op *op, const float *frame, float *x)
+{
+    memset(op->work, 0, op->n * op->frame_floats * sizeof *op->work);
+    for (size_t k = 0; k < op->n; k++) {
+        const float *wk = op->gate_w + k * op->mh;
+        float *vk = op->work + k * op->frame_floats;
+        for (size_t m = 0; m < op->mh; m++) {
+            if (wk[m] == 0) continue;
+            const float *src = frame + m * op->w;
+            float *dst = vk + op->src_row[m] * op->wr;
+            for (size_t i = 0; i < op->w; i++) dst[i] += wk[m] * src[i];
+        }
+    }
+    fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
+    multiply_spectra(op, 1);
+    fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
+    sc_video_crop(op, op->work, x, op->n, 1.0f);
+}
+
 void sc_video_op_forward(sc_video_op *op, const float *x, float *frame)
 {
+    if (op->src_row) {
+        gated_forward(op, x, frame);
+        return;
+    }
     sc_video_pad(op, x, op->work, op->n);
     if (op->dct_mode) sc_video_op_dct_t(op, op->work, 0);
     fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
@@ -376,6 +507,10 @@ static void adjoint_range(size_t begin, size_t end, void *data)
 
 void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x)
 {
+    if (op->src_row) {
+        gated_adjoint(op, frame, x);
+        return;
+    }
     sc_video_pad(op, frame, op->frame, 1);
     fftwf_execute(op->r2c_frame);
     adjoint_job job = {op};
@@ -405,5 +540,7 @@ void sc_video_op_free(sc_video_op *op)
     fftwf_free(op->dct_scratch);
     free(op->dct_fwd_scale);
     free(op->dct_inv_scale);
+    free(op->src_row);
+    free(op->gate_w);
     free(op);
 }

@@ -114,6 +114,21 @@ sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err);
 /* Bytes the solver will allocate for this problem (all large arrays). */
 size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *dict, sc_solver solver);
 
+/* A row gate on M (the rolling-shutter and ROI architectures, spincam/capture.h): the
+ * measured frame has rows_out rows; row m reads sensor row src_row[m] of the convolved
+ * frames, frame k weighted by weights[k * rows_out + m] (its share of row m's exposure
+ * window, sc_capture_gate_weights):
+ *     (M x)[m, c] = sum_k weights[k, m] (C_k x_k)[src_row[m], c].
+ * Without a gate every row reads itself with weight 1 for every frame (the spinning
+ * grating). Its Lipschitz constant is a bound computed, not estimated: Gershgorin on
+ * M M^T with the kernels' row-sum autocorrelations (solve2d_op.c). Arrays are borrowed. */
+typedef struct sc_video_gate {
+    size_t height;           /* the video's (sensor's) rows */
+    size_t rows_out;         /* rows of the measured frame */
+    const size_t *src_row;   /* rows_out, each < height */
+    const double *weights;   /* frames x rows_out, >= 0 */
+} sc_video_gate;
+
 /* Solves Eq. 4 for `frame` with the dictionary's N kernels (frame k <-> kernel k).
  * SC_ERR_LIMIT (before allocating) when the memory estimate exceeds max_memory_bytes;
  * SC_ERR_NODATA when the kernels carry no temporal information (all N identical, e.g.
@@ -121,6 +136,11 @@ size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *di
  * out owns video and trace (free with sc_solve2d_result_free). */
 sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_solve2d_params *p,
                      sc_solve2d_result *out, sc_error *err);
+/* The same with a row gate (gate NULL: sc_solve2d). The frame is rows_out x width and the
+ * video width x gate->height x N. FISTA only: ADMM's closed-form x-update needs the
+ * ungated sum of convolutions (SC_ERR_INVALID names the way out). */
+sc_status sc_solve2d_gated(const sc_image *frame, const sc_psfdict *dict, const sc_video_gate *gate,
+                           const sc_solve2d_params *p, sc_solve2d_result *out, sc_error *err);
 void sc_solve2d_result_free(sc_solve2d_result *r);
 
 /* The objective of Eq. 4 at x (sensor grid, frame-major), computed with the FFT operator.
@@ -133,7 +153,10 @@ sc_status sc_solve2d_objective(const sc_image *frame, const sc_psfdict *dict,
 typedef struct sc_video_op sc_video_op;
 sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict, size_t threads,
                              sc_video_op **out, sc_error *err);
-/* frame (height * width) = M x */
+/* The gated operator (gate copied; see sc_video_gate); width x gate->height video. */
+sc_status sc_video_op_create_gated(size_t width, const sc_psfdict *dict, const sc_video_gate *gate,
+                                   size_t threads, sc_video_op **out, sc_error *err);
+/* frame (height * width, or rows_out * width when gated) = M x */
 void sc_video_op_forward(sc_video_op *op, const float *x, float *frame);
 /* x (N * height * width) = M^T frame */
 void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x);
@@ -146,6 +169,12 @@ void sc_video_direct_forward(const sc_psfdict *dict, size_t width, size_t height
                              double *frame);
 void sc_video_direct_adjoint(const sc_psfdict *dict, size_t width, size_t height, const double *frame,
                              double *x);
+/* The gated M and M^T the same way (scratch: width * gate->height doubles); frame is
+ * gate->rows_out * width, x N * gate->height * width. */
+void sc_video_direct_forward_gated(const sc_psfdict *dict, size_t width, const sc_video_gate *gate,
+                                   const double *x, double *frame, double *scratch);
+void sc_video_direct_adjoint_gated(const sc_psfdict *dict, size_t width, const sc_video_gate *gate,
+                                   const double *frame, double *x, double *scratch);
 
 /* Start angle search. With a PSF of rotational period P (90 deg for a double-axis
  * grating) the start angle theta0 is only defined modulo P. Two "period videos" of
