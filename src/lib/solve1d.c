@@ -123,9 +123,10 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
         sigma = 1.0; /* an all-constant frame: any positive weight gives the same solution */
     /* A DC spot must be there (snapped to), and its lobes must agree with the calibration
      * and the rotation options (consistency_sweep.c). */
-    if ((st = sc_source_snap(frame, cal, bg, sigma, &x, &y, &out->notes, err)) ||
-        (st = sc_frame_check_source(frame, psf = sc_calibration_for(cal, x, y), x, y, rot,
-                                    opts->start_angle_given, bg, sigma, err))) {
+    if (!opts->skip_checks &&
+        ((st = sc_source_snap(frame, cal, bg, sigma, &x, &y, &out->notes, err)) ||
+         (st = sc_frame_check_source(frame, psf = sc_calibration_for(cal, x, y), x, y, rot,
+                                     opts->start_angle_given, bg, sigma, err)))) {
         sc_notes_free(&out->notes);
         return st;
     }

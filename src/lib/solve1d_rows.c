@@ -214,15 +214,36 @@ sc_status sc_recover_rows_signal(const sc_image *frame, const sc_image *cal, con
                           sc_architecture_name(gate->arch));
         goto done;
     }
-    double qmax = 0;
-    for (size_t m = 0; m < p.nm; m++)
+    /* rows below 1 % of the median precision (the rim of a caustic or a disk: a few dim
+     * pixels under the whole row's read noise) carry next to nothing and start far off */
+    double *qs = malloc(p.nm * sizeof *qs), qmax = 0;
+    if (!qs) {
+        st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        goto done;
+    }
+    for (size_t m = 0; m < p.nm; m++) {
+        qs[m] = p.q[m];
         if (p.q[m] < 1e300)
             qmax = fmax(qmax, p.q[m]);
+    }
+    gsl_sort(qs, 1, p.nm);
+    double qmed = gsl_stats_median_from_sorted_data(qs, 1, p.nm);
+    free(qs);
+    size_t kept = 0;
+    s0 = (size_t)-1, s1 = 0;
     for (size_t m = 0; m < p.nm; m++) {
         if (p.q[m] >= 1e300)
             p.q[m] = qmax > 0 ? qmax : 1; /* a noise-free frame: equal weights */
-        p.start[m] -= s0;
+        if (p.q[m] < 0.01 * qmed)
+            continue;
+        p.q[kept] = p.q[m], p.y[kept] = p.y[m], p.start[kept] = p.start[m];
+        s0 = p.start[kept] < s0 ? p.start[kept] : s0;
+        s1 = p.start[kept] + gate->window_steps > s1 ? p.start[kept] + gate->window_steps : s1;
+        kept++;
     }
+    p.nm = kept;
+    for (size_t m = 0; m < p.nm; m++)
+        p.start[m] -= s0;
     p.e = gate->window_steps;
     p.n = s1 - s0;
     a = calloc(p.n, sizeof *a);

@@ -33,6 +33,9 @@ typedef struct sc_recover_options {
     size_t n_others;               /* to warn when their arcs cross this source's */
     size_t max_memory_bytes;  /* refuse (SC_ERR_LIMIT, before allocating) a recovery whose
                                  working arrays need more; 0 = no limit */
+    int skip_checks;          /* 1: no DC-spot snap and no lobe/rotation checks (benchmarks
+                                 at the noise floor: recover whatever the frame holds at
+                                 exactly x, y); default 0 */
 } sc_recover_options;
 
 /* A recovered time signal. Values are frame DN per sample carried by the calibrated
