@@ -50,6 +50,9 @@ static const point_arch point_archs[] = {
                       "{\"size_px\": 416, \"correlation_px\": 8}}}", 1},
     {"ROI 2 rows + grating", "{\"architecture\": \"roi-grating\", \"rows\": 2}", 0},
     {"ROI 16 rows + grating", "{\"architecture\": \"roi-grating\", \"rows\": 16}", 0},
+    /* diffraction line imaging proper: the ROI on the (0, 1) order 652 px below the lamp,
+     * its DC spot off the ROI */
+    {"ROI 2 rows on a 1st order", "{\"architecture\": \"roi-grating\", \"rows\": 2, \"first_row\": 791}", 0},
     {"RS banding (phone app)", "{\"architecture\": \"rolling-shutter-banding\", \"defocus_radius_px\": 208}", 1},
 };
 enum { NPA = sizeof point_archs / sizeof point_archs[0] };
@@ -101,10 +104,15 @@ typedef struct point_result {
     size_t n;
 } point_result;
 
+/* Waveform error: rms over the samples of (recovered - true box average over each
+ * sample's interval), each over its own mean, divided by the rms of the lamp's
+ * instantaneous modulation over the captured span (16 points per sample): a flat answer
+ * scores 1 when the sampling follows the waveform, less when its box averages smooth the
+ * truth (a tone above the sample rate: then only the frequency test can fail it). */
 static void measure(const sc_scene *s, const sc_signal *sig, double f0, point_result *r)
 {
     const sc_waveform *w = &s->sources[0].waveform;
-    double dt = 1 / sig->sample_rate_hz, mt = 0, mv = 0, e2 = 0, m2 = 0;
+    double dt = 1 / sig->sample_rate_hz, mt = 0, mv = 0, e2 = 0;
     double *tr = malloc(sig->n * sizeof *tr);
     for (size_t k = 0; k < sig->n; k++) {
         tr[k] = sc_waveform_integral(w, sig->t_s[k] - 0.5 * dt, sig->t_s[k] + 0.5 * dt) / dt;
@@ -115,10 +123,19 @@ static void measure(const sc_scene *s, const sc_signal *sig, double f0, point_re
     for (size_t k = 0; k < sig->n; k++) {
         double a = mv != 0 ? sig->value[k] / mv : 0, b = tr[k] / mt;
         e2 += (a - b) * (a - b);
-        m2 += (b - 1) * (b - 1);
     }
     free(tr);
-    r->werr = m2 > 0 ? sqrt(e2 / m2) : NAN;
+    double m2 = 0, lm = 0;
+    size_t np = 16 * sig->n;
+    double t0 = sig->t_s[0] - 0.5 * dt, span = (double)sig->n * dt;
+    for (size_t i = 0; i < np; i++) lm += sc_waveform_value(w, t0 + ((double)i + 0.5) * span / (double)np);
+    lm /= (double)np;
+    for (size_t i = 0; i < np; i++) {
+        double v = sc_waveform_value(w, t0 + ((double)i + 0.5) * span / (double)np) / lm - 1;
+        m2 += v * v;
+    }
+    m2 /= (double)np;
+    r->werr = m2 > 0 ? sqrt(e2 / (double)sig->n / m2) : NAN;
     r->fs_hz = sig->sample_rate_hz;
     r->n = sig->n;
     sc_spectrum_context *ctx;
@@ -344,14 +361,16 @@ static void run_video(const char *label, const char *capture, int solver, size_t
         if (st == SC_OK) st = sc_capture_gate_weights(&g, N, E / (double)N, &wts, &err);
         vg = (sc_video_gate){g.sensor_height, g.rows_out, g.src_row, wts};
     }
-    const double lambdas[] = {3e-4, 1e-3, 3e-3, 1e-2};
+    const double lambdas_small[] = {1e-3, 3e-3, 1e-2}, lambdas_full[] = {3e-4, 1e-3, 3e-3, 1e-2, 3e-2};
+    const double *lambdas = full ? lambdas_full : lambdas_small;
+    size_t nlam = full ? 5 : 3;
     size_t S = s.sensor.width * s.sensor.height;
-    for (size_t li = 0; st == SC_OK && li < sizeof lambdas / sizeof lambdas[0]; li++) {
+    for (size_t li = 0; st == SC_OK && li < nlam; li++) {
         sc_solve2d_params p;
         sc_solve2d_params_init(&p);
         p.solver = (sc_solver)solver;
         p.lambda_x = p.lambda_y = lambdas[li];
-        p.max_iterations = solver == SC_SOLVER_ADMM ? (full ? 400 : 150) : (full ? 1500 : 400);
+        p.max_iterations = solver == SC_SOLVER_ADMM ? (full ? 400 : 150) : (full ? 1500 : 250);
         sc_solve2d_result res;
         if (sc_solve2d_gated(&frame, &dict, capture ? &vg : NULL, &p, &res, &err) != SC_OK) {
             fprintf(stderr, "%s: %s\n", label, err.message);
@@ -470,43 +489,55 @@ int main(int argc, char **argv)
     const double fgrid[] = {2e3, 5e3, 1e4, 2e4, 5e4, 1e5, 2e5, 4e5};
     size_t nfg = sizeof fgrid / sizeof *fgrid;
     const double levels_b[] = {1e5, 1e7};
-    double fmax[NPA][2];
+    double fmax[NPA][2], fwav[NPA][2];
     fprintf(md, "\n## (b) Highest flicker frequency resolved (real row times: 10 us per row)\n\n");
-    fprintf(md, "Resolved: the tone (sine, 80 %% depth) found within 1 %% and the waveform error under 0.5, "
-                "on the grid 2, 5, 10, 20, 50, 100, 200, 400 kHz; one noise draw per point. "
-                "Rolling shutters read one row per 10 us (100 kS/s), the ROIs one row per 10 us too "
-                "(2 rows: 50 kS/s, 16 rows: 6.25 kS/s), the grating spins at 15000 rpm.\n\n");
-    fprintf(md, "| architecture | photons / exposure | resolved (kHz) | highest |\n|---|---|---|---|\n");
+    fprintf(md, "A sine of 80 %% depth on the grid 2, 5, 10, 20, 50, 100, 200, 400 kHz, one noise draw per point. "
+                "Frequency: the tone found within 1 %%; waveform: also the waveform error under 0.5. "
+                "Rolling shutters read one row per 10 us (100 kS/s, a phone's 10-30 us), the ROIs one row per 10 us "
+                "too (2 rows: 50 kS/s, 16 rows: 6.25 kS/s), the grating spins at 15000 rpm.\n\n");
+    fprintf(md, "| architecture | photons / exposure | frequency found (kHz) | waveform too (kHz) | highest: frequency / waveform |\n"
+                "|---|---|---|---|---|\n");
     for (size_t a = 0; a < NPA; a++)
         for (size_t l = 0; l < 2; l++) {
-            char list[256] = "";
-            size_t off = 0;
-            fmax[a][l] = NAN;
+            char list[256] = "", wl[256] = "";
+            size_t off = 0, woff = 0;
+            fmax[a][l] = fwav[a][l] = NAN;
             for (size_t i = 0; i < nfg; i++) {
                 point_result r;
                 run_point(&point_archs[a], levels_b[l], fgrid[i], point_archs[a].capture ? "10us" : NULL, 77, &r);
-                int ok = isfinite(r.ferr) && r.ferr < 0.01 && r.werr < 0.5;
+                int ok = isfinite(r.ferr) && r.ferr < 0.01, wok = ok && r.werr < 0.5;
                 if (ok) {
                     fmax[a][l] = fgrid[i];
                     off += (size_t)snprintf(list + off, sizeof list - off, "%s%g", off ? ", " : "", fgrid[i] / 1e3);
                 }
+                if (wok) {
+                    fwav[a][l] = fgrid[i];
+                    woff += (size_t)snprintf(wl + woff, sizeof wl - woff, "%s%g", woff ? ", " : "", fgrid[i] / 1e3);
+                }
                 fprintf(stderr, "(b) %-24s %8.0e photons %7.0f Hz: werr %.3g ferr %.2g %s\n", point_archs[a].label,
-                        levels_b[l], fgrid[i], r.werr, r.ferr, ok ? "resolved" : "");
+                        levels_b[l], fgrid[i], r.werr, r.ferr, wok ? "resolved" : ok ? "frequency only" : "");
             }
-            char hi[32] = "none";
-            if (isfinite(fmax[a][l])) snprintf(hi, sizeof hi, "%.0f kHz", fmax[a][l] / 1e3);
-            fprintf(md, "| %s | %.0e | %s | %s |\n", point_archs[a].label, levels_b[l], off ? list : "none", hi);
+            char hi[64];
+            snprintf(hi, sizeof hi, "%s / %s", isfinite(fmax[a][l]) ? "" : "none", isfinite(fwav[a][l]) ? "" : "none");
+            if (isfinite(fmax[a][l]) || isfinite(fwav[a][l])) {
+                char f1[24] = "none", f2[24] = "none";
+                if (isfinite(fmax[a][l])) snprintf(f1, sizeof f1, "%.0f kHz", fmax[a][l] / 1e3);
+                if (isfinite(fwav[a][l])) snprintf(f2, sizeof f2, "%.0f kHz", fwav[a][l] / 1e3);
+                snprintf(hi, sizeof hi, "%s / %s", f1, f2);
+            }
+            fprintf(md, "| %s | %.0e | %s | %s | %s |\n", point_archs[a].label, levels_b[l], off ? list : "none",
+                    woff ? wl : "none", hi);
         }
     const char *labels[NPA];
     double bars[NPA * 2];
     for (size_t a = 0; a < NPA; a++) {
         labels[a] = point_archs[a].label;
-        bars[2 * a] = fmax[a][0];
-        bars[2 * a + 1] = fmax[a][1];
+        bars[2 * a] = fwav[a][0];
+        bars[2 * a + 1] = fwav[a][1];
     }
     const char *bn[] = {"1e5 photons / exposure", "1e7 photons / exposure"};
     snprintf(path, sizeof path, "%s/architectures-fmax.png", argv[1]);
-    arch_plot_bars(path, "(b) highest flicker frequency resolved (Hz, log)", labels, NPA, bars, 2, bn, 1, 1e3, 1e6);
+    arch_plot_bars(path, "(b) highest flicker frequency resolved, waveform error < 0.5 (Hz, log)", labels, NPA, bars, 2, bn, 1, 1e3, 1e6);
 
     /* (c) */
     double sc = full ? 1.0 : 0.5;
@@ -533,13 +564,19 @@ int main(int argc, char **argv)
     size_t nva = sizeof va / sizeof va[0];
     fprintf(md, "\n## (c) Video: nine disks turning, lit by two 50 us strobe flashes (%dx%d, 16 frames)\n\n",
             (int)lround(256 * sc), H);
-    fprintf(md, "Best PSNR over lambda_tv in {3e-4, 1e-3, 3e-3, 1e-2} (relative weights, lambda_t 1e-5) for each; "
-                "PSNR and motion correlation against the truth video (tests/video_testlib.h).\n\n");
+    fprintf(md, "Best PSNR over lambda_tv in {%s} (relative weights, lambda_t 1e-5) for each; "
+                "PSNR and motion correlation against the truth video (tests/video_testlib.h). "
+                "ADMM %d iterations, FISTA %d.\n\n", full ? "3e-4, 1e-3, 3e-3, 1e-2, 3e-2" : "1e-3, 3e-3, 1e-2",
+            full ? 400 : 150, full ? 1500 : 250);
     fprintf(md, "| architecture | solver | PSNR (dB) | motion correlation | lambda_tv | iterations | seconds |\n"
                 "|---|---|---|---|---|---|---|\n");
     double vbars[16 * 2];
     const char *vlabels[16];
     if (read_truth(sc, &truth, &N) == 0) {
+        size_t S = (size_t)lround(256 * sc) * (size_t)H;
+        float *zero = calloc(S * N, sizeof *zero);
+        fprintf(md, "| (a black video, for scale) | - | %.2f | 0 | - | - | - |\n", vt_psnr(zero, truth, S * N));
+        free(zero);
         for (size_t i = 0; i < nva; i++) {
             video_result r;
             run_video(va[i].label, va[i].capture, va[i].solver, va[i].rk, sc, truth, N, &r);
