@@ -8,13 +8,11 @@
  *   (d) a saturated-DC calibration image (lobes at 85 % of full scale) with three LEDs.
  * Each: the calibration holds exactly the scene's LEDs; the sources chosen for the frame
  * (the calibration's, and --find-sources' frame-only search) are every LED within 1 px
- * and nothing else; where a lobe row is clear of the other LEDs' light, the recovery gives
- * the fundamental within 0.5 %, percent flicker within 3 points, flicker index within
- * 0.03 and a square's duty within 3 points. Where no lobe row is clear (the (a) pair on
- * one ray, the (d) blue LED) the report says that the signals mix there and the signal is
- * not judged: telling two signals apart on one arc needs a joint recovery of both, which
- * the 1D path does not do. (c) is judged on its sources and on the crossing note: its
- * rows clear of the other LED's band still see that LED's light (errors in the table). */
+ * and nothing else; the recovery of every LED, with the samples on the other LEDs' light
+ * at zero weight, gives the fundamental within 0.5 %, percent flicker within 3 points,
+ * flicker index within 0.03 and a square's duty within 3 points. Where arcs cross, the
+ * crossing note is there, and in these scenes it says the whole sweep was read: every
+ * instant of it is seen on some clear lobe sample. */
 #include "testutil.h"
 #include "acc1d.h"
 
@@ -39,7 +37,7 @@ static void sources_are_the_leds(acc_run *run, int frame_only)
     }
 }
 
-static void multi(const char *path, unsigned long seed, int judge_signals, const char *const labels[])
+static void multi(const char *path, unsigned long seed, int expect_crossing, const char *const labels[])
 {
     acc_run *run = acc_prepare(path, seed);
     if (!run)
@@ -66,22 +64,23 @@ static void multi(const char *path, unsigned long seed, int judge_signals, const
     for (size_t i = 0; i < f->source_count; i++) {
         acc_result res;
         acc_recover(run, i, &o, &res);
-        int pass = 1, mixed = 0, crossed = 0;
+        int pass = 1, crossed = 0, whole = 0;
         for (size_t k = 0; res.recovered && k < res.signal.notes.count; k++) {
-            mixed |= strstr(res.signal.notes.items[k], "signals mix") != NULL;
-            crossed |= strstr(res.signal.notes.items[k], "crossing arcs") != NULL;
+            const char *note = res.signal.notes.items[k];
+            crossed |= strstr(note, "crossing arcs") != NULL;
+            whole |= strstr(note, "crossing arcs") != NULL && strstr(note, "(0 % of it lost)") != NULL;
         }
-        if (judge_signals && res.ok && !mixed) {
+        if (res.ok) {
             pass &= acc_check_f0(run, &res, 5e-3);
             pass &= acc_check_percent(run, &res, 3.0);
             pass &= acc_check_index(run, &res, 0.03);
             if (isfinite(res.truth.duty))
                 pass &= acc_check_duty(run, &res, 3.0);
         }
-        if (!judge_signals && res.recovered)
-            CHECK(crossed, "%s: LED %zu: no note that its arcs cross the other LED's", f->name, i);
-        if (mixed)
-            fprintf(stderr, "%s: LED %zu: no lobe row clear of the other LEDs' light: not judged\n", f->name, i);
+        if (expect_crossing && res.recovered)
+            CHECK(crossed, "%s: LED %zu: no note that its arcs cross the other LEDs'", f->name, i);
+        if (crossed)
+            CHECK(whole, "%s: LED %zu: the crossing note does not say the whole sweep was read", f->name, i);
         acc_table_line(run, &res, labels[i], NULL);
         if (!pass || acc_verbose())
             acc_diagnose(run, &res, pass ? NULL : "a check failed");
@@ -99,8 +98,8 @@ int main(void)
     static const char *const satdc[] = {"(d) red, 5 kHz square 30 %", "(d) blue, 3 kHz sine 40 %",
                                         "(d) white, 2 kHz sine 30 %"};
     multi("tests/scenes/multi-rgbw.json", 5, 1, rgbw);
-    multi("tests/scenes/multi-corner-white.json", 5, 1, corner);
-    multi("tests/scenes/multi-same-colour.json", 5, 0, same);
-    multi("tests/scenes/multi-satdc.json", 5, 1, satdc);
+    multi("tests/scenes/multi-corner-white.json", 5, 0, corner);
+    multi("tests/scenes/multi-same-colour.json", 5, 1, same);
+    multi("tests/scenes/multi-satdc.json", 5, 0, satdc);
     return test_report("test_acc_multi");
 }

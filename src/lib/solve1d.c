@@ -171,6 +171,15 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
                             "%.0f %% of the sweep); move the source or the camera so that one lobe's "
                             "arc stays on the frame", x, y, 100.0 * frac);
     }
+    if (info.crossing_refused) {
+        double kept = info.crossing_kept_fraction;
+        polar_problem_free(&p);
+        return sc_error_set(err, SC_ERR_NODATA,
+                            "source (%.1f, %.1f): its lobe arcs lie on other sources' DC spots or arcs over "
+                            "most of the sweep: at best %.0f %% of it is seen clear of them in one stretch, "
+                            "under the %.0f %% needed to analyse it; move the camera so that the sources' "
+                            "arcs part", x, y, 100.0 * kept, 100.0 * info.crossing_needed_fraction);
+    }
     double G0 = p.G[0];
     if (!(G0 > 0)) {
         polar_problem_free(&p);
@@ -324,13 +333,18 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
         sc_notes_add(&out->notes, "the start angle is ambiguous: the light is off inside the arc for "
                      "as long as the gap between the sweep's ends; give --start-angle (the signal may "
                      "be shifted in time)");
-    if (info.crossed_rows || info.crossing_mixed)
-        sc_notes_add(&out->notes, "crossing arcs: %.1f %% of the lobe samples of (%.1f, %.1f) lie on another "
-                     "source's DC spot or arcs; %s", 100.0 * info.crossed_fraction, x, y,
-                     info.crossing_mixed ? "no lobe row is clear of them over the sweep, so there the two "
-                                           "signals mix (none of the sweep could be kept clear)"
-                                         : "those rows get zero weight; the whole sweep is read on the clear "
-                                           "ones (0 % of it lost)");
+    if (info.crossed_rows) {
+        char head[320];
+        snprintf(head, sizeof head, "crossing arcs: %.1f %% of the lobe samples of (%.1f, %.1f) lie where another "
+                 "source's DC spot or arcs may reach; %.1f %% carry enough of that light to get zero weight",
+                 100.0 * info.crossed_fraction, x, y, 100.0 * info.crossed_weighted_fraction);
+        if (info.crossing_kept_fraction < 1.0)
+            sc_notes_add(&out->notes, "%s; %.1f %% of the sweep is seen on none of the clear ones, so only its "
+                         "longest clear part is read: %.1f %% of the sweep lost", head,
+                         100.0 * info.crossing_unseen_fraction, 100.0 * (1.0 - info.crossing_kept_fraction));
+        else
+            sc_notes_add(&out->notes, "%s; the whole sweep is read on the clear ones (0 %% of it lost)", head);
+    }
     if (info.arc_contrast <= 3.0 * sigma / sqrt((double)p.rows + 1.0))
         sc_notes_add(&out->notes, "no lit arc stands out of the noise around (%.1f, %.1f): the "
                      "start angle estimate is unreliable", x, y);

@@ -11,6 +11,7 @@
 
 #include "polar.h"
 #include "solve1d_setup.h"
+#include "solve1d_mask.h"
 #include "alloc_large.h"
 #include "lib_init.h"
 
@@ -91,9 +92,6 @@ static void longest_run(const unsigned char *v, long lo, long hi, size_t n, long
     *len = best;
 }
 
-/* Is the frame pixel (px, py) on another source's light: its DC spot, or one of its
- * first, (1, 1) or (2, 0) orders swept over the grating angles [lo, lo + sweep] (relative to the
- * lobe 0 angle at grating angle 0, as every source shares the grating)? */
 /* A listed point within the snap radius of this source is this source: a position given
  * by hand is moved to the DC spot (sc_source_snap), the list keeps it as typed. */
 static int is_self(const polar_setup_options *o, double fx, double fy, double bx, double by)
@@ -101,31 +99,102 @@ static int is_self(const polar_setup_options *o, double fx, double fy, double bx
     return hypot(bx - fx, by - fy) < sc_source_snap_radius(sc_calibration_for(o->cal, fx, fy));
 }
 
-static int on_other_light(const polar_setup_options *o, double fx, double fy, double px, double py, double lo,
-                          double sweep, double P)
+/* Another source's light as this source's rows see it: its DC spot and, for each order
+ * (first, (1, 1), (2, 0)), the radial band it lands in, swept like every source's orders
+ * over the grating angles of the exposure. */
+typedef struct other_light {
+    double x, y;
+    double lobe0_deg;      /* its lobe 0's angle at grating angle 0 */
+    double fwhm_deg;       /* its lobes' angular width */
+    double band[3][2];     /* per order, radii from its DC spot, px */
+} other_light;
+
+static const double order_offset_deg[3] = {0.0, 45.0, 0.0};
+static const double order_norm[3] = {1.0, M_SQRT2, 2.0}; /* |(m, n)| */
+
+/* The radius of order |(m, n)| = g for the light whose first order lands at r1, with the
+ * focal length f in px: sin of the first-order angle s = r1 / hypot(r1, f), the order's
+ * g s (grating equation), r = f tan(asin(g s)); evanescent orders land nowhere. */
+static double order_radius(double f, double r1, double g)
 {
-    static const struct {
-        double offset_deg, r_lo, r_hi; /* direction from lobe 0; radii in first-order units */
-    } orders[] = {{0.0, 1.0, 1.0}, {45.0, 1.41, 1.55}, {0.0, 2.0, 2.6}};
-    /* (2, 1) and (1, 2) are left out: e2 e1 of the light, spread over 2.2x the radius and
-     * its dispersion, some 1/40 of a first order's level per pixel */
+    double gs = g * r1 / hypot(r1, f);
+    return gs < 0.999 ? f * gs / sqrt(1.0 - gs * gs) : INFINITY;
+}
+
+static other_light *other_lights(const polar_setup_options *o, double fx, double fy, size_t *count)
+{
+    *count = 0;
+    other_light *ol = malloc((o->n_others ? o->n_others : 1) * sizeof *ol);
+    if (!ol)
+        return NULL;
+    /* the bands are already where the light stands out of the noise; 6 px for the blur */
+    const double m = 6.0;
+    /* Without the colour, bounds that hold from blue to red through a lens of 4 mm and
+     * up (the tangent stretches the outer orders: (2, 0) of red at 2.5 r). */
+    static const double fallback[3][2] = {{1.0, 1.0}, {1.41, 1.55}, {2.0, 2.6}};
     for (size_t b = 0; b < o->n_others; b++) {
         double bx = o->others[b].x, by = o->others[b].y;
         if (is_self(o, fx, fy, bx, by))
             continue;
         const sc_psf *pb = sc_calibration_for(o->cal, bx, by);
-        double dx = px - bx, dy = py - by, rb = hypot(dx, dy);
+        other_light *l = &ol[(*count)++];
+        l->x = bx;
+        l->y = by;
+        l->lobe0_deg = pb->lobe_angle_deg[0];
+        l->fwhm_deg = pb->angular_fwhm_deg;
+        double rpk = 0;
+        int nm = 0;
+        for (size_t q = 0; q < pb->lobe_count && q < 4; q++)
+            if (pb->lobe_measured[q]) {
+                rpk += pb->lobe_radius_px[q];
+                nm++;
+            }
+        rpk = nm ? rpk / nm : 0;
+        double s = pb->sin_diffraction;
+        double f = s > 0 && s < 0.7 && rpk > 0 ? rpk / tan(asin(s)) : 0;
+        for (int k = 0; k < 3; k++) {
+            if (f > 0) {
+                l->band[k][0] = order_radius(f, pb->r_min_px, order_norm[k]) - m;
+                l->band[k][1] = order_radius(f, pb->r_max_px, order_norm[k]) + m;
+            } else {
+                l->band[k][0] = fallback[k][0] * pb->r_min_px - m;
+                l->band[k][1] = fallback[k][1] * pb->r_max_px + m;
+            }
+        }
+    }
+    return ol;
+}
+
+/* Which light masks a sample, 1 + 4 b + k for order k of other source b (k = 3 its DC
+ * spot), in a byte: 1 to 254 (the last shared by the sources past the 63rd). */
+static int other_light_code(size_t b, size_t k)
+{
+    size_t c = 1 + 4 * b + k;
+    return c < MASK_CODE_MANY ? (int)c : MASK_CODE_MANY;
+}
+
+/* Is the frame pixel (px, py) on another source's light (the code of that light, 0 if
+ * not): its DC spot, or one of its
+ * first, (1, 1) or (2, 0) orders swept over the grating angles [lo, lo + sweep] (relative to the
+ * lobe 0 angle at grating angle 0, as every source shares the grating)?
+ * (2, 1) and (1, 2) are left out: e2 e1 of the light, spread over 2.2x the radius and
+ * its dispersion, some 1/40 of a first order's level per pixel. */
+static int on_other_light(const other_light *ol, size_t nol, double px, double py, double lo, double sweep,
+                          double P)
+{
+    for (size_t b = 0; b < nol; b++) {
+        const other_light *l = &ol[b];
+        double dx = px - l->x, dy = py - l->y, rb = hypot(dx, dy);
         if (rb < 15.0)
-            return 1;
-        double m = 6.0; /* the bands are already where the light stands out of the noise */
-        double w = pb->angular_fwhm_deg + (4.0 / fmax(rb, 1.0)) * 180.0 / M_PI;
-        double rel = atan2(-dy, dx) * 180.0 / M_PI - (pb->lobe_angle_deg[0] - 0.0) - lo;
-        for (size_t k = 0; k < sizeof orders / sizeof orders[0]; k++) {
-            if (rb < orders[k].r_lo * pb->r_min_px - m || rb > orders[k].r_hi * pb->r_max_px + m)
+            return other_light_code(b, 3);
+        double w = l->fwhm_deg + (4.0 / fmax(rb, 1.0)) * 180.0 / M_PI;
+        double rel = atan2(-dy, dx) * 180.0 / M_PI - l->lobe0_deg - lo;
+        for (size_t k = 0; k < 3; k++) {
+            if (rb < l->band[k][0] || rb > l->band[k][1])
                 continue;
-            double x = fmod(fmod(rel - orders[k].offset_deg, P) + P, P);
+            double x = fmod(fmod(rel - order_offset_deg[k], P) + P, P);
             if (x <= sweep + w || x >= P - w)
-                return 1;
+                return other_light_code(b, k);
         }
     }
     return 0;
@@ -162,7 +231,93 @@ static int has_others(const polar_setup_options *o, double fx, double fy)
 typedef struct row_spectra {
     fftw_complex *K, *D; /* nf each */
     double ksum;
+    int masked;          /* some of its samples lie on another source's light */
 } row_spectra;
+
+/* A signal sample whose rows keep less than this share of its information on clear
+ * samples is lost: its value would be the noise of the few clear ones, or nothing. */
+#define MIN_CLEAR_COVERAGE 0.1
+/* Less of the sweep than this left clear of the other sources' light is refused. */
+#define MIN_CLEAR_SWEEP 0.25
+/* Another source's light under this share of a row's own peak is let in (a bias of that
+ * order at most, where masking would lose the samples). */
+#define MAX_OTHER_LIGHT 0.03
+
+/* The rows with masked samples: the fit to the clear samples fills them in, and the
+ * window keeps the longest run of signal samples that clear samples see. */
+static sc_status masked_rows_solve(polar_problem *p, const row_spectra *rows, masked_row *mrows, size_t nmasked,
+                                   polar_setup_info *info, sc_error *err)
+{
+    size_t nf = p->nf, n = p->n;
+    double *x = malloc(n * sizeof *x);
+    double *G_all = calloc(nf, sizeof *G_all), *G_clean = calloc(nf, sizeof *G_clean);
+    double *cov = malloc(n * sizeof *cov);
+    unsigned char *seen = malloc(n);
+    fftw_complex *b_clean = fftw_alloc_complex(nf);
+    sc_status st = SC_OK;
+    if (!x || !G_all || !G_clean || !cov || !seen || !b_clean) {
+        st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        goto done;
+    }
+    memset(b_clean, 0, nf * sizeof *b_clean);
+    for (size_t r = 0; r < p->rows; r++)
+        for (size_t m = 0; m < nf; m++) {
+            double a = creal(rows[r].K[m]), c = cimag(rows[r].K[m]);
+            G_all[m] += a * a + c * c;
+            if (!rows[r].masked) {
+                G_clean[m] += a * a + c * c;
+                b_clean[m] += conj(rows[r].K[m]) * rows[r].D[m];
+            }
+        }
+    /* the support: the whole sweep window (and a sample either side for its fraction) */
+    long s0 = (long)((n - info->window_n) / 2) - 1;
+    /* Fit, then let in the lights too faint to matter, and again while that changes
+     * something (each fit sees more, so judges more lights). */
+    size_t released = 0, total_released = 0;
+    for (int round = 0; round < 3 && (round == 0 || released); round++) {
+        if ((st = polar_mask_fit(p, G_clean, b_clean, G_all, mrows, nmasked, s0, info->window_n + 2, x,
+                                 &info->crossing_iterations, err)) ||
+            (st = polar_mask_coverage(p, G_all, mrows, nmasked, cov, err)))
+            goto done;
+        if (round < 2 && (st = polar_mask_release(p, x, cov, mrows, nmasked, MAX_OTHER_LIGHT, &released, err)))
+            goto done;
+        total_released += released;
+    }
+    info->crossed_weighted_fraction = info->lobe_samples
+                                          ? fmax(0.0, (double)info->crossed_samples - (double)total_released) /
+                                                (double)info->lobe_samples
+                                          : 0.0;
+    if ((st = polar_mask_refill(p, x, mrows, nmasked, err)))
+        goto done;
+    size_t lost = 0;
+    for (size_t j = 0; j < n; j++)
+        seen[j] = cov[j] >= MIN_CLEAR_COVERAGE;
+    for (size_t j = 0; j < p->nwin; j++)
+        lost += !seen[p->win0 + j];
+    info->crossing_unseen_fraction = (double)lost / (double)p->nwin;
+    if (lost) {
+        long st0, len;
+        longest_run(seen, (long)p->win0, (long)(p->win0 + p->nwin), n, &st0, &len);
+        info->crossing_kept_fraction = (double)len / (double)p->nwin;
+        info->crossing_needed_fraction = MIN_CLEAR_SWEEP;
+        if ((double)len < fmax(16.0, MIN_CLEAR_SWEEP * (double)p->nwin)) {
+            info->crossing_refused = 1;
+        } else {
+            p->win0 = (size_t)st0;
+            p->nwin = (size_t)len;
+        }
+    } else {
+        info->crossing_kept_fraction = 1.0;
+    }
+done:
+    free(x);
+    free(G_all);
+    free(G_clean);
+    free(cov);
+    free(seen);
+    fftw_free(b_clean);
+    return st;
+}
 
 sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const sc_psf *psf,
                               const sc_rotation *rot, const polar_setup_options *o,
@@ -217,7 +372,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
      * checked against the memory limit before any is allocated. */
     double stride_est = (double)((n / 2 + 1 + 3) & ~(size_t)3);
     double need_bytes = (double)nbig * nfull * (sizeof(double) + 1) + (double)nr * n * (sizeof(double) + 1) +
-                  8.0 * nr * stride_est * sizeof(fftw_complex) + 16.0 * n * sizeof(double);
+                  8.0 * nr * stride_est * sizeof(fftw_complex) + 16.0 * n * sizeof(double) +
+                  (has_others(o, fx, fy) ? 4.0 * nr * n * (sizeof(double) + 2) : 0.0);
     if (o->max_bytes && need_bytes > (double)o->max_bytes)
         return sc_error_set(err, SC_ERR_LIMIT,
                             "%zu angular samples per period over a %zu px radial band need %.0f MiB, over "
@@ -228,7 +384,10 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     double *prof = calloc(n, sizeof *prof);
     size_t *profc = calloc(n, sizeof *profc);
     unsigned char *allv = malloc(nfull);
-    if (!F || !Fv || !prof || !profc || !allv) {
+    size_t nol = 0;
+    other_light *ol = other_lights(o, fx, fy, &nol);
+    if (!F || !Fv || !prof || !profc || !allv || !ol) {
+        free(ol);
         free(F);
         free(Fv);
         free(prof);
@@ -261,7 +420,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 if (!Fv[i * nfull + j])
                     continue;
                 double r = (double)r0 + (double)(i * rstep);
-                if (on_other_light(o, fx, fy, fx + r * ca, fy - r * sa, lo, (double)nwin * dphi, P))
+                if (on_other_light(ol, nol, fx + r * ca, fy - r * sa, lo, (double)nwin * dphi, P))
                     continue;
                 prof[j % n] += F[i * nfull + j] - o->background;
                 profc[j % n]++;
@@ -411,7 +570,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     sc_polar_resample(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
     for (size_t i = 0; i < nr * nfull; i++)
         F[i] = Fv[i] ? F[i] - o->background : 0;
-    /* Samples on another source's light: flagged 2 (on the sensor, not this source's). */
+    /* Samples on another source's light: flagged 1 + its code (on the sensor, not this
+     * source's light). */
     if (has_others(o, fx, fy)) {
         /* the whole row: the fit reads the dark gap between the sweep's ends too */
         size_t nw = nwin, on = 0, crossed = 0;
@@ -425,13 +585,16 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                         continue;
                     double r = (double)(r0 + i);
                     on++;
-                    if (on_other_light(o, fx, fy, fx + r * ca, fy - r * sa, lo_deg, (double)nw * dphi, P)) {
-                        *v = 2;
+                    int code = on_other_light(ol, nol, fx + r * ca, fy - r * sa, lo_deg, (double)nw * dphi, P);
+                    if (code) {
+                        *v = (unsigned char)(1 + code);
                         crossed++;
                     }
                 }
             }
         info->crossed_fraction = on ? (double)crossed / (double)on : 0;
+        info->lobe_samples = on;
+        info->crossed_samples = crossed;
     }
 
     /* Which part of the window lies on the sensor: samples valid at every radius. */
@@ -473,6 +636,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             free(prof);
             free(profc);
             free(allv);
+            free(ol);
             return SC_OK; /* rows = 0: the caller refuses with the coverage */
         }
         p->win0 = (size_t)sub0;
@@ -492,6 +656,9 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     unsigned char *Kv = sc_alloc_large(nr * n, 1);
     double *kb = fftw_alloc_real(n);
     row_spectra *rows = calloc(4 * nr, sizeof *rows);
+    masked_row *mrows = has_others(o, fx, fy) ? calloc(4 * nr, sizeof *mrows) : NULL;
+    double *mdata = mrows ? sc_alloc_large(4 * nr * n, sizeof *mdata) : NULL;
+    unsigned char *mclear = mrows ? sc_alloc_large(2 * 4 * nr * n, 1) : NULL;
     /* Every row's two spectra in one block (one allocation, huge pages when large); the
      * stride keeps each spectrum 64-byte aligned like the FFTW plan's own arrays. */
     size_t stride = (p->nf + 3) & ~(size_t)3;
@@ -499,7 +666,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     fftw_complex *hh = fftw_alloc_complex(p->nf), *X = fftw_alloc_complex(p->nf);
     sc_status result = SC_OK;
     if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Ksnr || !Kv || !kb || !rows || !spectra || !hh ||
-        !X) {
+        !X || (has_others(o, fx, fy) && (!mrows || !mdata || !mclear))) {
         result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
     }
@@ -508,9 +675,9 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->inv = fftw_plan_dft_c2r_1d((int)n, p->spec, p->buf, FFTW_ESTIMATE);
     sc_fftw_unlock();
     int kernel_of = -1; /* which lobe's kernel K holds */
-    /* Rows crossed by another source's light are left out (zero weight, never mixed in);
-     * if no row is clear, the crossed ones are used after all and the caller says so. */
-    for (int allow_crossed = 0; allow_crossed < 2 && p->rows == 0; allow_crossed++)
+    /* Samples on another source's light get zero weight (never mixed in): a row that has
+     * some is kept for its clear samples, fitted jointly with the rest (solve1d_mask.c). */
+    size_t nmasked = 0;
     for (size_t q = 0; q < 4; q++) {
         /* The kernel of lobe q, or of the first measured lobe (the PSF's symmetry). */
         size_t qk = (q < psf->lobe_count && psf->lobe_measured[q]) ? q : (size_t)qref;
@@ -521,15 +688,10 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             size_t bad = 0, crossed = 0;
             for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
                 bad += !Fvr[wrap_index((long)(q * n) + j, nfull)];
-            for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
-                crossed += Fvr[wrap_index((long)(q * n) + j, nfull)] == 2;
+            for (size_t j = 0; j < n; j++)
+                crossed += Fvr[q * n + j] >= 2;
             if (bad)
                 continue;
-            if (crossed && !allow_crossed) {
-                info->crossed_rows++;
-                continue;
-            }
-            info->crossing_mixed |= crossed > 0;
             if (!kernel_ready) {
                 /* k[d] at angle offset d dphi, d in (-n/2, n/2]: sample from kc - n/2 dphi. */
                 sc_polar_resample(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
@@ -555,18 +717,38 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             rs->K = spectra + 2 * p->rows * stride;
             rs->D = rs->K + stride;
             rs->ksum = ksum;
-            /* Outside the window (the dark gap between the sweep's ends) the model
-             * predicts no light: another source's light there is set to that. */
+            rs->masked = crossed > 0;
             for (size_t j = 0; j < n; j++)
-                p->buf[j] = Fvr[q * n + j] == 2 && (j + margin < p->win0 || j >= p->win0 + p->nwin + margin)
-                                ? 0
-                                : F[i * nfull + q * n + j];
+                p->buf[j] = Fvr[q * n + j] >= 2 ? 0 : F[i * nfull + q * n + j];
+            if (crossed) {
+                masked_row *mr = &mrows[nmasked];
+                mr->d = mdata + nmasked * n;
+                mr->clear = mclear + 2 * nmasked * n;
+                mr->who = mr->clear + n;
+                for (size_t j = 0; j < n; j++) {
+                    mr->d[j] = F[i * nfull + q * n + j];
+                    mr->who[j] = Fvr[q * n + j] >= 2 ? (unsigned char)(Fvr[q * n + j] - 1) : 0;
+                    mr->clear[j] = !mr->who[j];
+                }
+                nmasked++;
+                info->crossed_rows++;
+            }
             fftw_execute_dft_r2c(p->fwd, kb, rs->K);
             fftw_execute_dft_r2c(p->fwd, p->buf, rs->D);
             p->rows++;
             used_here++;
         }
         info->lobes_used += used_here > 0;
+    }
+    if (p->rows > 0 && nmasked > 0) {
+        for (size_t r = 0, k = 0; r < p->rows; r++)
+            if (rows[r].masked) {
+                mrows[k].K = rows[r].K;
+                mrows[k].D = rows[r].D;
+                k++;
+            }
+        if ((result = masked_rows_solve(p, rows, mrows, nmasked, info, err)))
+            goto done;
     }
     if (p->rows == 0)
         goto done;
@@ -616,11 +798,15 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
 done:
     free(spectra);
     free(rows);
+    free(mrows);
+    free(mdata);
+    free(mclear);
     free(F);
     free(Fv);
     free(prof);
     free(profc);
     free(allv);
+    free(ol);
     free(K);
     free(Ksnr);
     free(Kv);

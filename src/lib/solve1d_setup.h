@@ -33,8 +33,14 @@ typedef struct polar_setup_info {
     int sweep_exceeds_period;
     double crossed_fraction;         /* of this source's on-sensor lobe samples in the
                                         window, those on another source's light */
-    size_t crossed_rows;             /* (lobe, radius) rows left out for it */
-    int crossing_mixed;              /* no row was clear: the crossed ones were used */
+    size_t lobe_samples, crossed_samples; /* the counts of that fraction */
+    double crossed_weighted_fraction; /* those left with zero weight: the light stands out */
+    size_t crossed_rows;             /* (lobe, radius) rows with samples on it (zero weight) */
+    double crossing_unseen_fraction; /* of the window, signal samples no clear sample sees */
+    double crossing_kept_fraction;   /* of the window, the longest run they leave (kept) */
+    int crossing_refused;            /* that run is too short to analyse */
+    double crossing_needed_fraction; /* the shortest run analysed */
+    size_t crossing_iterations;      /* conjugate-gradient steps of the masked fit */
     size_t faint_rows;               /* rows left out: their kernel row is too noisy */
 } polar_setup_info;
 
