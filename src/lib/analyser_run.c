@@ -113,12 +113,17 @@ static sc_status kernel_for_colour(const sc_image *frame, const sc_calibration *
  * (returned as SC_OK with *failed set), anything else an error. */
 static sc_status analyse_source(sc_analyser *an, sc_spectrum_context *ctx, const sc_image *frame,
                                 const char *name, const sc_point *pts, size_t count, size_t i, double clip,
-                                sc_flicker_report *report, int *failed, sc_error *why)
+                                const double *frame_start, sc_flicker_report *report, int *failed,
+                                sc_error *why)
 {
     const sc_calibration *cal = an->cal;
     sc_recover_options ro = an->recover;
     ro.others = pts;
     ro.n_others = count;
+    if (frame_start) {
+        ro.frame_start_given = 1;
+        ro.frame_start_deg = *frame_start;
+    }
     sc_psf scaled;
     sc_calibration one;
     double scale;
@@ -173,9 +178,48 @@ static sc_status apply_reference(const sc_analyser *an, const char *name, sc_fra
     return st;
 }
 
+/* The grating is shared: one start angle for the frame, from every source's own estimate
+ * (*have 0 when there is one source, the angle is given, or no source has an arc to
+ * go by). A source that cannot be estimated is left to fail in its own recovery. */
+static void frame_start_angle(sc_analyser *an, const sc_image *frame, const char *name, const sc_point *pts,
+                              size_t count, double *start, int *have)
+{
+    *have = 0;
+    if (count < 2 || an->recover.start_angle_given)
+        return;
+    double *a = calloc(count, sizeof *a), *w = calloc(count, sizeof *w), period = 0;
+    if (!a || !w) {
+        free(a);
+        free(w);
+        return;
+    }
+    sc_recover_options ro = an->recover;
+    ro.others = pts;
+    ro.n_others = count;
+    for (size_t i = 0; i < count; i++) {
+        sc_psf scaled;
+        sc_calibration one;
+        double scale;
+        sc_error why;
+        if (kernel_for_colour(frame, an->cal, pts[i], name, &scaled, &one, &scale, &why))
+            continue;
+        const sc_calibration *use = scale != 1.0 ? &one : an->cal;
+        if (sc_estimate_start_angle(frame, use, pts[i].x, pts[i].y, &an->opts.rotation, &ro, &a[i], &w[i], &why))
+            w[i] = 0;
+        period = sc_calibration_for(use, pts[i].x, pts[i].y)->period_deg;
+        sc_image_free(&scaled.kernel);
+    }
+    *have = period > 0 && sc_start_angle_combine(a, w, count, period, SC_START_ANGLE_AGREE_DEG, start) == 0;
+    free(a);
+    free(w);
+}
+
 static sc_status run_sources(sc_analyser *an, sc_spectrum_context *ctx, const sc_image *frame, const char *name,
                              const sc_point *pts, size_t count, sc_frame_reports *fr, sc_error *err)
 {
+    double start = 0;
+    int have_start = 0;
+    frame_start_angle(an, frame, name, pts, count, &start, &have_start);
     fr->reports = count ? calloc(count, sizeof *fr->reports) : NULL;
     fr->source = count ? calloc(count, sizeof *fr->source) : NULL;
     if (count && (!fr->reports || !fr->source))
@@ -184,8 +228,8 @@ static sc_status run_sources(sc_analyser *an, sc_spectrum_context *ctx, const sc
     for (size_t i = 0; i < count; i++) {
         sc_error why;
         int failed;
-        sc_status st = analyse_source(an, ctx, frame, name, pts, count, i, clip, &fr->reports[fr->count],
-                                      &failed, &why);
+        sc_status st = analyse_source(an, ctx, frame, name, pts, count, i, clip, have_start ? &start : NULL,
+                                      &fr->reports[fr->count], &failed, &why);
         if (st)
             return st;
         if (failed) {

@@ -3,6 +3,7 @@
 #include <spincam/solve1d.h>
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -130,11 +131,20 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
         return st;
     }
     polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma),
-                              opts->others, opts->n_others, cal, opts->max_memory_bytes};
+                              opts->others, opts->n_others, cal, opts->max_memory_bytes,
+                              opts->frame_start_given, opts->frame_start_deg, 0};
     polar_problem p;
     polar_setup_info info;
     if ((st = polar_problem_build(frame, x, y, psf, rot, &so, &p, &info, err)))
         return st;
+    if (info.frame_start_used) {
+        double d = fmod(fmod(info.own_start_angle_deg - info.start_angle_deg, psf->period_deg) +
+                        1.5 * psf->period_deg, psf->period_deg) - 0.5 * psf->period_deg;
+        if (fabs(d) > SC_START_ANGLE_AGREE_DEG)
+            sc_notes_add(&out->notes, "the start angle: this source's own lit arc puts it at %.2f deg, %.2f deg "
+                         "from the %.2f deg the frame's sources agree on (the grating is shared); the frame's is "
+                         "used", info.own_start_angle_deg, d, info.start_angle_deg);
+    }
     out->x = x;
     out->y = y;
     out->sweep_deg = sc_rotation_sweep_deg(rot);
@@ -335,9 +345,14 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
                      "be shifted in time)");
     if (info.crossed_rows) {
         char head[320];
-        snprintf(head, sizeof head, "crossing arcs: %.1f %% of the lobe samples of (%.1f, %.1f) lie where another "
-                 "source's DC spot or arcs may reach; %.1f %% carry enough of that light to get zero weight",
-                 100.0 * info.crossed_fraction, x, y, 100.0 * info.crossed_weighted_fraction);
+        if (info.crossed_rows_dropped)
+            snprintf(head, sizeof head, "crossing arcs: %.1f %% of the lobe samples of (%.1f, %.1f) lie where "
+                     "another source's DC spot or arcs may reach; the rows they cross get zero weight",
+                     100.0 * info.crossed_fraction, x, y);
+        else
+            snprintf(head, sizeof head, "crossing arcs: %.1f %% of the lobe samples of (%.1f, %.1f) lie where "
+                     "another source's DC spot or arcs may reach; %.1f %% carry enough of that light to get zero "
+                     "weight", 100.0 * info.crossed_fraction, x, y, 100.0 * info.crossed_weighted_fraction);
         if (info.crossing_kept_fraction < 1.0)
             sc_notes_add(&out->notes, "%s; %.1f %% of the sweep is seen on none of the clear ones, so only its "
                          "longest clear part is read: %.1f %% of the sweep lost", head,
@@ -362,6 +377,84 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
         sc_signal_free(out);
     }
     return st;
+}
+
+sc_status sc_estimate_start_angle(const sc_image *frame, const sc_calibration *cal, double x, double y,
+                                  const sc_rotation *rot, const sc_recover_options *opts,
+                                  double *start_deg, double *confidence, sc_error *err)
+{
+    *start_deg = 0;
+    *confidence = 0;
+    sc_status st = sc_rotation_check(rot, err);
+    if (st)
+        return st;
+    if (!cal || cal->count == 0)
+        return sc_error_set(err, SC_ERR_INVALID, "no calibration");
+    if (!(x >= 0 && y >= 0 && x <= (double)frame->width - 1 && y <= (double)frame->height - 1))
+        return sc_error_set(err, SC_ERR_INVALID, "source (%.1f, %.1f) lies outside the %zux%zu frame",
+                            x, y, frame->width, frame->height);
+    double bg, sigma;
+    if ((st = sc_image_background(frame, &bg, &sigma, err)))
+        return st;
+    sigma = fmax(sigma, 1e-6);
+    sc_notes notes = {0};
+    st = sc_source_snap(frame, cal, bg, sigma, &x, &y, &notes, err);
+    sc_notes_free(&notes);
+    if (st)
+        return st;
+    const sc_psf *psf = sc_calibration_for(cal, x, y);
+    polar_setup_options so = {opts ? opts->samples : 0, 0, bg, 1.0 / (sigma * sigma),
+                              opts ? opts->others : NULL, opts ? opts->n_others : 0, cal,
+                              opts ? opts->max_memory_bytes : 0, 0, 0, 1};
+    polar_problem p;
+    polar_setup_info info;
+    if ((st = polar_problem_build(frame, x, y, psf, rot, &so, &p, &info, err)))
+        return st;
+    polar_problem_free(&p);
+    *start_deg = info.start_angle_deg;
+    *confidence = info.speed_scale == 1.0 && !info.start_ambiguous ? fmax(info.arc_contrast, 0.0) / sigma : 0.0;
+    return SC_OK;
+}
+
+int sc_start_angle_combine(const double *start_deg, const double *confidence, size_t n, double period_deg,
+                           double tol_deg, double *out)
+{
+    size_t best = SIZE_MAX, best_count = 0;
+    double best_weight = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (!(confidence[i] > 0))
+            continue;
+        size_t c = 0;
+        double w = 0;
+        for (size_t j = 0; j < n; j++) {
+            double d = fmod(fmod(start_deg[j] - start_deg[i], period_deg) + 1.5 * period_deg, period_deg) -
+                       0.5 * period_deg;
+            if (confidence[j] > 0 && fabs(d) <= tol_deg) {
+                c++;
+                w += confidence[j];
+            }
+        }
+        if (c > best_count || (c == best_count && w > best_weight)) {
+            best = i;
+            best_count = c;
+            best_weight = w;
+        }
+    }
+    if (best == SIZE_MAX)
+        return -1;
+    double sum = 0, wsum = 0;
+    for (size_t j = 0; j < n; j++) {
+        double d = fmod(fmod(start_deg[j] - start_deg[best], period_deg) + 1.5 * period_deg, period_deg) -
+                   0.5 * period_deg;
+        if (confidence[j] > 0 && fabs(d) <= tol_deg) {
+            sum += confidence[j] * d;
+            wsum += confidence[j];
+        }
+    }
+    double a = start_deg[best] + sum / wsum;
+    a = fmod(fmod(a, period_deg) + period_deg, period_deg);
+    *out = a > period_deg / 2 ? a - period_deg : a;
+    return 0;
 }
 
 /* Notes may be added before a failure is found: on error the signal is freed here, so

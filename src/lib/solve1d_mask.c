@@ -242,50 +242,93 @@ sc_status polar_mask_refill(polar_problem *p, const double *x, masked_row *mr, s
 
 /* A sample's fit is trusted to measure the light over it from this share of its
  * information on clear samples. */
-#define MIN_RELIABLE_COVERAGE 0.2
+#define MIN_RELIABLE_COVERAGE 0.1
+/* The other light's level is judged on its local mean over +-this many masked samples. */
+#define LOCAL_HALF 4
+/* and on the quantile of those means (its brighter parts, not its average) */
+#define LEVEL_QUANTILE 0.9
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
 
 sc_status polar_mask_release(polar_problem *p, const double *x, const double *cov, masked_row *mr, size_t nm,
-                             double rel, size_t *released, sc_error *err)
+                             double rel, double sigma, size_t *released, sc_error *err)
 {
     size_t n = p->n;
     *released = 0;
+    size_t total = 0;
+    for (size_t k = 0; k < nm; k++)
+        for (size_t j = 0; j < n; j++)
+            total += mr[k].who[j] != 0;
     fftw_complex *X = fftw_alloc_complex(p->nf);
-    double *kx = fftw_alloc_real(n);
-    double *sum = calloc(3 * (MASK_CODE_MANY + 1), sizeof *sum);
-    if (!X || !kx || !sum) {
+    double *kx = fftw_alloc_real(n), *e = malloc(n * sizeof *e);
+    /* per sample judged: its code and its local misfit over the row's peak, less noise */
+    double *val = malloc((total ? total : 1) * sizeof *val);
+    unsigned char *code = malloc(total ? total : 1);
+    size_t *count = calloc(MASK_CODE_MANY + 1, sizeof *count), *start = calloc(MASK_CODE_MANY + 2, sizeof *start);
+    double *sorted = malloc((total ? total : 1) * sizeof *sorted);
+    if (!X || !kx || !e || !val || !code || !count || !start || !sorted) {
         fftw_free(X);
         fftw_free(kx);
-        free(sum);
+        free(e);
+        free(val);
+        free(code);
+        free(count);
+        free(start);
+        free(sorted);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    double *excess = sum, *excess2 = sum + MASK_CODE_MANY + 1, *level = sum + 2 * (MASK_CODE_MANY + 1);
-    size_t count[MASK_CODE_MANY + 1] = {0};
+    size_t nv = 0;
     time_to_spectrum(p, x, X);
     for (size_t k = 0; k < nm; k++) {
         spectrum_product_to_time(p, mr[k].K, X, kx);
         double peak = 0;
-        for (size_t j = 0; j < n; j++)
+        for (size_t j = 0; j < n; j++) {
             peak = fmax(peak, kx[j]);
+            e[j] = mr[k].d[j] - kx[j];
+        }
+        if (!(peak > 0))
+            continue;
         for (size_t j = 0; j < n; j++) {
             unsigned c = mr[k].who[j];
             if (!c || cov[j] < MIN_RELIABLE_COVERAGE)
                 continue;
-            double e = mr[k].d[j] - kx[j];
-            excess[c] += e;
-            excess2[c] += e * e;
-            level[c] += peak;
+            double s = 0;
+            size_t cnt = 0;
+            for (long d = -LOCAL_HALF; d <= LOCAL_HALF; d++) {
+                size_t i = (size_t)((((long)j + d) % (long)n + (long)n) % (long)n);
+                if (mr[k].who[i] == c && cov[i] >= MIN_RELIABLE_COVERAGE) {
+                    s += e[i];
+                    cnt++;
+                }
+            }
+            /* the local mean, less what its noise alone would reach at that quantile */
+            double v = fabs(s / (double)cnt) - 1.3 * sigma / sqrt((double)cnt);
+            val[nv] = v / peak;
+            code[nv] = (unsigned char)c;
             count[c]++;
+            nv++;
         }
     }
+    for (unsigned c = 1; c <= MASK_CODE_MANY; c++)
+        start[c + 1] = start[c] + count[c];
+    size_t *fill = calloc(MASK_CODE_MANY + 1, sizeof *fill);
     unsigned char let_in[MASK_CODE_MANY + 1] = {0};
-    for (unsigned c = 1; c <= MASK_CODE_MANY; c++) {
-        if (count[c] < 16 || MASK_CODE_IS_DC(c) || !(level[c] > 0))
-            continue;
-        double mean = excess[c] / (double)count[c], lvl = level[c] / (double)count[c];
-        double sd = sqrt(fmax(excess2[c] / (double)count[c] - mean * mean, 0.0));
-        double se = sd / sqrt((double)count[c]);
-        let_in[c] = fabs(mean) + 2.0 * se < rel * lvl;
+    if (fill) {
+        for (size_t i = 0; i < nv; i++)
+            sorted[start[code[i]] + fill[code[i]]++] = val[i];
+        for (unsigned c = 1; c <= MASK_CODE_MANY; c++) {
+            if (count[c] < 16 || MASK_CODE_IS_DC(c))
+                continue;
+            qsort(sorted + start[c], count[c], sizeof *sorted, cmp_double);
+            double qv = sorted[start[c] + (size_t)floor(LEVEL_QUANTILE * (double)(count[c] - 1))];
+            let_in[c] = qv < rel;
+        }
     }
+    free(fill);
     for (size_t k = 0; k < nm; k++)
         for (size_t j = 0; j < n; j++)
             if (mr[k].who[j] && let_in[mr[k].who[j]]) {
@@ -295,6 +338,11 @@ sc_status polar_mask_release(polar_problem *p, const double *x, const double *co
             }
     fftw_free(X);
     fftw_free(kx);
-    free(sum);
+    free(e);
+    free(val);
+    free(code);
+    free(count);
+    free(start);
+    free(sorted);
     return SC_OK;
 }

@@ -43,12 +43,12 @@ sc_status polar_mask_fit(polar_problem *p, const double *G_clean, const fftw_com
 sc_status polar_mask_refill(polar_problem *p, const double *x, masked_row *mr, size_t nm, sc_error *err);
 
 /* The geometry masks every pixel another source's orders may reach, however faint its
- * light there. For each masking light (code), the misfit of its masked samples to x is
- * pooled where x is well seen (cov, as polar_mask_coverage gives it, at least 0.2):
- * a light whose mean misfit, plus twice its standard error, stays under rel of the rows'
- * own peak level is let in, all its samples clear. DC spots are
- * never let in. released counts the samples cleared. */
+ * light there. Each masking light (code) is judged by the misfit of its samples to x
+ * where x is seen at all (cov, as polar_mask_coverage gives it, at least 0.1): the misfit's
+ * local mean along the row, less what the noise (sigma per sample) gives such a mean, over
+ * the row's own peak level; a light whose 90th percentile of that stays under rel is let
+ * in, all its samples clear. DC spots are never let in. released counts the samples. */
 sc_status polar_mask_release(polar_problem *p, const double *x, const double *cov, masked_row *mr, size_t nm,
-                             double rel, size_t *released, sc_error *err);
+                             double rel, double sigma, size_t *released, sc_error *err);
 
 #endif

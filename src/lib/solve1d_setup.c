@@ -246,7 +246,7 @@ typedef struct row_spectra {
 /* The rows with masked samples: the fit to the clear samples fills them in, and the
  * window keeps the longest run of signal samples that clear samples see. */
 static sc_status masked_rows_solve(polar_problem *p, const row_spectra *rows, masked_row *mrows, size_t nmasked,
-                                   polar_setup_info *info, sc_error *err)
+                                   double sigma, polar_setup_info *info, sc_error *err)
 {
     size_t nf = p->nf, n = p->n;
     double *x = malloc(n * sizeof *x);
@@ -279,7 +279,7 @@ static sc_status masked_rows_solve(polar_problem *p, const row_spectra *rows, ma
                                  &info->crossing_iterations, err)) ||
             (st = polar_mask_coverage(p, G_all, mrows, nmasked, cov, err)))
             goto done;
-        if (round < 2 && (st = polar_mask_release(p, x, cov, mrows, nmasked, MAX_OTHER_LIGHT, &released, err)))
+        if (round < 2 && (st = polar_mask_release(p, x, cov, mrows, nmasked, MAX_OTHER_LIGHT, sigma, &released, err)))
             goto done;
         total_released += released;
     }
@@ -382,12 +382,13 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     double *F = sc_alloc_large(nbig * nfull, sizeof *F);
     unsigned char *Fv = sc_alloc_large(nbig * nfull, 1);
     double *prof = calloc(n, sizeof *prof);
-    size_t *profc = calloc(n, sizeof *profc);
+    size_t *profc = calloc(n, sizeof *profc), *profv = calloc(n, sizeof *profv);
     unsigned char *allv = malloc(nfull);
     size_t nol = 0;
     other_light *ol = other_lights(o, fx, fy, &nol);
-    if (!F || !Fv || !prof || !profc || !allv || !ol) {
+    if (!F || !Fv || !prof || !profc || !profv || !allv || !ol) {
         free(ol);
+        free(profv);
         free(F);
         free(Fv);
         free(prof);
@@ -410,10 +411,16 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     /* Other sources' light would pull the window towards their arcs: once a first window
      * says which grating angles were swept, drop the samples on their light and look
      * again (twice: the second window moves the light they cast only slightly). */
+    /* The frame's start angle, when its sources agreed on one, says where the others'
+     * orders were swept better than this source's first window. */
+    int frame_start = o->frame_start_given && !o->start_angle_given;
+    double frame_lo = rot->direction == SC_CCW ? o->frame_start_deg : o->frame_start_deg - (double)nwin * dphi;
+    for (size_t j = 0; j < n; j++)
+        profv[j] = profc[j];
     for (int again = 0; again < 2 && has_others(o, fx, fy); again++) {
         memset(prof, 0, n * sizeof *prof);
         memset(profc, 0, n * sizeof *profc);
-        double lo = ((double)win0 - 0.5) * dphi;
+        double lo = frame_start ? frame_lo : ((double)win0 - 0.5) * dphi;
         for (size_t j = 0; j < nfull; j++) {
             double ang = (a0 + (double)j * dphi) * M_PI / 180.0, ca = cos(ang), sa = sin(ang);
             for (size_t i = 0; i < nrc; i++) {
@@ -537,7 +544,15 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 }
                 double arc = x_fall - x_rise;
                 arc = fmod(fmod(arc, (double)n) + (double)n, (double)n);
-                info->lit_arc_deg = arc * dphi;
+                /* Only ends read on samples clear of the other sources' light: where most
+                 * of a bin's samples are crossed, its level is the few left, or theirs. */
+                int ends_clear = 1;
+                for (long d = -k0; d <= k0; d++) {
+                    size_t a = wrap_index((long)floor(x_rise) + d, n), b = wrap_index((long)floor(x_fall) + d, n);
+                    ends_clear &= 2 * profc[a] >= profv[a] && 2 * profc[b] >= profv[b];
+                }
+                info->lit_arc_deg = ends_clear ? arc * dphi : 0.0;
+                info->lit_arc_crossed = !ends_clear;
                 lit_lo = x_rise * dphi;
             }
             free(dark);
@@ -560,6 +575,27 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             info->start_angle_deg -= P;
     }
 
+    info->own_start_angle_deg = info->start_angle_deg;
+    if (o->frame_start_given && !o->start_angle_given && info->speed_scale == 1.0) {
+        double s0 = o->frame_start_deg;
+        /* on the period this source's own window lies on: the rows are read per lobe */
+        double lo_frame = rot->direction == SC_CCW ? s0 : s0 - (double)nwin * dphi;
+        lo_deg += fmod(fmod(lo_frame - lo_deg, P) + 1.5 * P, P) - 0.5 * P;
+        info->start_angle_deg = fmod(fmod(s0, P) + P, P);
+        if (info->start_angle_deg > P / 2)
+            info->start_angle_deg -= P;
+        info->frame_start_used = 1;
+    }
+    if (o->window_only) {
+        free(F);
+        free(Fv);
+        free(prof);
+        free(profc);
+        free(allv);
+        free(ol);
+        free(profv);
+        return SC_OK;
+    }
     /* Put the window in the middle of the circle, its edges on sample boundaries: x[m]
      * is the light of the bin [psi_ref + m dphi, psi_ref + (m + 1) dphi), and the frame is
      * read again at the bin centres, every radius of the band. */
@@ -637,6 +673,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             free(profc);
             free(allv);
             free(ol);
+            free(profv);
             return SC_OK; /* rows = 0: the caller refuses with the coverage */
         }
         p->win0 = (size_t)sub0;
@@ -740,6 +777,21 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
         }
         info->lobes_used += used_here > 0;
     }
+    /* Rows wholly clear of the other sources' light, where there are any, read the whole
+     * sweep without any of it: the crossed rows are left out (their clear samples border
+     * light the masks bound only roughly). Without such rows the crossed ones are read on
+     * their clear samples. */
+    if (p->rows > nmasked && nmasked > 0) {
+        size_t kept = 0;
+        for (size_t r = 0; r < p->rows; r++)
+            if (!rows[r].masked)
+                rows[kept++] = rows[r];
+        p->rows = kept;
+        info->crossed_rows_dropped = nmasked;
+        info->crossed_weighted_fraction = info->crossed_fraction;
+        info->crossing_kept_fraction = 1.0;
+        nmasked = 0;
+    }
     if (p->rows > 0 && nmasked > 0) {
         for (size_t r = 0, k = 0; r < p->rows; r++)
             if (rows[r].masked) {
@@ -747,7 +799,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 mrows[k].D = rows[r].D;
                 k++;
             }
-        if ((result = masked_rows_solve(p, rows, mrows, nmasked, info, err)))
+        if ((result = masked_rows_solve(p, rows, mrows, nmasked, 1.0 / sqrt(o->row_weight), info, err)))
             goto done;
     }
     if (p->rows == 0)
@@ -807,6 +859,7 @@ done:
     free(profc);
     free(allv);
     free(ol);
+    free(profv);
     free(K);
     free(Ksnr);
     free(Kv);

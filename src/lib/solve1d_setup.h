@@ -15,12 +15,19 @@ typedef struct polar_setup_options {
     size_t n_others;               /* DC spots and swept orders get zero weight here, */
     const sc_calibration *cal;     /* each with the calibration at its position */
     size_t max_bytes;      /* refuse a problem whose arrays need more; 0 = no limit */
+    int frame_start_given; /* the frame's start angle replaces this source's estimate */
+    double frame_start_deg;
+    int window_only;       /* stop once the start angle is estimated (no rows built) */
 } polar_setup_options;
 
 typedef struct polar_setup_info {
     double start_angle_deg;          /* theta0 modulo the period */
+    double own_start_angle_deg;      /* this source's own estimate (= start_angle_deg unless
+                                        the frame's replaced it) */
+    int frame_start_used;
     double arc_contrast;             /* mean profile inside the window minus outside, DN */
     double lit_arc_deg;              /* extent of the lit arc on the frame (0: none seen) */
+    int lit_arc_crossed;             /* 0 because an end lies on other sources' light */
     int start_ambiguous;             /* the light is off inside the arc for as long as the
                                         gap between the sweep's ends */
     double speed_scale;              /* measured mean speed / nominal (1 unless the lit arc
@@ -35,6 +42,7 @@ typedef struct polar_setup_info {
                                         window, those on another source's light */
     size_t lobe_samples, crossed_samples; /* the counts of that fraction */
     double crossed_weighted_fraction; /* those left with zero weight: the light stands out */
+    size_t crossed_rows_dropped;     /* rows left out: wholly clear ones read the sweep */
     size_t crossed_rows;             /* (lobe, radius) rows with samples on it (zero weight) */
     double crossing_unseen_fraction; /* of the window, signal samples no clear sample sees */
     double crossing_kept_fraction;   /* of the window, the longest run they leave (kept) */

@@ -33,6 +33,10 @@ typedef struct sc_recover_options {
     size_t n_others;               /* to warn when their arcs cross this source's */
     size_t max_memory_bytes;  /* refuse (SC_ERR_LIMIT, before allocating) a recovery whose
                                  working arrays need more; 0 = no limit */
+    int frame_start_given;    /* 1 (and start_angle_given 0): the start angle the frame's
+                                 sources agree on (sc_start_angle_combine), used instead of
+                                 this source's own estimate, which a note compares */
+    double frame_start_deg;
 } sc_recover_options;
 
 /* A recovered time signal. Values are frame DN per sample carried by the calibrated
@@ -89,6 +93,23 @@ sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, co
                             sc_point **points, size_t *count, sc_notes *notes, sc_error *err);
 /* Recovers the signal of the source at (x, y); free it with sc_signal_free. On error
  * *out holds nothing to free. */
+/* This source's own estimate of the start angle (modulo the period, as sc_signal's) from
+ * its lit arc, without recovering the signal, and the confidence in it: the arc's contrast
+ * over the frame noise (0 when no arc stands out). opts as for sc_recover_signal. */
+sc_status sc_estimate_start_angle(const sc_image *frame, const sc_calibration *cal, double x, double y,
+                                  const sc_rotation *rotation, const sc_recover_options *opts,
+                                  double *start_deg, double *confidence, sc_error *err);
+
+/* Start angles of one frame's sources within this of each other agree. */
+#define SC_START_ANGLE_AGREE_DEG 2.0
+
+/* One start angle for a frame from its sources' estimates (the grating is shared): the
+ * estimates within tol_deg of each other (modulo period_deg) form groups; the group with
+ * the most sources, then the most confidence, gives the confidence-weighted mean. Returns
+ * 0 and sets *out, or -1 when no estimate has a positive confidence. */
+int sc_start_angle_combine(const double *start_deg, const double *confidence, size_t n, double period_deg,
+                           double tol_deg, double *out);
+
 sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
                             const sc_rotation *rotation, const sc_recover_options *opts,
                             sc_signal *out, sc_error *err);
