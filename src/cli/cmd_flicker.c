@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include <spincam/analyser.h>
+#include <spincam/digest.h>
 #include <spincam/flicker.h>
 #include <spincam/psf.h>
 #include <spincam/report.h>
@@ -25,7 +26,7 @@ static const char *const CMD = "flicker";
 static void usage(void)
 {
     printf("Usage: spincam flicker FRAME.tif... (--psf PSF.tif | --calib calib.json)\n"
-           "                       --exposure T --rpm R [OPTIONS]\n\n"
+           "                       [--exposure T] [--rpm R] [OPTIONS]\n\n"
            "Recovers the light signal of every point source in each frame from the lobes'\n"
            "arcs and reports its flicker: fundamental frequency with its uncertainty,\n"
            "harmonics, percent flicker, flicker index, IEEE 1789-2015 verdict, SVM estimate,\n"
@@ -33,9 +34,12 @@ static void usage(void)
            "Options:\n"
            "      --psf FILE          stationary point-source image to calibrate from\n"
            "      --calib FILE        calibration written by 'spincam calibrate'\n"
-           "      --exposure T        exposure time (0.95ms, 950us, 0.00095)\n"
-           "      --rpm R             grating speed (15000, 15000rpm, 250rps)\n"
-           "      --direction D       ccw (default) or cw, as seen in the image\n"
+           "      --exposure T        exposure time (0.95ms, 950us, 0.00095; default: the frame's\n"
+           "                          EXIF ExposureTime, else the --calib file's rig block)\n"
+           "      --rpm R             grating speed (15000, 15000rpm, 250rps; default: the\n"
+           "                          --calib file's rig block)\n"
+           "      --direction D       ccw or cw, as seen in the image (default: the --calib\n"
+           "                          file's rig block, else ccw)\n"
            "      --source X,Y        analyse the source at X,Y (repeatable; default: the\n"
            "                          calibration's sources, re-centroided on the frame)\n"
            "      --find-sources      find the sources in the frame alone (a DC spot with its\n"
@@ -49,8 +53,10 @@ static void usage(void)
            "      --exposure-uncertainty U  relative 1-sigma of --exposure (default 0.1%%)\n"
            "      --reference X,Y=FREQ  the source at X,Y flickers at FREQ (e.g. the rig's LED):\n"
            "                          calibrates the time base of every source on it\n"
-           "      --json FILE         write the report as JSON (schema spincam-flicker/1)\n"
-           "      --csv FILE          write signals and spectra as CSV\n"
+           "      --json FILE         write the report as JSON (schema spincam-flicker/2)\n"
+           "      --csv FILE          write the metrics table as CSV (one row per source and\n"
+           "                          frame, columns named by their JSON keys)\n"
+           "      --series FILE       write the waveforms, impulse responses and spectra as CSV\n"
            "      --plot FILE         write waveform, spectrum and IEEE 1789 chart as PNG\n"
            "  -q, --quiet             no text report on stdout\n"
            CLI_IMAGE_OPTIONS_HELP
@@ -60,8 +66,10 @@ static void usage(void)
 }
 
 typedef struct flicker_args {
-    const char *psf, *calib, *json, *csv, *plot;
-    int have_exposure, have_rpm, quiet;
+    const char *psf, *calib, *json, *csv, *series, *plot;
+    int have_exposure, have_rpm, have_direction, quiet;
+    const char *rpm_origin, *direction_origin;
+    double option_exposure_s;   /* --exposure (each frame may have its own otherwise) */
     sc_analyser_options analyser;
     sc_point sources[MAX_SOURCES];
     sc_image_read_options read;
@@ -125,6 +133,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         {"samples", required_argument, NULL, 'n'}, {"accuracy", required_argument, NULL, 'A'},
         {"json", required_argument, NULL, 'j'}, {"csv", required_argument, NULL, 'v'},
         {"plot", required_argument, NULL, 'P'}, {"quiet", no_argument, NULL, 'q'},
+        {"series", required_argument, NULL, 'S'},
         {"rpm-uncertainty", required_argument, NULL, 'U'},
         {"exposure-uncertainty", required_argument, NULL, 'E'},
         {"reference", required_argument, NULL, 'R'},
@@ -144,7 +153,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'p': a->psf = optarg; break;
         case 'C': a->calib = optarg; break;
         case 'e':
-            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &o->rotation.exposure_s))
+            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &a->option_exposure_s))
                 return EXIT_USAGE;
             a->have_exposure = 1;
             break;
@@ -156,6 +165,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'd':
             if (sc_direction_parse(optarg, &o->rotation.direction, &err))
                 return cli_usage_error(CMD, "--direction: %s", err.message);
+            a->have_direction = 1;
             break;
         case 's':
             if (o->source_count == MAX_SOURCES)
@@ -199,6 +209,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
             break;
         case 'j': a->json = optarg; break;
         case 'v': a->csv = optarg; break;
+        case 'S': a->series = optarg; break;
         case 'P': a->plot = optarg; break;
         case 'q': a->quiet = 1; break;
         case 'F': o->find_sources = 1; break;
@@ -227,13 +238,13 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         return cli_usage_error(CMD, "no frame given");
     if (!a->psf == !a->calib)
         return cli_usage_error(CMD, "give exactly one of --psf PSF.tif or --calib calib.json");
-    if (!a->have_exposure)
-        return cli_usage_error(CMD, "--exposure is required (e.g. --exposure 0.95ms)");
-    if (!a->have_rpm)
-        return cli_usage_error(CMD, "--rpm is required (e.g. --rpm 15000)");
-    if (o->rotation.exposure_s > MAX_EXPOSURE_S)
+    /* Only a --calib file can carry the rig's speed. */
+    if (!a->have_rpm && a->psf)
+        return cli_usage_error(CMD, "--rpm is required (e.g. --rpm 15000), or a --calib file made with "
+                                    "calibrate --rpm R");
+    if (a->have_exposure && a->option_exposure_s > MAX_EXPOSURE_S)
         return cli_usage_error(CMD, "--exposure: %g s is absurd for a spinning-grating frame (at most %g s)",
-                               o->rotation.exposure_s, MAX_EXPOSURE_S);
+                               a->option_exposure_s, MAX_EXPOSURE_S);
     if (o->rotation.rpm > MAX_RPM)
         return cli_usage_error(CMD, "--rpm: %g rpm is absurd (at most %g)", o->rotation.rpm, MAX_RPM);
 #ifndef HAVE_CAIRO
@@ -242,7 +253,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
                                     "configure again");
 #endif
     const cli_output outs[] = {{"--json", a->json, SC_OUTPUT_TEXT}, {"--csv", a->csv, SC_OUTPUT_TEXT},
-                               {"--plot", a->plot, SC_OUTPUT_BINARY}};
+                               {"--series", a->series, SC_OUTPUT_TEXT}, {"--plot", a->plot, SC_OUTPUT_BINARY}};
     int to_stdout, rc = cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
     /* An output on standard output replaces the text report there. */
     if (to_stdout)
@@ -255,7 +266,7 @@ static int load_calibration(const flicker_args *a, sc_calibration *cal)
 {
     sc_error err;
     if (a->calib)
-        return sc_calibration_load(a->calib, cal, &err) ? cli_data_error(CMD, &err) : EXIT_OK;
+        return sc_calibration_load_limited(a->calib, &a->read, cal, &err) ? cli_data_error(CMD, &err) : EXIT_OK;
     sc_image img = {0};
     if (sc_image_read(a->psf, &a->read, 0, &img, &err))
         return cli_data_error(CMD, &err);
@@ -270,11 +281,65 @@ static int load_calibration(const flicker_args *a, sc_calibration *cal)
     return EXIT_OK;
 }
 
+/* rpm and direction: the options, else the calibration's rig block (direction: else ccw). */
+static int resolve_rig(flicker_args *a, const sc_calibration *cal)
+{
+    sc_rotation *rot = &a->analyser.rotation;
+    a->rpm_origin = a->direction_origin = SC_ORIGIN_OPTION;
+    if (!a->have_rpm) {
+        if (!(cal->rig.rpm > 0))
+            return cli_usage_error(CMD, "--rpm is required (e.g. --rpm 15000)%s",
+                                   a->calib ? ": the calibration holds no rig speed (calibrate --rpm R stores one)"
+                                            : ", or a --calib file made with calibrate --rpm R");
+        rot->rpm = cal->rig.rpm;
+        a->rpm_origin = SC_ORIGIN_CALIBRATION;
+    }
+    if (!a->have_direction) {
+        rot->direction = cal->rig.direction ? (sc_direction)cal->rig.direction : SC_CCW;
+        a->direction_origin = cal->rig.direction ? SC_ORIGIN_CALIBRATION : SC_ORIGIN_DEFAULT;
+    }
+    return EXIT_OK;
+}
+
+/* The exposure of one frame: --exposure, else the frame's EXIF ExposureTime, else the
+ * calibration's rig block. */
+static int resolve_exposure(const flicker_args *a, const sc_calibration *cal, const char *path,
+                            double *exposure_s, const char **origin)
+{
+    sc_error err;
+    double exif = 0;
+    if (sc_image_exposure_time(path, &exif, &err))
+        return cli_data_error(CMD, &err);
+    if (a->have_exposure) {
+        if (exif > 0 && fabs(exif - a->option_exposure_s) > 0.01 * a->option_exposure_s)
+            cli_warn(CMD, "%s: --exposure %.6g ms differs from the frame's EXIF ExposureTime %.6g ms: using "
+                     "--exposure", path, a->option_exposure_s * 1e3, exif * 1e3);
+        *exposure_s = a->option_exposure_s;
+        *origin = SC_ORIGIN_OPTION;
+    } else if (exif > 0) {
+        if (exif > MAX_EXPOSURE_S)
+            return cli_usage_error(CMD, "%s: EXIF ExposureTime %g s is absurd for a spinning-grating frame (at "
+                                        "most %g s): give --exposure", path, exif, MAX_EXPOSURE_S);
+        *exposure_s = exif;
+        *origin = SC_ORIGIN_EXIF;
+    } else if (cal->rig.exposure_s > 0) {
+        *exposure_s = cal->rig.exposure_s;
+        *origin = SC_ORIGIN_CALIBRATION;
+    } else {
+        return cli_usage_error(CMD, "--exposure is required (e.g. --exposure 0.95ms): %s has no EXIF "
+                                    "ExposureTime and %s", path,
+                               a->calib ? "the calibration no rig exposure (calibrate --exposure T stores one)"
+                                        : "--psf carries no rig settings");
+    }
+    return EXIT_OK;
+}
+
 /* The analyser of every frame. A sweep too short to recover anything is a usage mistake
  * (exit 2); the analyser's other refusals are the data's. */
 static int make_analyser(flicker_args *a, const sc_calibration *cal, sc_analyser **an)
 {
     sc_error err;
+    *an = NULL;
     if (sc_analyser_check_sweep(cal, &a->analyser.rotation, &err))
         return cli_usage_error(CMD, "%s", err.message);
     a->analyser.calibration_name = a->calib ? a->calib : a->psf;
@@ -292,6 +357,7 @@ typedef struct frame_result {
     sc_frame_reports reports;
     sc_status status;
     sc_error error;
+    const char *exposure_origin;
 } frame_result;
 
 static void analyse_frame(sc_analyser *an, const char *path, const sc_image_read_options *read,
@@ -319,10 +385,34 @@ static size_t print_frame(const frame_result *r)
     return fr->failure_count + (r->status != SC_OK);
 }
 
-static int write_outputs(const flicker_args *a, const sc_report_entry *entries, size_t count, size_t frames)
+/* What the report rests on: the analyser's settings, the rig settings' origins, the
+ * calibration file and its SHA-256, the image options. */
+static int fill_run(const flicker_args *a, const sc_analyser *an, double exposure_s, const char *exposure_origin,
+                    sc_report_run *run)
+{
+    static const char *const channels[] = {"luminance", "red", "green", "blue"};
+    sc_report_run_init(run, CMD, PACKAGE_VERSION, &a->analyser, sc_analyser_recover_options(an));
+    run->exposure_s = exposure_s;
+    run->rpm_origin = a->rpm_origin;
+    run->direction_origin = a->direction_origin;
+    run->exposure_origin = exposure_origin;
+    run->calibration_file = a->calib ? a->calib : a->psf;
+    run->calibration_kind = a->calib ? "calibration json" : "psf image";
+    sc_error err;
+    if (sc_file_sha256(run->calibration_file, run->calibration_sha256, &err))
+        return cli_data_error(CMD, &err);
+    run->channel = channels[a->read.channel + 1];
+    run->max_pixels = a->read.max_pixels ? a->read.max_pixels : SC_IMAGE_DEFAULT_MAX_PIXELS;
+    run->max_memory_bytes = a->read.max_bytes;
+    return EXIT_OK;
+}
+
+static int write_outputs(const flicker_args *a, const sc_report_run *run, const sc_report_entry *entries,
+                         size_t count, size_t frames)
 {
     sc_error err;
     if (!a->quiet) {
+        sc_report_text_run(stdout, run, &err);
         for (size_t i = 0; i < count; i++) {
             if (i)
                 putchar('\n');
@@ -333,9 +423,11 @@ static int write_outputs(const flicker_args *a, const sc_report_entry *entries, 
             sc_report_summary(stdout, entries, count, &err);
         }
     }
-    if (a->json && sc_report_write_json(a->json, entries, count, &err))
+    if (a->json && sc_report_write_json(a->json, run, entries, count, &err))
         return cli_data_error(CMD, &err);
     if (a->csv && sc_report_write_csv(a->csv, entries, count, &err))
+        return cli_data_error(CMD, &err);
+    if (a->series && sc_report_write_series(a->series, entries, count, &err))
         return cli_data_error(CMD, &err);
     if (a->plot && count && plot_flicker_png(a->plot, entries, count, &err))
         return cli_data_error(CMD, &err);
@@ -355,11 +447,14 @@ static sc_report_entry *collect_entries(char **paths, const frame_result *res, s
     n = 0;
     for (size_t f = 0; f < frames; f++)
         for (size_t i = 0; i < res[f].reports.count; i++)
-            e[n++] = (sc_report_entry){paths[f], res[f].reports.source[i], &res[f].reports.reports[i]};
+            e[n++] = (sc_report_entry){paths[f], res[f].reports.source[i], &res[f].reports.reports[i],
+                                       res[f].exposure_origin};
     return e;
 }
 
-static int analyse_frames(const flicker_args *a, sc_analyser *an, char **paths, size_t frames)
+/* Frames are analysed by the first frame's analyser; a frame whose EXIF exposure differs
+ * gets an analyser of its own. */
+static int analyse_frames(flicker_args *a, const sc_calibration *cal, sc_analyser *an, char **paths, size_t frames)
 {
     sc_error err;
     frame_result *res = calloc(frames, sizeof *res);
@@ -369,8 +464,27 @@ static int analyse_frames(const flicker_args *a, sc_analyser *an, char **paths, 
     }
     size_t failed = 0, analysed = 0;
     int rc = EXIT_OK;
+    const double first_exposure_s = a->analyser.rotation.exposure_s;
     for (size_t f = 0; f < frames; f++) {
-        analyse_frame(an, paths[f], &a->read, &res[f]);
+        double exposure_s = first_exposure_s;
+        res[f].exposure_origin = a->rpm_origin; /* replaced below */
+        if (resolve_exposure(a, cal, paths[f], &exposure_s, &res[f].exposure_origin) != EXIT_OK) {
+            failed++;
+            continue;
+        }
+        sc_analyser *own = NULL;
+        if (exposure_s != first_exposure_s) {
+            a->analyser.rotation.exposure_s = exposure_s;
+            int mrc = make_analyser(a, cal, &own);
+            a->analyser.rotation.exposure_s = first_exposure_s;
+            if (mrc != EXIT_OK) {
+                sc_analyser_free(own);
+                failed++;
+                continue;
+            }
+        }
+        analyse_frame(own ? own : an, paths[f], &a->read, &res[f]);
+        sc_analyser_free(own);
         failed += print_frame(&res[f]);
         analysed += res[f].reports.count;
         /* Out of memory ends the run: what follows would fail the same way. */
@@ -393,7 +507,10 @@ static int analyse_frames(const flicker_args *a, sc_analyser *an, char **paths, 
             sc_error_set(&err, SC_ERR_NOMEM, "out of memory for the reports");
             rc = cli_data_error(CMD, &err);
         } else {
-            rc = write_outputs(a, entries, count, frames);
+            sc_report_run run;
+            rc = fill_run(a, an, first_exposure_s, res[0].exposure_origin, &run);
+            if (rc == EXIT_OK)
+                rc = write_outputs(a, &run, entries, count, frames);
             if (rc == EXIT_OK && failed)
                 rc = EXIT_DATA;
         }
@@ -418,8 +535,13 @@ int sc_cli_flicker(int argc, char **argv)
     sc_calibration cal;
     memset(&cal, 0, sizeof cal);
     sc_analyser *an = NULL;
-    if ((rc = load_calibration(&a, &cal)) == EXIT_OK && (rc = make_analyser(&a, &cal, &an)) == EXIT_OK)
-        rc = analyse_frames(&a, an, argv + optind, (size_t)(argc - optind));
+    char **paths = argv + optind;
+    const char *origin;
+    /* The first frame's exposure is checked before any work; the others' as they come. */
+    if ((rc = load_calibration(&a, &cal)) == EXIT_OK && (rc = resolve_rig(&a, &cal)) == EXIT_OK &&
+        (rc = resolve_exposure(&a, &cal, paths[0], &a.analyser.rotation.exposure_s, &origin)) == EXIT_OK &&
+        (rc = make_analyser(&a, &cal, &an)) == EXIT_OK)
+        rc = analyse_frames(&a, &cal, an, paths, (size_t)(argc - optind));
     sc_analyser_free(an);
     sc_calibration_free(&cal);
     return rc;
