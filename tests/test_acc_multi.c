@@ -67,6 +67,8 @@ static void multi(const char *path, unsigned long seed, int expect_crossing, con
         int pass = 1, crossed = 0, whole = 0;
         for (size_t k = 0; res.recovered && k < res.signal.notes.count; k++) {
             const char *note = res.signal.notes.items[k];
+            /* the sweep is the scene's: another lamp's light must not lengthen the lit arc */
+            CHECK(strstr(note, "lit arc spans") == NULL, "%s: LED %zu: a false note: %s", f->name, i, note);
             crossed |= strstr(note, "crossing arcs") != NULL;
             whole |= strstr(note, "crossing arcs") != NULL && strstr(note, "(0 % of it lost)") != NULL;
         }

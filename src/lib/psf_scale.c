@@ -78,16 +78,24 @@ sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *e
         return st;
     out->kernel_cx = in->kernel_cx * scale;
     out->kernel_cy = in->kernel_cy * scale;
-    double sum = 0;
+    /* Radially stretched, tangentially not: the lobe's spot (lens blur, the source's own
+     * size) keeps its size in pixels, so at the larger radius it spans fewer degrees. Each
+     * point is mapped about the nearest lobe's direction: radius r / scale, angle offset
+     * from that lobe times scale. */
+    double P = in->period_deg > 0 ? in->period_deg : 90.0;
+    double a0 = in->lobe_angle_deg[0];
     for (size_t v = 0; v < h; v++)
         for (size_t u = 0; u < w; u++) {
             double t = 0;
-            /* the point at distance d from the centre came from distance d / scale */
-            double sx = in->kernel_cx + ((double)u - out->kernel_cx) / scale;
-            double sy = in->kernel_cy + ((double)v - out->kernel_cy) / scale;
-            sc_polar_sample_point(&in->kernel, sx, sy, &t);
+            double dx = (double)u - out->kernel_cx, dy = (double)v - out->kernel_cy;
+            double r = hypot(dx, dy), phi = atan2(-dy, dx) * 180.0 / M_PI;
+            double off = fmod(fmod(phi - a0, P) + 1.5 * P, P) - 0.5 * P; /* from the nearest lobe */
+            double src_off = off * scale;
+            if (fabs(src_off) < 0.5 * P) {
+                double ang = (phi - off + src_off) * M_PI / 180.0, rs = r / scale;
+                sc_polar_sample_point(&in->kernel, in->kernel_cx + rs * cos(ang), in->kernel_cy - rs * sin(ang), &t);
+            }
             out->kernel.data[v * w + u] = (float)t;
-            sum += t;
         }
     /* the band still sums to 1 (the stretch spreads each lobe over scale^2 more pixels) */
     double band = 0, r0 = in->r_min_px * scale, r1 = in->r_max_px * scale;
@@ -97,7 +105,6 @@ sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *e
             if (r >= r0 && r <= r1 && out->kernel.data[v * w + u] > 0)
                 band += out->kernel.data[v * w + u];
         }
-    (void)sum;
     if (band > 0)
         for (size_t i = 0; i < w * h; i++)
             out->kernel.data[i] = (float)(out->kernel.data[i] / band);
@@ -105,8 +112,7 @@ sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *e
     out->r_max_px = r1;
     for (size_t k = 0; k < SC_PSF_MAX_LOBES; k++)
         out->lobe_radius_px[k] = in->lobe_radius_px[k] * scale;
-    /* the angular width at the stretched radius: the lens blur is not stretched, but the
-     * kernel carries it stretched; the difference is small for a few % of scale */
+    out->angular_fwhm_deg = in->angular_fwhm_deg / scale;
     if (out->wavelength_nm > 0)
         out->wavelength_nm = 0, out->sin_diffraction = 0; /* no longer measured */
     return SC_OK;
