@@ -62,3 +62,4 @@ include $(srcdir)/am/reports.am
 include $(srcdir)/am/consistency.am
 include $(srcdir)/am/outputs.am
 include $(srcdir)/am/analyser.am
+include $(srcdir)/am/architectures.am

@@ -231,6 +231,8 @@ static int has_others(const polar_setup_options *o, double fx, double fy)
 typedef struct row_spectra {
     fftw_complex *K, *D; /* nf each */
     double ksum;
+    size_t lobe, radius; /* which lobe q and radius index i the row is */
+    double weight;       /* its weight in the normal equations */
     int masked;          /* some of its samples lie on another source's light */
 } row_spectra;
 
@@ -319,6 +321,43 @@ done:
     return st;
 }
 
+/* The calibration noise's power in G per frequency, from the rows themselves: a lobe's
+ * profile changes slowly with radius (its spectrum profile), the noise of one radius is
+ * its own. The second difference across radii, K_i - (K_{i-1} + K_{i+1}) / 2, keeps the
+ * noise (1.5 times its power, for independent rows) and cancels the lobe, and what the
+ * image edge or a mask cuts off alike at neighbouring radii (the power at the top of the
+ * band is not all noise: white40k_cw's kernel, cut by the image corner, holds real power
+ * there). The floor is its weighted power's median over the upper half of the band, where
+ * the lobe's curvature across radii is smallest; rows without both neighbours are left
+ * out. Adjacent radii share interpolated pixels, so this under- rather than over-states
+ * the noise. */
+static double kernel_noise_floor(const row_spectra *rows, size_t nrows, size_t nf, double *acc, double *work)
+{
+    size_t used = 0;
+    double wsum = 0, wused = 0;
+    for (size_t m = 0; m < nf; m++)
+        acc[m] = 0;
+    for (size_t r = 0; r < nrows; r++) {
+        wsum += rows[r].weight;
+        if (r == 0 || r + 1 >= nrows || rows[r - 1].lobe != rows[r].lobe || rows[r + 1].lobe != rows[r].lobe ||
+            rows[r - 1].radius + 1 != rows[r].radius || rows[r + 1].radius != rows[r].radius + 1)
+            continue;
+        for (size_t m = 0; m < nf; m++) {
+            fftw_complex d = rows[r].K[m] - 0.5 * (rows[r - 1].K[m] + rows[r + 1].K[m]);
+            acc[m] += rows[r].weight * (creal(d) * creal(d) + cimag(d) * cimag(d)) / 1.5;
+        }
+        used++;
+        wused += rows[r].weight;
+    }
+    if (used < 4 || !(wused > 0))
+        return 0;
+    size_t c = 0;
+    for (size_t m = nf / 2; m < nf; m++)
+        work[c++] = acc[m] * wsum / wused; /* scaled to every row's weight */
+    gsl_sort(work, 1, c);
+    return gsl_stats_median_from_sorted_data(work, 1, c);
+}
+
 sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const sc_psf *psf,
                               const sc_rotation *rot, const polar_setup_options *o,
                               polar_problem *p, polar_setup_info *info, sc_error *err)
@@ -354,6 +393,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->n = n;
     p->nf = n / 2 + 1;
     p->dphi_deg = dphi;
+    p->lobe_fwhm_deg = psf->angular_fwhm_deg;
     p->nwin = nwin;
     info->sweep_exceeds_period = sweep > P;
     info->usable_fraction = 1.0;
@@ -603,7 +643,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->psi_ref_deg = lo_deg - (double)p->win0 * dphi;
     info->window_lo_deg = lo_deg;
     info->window_n = nwin;
-    sc_polar_resample(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
+    sc_polar_resample_fine(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
     for (size_t i = 0; i < nr * nfull; i++)
         F[i] = Fv[i] ? F[i] - o->background : 0;
     /* Samples on another source's light: flagged 1 + its code (on the sensor, not this
@@ -731,7 +771,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 continue;
             if (!kernel_ready) {
                 /* k[d] at angle offset d dphi, d in (-n/2, n/2]: sample from kc - n/2 dphi. */
-                sc_polar_resample(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
+                sc_polar_resample_fine(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
                                   psf->lobe_angle_deg[qk] - (double)(n / 2) * dphi, dphi, n, K, Kv);
                 kernel_of = (int)qk;
                 kernel_ready = 1;
@@ -755,6 +795,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
             rs->D = rs->K + stride;
             rs->ksum = ksum;
             rs->masked = crossed > 0;
+            rs->lobe = q;
+            rs->radius = i;
             for (size_t j = 0; j < n; j++)
                 p->buf[j] = Fvr[q * n + j] >= 2 ? 0 : F[i * nfull + q * n + j];
             if (crossed) {
@@ -833,6 +875,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 double var = e2 / ((double)n * (double)n);
                 w = 1.0 / fmax(var, 0.25 / o->row_weight);
             }
+            rows[r].weight = w;
             for (size_t m = 0; m < p->nf; m++) {
                 double a = creal(rs->K[m]), c = cimag(rs->K[m]);
                 p->G[m] += w * (a * a + c * c);
@@ -840,6 +883,20 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 hh[m] += w * rs->ksum * rs->K[m];
             }
             wsum += w * rs->ksum * rs->ksum;
+        }
+        /* The kernel is the calibration image's lobe with its noise: |K|^2 carries that
+         * noise's power on top of the lobe's, while b = sum w K' D holds only the lobe's
+         * (the kernel's noise is independent of the frame's). So b / G returns a
+         * component at m with G_lobe(m) / G(m) of its amplitude: on the paper rig
+         * (calibration averaged over 16 exposures) a 300 kHz sine came back at 0.88, 1.05
+         * with a noise-free calibration (issue 12). The recovery keeps G (dividing by the
+         * difference would amplify the noise where the lobe is below it); the floor is
+         * kept for the transfer the probes and the limit measure. */
+        if (pass == 1) {
+            double *acc = malloc(2 * p->nf * sizeof *acc);
+            if (acc)
+                p->kernel_noise_floor = kernel_noise_floor(rows, p->rows, p->nf, acc, acc + p->nf);
+            free(acc);
         }
         if (pass == 1 && wsum > 0) {
             for (size_t m = 0; m < p->nf; m++)

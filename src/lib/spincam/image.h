@@ -33,6 +33,7 @@
 #define SPINCAM_IMAGE_H
 
 #include <stddef.h>
+#include <stdint.h>
 #include <spincam/error.h>
 
 /* Default pixel limit per page: 2^28 (about 16384 x 16384). */
@@ -87,11 +88,16 @@ sc_status sc_image_write(const char *path, const sc_image *pages, size_t count,
 
 /* How sc_image_write_opts encodes the pages. */
 typedef enum sc_tiff_compression { SC_TIFF_DEFLATE = 0, SC_TIFF_LZW, SC_TIFF_NONE } sc_tiff_compression;
+/* Predictors: horizontal for 16-bit, floating-point for float32. The floating-point one
+ * needs a codec that some readers lack (Debian's python3-tifffile without imagecodecs). */
+enum {
+    SC_TIFF_PREDICTOR_NONE = 0,
+    SC_TIFF_PREDICTOR_ALL = 1,     /* both */
+    SC_TIFF_PREDICTOR_INTEGER = 2  /* horizontal for 16-bit, none for float32 */
+};
 typedef struct sc_image_write_options {
     sc_tiff_compression compression;
-    int predictor;   /* 1: difference neighbours before compressing (horizontal for 16-bit,
-                        floating-point for float32: the latter needs a codec that some
-                        readers lack, e.g. Debian's python3-tifffile without imagecodecs) */
+    int predictor;   /* SC_TIFF_PREDICTOR_*: difference neighbours before compressing */
     const char *const *descriptions; /* per page ImageDescription (count strings, entries
                                         may be NULL), or NULL for none */
 } sc_image_write_options;
@@ -108,5 +114,18 @@ struct sc_atomic_file;
  * aborts the output. */
 sc_status sc_image_write_to(struct sc_atomic_file *out, const sc_image *pages, size_t count,
                             sc_sample_format format, const sc_image_write_options *wo, sc_error *err);
+
+/* The same, one page at a time, so that a video larger than memory never needs all its
+ * pages at once: begin with the number of pages and their raw size in bytes (over 3 GiB:
+ * BigTIFF), add each page in order, end (always frees the writer; an error if fewer pages
+ * came than announced). wo, and the descriptions it points to, must stay valid until the
+ * end. An output that cannot seek (standard output, a FIFO, a device) still holds the
+ * compressed file in memory until the end. On any failure the caller aborts the output. */
+typedef struct sc_image_pages sc_image_pages;
+sc_status sc_image_pages_begin(struct sc_atomic_file *out, size_t count, uint64_t raw_bytes,
+                               sc_sample_format format, const sc_image_write_options *wo,
+                               sc_image_pages **writer, sc_error *err);
+sc_status sc_image_pages_add(sc_image_pages *writer, const sc_image *page, sc_error *err);
+sc_status sc_image_pages_end(sc_image_pages *writer, sc_error *err);
 
 #endif

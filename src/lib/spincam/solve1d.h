@@ -37,6 +37,9 @@ typedef struct sc_recover_options {
                                  sources agree on (sc_start_angle_combine), used instead of
                                  this source's own estimate, which a note compares */
     double frame_start_deg;
+    int skip_checks;          /* 1: no DC-spot snap and no lobe/rotation checks (benchmarks
+                                 at the noise floor: recover whatever the frame holds at
+                                 exactly x, y); default 0 */
 } sc_recover_options;
 
 /* A recovered time signal. Values are frame DN per sample carried by the calibrated
