@@ -27,6 +27,10 @@ void sc_spot_centroid(const sc_image *img, size_t px, size_t py, double backgrou
  * half-maximum centroid is off by up to 0.15 px (white40k_cw), which warps the time axis.
  * Returns 1 and moves (*cx, *cy) when the fit holds, else 0 and leaves them. */
 int sc_spot_refine(const sc_image *frame, const sc_psf *psf, double frame_max, double *cx, double *cy);
+/* The frame's DC spot of calibrated source p, from its centroid (*cx, *cy): the
+ * calibration's position for a saturated frame spot within a pixel of it, else the fit
+ * above (sources.c; the same for automatic sources and a snapped --source). */
+void sc_source_place(const sc_image *frame, const sc_psf *p, float frame_max, double *cx, double *cy);
 /* What the star test found, to guide the lobe measurement (NULL: search freely): the
  * lattice angle, the star's radius, and other sources' light to ignore (mask of the
  * image's size, 1 = another source's DC spot or orders; NULL = none). */

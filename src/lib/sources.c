@@ -306,6 +306,25 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
     return sources_find_noted(frame, cal, points, count, NULL, err);
 }
 
+/* A frame spot with saturated pixels has lost its top, and its half-maximum centroid is
+ * off by up to 0.15 px (white40k_cw: 120.35 for 120.2), which warps the time axis; the
+ * calibration, exposed below saturation, measured the same static source (DESIGN.md: same
+ * camera and source position): within a pixel its position stands. An unsaturated frame
+ * spot is placed by fitting the calibration's spot to it. */
+static int spot_saturated(const sc_image *frame, double cx, double cy, float frame_max);
+
+void sc_source_place(const sc_image *frame, const sc_psf *p, float frame_max, double *cx, double *cy)
+{
+    if (spot_saturated(frame, *cx, *cy, frame_max)) {
+        if (!p->dc_saturated && hypot(*cx - p->x, *cy - p->y) <= 1.0) {
+            *cx = p->x;
+            *cy = p->y;
+        }
+    } else {
+        sc_spot_refine(frame, p, frame_max, cx, cy);
+    }
+}
+
 /* Any pixel within 3 px of (cx, cy) at the frame's maximum (within 2 %). */
 static int spot_saturated(const sc_image *frame, double cx, double cy, float frame_max)
 {
@@ -369,20 +388,7 @@ sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, co
                              "over the background within %.0f px)", p->x, p->y, opts->max_shift_px);
             continue;
         }
-        /* A frame spot with saturated pixels has lost its top, and its half-maximum
-         * centroid is off by up to 0.15 px (white40k_cw: 120.35 for 120.2), which warps the
-         * time axis (-0.037 % in frequency there); the calibration, exposed below
-         * saturation, measured the same static source (DESIGN.md: same camera and source
-         * position): within a pixel its position stands. An unsaturated frame spot is
-         * placed by fitting the calibration's spot to it. */
-        if (spot_saturated(frame, cx, cy, frame_max)) {
-            if (!p->dc_saturated && hypot(cx - p->x, cy - p->y) <= 1.0) {
-                cx = p->x;
-                cy = p->y;
-            }
-        } else {
-            sc_spot_refine(frame, p, frame_max, &cx, &cy);
-        }
+        sc_source_place(frame, p, frame_max, &cx, &cy);
         pts[found].x = cx;
         pts[found].y = cy;
         found++;
