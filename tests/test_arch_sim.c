@@ -161,10 +161,10 @@ static void test_caustic(void)
         mx = fmax(mx, cal.data[i]);
         support += cal.data[i] > 0;
     }
-    CHECK_NEAR(sum, 1e6, 1e-3, "caustic calibration energy");
+    CHECK_NEAR(sum, 1e6, 1e-6 * 1e6, "caustic calibration energy"); /* float32 image */
     CHECK(mx > 5 * sum / (double)support, "caustic peak %g, mean %g: no folds", mx, sum / (double)support);
     sc_image im = render_scene(&s, 1, NULL);
-    CHECK_NEAR(image_sum(&im), 1e6 / H, 1e-3, "caustic frame energy");
+    CHECK_NEAR(image_sum(&im), 1e6 / H, 1e-6 * 1e6 / H, "caustic frame energy");
     sc_image_free(&im);
     sc_image_free(&cal);
     sc_scene_free(&s);
