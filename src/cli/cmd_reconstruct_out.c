@@ -80,11 +80,38 @@ sc_status recon_write_time_image(sc_atomic_file *out, const sc_solve2d_result *r
             for (int c = 0; c < 3; c++) acc[3 * i + c] += rgb[c] * f[i];
     }
     for (size_t i = 0; i < 3 * s; i++) peak = fmax(peak, acc[i]);
-    cairo_surface_t *surf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, (int)w, (int)h);
+    /* The image, and below it the legend: the colour of each moment of the exposure. */
+    enum { LEGEND_H = 46, LEGEND_MIN_W = 280 };
+    size_t fig_w = w > LEGEND_MIN_W ? w : LEGEND_MIN_W;
+    cairo_surface_t *surf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, (int)fig_w, (int)(h + LEGEND_H));
     if (cairo_surface_status(surf) != CAIRO_STATUS_SUCCESS) {
         free(acc);
         cairo_surface_destroy(surf);
         return sc_error_set(err, SC_ERR_NOMEM, "%s: cannot make a %zux%zu image", path, w, h);
+    }
+    {
+        cairo_t *cr = cairo_create(surf);
+        cairo_set_source_rgb(cr, 1, 1, 1);
+        cairo_paint(cr);
+        double x0 = 10, x1 = (double)fig_w - 10, y0 = (double)h + 8;
+        for (int i = 0; i < 256; i++) {
+            double rgb[3];
+            time_colour(i / 255.0, rgb);
+            cairo_set_source_rgb(cr, rgb[0], rgb[1], rgb[2]);
+            cairo_rectangle(cr, x0 + (x1 - x0) * i / 256.0, y0, (x1 - x0) / 256.0 + 0.5, 12);
+            cairo_fill(cr);
+        }
+        cairo_set_source_rgb(cr, 0, 0, 0);
+        cairo_set_font_size(cr, 11);
+        char label[64];
+        cairo_move_to(cr, x0, y0 + 27);
+        cairo_show_text(cr, "frame 0 (exposure start)");
+        snprintf(label, sizeof label, "frame %zu (end)", r->frames ? r->frames - 1 : 0);
+        cairo_text_extents_t ext;
+        cairo_text_extents(cr, label, &ext);
+        cairo_move_to(cr, x1 - ext.width, y0 + 27);
+        cairo_show_text(cr, label);
+        cairo_destroy(cr);
     }
     cairo_surface_flush(surf);
     unsigned char *px = cairo_image_surface_get_data(surf);

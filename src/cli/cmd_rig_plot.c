@@ -2,6 +2,7 @@
  * with the tolerance band, and the amplitude response below. */
 #include "cmd_rig_sweep.h"
 #include "png_out.h"
+#include "plot_axes.h"
 #include "config.h"
 
 #include <math.h>
@@ -12,7 +13,7 @@
 #include <cairo.h>
 #include <spincam/fileio.h>
 
-enum { W = 800, H = 600, M = 60 };
+enum { W = 840, H = 600, M = 80 };
 
 typedef struct axes {
     double x0, y0, w, h;      /* panel in pixels */
@@ -29,6 +30,42 @@ static double py(const axes *a, double ly)
     return a->y0 + a->h - (ly - a->ly0) / (a->ly1 - a->ly0) * a->h;
 }
 
+/* Ticks and labels on the y axis: ylog axes carry log10 values, the labels are values. */
+static void y_ticks(cairo_t *cr, const axes *a, int ylog, const char *unit, const char *name)
+{
+    plot_axis ax;
+    if (ylog)
+        plot_axis_log(pow(10, a->ly0), pow(10, a->ly1), &ax);
+    else
+        plot_axis_linear(a->ly0, a->ly1, 5, &ax);
+    char label[48];
+    for (size_t i = 0; i < ax.nticks; i++) {
+        double v = ax.ticks[i], ly = ylog ? log10(v) : v;
+        if (ly < a->ly0 - 1e-9 || ly > a->ly1 + 1e-9)
+            continue;
+        double y = py(a, ly);
+        cairo_move_to(cr, a->x0 - 5, y);
+        cairo_line_to(cr, a->x0, y);
+        cairo_stroke(cr);
+        double m = v / pow(10, floor(log10(fabs(v) + 1e-300) + 1e-9));
+        if (ylog && fabs(m - 1) > 1e-6)
+            continue; /* log axes: decades labelled */
+        plot_tick_label(&ax, v, unit, label, sizeof label);
+        cairo_text_extents_t ext;
+        cairo_text_extents(cr, label, &ext);
+        cairo_move_to(cr, a->x0 - 8 - ext.width, y + 4);
+        cairo_show_text(cr, label);
+    }
+    cairo_save(cr);
+    cairo_move_to(cr, 14, a->y0 + a->h / 2);
+    cairo_rotate(cr, -M_PI / 2);
+    cairo_text_extents_t ext;
+    cairo_text_extents(cr, name, &ext);
+    cairo_rel_move_to(cr, -ext.width / 2, 0);
+    cairo_show_text(cr, name);
+    cairo_restore(cr);
+}
+
 static void frame(cairo_t *cr, const axes *a, const char *title)
 {
     cairo_set_source_rgb(cr, 0, 0, 0);
@@ -39,7 +76,9 @@ static void frame(cairo_t *cr, const axes *a, const char *title)
     cairo_show_text(cr, title);
     for (double d = ceil(a->lx0); d <= a->lx1; d++) {
         char label[32];
-        snprintf(label, sizeof label, "%g Hz", pow(10, d));
+        plot_axis xa;
+        plot_axis_log(pow(10, a->lx0), pow(10, a->lx1), &xa);
+        plot_tick_label(&xa, pow(10, d), "Hz", label, sizeof label);
         cairo_move_to(cr, px(a, d), a->y0 + a->h);
         cairo_line_to(cr, px(a, d), a->y0 + a->h + 5);
         cairo_stroke(cr);
@@ -82,6 +121,8 @@ sc_status sweep_plot(const sc_rigsweep_record *recs, size_t n, double tolerance,
     axes bottom = {M, 400, W - 2 * M, 150, l0, l1, 0, amax};
     frame(cr, &top, "measured vs achieved frequency (grey: tolerance band)");
     frame(cr, &bottom, "amplitude response (relative to the lowest step)");
+    y_ticks(cr, &top, 1, "Hz", "measured frequency");
+    y_ticks(cr, &bottom, 0, "", "amplitude response");
     cairo_set_source_rgba(cr, 0.5, 0.5, 0.5, 0.5);
     cairo_set_line_width(cr, 4);
     cairo_move_to(cr, px(&top, l0), py(&top, l0 + log10(1 + tolerance)));
