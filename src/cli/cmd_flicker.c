@@ -266,7 +266,7 @@ static int load_calibration(const flicker_args *a, sc_calibration *cal)
 {
     sc_error err;
     if (a->calib)
-        return sc_calibration_load(a->calib, cal, &err) ? cli_data_error(CMD, &err) : EXIT_OK;
+        return sc_calibration_load_limited(a->calib, &a->read, cal, &err) ? cli_data_error(CMD, &err) : EXIT_OK;
     sc_image img = {0};
     if (sc_image_read(a->psf, &a->read, 0, &img, &err))
         return cli_data_error(CMD, &err);
