@@ -26,7 +26,7 @@ pkgconfigdir = $(libdir)/pkgconfig
 pkgconfig_DATA = spincam.pc
 
 dist_man_MANS =
-EXTRA_DIST = README.md .ci/run
+EXTRA_DIST = README.md LICENSE .ci/run
 CLEANFILES =
 DISTCLEANFILES =
 noinst_PROGRAMS =

@@ -1,6 +1,6 @@
 # spincam: flicker meter and compressive high-speed camera from a spinning grating.
 AC_PREREQ([2.69])
-AC_INIT([spincam], [0.1.0], [], [spincam])
+AC_INIT([spincam], [0.1.0], [the spincam issue tracker (spincam issues)], [spincam])
 AC_CONFIG_SRCDIR([src/cli/main.c])
 AC_CONFIG_AUX_DIR([build-aux])
 AC_CONFIG_MACRO_DIR([m4])

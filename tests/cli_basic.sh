@@ -26,3 +26,39 @@ expect_err "'frobnicate' is not a spincam command"
 # Sub-subcommands answer --help too.
 expect_status 0 "$SPINCAM" rig list --help
 expect_out "Usage: spincam rig list"
+
+# --version names the copyright, the licence and where to report bugs.
+expect_status 0 "$SPINCAM" --version
+expect_out "Copyright (C)"
+expect_out "License MIT"
+expect_out "Report bugs to:"
+# spincam help CMD is CMD's help, not the top-level one.
+for c in calibrate flicker reconstruct simulate rig; do
+    expect_status 0 "$SPINCAM" help "$c"
+    expect_out "Usage: spincam $c"
+done
+expect_status 2 "$SPINCAM" help frobnicate
+expect_err "'frobnicate' is not a spincam command"
+# A mistyped option gets the nearest one; a made-up one gets none.
+expect_status 2 "$SPINCAM" flicker f.tif --exposre 1ms
+expect_err "unknown option '--exposre' (did you mean '--exposure'?)"
+expect_status 2 "$SPINCAM" calibrate p.tif --outptu c.json
+expect_err "(did you mean '--output'?)"
+expect_status 2 "$SPINCAM" rig sweep --frqs 100
+expect_err "(did you mean '--freqs'?)"
+expect_status 2 "$SPINCAM" flicker f.tif --no-such-option
+grep -q 'did you mean' "$tmp/err" && fail "a far-off option got a suggestion: $(cat "$tmp/err")"
+# Help text is aligned: under "Options:", every option's description starts in one column
+# per command (an option too long for it puts its description on the next line).
+for c in calibrate flicker reconstruct simulate; do
+    "$SPINCAM" "$c" --help | awk -v c="$c" '
+        /^Options:/ { on = 1; next }
+        /^[A-Z]/ { on = 0 }
+        on && /^ +(-[a-zA-Z], )?--[a-z][^ ]*( [^ ]+)?  +[^ ]/ {
+            line = $0; sub(/^ +(-[a-zA-Z], )?--[^ ]+( [^ ]+)? +/, "", line)
+            col = length($0) - length(line)
+            if (!want) want = col
+            if (col != want) { print c ": misaligned: " $0; bad = 1 }
+        }
+        END { exit bad }' || fail "$c --help is not aligned"
+done

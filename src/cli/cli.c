@@ -3,6 +3,7 @@
 
 
 #include <errno.h>
+#include <getopt.h>
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
@@ -21,6 +22,62 @@ int cli_usage_error(const char *cmd, const char *fmt, ...)
     fprintf(stderr, "\nTry 'spincam %s --help'.\n", cmd);
     va_end(ap);
     return EXIT_USAGE;
+}
+
+/* Levenshtein distance of a[0..na) and b[0..nb) (option names are short). */
+static size_t edit_distance(const char *a, size_t na, const char *b, size_t nb)
+{
+    size_t row[64];
+    if (na >= 63 || nb >= 63)
+        return 99;
+    for (size_t j = 0; j <= nb; j++)
+        row[j] = j;
+    for (size_t i = 1; i <= na; i++) {
+        size_t diag = row[0];
+        row[0] = i;
+        for (size_t j = 1; j <= nb; j++) {
+            size_t up = row[j];
+            size_t best = diag + (a[i - 1] != b[j - 1]);
+            if (up + 1 < best)
+                best = up + 1;
+            if (row[j - 1] + 1 < best)
+                best = row[j - 1] + 1;
+            row[j] = best;
+            diag = up;
+        }
+    }
+    return row[nb];
+}
+
+const char *cli_closest_option(const char *typed, const struct option *longopts)
+{
+    while (*typed == '-')
+        typed++;
+    size_t n = strcspn(typed, "=");
+    if (n == 0)
+        return NULL;
+    const char *best = NULL;
+    size_t best_d = 3;
+    for (const struct option *o = longopts; o && o->name; o++) {
+        size_t len = strlen(o->name);
+        size_t d = edit_distance(typed, n, o->name, len);
+        /* "--expo" for "--exposure": a prefix is as good as one typo */
+        if (n >= 3 && n < len && strncmp(typed, o->name, n) == 0)
+            d = d < 1 ? d : 1;
+        if (d < best_d) {
+            best_d = d;
+            best = o->name;
+        }
+    }
+    return best;
+}
+
+int cli_unknown_option(const char *cmd, const char *arg, const struct option *longopts)
+{
+    const char *near = arg && arg[0] == '-' ? cli_closest_option(arg, longopts) : NULL;
+    if (near)
+        return cli_usage_error(cmd, "unknown option '%s' (did you mean '--%s'?)", arg, near);
+    return cli_usage_error(cmd, "unknown option '%s'", arg);
 }
 
 int cli_data_error(const char *cmd, const sc_error *err)
@@ -45,6 +102,9 @@ int cli_version(const char *cmd)
         printf("spincam %s %s\n", cmd, PACKAGE_VERSION);
     else
         printf("spincam %s\n", PACKAGE_VERSION);
+    printf("Copyright (C) 2026 the spincam authors.\n"
+           "License MIT: see the LICENSE file; there is NO WARRANTY.\n"
+           "Report bugs to: %s\n", PACKAGE_BUGREPORT);
     return EXIT_OK;
 }
 

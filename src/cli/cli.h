@@ -20,6 +20,12 @@ int sc_cli_rig(int argc, char **argv);
 
 /* "spincam CMD: message" on stderr, then "Try 'spincam CMD --help'."; returns EXIT_USAGE. */
 int cli_usage_error(const char *cmd, const char *fmt, ...) SC_PRINTF(2, 3);
+struct option;
+/* The usage error for an unknown option `arg` (as typed), with "did you mean '--X'?" when
+ * one of longopts is a close spelling (edit distance <= 2, or a prefix of it). */
+int cli_unknown_option(const char *cmd, const char *arg, const struct option *longopts);
+/* The longopts name closest to `typed` (without its dashes and any "=value"), or NULL. */
+const char *cli_closest_option(const char *typed, const struct option *longopts);
 /* "spincam CMD: <err->message>" on stderr; returns EXIT_DATA. */
 int cli_data_error(const char *cmd, const sc_error *err);
 /* "spincam CMD: warning: text" on stderr. */
@@ -56,14 +62,19 @@ int cli_max_pixels(const char *cmd, const char *text, sc_image_read_options *opt
  * for every subcommand. The default is the smaller of 4 GiB and half the physical memory. */
 size_t cli_default_max_memory(void);
 int cli_max_memory(const char *cmd, const char *text, size_t *bytes);
-#define CLI_MAX_MEMORY_HELP                                                                 \
-    "      --max-memory B   refuse inputs and problems needing more memory than B (bytes,\n"  \
-    "                       or K/M/G suffix; default the smaller of 4G and half of RAM)\n"
-#define CLI_IMAGE_OPTIONS_HELP                                                              \
-    "      --channel C      RGB and raw (DNG/CFA) images: luminance (default), red, green\n" \
-    "                       or blue\n"                                                      \
-    "      --max-pixels N   refuse image pages of more than N samples (a pixel counts its\n" \
-    "                       samples; default 268435456)\n"                                  \
-    CLI_MAX_MEMORY_HELP
+/* The shared option lines, their descriptions starting at column 20 + strlen(PAD) (PAD
+ * a string of spaces), so that each command's --help stays aligned. */
+#define CLI_MAX_MEMORY_HELP_AT(PAD)                                                          \
+    "      --max-memory B" PAD "refuse inputs and problems needing more memory than B\n"      \
+    "                    " PAD "(bytes, or K/M/G suffix; default the smaller of 4G and half\n" \
+    "                    " PAD "of RAM)\n"
+#define CLI_IMAGE_OPTIONS_HELP_AT(PAD)                                                       \
+    "      --channel C   " PAD "RGB and raw (DNG/CFA) images: luminance (default), red,\n"    \
+    "                    " PAD "green or blue\n"                                             \
+    "      --max-pixels N" PAD "refuse image pages of more than N samples (a pixel counts\n"  \
+    "                    " PAD "its samples; default 268435456)\n"                           \
+    CLI_MAX_MEMORY_HELP_AT(PAD)
+#define CLI_MAX_MEMORY_HELP CLI_MAX_MEMORY_HELP_AT("   ")
+#define CLI_IMAGE_OPTIONS_HELP CLI_IMAGE_OPTIONS_HELP_AT("   ")
 
 #endif

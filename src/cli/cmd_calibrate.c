@@ -173,7 +173,7 @@ int sc_cli_calibrate(int argc, char **argv)
         case 'h': usage(); return EXIT_OK;
         case 'V': return cli_version(CMD);
         case ':': return cli_usage_error(CMD, "option '%s' needs a value", argv[optind - 1]);
-        default: return cli_usage_error(CMD, "unknown option '%s'", argv[optind - 1]);
+        default: return cli_unknown_option(CMD, argv[optind - 1], longopts);
         }
     }
     if ((focal_m > 0) != (pitch_m > 0))

@@ -37,7 +37,7 @@ static void usage(void)
            "      --exposure T        exposure time (0.95ms, 950us, 0.00095; default: the frame's\n"
            "                          EXIF ExposureTime, else the --calib file's rig block)\n"
            "      --rpm R             grating speed (15000, 15000rpm, 250rps; default: the\n"
-           "                          --calib file's rig block)\n"
+           "                          rig block of the --calib file)\n"
            "      --direction D       ccw or cw, as seen in the image (default: the --calib\n"
            "                          file's rig block, else ccw)\n"
            "      --source X,Y        analyse the source at X,Y (repeatable; default: the\n"
@@ -49,9 +49,12 @@ static void usage(void)
            "      --samples N         signal samples over the exposure (default: auto)\n"
            "      --accuracy A        fast, balanced (default) or best: samples and tv\n"
            "                          iterations (see spincam-flicker(1))\n"
-           "      --rpm-uncertainty U relative 1-sigma of --rpm (0.1%%, 0.001; default 0.1%%)\n"
-           "      --exposure-uncertainty U  relative 1-sigma of --exposure (default 0.1%%)\n"
-           "      --reference X,Y=FREQ  the source at X,Y flickers at FREQ (e.g. the rig's LED):\n"
+           "      --rpm-uncertainty U\n"
+           "                          relative 1-sigma of --rpm (0.1%%, 0.001; default 0.1%%)\n"
+           "      --exposure-uncertainty U\n"
+           "                          relative 1-sigma of --exposure (default 0.1%%)\n"
+           "      --reference X,Y=FREQ\n"
+           "                          the source at X,Y flickers at FREQ (e.g. the rig's LED):\n"
            "                          calibrates the time base of every source on it\n"
            "      --json FILE         write the report as JSON (schema spincam-flicker/2)\n"
            "      --csv FILE          write the metrics table as CSV (one row per source and\n"
@@ -59,7 +62,7 @@ static void usage(void)
            "      --series FILE       write the waveforms, impulse responses and spectra as CSV\n"
            "      --plot FILE         write waveform, spectrum and IEEE 1789 chart as PNG\n"
            "  -q, --quiet             no text report on stdout\n"
-           CLI_IMAGE_OPTIONS_HELP
+           CLI_IMAGE_OPTIONS_HELP_AT("      ")
            "  -h, --help              this help\n"
            "  -V, --version           version\n\n"
            "Exit status: 0 ok, 1 the data could not be analysed, 2 bad usage.\n");
@@ -231,7 +234,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'h': usage(); *done = 1; return EXIT_OK;
         case 'V': *done = 1; return cli_version(CMD);
         case ':': return cli_usage_error(CMD, "option '%s' needs a value", argv[optind - 1]);
-        default: return cli_usage_error(CMD, "unknown option '%s'", argv[optind - 1]);
+        default: return cli_unknown_option(CMD, argv[optind - 1], longopts);
         }
     }
     if (optind == argc)

@@ -51,7 +51,7 @@ static void usage(void)
            "      --compression C    video TIFF compression: deflate (default), lzw or none\n"
            "      --time-image FILE  colour-coded time image (PNG, red = first frame, blue = last)\n"
            "  -q, --quiet            no progress or summary\n"
-           CLI_IMAGE_OPTIONS_HELP
+           CLI_IMAGE_OPTIONS_HELP_AT("     ")
            "  -h, --help             this help\n"
            "  -V, --version          version\n\n"
            "Weights are scale-free: applied as lambda * s (tv, l1) and lambda_t * s * N, s the\n"
@@ -189,7 +189,7 @@ static int parse(int argc, char **argv, recon_opts *o)
         case 'h': usage(); return -1;
         case 'V': return -2;
         case ':': return cli_usage_error(CMD, "option '%s' needs a value", argv[optind - 1]);
-        default: return cli_usage_error(CMD, "unknown option '%s'", argv[optind - 1]);
+        default: return cli_unknown_option(CMD, argv[optind - 1], longopts);
         }
     }
     if (optind != argc - 1)

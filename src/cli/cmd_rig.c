@@ -204,7 +204,7 @@ static int cmd_device(const char *sub, int argc, char **argv)
         case ':':
             return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
         default:
-            return cli_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
+            return cli_unknown_option(cmd, argv[optind - 1], longopts);
         }
     }
     if (optind < argc)

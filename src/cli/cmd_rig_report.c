@@ -102,7 +102,7 @@ int rig_report_main(int argc, char **argv)
         case 'h': print_report_help(); return EXIT_OK;
         case 'V': return cli_version(cmd);
         case ':': return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
-        default: return cli_usage_error(cmd, "unknown option '%s'", argv[optind - 1]);
+        default: return cli_unknown_option(cmd, argv[optind - 1], longopts);
         }
     }
     if (optind + 1 != argc)

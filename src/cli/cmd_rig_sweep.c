@@ -402,7 +402,7 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         case ':':
             return cli_usage_error(CMD, "option '%s' needs a value", argv[optind - 1]);
         default:
-            return cli_usage_error(CMD, "unknown option '%s'", argv[optind - 1]);
+            return cli_unknown_option(CMD, argv[optind - 1], longopts);
         }
     }
     if (optind < argc)

@@ -51,7 +51,7 @@ int sc_cli_simulate(int argc, char **argv)
     long v;
     opterr = 0;
     optind = 1;
-    while ((c = getopt_long(argc, argv, "o:vhV", longopts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, ":o:vhV", longopts, NULL)) != -1) {
         switch (c) {
         case 'o':
             out_path = optarg;
@@ -92,8 +92,10 @@ int sc_cli_simulate(int argc, char **argv)
             return EXIT_OK;
         case 'V':
             return cli_version(cmd);
+        case ':':
+            return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
         default:
-            return cli_usage_error(cmd, "option '%s' is unknown or lacks its value", argv[optind - 1]);
+            return cli_unknown_option(cmd, argv[optind - 1], longopts);
         }
     }
     if (optind >= argc)

@@ -29,7 +29,7 @@ static const command commands[] = {
 static void print_help(void)
 {
     printf("Usage: spincam COMMAND [OPTIONS] [ARGS]\n"
-           "       spincam --help | --version\n\n"
+           "       spincam help COMMAND | --help | --version\n\n"
            "A flicker meter and compressive high-speed camera from one frame of a camera\n"
            "with a spinning diffraction grating in front of its lens.\n\n"
            "Commands:\n");
@@ -92,6 +92,16 @@ int main(int argc, char **argv)
         return EXIT_USAGE;
     }
     const char *name = argv[1];
+    /* "spincam help CMD" is "spincam CMD --help". */
+    if (strcmp(name, "help") == 0 && argc >= 3) {
+        for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+            if (strcmp(argv[2], commands[i].name) == 0) {
+                char *help_argv[] = {argv[2], (char *)"--help", NULL};
+                return close_stdout(commands[i].run(2, help_argv));
+            }
+        fprintf(stderr, "spincam: '%s' is not a spincam command\nTry 'spincam --help'.\n", argv[2]);
+        return EXIT_USAGE;
+    }
     if (strcmp(name, "--help") == 0 || strcmp(name, "-h") == 0 || strcmp(name, "help") == 0) {
         print_help();
         return close_stdout(EXIT_OK);
