@@ -1,11 +1,11 @@
 /* Issue 5 item 4: a white LED lamp on rectified 60 Hz mains with a 30 % floor
  * (fixtures/scenes/mains-120hz.json, ~95 ms, cw) reports 120 Hz (within 0.1 %), the
- * IEEE 1789 verdict the truth's percent flicker gives by the FLICKER.md table, percent
+ * IEEE 1789 verdict the truth's percent flicker gives by the table of doc/metrics.md, percent
  * flicker within 2 points and flicker index within 0.02 of the truth. */
 #include "testutil.h"
 #include "acc1d.h"
 
-/* The FLICKER.md table, written out here independently of the library's. */
+/* The IEEE 1789 table (doc/metrics.md), written out here independently of the library's. */
 static const char *expected_verdict(double f, double mod)
 {
     double low = f < 90 ? 0.025 * f : (f <= 1250 ? 0.08 * f : INFINITY);

@@ -205,7 +205,7 @@ static void test_dc(gsl_rng *rng)
     sc_flicker_report r;
     if (analyze(&s, &r)) {
         CHECK(!r.flicker_detected, "DC lamp detected at %g Hz", r.fundamental.frequency_hz);
-        /* FLICKER.md: every metric of a steady source says "no flicker" (the samples'
+        /* doc/metrics.md: every metric of a steady source says "no flicker" (the samples'
          * spread, the noise's, is named in the reason, not reported as a modulation). */
         CHECK(!r.percent_flicker.available, "DC percent flicker %g", r.percent_flicker.value);
         CHECK_CONTAINS(r.percent_flicker.reason, "no flicker");

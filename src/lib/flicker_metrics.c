@@ -1,4 +1,4 @@
-/* The metrics of FLICKER.md on a sampled light signal. */
+/* The flicker metrics (doc/metrics.md) on a sampled light signal. */
 /* M_PI and M_LN2 are X/Open. */
 #define _XOPEN_SOURCE 700
 #include <spincam/flicker.h>

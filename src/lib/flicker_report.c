@@ -402,7 +402,7 @@ static void check_saturation(sc_flicker_report *r)
                             "the exposure or stop down)", r->saturated_pixels);
 }
 
-/* Percent flicker "after denoising" (FLICKER.md): for a sine-like flicker (at most three
+/* Percent flicker "after denoising" (doc/metrics.md): for a sine-like flicker (at most three
  * significant harmonics, not square-like) take the extremes over one period of the fitted
  * mean plus harmonics, not those of noisy samples, which the noise pushes outward; each
  * harmonic below the resolvable limit is divided by the recovery's measured transfer

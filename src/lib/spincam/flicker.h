@@ -1,4 +1,4 @@
-/* Flicker metrics (the definitions of FLICKER.md) and the flicker report of one source.
+/* Flicker metrics (defined in doc/metrics.md) and the flicker report of one source.
  *
  * Every metric is a sc_metric: a finite value, or "not available" with the reason a
  * person should read ("n/a: capture holds 0.6 periods, needs >= 1"). Metrics that are
