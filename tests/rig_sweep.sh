@@ -21,6 +21,10 @@ expect_status 0 timeout 60 "$tmp/sweep" --timeout 500ms --freqs 100,1kHz,2kHz,96
     --capture "$tmp/capture-reset {step} {achieved} {out}" --csv "$tmp/sweep.csv" --json "$tmp/sweep.json" --tolerance 0.5%
 expect_no_crash
 expect_err "step 1 (1000.000000 Hz): the rig reset during the capture"
+# one progress line per step, "(k/N) step i: ..."
+expect_err "(1/4) step 0: 100.000000 Hz achieved, 100.000000 Hz measured, within tolerance"
+expect_err "(4/4) step 3: 95808.383234 Hz achieved, 97724.550899 Hz measured, outside tolerance"
+[ "$(grep -c '^spincam rig sweep: ([1-4]/4) step ' "$tmp/err")" = 4 ] || { cat "$tmp/err"; fail "not one progress line per step"; }
 [ "$(wc -l < "$tmp/sweep.csv")" = 5 ] || { cat "$tmp/sweep.csv"; fail "CSV should hold a header and 4 rows"; }
 head -1 "$tmp/sweep.csv" | grep -q '^step,status,commanded_hz,commanded_duty,clock_hz,tolerance,achieved_hz,period_cycles,duty,measured_hz,relative_error,percent_flicker,amplitude_response,within_tolerance,source_x,source_y,frame,reason$' \
     || fail "CSV header"

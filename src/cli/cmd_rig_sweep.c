@@ -671,7 +671,17 @@ int rig_sweep_main(int argc, char **argv)
                     rec->row.commanded_hz, rec->reason);
             lost = 1;
         } else if (rec->failed) {
-            fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): failed: %s\n", i, rec->row.commanded_hz, rec->reason);
+            fprintf(stderr, "spincam " CMD ": (%zu/%zu) step %zu (%.6f Hz): failed: %s\n", i + 1, o.nfreqs, i,
+                    rec->row.commanded_hz, rec->reason);
+        } else {
+            /* One line per step: where the sweep is and what it measured. */
+            fprintf(stderr, "spincam " CMD ": (%zu/%zu) step %zu: %.6f Hz achieved, ", i + 1, o.nfreqs, i,
+                    rec->row.achieved_hz);
+            if (isfinite(rec->row.measured_hz))
+                fprintf(stderr, "%.6f Hz measured, %s\n", rec->row.measured_hz,
+                        rec->row.within ? "within tolerance" : "outside tolerance");
+            else
+                fprintf(stderr, "no flicker measured\n");
         }
         if (append_record(csv, !stream, rec, &err) != 0) {
             fprintf(stderr, "spincam " CMD ": %s: %s\n", csv_name, err.message);
