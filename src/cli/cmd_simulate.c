@@ -29,6 +29,16 @@ static void usage(void)
            "The scene format is described in spincam-scene(5).\n");
 }
 
+/* "rendering 45 %" on a terminal's stderr, rewritten in place. */
+static void show_progress(void *data, size_t done, size_t total)
+{
+    (void)data;
+    fprintf(stderr, "\rspincam simulate: rendering %3.0f %% (%zu of %zu time steps)", 100.0 * (double)done / (double)total,
+            done, total);
+    if (done == total)
+        fputc('\n', stderr);
+}
+
 int sc_cli_simulate(int argc, char **argv)
 {
     static const char *cmd = "simulate";
@@ -126,6 +136,11 @@ int sc_cli_simulate(int argc, char **argv)
     enum { OUT_FRAME, OUT_PSF, OUT_VIDEO, OUT_TRUTH, OUT_COUNT };
     sc_atomic_file outs[OUT_COUNT];
     memset(outs, 0, sizeof outs);
+    /* Long renders (up to tens of seconds) say where they are, on a terminal only. */
+    if (cli_stderr_is_tty()) {
+        opts.progress = show_progress;
+        opts.progress_data = NULL;
+    }
     if (sc_simulate_frame(&scene, &opts, &frame, &info, &notes, &err) != SC_OK ||
         sc_atomic_begin(&outs[OUT_FRAME], out_path, SC_OUTPUT_BINARY, &err) != SC_OK ||
         sc_image_write_to(&outs[OUT_FRAME], &frame, 1, info.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32,

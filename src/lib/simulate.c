@@ -18,6 +18,8 @@ void sc_simulate_options_init(sc_simulate_options *o)
     o->time_model = -1;
     o->time_steps = 0;
     o->max_memory_bytes = 0;
+    o->progress = NULL;
+    o->progress_data = NULL;
 }
 
 static sc_status object_points(const sc_source *src, sc_render_source *rs, sc_error *err)
@@ -316,6 +318,8 @@ sc_status sc_simulate_frame(const sc_scene *sc, const sc_simulate_options *opts,
             lit = 1;
         }
         info->lit_substeps += (size_t)lit;
+        if (opts->progress && ((k + 1) % (N / 100 + 1) == 0 || k + 1 == N))
+            opts->progress(opts->progress_data, k + 1, N);
     }
     info->substeps = N;
     if ((st = sc_image_alloc(out, sc->sensor.width, sc->sensor.height, err)) != SC_OK)

@@ -53,6 +53,10 @@ typedef struct sc_simulate_options {
     size_t time_steps;        /* N_E override for the discrete model (0 = the scene's) */
     size_t max_memory_bytes;  /* refuse (SC_ERR_LIMIT) a frame or truth video needing more;
                                  0 = no limit */
+    /* Called (when not NULL) about every 1 % of the frame's time steps and at the end,
+     * with the steps done and their total: a long render can show where it is. */
+    void (*progress)(void *data, size_t done, size_t total);
+    void *progress_data;
 } sc_simulate_options;
 
 void sc_simulate_options_init(sc_simulate_options *opts);
