@@ -6,6 +6,7 @@
 #include <spincam/json.h>
 
 #include <math.h>
+#include <spincam/capture.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -222,18 +223,27 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
 }
 
 static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, size_t frames,
-                             sc_atomic_file *out, size_t max_bytes, sc_error *err)
+                             sc_atomic_file *out, const sc_simulate_options *opts, sc_error *err)
 {
+    size_t max_bytes = opts ? opts->max_memory_bytes : 0;
     size_t W = sc->sensor.width, H = sc->sensor.height, n = W * H;
-    /* Every page is held until the file is written: bounded before the first. */
-    double need = (double)n * ((double)frames * sizeof(float) + sizeof(double));
+    /* Written page by page: one page and its accumulator are held at a time (an output
+     * that cannot seek, a FIFO or a device, also holds the compressed file). */
+    double need = (double)n * (sizeof(float) + sizeof(double));
     if (max_bytes && need > (double)max_bytes)
-        return sc_error_set(err, SC_ERR_LIMIT, "%s: the truth video (%zu frames of %zux%zu) needs %.3g MiB, over "
-                            "the memory limit of %.3g MiB (fewer video_frames, or --max-memory raises it)",
-                            sc->path, frames, W, H, need / 1048576.0, (double)max_bytes / 1048576.0);
-    sc_image *pages = calloc(frames, sizeof *pages);
+        return sc_error_set(err, SC_ERR_LIMIT, "%s: a page of the truth video (%zux%zu) needs %.3g MiB, over "
+                            "the memory limit of %.3g MiB (a smaller sensor, or --max-memory raises it)",
+                            sc->path, W, H, need / 1048576.0, (double)max_bytes / 1048576.0);
+    sc_image page = {0};
     double *acc = malloc(n * sizeof *acc);
-    sc_status st = pages && acc ? SC_OK : sc_error_set(err, SC_ERR_NOMEM, "out of memory for the truth video");
+    sc_status st = acc ? sc_image_alloc(&page, W, H, err)
+                       : sc_error_set(err, SC_ERR_NOMEM, "out of memory for the truth video");
+    sc_image_pages *writer = NULL;
+    sc_image_write_options wo;
+    sc_simulate_write_options(opts, &wo);
+    if (st == SC_OK)
+        st = sc_image_pages_begin(out, frames, (uint64_t)n * frames * sizeof(float), SC_SAMPLE_FLOAT32, &wo,
+                                  &writer, err);
     double E = sc->rotation.schedule.exposure_s, dt = E / (double)frames;
     for (size_t p = 0; p < frames && st == SC_OK; p++) {
         memset(acc, 0, n * sizeof *acc);
@@ -246,15 +256,16 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
             if (e > 0)
                 sc_render_object(acc, W, H, &rs[i], x, y, e);
         }
-        st = sc_image_alloc(&pages[p], W, H, err);
-        for (size_t j = 0; j < n && st == SC_OK; j++)
-            pages[p].data[j] = (float)acc[j];
+        for (size_t j = 0; j < n; j++)
+            page.data[j] = (float)acc[j];
+        st = sc_image_pages_add(writer, &page, err);
     }
-    if (st == SC_OK)
-        st = sc_image_write_to(out, pages, frames, SC_SAMPLE_FLOAT32, NULL, err);
-    for (size_t p = 0; pages && p < frames; p++)
-        sc_image_free(&pages[p]);
-    free(pages);
+    if (writer) {
+        sc_error end_err;
+        sc_status end = sc_image_pages_end(writer, st ? &end_err : err);
+        st = st ? st : end;
+    }
+    sc_image_free(&page);
     free(acc);
     return st;
 }
@@ -290,6 +301,19 @@ sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_optio
     cJSON_AddNumberToObject(root, "time_steps", (double)steps);
     sc_json_add_number(root, "rotation_per_step_deg", steps ? sc_rotation_sweep_deg(rot) / (double)steps : NAN);
     sc_json_add_number(root, "exposure_s", E);
+    {
+        cJSON *cap = cJSON_AddObjectToObject(root, "capture");
+        cJSON_AddStringToObject(cap, "architecture", sc_architecture_name(sc->capture.arch));
+        sc_capture_gate g;
+        if (sc->capture.arch != SC_ARCH_SPINNING_GRATING && sc_capture_gate_build(sc, &g, NULL) == SC_OK) {
+            sc_json_add_number(cap, "row_time_s", sc->capture.row_time_s);
+            cJSON_AddNumberToObject(cap, "steps", (double)g.steps);
+            sc_json_add_number(cap, "step_s", g.step_s);
+            cJSON_AddNumberToObject(cap, "window_steps", (double)g.window_steps);
+            cJSON_AddNumberToObject(cap, "frame_rows", (double)g.rows_out);
+            sc_capture_gate_free(&g);
+        }
+    }
     sc_json_add_number(root, "rpm", rot->rpm);
     cJSON_AddStringToObject(root, "direction", rot->direction == SC_CCW ? "ccw" : "cw");
     sc_json_add_number(root, "start_angle_deg", sc_scene_angle_at(&sc->rotation, 0));
@@ -330,7 +354,7 @@ sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_optio
             strcat(video, ".video.tif");
             st = sc_atomic_begin(video_out, video, SC_OUTPUT_BINARY, err);
             if (st == SC_OK)
-                st = write_video(sc, rs, frames, video_out, opts ? opts->max_memory_bytes : 0, err);
+                st = write_video(sc, rs, frames, video_out, opts, err);
             const char *base = strrchr(video, '/');
             cJSON *v = cJSON_AddObjectToObject(root, "video");
             cJSON_AddStringToObject(v, "file", base ? base + 1 : video);

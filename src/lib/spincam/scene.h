@@ -198,8 +198,42 @@ typedef struct sc_calibration_spec {
     size_t frames_averaged;  /* noisy frames averaged (1 = none) */
 } sc_calibration_spec;
 
+/* ---- Capture architecture (opt-in; spincam-scene(5), CAPTURE) ----
+ * How the camera turns the light into a frame. The spinning grating (default) integrates
+ * the whole sensor over the exposure while the PSF turns. The others gate rows in time:
+ * a rolling shutter exposes row r over [r, r + exposure_rows) row times; an ROI reads
+ * `roi_rows` rows again and again, each readout exposed for one frame time. Every
+ * architecture sees the same scene, photons (per the scene's exposure E), sensor and
+ * noise; the time axis runs from 0 with the photon rate photons / E. */
+typedef enum sc_architecture {
+    SC_ARCH_SPINNING_GRATING, /* the scene's optics turning with the rotation (today's model) */
+    SC_ARCH_RS_DIFFUSER,      /* rolling shutter behind a diffuser (a caustic PSF), no rotation */
+    SC_ARCH_ROI_GRATING,      /* a few rows read fast through the scene's optics held still */
+    SC_ARCH_RS_BANDING        /* rolling shutter, no optics: a defocused disk of the lamp */
+} sc_architecture;
+
+typedef struct sc_capture {
+    sc_architecture arch;
+    double row_time_s;        /* rolling shutter: one row time; ROI: the time to read one
+                                 row (a readout of roi_rows rows takes roi_rows of them) */
+    size_t exposure_rows;     /* rolling shutter: each row's exposure, in row times */
+    size_t roi_rows, roi_first_row; /* ROI: rows read, first of them */
+    double defocus_radius_px; /* banding: radius of the lamp's blur disk */
+    char *diffuser_path;      /* diffuser from a TIFF (resolved), else a generated caustic */
+    double diffuser_centre[2];/* the PSF's origin in that TIFF; NaN = its centre */
+    size_t caustic_size_px;   /* generated caustic: square extent, pixels */
+    double caustic_corr_px;   /* correlation length of the diffuser's random surface */
+    double caustic_spread_px; /* rms ray deflection at the sensor */
+    unsigned long caustic_seed;
+    double diffuser_efficiency; /* light the diffuser passes (default 1) */
+} sc_capture;
+
+/* Name of an architecture as the scene file spells it. */
+const char *sc_architecture_name(sc_architecture a);
+
 typedef struct sc_scene {
     char *path;              /* the scene file (copied), for messages */
+    sc_capture capture;      /* default: the spinning grating */
     sc_optics optics;
     sc_scene_rotation rotation;
     sc_time_model time_model;
@@ -211,6 +245,9 @@ typedef struct sc_scene {
     sc_calibration_spec calibration;
     double substep_px;       /* sub-step rule: max motion per sub-step (default 0.5 px) */
     size_t video_frames;     /* truth video pages for extended scenes */
+    sc_image_read_options image_limits; /* the loader's caller's limits on the images the scene
+                                           names (sprites, a measured PSF), read at load or
+                                           at render time */
 } sc_scene;
 
 /* Sensor presets by name ("canon-5d3-iso800", "mv-2056x1542"); SC_ERR_INVALID if unknown.
@@ -220,6 +257,13 @@ sc_status sc_sensor_preset(const char *name, sc_sensor *out, sc_error *err);
 /* Reads and checks a scene file. Errors name the file and the field path. Notes (a sweep
  * longer than the PSF's rotational period) are appended to notes (may be NULL). */
 sc_status sc_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
+/* The same within the caller's limits (NULL: the library's defaults, as sc_scene_load): the
+ * images the scene names (sprites, a measured PSF) are read within limits->max_pixels and
+ * limits->max_bytes, and the renders that turn peak_lobe_electrons into photons (one
+ * sensor-sized image each) are refused before they start when they need more than
+ * limits->max_bytes (0: no limit). */
+sc_status sc_scene_load_limited(const char *path, const sc_image_read_options *limits, sc_scene *scene,
+                                sc_notes *notes, sc_error *err);
 void sc_scene_free(sc_scene *scene);
 
 /* Position of a source's path at time t. */

@@ -57,7 +57,13 @@ typedef struct sc_simulate_options {
      * with the steps done and their total: a long render can show where it is. */
     void (*progress)(void *data, size_t done, size_t total);
     void *progress_data;
+    sc_tiff_compression compression; /* of every TIFF written (frame, calibration, truth
+                                        video); float32 pages without a predictor, so that
+                                        readers without extra codecs open them */
 } sc_simulate_options;
+
+/* How the simulator's TIFFs are encoded under opts (NULL: the defaults). */
+void sc_simulate_write_options(const sc_simulate_options *opts, sc_image_write_options *wo);
 
 void sc_simulate_options_init(sc_simulate_options *opts);
 
