@@ -33,6 +33,16 @@ static void usage(void)
            "The scene format is described in spincam-scene(5).\n");
 }
 
+/* "rendering 45 %" on a terminal's stderr, rewritten in place. */
+static void show_progress(void *data, size_t done, size_t total)
+{
+    (void)data;
+    fprintf(stderr, "\rspincam simulate: rendering %3.0f %% (%zu of %zu time steps)", 100.0 * (double)done / (double)total,
+            done, total);
+    if (done == total)
+        fputc('\n', stderr);
+}
+
 int sc_cli_simulate(int argc, char **argv)
 {
     static const char *cmd = "simulate";
@@ -56,7 +66,7 @@ int sc_cli_simulate(int argc, char **argv)
     long v;
     opterr = 0;
     optind = 1;
-    while ((c = getopt_long(argc, argv, "o:vhV", longopts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, ":o:vhV", longopts, NULL)) != -1) {
         switch (c) {
         case 'o':
             out_path = optarg;
@@ -103,8 +113,10 @@ int sc_cli_simulate(int argc, char **argv)
             return EXIT_OK;
         case 'V':
             return cli_version(cmd);
+        case ':':
+            return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
         default:
-            return cli_usage_error(cmd, "option '%s' is unknown or lacks its value", argv[optind - 1]);
+            return cli_unknown_option(cmd, argv[optind - 1], longopts);
         }
     }
     if (optind >= argc)
@@ -140,6 +152,11 @@ int sc_cli_simulate(int argc, char **argv)
     enum { OUT_FRAME, OUT_PSF, OUT_VIDEO, OUT_TRUTH, OUT_COUNT };
     sc_atomic_file outs[OUT_COUNT];
     memset(outs, 0, sizeof outs);
+    /* Long renders (up to tens of seconds) say where they are, on a terminal only. */
+    if (cli_stderr_is_tty()) {
+        opts.progress = show_progress;
+        opts.progress_data = NULL;
+    }
     sc_image_write_options wo;
     sc_simulate_write_options(&opts, &wo);
     if (sc_simulate_frame(&scene, &opts, &frame, &info, &notes, &err) != SC_OK ||
