@@ -126,6 +126,30 @@ static void test_cut_off(const sc_calibration *cal)
     CHECK_CONTAINS(err.message, "edge.json: every source is cut off by the image border");
 }
 
+/* A PSF of period 180 deg (a single-axis grating) is refused by the analyser and by the
+ * recovery itself, not solved as if its lobes lay 90 deg apart. */
+static void test_geometry(const sc_calibration *cal, const sc_image *frame)
+{
+    sc_calibration other = *cal;
+    sc_psf psf = cal->psfs[0];
+    psf.period_deg = 180;
+    other.psfs = &psf;
+    sc_analyser_options o;
+    sc_analyser *an;
+    sc_error err;
+    options(&o);
+    CHECK(sc_analyser_new(&other, &o, &an, &err) == SC_ERR_UNSUPPORTED && !an, "period 180 accepted");
+    CHECK_CONTAINS(err.message, "period_deg is 180");
+    sc_rotation rot = {W / 6.0, E, SC_CCW, 0, 0};
+    sc_signal sig;
+    CHECK(sc_recover_signal(frame, &other, STAR.cx, STAR.cy, &rot, NULL, &sig, &err) == SC_ERR_UNSUPPORTED,
+          "the recovery accepted period 180");
+    psf.period_deg = 90;
+    psf.lobe_angle_deg[1] += 20;
+    CHECK(sc_analyser_new(&other, &o, &an, &err) == SC_ERR_INVALID && !an, "a lobe 20 deg off accepted");
+    CHECK_CONTAINS(err.message, "lobe k must lie k periods from lobe 0");
+}
+
 typedef struct job {
     sc_analyser *an;
     const sc_image *frame;
@@ -158,6 +182,7 @@ int main(void)
 
     const sine_arg sa = {5000, 0.3, 0.7}, sb = {3100, 0.5, 2.0};
     sc_image fa = make_frame(&sa), fb = make_frame(&sb);
+    test_geometry(&cal, &fa);
     sc_analyser_options o;
     options(&o);
     sc_analyser *an;

@@ -1,6 +1,7 @@
 /* The analyser's life: options, presets, checks at creation, the pool of spectrum
  * contexts its runs share. The per-frame work is analyser_run.c's. */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <spincam/analyser.h>
@@ -97,6 +98,13 @@ sc_status sc_analyser_new(const sc_calibration *cal, const sc_analyser_options *
     sc_status st = check_options(opts, err);
     if (st)
         return st;
+    for (size_t i = 0; i < cal->count; i++) {
+        char where[4200];
+        snprintf(where, sizeof where, "%s: sources[%zu]", opts->calibration_name ? opts->calibration_name
+                                                                                : "calibration", i);
+        if ((st = sc_psf_check_geometry(&cal->psfs[i], where, err)))
+            return st;
+    }
     sc_analyser *an = calloc(1, sizeof *an);
     if (!an)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");

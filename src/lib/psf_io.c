@@ -4,6 +4,7 @@
 #include <spincam/psf.h>
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,6 +16,30 @@
 #define CALIB_MAX_DN 1e9
 #define CALIB_MAX_SIDE ((size_t)1 << 20)
 #define CALIB_MAX_PX ((double)CALIB_MAX_SIDE)
+
+/* A kernel's fingerprint (64-bit FNV-1a over its size and its float32 samples' bit
+ * patterns, least significant byte first whatever the host's order), recorded in the JSON
+ * so that a JSON moved beside another calibration's kernels is refused instead of
+ * silently read with them. */
+static unsigned long long fnv1a_word(unsigned long long h, uint64_t w, int bytes)
+{
+    for (int i = 0; i < bytes; i++)
+        h = (h ^ ((w >> (8 * i)) & 0xff)) * 0x100000001b3ULL;
+    return h;
+}
+
+static unsigned long long kernel_checksum(const sc_image *k)
+{
+    unsigned long long h = 0xcbf29ce484222325ULL;
+    h = fnv1a_word(h, k->width, 8);
+    h = fnv1a_word(h, k->height, 8);
+    for (size_t i = 0; i < k->width * k->height; i++) {
+        uint32_t bits;
+        memcpy(&bits, &k->data[i], sizeof bits);
+        h = fnv1a_word(h, bits, 4);
+    }
+    return h;
+}
 
 /* "dir/calib.json" + i -> "dir/calib.kernel<i>.tif" (full path) and its base name. */
 static void kernel_path(const char *json_path, size_t i, char *full, size_t size, const char **base)
@@ -83,6 +108,9 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
         sc_json_add_number(s, "wavelength_nm", p->wavelength_nm);
         sc_json_add_number(s, "cross_order_ratio", p->cross_order_ratio);
         cJSON_AddStringToObject(s, "kernel", base);
+        char sum[32];
+        snprintf(sum, sizeof sum, "fnv1a64:%016llx", kernel_checksum(&p->kernel));
+        cJSON_AddStringToObject(s, "kernel_checksum", sum);
         sc_json_add_number(s, "kernel_cx", p->kernel_cx);
         sc_json_add_number(s, "kernel_cy", p->kernel_cy);
         cJSON_AddItemToArray(srcs, s);
@@ -102,12 +130,50 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
     return st;
 }
 
+/* The kernel named in the JSON is a file beside it (what sc_calibration_save writes): a
+ * bare name, resolved in the JSON's directory, its checksum (when recorded) matching. */
+static sc_status load_kernel(const sc_json_field *f, const char *json_path, size_t index, sc_psf *p,
+                             sc_error *err)
+{
+    sc_json_field m;
+    const char *kname, *sum = NULL;
+    sc_status st;
+    if ((st = sc_json_member(f, "kernel", 1, &m, err)) || (st = sc_json_string(&m, &kname, err)))
+        return st;
+    if (!kname[0] || strchr(kname, '/') || !strcmp(kname, ".") || !strcmp(kname, ".."))
+        return sc_error_set(err, SC_ERR_INVALID, "%s: %s: '%s' is not a file name: a calibration's kernels "
+                            "lie beside its JSON, named without a directory", json_path, m.path, kname);
+    if ((st = sc_json_member(f, "kernel_checksum", 0, &m, err)) || (m.node && (st = sc_json_string(&m, &sum, err))))
+        return st;
+    char path[4096];
+    const char *slash = strrchr(json_path, '/');
+    if (!slash)
+        snprintf(path, sizeof path, "%s", kname);
+    else
+        snprintf(path, sizeof path, "%.*s/%s", (int)(slash - json_path), json_path, kname);
+    if ((st = sc_image_read(path, NULL, 0, &p->kernel, err))) {
+        if (st == SC_ERR_IO)
+            sc_error_prefix(err, "%s: sources[%zu]: its kernel must lie beside it (move or copy a calibration's "
+                            "JSON and kernel TIFFs together)", json_path, index);
+        return st;
+    }
+    if (sum) {
+        char got[32];
+        snprintf(got, sizeof got, "fnv1a64:%016llx", kernel_checksum(&p->kernel));
+        if (strcmp(got, sum))
+            return sc_error_set(err, SC_ERR_INVALID, "%s: sources[%zu]: %s is not the kernel this calibration was "
+                                "written with (checksum %s, recorded %s): another calibration's kernel, or the "
+                                "JSON moved without its own", json_path, index, path, got, sum);
+    }
+    return SC_OK;
+}
+
 static sc_status load_source(const sc_json_field *f, const char *json_path, size_t index, sc_psf *p,
                              sc_error *err)
 {
     static const char *const keys[] = {"x", "y", "background_dn", "noise_dn", "dc_peak_dn",
         "dc_saturated", "saturated_pixels", "period_deg", "lobes", "r_min_px", "r_max_px",
-        "angular_fwhm_deg", "lobe_snr", "kernel", "kernel_cx", "kernel_cy",
+        "angular_fwhm_deg", "lobe_snr", "kernel", "kernel_checksum", "kernel_cx", "kernel_cy",
         "sin_diffraction", "wavelength_nm", "cross_order_ratio", NULL};
     static const char *const lobe_keys[] = {"angle_deg", "radius_px", "measured", NULL};
     sc_status st;
@@ -170,21 +236,18 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
             return st;
         k++;
     }
-    const char *kname;
-    if ((st = sc_json_member(f, "kernel", 1, &m, err)) || (st = sc_json_string(&m, &kname, err)))
+    char where[64];
+    snprintf(where, sizeof where, "sources[%zu]", index);
+    if ((st = sc_psf_check_geometry(p, where, err))) {
+        sc_error_prefix(err, "%s", json_path);
         return st;
-    char path[4096];
-    const char *slash = strrchr(json_path, '/');
-    if (kname[0] == '/' || !slash)
-        snprintf(path, sizeof path, "%s", kname);
-    else
-        snprintf(path, sizeof path, "%.*s/%s", (int)(slash - json_path), json_path, kname);
-    if ((st = sc_image_read(path, NULL, 0, &p->kernel, err)))
+    }
+    if ((st = load_kernel(f, json_path, index, p, err)))
         return st;
     if (!(p->kernel_cx >= 0 && p->kernel_cy >= 0 && p->kernel_cx <= (double)p->kernel.width - 1 &&
           p->kernel_cy <= (double)p->kernel.height - 1))
-        return sc_error_set(err, SC_ERR_INVALID, "%s: sources[%zu]: kernel centre lies outside %s",
-                            json_path, index, path);
+        return sc_error_set(err, SC_ERR_INVALID, "%s: sources[%zu]: kernel centre lies outside its %zux%zu "
+                            "kernel", json_path, index, p->kernel.width, p->kernel.height);
     return SC_OK;
 }
 

@@ -108,6 +108,10 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
                             x, y, frame->width, frame->height);
     if ((st = sc_calibration_check_frame_size(cal, frame, err)))
         return st;
+    /* An in-memory calibration never went through the loader's checks. */
+    for (size_t i = 0; i < cal->count; i++)
+        if ((st = sc_psf_check_geometry(&cal->psfs[i], "calibration", err)))
+            return st;
     double bg, sigma;
     if ((st = sc_image_background(frame, &bg, &sigma, err)))
         return st;

@@ -11,6 +11,9 @@
 #include <spincam/image.h>
 
 #define SC_PSF_MAX_LOBES 8
+/* The grating spincam models: a double-axis grating, first-order lobes every 90 deg. */
+#define SC_PSF_PERIOD_DEG 90.0
+#define SC_PSF_GRATING_LOBES 4
 
 /* One calibrated point source. Positions in pixels of the calibration image, levels in
  * the image's DN after background subtraction. */
@@ -74,6 +77,10 @@ sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_err
  * source, or the only one. */
 const sc_psf *sc_calibration_for(const sc_calibration *cal, double x, double y);
 void sc_calibration_free(sc_calibration *cal);
+/* Refuses a PSF whose geometry the solvers do not model: a period other than
+ * SC_PSF_PERIOD_DEG (SC_ERR_UNSUPPORTED), more lobes than SC_PSF_GRATING_LOBES, or lobe k
+ * not k periods from lobe 0 (SC_ERR_INVALID). `where` starts the message. */
+sc_status sc_psf_check_geometry(const sc_psf *psf, const char *where, sc_error *err);
 
 /* A calibration of one colour for a source of another: the first-order lobe radius the
  * frame shows about (x, y) (peak of the ring mean over 0.5 to 2 times psf's lobe radius;
