@@ -3,11 +3,11 @@
 # the report must recover each frequency within 0.5 %.
 . "$top_srcdir/tests/prelude.sh"
 . "$top_srcdir/tests/rig_simboard.sh"
+# Both subcommands are part of every build: one that fails or crashes on --help is a
+# failure of this test, never a skip.
 for cmd in simulate flicker; do
-    if ! "$SPINCAM" $cmd --help >"$tmp/help" 2>&1 || grep -q "This build does not include" "$tmp/help"; then
-        echo "SKIP: 'spincam $cmd' is not in this build yet (placeholder); this test runs once it is merged"
-        exit 77
-    fi
+    expect_status 0 "$SPINCAM" $cmd --help
+    expect_no_crash
 done
 start_board
 # The scene format belongs to `spincam simulate` (spincam-scene(5)); this scene holds

@@ -138,25 +138,31 @@ static void test_ieee1789(void)
 
 static void test_svm(void)
 {
-    /* Pure sine of depth d: one component C = d, SVM = d / T(f). */
-    const double freqs[] = {50, 100, 306.6, 1000, 1900};
-    CHECK_NEAR(sc_svm_threshold(306.6), 0.5 + 20 * exp(-30.66), 1e-12, "T at 306.6 Hz");
-    for (size_t i = 0; i < 5; i++) {
-        double f = freqs[i], d = 0.1, p[3] = {d, f, 0.7};
+    /* T(f) of FLICKER.md (CIE TN 006), evaluated outside the library (python3, double):
+     * the logistic's slope matters away from 306.6 Hz, the 20 exp(-f/10) term below 50 Hz. */
+    static const struct {
+        double f, t;
+    } table[] = {{10, 7.534649790335628}, {50, 0.3440526512357279}, {100, 0.2562753320102814},
+                 {306.6, 0.5000000000009673}, {1000, 0.9731901987301738}, {1900, 0.9997398031845127}};
+    for (size_t i = 0; i < sizeof table / sizeof table[0]; i++)
+        CHECK_NEAR(sc_svm_threshold(table[i].f), table[i].t, 1e-12 * table[i].t, "T(f)");
+    /* Pure sine of depth d: one component C = d, SVM = d / T(f), T from the table. */
+    for (size_t i = 1; i < sizeof table / sizeof table[0]; i++) {
+        double f = table[i].f, d = 0.1, p[3] = {d, f, 0.7};
         sc_signal s;
         synth_make(&s, 2000, 40000, wave_sine, p, 0, NULL);
         sc_flicker_report r;
         if (analyze(&s, &r)) {
             CHECK(r.svm.available, "SVM n/a at %g Hz: %s", f, r.svm.reason);
-            CHECK_NEAR(r.svm.value, d / sc_svm_threshold(f), 0.005 * d / sc_svm_threshold(f), "SVM");
+            CHECK_NEAR(r.svm.value, d / table[i].t, 0.005 * d / table[i].t, "SVM");
         }
         sc_flicker_report_free(&r);
         synth_free(&s);
     }
+    /* Two components, 0.1 at 100 Hz and 0.2 at 300 Hz: the Minkowski sum of order 3.7,
+     * 0.4809879380183941 (python3, as above). */
     double fc[2] = {100, 300}, c[2] = {0.1, 0.2};
-    double want = pow(pow(0.1 / sc_svm_threshold(100), 3.7) + pow(0.2 / sc_svm_threshold(300), 3.7),
-                      1 / 3.7);
-    CHECK_NEAR(sc_svm(fc, c, 2), want, 1e-12, "SVM of two components");
+    CHECK_NEAR(sc_svm(fc, c, 2), 0.4809879380183941, 1e-12, "SVM of two components");
 }
 
 /* Mod% of 1 + a sin(2 pi 50 t) + b sin(2 pi 500 t) from a dense evaluation of the

@@ -58,7 +58,10 @@ int main(void)
                (double)((nx - 1) * ny * nz + 2 * nx * (ny - 1) * nz + 3 * nx * ny * (nz - 1)), 1e-9,
                "TV of a ramp");
 
-    /* The exact prox is the minimiser: its objective is below the approximation's. */
+    /* The approximation must achieve most of the decrease the exact prox achieves from
+     * the do-nothing answer x = v (which any prox beats): (fa - fe) <= 0.25 (fv - fe); it
+     * keeps 12.5 %, 2.6 % and 0.4 % of that gap at the three lambdas, x = v keeps 100 %.
+     * (A check that fe <= fa would hold for any output of the approximation.) */
     double errs[3];
     double lams[3] = {0.04, 0.01, 0.0025};
     for (int s = 0; s < 3; s++) {
@@ -66,7 +69,10 @@ int main(void)
         exact_prox(v, xe, nx, ny, nz, l);
         sc_prox3d_tv_haar_f(v, xa, nx, ny, nz, l[0], l[1], l[2]);
         double fe = prox_objective(xe, v, nx, ny, nz, l), fa = prox_objective(xa, v, nx, ny, nz, l);
-        CHECK(fe <= fa + 1e-6, "exact prox objective %.9g above the approximation's %.9g", fe, fa);
+        double fv = prox_objective(v, v, nx, ny, nz, l);
+        fprintf(stderr, "lambda %g: objective exact %.9g, approximation %.9g, x = v %.9g\n", lams[s], fe, fa, fv);
+        CHECK(fv > fe && fa - fe <= 0.25 * (fv - fe), "lambda %g: the approximation's objective %.9g keeps more "
+              "than 25 %% of the gap between x = v (%.9g) and the exact prox (%.9g)", lams[s], fa, fv, fe);
         double e = 0, dv = 0;
         for (size_t i = 0; i < n; i++) {
             e += ((double)xa[i] - xe[i]) * ((double)xa[i] - xe[i]);

@@ -36,7 +36,10 @@ static int test_checks = 0;
 static inline int test_report(const char *name)
 {
     fprintf(stderr, "%s: %d checks, %d failed\n", name, test_checks, test_failures);
-    return test_failures ? 1 : 0;
+    /* A test that checked nothing proves nothing: it fails. */
+    if (test_checks == 0)
+        fprintf(stderr, "%s: no check ran\n", name);
+    return test_failures || test_checks == 0 ? 1 : 0;
 }
 
 #endif
