@@ -36,6 +36,21 @@ expect_out "duty cycle"
 d=$(sed -n 's/^  duty cycle *\([0-9.]*\) %.*/\1/p' "$tmp/out")
 awk -v d="$d" 'BEGIN { exit !(d > 28 && d < 32) }' || fail "round trip: duty $d %, truth 30"
 
+# --threads: frames analysed at once report exactly what one thread reports, messages in
+# frame order (a missing frame among them).
+expect_status 1 "$SPINCAM" flicker frame.tif frame-b.tif missing.tif frame.tif --calib cal/calib.json $rig \
+    --json one.json
+cp "$tmp/out" one.out
+cp "$tmp/err" one.err
+expect_status 1 "$SPINCAM" flicker frame.tif frame-b.tif missing.tif frame.tif --calib cal/calib.json $rig \
+    --json three.json --threads 3
+cmp -s "$tmp/out" one.out || fail "--threads 3 changed the text report"
+cmp -s "$tmp/err" one.err || { diff one.err "$tmp/err" >&2; fail "--threads 3 changed the messages"; }
+cmp -s three.json one.json || fail "--threads 3 changed the JSON report"
+grep -q "missing.tif" one.err || fail "the missing frame was not reported"
+expect_status 2 "$SPINCAM" flicker frame.tif --calib cal/calib.json $rig --threads 0
+expect_err "--threads"
+
 # Moved alone: refused, saying that the kernels must come along.
 mkdir moved
 cp cal/calib.json moved/

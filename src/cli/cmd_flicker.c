@@ -5,6 +5,7 @@
 
 #include <getopt.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -21,6 +22,8 @@ static const char *const CMD = "flicker";
 /* Longer than 10 s or faster than 1e6 rpm is not a spinning-grating capture. */
 #define MAX_EXPOSURE_S 10.0
 #define MAX_RPM 1e6
+/* Frames analysed at once: more threads than this is no capture station's machine. */
+#define MAX_THREADS 256
 
 static void usage(void)
 {
@@ -47,6 +50,7 @@ static void usage(void)
            "                          iterations (see spincam-flicker(1))\n"
            "      --rpm-uncertainty U relative 1-sigma of --rpm (0.1%%, 0.001; default 0.1%%)\n"
            "      --exposure-uncertainty U  relative 1-sigma of --exposure (default 0.1%%)\n"
+           "      --threads N         analyse N frames at once (default 1)\n"
            "      --reference X,Y=FREQ  the source at X,Y flickers at FREQ (e.g. the rig's LED):\n"
            "                          calibrates the time base of every source on it\n"
            "      --json FILE         write the report as JSON (schema spincam-flicker/1)\n"
@@ -62,6 +66,7 @@ static void usage(void)
 typedef struct flicker_args {
     const char *psf, *calib, *json, *csv, *plot;
     int have_exposure, have_rpm, quiet;
+    long threads;
     sc_analyser_options analyser;
     sc_point sources[MAX_SOURCES];
     sc_image_read_options read;
@@ -128,7 +133,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         {"rpm-uncertainty", required_argument, NULL, 'U'},
         {"exposure-uncertainty", required_argument, NULL, 'E'},
         {"reference", required_argument, NULL, 'R'},
-        {"find-sources", no_argument, NULL, 'F'},
+        {"find-sources", no_argument, NULL, 'F'}, {"threads", required_argument, NULL, 'T'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'X'},
         {"max-memory", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
@@ -202,6 +207,10 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'P': a->plot = optarg; break;
         case 'q': a->quiet = 1; break;
         case 'F': o->find_sources = 1; break;
+        case 'T':
+            if (cli_integer(CMD, "--threads", optarg, 1, MAX_THREADS, &a->threads))
+                return EXIT_USAGE;
+            break;
         case 'c':
             if (cli_channel(CMD, optarg, &a->read))
                 return EXIT_USAGE;
@@ -359,6 +368,46 @@ static sc_report_entry *collect_entries(char **paths, const frame_result *res, s
     return e;
 }
 
+/* Frames shared out to --threads workers: each takes the next frame not yet taken. */
+typedef struct frame_queue {
+    sc_analyser *an;
+    char **paths;
+    const sc_image_read_options *read;
+    frame_result *res;
+    size_t frames, next;
+    pthread_mutex_t lock;
+} frame_queue;
+
+static void *frame_worker(void *arg)
+{
+    frame_queue *q = arg;
+    for (;;) {
+        pthread_mutex_lock(&q->lock);
+        size_t f = q->next < q->frames ? q->next++ : q->frames;
+        pthread_mutex_unlock(&q->lock);
+        if (f == q->frames)
+            return NULL;
+        analyse_frame(q->an, q->paths[f], q->read, &q->res[f]);
+    }
+}
+
+/* Analyses every frame on `threads` threads (the calling one among them); what each frame
+ * says is printed afterwards in frame order, as one thread would have printed it. */
+static void analyse_parallel(sc_analyser *an, char **paths, const sc_image_read_options *read, frame_result *res,
+                             size_t frames, size_t threads)
+{
+    frame_queue q = {an, paths, read, res, frames, 0, PTHREAD_MUTEX_INITIALIZER};
+    pthread_t *tid = calloc(threads, sizeof *tid);
+    size_t started = 0;
+    for (; tid && started + 1 < threads && started + 1 < frames; started++)
+        if (pthread_create(&tid[started], NULL, frame_worker, &q))
+            break; /* fewer threads than asked: the others share the frames */
+    frame_worker(&q);
+    for (size_t i = 0; i < started; i++)
+        pthread_join(tid[i], NULL);
+    free(tid);
+}
+
 static int analyse_frames(const flicker_args *a, sc_analyser *an, char **paths, size_t frames)
 {
     sc_error err;
@@ -368,9 +417,12 @@ static int analyse_frames(const flicker_args *a, sc_analyser *an, char **paths, 
         return cli_data_error(CMD, &err);
     }
     size_t failed = 0, analysed = 0;
-    int rc = EXIT_OK;
+    int rc = EXIT_OK, parallel = a->threads > 1 && frames > 1;
+    if (parallel)
+        analyse_parallel(an, paths, &a->read, res, frames, (size_t)a->threads);
     for (size_t f = 0; f < frames; f++) {
-        analyse_frame(an, paths[f], &a->read, &res[f]);
+        if (!parallel)
+            analyse_frame(an, paths[f], &a->read, &res[f]);
         failed += print_frame(&res[f]);
         analysed += res[f].reports.count;
         /* Out of memory ends the run: what follows would fail the same way. */
@@ -412,6 +464,7 @@ int sc_cli_flicker(int argc, char **argv)
     sc_analyser_options_init(&a.analyser);
     sc_image_read_options_init(&a.read);
     a.read.max_bytes = a.analyser.max_memory_bytes = cli_default_max_memory();
+    a.threads = 1;
     int done, rc = parse_args(argc, argv, &a, &done);
     if (rc != EXIT_OK || done)
         return rc;
