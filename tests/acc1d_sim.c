@@ -41,7 +41,7 @@ int acc_sim_prepare(const char *rel_path, unsigned long seed, acc_run **out, cha
     sc_simulate_options_init(&so);
     so.seed = seed;
     const char *stage = "scene did not load";
-    sc_status st = sc_scene_load(path, &r->scene, NULL, &err);
+    sc_status st = sc_simulate_scene_load(path, &r->scene, NULL, &err);
     sc_render_info info;
     if (!st) {
         stage = "frame";

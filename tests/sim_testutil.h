@@ -21,7 +21,7 @@ static inline void load_scene_text(const char *text, sc_scene *scene)
     }
     close(fd);
     sc_error err = {0};
-    if (sc_scene_load(path, scene, NULL, &err) != SC_OK) {
+    if (sc_simulate_scene_load(path, scene, NULL, &err) != SC_OK) {
         fprintf(stderr, "scene did not load: %s\n%s\n", err.message, text);
         unlink(path);
         exit(99);

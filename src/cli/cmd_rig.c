@@ -1,7 +1,7 @@
 /* spincam rig: drive the Arduino LED rig (spincam-rig firmware) over a serial port. */
 #include "cli.h"
-#include "cmd_rig.h"
 #include "cmd_rig_sweep.h"
+#include "rig_connection.h"
 
 #include <getopt.h>
 #include <math.h>
@@ -39,67 +39,6 @@ static void print_help(void)
            "set and status print the waveform the timer really makes: its frequency is\n"
            "16 MHz / (prescaler x period ticks), e.g. 95808.383234 Hz for 96 kHz.\n"
            "Exit status: 0 ok, 1 the rig could not be reached or refused, 2 bad usage.\n");
-}
-
-int rig_connection_option(rig_connection *conn, const char *cmd, int c, const char *arg)
-{
-    long v;
-    double t;
-    switch (c) {
-    case 'p':
-        conn->port = arg;
-        return 1;
-    case 'b':
-        if (cli_integer(cmd, "--baud", arg, 50, 4000000, &v))
-            return -1;
-        conn->opt.baud = (int)v;
-        return 1;
-    case 't':
-        if (cli_quantity(cmd, "--timeout", arg, SC_UNIT_TIME, SC_POSITIVE, &t))
-            return -1;
-        if (t < 0.01 || t > 600) {
-            cli_usage_error(cmd, "--timeout: '%s': expected 10ms to 600s", arg);
-            return -1;
-        }
-        conn->opt.timeout_ms = (unsigned)(t * 1000 + 0.5);
-        return 1;
-    case 'W':
-        /* the boot wait is the board's, not the line's: independent of --timeout */
-        if (cli_quantity(cmd, "--boot-wait", arg, SC_UNIT_TIME, SC_POSITIVE, &t))
-            return -1;
-        if (t < 0.01 || t > 600) {
-            cli_usage_error(cmd, "--boot-wait: '%s': expected 10ms to 600s", arg);
-            return -1;
-        }
-        conn->opt.boot_ms = (unsigned)(t * 1000 + 0.5);
-        return 1;
-    default:
-        return 0;
-    }
-}
-
-sc_status rig_connect(const rig_connection *conn, const char *cmd, sc_serial_rig **rig, sc_serial_rig_info *info)
-{
-    sc_error err;
-    sc_status st = sc_serial_rig_open(conn->port, &conn->opt, rig, info, &err);
-    if (st != SC_OK)
-        cli_data_error(cmd, &err);
-    return st;
-}
-
-void rig_print_state(const sc_serial_rig_state *s)
-{
-    printf("mode: %s\n", sc_serial_rig_mode_name(s->mode));
-    printf("frequency: %.6f Hz (period %lu cycles = prescaler %u x %u ticks)\n", s->freq_hz, s->period_cycles,
-           s->prescaler, s->top + 1);
-    printf("duty: %.6f (high %lu of %lu cycles)\n", s->duty, s->high_cycles, s->period_cycles);
-    if (s->mode == SC_SERIAL_RIG_BURST) {
-        if (s->burst_every)
-            printf("burst: %u pulses every %u periods (%.6f Hz)%s\n", s->burst_count, s->burst_every,
-                   s->freq_hz / s->burst_every, "");
-        else
-            printf("burst: %u pulses, once%s\n", s->burst_count, s->burst_done ? " (done)" : "");
-    }
 }
 
 static int cmd_list(int argc, char **argv)

@@ -8,9 +8,9 @@
  * end the capture's process group, remove the temporary report and exit 128+signal
  * with one line saying what was kept. */
 #include "cli.h"
-#include "cmd_rig.h"
 #include "cmd_rig_sweep.h"
 #include "cmd_rig_sweep_step.h"
+#include "rig_connection.h"
 
 #include <dirent.h>
 #include <errno.h>

@@ -15,6 +15,8 @@ sc_status sweep_report(const sc_rigsweep_record *recs, size_t n, double toleranc
  * without cairo. */
 sc_status sweep_plot(const sc_rigsweep_record *recs, size_t n, double tolerance, const char *png_path, sc_error *err);
 /* spincam rig report SWEEP.csv [--json FILE] [--plot FILE.png] */
+/* The subcommands `spincam rig sweep` and `spincam rig report` (argv[0] is theirs). */
+int rig_sweep_main(int argc, char **argv);
 int rig_report_main(int argc, char **argv);
 
 #endif

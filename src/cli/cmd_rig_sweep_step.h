@@ -4,7 +4,7 @@
 #ifndef SPINCAM_CMD_RIG_SWEEP_STEP_H
 #define SPINCAM_CMD_RIG_SWEEP_STEP_H
 
-#include "cmd_rig.h"
+#include "rig_connection.h"
 
 #include <signal.h>
 #include <spincam/rigsweep.h>

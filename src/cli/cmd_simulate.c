@@ -112,7 +112,7 @@ int sc_cli_simulate(int argc, char **argv)
     sc_error err = {0};
     sc_notes notes = {0};
     sc_scene scene;
-    if (sc_scene_load(scene_path, &scene, &notes, &err) != SC_OK) {
+    if (sc_simulate_scene_load(scene_path, &scene, &notes, &err) != SC_OK) {
         sc_notes_free(&notes);
         return cli_data_error(cmd, &err);
     }

@@ -1,6 +1,6 @@
 /* Scene files: sources, their spectra, waveforms and paths. */
 #include "scene_parse.h"
-#include "simulate_render.h"
+#include "scene_text.h"
 
 #include <gsl/gsl_interp.h>
 #include <math.h>

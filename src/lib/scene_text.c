@@ -1,6 +1,6 @@
 /* Text sources: a built-in 5x7 bitmap font (capitals, digits, a few signs), each lit dot
  * a square of dot_px pixels, as lit points for the renderer. */
-#include "simulate_render.h"
+#include "scene_text.h"
 
 #include <ctype.h>
 #include <math.h>

@@ -1,7 +1,7 @@
 /* The spincam-rig firmware's line protocol (spincam-rig(1)) on a serial port. */
 #include <spincam/serial.h>
 
-#include "../firmware/rig_protocol.h"
+#include "rig_protocol.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -271,6 +271,12 @@ sc_status sc_simulate_frame(const sc_scene *sc, const sc_simulate_options *opts,
     if (!info)
         info = &local;
     memset(info, 0, sizeof *info);
+    /* A source given by its lobe level has no photons until the simulator set them. */
+    for (size_t i = 0; i < sc->source_count; i++)
+        if (sc->sources[i].peak_lobe_e > 0 && !(sc->sources[i].photons > 0))
+            return sc_error_set(err, SC_ERR_INVALID, "%s: sources[%zu]: peak_lobe_electrons not yet turned into "
+                                "photons (load with sc_simulate_scene_load, or call sc_simulate_resolve_brightness)",
+                                sc->path ? sc->path : "scene", i);
     sc_render_source *rs = NULL;
     sc_status st = sc_render_sources_prepare(sc, &rs, err);
     if (st != SC_OK)

@@ -4,6 +4,8 @@
 
 #include <spincam/simulate.h>
 
+#include "scene_text.h"
+
 /* A source ready to render: its PSF samples and the points that make up its object
  * (offsets from its path position, weights summing to 1; a point source is one point). */
 typedef struct sc_render_source {
@@ -22,11 +24,6 @@ size_t sc_render_place(double *acc, size_t width, size_t height, const sc_render
 /* The same without the grating: the object itself (for the truth video). */
 void sc_render_object(double *acc, size_t width, size_t height, const sc_render_source *rs, double x,
                       double y, double electrons);
-/* Text sources: 1 when every character has a glyph (else *bad is the first that has not). */
-int sc_text_supported(const char *text, char *bad);
-/* The lit points of text drawn with dots of dot_px pixels, centred on (0, 0), weight 1
- * each (ox, oy, w triples, malloc'd). */
-sc_status sc_text_points(const char *text, double dot_px, float **points, size_t *count, sc_error *err);
 /* Separable Gaussian blur in place (zero outside the image). */
 sc_status sc_render_blur(double *acc, size_t width, size_t height, double sigma, sc_error *err);
 

@@ -11,7 +11,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     sc_scene scene;
     sc_notes notes = {0};
     sc_error err;
-    if (sc_scene_load(path, &scene, &notes, &err) == SC_OK) {
+    if (sc_simulate_scene_load(path, &scene, &notes, &err) == SC_OK) {
         if (scene.sensor.width * scene.sensor.height <= 64 * 64) {
             sc_simulate_options o;
             sc_simulate_options_init(&o);

@@ -13,8 +13,10 @@
  * background, drift or wobble gets none of them (sensor presets only supply values).
  *
  * A source may instead give `peak_lobe_electrons`, the level of its brightest noise-free
- * pixel farther than 12 px from it (its lobes), as the sample captures do; sc_scene_load
- * then renders it alone once and sets photons to match (the image is linear in photons).
+ * pixel farther than 12 px from it (its lobes), as the sample captures do; loading only
+ * parses it, and the simulator (sc_simulate_resolve_brightness, or sc_simulate_scene_load
+ * which loads and resolves) renders it alone once and sets photons to match (the image is
+ * linear in photons).
  *
  * Ownership: sc_scene_load fills a sc_scene that owns every array in it; release it
  * with sc_scene_free. */
@@ -153,7 +155,7 @@ typedef struct sc_source {
     double photons;          /* at level 1 over the whole exposure, see top */
     double peak_lobe_e;      /* > 0: the scene gave the brightest noise-free lobe pixel
                                 (electrons, > 12 px from the source) instead of photons;
-                                sc_scene_load has turned it into photons */
+                                sc_simulate_resolve_brightness turns it into photons */
     sc_light_spectrum spectrum;
     sc_waveform waveform;
     double radius_px;        /* disk */

@@ -68,6 +68,14 @@ typedef struct sc_render_info {
     int is_uint16;            /* the image holds DN to be written as uint16 */
 } sc_render_info;
 
+/* Sets the photons of every source that gave peak_lobe_electrons (sc_scene_load leaves
+ * them unset): each is rendered alone, without sensor effects or background, and scaled
+ * so that its brightest lobe pixel (farther than 12 px from it) reaches the target. */
+sc_status sc_simulate_resolve_brightness(sc_scene *scene, sc_error *err);
+/* sc_scene_load followed by sc_simulate_resolve_brightness: a scene ready to render. On
+ * error nothing is left to free. */
+sc_status sc_simulate_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
+
 /* Renders the frame. out is allocated (sensor size). info may be NULL. */
 sc_status sc_simulate_frame(const sc_scene *scene, const sc_simulate_options *opts,
                             sc_image *out, sc_render_info *info, sc_notes *notes, sc_error *err);

@@ -1,6 +1,7 @@
-/* Shared parts of `spincam rig`: the connection options every subcommand takes. */
-#ifndef SPINCAM_CMD_RIG_H
-#define SPINCAM_CMD_RIG_H
+/* Shared parts of `spincam rig`: the connection options every subcommand takes (used by
+ * the dispatcher cmd_rig.c and by the sweep, which includes nothing of the dispatcher). */
+#ifndef SPINCAM_RIG_CONNECTION_H
+#define SPINCAM_RIG_CONNECTION_H
 
 #include <spincam/serial.h>
 
@@ -18,6 +19,5 @@ sc_status rig_connect(const rig_connection *conn, const char *cmd, sc_serial_rig
 /* "mode square, 95808.383234 Hz (period 167 cycles = prescaler 1 x 167), duty 0.502994 ..." */
 void rig_print_state(const sc_serial_rig_state *s);
 
-int rig_sweep_main(int argc, char **argv);
 
 #endif
