@@ -23,13 +23,19 @@ mkdir cal other
 expect_status 0 "$SPINCAM" calibrate psf.tif -o cal/calib.json
 expect_status 0 "$SPINCAM" calibrate psf-b.tif -o other/calib.json
 rig="--exposure 0.95ms --rpm 15000 --direction cw"
+# The reports without the run's header (its time stamp and calibration file), and JSON
+# without the time stamp.
+reports() { sed -n '/^frame/,$p' "$1"; }
+untimed() { grep -v '"timestamp_utc"' "$1"; }
 
 # The round trip: the same report as --psf, and the simulated 8 kHz, 30 % duty square
 # (frequency within 0.5 %: 7.6 periods in the record; duty within 2 points).
 expect_status 0 "$SPINCAM" flicker frame.tif --psf psf.tif $rig
-cp "$tmp/out" from-psf.txt
+reports "$tmp/out" >from-psf.txt
+grep -q "duty cycle" from-psf.txt || fail "test set-up: no report in the output"
 expect_status 0 "$SPINCAM" flicker frame.tif --calib cal/calib.json $rig --json report.json
-cmp -s "$tmp/out" from-psf.txt || { diff from-psf.txt "$tmp/out" >&2; fail "--calib and --psf reports differ"; }
+reports "$tmp/out" >from-calib.txt
+cmp -s from-calib.txt from-psf.txt || { diff from-psf.txt from-calib.txt >&2; fail "--calib and --psf reports differ"; }
 f=$(sed -n 's/.*"frequency_hz":[[:space:]]*\([0-9.e+-]*\).*/\1/p' report.json | head -1)
 awk -v f="$f" 'BEGIN { exit !(f > 7960 && f < 8040) }' || fail "round trip: fundamental $f Hz, truth 8000"
 expect_out "duty cycle"
@@ -40,13 +46,16 @@ awk -v d="$d" 'BEGIN { exit !(d > 28 && d < 32) }' || fail "round trip: duty $d 
 # frame order (a missing frame among them).
 expect_status 1 "$SPINCAM" flicker frame.tif frame-b.tif missing.tif frame.tif --calib cal/calib.json $rig \
     --json one.json
-cp "$tmp/out" one.out
+reports "$tmp/out" >one.out
 cp "$tmp/err" one.err
 expect_status 1 "$SPINCAM" flicker frame.tif frame-b.tif missing.tif frame.tif --calib cal/calib.json $rig \
     --json three.json --threads 3
-cmp -s "$tmp/out" one.out || fail "--threads 3 changed the text report"
+reports "$tmp/out" >three.out
+cmp -s three.out one.out || fail "--threads 3 changed the text report"
 cmp -s "$tmp/err" one.err || { diff one.err "$tmp/err" >&2; fail "--threads 3 changed the messages"; }
-cmp -s three.json one.json || fail "--threads 3 changed the JSON report"
+untimed three.json >three.untimed
+untimed one.json >one.untimed
+cmp -s three.untimed one.untimed || fail "--threads 3 changed the JSON report"
 grep -q "missing.tif" one.err || fail "the missing frame was not reported"
 expect_status 2 "$SPINCAM" flicker frame.tif --calib cal/calib.json $rig --threads 0
 expect_err "--threads"
@@ -71,7 +80,8 @@ expect_err "is not a file name: a calibration's kernels lie beside its JSON"
 # A file of before the checksum still loads.
 grep -v kernel_checksum cal/calib.json >cal/old.json
 expect_status 0 "$SPINCAM" flicker frame.tif --calib cal/old.json $rig
-cmp -s "$tmp/out" from-psf.txt || fail "a calibration without a checksum gives another report"
+reports "$tmp/out" >old.txt
+cmp -s old.txt from-psf.txt || fail "a calibration without a checksum gives another report"
 
 # The grating's geometry: period_deg 180 (a single-axis grating's) is refused, not
 # analysed as if the lobes lay 90 deg apart.
