@@ -11,9 +11,11 @@ DEP_LIBS = $(FFTW3_LIBS) $(FFTW3F_LIBS) $(TIFF_LIBS) $(GSL_LIBS) \
 
 lib_LTLIBRARIES = src/lib/libspincam.la
 src_lib_libspincam_la_SOURCES =
-src_lib_libspincam_la_CFLAGS = $(AM_CFLAGS) $(DEP_CFLAGS)
+src_lib_libspincam_la_CFLAGS = $(AM_CFLAGS) $(DEP_CFLAGS) $(VISIBILITY_CFLAGS)
 src_lib_libspincam_la_LIBADD = $(DEP_LIBS)
-src_lib_libspincam_la_LDFLAGS = $(AM_LDFLAGS) -version-info 0:0:0 -export-symbols-regex '^sc_'
+# Hidden visibility: the dynamic symbol table holds what the public headers declare with
+# SC_API, no more (tests/abi_symbols.sh checks it).
+src_lib_libspincam_la_LDFLAGS = $(AM_LDFLAGS) -version-info 0:0:0
 spincamincludedir = $(includedir)/spincam
 spincaminclude_HEADERS =
 
@@ -46,6 +48,9 @@ AM_TESTS_ENVIRONMENT = LC_ALL=C; export LC_ALL; \
 	SPINCAM_SIMAVR='$(SIMAVR_RUN)'; export SPINCAM_SIMAVR;
 TEST_CFLAGS = $(AM_CFLAGS) $(DEP_CFLAGS) -I$(top_srcdir)/tests
 TEST_LDADD = src/lib/libspincam.la $(DEP_LIBS)
+# Tests and studies that check internal functions (hidden in the shared library) link the
+# library's sources as a convenience library instead, built only for them.
+TEST_LDADD_INTERNAL = src/lib/libspincam_internal.la $(DEP_LIBS)
 
 DISTCHECK_CONFIGURE_FLAGS = --enable-werror
 
@@ -62,3 +67,10 @@ include $(srcdir)/am/reports.am
 include $(srcdir)/am/consistency.am
 include $(srcdir)/am/outputs.am
 include $(srcdir)/am/analyser.am
+include $(srcdir)/am/abi.am
+
+# After every fragment: the convenience library holds every library source.
+src_lib_libspincam_internal_la_SOURCES = $(src_lib_libspincam_la_SOURCES)
+src_lib_libspincam_internal_la_CFLAGS = $(AM_CFLAGS) $(DEP_CFLAGS)
+src_lib_libspincam_internal_la_CPPFLAGS = $(src_lib_libspincam_la_CPPFLAGS)
+src_lib_libspincam_internal_la_LIBADD = $(DEP_LIBS)

@@ -90,6 +90,20 @@ AS_IF([test "x$enable_sanitizers" = xyes], [
   SAN_LDFLAGS="-fsanitize=address,undefined"])
 AC_SUBST([SAN_CFLAGS])
 AC_SUBST([SAN_LDFLAGS])
+# The library exports only what its public headers declare with SC_API
+# (spincam/export.h): everything else is built hidden.
+AC_MSG_CHECKING([whether $CC accepts -fvisibility=hidden])
+vis_save_CFLAGS=$CFLAGS
+CFLAGS="$CFLAGS -Werror -fvisibility=hidden"
+AC_COMPILE_IFELSE([AC_LANG_PROGRAM([[__attribute__((visibility("default"))) int f(void);]], [])],
+  [VISIBILITY_CFLAGS=-fvisibility=hidden; AC_MSG_RESULT([yes])],
+  [VISIBILITY_CFLAGS=; AC_MSG_RESULT([no])])
+CFLAGS=$vis_save_CFLAGS
+AC_SUBST([VISIBILITY_CFLAGS])
+# A C++ compiler: the test that every public header compiles as C++ (tests/headers_cxx.sh).
+AC_PATH_PROGS([CXX_FOR_TESTS], [g++ c++ clang++], [])
+AS_IF([test -z "$CXX_FOR_TESTS"],
+  [AC_MSG_ERROR([no C++ compiler for the header test: install the Debian package g++ (apt-get install g++) and run configure again])])
 AM_CONDITIONAL([HAVE_AVR], [test -n "$AVR_GCC" && test -n "$AVR_OBJCOPY"])
 AM_CONDITIONAL([HAVE_SIMAVR], [test -n "$AVR_GCC" && test -n "$AVR_OBJCOPY" && test $have_simavr = yes])
 

@@ -45,7 +45,8 @@ expect_err "$tmp/wide.json looks like a frame taken while the grating spun"
 expect_err "2.00 deg (41 px) wide along their arc"
 [ ! -e "$tmp/r.json" ] || fail "a refused calibration left a report"
 # ... with the frame itself as its kernel: its dashed arcs name it.
-sed -e 's/cal.kernel0/spin.kernel0/' "$tmp/cal.json" >"$tmp/spin.json"
+# (without the kernel's checksum, which would refuse the swapped kernel before the check)
+sed -e 's/cal.kernel0/spin.kernel0/' -e '/kernel_checksum/d' "$tmp/cal.json" >"$tmp/spin.json"
 cp "$D/frame.tif" "$tmp/spin.kernel0.tif"
 expect_status 1 "$SPINCAM" flicker "$D/frame.tif" --calib "$tmp/spin.json" $DEF -q
 expect_err "$tmp/spin.json looks like a frame taken while the grating spun"

@@ -28,7 +28,8 @@ expect_err "sweep 855 deg, past the PSF's 90 deg period"
 expect_err "largest exposure that fits is 0.1 ms"
 # a saved calibration whose kernel is a spinning frame
 expect_status 0 "$SPINCAM" calibrate "$D/psf.tif" -o "$tmp/cal.json"
-sed -e 's/cal.kernel0/spin.kernel0/' "$tmp/cal.json" >"$tmp/spin.json"
+# (without the kernel's checksum, which would refuse the swapped kernel before the check)
+sed -e 's/cal.kernel0/spin.kernel0/' -e '/kernel_checksum/d' "$tmp/cal.json" >"$tmp/spin.json"
 cp "$D/frame.tif" "$tmp/spin.kernel0.tif"
 recon 1 "$D/frame.tif" --calib "$tmp/spin.json" --exposure 0.95ms --rpm 15000
 expect_err "$tmp/spin.json looks like a frame taken while the grating spun"

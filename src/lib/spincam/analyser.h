@@ -24,6 +24,7 @@
  * several threads at once on the same analyser. */
 #ifndef SPINCAM_ANALYSER_H
 #define SPINCAM_ANALYSER_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
@@ -44,8 +45,8 @@ extern "C" {
 typedef enum sc_accuracy { SC_ACCURACY_BALANCED = 0, SC_ACCURACY_FAST, SC_ACCURACY_BEST } sc_accuracy;
 
 /* "fast" / "balanced" / "best". */
-const char *sc_accuracy_name(sc_accuracy a);
-sc_status sc_accuracy_parse(const char *text, sc_accuracy *out, sc_error *err);
+SC_API const char *sc_accuracy_name(sc_accuracy a);
+SC_API sc_status sc_accuracy_parse(const char *text, sc_accuracy *out, sc_error *err);
 
 typedef struct sc_analyser_options {
     sc_rotation rotation;       /* rpm, exposure_s, direction; start_angle_deg when given */
@@ -66,7 +67,7 @@ typedef struct sc_analyser_options {
     const char *calibration_name; /* names the calibration in messages (may be NULL) */
 } sc_analyser_options;
 
-void sc_analyser_options_init(sc_analyser_options *opts);
+SC_API void sc_analyser_options_init(sc_analyser_options *opts);
 
 typedef struct sc_analyser sc_analyser;
 
@@ -88,22 +89,22 @@ typedef struct sc_frame_reports {
                                    rejected by the search (each names the frame) */
 } sc_frame_reports;
 
-void sc_frame_reports_free(sc_frame_reports *fr);
+SC_API void sc_frame_reports_free(sc_frame_reports *fr);
 
 /* Refuses a rotation whose sweep moves the calibration's lobes by fewer than 8 pixels
  * (options that cannot describe a spinning-grating capture). sc_analyser_new checks it
  * too; a program may call it first to tell a usage mistake from bad data. */
-sc_status sc_analyser_check_sweep(const sc_calibration *cal, const sc_rotation *rotation, sc_error *err);
+SC_API sc_status sc_analyser_check_sweep(const sc_calibration *cal, const sc_rotation *rotation, sc_error *err);
 
 /* Checks the options and the calibration and makes the analyser. cal is borrowed: it must
  * outlive the analyser and stay unchanged. Refuses a calibration whose every source is cut
  * off by the image border; a single cut-off source is a note (sc_analyser_notes). */
-sc_status sc_analyser_new(const sc_calibration *cal, const sc_analyser_options *opts, sc_analyser **out,
+SC_API sc_status sc_analyser_new(const sc_calibration *cal, const sc_analyser_options *opts, sc_analyser **out,
                           sc_error *err);
 /* Notes made while creating the analyser (each names the calibration). */
-const sc_notes *sc_analyser_notes(const sc_analyser *an);
+SC_API const sc_notes *sc_analyser_notes(const sc_analyser *an);
 /* The recovery options the analyser uses (the preset applied). */
-const sc_recover_options *sc_analyser_recover_options(const sc_analyser *an);
+SC_API const sc_recover_options *sc_analyser_recover_options(const sc_analyser *an);
 
 /* Analyses every source of one frame; name names it in messages (may be NULL). SC_OK when
  * the frame could be analysed, even if some sources failed (out->failures) or none was
@@ -111,9 +112,9 @@ const sc_recover_options *sc_analyser_recover_options(const sc_analyser *an);
  * be chosen, out of memory, or the reference source is missing or refused. out must always
  * be freed with sc_frame_reports_free; on error it holds what came before the error (notes,
  * failures), no reports. */
-sc_status sc_analyser_run(sc_analyser *an, const sc_image *frame, const char *name, sc_frame_reports *out,
+SC_API sc_status sc_analyser_run(sc_analyser *an, const sc_image *frame, const char *name, sc_frame_reports *out,
                           sc_error *err);
-void sc_analyser_free(sc_analyser *an);
+SC_API void sc_analyser_free(sc_analyser *an);
 
 #ifdef __cplusplus
 }

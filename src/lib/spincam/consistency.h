@@ -9,6 +9,7 @@
  * spincam-flicker(1), spincam-calibrate(1)). */
 #ifndef SPINCAM_CONSISTENCY_H
 #define SPINCAM_CONSISTENCY_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
@@ -39,31 +40,31 @@ typedef struct sc_lobe_shape {
  * the grating spun is an arc of sweep x radius, dashed where the light flickers: its lit
  * length above half maximum exceeds stationary_max_px = 3 (3 radial_fwhm + 4) px.
  * Lobes below 20 x noise are not judged (noise would cross their half maximum). */
-void sc_lobe_shape_measure(const sc_psf *p, sc_lobe_shape *out);
+SC_API void sc_lobe_shape_measure(const sc_psf *p, sc_lobe_shape *out);
 /* SC_ERR_INVALID when any source of cal has lobes that are arcs, not spots: "NAME looks
  * like a frame taken while the grating spun". */
-sc_status sc_calibration_check_stationary(const sc_calibration *cal, const char *name, sc_error *err);
+SC_API sc_status sc_calibration_check_stationary(const sc_calibration *cal, const char *name, sc_error *err);
 
 /* The frame must be as large as the calibration image (same sensor, same region of
  * interest, same binning): positions and lobe radii are only comparable then. A
  * calibration image of one source no larger than the frame (a crop of the sensor, as
  * DESIGN.md allows) passes: its PSF serves every source. Unknown calibration size (0,
  * older calibration files) passes. */
-sc_status sc_calibration_check_frame_size(const sc_calibration *cal, const sc_image *frame,
+SC_API sc_status sc_calibration_check_frame_size(const sc_calibration *cal, const sc_image *frame,
                                           sc_error *err);
 
 /* The frame's lobe radius (peak of its radial profile about the source) must match the
  * calibration's within tol_px, else "other lens or other colour". r_frame_px <= 0 means no
  * lobe ring was seen in the search band. */
-sc_status sc_lobe_radius_check(double r_cal_px, double r_frame_px, double tol_px, sc_error *err);
+SC_API sc_status sc_lobe_radius_check(double r_cal_px, double r_frame_px, double tol_px, sc_error *err);
 /* The radius tolerance: half the calibrated lobe's radial width at half maximum, plus
  * 1.5 px (the profile's 1 px bins and its peak interpolation): a lobe moved by more than
  * that puts the kernel's rows off the frame's. At least 2 px. */
-double sc_lobe_radius_tolerance_px(const sc_psf *p);
+SC_API double sc_lobe_radius_tolerance_px(const sc_psf *p);
 
 /* How far a point given by hand may be from its DC spot (and still be that source):
  * a quarter of the inner lobe radius, within 2..8 px. */
-double sc_source_snap_radius(const sc_psf *psf);
+SC_API double sc_source_snap_radius(const sc_psf *psf);
 
 /* The DC spot at or near (x, y): the brightest pixel within the snap radius
  * (min(8 px, r_min / 4): a few pixels, far inside the lobes) must rise 30 sigma above the
@@ -71,7 +72,7 @@ double sc_source_snap_radius(const sc_psf *psf);
  * saying from where to where when it moves by more than 1 px). Nothing there:
  * SC_ERR_NODATA naming the point, the brightest pixel near it and the nearest source the
  * finder sees. The calibration used is sc_calibration_for(cal, x, y). */
-sc_status sc_source_snap(const sc_image *frame, const sc_calibration *cal, double background,
+SC_API sc_status sc_source_snap(const sc_image *frame, const sc_calibration *cal, double background,
                          double sigma, double *x, double *y, sc_notes *notes, sc_error *err);
 
 /* What the frame shows about one source's lobes. */
@@ -84,7 +85,7 @@ typedef struct sc_arc_facts {
 } sc_arc_facts;
 
 /* Measures the ring radius and the lit arc of the source at (x, y) of the frame. */
-sc_status sc_arc_facts_measure(const sc_image *frame, const sc_psf *psf, double x, double y,
+SC_API sc_status sc_arc_facts_measure(const sc_image *frame, const sc_psf *psf, double x, double y,
                                double background, double sigma, sc_arc_facts *out, sc_error *err);
 
 /* The source-level checks in order: lobe radius, then sweep consistency: with P the PSF
@@ -97,7 +98,7 @@ sc_status sc_arc_facts_measure(const sc_image *frame, const sc_psf *psf, double 
  *   A < S - tol - 2 x (longest off phase inside the arc) without start_given: refused
  *   (a light lit throughout draws the whole sweep; one that flickers may be off at each
  *   end for at most one of its off phases). */
-sc_status sc_frame_check_source(const sc_image *frame, const sc_psf *psf, double x, double y,
+SC_API sc_status sc_frame_check_source(const sc_image *frame, const sc_psf *psf, double x, double y,
                                 const sc_rotation *rot, int start_given, double background,
                                 double sigma, sc_error *err);
 
@@ -108,7 +109,7 @@ sc_status sc_frame_check_source(const sc_image *frame, const sc_psf *psf, double
  * the DC spots with a star of arcs the frame alone shows). A frame showing no point
  * source (an extended scene) passes: there is nothing to compare. The first failure is
  * returned, prefixed with the source's position. */
-sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const sc_rotation *rot,
+SC_API sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const sc_rotation *rot,
                          int start_given, sc_error *err);
 
 /* A light steady within what one frame can tell: its samples' excess spread over their
@@ -116,10 +117,10 @@ sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const
  * IEEE 1789 no-observable-effect limit at 90 Hz, the lowest that applies at or above
  * 90 Hz, and well above what a steady lamp's calibration mismatch gives). Such a light
  * gets no "unresolved flicker" alarm. */
-int sc_report_light_steady(const sc_flicker_report *r);
+SC_API int sc_report_light_steady(const sc_flicker_report *r);
 /* Makes the report's statements agree: with no flicker detected, percent flicker and the
  * JA10 bands are "n/a: no flicker" (their values would be the noise's spread). */
-void sc_report_reconcile(sc_flicker_report *r);
+SC_API void sc_report_reconcile(sc_flicker_report *r);
 
 #ifdef __cplusplus
 }

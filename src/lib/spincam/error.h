@@ -10,6 +10,7 @@
  * (ambiguous sweep, arc leaving the sensor...). The caller owns and frees them. */
 #ifndef SPINCAM_ERROR_H
 #define SPINCAM_ERROR_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 
@@ -43,12 +44,12 @@ typedef struct sc_error {
 #endif
 
 /* Fills err (if not NULL) and returns status, so callers can `return sc_error_set(...)`. */
-sc_status sc_error_set(sc_error *err, sc_status status, const char *fmt, ...) SC_PRINTF(3, 4);
+SC_API sc_status sc_error_set(sc_error *err, sc_status status, const char *fmt, ...) SC_PRINTF(3, 4);
 /* Prepends "prefix: " to an existing message (adds context such as a file name). */
-void sc_error_prefix(sc_error *err, const char *fmt, ...) SC_PRINTF(2, 3);
-void sc_error_clear(sc_error *err);
+SC_API void sc_error_prefix(sc_error *err, const char *fmt, ...) SC_PRINTF(2, 3);
+SC_API void sc_error_clear(sc_error *err);
 /* A short constant name for a status ("I/O error", "invalid value"...). */
-const char *sc_status_string(sc_status status);
+SC_API const char *sc_status_string(sc_status status);
 
 typedef struct sc_notes {
     size_t count;
@@ -56,8 +57,8 @@ typedef struct sc_notes {
 } sc_notes;
 
 /* Appends a formatted note; returns SC_OK or SC_ERR_NOMEM. */
-sc_status sc_notes_add(sc_notes *notes, const char *fmt, ...) SC_PRINTF(2, 3);
-void sc_notes_free(sc_notes *notes);
+SC_API sc_status sc_notes_add(sc_notes *notes, const char *fmt, ...) SC_PRINTF(2, 3);
+SC_API void sc_notes_free(sc_notes *notes);
 
 #ifdef __cplusplus
 }

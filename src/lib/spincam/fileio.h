@@ -20,9 +20,14 @@
  * Ownership: sc_atomic_begin fills an sc_atomic_file that commit or abort releases. */
 #ifndef SPINCAM_FILEIO_H
 #define SPINCAM_FILEIO_H
+#include <spincam/export.h>
 
 #include <stdio.h>
 #include <spincam/error.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* Flags of sc_atomic_begin / sc_atomic_check. */
 enum { SC_OUTPUT_TEXT = 0, SC_OUTPUT_BINARY = 1 };
@@ -39,42 +44,45 @@ typedef struct sc_atomic_file {
 } sc_atomic_file;
 
 /* True for "-", the name of standard output. */
-int sc_output_is_stdout(const char *path);
+SC_API int sc_output_is_stdout(const char *path);
 /* The output's name for messages: its path, or "standard output" for "-". */
-const char *sc_atomic_name(const sc_atomic_file *f);
+SC_API const char *sc_atomic_name(const sc_atomic_file *f);
 /* Refuses what sc_atomic_begin would refuse (a directory, a missing parent, binary data to
  * a terminal) without creating anything: lets a program fail before a long computation. */
-sc_status sc_atomic_check(const char *path, int flags, sc_error *err);
+SC_API sc_status sc_atomic_check(const char *path, int flags, sc_error *err);
 /* Opens the output (see above). On failure nothing is left on disk. */
-sc_status sc_atomic_begin(sc_atomic_file *f, const char *path, int flags, sc_error *err);
+SC_API sc_status sc_atomic_begin(sc_atomic_file *f, const char *path, int flags, sc_error *err);
 /* Flushes and closes without renaming: a temporary stays ready for sc_atomic_commit.
  * On failure the output is aborted. */
-sc_status sc_atomic_finish(sc_atomic_file *f, sc_error *err);
+SC_API sc_status sc_atomic_finish(sc_atomic_file *f, sc_error *err);
 /* Finishes (if not yet) and renames the temporary onto the destination; on failure
  * removes the temporary. Always releases f. */
-sc_status sc_atomic_commit(sc_atomic_file *f, sc_error *err);
+SC_API sc_status sc_atomic_commit(sc_atomic_file *f, sc_error *err);
 /* One transaction over n outputs: every one is finished before the first rename, and
  * they are renamed in array order (put the file that refers to the others, the JSON,
  * last); entries never begun (zeroed) are skipped. If one fails before the renames, none
  * is replaced. Always releases all of them. */
-sc_status sc_atomic_commit_all(sc_atomic_file *files, size_t n, sc_error *err);
+SC_API sc_status sc_atomic_commit_all(sc_atomic_file *files, size_t n, sc_error *err);
 /* Closes and removes the temporary; safe on a file already committed or aborted. Output
  * written in place cannot be taken back. */
-void sc_atomic_abort(sc_atomic_file *f);
+SC_API void sc_atomic_abort(sc_atomic_file *f);
 
 /* Removes every temporary output not yet renamed. Async-signal-safe: for a SIGINT/SIGTERM
  * handler, which should then re-raise the signal with its default action. */
-void sc_output_remove_pending(void);
+SC_API void sc_output_remove_pending(void);
 /* Lists a temporary of the caller's own (path is not copied: it must stay valid until
  * forgotten) for sc_output_remove_pending. Returns a slot, or -1 when the list is full. */
-int sc_output_pending_add(const char *path);
+SC_API int sc_output_pending_add(const char *path);
 /* Takes a slot off the list (-1: nothing). Returns 0 when a signal handler has claimed it
  * meanwhile: the path is then in use and must not be freed. */
-int sc_output_pending_forget(int slot);
+SC_API int sc_output_pending_forget(int slot);
 
 /* Writes a whole (text) buffer through sc_atomic_begin/commit. */
-sc_status sc_atomic_write(const char *path, const void *data, size_t size, sc_error *err);
+SC_API sc_status sc_atomic_write(const char *path, const void *data, size_t size, sc_error *err);
 /* Reads a whole (text) file into a malloc'd NUL-terminated buffer; refuses files over max_bytes. */
-sc_status sc_file_read_all(const char *path, size_t max_bytes, char **data, size_t *size, sc_error *err);
+SC_API sc_status sc_file_read_all(const char *path, size_t max_bytes, char **data, size_t *size, sc_error *err);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

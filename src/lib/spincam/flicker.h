@@ -12,6 +12,7 @@
  * points shallow. Lmin is clamped at 0 (light is not negative; a note says when). */
 #ifndef SPINCAM_FLICKER_H
 #define SPINCAM_FLICKER_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
@@ -31,13 +32,13 @@ typedef struct sc_metric {
 } sc_metric;
 
 /* Sets m to "n/a: reason". */
-void sc_metric_na(sc_metric *m, const char *fmt, ...) SC_PRINTF(2, 3);
-void sc_metric_set(sc_metric *m, double value);
+SC_API void sc_metric_na(sc_metric *m, const char *fmt, ...) SC_PRINTF(2, 3);
+SC_API void sc_metric_set(sc_metric *m, double value);
 
 /* Percent flicker 100 (Lmax - Lmin) / (Lmax + Lmin) with the robust extremes above.
  * low / high (may be NULL) receive the extremes used. SC_ERR_NOMEM, SC_ERR_NODATA
  * (n == 0) or SC_ERR_INVALID (Lmax + Lmin <= 0). */
-sc_status sc_flicker_percent(const double *x, size_t n, double *percent, double *low, double *high,
+SC_API sc_status sc_flicker_percent(const double *x, size_t n, double *percent, double *low, double *high,
                              sc_error *err);
 
 /* Flicker index A1 / (A1 + A2) over the first whole number of periods of f0: A1 the area
@@ -45,8 +46,8 @@ sc_status sc_flicker_percent(const double *x, size_t n, double *percent, double 
  * A1 + A2 is the total area). n/a with fewer than one whole period. */
 /* The two levels of a square-like record (80 % of samples within 15 % of the range from
  * either level): returns 1 and their means, else 0. */
-int sc_flicker_levels(const double *x, size_t n, double *high, double *low);
-void sc_flicker_index(const double *x, size_t n, double fs, double f0_hz, sc_metric *out);
+SC_API int sc_flicker_levels(const double *x, size_t n, double *high, double *low);
+SC_API void sc_flicker_index(const double *x, size_t n, double fs, double f0_hz, sc_metric *out);
 
 /* IEEE Std 1789-2015 recommended practice. */
 typedef enum sc_ieee1789_verdict {
@@ -67,27 +68,27 @@ typedef struct sc_ieee1789 {
     char reason[SC_METRIC_REASON_MAX]; /* why n/a, or a remark ("no limit above 3000 Hz") */
 } sc_ieee1789;
 
-void sc_ieee1789_assess(double f_hz, double percent_flicker, sc_ieee1789 *out);
+SC_API void sc_ieee1789_assess(double f_hz, double percent_flicker, sc_ieee1789 *out);
 /* "no observable effect", "low risk", "high risk", "n/a". */
-const char *sc_ieee1789_name(sc_ieee1789_verdict v);
+SC_API const char *sc_ieee1789_name(sc_ieee1789_verdict v);
 
 /* CIE TN 006 visibility threshold T(f) and SVM of components f[i] with relative amplitudes
  * c[i] (amplitude / mean, single-sided); components outside (0, 2000] Hz are ignored. */
-double sc_svm_threshold(double f_hz);
-double sc_svm(const double *f_hz, const double *c, size_t n);
+SC_API double sc_svm_threshold(double f_hz);
+SC_API double sc_svm(const double *f_hz, const double *c, size_t n);
 
 /* JA10 low-pass cutoffs in Hz. */
 #define SC_JA10_BANDS 5
-extern const double sc_ja10_cutoff_hz[SC_JA10_BANDS];
+SC_API extern const double sc_ja10_cutoff_hz[SC_JA10_BANDS];
 /* Mod% of x low-passed at each cutoff (FFT zeroing). n/a for a band whose cutoff holds
  * fewer than 2 periods in the record. */
-sc_status sc_flicker_ja10(sc_spectrum_context *ctx, const double *x, size_t n, double fs,
+SC_API sc_status sc_flicker_ja10(sc_spectrum_context *ctx, const double *x, size_t n, double fs,
                           sc_metric out[SC_JA10_BANDS], sc_error *err);
 
 /* Duty cycle (fraction of time above the midpoint of the robust extremes) over whole
  * periods, for square-like waves only: at least 80 % of samples within 15 % of the range
  * of either plateau (a sine has ~51 %). */
-void sc_flicker_duty(const double *x, size_t n, double fs, double f0_hz, double low, double high,
+SC_API void sc_flicker_duty(const double *x, size_t n, double fs, double f0_hz, double low, double high,
                      sc_metric *out);
 
 /* Analysis settings. */
@@ -103,7 +104,7 @@ typedef struct sc_flicker_options {
     double exposure_uncertainty; /* relative 1-sigma of --exposure (..._DEFAULT) */
 } sc_flicker_options;
 
-void sc_flicker_options_init(sc_flicker_options *opts);
+SC_API void sc_flicker_options_init(sc_flicker_options *opts);
 
 /* Relative amplitude error a recovery may make below its resolvable limit. */
 #define SC_RESOLVABLE_TOLERANCE 0.1
@@ -192,9 +193,9 @@ typedef struct sc_flicker_report {
 
 /* Analyses one recovered signal. ctx may be NULL (a private context is used).
  * method names the recovery method in the report (may be NULL). On error out is freed. */
-sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, const char *method,
+SC_API sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, const char *method,
                              const sc_flicker_options *opts, sc_flicker_report *out, sc_error *err);
-void sc_flicker_report_free(sc_flicker_report *r);
+SC_API void sc_flicker_report_free(sc_flicker_report *r);
 
 /* Default relative uncertainties of the time base (1 sigma): the motor speed and the
  * camera's exposure time (the exposure matters only when the speed is measured from the
@@ -205,14 +206,14 @@ void sc_flicker_report_free(sc_flicker_report *r);
 /* Fills the error budget of r's fundamental from relative uncertainties of rpm and
  * exposure (>= 0): sigma_timebase = f0 sqrt(rpm_rel^2 [+ exposure_rel^2 when the speed
  * came from the lit arc]), total = the root sum of squares with the noise term. */
-void sc_flicker_timebase(sc_flicker_report *r, double rpm_rel, double exposure_rel);
+SC_API void sc_flicker_timebase(sc_flicker_report *r, double rpm_rel, double exposure_rel);
 
 /* Calibrates the time base of n reports on reports[ref], a source of known frequency
  * f_true_hz in the same frame: every frequency is multiplied by f_true / f_ref(measured)
  * and the time-base term becomes the reference's own relative noise term. Refuses a
  * reference without a fundamental, above the resolvable limit, or more than 10 % off
  * (naming both frequencies). */
-sc_status sc_flicker_reference(sc_flicker_report *reports, size_t n, size_t ref, double f_true_hz,
+SC_API sc_status sc_flicker_reference(sc_flicker_report *reports, size_t n, size_t ref, double f_true_hz,
                                sc_error *err);
 
 #ifdef __cplusplus

@@ -31,9 +31,14 @@
  * "(libtiff: ...)". */
 #ifndef SPINCAM_IMAGE_H
 #define SPINCAM_IMAGE_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 /* Default pixel limit per page: 2^28 (about 16384 x 16384). */
 #define SC_IMAGE_DEFAULT_MAX_PIXELS ((size_t)1 << 28)
@@ -63,26 +68,26 @@ typedef struct sc_image_read_options {
 typedef enum sc_sample_format { SC_SAMPLE_UINT16, SC_SAMPLE_FLOAT32 } sc_sample_format;
 
 /* Default options: luminance, default pixel limit. */
-void sc_image_read_options_init(sc_image_read_options *opts);
+SC_API void sc_image_read_options_init(sc_image_read_options *opts);
 
 /* Allocates a zeroed width x height image. */
-sc_status sc_image_alloc(sc_image *img, size_t width, size_t height, sc_error *err);
-void sc_image_free(sc_image *img);
+SC_API sc_status sc_image_alloc(sc_image *img, size_t width, size_t height, sc_error *err);
+SC_API void sc_image_free(sc_image *img);
 
 /* The exposure time the camera wrote into the TIFF's EXIF directory (ExposureTime, s),
  * or *seconds = 0 when the file has none. Errors only for a file that is not a TIFF. */
-sc_status sc_image_exposure_time(const char *path, double *seconds, sc_error *err);
+SC_API sc_status sc_image_exposure_time(const char *path, double *seconds, sc_error *err);
 /* Number of pages (directories) in a TIFF file. */
-sc_status sc_image_count_pages(const char *path, size_t *pages, sc_error *err);
+SC_API sc_status sc_image_count_pages(const char *path, size_t *pages, sc_error *err);
 /* Reads page `page` (0-based) into *out (caller frees with sc_image_free). opts may be NULL. */
-sc_status sc_image_read(const char *path, const sc_image_read_options *opts, size_t page,
+SC_API sc_status sc_image_read(const char *path, const sc_image_read_options *opts, size_t page,
                         sc_image *out, sc_error *err);
 /* Reads every page; *pages is a malloc'd array of *count images (free each, then the array). */
-sc_status sc_image_read_all(const char *path, const sc_image_read_options *opts,
+SC_API sc_status sc_image_read_all(const char *path, const sc_image_read_options *opts,
                             sc_image **pages, size_t *count, sc_error *err);
 /* Writes count pages (all the same size not required) as one output (spincam/fileio.h:
  * "-" is standard output, a device is written in place, a file is replaced atomically). */
-sc_status sc_image_write(const char *path, const sc_image *pages, size_t count,
+SC_API sc_status sc_image_write(const char *path, const sc_image *pages, size_t count,
                          sc_sample_format format, sc_error *err);
 
 /* How sc_image_write_opts encodes the pages. */
@@ -96,17 +101,20 @@ typedef struct sc_image_write_options {
                                         may be NULL), or NULL for none */
 } sc_image_write_options;
 /* What sc_image_write uses: deflate with the predictor, no descriptions. */
-void sc_image_write_options_init(sc_image_write_options *wo);
+SC_API void sc_image_write_options_init(sc_image_write_options *wo);
 /* "none", "deflate" or "lzw". */
-sc_status sc_tiff_compression_parse(const char *text, sc_tiff_compression *out, sc_error *err);
-sc_status sc_image_write_opts(const char *path, const sc_image *pages, size_t count,
+SC_API sc_status sc_tiff_compression_parse(const char *text, sc_tiff_compression *out, sc_error *err);
+SC_API sc_status sc_image_write_opts(const char *path, const sc_image *pages, size_t count,
                               sc_sample_format format, const sc_image_write_options *wo,
                               sc_error *err);
 struct sc_atomic_file;
 /* Writes the TIFF into an output opened by sc_atomic_begin, without committing it (for
  * several outputs committed together); wo NULL: the defaults. On failure the caller
  * aborts the output. */
-sc_status sc_image_write_to(struct sc_atomic_file *out, const sc_image *pages, size_t count,
+SC_API sc_status sc_image_write_to(struct sc_atomic_file *out, const sc_image *pages, size_t count,
                             sc_sample_format format, const sc_image_write_options *wo, sc_error *err);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

@@ -5,19 +5,27 @@
  * variation denoising", IEEE SPL 2013: one scan emitting constant segments. */
 #ifndef SPINCAM_PROX_H
 #define SPINCAM_PROX_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* f(x) = lambda * sum_i |x[i+1] - x[i]|, lambda >= 0. */
-void sc_prox_tv1d(const double *in, size_t n, double lambda, double *out);
+SC_API void sc_prox_tv1d(const double *in, size_t n, double lambda, double *out);
 /* The same in place on float data with a stride (a line of a 3D volume); computes in
  * double in `work` (n doubles, caller-provided so threads can each own one). */
-void sc_prox_tv1d_strided_f(float *data, size_t n, ptrdiff_t stride, double lambda, double *work);
+SC_API void sc_prox_tv1d_strided_f(float *data, size_t n, ptrdiff_t stride, double lambda, double *work);
 /* f = mu ||x||_1: soft threshold. */
-void sc_prox_l1(const double *in, size_t n, double mu, double *out);
+SC_API void sc_prox_l1(const double *in, size_t n, double mu, double *out);
 /* f = indicator of x >= 0. */
-void sc_prox_nonneg(const double *in, size_t n, double *out);
+SC_API void sc_prox_nonneg(const double *in, size_t n, double *out);
 /* f = lambda TV(x) + mu ||x||_1 + [x >= 0]: max(prox_TV(y) - mu, 0), exact for 1D TV. */
-void sc_prox_tv1d_l1_nonneg(const double *in, size_t n, double lambda, double mu, double *out);
+SC_API void sc_prox_tv1d_l1_nonneg(const double *in, size_t n, double lambda, double mu, double *out);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

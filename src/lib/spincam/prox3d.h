@@ -2,12 +2,17 @@
  * video solver. Exact 1D TV proxes live in <spincam/prox.h>. */
 #ifndef SPINCAM_PROX3D_H
 #define SPINCAM_PROX3D_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 
 /* Anisotropic TV of a volume: sum lx |Dx v| + ly |Dy v| + lz |Dz v|, forward differences
  * without wrap, accumulated in double. */
-double sc_tv3d_value_f(const float *v, size_t nx, size_t ny, size_t nz, double lx, double ly,
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+SC_API double sc_tv3d_value_f(const float *v, size_t nx, size_t ny, size_t nz, double lx, double ly,
                        double lz);
 
 /* Approximate prox of the anisotropic TV (Kamilov, "A parallel proximal algorithm for
@@ -19,10 +24,13 @@ double sc_tv3d_value_f(const float *v, size_t nx, size_t ny, size_t nz, double l
  * 2 D sqrt(2) lambda_a (D = number of axes with lambda > 0), invert. O(n), no inner
  * loop; error O(lambda^2) as lambda -> 0. in and out must not overlap; axes with
  * lambda = 0 are skipped. */
-void sc_prox3d_tv_haar_f(const float *in, float *out, size_t nx, size_t ny, size_t nz, double lx,
+SC_API void sc_prox3d_tv_haar_f(const float *in, float *out, size_t nx, size_t ny, size_t nz, double lx,
                          double ly, double lz);
 
 /* v <- max(v - mu, 0): prox of mu ||v||_1 + [v >= 0]. */
-void sc_prox3d_l1_nonneg_f(float *v, size_t n, double mu);
+SC_API void sc_prox3d_l1_nonneg_f(float *v, size_t n, double mu);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

@@ -5,10 +5,15 @@
  * DC spot with well-exposed lobes. Each source found becomes one sc_psf. */
 #ifndef SPINCAM_PSF_H
 #define SPINCAM_PSF_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
 #include <spincam/image.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define SC_PSF_MAX_LOBES 8
 /* The grating spincam models: a double-axis grating, first-order lobes every 90 deg. */
@@ -72,37 +77,40 @@ typedef struct sc_calibrate_options {
                                  give the scale) */
 } sc_calibrate_options;
 
-void sc_calibrate_options_init(sc_calibrate_options *opts);
+SC_API void sc_calibrate_options_init(sc_calibrate_options *opts);
 /* Calibrates every source in image (dark may be NULL; when given it is subtracted first).
  * `name` names the image in messages. SC_ERR_NODATA when no source with lobes is found. */
-sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *name,
+SC_API sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *name,
                        const sc_calibrate_options *opts, sc_calibration *out, sc_error *err);
 /* Writes calib.json and, beside it, one float32 kernel TIFF per source
  * ("<json without .json>.kernel<i>.tif"), all atomically. */
-sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, sc_error *err);
+SC_API sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, sc_error *err);
 /* Reads what sc_calibration_save wrote (kernel paths relative to the JSON's directory). */
-sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_error *err);
+SC_API sc_status sc_calibration_load(const char *json_path, sc_calibration *cal, sc_error *err);
 /* The same, reading the kernels within the caller's pixel and memory limits (limits NULL:
  * the library's defaults, as sc_calibration_load). Both refuse a calibration whose lobes
  * are not stationary (sc_calibration_check_stationary, spincam/consistency.h). */
-sc_status sc_calibration_load_limited(const char *json_path, const sc_image_read_options *limits,
+SC_API sc_status sc_calibration_load_limited(const char *json_path, const sc_image_read_options *limits,
                                       sc_calibration *cal, sc_error *err);
 /* The calibration to use for a source at (x, y) of a frame: the nearest calibrated
  * source, or the only one. */
-const sc_psf *sc_calibration_for(const sc_calibration *cal, double x, double y);
-void sc_calibration_free(sc_calibration *cal);
+SC_API const sc_psf *sc_calibration_for(const sc_calibration *cal, double x, double y);
+SC_API void sc_calibration_free(sc_calibration *cal);
 /* Refuses a PSF whose geometry the solvers do not model: a period other than
  * SC_PSF_PERIOD_DEG (SC_ERR_UNSUPPORTED), more lobes than SC_PSF_GRATING_LOBES, or lobe k
  * not k periods from lobe 0 (SC_ERR_INVALID). `where` starts the message. */
-sc_status sc_psf_check_geometry(const sc_psf *psf, const char *where, sc_error *err);
+SC_API sc_status sc_psf_check_geometry(const sc_psf *psf, const char *where, sc_error *err);
 
 /* A calibration of one colour for a source of another: the first-order lobe radius the
  * frame shows about (x, y) (peak of the ring mean over 0.5 to 2 times psf's lobe radius;
  * 0 when no ring stands out of the noise), and a copy of `in` stretched radially by
  * `scale` about its DC spot (the lobe radius scales with the wavelength). *out owns a new
  * kernel: free it with sc_image_free(&out->kernel). */
-sc_status sc_psf_frame_lobe_radius(const sc_image *frame, double x, double y, const sc_psf *psf,
+SC_API sc_status sc_psf_frame_lobe_radius(const sc_image *frame, double x, double y, const sc_psf *psf,
                                    double *radius, sc_error *err);
-sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *err);
+SC_API sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *err);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

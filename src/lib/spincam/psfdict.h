@@ -10,6 +10,7 @@
  * (the calibration's own scale, lobes summing to 1, says nothing about the scene). */
 #ifndef SPINCAM_PSFDICT_H
 #define SPINCAM_PSFDICT_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
@@ -18,6 +19,10 @@
 /* N square kernels of size x size pixels, centre (DC spot) at (radius, radius),
  * size = 2 * radius + 1. Kernel k is kernels[k * size * size + y * size + x], rotated
  * to angles_deg[k] (display angle, ccw positive, calibration image = 0). */
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct sc_psfdict {
     size_t count;
     size_t radius, size;
@@ -31,9 +36,12 @@ typedef struct sc_psfdict {
  * and source pixel (4 is plenty). max_radius > 0 caps the output radius (output pixels;
  * light beyond it is dropped and the kernels renormalised). SC_ERR_NODATA when the kernel
  * holds no positive light, SC_ERR_INVALID for bad arguments. */
-sc_status sc_psfdict_build(const sc_image *kernel, double cx, double cy, const double *angles_deg,
+SC_API sc_status sc_psfdict_build(const sc_image *kernel, double cx, double cy, const double *angles_deg,
                            size_t count, size_t scale, size_t supersample, size_t max_radius,
                            sc_psfdict *out, sc_error *err);
-void sc_psfdict_free(sc_psfdict *dict);
+SC_API void sc_psfdict_free(sc_psfdict *dict);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

@@ -11,6 +11,7 @@
  * text summary use the JSON key names as their column names. */
 #ifndef SPINCAM_REPORT_H
 #define SPINCAM_REPORT_H
+#include <spincam/export.h>
 
 #include <stdio.h>
 #include <cjson/cJSON.h>
@@ -69,11 +70,11 @@ typedef struct sc_report_run {
  * uncertainties, reference, sources; origins "option", the time stamped now. recover
  * (may be NULL) is what the analyser resolved (sc_analyser_recover_options). The caller
  * adds the origins, the calibration file and the image options. */
-void sc_report_run_init(sc_report_run *run, const char *command, const char *version,
+SC_API void sc_report_run_init(sc_report_run *run, const char *command, const char *version,
                         const sc_analyser_options *opts, const sc_recover_options *recover);
 /* Fills run->timestamp_utc with the current time, or SOURCE_DATE_EPOCH when set (for
  * reproducible reports). */
-void sc_report_run_stamp(sc_report_run *run);
+SC_API void sc_report_run_stamp(sc_report_run *run);
 
 /* One analysed source of one frame. */
 typedef struct sc_report_entry {
@@ -84,23 +85,23 @@ typedef struct sc_report_entry {
 } sc_report_entry;
 
 /* The text report's header: program, time, rig settings with their origins, calibration. */
-sc_status sc_report_text_run(FILE *fp, const sc_report_run *run, sc_error *err);
+SC_API sc_status sc_report_text_run(FILE *fp, const sc_report_run *run, sc_error *err);
 /* The full text report of one source. */
-sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err);
+SC_API sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err);
 /* A one-line-per-source summary table; its columns are JSON keys: frame, source, x, y,
  * fundamental_hz, percent_flicker, flicker_index, ieee1789. */
-sc_status sc_report_summary(FILE *fp, const sc_report_entry *entries, size_t n, sc_error *err);
+SC_API sc_status sc_report_summary(FILE *fp, const sc_report_entry *entries, size_t n, sc_error *err);
 /* The JSON object of one source (caller frees with cJSON_Delete). NULL on no memory. */
-cJSON *sc_report_json_source(const sc_report_entry *e);
+SC_API cJSON *sc_report_json_source(const sc_report_entry *e);
 /* The "run" object (run may not be NULL; caller frees with cJSON_Delete). */
-cJSON *sc_report_json_run(const sc_report_run *run);
+SC_API cJSON *sc_report_json_run(const sc_report_run *run);
 /* {"schema": SC_REPORT_SCHEMA, "run": {...}, "sources": [...]} written atomically; run
  * may be NULL (no "run" object: a report of signals that came from no frame). */
-sc_status sc_report_write_json(const char *path, const sc_report_run *run,
+SC_API sc_status sc_report_write_json(const char *path, const sc_report_run *run,
                                const sc_report_entry *entries, size_t n, sc_error *err);
 /* The metrics table (CSV, RFC 4180), one row per source and frame; the header is the
  * JSON keys of the columns (sc_report_csv_columns); an n/a metric is an empty cell. */
-sc_status sc_report_write_csv(const char *path, const sc_report_entry *entries, size_t n,
+SC_API sc_status sc_report_write_csv(const char *path, const sc_report_entry *entries, size_t n,
                               sc_error *err);
 /* The metrics table's column names, NULL-terminated (each a key of the JSON source). */
 const char *const *sc_report_csv_columns(void);
@@ -108,7 +109,7 @@ const char *const *sc_report_csv_columns(void);
  *   series "signal":   x = t_s (seconds from exposure start), y = sample value;
  *   series "impulse":  x = time offset (s), y = the recovery's impulse response;
  *   series "spectrum": x = frequency_hz, y = Hann amplitude relative to the mean. */
-sc_status sc_report_write_series(const char *path, const sc_report_entry *entries, size_t n,
+SC_API sc_status sc_report_write_series(const char *path, const sc_report_entry *entries, size_t n,
                                  sc_error *err);
 
 #ifdef __cplusplus

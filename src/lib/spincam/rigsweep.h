@@ -14,6 +14,7 @@
  * sweep follows the LED and never jumps to another light. */
 #ifndef SPINCAM_RIGSWEEP_H
 #define SPINCAM_RIGSWEEP_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
@@ -75,51 +76,51 @@ typedef struct sc_rigsweep_record {
 
 /* The CSV header line (no newline). Text fields are quoted (RFC 4180), numbers that are
  * not known are empty. */
-const char *sc_rigsweep_csv_header(void);
+SC_API const char *sc_rigsweep_csv_header(void);
 /* One record as a CSV line ending in "\n"; SC_ERR_LIMIT when size is too small. */
-sc_status sc_rigsweep_csv_format(const sc_rigsweep_record *rec, char *buf, size_t size, sc_error *err);
+SC_API sc_status sc_rigsweep_csv_format(const sc_rigsweep_record *rec, char *buf, size_t size, sc_error *err);
 /* Parses a sweep CSV (name for messages): the header, then every complete line
  * (a last line without its newline, as a crash in the middle of a write leaves, is not
  * taken; *complete is the length of the text up to it). *recs is freed with free(). */
-sc_status sc_rigsweep_csv_parse(const char *text, size_t len, const char *name, sc_rigsweep_record **recs,
+SC_API sc_status sc_rigsweep_csv_parse(const char *text, size_t len, const char *name, sc_rigsweep_record **recs,
                                 size_t *n, size_t *complete, sc_error *err);
 /* Keeps the last record of each step, ordered by step; returns how many remain. */
-size_t sc_rigsweep_records_latest(sc_rigsweep_record *recs, size_t n);
+SC_API size_t sc_rigsweep_records_latest(sc_rigsweep_record *recs, size_t n);
 /* Largest |achieved / commanded - 1| the firmware's timer plan can leave for a period
  * of period_cycles: it takes the period nearest in frequency with the smallest
  * prescaler that reaches it. A larger gap means the rig is not doing what was asked
  * (it reset, or answered another command). */
-double sc_rigsweep_plan_slack(double commanded_hz, unsigned long period_cycles);
+SC_API double sc_rigsweep_plan_slack(double commanded_hz, unsigned long period_cycles);
 
 /* tolerance in (0, 1); x, y: the LED's position if known, else NaN. */
-sc_status sc_rigsweep_init(sc_rigsweep *sweep, double tolerance, double x, double y, sc_error *err);
+SC_API sc_status sc_rigsweep_init(sc_rigsweep *sweep, double tolerance, double x, double y, sc_error *err);
 /* A row for commanded_hz with everything measured set to NaN / 0. */
-void sc_rigsweep_row_init(sc_rigsweep_row *row, double commanded_hz);
+SC_API void sc_rigsweep_row_init(sc_rigsweep_row *row, double commanded_hz);
 /* Takes the measurement of a step from a flicker report ("spincam-flicker/1" JSON text;
  * name is used in messages): chooses the source as the header says and fills
  * measured_hz, percent_flicker, source_*. A report without sources, or not a flicker
  * report, is SC_ERR_FORMAT. The row's achieved_hz must be set; the row is scored
  * (sc_rigsweep_score) and the tracked position moves to the chosen source. */
-sc_status sc_rigsweep_take_flicker(sc_rigsweep *sweep, const char *json_text, const char *name,
+SC_API sc_status sc_rigsweep_take_flicker(sc_rigsweep *sweep, const char *json_text, const char *name,
                                    sc_rigsweep_row *row, sc_error *err);
 /* From measured and achieved: rel_error, within, amplitude (the first step with
  * flicker becomes the amplitude reference). A step is within tolerance only when the
  * measured frequency is within it of the achieved one and the achieved one is what
  * the timer plan makes for the commanded one (sc_rigsweep_plan_slack; not checked
  * when period_cycles is 0). */
-void sc_rigsweep_score(sc_rigsweep *sweep, sc_rigsweep_row *row);
+SC_API void sc_rigsweep_score(sc_rigsweep *sweep, sc_rigsweep_row *row);
 /* Continues a sweep from the records of an interrupted one (latest per step, in step
  * order): the amplitude reference and the LED's tracked position. */
-void sc_rigsweep_resume(sc_rigsweep *sweep, const sc_rigsweep_record *recs, size_t n);
+SC_API void sc_rigsweep_resume(sc_rigsweep *sweep, const sc_rigsweep_record *recs, size_t n);
 /* The report of n rows, in sweep order (lowest frequency first). */
-void sc_rigsweep_summarize(const sc_rigsweep_row *rows, size_t n, sc_rigsweep_summary *out);
+SC_API void sc_rigsweep_summarize(const sc_rigsweep_row *rows, size_t n, sc_rigsweep_summary *out);
 /* The report as JSON text (schema SC_RIGSWEEP_SCHEMA; null for what is not known);
  * *text is freed by the caller with free(). */
-sc_status sc_rigsweep_report_json(const sc_rigsweep_row *rows, size_t n, double tolerance, char **text,
+SC_API sc_status sc_rigsweep_report_json(const sc_rigsweep_row *rows, size_t n, double tolerance, char **text,
                                   sc_error *err);
 /* The same for the records of a sweep CSV (latest per step, in step order): each step
  * also has its step number, status ("ok" or "failed"), reason, frame and clock_hz. */
-sc_status sc_rigsweep_report_json_records(const sc_rigsweep_record *recs, size_t n, double tolerance, char **text,
+SC_API sc_status sc_rigsweep_report_json_records(const sc_rigsweep_record *recs, size_t n, double tolerance, char **text,
                                           sc_error *err);
 
 #ifdef __cplusplus

@@ -6,8 +6,13 @@
  * Angles in degrees, times in seconds, t = 0 at the start of the exposure. */
 #ifndef SPINCAM_ROTATION_H
 #define SPINCAM_ROTATION_H
+#include <spincam/export.h>
 
 #include <spincam/error.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 typedef enum sc_direction { SC_CCW = 1, SC_CW = -1 } sc_direction;
 
@@ -20,16 +25,19 @@ typedef struct sc_rotation {
 } sc_rotation;
 
 /* Checks rpm > 0, exposure > 0, |drift| < 0.5, finite angle. */
-sc_status sc_rotation_check(const sc_rotation *r, sc_error *err);
+SC_API sc_status sc_rotation_check(const sc_rotation *r, sc_error *err);
 /* omega0 in deg/s (unsigned). */
-double sc_rotation_speed_deg_s(const sc_rotation *r);
+SC_API double sc_rotation_speed_deg_s(const sc_rotation *r);
 /* Unsigned angle swept over the whole exposure, degrees. */
-double sc_rotation_sweep_deg(const sc_rotation *r);
+SC_API double sc_rotation_sweep_deg(const sc_rotation *r);
 /* theta(t), degrees (not wrapped). */
-double sc_rotation_angle_at(const sc_rotation *r, double t_s);
+SC_API double sc_rotation_angle_at(const sc_rotation *r, double t_s);
 /* The t in [0, E] with theta(t) = theta (unwrapped angle); clamps outside the window. */
-double sc_rotation_time_at(const sc_rotation *r, double theta_deg);
+SC_API double sc_rotation_time_at(const sc_rotation *r, double theta_deg);
 /* Parses "ccw" / "cw". */
-sc_status sc_direction_parse(const char *text, sc_direction *out, sc_error *err);
+SC_API sc_status sc_direction_parse(const char *text, sc_direction *out, sc_error *err);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

@@ -22,11 +22,16 @@
  * with sc_scene_free. */
 #ifndef SPINCAM_SCENE_H
 #define SPINCAM_SCENE_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
 #include <spincam/image.h>
 #include <spincam/rotation.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 #define SC_SCENE_MAX_ORDER_EFF 8
 /* Scene rotation limits: a motor speed and a sweep per exposure nothing real exceeds. */
@@ -65,16 +70,16 @@ typedef struct sc_waveform {
 } sc_waveform;
 
 /* L(t). */
-double sc_waveform_value(const sc_waveform *w, double t_s);
+SC_API double sc_waveform_value(const sc_waveform *w, double t_s);
 /* Integral of L over [a, b] (closed form except table, which integrates its interpolant
  * exactly, piece by piece). */
-double sc_waveform_integral(const sc_waveform *w, double a_s, double b_s);
+SC_API double sc_waveform_integral(const sc_waveform *w, double a_s, double b_s);
 /* The highest frequency the sub-step rule must follow (0 for dc); see spincam-scene(5). */
-double sc_waveform_bandwidth_hz(const sc_waveform *w);
+SC_API double sc_waveform_bandwidth_hz(const sc_waveform *w);
 /* The fundamental frequency, 0 when the waveform is not periodic (dc, strobe, table not
  * periodic, sums of incommensurate terms). */
-double sc_waveform_fundamental_hz(const sc_waveform *w);
-void sc_waveform_free(sc_waveform *w);
+SC_API double sc_waveform_fundamental_hz(const sc_waveform *w);
+SC_API void sc_waveform_free(sc_waveform *w);
 
 /* ---- Emission spectra (for the physical grating) ---- */
 typedef enum sc_light_spectrum_kind { SC_SPEC_NARROWBAND, SC_SPEC_WHITE_LED, SC_SPEC_TABLE } sc_light_spectrum_kind;
@@ -89,11 +94,11 @@ typedef struct sc_light_spectrum {
 } sc_light_spectrum;
 
 /* Relative spectral power density at lambda (any scale). */
-double sc_light_spectrum_density(const sc_light_spectrum *s, double nm);
+SC_API double sc_light_spectrum_density(const sc_light_spectrum *s, double nm);
 /* Wavelength range holding the spectrum's power (Gaussians to +-4 sigma). */
-void sc_light_spectrum_range(const sc_light_spectrum *s, double *lo_nm, double *hi_nm);
+SC_API void sc_light_spectrum_range(const sc_light_spectrum *s, double *lo_nm, double *hi_nm);
 /* The wavelength of the strongest peak (the blue peak of a white LED). */
-double sc_light_spectrum_peak_nm(const sc_light_spectrum *s);
+SC_API double sc_light_spectrum_peak_nm(const sc_light_spectrum *s);
 
 /* ---- Optics ---- */
 typedef enum sc_psf_kind {
@@ -217,18 +222,21 @@ typedef struct sc_scene {
 
 /* Sensor presets by name ("canon-5d3-iso800", "mv-2056x1542"); SC_ERR_INVALID if unknown.
  * Presets fill values only; effects stay off. */
-sc_status sc_sensor_preset(const char *name, sc_sensor *out, sc_error *err);
+SC_API sc_status sc_sensor_preset(const char *name, sc_sensor *out, sc_error *err);
 
 /* Reads and checks a scene file. Errors name the file and the field path. Notes (a sweep
  * longer than the PSF's rotational period) are appended to notes (may be NULL). */
-sc_status sc_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
-void sc_scene_free(sc_scene *scene);
+SC_API sc_status sc_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
+SC_API void sc_scene_free(sc_scene *scene);
 
 /* Position of a source's path at time t. */
-void sc_path_position(const sc_path *p, double t_s, double *x, double *y);
+SC_API void sc_path_position(const sc_path *p, double t_s, double *x, double *y);
 /* Grating angle including wobble, degrees. */
-double sc_scene_angle_at(const sc_scene_rotation *r, double t_s);
+SC_API double sc_scene_angle_at(const sc_scene_rotation *r, double t_s);
 /* 1 when the scene has extended or moving sources (then a truth video is written). */
-int sc_scene_is_video(const sc_scene *scene);
+SC_API int sc_scene_is_video(const sc_scene *scene);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

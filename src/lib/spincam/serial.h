@@ -14,6 +14,7 @@
  * with sc_serial_port_list_free. */
 #ifndef SPINCAM_SERIAL_H
 #define SPINCAM_SERIAL_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
@@ -32,30 +33,30 @@ typedef struct sc_serial_port_info {
     char *description; /* "Arduino Uno" or "" */
 } sc_serial_port_info;
 
-sc_status sc_serial_port_list(sc_serial_port_info **ports, size_t *count, sc_error *err);
-void sc_serial_port_list_free(sc_serial_port_info *ports, size_t count);
+SC_API sc_status sc_serial_port_list(sc_serial_port_info **ports, size_t *count, sc_error *err);
+SC_API void sc_serial_port_list_free(sc_serial_port_info *ports, size_t count);
 
 /* Opens path at baud, 8N1, no flow control, and takes an exclusive advisory lock
  * (a second spincam on the same port gets "busy"). Pending input is discarded. */
-sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, sc_error *err);
-void sc_serial_port_close(sc_serial_port *port);
+SC_API sc_status sc_serial_port_open(const char *path, int baud, sc_serial_port **out, sc_error *err);
+SC_API void sc_serial_port_close(sc_serial_port *port);
 /* The path the port was opened with. */
-const char *sc_serial_port_name(const sc_serial_port *port);
+SC_API const char *sc_serial_port_name(const sc_serial_port *port);
 /* What carries the bytes: "libserialport", or "termios" for a pseudo-terminal that
  * libserialport 0.1.1 refuses (see spincam-rig(1), PSEUDO-TERMINALS). */
-const char *sc_serial_port_driver(const sc_serial_port *port);
+SC_API const char *sc_serial_port_driver(const sc_serial_port *port);
 /* Writes line followed by "\n" within timeout_ms. */
-sc_status sc_serial_port_write_line(sc_serial_port *port, const char *line, unsigned timeout_ms, sc_error *err);
+SC_API sc_status sc_serial_port_write_line(sc_serial_port *port, const char *line, unsigned timeout_ms, sc_error *err);
 /* Reads one line (without its "\r\n") into buf within timeout_ms. A line longer than
  * size - 1, or holding bytes that are not printable ASCII, is SC_ERR_FORMAT (the
  * rest of it is consumed). Silence until the deadline is SC_ERR_IO "no reply". */
-sc_status sc_serial_port_read_line(sc_serial_port *port, char *buf, size_t size, unsigned timeout_ms,
+SC_API sc_status sc_serial_port_read_line(sc_serial_port *port, char *buf, size_t size, unsigned timeout_ms,
                                    sc_error *err);
 /* Drops input until the line has been quiet for quiet_ms (at most max_ms in all). */
-void sc_serial_port_discard(sc_serial_port *port, unsigned quiet_ms, unsigned max_ms);
+SC_API void sc_serial_port_discard(sc_serial_port *port, unsigned quiet_ms, unsigned max_ms);
 /* Non-zero once a read or write failed on the port itself (unplugged, hung up), as
  * opposed to a deadline passing in silence. */
-int sc_serial_port_lost(const sc_serial_port *port);
+SC_API int sc_serial_port_lost(const sc_serial_port *port);
 
 /* ---- the LED rig ---- */
 
@@ -121,38 +122,38 @@ typedef struct sc_serial_rig_state {
 
 /* Opens the port, waits for the reset banner (or asks ID), and checks it is a
  * spincam rig of a protocol this build speaks. info may be NULL. */
-sc_status sc_serial_rig_open(const char *path, const sc_serial_rig_options *opt, sc_serial_rig **out,
+SC_API sc_status sc_serial_rig_open(const char *path, const sc_serial_rig_options *opt, sc_serial_rig **out,
                              sc_serial_rig_info *info, sc_error *err);
-void sc_serial_rig_close(sc_serial_rig *rig);
-sc_status sc_serial_rig_identify(sc_serial_rig *rig, sc_serial_rig_info *info, sc_error *err);
+SC_API void sc_serial_rig_close(sc_serial_rig *rig);
+SC_API sc_status sc_serial_rig_identify(sc_serial_rig *rig, sc_serial_rig_info *info, sc_error *err);
 /* SET FREQ/DUTY; pass a NaN to leave that one unchanged. */
-sc_status sc_serial_rig_set(sc_serial_rig *rig, double freq_hz, double duty, sc_serial_rig_state *state,
+SC_API sc_status sc_serial_rig_set(sc_serial_rig *rig, double freq_hz, double duty, sc_serial_rig_state *state,
                             sc_error *err);
 /* MODE; count/every are used for SC_SERIAL_RIG_BURST only. */
-sc_status sc_serial_rig_set_mode(sc_serial_rig *rig, sc_serial_rig_mode mode, unsigned count, unsigned every,
+SC_API sc_status sc_serial_rig_set_mode(sc_serial_rig *rig, sc_serial_rig_mode mode, unsigned count, unsigned every,
                              sc_serial_rig_state *state, sc_error *err);
-sc_status sc_serial_rig_status(sc_serial_rig *rig, sc_serial_rig_state *state, sc_error *err);
+SC_API sc_status sc_serial_rig_status(sc_serial_rig *rig, sc_serial_rig_state *state, sc_error *err);
 /* One camera trigger pulse on pin 10 rising with the next LED period (SQUARE mode),
  * lasting the LED's high time (periods 0 or 1) or until the LED's high time ends in
  * the last of `periods` periods (at most 255). */
-sc_status sc_serial_rig_trigger(sc_serial_rig *rig, unsigned periods, sc_error *err);
+SC_API sc_status sc_serial_rig_trigger(sc_serial_rig *rig, unsigned periods, sc_error *err);
 /* Sends one raw command line and returns its reply line (an "ERR" reply is SC_OK here). */
-sc_status sc_serial_rig_command(sc_serial_rig *rig, const char *line, char *reply, size_t size, sc_error *err);
+SC_API sc_status sc_serial_rig_command(sc_serial_rig *rig, const char *line, char *reply, size_t size, sc_error *err);
 /* Non-zero once the device has reset since the rig was opened or since the last call
  * (its banner arrived unasked); the call clears the flag. */
-int sc_serial_rig_reset_seen(sc_serial_rig *rig);
-void sc_serial_rig_get_stats(const sc_serial_rig *rig, sc_serial_rig_stats *stats);
+SC_API int sc_serial_rig_reset_seen(sc_serial_rig *rig);
+SC_API void sc_serial_rig_get_stats(const sc_serial_rig *rig, sc_serial_rig_stats *stats);
 /* The CPU clock the rig's banner states (Hz). */
-unsigned long sc_serial_rig_f_cpu(const sc_serial_rig *rig);
+SC_API unsigned long sc_serial_rig_f_cpu(const sc_serial_rig *rig);
 /* sc_serial_port_lost of the rig's port. */
-int sc_serial_rig_lost(const sc_serial_rig *rig);
-const char *sc_serial_rig_mode_name(sc_serial_rig_mode mode);
+SC_API int sc_serial_rig_lost(const sc_serial_rig *rig);
+SC_API const char *sc_serial_rig_mode_name(sc_serial_rig_mode mode);
 /* sc_serial_port_driver of the rig's port. */
-const char *sc_serial_rig_driver(const sc_serial_rig *rig);
+SC_API const char *sc_serial_rig_driver(const sc_serial_rig *rig);
 
 /* Parsers of the device's lines, for tests and fake devices. */
-sc_status sc_serial_rig_parse_banner(const char *line, sc_serial_rig_info *info, sc_error *err);
-sc_status sc_serial_rig_parse_state(const char *line, unsigned long f_cpu_hz, sc_serial_rig_state *state,
+SC_API sc_status sc_serial_rig_parse_banner(const char *line, sc_serial_rig_info *info, sc_error *err);
+SC_API sc_status sc_serial_rig_parse_state(const char *line, unsigned long f_cpu_hz, sc_serial_rig_state *state,
                                     sc_error *err);
 
 #ifdef __cplusplus

@@ -12,6 +12,7 @@
  * Ownership: every sc_image and array filled here is the caller's to free. */
 #ifndef SPINCAM_SIMULATE_H
 #define SPINCAM_SIMULATE_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
@@ -20,6 +21,10 @@
 
 /* One PSF sample at grating angle 0: offset from the source's image point (pixels) and
  * the fraction of the source's light it carries (order efficiency x spectral weight). */
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct sc_psf_sample {
     float dx, dy, weight;
 } sc_psf_sample;
@@ -43,9 +48,9 @@ typedef struct sc_psf_samples {
 } sc_psf_samples;
 
 /* The PSF samples of source `index` (its spectrum matters for the physical grating). */
-sc_status sc_simulate_psf_samples(const sc_scene *scene, size_t index, sc_psf_samples *out,
+SC_API sc_status sc_simulate_psf_samples(const sc_scene *scene, size_t index, sc_psf_samples *out,
                                   sc_error *err);
-void sc_psf_samples_free(sc_psf_samples *s);
+SC_API void sc_psf_samples_free(sc_psf_samples *s);
 
 typedef struct sc_simulate_options {
     unsigned long seed;       /* GSL RNG seed (only noise uses it) */
@@ -55,7 +60,7 @@ typedef struct sc_simulate_options {
                                  0 = no limit */
 } sc_simulate_options;
 
-void sc_simulate_options_init(sc_simulate_options *opts);
+SC_API void sc_simulate_options_init(sc_simulate_options *opts);
 
 /* What a render produced besides the image. */
 typedef struct sc_render_info {
@@ -71,30 +76,30 @@ typedef struct sc_render_info {
 /* Sets the photons of every source that gave peak_lobe_electrons (sc_scene_load leaves
  * them unset): each is rendered alone, without sensor effects or background, and scaled
  * so that its brightest lobe pixel (farther than 12 px from it) reaches the target. */
-sc_status sc_simulate_resolve_brightness(sc_scene *scene, sc_error *err);
+SC_API sc_status sc_simulate_resolve_brightness(sc_scene *scene, sc_error *err);
 /* sc_scene_load followed by sc_simulate_resolve_brightness: a scene ready to render. On
  * error nothing is left to free. */
-sc_status sc_simulate_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
+SC_API sc_status sc_simulate_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
 
 /* Renders the frame. out is allocated (sensor size). info may be NULL. */
-sc_status sc_simulate_frame(const sc_scene *scene, const sc_simulate_options *opts,
+SC_API sc_status sc_simulate_frame(const sc_scene *scene, const sc_simulate_options *opts,
                             sc_image *out, sc_render_info *info, sc_notes *notes, sc_error *err);
 /* Renders the stationary calibration image (grating at 0, each source steady at its
  * mean level, exposure and averaging from scene->calibration, the scene's noise). */
-sc_status sc_simulate_calibration(const sc_scene *scene, const sc_simulate_options *opts,
+SC_API sc_status sc_simulate_calibration(const sc_scene *scene, const sc_simulate_options *opts,
                                   sc_image *out, sc_render_info *info, sc_error *err);
 /* The number of sub-steps the continuous model uses for this scene. */
-size_t sc_simulate_substeps(const sc_scene *scene);
+SC_API size_t sc_simulate_substeps(const sc_scene *scene);
 
 /* Writes the truth JSON (and for video scenes the truth video "<base>.video.tif" beside
  * it, N pages of the scene without the grating, float32, electrons per step). */
-sc_status sc_simulate_write_truth(const sc_scene *scene, const sc_simulate_options *opts,
+SC_API sc_status sc_simulate_write_truth(const sc_scene *scene, const sc_simulate_options *opts,
                                   const char *json_path, sc_error *err);
 struct sc_atomic_file;
 /* The same as outputs of a caller's transaction (spincam/fileio.h): begins json_out on
  * json_path and, for a video scene, video_out on the video beside it (zeroed otherwise),
  * writes both and commits neither. On failure both are aborted. */
-sc_status sc_simulate_truth_write_to(const sc_scene *scene, const sc_simulate_options *opts,
+SC_API sc_status sc_simulate_truth_write_to(const sc_scene *scene, const sc_simulate_options *opts,
                                      const char *json_path, struct sc_atomic_file *json_out,
                                      struct sc_atomic_file *video_out, sc_error *err);
 
@@ -107,6 +112,9 @@ typedef struct sc_wave_metrics {
     double duty;              /* square waves; NaN otherwise */
 } sc_wave_metrics;
 
-void sc_waveform_metrics(const sc_waveform *w, double exposure_s, sc_wave_metrics *out);
+SC_API void sc_waveform_metrics(const sc_waveform *w, double exposure_s, sc_wave_metrics *out);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

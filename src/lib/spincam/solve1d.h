@@ -7,12 +7,17 @@
  * regulariser from the noise), tv (non-negative, optional l1, exact 1D TV prox; default). */
 #ifndef SPINCAM_SOLVE1D_H
 #define SPINCAM_SOLVE1D_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
 #include <spincam/image.h>
 #include <spincam/psf.h>
 #include <spincam/rotation.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 typedef enum sc_method { SC_METHOD_DIRECT, SC_METHOD_WIENER, SC_METHOD_TV } sc_method;
 
@@ -69,50 +74,53 @@ typedef struct sc_signal {
     struct sc_recovery_model *model; /* owned; NULL for a signal not made by sc_recover_signal */
 } sc_signal;
 
-void sc_recover_options_init(sc_recover_options *opts);
+SC_API void sc_recover_options_init(sc_recover_options *opts);
 /* How the sources of a frame are chosen. */
 typedef struct sc_source_options {
     int frame_only;           /* 1: find them in the frame alone (default 0: the calibration's) */
     double max_shift_px;      /* a calibrated source may have moved this far (default 6) */
 } sc_source_options;
 
-void sc_source_options_init(sc_source_options *opts);
+SC_API void sc_source_options_init(sc_source_options *opts);
 /* Frame-only detection: every compact DC spot in the frame with a star of arcs around it
  * (positions in frame pixels, malloc'd). */
-sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_point **points,
+SC_API sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_point **points,
                           size_t *count, sc_error *err);
 /* The sources to analyse (opts NULL = defaults): the calibration's sources seen in the
  * frame within max_shift_px, re-centroided there; frame-only detection when asked for or
  * when none is seen. Notes (may be NULL) say which calibrated sources are missing and what
  * frame-only detection rejected. */
-sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, const sc_source_options *opts,
+SC_API sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, const sc_source_options *opts,
                             sc_point **points, size_t *count, sc_notes *notes, sc_error *err);
 /* Recovers the signal of the source at (x, y); free it with sc_signal_free. On error
  * *out holds nothing to free. */
-sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
+SC_API sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
                             const sc_rotation *rotation, const sc_recover_options *opts,
                             sc_signal *out, sc_error *err);
-void sc_signal_free(sc_signal *sig);
+SC_API void sc_signal_free(sc_signal *sig);
 
 /* Amplitude transfer of the recovery that made sig: a sinusoid of frequency f_hz and
  * relative depth (amplitude over the mean, <= 1) at the signal's mean level is pushed
  * through the same recovery (method, weights, kernel; for tv the same solver, refit and
  * a draw of the frame's noise) and its recovered amplitude over the true one returned.
  * Linear methods give their compensated closed form. Needs sig->model. */
-sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, double *transfer,
+SC_API sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, double *transfer,
                              sc_error *err);
 /* The same for a waveform of k (<= 32) components at once (frequencies, depths relative to
  * the mean, phases in radians): transfer[i] for each, probed together, so that a
  * nonlinear recovery (tv) sees the waveform it recovered. */
-sc_status sc_signal_transfer_waveform(const sc_signal *sig, size_t k, const double *f_hz,
+SC_API sc_status sc_signal_transfer_waveform(const sc_signal *sig, size_t k, const double *f_hz,
                                       const double *depth, const double *phase_rad,
                                       double *transfer, sc_error *err);
 /* The resolvable limit of that recovery: the highest frequency (<= fs/2) below which a
  * full-depth sinusoid's amplitude comes back within tolerance (e.g. 0.1) of the truth. */
-sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *limit_hz,
+SC_API sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *limit_hz,
                                sc_error *err);
 /* "direct" / "wiener" / "tv". */
-const char *sc_method_name(sc_method m);
-sc_status sc_method_parse(const char *text, sc_method *out, sc_error *err);
+SC_API const char *sc_method_name(sc_method m);
+SC_API sc_status sc_method_parse(const char *text, sc_method *out, sc_error *err);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

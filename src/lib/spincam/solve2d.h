@@ -26,11 +26,16 @@
  *   P counting the padded frame as hp * 2 (wp / 2 + 1) floats (FFTW in-place layout). */
 #ifndef SPINCAM_SOLVE2D_H
 #define SPINCAM_SOLVE2D_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
 #include <spincam/image.h>
 #include <spincam/psfdict.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 typedef enum sc_solver { SC_SOLVER_ADMM = 0, SC_SOLVER_FISTA = 1 } sc_solver;
 
@@ -100,51 +105,51 @@ typedef struct sc_solve2d_result {
 
 /* Defaults: ADMM, scale_free = 1, lambda_x = lambda_y = SC_SOLVE2D_LAMBDA_TV,
  * lambda_t = SC_SOLVE2D_LAMBDA_T, lambda_l1 = 0, check_every 10, one thread. */
-void sc_solve2d_params_init(sc_solve2d_params *p);
+SC_API void sc_solve2d_params_init(sc_solve2d_params *p);
 /* The frame's brightness scale: its 99.9th percentile, else its largest |value|, else 1
  * (a black frame): > 0 and finite for any finite frame. */
-double sc_solve2d_frame_scale(const sc_image *frame);
+SC_API double sc_solve2d_frame_scale(const sc_image *frame);
 /* The raw weights (frame units) that p's lambdas mean for this frame and N frames. */
-void sc_solve2d_applied_params(const sc_image *frame, size_t frames, const sc_solve2d_params *p,
+SC_API void sc_solve2d_applied_params(const sc_image *frame, size_t frames, const sc_solve2d_params *p,
                                sc_solve2d_params *applied);
 /* Name for logs: "admm" / "fista"; parse the same names. */
-const char *sc_solver_name(sc_solver s);
-sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err);
+SC_API const char *sc_solver_name(sc_solver s);
+SC_API sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err);
 
 /* Bytes the solver will allocate for this problem (all large arrays). */
-size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *dict, sc_solver solver);
+SC_API size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *dict, sc_solver solver);
 
 /* Solves Eq. 4 for `frame` with the dictionary's N kernels (frame k <-> kernel k).
  * SC_ERR_LIMIT (before allocating) when the memory estimate exceeds max_memory_bytes;
  * SC_ERR_NODATA when the kernels carry no temporal information (all N identical, e.g.
  * a single DC spot): the video would be any split of the frame over time. On success
  * out owns video and trace (free with sc_solve2d_result_free). */
-sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_solve2d_params *p,
+SC_API sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_solve2d_params *p,
                      sc_solve2d_result *out, sc_error *err);
-void sc_solve2d_result_free(sc_solve2d_result *r);
+SC_API void sc_solve2d_result_free(sc_solve2d_result *r);
 
 /* The objective of Eq. 4 at x (sensor grid, frame-major), computed with the FFT operator.
  * data_term (may be NULL) receives ||I - Mx||^2. */
-sc_status sc_solve2d_objective(const sc_image *frame, const sc_psfdict *dict,
+SC_API sc_status sc_solve2d_objective(const sc_image *frame, const sc_psfdict *dict,
                                const sc_solve2d_params *p, const float *x, double *objective,
                                double *data_term, sc_error *err);
 
 /* The forward operator alone, for tests and tools. Opaque; made once, reused. */
 typedef struct sc_video_op sc_video_op;
-sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict, size_t threads,
+SC_API sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict, size_t threads,
                              sc_video_op **out, sc_error *err);
 /* frame (height * width) = M x */
-void sc_video_op_forward(sc_video_op *op, const float *x, float *frame);
+SC_API void sc_video_op_forward(sc_video_op *op, const float *x, float *frame);
 /* x (N * height * width) = M^T frame */
-void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x);
+SC_API void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x);
 /* L = 2 max_w sum_k |H_k(w)|^2 */
-double sc_video_op_lipschitz(const sc_video_op *op);
-void sc_video_op_free(sc_video_op *op);
+SC_API double sc_video_op_lipschitz(const sc_video_op *op);
+SC_API void sc_video_op_free(sc_video_op *op);
 /* The same M and M^T by direct summation in double (slow: O(N S K^2)), the reference the
  * FFT operator is tested against: frame (h * w) = M x; x (N * h * w) = M^T frame. */
-void sc_video_direct_forward(const sc_psfdict *dict, size_t width, size_t height, const double *x,
+SC_API void sc_video_direct_forward(const sc_psfdict *dict, size_t width, size_t height, const double *x,
                              double *frame);
-void sc_video_direct_adjoint(const sc_psfdict *dict, size_t width, size_t height, const double *frame,
+SC_API void sc_video_direct_adjoint(const sc_psfdict *dict, size_t width, size_t height, const double *frame,
                              double *x);
 
 /* Start angle search. With a PSF of rotational period P (90 deg for a double-axis
@@ -183,16 +188,19 @@ typedef struct sc_start_search {
     double *objective;       /* candidates cut costs (light units), malloc'd */
 } sc_start_search;
 
-void sc_start_search_params_init(sc_start_search_params *sp);
+SC_API void sc_start_search_params_init(sc_start_search_params *sp);
 /* kernel: the calibrated PSF (DC at cx, cy) at the frame's scale times `scale` (the
  * frame having been binned by `scale` already). p->progress, when set, is called after
  * each period video (iteration 1 and 2 of 2, objective 0, seconds since the search began). */
-sc_status sc_solve2d_find_start(const sc_image *frame, const sc_image *kernel, double cx, double cy,
+SC_API sc_status sc_solve2d_find_start(const sc_image *frame, const sc_image *kernel, double cx, double cy,
                                 size_t scale, const sc_start_search_params *sp, const sc_solve2d_params *p,
                                 sc_start_search *out, sc_error *err);
-void sc_start_search_free(sc_start_search *s);
+SC_API void sc_start_search_free(sc_start_search *s);
 
 /* Mean over k x k blocks (partial blocks at the right and bottom dropped); out is allocated. */
-sc_status sc_solve2d_bin_frame(const sc_image *in, size_t k, sc_image *out, sc_error *err);
+SC_API sc_status sc_solve2d_bin_frame(const sc_image *in, size_t k, sc_image *out, sc_error *err);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

@@ -10,6 +10,7 @@
  * Frequencies in Hz, amplitudes in the signal's units unless a name says "relative". */
 #ifndef SPINCAM_SPECTRUM_H
 #define SPINCAM_SPECTRUM_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
@@ -20,8 +21,8 @@ extern "C" {
 
 typedef struct sc_spectrum_context sc_spectrum_context;
 
-sc_status sc_spectrum_context_new(sc_spectrum_context **ctx, sc_error *err);
-void sc_spectrum_context_free(sc_spectrum_context *ctx);
+SC_API sc_status sc_spectrum_context_new(sc_spectrum_context **ctx, sc_error *err);
+SC_API void sc_spectrum_context_free(sc_spectrum_context *ctx);
 
 /* Zero-padding factor of the displayed / coarse-search spectrum. */
 #define SC_SPECTRUM_PAD 4
@@ -50,11 +51,11 @@ typedef struct sc_spectrum {
 /* noise_sigma: std of one sample's white noise (0 = unknown: the floor is measured).
  * pfa: false-alarm probability of the detection threshold over the whole band
  * (threshold = ln(independent bins / pfa), since noise-only |X|^2 / E|X|^2 ~ Exp(1)). */
-sc_status sc_spectrum_compute(sc_spectrum_context *ctx, const double *x, size_t n, double fs,
+SC_API sc_status sc_spectrum_compute(sc_spectrum_context *ctx, const double *x, size_t n, double fs,
                               double noise_sigma, double pfa, sc_spectrum *out, sc_error *err);
-void sc_spectrum_free(sc_spectrum *s);
+SC_API void sc_spectrum_free(sc_spectrum *s);
 /* Hann amplitude of the DC-removed signal at any frequency (a DTFT evaluation, O(n)). */
-double sc_spectrum_amplitude_at(const double *x, size_t n, double mean, double fs, double f_hz);
+SC_API double sc_spectrum_amplitude_at(const double *x, size_t n, double mean, double fs, double f_hz);
 
 /* One harmonic of the fitted periodic model. */
 typedef struct sc_harmonic {
@@ -91,23 +92,23 @@ typedef struct sc_fundamental {
 
 /* x: n samples at fs; spec: its spectrum from sc_spectrum_compute; f_max_hz caps the
  * harmonics fitted (e.g. the resolvable limit; <= 0 = fs/2). */
-sc_status sc_spectrum_fundamental(const double *x, size_t n, double fs, const sc_spectrum *spec,
+SC_API sc_status sc_spectrum_fundamental(const double *x, size_t n, double fs, const sc_spectrum *spec,
                                   double f_max_hz, sc_fundamental *out, sc_error *err);
 
 /* |H(f)| of a unit-sum impulse response sampled at fs (its DTFT modulus). */
-double sc_spectrum_transfer(const double *impulse, size_t impulse_n, double fs, double f_hz);
+SC_API double sc_spectrum_transfer(const double *impulse, size_t impulse_n, double fs, double f_hz);
 
 /* Resolvable frequency limit: the highest f <= fs/2 below which a full-depth component
  * (amplitude = mean) blurred by the impulse response still rises `factor` (amplitude
  * ratio) above the white noise amplitude of a spectrum bin, and keeps at least
  * SC_SPECTRUM_MIN_TRANSFER of its amplitude. impulse may be NULL (no blur known). */
 #define SC_SPECTRUM_MIN_TRANSFER 0.05
-sc_status sc_spectrum_resolvable(const double *impulse, size_t impulse_n, double fs, double mean,
+SC_API sc_status sc_spectrum_resolvable(const double *impulse, size_t impulse_n, double fs, double mean,
                                  double noise_amplitude, double factor, double *limit_hz,
                                  sc_error *err);
 
 /* JA10-style low-pass: zero the FFT of x above cutoff_hz and invert (out: n samples). */
-sc_status sc_spectrum_lowpass(sc_spectrum_context *ctx, const double *x, size_t n, double fs,
+SC_API sc_status sc_spectrum_lowpass(sc_spectrum_context *ctx, const double *x, size_t n, double fs,
                               double cutoff_hz, double *out, sc_error *err);
 
 #ifdef __cplusplus

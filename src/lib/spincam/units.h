@@ -12,8 +12,13 @@
  * whitespace between number and unit is allowed. */
 #ifndef SPINCAM_UNITS_H
 #define SPINCAM_UNITS_H
+#include <spincam/export.h>
 
 #include <spincam/error.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 typedef enum sc_unit_kind {
     SC_UNIT_TIME,
@@ -33,9 +38,12 @@ typedef enum sc_sign_rule {
 /* Parses text as a finite quantity of the given kind. `what` names it in messages
  * ("--exposure"); the message reads e.g. "--exposure: '12parsecs': unknown unit 'parsecs'
  * (expected s, ms, us, ns)". */
-sc_status sc_units_parse(const char *text, sc_unit_kind kind, sc_sign_rule sign,
+SC_API sc_status sc_units_parse(const char *text, sc_unit_kind kind, sc_sign_rule sign,
                          const char *what, double *value, sc_error *err);
 /* The unit names accepted for a kind, for help texts ("s, ms, us, ns, min"). */
-const char *sc_units_names(sc_unit_kind kind);
+SC_API const char *sc_units_names(sc_unit_kind kind);
 
+#ifdef __cplusplus
+}
+#endif
 #endif
