@@ -67,6 +67,7 @@ include $(srcdir)/am/reports.am
 include $(srcdir)/am/consistency.am
 include $(srcdir)/am/outputs.am
 include $(srcdir)/am/analyser.am
+include $(srcdir)/am/architectures.am
 include $(srcdir)/am/abi.am
 
 # After every fragment: the convenience library holds every library source.

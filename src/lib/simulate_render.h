@@ -2,6 +2,7 @@
 #ifndef SPINCAM_SIMULATE_RENDER_H
 #define SPINCAM_SIMULATE_RENDER_H
 
+#include <gsl/gsl_rng.h>
 #include <spincam/simulate.h>
 
 #include "scene_text.h"
@@ -12,7 +13,16 @@ typedef struct sc_render_source {
     sc_psf_samples psf;
     size_t point_count;
     float *points; /* ox, oy, w triples */
+    int blurred;   /* the lens blur follows: PSF points placed with Lanczos weights */
+    double *splat_weights; /* blurred: 6 weights at each of SC_SPLAT_PHASES + 1 phases */
 } sc_render_source;
+
+/* Sub-pixel phases tabulated for the Lanczos placement (1/1024 px: its weights change by
+ * < 2e-3 between neighbours). */
+#define SC_SPLAT_PHASES 1024
+/* Lanczos-3 weights (unit sum) of the six pixels floor(X) - 2 .. floor(X) + 3 for a point
+ * at fraction t past floor(X). */
+void sc_splat_weights(double t, double *w);
 
 sc_status sc_render_sources_prepare(const sc_scene *scene, sc_render_source **out, sc_error *err);
 void sc_render_sources_free(const sc_scene *scene, sc_render_source *rs);
@@ -26,5 +36,19 @@ void sc_render_object(double *acc, size_t width, size_t height, const sc_render_
                       double y, double electrons);
 /* Separable Gaussian blur in place (zero outside the image). */
 sc_status sc_render_blur(double *acc, size_t width, size_t height, double sigma, sc_error *err);
+
+/* A generated diffuser caustic (simulate_diffuser.c): size x size doubles summing to 1,
+ * the PSF's origin at (size / 2, size / 2). */
+sc_status sc_caustic_image(size_t size, double corr_px, double spread_px, unsigned long seed, double **out,
+                           sc_error *err);
+/* The row-gated render of sc_simulate_frame (rolling shutter, ROI): out is rows_out x width. */
+sc_status sc_simulate_gated_frame(const sc_scene *scene, const sc_simulate_options *opts, sc_image *out,
+                                  sc_render_info *info, sc_notes *notes, sc_error *err);
+/* The sensor model (shot noise ... quantisation, as the scene names them) on n electrons,
+ * the average of `frames` exposures. */
+void sc_render_apply_sensor(const sc_sensor *s, const double *acc, float *out, size_t n, size_t frames,
+                            gsl_rng *rng);
+/* Brightest value farther than guard px from every source (simulate.c). */
+double sc_render_peak_outside(const sc_scene *scene, const double *acc, double guard);
 
 #endif

@@ -58,7 +58,13 @@ typedef struct sc_simulate_options {
     size_t time_steps;        /* N_E override for the discrete model (0 = the scene's) */
     size_t max_memory_bytes;  /* refuse (SC_ERR_LIMIT) a frame or truth video needing more;
                                  0 = no limit */
+    sc_tiff_compression compression; /* of every TIFF written (frame, calibration, truth
+                                        video); float32 pages without a predictor, so that
+                                        readers without extra codecs open them */
 } sc_simulate_options;
+
+/* How the simulator's TIFFs are encoded under opts (NULL: the defaults). */
+SC_API void sc_simulate_write_options(const sc_simulate_options *opts, sc_image_write_options *wo);
 
 SC_API void sc_simulate_options_init(sc_simulate_options *opts);
 
@@ -72,14 +78,6 @@ typedef struct sc_render_info {
                                  source's DC spot (its lobes), electrons */
     int is_uint16;            /* the image holds DN to be written as uint16 */
 } sc_render_info;
-
-/* Sets the photons of every source that gave peak_lobe_electrons (sc_scene_load leaves
- * them unset): each is rendered alone, without sensor effects or background, and scaled
- * so that its brightest lobe pixel (farther than 12 px from it) reaches the target. */
-SC_API sc_status sc_simulate_resolve_brightness(sc_scene *scene, sc_error *err);
-/* sc_scene_load followed by sc_simulate_resolve_brightness: a scene ready to render. On
- * error nothing is left to free. */
-SC_API sc_status sc_simulate_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
 
 /* Renders the frame. out is allocated (sensor size). info may be NULL. */
 SC_API sc_status sc_simulate_frame(const sc_scene *scene, const sc_simulate_options *opts,

@@ -18,11 +18,12 @@
  *  - SC_SOLVER_ADMM (default): splits u = Mx (data), w = x (>= 0, l1, support), and
  *    z = Dx x, Dy x, Dt x. The x-update is exact: a DCT-II along t and an FFT in space
  *    make the normal matrix diagonal plus rank one per (spatial frequency), solved by
- *    Sherman-Morrison in O(N). The answer returned is w (feasible: >= 0 exactly).
+ *    Sherman-Morrison in O(N). Over-relaxed (alpha 1.8 by default). The answer returned
+ *    is w (feasible: >= 0 exactly).
  *
  * Memory (float32, P = padded frame pixels (width + 2r)(height + 2r) rounded up to an
  * FFT-friendly size, S = width * height, N frames; see sc_solve2d_memory_bytes):
- *   FISTA: 8 P N + 16 S N bytes;  ADMM: 16 P N + 16 S N bytes (plus O(P) per-frame buffers),
+ *   FISTA: 8 P N + 16 S N bytes;  ADMM: 16 P N + 32 S N bytes (plus O(P) per-frame buffers),
  *   P counting the padded frame as hp * 2 (wp / 2 + 1) floats (FFTW in-place layout). */
 #ifndef SPINCAM_SOLVE2D_H
 #define SPINCAM_SOLVE2D_H
@@ -48,6 +49,9 @@ typedef int (*sc_solve2d_progress_fn)(void *data, size_t iteration, size_t max_i
  * fixtures (analysis/video.md, "Weights"). */
 #define SC_SOLVE2D_LAMBDA_TV 1e-3
 #define SC_SOLVE2D_LAMBDA_T 1e-5
+/* Default ADMM over-relaxation (analysis/video.md: 1.8 reaches plain ADMM's objective at
+ * 200 iterations in about 80) */
+#define SC_SOLVE2D_RELAXATION 1.8
 
 /* Scale-free weights (scale_free = 1, the default). The objective's terms scale
  * differently with the frame's brightness g (data term g^2, regularisers g) and with the
@@ -71,6 +75,9 @@ typedef struct sc_solve2d_params {
     size_t check_every;      /* objective evaluated every this many iterations (default 10) */
     double rho;              /* ADMM penalty scale s: rho_u = 2 s, rho_w = rho_d = s L / (2N);
                                 0 = automatic (0.02, tuned on the test scenes) */
+    double relaxation;       /* ADMM over-relaxation alpha in (0, 2): A x replaced by
+                                alpha A x + (1 - alpha) z in the split updates (Boyd et al.
+                                2011, 3.4.3); 0 = SC_SOLVE2D_RELAXATION, 1 = plain ADMM */
     int monotone;            /* FISTA: reject uphill steps (objective every iteration) */
     size_t threads;          /* worker threads (FFTW + frequency loops), >= 1 */
     size_t max_memory_bytes; /* refuse before allocating above this; 0 = no limit */
@@ -119,6 +126,21 @@ SC_API sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err
 /* Bytes the solver will allocate for this problem (all large arrays). */
 SC_API size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *dict, sc_solver solver);
 
+/* A row gate on M (the rolling-shutter and ROI architectures, spincam/capture.h): the
+ * measured frame has rows_out rows; row m reads sensor row src_row[m] of the convolved
+ * frames, frame k weighted by weights[k * rows_out + m] (its share of row m's exposure
+ * window, sc_capture_gate_weights):
+ *     (M x)[m, c] = sum_k weights[k, m] (C_k x_k)[src_row[m], c].
+ * Without a gate every row reads itself with weight 1 for every frame (the spinning
+ * grating). Its Lipschitz constant is a bound computed, not estimated: Gershgorin on
+ * M M^T with the kernels' row-sum autocorrelations (solve2d_op.c). Arrays are borrowed. */
+typedef struct sc_video_gate {
+    size_t height;           /* the video's (sensor's) rows */
+    size_t rows_out;         /* rows of the measured frame */
+    const size_t *src_row;   /* rows_out, each < height */
+    const double *weights;   /* frames x rows_out, >= 0 */
+} sc_video_gate;
+
 /* Solves Eq. 4 for `frame` with the dictionary's N kernels (frame k <-> kernel k).
  * SC_ERR_LIMIT (before allocating) when the memory estimate exceeds max_memory_bytes;
  * SC_ERR_NODATA when the kernels carry no temporal information (all N identical, e.g.
@@ -126,6 +148,11 @@ SC_API size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfd
  * out owns video and trace (free with sc_solve2d_result_free). */
 SC_API sc_status sc_solve2d(const sc_image *frame, const sc_psfdict *dict, const sc_solve2d_params *p,
                      sc_solve2d_result *out, sc_error *err);
+/* The same with a row gate (gate NULL: sc_solve2d). The frame is rows_out x width and the
+ * video width x gate->height x N. FISTA only: ADMM's closed-form x-update needs the
+ * ungated sum of convolutions (SC_ERR_INVALID names the way out). */
+SC_API sc_status sc_solve2d_gated(const sc_image *frame, const sc_psfdict *dict, const sc_video_gate *gate,
+                           const sc_solve2d_params *p, sc_solve2d_result *out, sc_error *err);
 SC_API void sc_solve2d_result_free(sc_solve2d_result *r);
 
 /* The objective of Eq. 4 at x (sensor grid, frame-major), computed with the FFT operator.
@@ -138,7 +165,10 @@ SC_API sc_status sc_solve2d_objective(const sc_image *frame, const sc_psfdict *d
 typedef struct sc_video_op sc_video_op;
 SC_API sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict, size_t threads,
                              sc_video_op **out, sc_error *err);
-/* frame (height * width) = M x */
+/* The gated operator (gate copied; see sc_video_gate); width x gate->height video. */
+SC_API sc_status sc_video_op_create_gated(size_t width, const sc_psfdict *dict, const sc_video_gate *gate,
+                                   size_t threads, sc_video_op **out, sc_error *err);
+/* frame (height * width, or rows_out * width when gated) = M x */
 SC_API void sc_video_op_forward(sc_video_op *op, const float *x, float *frame);
 /* x (N * height * width) = M^T frame */
 SC_API void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x);
@@ -151,6 +181,12 @@ SC_API void sc_video_direct_forward(const sc_psfdict *dict, size_t width, size_t
                              double *frame);
 SC_API void sc_video_direct_adjoint(const sc_psfdict *dict, size_t width, size_t height, const double *frame,
                              double *x);
+/* The gated M and M^T the same way (scratch: width * gate->height doubles); frame is
+ * gate->rows_out * width, x N * gate->height * width. */
+SC_API void sc_video_direct_forward_gated(const sc_psfdict *dict, size_t width, const sc_video_gate *gate,
+                                   const double *x, double *frame, double *scratch);
+SC_API void sc_video_direct_adjoint_gated(const sc_psfdict *dict, size_t width, const sc_video_gate *gate,
+                                   const double *frame, double *x, double *scratch);
 
 /* Start angle search. With a PSF of rotational period P (90 deg for a double-axis
  * grating) the start angle theta0 is only defined modulo P. Two "period videos" of
@@ -166,8 +202,9 @@ SC_API void sc_video_direct_adjoint(const sc_psfdict *dict, size_t width, size_t
  * confidence = (c2 - c_best) / (2 L), c2 the cheapest cut more than P/4 from the best and
  * L the light of one sweep frame, clamped to [0, 1]: 1 when the runner-up costs a whole
  * disjoint jump more, near 0 for a static scene whose sweep covers the period (any start
- * fits) or two rival starts. Below SC_START_MIN_CONFIDENCE the start is not to be
- * trusted: ask the user for it. */
+ * fits), a time-symmetric one (it ends where it began: no jump) or two rival starts.
+ * Below SC_START_MIN_CONFIDENCE the start is not to be trusted: ask the user for it. The
+ * period videos use plain ADMM (relaxation 1), the estimator this threshold was set on. */
 #define SC_START_MIN_CONFIDENCE 0.15
 
 typedef struct sc_start_search_params {
