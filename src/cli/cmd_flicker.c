@@ -5,6 +5,7 @@
 
 #include <getopt.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -22,6 +23,8 @@ static const char *const CMD = "flicker";
 /* Longer than 10 s or faster than 1e6 rpm is not a spinning-grating capture. */
 #define MAX_EXPOSURE_S 10.0
 #define MAX_RPM 1e6
+/* Frames analysed at once: more threads than this is no capture station's machine. */
+#define MAX_THREADS 256
 
 static void usage(void)
 {
@@ -53,6 +56,7 @@ static void usage(void)
            "                          relative 1-sigma of --rpm (0.1%%, 0.001; default 0.1%%)\n"
            "      --exposure-uncertainty U\n"
            "                          relative 1-sigma of --exposure (default 0.1%%)\n"
+           "      --threads N         analyse N frames at once (default 1)\n"
            "      --reference X,Y=FREQ\n"
            "                          the source at X,Y flickers at FREQ (e.g. the rig's LED):\n"
            "                          calibrates the time base of every source on it\n"
@@ -71,6 +75,7 @@ static void usage(void)
 typedef struct flicker_args {
     const char *psf, *calib, *json, *csv, *series, *plot;
     int have_exposure, have_rpm, have_direction, quiet;
+    long threads;
     const char *rpm_origin, *direction_origin;
     double option_exposure_s;   /* --exposure (each frame may have its own otherwise) */
     sc_analyser_options analyser;
@@ -140,7 +145,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         {"rpm-uncertainty", required_argument, NULL, 'U'},
         {"exposure-uncertainty", required_argument, NULL, 'E'},
         {"reference", required_argument, NULL, 'R'},
-        {"find-sources", no_argument, NULL, 'F'},
+        {"find-sources", no_argument, NULL, 'F'}, {"threads", required_argument, NULL, 'T'},
         {"channel", required_argument, NULL, 'c'}, {"max-pixels", required_argument, NULL, 'X'},
         {"max-memory", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
@@ -216,6 +221,10 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         case 'P': a->plot = optarg; break;
         case 'q': a->quiet = 1; break;
         case 'F': o->find_sources = 1; break;
+        case 'T':
+            if (cli_integer(CMD, "--threads", optarg, 1, MAX_THREADS, &a->threads))
+                return EXIT_USAGE;
+            break;
         case 'c':
             if (cli_channel(CMD, optarg, &a->read))
                 return EXIT_USAGE;
@@ -455,6 +464,47 @@ static sc_report_entry *collect_entries(char **paths, const frame_result *res, s
     return e;
 }
 
+/* Frames shared out to --threads workers: each takes the next frame not yet taken. */
+typedef struct frame_queue {
+    sc_analyser *an;
+    char **paths;
+    const sc_image_read_options *read;
+    frame_result *res;
+    size_t frames, next;
+    pthread_mutex_t lock;
+} frame_queue;
+
+static void *frame_worker(void *arg)
+{
+    frame_queue *q = arg;
+    for (;;) {
+        pthread_mutex_lock(&q->lock);
+        size_t f = q->next < q->frames ? q->next++ : q->frames;
+        pthread_mutex_unlock(&q->lock);
+        if (f == q->frames)
+            return NULL;
+        analyse_frame(q->an, q->paths[f], q->read, &q->res[f]);
+    }
+}
+
+/* Analyses every frame on `threads` threads (the calling one among them) with the first
+ * frame's analyser; what each frame says is printed afterwards in frame order, as one
+ * thread would have printed it (analyse_frames). */
+static void analyse_parallel(sc_analyser *an, char **paths, const sc_image_read_options *read, frame_result *res,
+                             size_t frames, size_t threads)
+{
+    frame_queue q = {an, paths, read, res, frames, 0, PTHREAD_MUTEX_INITIALIZER};
+    pthread_t *tid = calloc(threads, sizeof *tid);
+    size_t started = 0;
+    for (; tid && started + 1 < threads && started + 1 < frames; started++)
+        if (pthread_create(&tid[started], NULL, frame_worker, &q))
+            break; /* fewer threads than asked: the others share the frames */
+    frame_worker(&q);
+    for (size_t i = 0; i < started; i++)
+        pthread_join(tid[i], NULL);
+    free(tid);
+}
+
 /* Frames are analysed by the first frame's analyser; a frame whose EXIF exposure differs
  * gets an analyser of its own. */
 static int analyse_frames(flicker_args *a, const sc_calibration *cal, sc_analyser *an, char **paths, size_t frames)
@@ -466,17 +516,27 @@ static int analyse_frames(flicker_args *a, const sc_calibration *cal, sc_analyse
         return cli_data_error(CMD, &err);
     }
     size_t failed = 0, analysed = 0;
-    int rc = EXIT_OK;
+    int rc = EXIT_OK, parallel = a->threads > 1 && frames > 1;
     const double first_exposure_s = a->analyser.rotation.exposure_s;
+    /* --threads: every frame analysed at once by the first frame's analyser; below, a frame
+     * that turns out to need its own (another EXIF exposure) is analysed again with it, one
+     * whose exposure is refused is dropped, so that what is printed and reported is what
+     * one thread gives. */
+    if (parallel)
+        analyse_parallel(an, paths, &a->read, res, frames, (size_t)a->threads);
     for (size_t f = 0; f < frames; f++) {
         double exposure_s = first_exposure_s;
-        res[f].exposure_origin = a->rpm_origin; /* replaced below */
-        if (resolve_exposure(a, cal, paths[f], &exposure_s, &res[f].exposure_origin) != EXIT_OK) {
+        const char *origin = a->rpm_origin; /* replaced below */
+        if (resolve_exposure(a, cal, paths[f], &exposure_s, &origin) != EXIT_OK) {
+            sc_frame_reports_free(&res[f].reports);
+            res[f].exposure_origin = origin;
             failed++;
             continue;
         }
+        res[f].exposure_origin = origin;
         sc_analyser *own = NULL;
         if (exposure_s != first_exposure_s) {
+            sc_frame_reports_free(&res[f].reports);
             a->analyser.rotation.exposure_s = exposure_s;
             int mrc = make_analyser(a, cal, &own);
             a->analyser.rotation.exposure_s = first_exposure_s;
@@ -486,7 +546,8 @@ static int analyse_frames(flicker_args *a, const sc_calibration *cal, sc_analyse
                 continue;
             }
         }
-        analyse_frame(own ? own : an, paths[f], &a->read, &res[f]);
+        if (!parallel || own)
+            analyse_frame(own ? own : an, paths[f], &a->read, &res[f]);
         sc_analyser_free(own);
         failed += print_frame(&res[f]);
         analysed += res[f].reports.count;
@@ -532,6 +593,7 @@ int sc_cli_flicker(int argc, char **argv)
     sc_analyser_options_init(&a.analyser);
     sc_image_read_options_init(&a.read);
     a.read.max_bytes = a.analyser.max_memory_bytes = cli_default_max_memory();
+    a.threads = 1;
     int done, rc = parse_args(argc, argv, &a, &done);
     if (rc != EXIT_OK || done)
         return rc;

@@ -13,10 +13,15 @@
  * Ownership: sc_capture_gate_build allocates the arrays; sc_capture_gate_free releases. */
 #ifndef SPINCAM_CAPTURE_H
 #define SPINCAM_CAPTURE_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
 #include <spincam/scene.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 typedef struct sc_capture_gate {
     sc_architecture arch;
@@ -30,14 +35,17 @@ typedef struct sc_capture_gate {
 } sc_capture_gate;
 
 /* SC_ERR_INVALID for the spinning grating (it is not row-gated). */
-sc_status sc_capture_gate_build(const sc_scene *scene, sc_capture_gate *out, sc_error *err);
-void sc_capture_gate_free(sc_capture_gate *g);
+SC_API sc_status sc_capture_gate_build(const sc_scene *scene, sc_capture_gate *out, sc_error *err);
+SC_API void sc_capture_gate_free(sc_capture_gate *g);
 
 /* Gate weights for a video of `frames` equal frames over [0, frames * frame_s):
  * w[k * rows_out + m] = |window of row m  intersected with frame k| / frame_s, so that a
  * video whose frame k holds the light of [k, k + 1) frame_s gives row m's light as
  * sum_k w[k, m] x_k. w is malloc'd (frames * rows_out). */
-sc_status sc_capture_gate_weights(const sc_capture_gate *g, size_t frames, double frame_s, double **w,
+SC_API sc_status sc_capture_gate_weights(const sc_capture_gate *g, size_t frames, double frame_s, double **w,
                                   sc_error *err);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

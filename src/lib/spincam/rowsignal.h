@@ -14,11 +14,16 @@
  * recovered mean (the calibration's brightness scale is not the frame's). */
 #ifndef SPINCAM_ROWSIGNAL_H
 #define SPINCAM_ROWSIGNAL_H
+#include <spincam/export.h>
 
 #include <spincam/capture.h>
 #include <spincam/error.h>
 #include <spincam/image.h>
 #include <spincam/solve1d.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
 
 typedef struct sc_rows_options {
     int tv;                /* 1 (default): non-negative TV; 0: least squares */
@@ -27,13 +32,16 @@ typedef struct sc_rows_options {
     double tolerance;      /* relative change to stop at (default 1e-6) */
 } sc_rows_options;
 
-void sc_rows_options_init(sc_rows_options *o);
+SC_API void sc_rows_options_init(sc_rows_options *o);
 
 /* frame: gate->rows_out x gate->width; calibration: the sensor (sensor_height x width).
  * Fills out (free with sc_signal_free): n samples at step centres, sample_rate_hz =
  * 1 / step_s, noise_sigma per sample (relative units), iterations, stop_reason.
  * SC_ERR_NODATA when no row of the calibration holds light. */
-sc_status sc_recover_rows_signal(const sc_image *frame, const sc_image *calibration, const sc_capture_gate *gate,
+SC_API sc_status sc_recover_rows_signal(const sc_image *frame, const sc_image *calibration, const sc_capture_gate *gate,
                                  const sc_rows_options *o, sc_signal *out, sc_error *err);
 
+#ifdef __cplusplus
+}
+#endif
 #endif

@@ -12,6 +12,7 @@
  * Ownership: every sc_image and array filled here is the caller's to free. */
 #ifndef SPINCAM_SIMULATE_H
 #define SPINCAM_SIMULATE_H
+#include <spincam/export.h>
 
 #include <stddef.h>
 #include <spincam/error.h>
@@ -20,6 +21,10 @@
 
 /* One PSF sample at grating angle 0: offset from the source's image point (pixels) and
  * the fraction of the source's light it carries (order efficiency x spectral weight). */
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct sc_psf_sample {
     float dx, dy, weight;
 } sc_psf_sample;
@@ -43,9 +48,9 @@ typedef struct sc_psf_samples {
 } sc_psf_samples;
 
 /* The PSF samples of source `index` (its spectrum matters for the physical grating). */
-sc_status sc_simulate_psf_samples(const sc_scene *scene, size_t index, sc_psf_samples *out,
+SC_API sc_status sc_simulate_psf_samples(const sc_scene *scene, size_t index, sc_psf_samples *out,
                                   sc_error *err);
-void sc_psf_samples_free(sc_psf_samples *s);
+SC_API void sc_psf_samples_free(sc_psf_samples *s);
 
 typedef struct sc_simulate_options {
     unsigned long seed;       /* GSL RNG seed (only noise uses it) */
@@ -63,9 +68,9 @@ typedef struct sc_simulate_options {
 } sc_simulate_options;
 
 /* How the simulator's TIFFs are encoded under opts (NULL: the defaults). */
-void sc_simulate_write_options(const sc_simulate_options *opts, sc_image_write_options *wo);
+SC_API void sc_simulate_write_options(const sc_simulate_options *opts, sc_image_write_options *wo);
 
-void sc_simulate_options_init(sc_simulate_options *opts);
+SC_API void sc_simulate_options_init(sc_simulate_options *opts);
 
 /* What a render produced besides the image. */
 typedef struct sc_render_info {
@@ -79,24 +84,24 @@ typedef struct sc_render_info {
 } sc_render_info;
 
 /* Renders the frame. out is allocated (sensor size). info may be NULL. */
-sc_status sc_simulate_frame(const sc_scene *scene, const sc_simulate_options *opts,
+SC_API sc_status sc_simulate_frame(const sc_scene *scene, const sc_simulate_options *opts,
                             sc_image *out, sc_render_info *info, sc_notes *notes, sc_error *err);
 /* Renders the stationary calibration image (grating at 0, each source steady at its
  * mean level, exposure and averaging from scene->calibration, the scene's noise). */
-sc_status sc_simulate_calibration(const sc_scene *scene, const sc_simulate_options *opts,
+SC_API sc_status sc_simulate_calibration(const sc_scene *scene, const sc_simulate_options *opts,
                                   sc_image *out, sc_render_info *info, sc_error *err);
 /* The number of sub-steps the continuous model uses for this scene. */
-size_t sc_simulate_substeps(const sc_scene *scene);
+SC_API size_t sc_simulate_substeps(const sc_scene *scene);
 
 /* Writes the truth JSON (and for video scenes the truth video "<base>.video.tif" beside
  * it, N pages of the scene without the grating, float32, electrons per step). */
-sc_status sc_simulate_write_truth(const sc_scene *scene, const sc_simulate_options *opts,
+SC_API sc_status sc_simulate_write_truth(const sc_scene *scene, const sc_simulate_options *opts,
                                   const char *json_path, sc_error *err);
 struct sc_atomic_file;
 /* The same as outputs of a caller's transaction (spincam/fileio.h): begins json_out on
  * json_path and, for a video scene, video_out on the video beside it (zeroed otherwise),
  * writes both and commits neither. On failure both are aborted. */
-sc_status sc_simulate_truth_write_to(const sc_scene *scene, const sc_simulate_options *opts,
+SC_API sc_status sc_simulate_truth_write_to(const sc_scene *scene, const sc_simulate_options *opts,
                                      const char *json_path, struct sc_atomic_file *json_out,
                                      struct sc_atomic_file *video_out, sc_error *err);
 
@@ -109,6 +114,9 @@ typedef struct sc_wave_metrics {
     double duty;              /* square waves; NaN otherwise */
 } sc_wave_metrics;
 
-void sc_waveform_metrics(const sc_waveform *w, double exposure_s, sc_wave_metrics *out);
+SC_API void sc_waveform_metrics(const sc_waveform *w, double exposure_s, sc_wave_metrics *out);
 
+#ifdef __cplusplus
+}
+#endif
 #endif
