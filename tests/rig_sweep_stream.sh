@@ -68,5 +68,12 @@ expect_status 0 timeout 60 "$tmp/sweep" --timeout 500ms --freqs 100,200,300,400,
     --capture "$tmp/capture {step} {achieved} {out}" --csv "$tmp/j.csv" --resume --max-memory 1M
 expect_err "8 of 8 steps measured, 0 to go"
 expect_no_crash
+# rig report: the same bound on the CSV it reads
+expect_status 1 "$SPINCAM" rig report "$tmp/j.csv" --max-memory 1K
+expect_err "$tmp/j.csv"
+expect_status 0 "$SPINCAM" rig report "$tmp/j.csv" --max-memory 1M
+expect_out "highest frequency measured"
+expect_status 2 "$SPINCAM" rig report "$tmp/j.csv" --max-memory lots
+expect_err "--max-memory"
 expect_status 2 "$tmp/sweep" --freqs 100 --capture "$tmp/capture {step} {achieved} {out}" --csv "$tmp/k.csv" --max-memory lots
 expect_err "--max-memory"

@@ -72,13 +72,15 @@ sc_status sweep_report(const sc_rigsweep_record *recs, size_t n, double toleranc
 
 static void print_report_help(void)
 {
-    printf("Usage: spincam rig report SWEEP.csv [--json FILE] [--plot FILE.png]\n\n"
+    printf("Usage: spincam rig report SWEEP.csv [--json FILE] [--plot FILE.png] [--max-memory B]\n\n"
            "The temporal-resolution report of a sweep CSV written by 'spincam rig sweep',\n"
            "finished or interrupted: per step the last line the CSV holds for it (a failed\n"
            "step that a resumed sweep measured counts as measured), then the highest\n"
            "frequency measured within the tolerance the sweep used.\n\n"
            "  --json FILE      the report as JSON (schema spincam-rig-sweep/1)\n"
            "  --plot FILE.png  measured vs achieved frequency and amplitude response\n"
+           "  --max-memory B   refuse a CSV larger than this (bytes, or K/M/G suffix; default\n"
+           "                   the smaller of 4G and half of RAM)\n"
            "  -h, --help       this help;  -V, --version  the version\n"
            "Exit status: 0 ok, 1 the CSV cannot be read, 2 bad usage.\n");
 }
@@ -88,10 +90,12 @@ int rig_report_main(int argc, char **argv)
     static const char cmd[] = "rig report";
     static const struct option longopts[] = {{"json", required_argument, NULL, 'j'},
                                              {"plot", required_argument, NULL, 'P'},
+                                             {"max-memory", required_argument, NULL, 'M'},
                                              {"help", no_argument, NULL, 'h'},
                                              {"version", no_argument, NULL, 'V'},
                                              {NULL, 0, NULL, 0}};
     const char *json = NULL, *plot = NULL;
+    size_t max_memory = cli_default_max_memory();
     int c;
     opterr = 0;
     optind = 1;
@@ -99,6 +103,10 @@ int rig_report_main(int argc, char **argv)
         switch (c) {
         case 'j': json = optarg; break;
         case 'P': plot = optarg; break;
+        case 'M':
+            if (cli_max_memory(cmd, optarg, &max_memory))
+                return EXIT_USAGE;
+            break;
         case 'h': print_report_help(); return EXIT_OK;
         case 'V': return cli_version(cmd);
         case ':': return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
@@ -112,7 +120,8 @@ int rig_report_main(int argc, char **argv)
     size_t size = 0, n = 0, complete = 0;
     sc_rigsweep_record *recs = NULL;
     sc_error err;
-    if (sc_file_read_all(path, (size_t)1 << 30, &text, &size, &err) != SC_OK)
+    /* The CSV's text is held whole while parsed: bounded by the memory limit. */
+    if (sc_file_read_all(path, max_memory, &text, &size, &err) != SC_OK)
         return cli_data_error(cmd, &err);
     sc_status st = sc_rigsweep_csv_parse(text, size, path, &recs, &n, &complete, &err);
     free(text);
