@@ -1,6 +1,7 @@
 /* The 1D solver on frames of an independent star-PSF model (finer time steps, analytic
  * lobes): accuracy of each method, both directions, the start-angle estimate, and the
  * hard cases that must stay finite or fail with a clear message. */
+#include <string.h>
 #include <spincam/solve1d.h>
 
 #include <gsl/gsl_multifit.h>
@@ -150,6 +151,34 @@ int main(void)
             if (mi > 0)
                 CHECK(misfit <= (methods[mi] == SC_METHOD_TV ? 0.02 : 0.05), "%s dir %d: waveform NRMSE %.4f > 2 %%", sc_method_name(methods[mi]), dir, misfit);
             CHECK_NEAR(s.sample_rate_hz, W / (180.0 / M_PI / STAR.radius), 0.02 * s.sample_rate_hz, "sample rate");
+            sc_signal_free(&s);
+        }
+        sc_image_free(&frame);
+    }
+
+    /* The frame's shared start angle (issue 13's note pair): a source whose own lit arc
+     * agrees with it gets no note; one given a frame angle 6 deg off its arc is told, and
+     * the frame's angle is the one used. */
+    {
+        sc_image frame = make_frame(&STAR, -40, 1, W, E, sine_wave, &sine);
+        sc_rotation rot = rotation(-40, 1, W, E);
+        const double given[2] = {-40.0, -34.0};
+        for (int k = 0; k < 2; k++) {
+            sc_recover_options o;
+            sc_recover_options_init(&o);
+            o.frame_start_given = 1;
+            o.frame_start_deg = given[k];
+            sc_signal s;
+            sc_status st = sc_recover_signal(&frame, &cal, STAR.cx, STAR.cy, &rot, &o, &s, &err);
+            CHECK(st == SC_OK, "recover with a frame start angle: %s", err.message);
+            if (st)
+                continue;
+            int noted = 0;
+            for (size_t i = 0; i < s.notes.count; i++)
+                noted |= strstr(s.notes.items[i], "this source's own lit arc puts it at") != NULL;
+            CHECK(noted == (k == 1), "frame start %.0f deg (own arc -40): start-angle note %s", given[k],
+                  noted ? "given" : "missing");
+            CHECK_NEAR(s.start_angle_deg, given[k], 0.01, "the frame's start angle is used");
             sc_signal_free(&s);
         }
         sc_image_free(&frame);
