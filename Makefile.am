@@ -37,7 +37,7 @@ noinst_PROGRAMS =
 check_PROGRAMS =
 TESTS =
 dist_check_SCRIPTS = tests/prelude.sh
-dist_check_DATA =
+dist_check_DATA = tests/lsan.supp
 TEST_EXTENSIONS = .sh
 SH_LOG_COMPILER = $(SHELL)
 AM_TESTS_ENVIRONMENT = LC_ALL=C; export LC_ALL; \

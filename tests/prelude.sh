@@ -7,6 +7,9 @@ unset SPINCAM_CONFIG 2>/dev/null || true
 : "${SPINCAM:?SPINCAM must point at the spincam binary (run through make check)}"
 : "${top_srcdir:?}"
 fixtures="$top_srcdir/fixtures"
+# In the sanitizer build: fontconfig's process-lifetime cache (text in the plots) is not ours.
+LSAN_OPTIONS="${LSAN_OPTIONS:+$LSAN_OPTIONS:}suppressions=$top_srcdir/tests/lsan.supp:print_suppressions=0"
+export LSAN_OPTIONS
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/spincam-test.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT INT TERM
 
