@@ -10,8 +10,9 @@ $nm -D --defined-only "$so" | awk '$2 ~ /^[TDRBVW]$/ { print $3 }' | sed 's/@.*/
 grep -h '^SC_API' "$top_srcdir"/src/lib/spincam/*.h |
     sed -n 's/^SC_API.*[^a-z0-9_]\(sc_[a-z0-9_]*\) *[([].*/\1/p' | sort -u >"$tmp/declared"
 [ "$(wc -l <"$tmp/declared")" -ge 200 ] || fail "test set-up: only $(wc -l <"$tmp/declared") declarations read"
-# Symbols the toolchain puts in every shared object are not ours.
-grep -v -E '^(_init|_fini|_edata|_end|__bss_start)$' "$tmp/exported" >"$tmp/ours"
+# Symbols the toolchain puts in every shared object (and ASan's ODR indicators in the
+# sanitizer build) are not ours.
+grep -v -E '^(_init|_fini|_edata|_end|__bss_start|__odr_asan.*)$' "$tmp/exported" >"$tmp/ours"
 if ! cmp -s "$tmp/ours" "$tmp/declared"; then
     echo "exported but not declared (internal, hidden visibility missing):" >&2
     comm -23 "$tmp/ours" "$tmp/declared" >&2

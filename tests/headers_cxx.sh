@@ -37,5 +37,8 @@ lib="$top_builddir/src/lib/.libs"
 # shellcheck disable=SC2086
 $SPINCAM_CXX -std=c++11 $SPINCAM_HEADER_CFLAGS "$tmp/use.cc" -L"$lib" -lspincam -o "$tmp/use" 2>"$tmp/err" ||
     { cat "$tmp/err" >&2; fail "a C++ program does not link against libspincam"; }
-LD_LIBRARY_PATH="$lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$tmp/use" || fail "the C++ program failed"
+# In the sanitizer build the library pulls in ASan's runtime after the program's own
+# libraries: allowed for this one program (it is not instrumented itself).
+LD_LIBRARY_PATH="$lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
+    ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}verify_asan_link_order=0" "$tmp/use" || fail "the C++ program failed"
 echo "$n public headers: C11 and C++ alone, C++ link: ok"

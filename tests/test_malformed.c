@@ -389,7 +389,7 @@ int main(void)
     refused(p, SC_ERR_UNSUPPORTED, "64-bit unsigned samples are not supported");
     /* JPEG and PNG: named, with the reason and the conversion to make. */
     p = tmp_path("photo.tif");
-    write_bytes(p, "\xff\xd8\xff\xe0\0\x10JFIF\0\1\1\0", 16);
+    write_bytes(p, "\xff\xd8\xff\xe0\0\x10JFIF\0\1\1\0", 14);
     refused(p, SC_ERR_UNSUPPORTED, "a JPEG file, not a TIFF: JPEG's gamma curve and lossy compression");
     refused(p, SC_ERR_UNSUPPORTED, "16-bit TIFF");
     p = tmp_path("shot.png");
