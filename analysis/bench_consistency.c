@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <time.h>
 
-#include "calib_internal.h"
+#include "internal/calib_internal.h"
 
 static double cpu_now(void)
 {
@@ -42,7 +42,7 @@ int main(int argc, char **argv)
         return 1;
     }
     double bg, sigma, x0, y0;
-    if (sc_image_background(&f, &bg, &sigma, &e) || sscanf(argv[5], "%lf,%lf", &x0, &y0) != 2) {
+    if (sci_image_background(&f, &bg, &sigma, &e) || sscanf(argv[5], "%lf,%lf", &x0, &y0) != 2) {
         fprintf(stderr, "background or position\n");
         return 1;
     }

@@ -2,7 +2,7 @@
  * identities on random data (the library's float FFT operator 1e-5, its double direct
  * operator sc_video_direct_* 1e-10, both table modes),
  * the exact Lipschitz constant vs a power iteration, and the PSF dictionary's rotation. */
-#include "solve2d_internal.h"
+#include "internal/solve2d_internal.h"
 #include "testutil.h"
 #include "video_testlib.h"
 
@@ -37,7 +37,7 @@ static void test_against_direct(int dct)
     sc_video_op *op;
     sc_error err;
     CHECK(sc_video_op_create(w, h, &d, 1, &op, &err) == SC_OK, "op: %s", err.message);
-    if (dct) CHECK(sc_video_op_to_dct(op) == 0, "DCT mode: the block DCTs could not be planned");
+    if (dct) CHECK(sci_video_op_to_dct(op) == 0, "DCT mode: the block DCTs could not be planned");
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
     size_t vol = w * h * n;
     float *x = malloc(vol * sizeof(float)), *xt = malloc(vol * sizeof(float));

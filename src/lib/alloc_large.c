@@ -3,7 +3,7 @@
 #define _DEFAULT_SOURCE
 #include "config.h"
 
-#include "alloc_large.h"
+#include "internal/alloc_large.h"
 
 #include <stdint.h>
 #include <stdlib.h>
@@ -18,7 +18,7 @@ enum {
     LARGE_MIN = 1 << 20        /* below this, rounding up to a huge page wastes too much */
 };
 
-void *sc_alloc_large(size_t count, size_t size)
+void *sci_alloc_large(size_t count, size_t size)
 {
     if (size && count > SIZE_MAX / size)
         return NULL;
@@ -43,9 +43,9 @@ void *sc_alloc_large(size_t count, size_t size)
 #endif
 }
 
-void *sc_calloc_large(size_t count, size_t size)
+void *sci_calloc_large(size_t count, size_t size)
 {
-    void *p = sc_alloc_large(count, size);
+    void *p = sci_alloc_large(count, size);
     if (p) /* non-NULL: count * size did not overflow */
         memset(p, 0, count * size);
     return p;

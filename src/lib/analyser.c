@@ -6,7 +6,7 @@
 #include <string.h>
 #include <spincam/analyser.h>
 
-#include "analyser_internal.h"
+#include "internal/analyser_internal.h"
 
 /* Relative uncertainties of the time base above this are not a measurement. */
 #define MAX_RELATIVE_UNCERTAINTY 0.5

@@ -3,7 +3,7 @@
 #include <math.h>
 #include <spincam/analyser.h>
 
-#include "analyser_internal.h"
+#include "internal/analyser_internal.h"
 
 /* A DC spot whose centre lies this close to the calibration image's border is cut off:
  * its centre, and so every lobe radius and angle, cannot be trusted. */

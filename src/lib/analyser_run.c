@@ -7,7 +7,7 @@
 #include <string.h>
 #include <spincam/analyser.h>
 
-#include "analyser_internal.h"
+#include "internal/analyser_internal.h"
 
 /* A source farther than this from every calibrated lamp is a lamp the calibration did not
  * hold (sc_source_options' default re-centroiding radius). */

@@ -4,7 +4,7 @@
 #include <math.h>
 #include <stdlib.h>
 
-#include "polar.h"
+#include "internal/polar.h"
 
 #define DEG (M_PI / 180.0)
 /* Lobes fainter than this over the noise are not judged: their half maximum would sit
@@ -31,7 +31,7 @@ static double ring_value(const sc_psf *p, double r, double a_deg, int *valid)
     int c = 0;
     for (int dr = -1; dr <= 1; dr++) {
         double rr = r + dr;
-        if (sc_polar_sample_point(&p->kernel, p->kernel_cx + rr * cos(a_deg * DEG),
+        if (sci_polar_sample_point(&p->kernel, p->kernel_cx + rr * cos(a_deg * DEG),
                                   p->kernel_cy - rr * sin(a_deg * DEG), &v)) {
             s += v;
             c++;
@@ -106,7 +106,7 @@ void sc_lobe_shape_measure(const sc_psf *p, sc_lobe_shape *out)
         return;
     for (size_t i = 0; i < nr; i++) {
         double v;
-        rv[i] = sc_polar_sample_point(&p->kernel, p->kernel_cx + (r0 + (double)i * rs) * cos(apk * DEG),
+        rv[i] = sci_polar_sample_point(&p->kernel, p->kernel_cx + (r0 + (double)i * rs) * cos(apk * DEG),
                                       p->kernel_cy - (r0 + (double)i * rs) * sin(apk * DEG), &v) ? v : 0;
         /* the peak nearest the lobe radius: within +-25 % of it */
         double rr = r0 + (double)i * rs;

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <spincam/solve1d.h>
 
-#include "calib_internal.h"
+#include "internal/calib_internal.h"
 
 sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const sc_rotation *rot,
                          int start_given, sc_error *err)
@@ -24,7 +24,7 @@ sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const
     if (st)
         return st;
     double bg, sigma;
-    if ((st = sc_image_background(frame, &bg, &sigma, err)))
+    if ((st = sci_image_background(frame, &bg, &sigma, err)))
         return st;
     /* The weights the 1D recovery uses: quantisation noise at least, and a floor relative
      * to the peak for a noise-free frame. */

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <spincam/solve1d.h>
 
-#include "calib_internal.h"
+#include "internal/calib_internal.h"
 
 /* The source finder's detection threshold, in noise sigmas above the background. */
 #define DETECT_SIGMA 30.0
@@ -50,11 +50,11 @@ sc_status sc_source_snap(const sc_image *frame, const sc_calibration *cal, doubl
     float v = 0;
     if (brightest_near(frame, *x, *y, snap, &px, &py, &v) && v >= thr) {
         double cx, cy, hr;
-        sc_spot_centroid(frame, px, py, background, &cx, &cy, &hr);
+        sci_spot_centroid(frame, px, py, background, &cx, &cy, &hr);
         float fmaxv = -INFINITY;
         for (size_t i = 0; i < frame->width * frame->height; i++)
             fmaxv = frame->data[i] > fmaxv ? frame->data[i] : fmaxv;
-        sc_source_place(frame, psf, fmaxv, &cx, &cy);
+        sci_source_place(frame, psf, fmaxv, &cx, &cy);
         double moved = hypot(cx - *x, cy - *y);
         /* within a pixel the given position is as good as the centroid: keep it */
         if (moved > 1.0) {

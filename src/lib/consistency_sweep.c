@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "polar.h"
+#include "internal/polar.h"
 
 #define DEG (M_PI / 180.0)
 
@@ -49,7 +49,7 @@ static sc_status folded(const sc_image *frame, const ring_geom *g, double r0, do
         free(valid);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    sc_polar_resample(frame, g->x, g->y, r0, dr, nr, g->a0, g->period / (double)n, nfull, buf, valid);
+    sci_polar_resample(frame, g->x, g->y, r0, dr, nr, g->a0, g->period / (double)n, nfull, buf, valid);
     for (size_t i = 0; i < nr; i++)
         for (size_t j = 0; j < n; j++) {
             double m = INFINITY;

@@ -19,8 +19,8 @@
 #include <sys/stat.h>
 #include <tiffio.h>
 #include <spincam/fileio.h>
-#include "alloc_large.h"
-#include "tiff_memory.h"
+#include "internal/alloc_large.h"
+#include "internal/tiff_memory.h"
 
 /* ---- libtiff message capture ---- */
 
@@ -102,7 +102,7 @@ sc_status sc_image_alloc(sc_image *img, size_t width, size_t height, sc_error *e
                             width, height);
     if (width > SIZE_MAX / sizeof(float) / height)
         return sc_error_set(err, SC_ERR_LIMIT, "image size %zux%zu is too large", width, height);
-    img->data = sc_calloc_large(width * height, sizeof(float));
+    img->data = sci_calloc_large(width * height, sizeof(float));
     if (!img->data)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for a %zux%zu image", width, height);
     img->width = width;
@@ -890,7 +890,7 @@ struct sc_image_pages {
     const char *path;
     TIFF *tif;
     tiff_capture cap;    /* libtiff's first error over the whole file */
-    sc_tiff_memory mem;  /* the file assembled in memory for an output that cannot seek */
+    sci_tiff_memory mem;  /* the file assembled in memory for an output that cannot seek */
     size_t count, next;  /* pages announced, pages written */
     sc_sample_format format;
     sc_image_write_options wo;
@@ -933,7 +933,7 @@ sc_status sc_image_pages_begin(sc_atomic_file *out, size_t count, uint64_t raw_b
         w->tif = TIFFOpen(out->tmp_path, mode);
     } else {
         /* Standard output, a FIFO or a device cannot seek back: assemble, then write. */
-        w->tif = sc_tiff_memory_open(&w->mem, path, mode);
+        w->tif = sci_tiff_memory_open(&w->mem, path, mode);
     }
     sc_status st = w->tif ? SC_OK : tiff_fail(err, SC_ERR_IO, &w->cap, path, "cannot create the TIFF file");
     capture_end();

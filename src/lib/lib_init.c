@@ -1,7 +1,7 @@
 /* One-time set-up of the libraries libspincam builds on (see lib_init.h). Setting GSL's
  * error handler once, here, replaces swapping it around each call, which raced with other
  * threads doing the same. */
-#include "lib_init.h"
+#include "internal/lib_init.h"
 
 #include <fftw3.h>
 #include <gsl/gsl_errno.h>
@@ -19,24 +19,24 @@ static void init(void)
     gsl_set_error_handler_off();
 }
 
-void sc_lib_init(void)
+void sci_lib_init(void)
 {
     pthread_once(&init_once, init);
 }
 
-int sc_lib_fftwf_threads(void)
+int sci_lib_fftwf_threads(void)
 {
-    sc_lib_init();
+    sci_lib_init();
     return fftwf_threads_ok;
 }
 
-void sc_fftw_lock(void)
+void sci_fftw_lock(void)
 {
-    sc_lib_init();
+    sci_lib_init();
     pthread_mutex_lock(&planner_mutex);
 }
 
-void sc_fftw_unlock(void)
+void sci_fftw_unlock(void)
 {
     pthread_mutex_unlock(&planner_mutex);
 }

@@ -1,10 +1,10 @@
 /* M_PI is X/Open. */
 #define _XOPEN_SOURCE 700
-#include "polar.h"
+#include "internal/polar.h"
 
 #include <math.h>
 
-int sc_polar_sample_point(const sc_image *img, double x, double y, double *v)
+int sci_polar_sample_point(const sc_image *img, double x, double y, double *v)
 {
     double w1 = (double)img->width - 1, h1 = (double)img->height - 1;
     if (!(x >= 0 && y >= 0 && x <= w1 && y <= h1)) {
@@ -25,7 +25,7 @@ int sc_polar_sample_point(const sc_image *img, double x, double y, double *v)
     return 1;
 }
 
-size_t sc_polar_resample(const sc_image *img, double cx, double cy, double r0, double dr,
+size_t sci_polar_resample(const sc_image *img, double cx, double cy, double r0, double dr,
                          size_t nr, double phi0_deg, double dphi_deg, size_t nphi,
                          double *out, unsigned char *valid)
 {
@@ -37,7 +37,7 @@ size_t sc_polar_resample(const sc_image *img, double cx, double cy, double r0, d
         for (size_t i = 0; i < nr; i++) {
             double r = r0 + (double)i * dr;
             double v;
-            int ok = sc_polar_sample_point(img, cx + r * c, cy - r * s, &v);
+            int ok = sci_polar_sample_point(img, cx + r * c, cy - r * s, &v);
             out[i * nphi + j] = v;
             if (valid)
                 valid[i * nphi + j] = (unsigned char)ok;
@@ -71,10 +71,10 @@ static void lanczos4_weights(double t, double *w)
         w[k] /= sum;
 }
 
-int sc_polar_sample_point_fine(const sc_image *img, double x, double y, double *v)
+int sci_polar_sample_point_fine(const sc_image *img, double x, double y, double *v)
 {
     if (!(x >= 3 && y >= 3 && x < (double)img->width - 5 && y < (double)img->height - 5))
-        return sc_polar_sample_point(img, x, y, v);
+        return sci_polar_sample_point(img, x, y, v);
     long ix = (long)floor(x), iy = (long)floor(y);
     double wx[8], wy[8], s = 0;
     lanczos4_weights(x - (double)ix, wx);
@@ -90,7 +90,7 @@ int sc_polar_sample_point_fine(const sc_image *img, double x, double y, double *
     return 1;
 }
 
-size_t sc_polar_resample_fine(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
+size_t sci_polar_resample_fine(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
                               double phi0_deg, double dphi_deg, size_t nphi, double *out, unsigned char *valid)
 {
     const double d2r = M_PI / 180.0;
@@ -100,7 +100,7 @@ size_t sc_polar_resample_fine(const sc_image *img, double cx, double cy, double 
         double c = cos(phi), s = sin(phi);
         for (size_t i = 0; i < nr; i++) {
             double r = r0 + (double)i * dr, v;
-            int ok = sc_polar_sample_point_fine(img, cx + r * c, cy - r * s, &v);
+            int ok = sci_polar_sample_point_fine(img, cx + r * c, cy - r * s, &v);
             out[i * nphi + j] = v;
             if (valid)
                 valid[i * nphi + j] = (unsigned char)ok;

@@ -11,9 +11,9 @@
 
 #include <spincam/consistency.h>
 
-#include "calib_internal.h"
-#include "polar.h"
-#include "alloc_large.h"
+#include "internal/calib_internal.h"
+#include "internal/polar.h"
+#include "internal/alloc_large.h"
 
 #define MAX_CANDIDATES 256 /* bright spots judged */
 #define MAX_SOURCES 64
@@ -21,7 +21,7 @@
 /* A spot the star test calls a DC spot. */
 typedef struct dc_spot {
     double x, y, hr, dc_r, peak;
-    sc_star star;
+    sci_star star;
 } dc_spot;
 
 void sc_calibrate_options_init(sc_calibrate_options *opts)
@@ -33,7 +33,7 @@ void sc_calibrate_options_init(sc_calibrate_options *opts)
     opts->focal_px = 0;
 }
 
-sc_status sc_image_background(const sc_image *img, double *median, double *sigma, sc_error *err)
+sc_status sci_image_background(const sc_image *img, double *median, double *sigma, sc_error *err)
 {
     size_t n = img->width * img->height;
     /* 2^16 samples give the median to well under a DN and keep this off the hot path. */
@@ -88,7 +88,7 @@ sc_status sc_image_background(const sc_image *img, double *median, double *sigma
     return SC_OK;
 }
 
-double sc_image_saturation_level(const sc_image *img, double requested, double background,
+double sci_image_saturation_level(const sc_image *img, double requested, double background,
                                  double sigma, size_t *count)
 {
     size_t n = img->width * img->height;
@@ -115,16 +115,16 @@ double sc_image_saturation_level(const sc_image *img, double requested, double b
 
 static int by_value_desc(const void *a, const void *b)
 {
-    float x = ((const sc_peak *)a)->v, y = ((const sc_peak *)b)->v;
+    float x = ((const sci_peak *)a)->v, y = ((const sci_peak *)b)->v;
     return (x < y) - (x > y);
 }
 
-sc_status sc_image_local_maxima(const sc_image *img, float thr, sc_peak **peaks, size_t *count,
+sc_status sci_image_local_maxima(const sc_image *img, float thr, sci_peak **peaks, size_t *count,
                                 sc_error *err)
 {
     size_t w = img->width, h = img->height, cap = 1024, np = 0;
     const float *d = img->data;
-    sc_peak *pk = malloc(cap * sizeof *pk);
+    sci_peak *pk = malloc(cap * sizeof *pk);
     if (!pk)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     for (size_t y = 1; y + 1 < h; y++)
@@ -135,7 +135,7 @@ sc_status sc_image_local_maxima(const sc_image *img, float thr, sc_peak **peaks,
                 v < d[i - w - 1] || v < d[i - w + 1] || v < d[i + w - 1] || v < d[i + w + 1])
                 continue;
             if (np == cap) {
-                sc_peak *grown = realloc(pk, 2 * cap * sizeof *pk);
+                sci_peak *grown = realloc(pk, 2 * cap * sizeof *pk);
                 if (!grown) {
                     free(pk);
                     return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
@@ -143,7 +143,7 @@ sc_status sc_image_local_maxima(const sc_image *img, float thr, sc_peak **peaks,
                 pk = grown;
                 cap *= 2;
             }
-            pk[np++] = (sc_peak){v, i};
+            pk[np++] = (sci_peak){v, i};
         }
     qsort(pk, np, sizeof *pk, by_value_desc);
     *peaks = pk;
@@ -161,7 +161,7 @@ static void mask_disk(unsigned char *mask, size_t w, size_t h, double cx, double
                 mask[(size_t)y * w + (size_t)x] = 1;
 }
 
-void sc_spot_centroid(const sc_image *img, size_t px, size_t py, double background,
+void sci_spot_centroid(const sc_image *img, size_t px, size_t py, double background,
                       double *cx, double *cy, double *half_radius)
 {
     /* Centroid of the pixels above half the peak within a window: sub-pixel for a
@@ -222,18 +222,18 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         wk = &owned;
     }
     double bg, sigma;
-    if ((st = sc_image_background(wk, &bg, &sigma, err))) {
+    if ((st = sci_image_background(wk, &bg, &sigma, err))) {
         sc_image_free(&owned);
         return st;
     }
     size_t nsat = 0;
     /* Saturation is a property of the raw image, before any dark subtraction. */
-    double sat = sc_image_saturation_level(image, opts->saturation_dn, bg, sigma, &nsat);
+    double sat = sci_image_saturation_level(image, opts->saturation_dn, bg, sigma, &nsat);
     out->saturation_dn = sat;
     out->image_width = image->width;
     out->image_height = image->height;
 
-    unsigned char *mask = sc_calloc_large(n, 1);
+    unsigned char *mask = sci_calloc_large(n, 1);
     out->psfs = calloc(MAX_SOURCES, sizeof *out->psfs);
     if (!mask || !out->psfs) {
         free(mask);
@@ -252,9 +252,9 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
     double floor_sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(global_max - bg) + 1e-30);
     size_t max_sources = opts->max_sources ? opts->max_sources : MAX_SOURCES;
     size_t rejected_no_lobes = 0, rejected_orders = 0;
-    sc_peak *peaks = NULL;
+    sci_peak *peaks = NULL;
     size_t npeaks = 0, next = 0;
-    if ((st = sc_image_local_maxima(wk, (float)(bg + 30.0 * floor_sigma), &peaks, &npeaks, err))) {
+    if ((st = sci_image_local_maxima(wk, (float)(bg + 30.0 * floor_sigma), &peaks, &npeaks, err))) {
         free(mask);
         sc_image_free(&owned);
         sc_calibration_free(out);
@@ -265,7 +265,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
      * rays of a source already found and no brighter than a few times that source's
      * orders is one of them, without the cost of its own star test. */
     dc_spot *dcs = calloc(MAX_SOURCES, sizeof *dcs);
-    unsigned char *orders = sc_calloc_large(n, 1); /* order rays of the DC spots found */
+    unsigned char *orders = sci_calloc_large(n, 1); /* order rays of the DC spots found */
     if (!dcs || !orders) {
         st = sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
         goto fail;
@@ -280,7 +280,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         size_t px = peaks[next].i % wk->width, py = peaks[next].i / wk->width;
         double peak = peaks[next].v - bg;
         double cx, cy, hr;
-        sc_spot_centroid(wk, px, py, bg, &cx, &cy, &hr);
+        sci_spot_centroid(wk, px, py, bg, &cx, &cy, &hr);
         double dc_r = fmax(3.0 * hr + 6.0, 10.0);
         /* Mask the peak itself too: a centroid can land away from a lone hot pixel. */
         mask_disk(mask, wk->width, wk->height, (double)px, (double)py, dc_r);
@@ -305,7 +305,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
                     nb++;
                 }
             }
-            lattice = sc_star_lattice_angle(wk, bg, floor_sigma, (const double (*)[2])xy, nb, dc_r);
+            lattice = sci_star_lattice_angle(wk, bg, floor_sigma, (const double (*)[2])xy, nb, dc_r);
         }
         int order_of_found = 0;
         if (orders[py * wk->width + px] && !clipped)
@@ -316,8 +316,8 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
             rejected_orders++;
             continue;
         }
-        sc_star star;
-        if ((st = sc_star_test(wk, bg, floor_sigma, cx, cy, hr, peak, clipped, lattice, &star, err)))
+        sci_star star;
+        if ((st = sci_star_test(wk, bg, floor_sigma, cx, cy, hr, peak, clipped, lattice, &star, err)))
             goto fail;
         if (getenv("DBGC") && peak > 1000) fprintf(stderr, "  star dc %d r %.1f level %.2f nb %.2f op %.2f\n", star.is_dc, star.radius_px, star.level, star.brightest_neighbour, star.order_peak);
         if (!star.is_dc) {
@@ -328,19 +328,19 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
             continue;
         }
         dcs[ndc] = (dc_spot){cx, cy, hr, dc_r, peak, star};
-        sc_star_mask(orders, wk->width, wk->height, cx, cy, dc_r, lattice, star.r_lo_px, 1.0);
+        sci_star_mask(orders, wk->width, wk->height, cx, cy, dc_r, lattice, star.r_lo_px, 1.0);
         ndc++;
     }
     /* Pass 2: each source's lobes along its own rays, every other source's DC spot and
      * orders masked out. */
     for (size_t d = 0; d < ndc; d++) {
         const dc_spot *c = &dcs[d];
-        sc_lobe_hint hint = {lattice, c->star.radius_px, NULL};
+        sci_lobe_hint hint = {lattice, c->star.radius_px, NULL};
         if (ndc > 1) {
             memset(orders, 0, n);
             for (size_t o = 0; o < ndc; o++)
                 if (o != d)
-                    sc_star_mask(orders, wk->width, wk->height, dcs[o].x, dcs[o].y, dcs[o].dc_r, lattice,
+                    sci_star_mask(orders, wk->width, wk->height, dcs[o].x, dcs[o].y, dcs[o].dc_r, lattice,
                                  dcs[o].star.r_lo_px, 1.0);
             hint.others = orders;
         }
@@ -352,7 +352,7 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         p->noise_dn = floor_sigma;
         p->dc_peak_dn = c->peak;
         double edge = fmin(fmin(c->x, c->y), fmin((double)image->width - 1 - c->x, (double)image->height - 1 - c->y));
-        sc_status lst = sc_psf_measure_lobes(wk, image, c->x, c->y, c->hr, floor_sigma, sat, opts, &hint, p, name, err);
+        sc_status lst = sci_psf_measure_lobes(wk, image, c->x, c->y, c->hr, floor_sigma, sat, opts, &hint, p, name, err);
         if (lst == SC_ERR_NODATA) {
             rejected_no_lobes++;
             continue;

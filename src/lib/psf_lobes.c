@@ -3,9 +3,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "calib_internal.h"
-#include "polar.h"
-#include "alloc_large.h"
+#include "internal/calib_internal.h"
+#include "internal/polar.h"
+#include "internal/alloc_large.h"
 
 #define NPHI 720 /* 0.5 deg bins for the coarse search */
 #define DR 2.0   /* radial step of the coarse search, px */
@@ -28,7 +28,7 @@ static void fine_lobe(const sc_image *work, double bg, double cx, double cy, dou
         double a = (phi + (j - NF / 2) * step) * M_PI / 180.0, s = 0, t;
         /* average over 5 radii to follow a streak's core */
         for (int dr = -2; dr <= 2; dr++) {
-            sc_polar_sample_point(work, cx + (r + dr) * cos(a), cy - (r + dr) * sin(a), &t);
+            sci_polar_sample_point(work, cx + (r + dr) * cos(a), cy - (r + dr) * sin(a), &t);
             s += t - bg;
         }
         v[j] = s / 5.0;
@@ -69,7 +69,7 @@ static void thin_extent(const sc_image *work, double bg, const unsigned char *ot
                 for (int o = -1; o <= 1; o++) {
                     double x = cx + (r + dr) * ca + o * sa, y = cy - (r + dr) * sa + o * ca, t;
                     long ix = lround(x), iy = lround(y);
-                    if (!sc_polar_sample_point(work, x, y, &t))
+                    if (!sci_polar_sample_point(work, x, y, &t))
                         continue;
                     if (others && others[(size_t)iy * work->width + (size_t)ix])
                         continue;
@@ -107,7 +107,7 @@ static double cross_order_radius(const sc_image *work, double bg, const unsigned
             int c = 0;
             for (int o = -1; o <= 1; o++) {
                 double x = cx + r * ca + o * sa, y = cy - r * sa + o * ca;
-                if (!sc_polar_sample_point(work, x, y, &t))
+                if (!sci_polar_sample_point(work, x, y, &t))
                     continue;
                 if (others && others[(size_t)lround(y) * work->width + (size_t)lround(x)])
                     continue;
@@ -146,9 +146,9 @@ static void colour_estimate(sc_psf *p, double rpk, double r11, const sc_calibrat
         p->wavelength_nm = alpha * 1e6 / opts->lines_per_mm;
 }
 
-sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double cx, double cy,
+sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, double cx, double cy,
                                double hr, double sigma, double sat,
-                               const sc_calibrate_options *opts, const sc_lobe_hint *hint,
+                               const sc_calibrate_options *opts, const sci_lobe_hint *hint,
                                sc_psf *p, const char *name, sc_error *err)
 {
     double bg = p->background_dn;
@@ -159,8 +159,8 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
     if (r_out <= r_in + 4)
         return SC_ERR_NODATA;
     size_t nr = (size_t)((r_out - r_in) / DR);
-    double *P = sc_alloc_large(nr * NPHI, sizeof *P);
-    unsigned char *valid = sc_alloc_large(nr * NPHI, 1);
+    double *P = sci_alloc_large(nr * NPHI, sizeof *P);
+    unsigned char *valid = sci_alloc_large(nr * NPHI, 1);
     double *A = calloc(NPHI, sizeof *A);
     if (!P || !valid || !A) {
         free(P);
@@ -168,7 +168,7 @@ sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double
         free(A);
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
     }
-    sc_polar_resample(work, cx, cy, r_in, DR, nr, 0.0, 360.0 / NPHI, NPHI, P, valid);
+    sci_polar_resample(work, cx, cy, r_in, DR, nr, 0.0, 360.0 / NPHI, NPHI, P, valid);
     /* valid: 1 this source's to read, 2 on the image but another source's light, 0 off. */
     if (hint && hint->others) {
         /* Other sources' DC spots and orders are not this source's light: off the image,

@@ -6,8 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "calib_internal.h"
-#include "polar.h"
+#include "internal/calib_internal.h"
+#include "internal/polar.h"
 
 #define NPHI 720
 
@@ -16,7 +16,7 @@ sc_status sc_psf_frame_lobe_radius(const sc_image *frame, double x, double y, co
 {
     *radius = 0;
     double bg, sigma;
-    sc_status st = sc_image_background(frame, &bg, &sigma, err);
+    sc_status st = sci_image_background(frame, &bg, &sigma, err);
     if (st)
         return st;
     double rpk = 0;
@@ -43,7 +43,7 @@ sc_status sc_psf_frame_lobe_radius(const sc_image *frame, double x, double y, co
     double best = 0;
     size_t ib = 0;
     for (size_t i = 0; i < nr; i++) {
-        size_t c = sc_polar_resample(frame, x, y, r0 + (double)i, 1.0, 1, 0.0, 360.0 / NPHI, NPHI, ring, ok);
+        size_t c = sci_polar_resample(frame, x, y, r0 + (double)i, 1.0, 1, 0.0, 360.0 / NPHI, NPHI, ring, ok);
         double s = 0;
         for (size_t j = 0; j < NPHI; j++)
             if (ok[j])
@@ -93,7 +93,7 @@ sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *e
             double src_off = off * scale;
             if (fabs(src_off) < 0.5 * P) {
                 double ang = (phi - off + src_off) * M_PI / 180.0, rs = r / scale;
-                sc_polar_sample_point(&in->kernel, in->kernel_cx + rs * cos(ang), in->kernel_cy - rs * sin(ang), &t);
+                sci_polar_sample_point(&in->kernel, in->kernel_cx + rs * cos(ang), in->kernel_cy - rs * sin(ang), &t);
             }
             out->kernel.data[v * w + u] = (float)t;
         }

@@ -13,9 +13,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "calib_internal.h"
-#include "polar.h"
-#include "alloc_large.h"
+#include "internal/calib_internal.h"
+#include "internal/polar.h"
+#include "internal/alloc_large.h"
 
 #define STAR_SMOOTH 2 /* radial half-width of the smoothing box, px */
 
@@ -27,7 +27,7 @@ static int ray_mean(const sc_image *img, double bg, double cx, double cy, double
     double s = 0, t;
     for (int o = -half; o <= half; o++) {
         /* the perpendicular of (cos a, -sin a) in pixel coordinates is (sin a, cos a) */
-        if (!sc_polar_sample_point(img, cx + r * ca + o * sa, cy - r * sa + o * ca, &t)) {
+        if (!sci_polar_sample_point(img, cx + r * ca + o * sa, cy - r * sa + o * ca, &t)) {
             *v = 0;
             return 0;
         }
@@ -37,7 +37,7 @@ static int ray_mean(const sc_image *img, double bg, double cx, double cy, double
     return 1;
 }
 
-double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
+double sci_star_lattice_angle(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
                              double r_in)
 {
     /* Pixels clearly above the noise, counted by angle folded modulo 90 deg about the
@@ -126,8 +126,8 @@ double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, const
     return a > 45.0 ? a - 90.0 : a;
 }
 
-sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
-                       double peak, int clipped, double lattice_deg, sc_star *out, sc_error *err)
+sc_status sci_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
+                       double peak, int clipped, double lattice_deg, sci_star *out, sc_error *err)
 {
     memset(out, 0, sizeof *out);
     double W = (double)img->width - 1, H = (double)img->height - 1;
@@ -137,10 +137,10 @@ sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, 
     if (r_out <= r_in + 8)
         return SC_OK;
     size_t nr = (size_t)(r_out - r_in);
-    double *R = sc_alloc_large(4 * nr, sizeof *R);      /* across-ray mean, +-2 px */
-    double *C = sc_alloc_large(4 * nr, sizeof *C);      /* on-ray value, +-1 px */
-    unsigned char *V = sc_alloc_large(4 * nr, 1);
-    double *S = sc_alloc_large(nr, sizeof *S);
+    double *R = sci_alloc_large(4 * nr, sizeof *R);      /* across-ray mean, +-2 px */
+    double *C = sci_alloc_large(4 * nr, sizeof *C);      /* on-ray value, +-1 px */
+    unsigned char *V = sci_alloc_large(4 * nr, 1);
+    double *S = sci_alloc_large(nr, sizeof *S);
     if (!R || !C || !V || !S) {
         free(R);
         free(C);
@@ -310,7 +310,7 @@ static void mask_ray(unsigned char *mask, size_t w, size_t h, double cx, double 
     }
 }
 
-void sc_star_mask(unsigned char *mask, size_t w, size_t h, double cx, double cy, double dc_radius,
+void sci_star_mask(unsigned char *mask, size_t w, size_t h, double cx, double cy, double dc_radius,
                   double lattice_deg, double r_lo, double blur_px)
 {
     for (long y = (long)floor(cy - dc_radius); y <= (long)ceil(cy + dc_radius); y++)

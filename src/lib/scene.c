@@ -1,5 +1,5 @@
 /* Scene files: the top level, optics, rotation, sensor and calibration exposure. */
-#include "scene_parse.h"
+#include "internal/scene_parse.h"
 
 #include <spincam/simulate.h>
 
@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-sc_status sc_scene_fail(sc_error *err, const sc_json_field *f, const char *fmt, ...)
+sc_status sci_scene_fail(sc_error *err, const sc_json_field *f, const char *fmt, ...)
 {
     char msg[SC_ERROR_MESSAGE_MAX];
     va_list ap;
@@ -19,7 +19,7 @@ sc_status sc_scene_fail(sc_error *err, const sc_json_field *f, const char *fmt, 
     return sc_error_set(err, SC_ERR_INVALID, "%s: %s: %s", f->file, f->path[0] ? f->path : "(top level)", msg);
 }
 
-sc_status sc_scene_opt_int(const sc_json_field *obj, const char *key, long lo, long hi, long *out,
+sc_status sci_scene_opt_int(const sc_json_field *obj, const char *key, long lo, long hi, long *out,
                            sc_error *err)
 {
     sc_json_field f;
@@ -29,12 +29,12 @@ sc_status sc_scene_opt_int(const sc_json_field *obj, const char *key, long lo, l
     double v;
     SC_TRY(sc_json_number(&f, &v, err));
     if (v != floor(v) || v < (double)lo || v > (double)hi)
-        return sc_scene_fail(err, &f, "must be an integer in [%ld, %ld]", lo, hi);
+        return sci_scene_fail(err, &f, "must be an integer in [%ld, %ld]", lo, hi);
     *out = (long)v;
     return SC_OK;
 }
 
-char *sc_scene_join_path(const char *dir, const char *name)
+char *sci_scene_join_path(const char *dir, const char *name)
 {
     size_t nd = dir ? strlen(dir) : 0, nn = strlen(name);
     char *p = malloc(nd + nn + 2);
@@ -117,18 +117,18 @@ static sc_status parse_sensor(const sc_json_field *obj, sc_sensor *s, sc_error *
         const char *name;
         SC_TRY(sc_json_string(&f, &name, err));
         if (sc_sensor_preset(name, s, err) != SC_OK)
-            return sc_scene_fail(err, &f, "unknown preset '%s' (expected canon-5d3-iso800 or mv-2056x1542)", name);
+            return sci_scene_fail(err, &f, "unknown preset '%s' (expected canon-5d3-iso800 or mv-2056x1542)", name);
     }
     long w = (long)s->width, h = (long)s->height, bits = s->bit_depth;
-    SC_TRY(sc_scene_opt_int(obj, "width", 1, 100000, &w, err));
-    SC_TRY(sc_scene_opt_int(obj, "height", 1, 100000, &h, err));
+    SC_TRY(sci_scene_opt_int(obj, "width", 1, 100000, &w, err));
+    SC_TRY(sci_scene_opt_int(obj, "height", 1, 100000, &h, err));
     if (w == 0 || h == 0)
-        return sc_scene_fail(err, obj, "width and height are required without a preset");
+        return sci_scene_fail(err, obj, "width and height are required without a preset");
     if ((double)w * (double)h > (double)SC_IMAGE_DEFAULT_MAX_PIXELS)
-        return sc_scene_fail(err, obj, "width x height exceeds %zu pixels", (size_t)SC_IMAGE_DEFAULT_MAX_PIXELS);
+        return sci_scene_fail(err, obj, "width x height exceeds %zu pixels", (size_t)SC_IMAGE_DEFAULT_MAX_PIXELS);
     s->width = (size_t)w;
     s->height = (size_t)h;
-    SC_TRY(sc_scene_opt_int(obj, "bit_depth", 1, 16, &bits, err));
+    SC_TRY(sci_scene_opt_int(obj, "bit_depth", 1, 16, &bits, err));
     s->bit_depth = (int)bits;
     if (s->pixel_pitch_m == 0)
         s->pixel_pitch_m = 3.45e-6;
@@ -142,7 +142,7 @@ static sc_status parse_sensor(const sc_json_field *obj, sc_sensor *s, sc_error *
     if (f.node)
         SC_TRY(parse_effects(&f, &s->effects, err));
     if ((s->effects & SC_EFFECT_SATURATION) && !(s->full_well_e > 0))
-        return sc_scene_fail(err, obj, "the saturation effect needs full_well_e (or a preset)");
+        return sci_scene_fail(err, obj, "the saturation effect needs full_well_e (or a preset)");
     return SC_OK;
 }
 
@@ -183,7 +183,7 @@ static sc_status parse_optics(const sc_json_field *obj, const char *dir, sc_opti
             size_t n;
             SC_TRY(sc_json_array(&f, &n, err));
             if (n < 1 || n > SC_SCENE_MAX_ORDER_EFF)
-                return sc_scene_fail(err, &f, "must hold 1 to %d numbers (|order| 0, 1, ...)", SC_SCENE_MAX_ORDER_EFF);
+                return sci_scene_fail(err, &f, "must hold 1 to %d numbers (|order| 0, 1, ...)", SC_SCENE_MAX_ORDER_EFF);
             size_t i = 0;
             const cJSON *node_i;
             cJSON_ArrayForEach(node_i, f.node) {
@@ -195,7 +195,7 @@ static sc_status parse_optics(const sc_json_field *obj, const char *dir, sc_opti
             o->eff_count = n;
         }
         long mo = 2;
-        SC_TRY(sc_scene_opt_int(obj, "max_order", 0, SC_SCENE_MAX_ORDER_EFF - 1, &mo, err));
+        SC_TRY(sci_scene_opt_int(obj, "max_order", 0, SC_SCENE_MAX_ORDER_EFF - 1, &mo, err));
         o->max_order = (int)mo;
         if ((size_t)o->max_order >= o->eff_count)
             o->max_order = (int)o->eff_count - 1;
@@ -205,7 +205,7 @@ static sc_status parse_optics(const sc_json_field *obj, const char *dir, sc_opti
         const char *name;
         SC_TRY(sc_json_member(obj, "file", 1, &f, err));
         SC_TRY(sc_json_string(&f, &name, err));
-        o->psf_path = sc_scene_join_path(dir, name);
+        o->psf_path = sci_scene_join_path(dir, name);
         if (!o->psf_path)
             return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         o->threshold = 0.001;
@@ -224,7 +224,7 @@ static sc_status parse_optics(const sc_json_field *obj, const char *dir, sc_opti
         break;
     case SC_PSF_STAR: {
         long lobes = 4;
-        SC_TRY(sc_scene_opt_int(obj, "lobes", 1, 64, &lobes, err));
+        SC_TRY(sci_scene_opt_int(obj, "lobes", 1, 64, &lobes, err));
         o->lobes = (int)lobes;
         SC_TRY(sc_json_member(obj, "radius_px", 1, &f, err));
         SC_TRY(sc_json_number_in(&f, 0, 1, 1e5, 0, &o->radius_px, err));
@@ -251,18 +251,18 @@ static sc_status parse_rotation(const sc_json_field *obj, sc_scene_rotation *r, 
     SC_TRY(sc_json_member(obj, "rpm", 1, &f, err));
     SC_TRY(sc_json_quantity(&f, SC_UNIT_SPEED, SC_ANY_SIGN, &r->schedule.rpm, err));
     if (!(r->schedule.rpm > 0))
-        return sc_scene_fail(err, &f, "must be positive (the turning sense is 'direction')");
+        return sci_scene_fail(err, &f, "must be positive (the turning sense is 'direction')");
     if (r->schedule.rpm > SC_SCENE_MAX_RPM)
-        return sc_scene_fail(err, &f, "%.6g rpm is beyond any motor (at most %.0f rpm)", r->schedule.rpm,
+        return sci_scene_fail(err, &f, "%.6g rpm is beyond any motor (at most %.0f rpm)", r->schedule.rpm,
                              SC_SCENE_MAX_RPM);
     SC_TRY(sc_json_member(obj, "exposure", 1, &f, err));
     SC_TRY(sc_json_quantity(&f, SC_UNIT_TIME, SC_ANY_SIGN, &r->schedule.exposure_s, err));
     if (!(r->schedule.exposure_s > 0))
-        return sc_scene_fail(err, &f, "must be a positive time");
+        return sci_scene_fail(err, &f, "must be a positive time");
     /* The renderer's work grows with the sweep; ten turns is far past the PSF's period. */
     double sweep = r->schedule.rpm * 6.0 * r->schedule.exposure_s;
     if (sweep > SC_SCENE_MAX_SWEEP_DEG)
-        return sc_scene_fail(err, &f, "the sweep (rpm x 6 x exposure = %.6g deg) exceeds %.0f deg (ten turns)",
+        return sci_scene_fail(err, &f, "the sweep (rpm x 6 x exposure = %.6g deg) exceeds %.0f deg (ten turns)",
                              sweep, SC_SCENE_MAX_SWEEP_DEG);
     r->schedule.direction = SC_CCW;
     SC_TRY(sc_json_member(obj, "direction", 0, &f, err));
@@ -292,7 +292,7 @@ static sc_status parse_calibration(const sc_json_field *obj, sc_calibration_spec
     static const char *const modes[] = {"scale", "peak_fraction", "lobe_peak_fraction"};
     SC_TRY(sc_json_check_object(obj, keys, err));
     long n = 1;
-    SC_TRY(sc_scene_opt_int(obj, "frames_averaged", 1, 4096, &n, err));
+    SC_TRY(sci_scene_opt_int(obj, "frames_averaged", 1, 4096, &n, err));
     c->frames_averaged = (size_t)n;
     int seen = 0;
     for (int k = 0; k < 3; k++) {
@@ -301,7 +301,7 @@ static sc_status parse_calibration(const sc_json_field *obj, sc_calibration_spec
         if (!f.node)
             continue;
         if (seen++)
-            return sc_scene_fail(err, obj, "give only one of scale, peak_fraction, lobe_peak_fraction");
+            return sci_scene_fail(err, obj, "give only one of scale, peak_fraction, lobe_peak_fraction");
         c->exposure = (sc_calib_exposure)k;
         if (k == 0)
             SC_TRY(sc_json_number_in(&f, 0, 1, 1e12, 0, &c->value, err));
@@ -332,15 +332,15 @@ static sc_status parse_scene(const sc_json_field *root, const char *dir, sc_scen
         s->time_model = (sc_time_model)k;
     }
     long steps = 0;
-    SC_TRY(sc_scene_opt_int(root, "time_steps", 1, 1000000, &steps, err));
+    SC_TRY(sci_scene_opt_int(root, "time_steps", 1, 1000000, &steps, err));
     if (s->time_model == SC_TIME_DISCRETE && steps == 0)
-        return sc_scene_fail(err, root, "time_model \"discrete\" needs time_steps (N_E)");
+        return sci_scene_fail(err, root, "time_model \"discrete\" needs time_steps (N_E)");
     s->time_steps = (size_t)steps;
     SC_TRY(sc_json_opt_number_in(root, "background_e", 0, 0, 1e12, 0, &s->background_e, err));
     s->substep_px = 0.5;
     SC_TRY(sc_json_opt_number_in(root, "substep_px", 0.001, 0, 10, 0, &s->substep_px, err));
     long frames = s->time_steps ? (long)s->time_steps : 16;
-    SC_TRY(sc_scene_opt_int(root, "video_frames", 1, 100000, &frames, err));
+    SC_TRY(sci_scene_opt_int(root, "video_frames", 1, 100000, &frames, err));
     s->video_frames = (size_t)frames;
     s->calibration.exposure = SC_CALIB_SCALE;
     s->calibration.value = 1;
@@ -349,12 +349,12 @@ static sc_status parse_scene(const sc_json_field *root, const char *dir, sc_scen
     if (f.node)
         SC_TRY(parse_calibration(&f, &s->calibration, err));
     SC_TRY(sc_json_member(root, "sources", 1, &f, err));
-    SC_TRY(sc_scene_parse_sources(&f, dir, s, err));
+    SC_TRY(sci_scene_parse_sources(&f, dir, s, err));
     SC_TRY(sc_json_member(root, "capture", 0, &f, err));
     if (f.node)
-        SC_TRY(sc_scene_parse_capture(&f, dir, s, err));
+        SC_TRY(sci_scene_parse_capture(&f, dir, s, err));
     if (s->calibration.exposure != SC_CALIB_SCALE && !(s->sensor.full_well_e > 0))
-        return sc_scene_fail(err, root, "calibration: a peak fraction needs the sensor's full_well_e");
+        return sci_scene_fail(err, root, "calibration: a peak fraction needs the sensor's full_well_e");
     return SC_OK;
 }
 

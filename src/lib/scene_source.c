@@ -1,6 +1,6 @@
 /* Scene files: sources, their spectra, waveforms and paths. */
-#include "scene_parse.h"
-#include "scene_text.h"
+#include "internal/scene_parse.h"
+#include "internal/scene_text.h"
 
 #include <gsl/gsl_interp.h>
 #include <math.h>
@@ -15,7 +15,7 @@ static sc_status parse_number_list(const sc_json_field *f, size_t min_count, dou
     size_t n;
     SC_TRY(sc_json_array(f, &n, err));
     if (n < min_count)
-        return sc_scene_fail(err, f, "needs at least %zu numbers", min_count);
+        return sci_scene_fail(err, f, "needs at least %zu numbers", min_count);
     *out = malloc(n * sizeof **out);
     if (!*out)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
@@ -40,14 +40,14 @@ static sc_status parse_table_wave(const sc_json_field *obj, sc_waveform *w, sc_e
     SC_TRY(parse_number_list(&f, 2, &w->t_s, &nt, err));
     for (size_t i = 1; i < nt; i++)
         if (!(w->t_s[i] > w->t_s[i - 1]))
-            return sc_scene_fail(err, &f, "times must increase strictly (element %zu)", i);
+            return sci_scene_fail(err, &f, "times must increase strictly (element %zu)", i);
     SC_TRY(sc_json_member(obj, "values", 1, &f, err));
     SC_TRY(parse_number_list(&f, 2, &w->values, &nv, err));
     if (nv != nt)
-        return sc_scene_fail(err, &f, "has %zu values for %zu times", nv, nt);
+        return sci_scene_fail(err, &f, "has %zu values for %zu times", nv, nt);
     for (size_t i = 0; i < nv; i++)
         if (!(w->values[i] >= 0))
-            return sc_scene_fail(err, &f, "brightness must be >= 0 (element %zu)", i);
+            return sci_scene_fail(err, &f, "brightness must be >= 0 (element %zu)", i);
     w->count = nt;
     int k = 0;
     SC_TRY(sc_json_member(obj, "interpolation", 0, &f, err));
@@ -59,7 +59,7 @@ static sc_status parse_table_wave(const sc_json_field *obj, sc_waveform *w, sc_e
      * may, and is accepted only when it does not on a fine check grid. */
     const gsl_interp_type *type = k == 0 ? gsl_interp_linear : k == 1 ? gsl_interp_steffen : gsl_interp_cspline;
     if (nt < gsl_interp_type_min_size(type))
-        return sc_scene_fail(err, obj, "needs at least %u samples for this interpolation", gsl_interp_type_min_size(type));
+        return sci_scene_fail(err, obj, "needs at least %u samples for this interpolation", gsl_interp_type_min_size(type));
     gsl_interp *in = gsl_interp_alloc(type, nt);
     if (!in)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
@@ -70,7 +70,7 @@ static sc_status parse_table_wave(const sc_json_field *obj, sc_waveform *w, sc_e
             for (int j = 1; j < 16; j++) {
                 double t = w->t_s[i] + (w->t_s[i + 1] - w->t_s[i]) * j / 16.0;
                 if (gsl_interp_eval(in, w->t_s, w->values, t, NULL) < 0)
-                    return sc_scene_fail(err, obj, "the cubic interpolant goes below 0 near t = %g s: use \"steffen\"", t);
+                    return sci_scene_fail(err, obj, "the cubic interpolant goes below 0 near t = %g s: use \"steffen\"", t);
             }
     }
     return SC_OK;
@@ -95,7 +95,7 @@ static sc_status parse_strobe(const sc_json_field *obj, sc_waveform *w, sc_error
         sc_json_element(&f, i, node_i, &e);
         SC_TRY(sc_json_numbers(&e, 2, v, err));
         if (!(v[1] > 0))
-            return sc_scene_fail(err, &e, "a flash is [start_s, width_s] with width > 0");
+            return sci_scene_fail(err, &e, "a flash is [start_s, width_s] with width > 0");
         w->flash_start_s[i] = v[0];
         w->flash_width_s[i] = v[1];
         i++;
@@ -106,7 +106,7 @@ static sc_status parse_strobe(const sc_json_field *obj, sc_waveform *w, sc_error
     return SC_OK;
 }
 
-sc_status sc_scene_parse_waveform(const sc_json_field *obj, sc_waveform *w, sc_error *err)
+sc_status sci_scene_parse_waveform(const sc_json_field *obj, sc_waveform *w, sc_error *err)
 {
     static const char *const kinds[] = {"dc", "sine", "square", "mains", "table", "strobe", "sum", "pwm", NULL};
     static const char *const keys[][8] = {
@@ -168,7 +168,7 @@ sc_status sc_scene_parse_waveform(const sc_json_field *obj, sc_waveform *w, sc_e
         SC_TRY(sc_json_member(obj, "terms", 1, &f, err));
         SC_TRY(sc_json_array(&f, &n, err));
         if (n == 0)
-            return sc_scene_fail(err, &f, "needs at least one term");
+            return sci_scene_fail(err, &f, "needs at least one term");
         w->terms = calloc(n, sizeof *w->terms);
         if (!w->terms)
             return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
@@ -178,7 +178,7 @@ sc_status sc_scene_parse_waveform(const sc_json_field *obj, sc_waveform *w, sc_e
         cJSON_ArrayForEach(node_i, f.node) {
             sc_json_field e;
             sc_json_element(&f, i, node_i, &e);
-            SC_TRY(sc_scene_parse_waveform(&e, &w->terms[i], err));
+            SC_TRY(sci_scene_parse_waveform(&e, &w->terms[i], err));
             i++;
         }
         break;
@@ -212,7 +212,7 @@ static sc_status spectrum_preset(const sc_json_field *f, const char *name, sc_li
         s->phosphor_fwhm_nm = 110;
         s->phosphor_ratio = 2.5;
     } else {
-        return sc_scene_fail(err, f, "unknown spectrum '%s' (expected red, amber, green, blue, white or an object)", name);
+        return sci_scene_fail(err, f, "unknown spectrum '%s' (expected red, amber, green, blue, white or an object)", name);
     }
     return SC_OK;
 }
@@ -253,19 +253,19 @@ static sc_status parse_spectrum(const sc_json_field *f, sc_light_spectrum *s, sc
         SC_TRY(parse_number_list(&g, 2, &s->nm, &nn, err));
         for (size_t i = 1; i < nn; i++)
             if (!(s->nm[i] > s->nm[i - 1]) || s->nm[0] < 100)
-                return sc_scene_fail(err, &g, "wavelengths must be >= 100 nm and increase strictly");
+                return sci_scene_fail(err, &g, "wavelengths must be >= 100 nm and increase strictly");
         SC_TRY(sc_json_member(f, "values", 1, &g, err));
         SC_TRY(parse_number_list(&g, 2, &s->values, &nv, err));
         if (nv != nn)
-            return sc_scene_fail(err, &g, "has %zu values for %zu wavelengths", nv, nn);
+            return sci_scene_fail(err, &g, "has %zu values for %zu wavelengths", nv, nn);
         double sum = 0;
         for (size_t i = 0; i < nv; i++) {
             if (!(s->values[i] >= 0))
-                return sc_scene_fail(err, &g, "spectral power must be >= 0 (element %zu)", i);
+                return sci_scene_fail(err, &g, "spectral power must be >= 0 (element %zu)", i);
             sum += s->values[i];
         }
         if (!(sum > 0))
-            return sc_scene_fail(err, &g, "the spectrum holds no power");
+            return sci_scene_fail(err, &g, "the spectrum holds no power");
         s->count = nn;
     }
     return SC_OK;
@@ -307,9 +307,9 @@ static sc_status parse_path(const sc_json_field *f, sc_path *p, sc_error *err)
         SC_TRY(sc_json_member(f, "box", 1, &g, err));
         SC_TRY(sc_json_numbers(&g, 4, p->box, err));
         if (!(p->box[2] > p->box[0] && p->box[3] > p->box[1]))
-            return sc_scene_fail(err, &g, "must be [x0, y0, x1, y1] with x1 > x0 and y1 > y0");
+            return sci_scene_fail(err, &g, "must be [x0, y0, x1, y1] with x1 > x0 and y1 > y0");
         if (p->start[0] < p->box[0] || p->start[0] > p->box[2] || p->start[1] < p->box[1] || p->start[1] > p->box[3])
-            return sc_scene_fail(err, &g, "the start position lies outside the box");
+            return sci_scene_fail(err, &g, "the start position lies outside the box");
     }
     return SC_OK;
 }
@@ -374,7 +374,7 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, const sc_
     SC_TRY(sc_json_member(f, "position", 0, &pos, err));
     SC_TRY(sc_json_member(f, "path", 0, &path, err));
     if (!!pos.node == !!path.node)
-        return sc_scene_fail(err, f, "give either position [x, y] or a path");
+        return sci_scene_fail(err, f, "give either position [x, y] or a path");
     if (pos.node) {
         src->path.kind = SC_PATH_STATIC;
         SC_TRY(sc_json_numbers(&pos, 2, src->path.start, err));
@@ -385,7 +385,7 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, const sc_
     SC_TRY(sc_json_member(f, "photons", 0, &g, err));
     SC_TRY(sc_json_member(f, "peak_lobe_electrons", 0, &peak, err));
     if (!!g.node == !!peak.node)
-        return sc_scene_fail(err, f, "give either photons or peak_lobe_electrons");
+        return sci_scene_fail(err, f, "give either photons or peak_lobe_electrons");
     if (g.node)
         SC_TRY(sc_json_number_in(&g, 0, 0, 1e18, 0, &src->photons, err));
     else
@@ -397,7 +397,7 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, const sc_
         SC_TRY(spectrum_preset(f, "red", &src->spectrum, err));
     SC_TRY(sc_json_member(f, "waveform", 0, &g, err));
     if (g.node) {
-        SC_TRY(sc_scene_parse_waveform(&g, &src->waveform, err));
+        SC_TRY(sci_scene_parse_waveform(&g, &src->waveform, err));
     } else {
         src->waveform.kind = SC_WAVE_DC;
         src->waveform.level = 1;
@@ -405,16 +405,16 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, const sc_
     SC_TRY(sc_json_member(f, "radius_px", src->kind == SC_SRC_DISK, &g, err));
     if (g.node) {
         if (src->kind != SC_SRC_DISK)
-            return sc_scene_fail(err, &g, "only a disk has a radius");
+            return sci_scene_fail(err, &g, "only a disk has a radius");
         SC_TRY(sc_json_number_in(&g, 0, 1, 1e4, 0, &src->radius_px, err));
     }
     SC_TRY(sc_json_member(f, "image", src->kind == SC_SRC_SPRITE, &g, err));
     if (g.node) {
         const char *name;
         if (src->kind != SC_SRC_SPRITE)
-            return sc_scene_fail(err, &g, "only a sprite has an image");
+            return sci_scene_fail(err, &g, "only a sprite has an image");
         SC_TRY(sc_json_string(&g, &name, err));
-        char *file = sc_scene_join_path(dir, name);
+        char *file = sci_scene_join_path(dir, name);
         if (!file)
             return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         sc_status st = sc_image_read(file, limits, 0, &src->sprite, err);
@@ -425,21 +425,21 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, const sc_
         for (size_t i = 0; i < src->sprite.width * src->sprite.height; i++)
             sum += src->sprite.data[i];
         if (!(sum > 0))
-            return sc_scene_fail(err, &g, "the sprite image is black");
+            return sci_scene_fail(err, &g, "the sprite image is black");
     }
     SC_TRY(sc_json_member(f, "text", src->kind == SC_SRC_TEXT, &g, err));
     if (g.node) {
         const char *text;
         char bad = 0;
         if (src->kind != SC_SRC_TEXT)
-            return sc_scene_fail(err, &g, "only a text source has a text");
+            return sci_scene_fail(err, &g, "only a text source has a text");
         SC_TRY(sc_json_string(&g, &text, err));
         if (!text[0] || strlen(text) > 256)
-            return sc_scene_fail(err, &g, "must hold 1 to 256 characters");
+            return sci_scene_fail(err, &g, "must hold 1 to 256 characters");
         if (strspn(text, " ") == strlen(text))
-            return sc_scene_fail(err, &g, "holds no visible character");
-        if (!sc_text_supported(text, &bad))
-            return sc_scene_fail(err, &g, "the built-in font has no '%c' (letters, digits, space, - . +)", bad);
+            return sci_scene_fail(err, &g, "holds no visible character");
+        if (!sci_text_supported(text, &bad))
+            return sci_scene_fail(err, &g, "the built-in font has no '%c' (letters, digits, space, - . +)", bad);
         if (!(src->text = strdup(text)))
             return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
@@ -447,18 +447,18 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, const sc_
     SC_TRY(sc_json_member(f, "dot_px", 0, &g, err));
     if (g.node) {
         if (src->kind != SC_SRC_TEXT)
-            return sc_scene_fail(err, &g, "only a text source has dot_px");
+            return sci_scene_fail(err, &g, "only a text source has dot_px");
         SC_TRY(sc_json_number_in(&g, 0, 1, 100, 0, &src->dot_px, err));
     }
     return SC_OK;
 }
 
-sc_status sc_scene_parse_sources(const sc_json_field *arr, const char *dir, sc_scene *scene, sc_error *err)
+sc_status sci_scene_parse_sources(const sc_json_field *arr, const char *dir, sc_scene *scene, sc_error *err)
 {
     size_t n;
     SC_TRY(sc_json_array(arr, &n, err));
     if (n == 0)
-        return sc_scene_fail(err, arr, "the scene needs at least one source");
+        return sci_scene_fail(err, arr, "the scene needs at least one source");
     scene->sources = calloc(n, sizeof *scene->sources);
     if (!scene->sources)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");

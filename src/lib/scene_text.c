@@ -1,6 +1,6 @@
 /* Text sources: a built-in 5x7 bitmap font (capitals, digits, a few signs), each lit dot
  * a square of dot_px pixels, as lit points for the renderer. */
-#include "scene_text.h"
+#include "internal/scene_text.h"
 
 #include <ctype.h>
 #include <math.h>
@@ -44,7 +44,7 @@ static const glyph *find_glyph(char c)
     return NULL;
 }
 
-int sc_text_supported(const char *text, char *bad)
+int sci_text_supported(const char *text, char *bad)
 {
     for (const char *p = text; *p; p++)
         if (!find_glyph(*p)) {
@@ -54,7 +54,7 @@ int sc_text_supported(const char *text, char *bad)
     return 1;
 }
 
-sc_status sc_text_points(const char *text, double dot_px, float **points, size_t *count, sc_error *err)
+sc_status sci_text_points(const char *text, double dot_px, float **points, size_t *count, sc_error *err)
 {
     size_t len = strlen(text);
     /* Each dot is a square of dot_px, filled by a lattice of at most 1 px spacing. */

@@ -1,5 +1,5 @@
 /* The forward model: time sub-steps, the sensor, the frame and the calibration image. */
-#include "simulate_render.h"
+#include "internal/simulate_render.h"
 
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
@@ -30,10 +30,10 @@ void sc_simulate_write_options(const sc_simulate_options *opts, sc_image_write_o
     wo->predictor = SC_TIFF_PREDICTOR_INTEGER;
 }
 
-static sc_status object_points(const sc_source *src, sc_render_source *rs, sc_error *err)
+static sc_status object_points(const sc_source *src, sci_render_source *rs, sc_error *err)
 {
     if (src->kind == SC_SRC_TEXT) {
-        sc_status st = sc_text_points(src->text, src->dot_px, &rs->points, &rs->point_count, err);
+        sc_status st = sci_text_points(src->text, src->dot_px, &rs->points, &rs->point_count, err);
         for (size_t i = 0; st == SC_OK && i < rs->point_count; i++)
             rs->points[3 * i + 2] = (float)(1.0 / (double)rs->point_count);
         return st;
@@ -87,9 +87,9 @@ static sc_status object_points(const sc_source *src, sc_render_source *rs, sc_er
     return SC_OK;
 }
 
-sc_status sc_render_sources_prepare(const sc_scene *sc, sc_render_source **out, sc_error *err)
+sc_status sci_render_sources_prepare(const sc_scene *sc, sci_render_source **out, sc_error *err)
 {
-    sc_render_source *rs = calloc(sc->source_count, sizeof *rs);
+    sci_render_source *rs = calloc(sc->source_count, sizeof *rs);
     if (!rs)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     for (size_t i = 0; i < sc->source_count; i++) {
@@ -102,10 +102,10 @@ sc_status sc_render_sources_prepare(const sc_scene *sc, sc_render_source **out, 
             if (!rs[i].splat_weights)
                 st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
             for (size_t k = 0; st == SC_OK && k <= SC_SPLAT_PHASES; k++)
-                sc_splat_weights((double)k / SC_SPLAT_PHASES, rs[i].splat_weights + 6 * k);
+                sci_splat_weights((double)k / SC_SPLAT_PHASES, rs[i].splat_weights + 6 * k);
         }
         if (st != SC_OK) {
-            sc_render_sources_free(sc, rs);
+            sci_render_sources_free(sc, rs);
             return st;
         }
     }
@@ -113,7 +113,7 @@ sc_status sc_render_sources_prepare(const sc_scene *sc, sc_render_source **out, 
     return SC_OK;
 }
 
-void sc_render_sources_free(const sc_scene *sc, sc_render_source *rs)
+void sci_render_sources_free(const sc_scene *sc, sci_render_source *rs)
 {
     if (!rs)
         return;
@@ -139,7 +139,7 @@ static double path_speed(const sc_path *p)
     return 0;
 }
 
-static size_t substeps_for(const sc_scene *sc, const sc_render_source *rs)
+static size_t substeps_for(const sc_scene *sc, const sci_render_source *rs)
 {
     const sc_scene_rotation *r = &sc->rotation;
     double E = r->schedule.exposure_s;
@@ -161,11 +161,11 @@ static size_t substeps_for(const sc_scene *sc, const sc_render_source *rs)
 
 size_t sc_simulate_substeps(const sc_scene *sc)
 {
-    sc_render_source *rs = NULL;
-    if (sc_render_sources_prepare(sc, &rs, NULL) != SC_OK)
+    sci_render_source *rs = NULL;
+    if (sci_render_sources_prepare(sc, &rs, NULL) != SC_OK)
         return 0;
     size_t n = substeps_for(sc, rs);
-    sc_render_sources_free(sc, rs);
+    sci_render_sources_free(sc, rs);
     return n;
 }
 
@@ -173,7 +173,7 @@ size_t sc_simulate_substeps(const sc_scene *sc)
  * frames > 1 it gives the average of that many exposures, drawn directly: a sum of N
  * Poisson counts of mean e is a Poisson count of mean N e, and N read noises add to a
  * Gaussian of sigma sqrt(N) sigma_read; saturation and quantisation act on the average. */
-void sc_render_apply_sensor(const sc_sensor *s, const double *acc, float *out, size_t n, size_t frames, gsl_rng *rng)
+void sci_render_apply_sensor(const sc_sensor *s, const double *acc, float *out, size_t n, size_t frames, gsl_rng *rng)
 {
     unsigned fx = s->effects;
     double dn_max = ldexp(1.0, s->bit_depth) - 1, N = (double)frames;
@@ -198,7 +198,7 @@ void sc_render_apply_sensor(const sc_sensor *s, const double *acc, float *out, s
     }
 }
 
-static sc_status check_sources(const sc_scene *sc, const sc_render_source *rs, sc_notes *notes, sc_error *err)
+static sc_status check_sources(const sc_scene *sc, const sci_render_source *rs, sc_notes *notes, sc_error *err)
 {
     double W = (double)sc->sensor.width, H = (double)sc->sensor.height;
     for (size_t i = 0; i < sc->source_count; i++) {
@@ -232,7 +232,7 @@ static sc_status alloc_acc(const sc_scene *sc, size_t max_bytes, double **acc, s
 }
 
 /* Brightest value of acc farther than `guard` px from every source (all of it if guard 0). */
-double sc_render_peak_outside(const sc_scene *sc, const double *acc, double guard)
+double sci_render_peak_outside(const sc_scene *sc, const double *acc, double guard)
 {
     double best = 0;
     size_t W = sc->sensor.width, H = sc->sensor.height;
@@ -259,7 +259,7 @@ static sc_status finish(const sc_scene *sc, double *acc, gsl_rng *rng, sc_image 
 {
     size_t n = sc->sensor.width * sc->sensor.height;
     if (sc->optics.blur_sigma_px > 0) {
-        sc_status st = sc_render_blur(acc, sc->sensor.width, sc->sensor.height, sc->optics.blur_sigma_px, err);
+        sc_status st = sci_render_blur(acc, sc->sensor.width, sc->sensor.height, sc->optics.blur_sigma_px, err);
         if (st != SC_OK)
             return st;
     }
@@ -271,10 +271,10 @@ static sc_status finish(const sc_scene *sc, double *acc, gsl_rng *rng, sc_image 
         energy += acc[i];
     if (info) {
         info->energy_e = energy;
-        info->peak_lobe_e = sc_render_peak_outside(sc, acc, SC_CALIB_DC_GUARD_PX);
+        info->peak_lobe_e = sci_render_peak_outside(sc, acc, SC_CALIB_DC_GUARD_PX);
         info->is_uint16 = (sc->sensor.effects & SC_EFFECT_QUANTISATION) != 0;
     }
-    sc_render_apply_sensor(&sc->sensor, acc, out->data, n, 1, rng);
+    sci_render_apply_sensor(&sc->sensor, acc, out->data, n, 1, rng);
     return SC_OK;
 }
 
@@ -291,9 +291,9 @@ sc_status sc_simulate_frame(const sc_scene *sc, const sc_simulate_options *opts,
         info = &local;
     memset(info, 0, sizeof *info);
     if (sc->capture.arch != SC_ARCH_SPINNING_GRATING)
-        return sc_simulate_gated_frame(sc, opts, out, info, notes, err); /* opts set above */
-    sc_render_source *rs = NULL;
-    sc_status st = sc_render_sources_prepare(sc, &rs, err);
+        return sci_simulate_gated_frame(sc, opts, out, info, notes, err); /* opts set above */
+    sci_render_source *rs = NULL;
+    sc_status st = sci_render_sources_prepare(sc, &rs, err);
     if (st != SC_OK)
         return st;
     double *acc = NULL;
@@ -333,7 +333,7 @@ sc_status sc_simulate_frame(const sc_scene *sc, const sc_simulate_options *opts,
                 continue;
             double x, y;
             sc_path_position(&s->path, tm, &x, &y);
-            info->splats += sc_render_place(acc, sc->sensor.width, sc->sensor.height, &rs[i], x, y, theta, e);
+            info->splats += sci_render_place(acc, sc->sensor.width, sc->sensor.height, &rs[i], x, y, theta, e);
             lit = 1;
         }
         info->lit_substeps += (size_t)lit;
@@ -355,7 +355,7 @@ done:
         sc_image_free(out);
     gsl_rng_free(rng);
     free(acc);
-    sc_render_sources_free(sc, rs);
+    sci_render_sources_free(sc, rs);
     return st;
 }
 
@@ -372,8 +372,8 @@ sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options 
         info = &local;
     memset(info, 0, sizeof *info);
     memset(out, 0, sizeof *out);
-    sc_render_source *rs = NULL;
-    sc_status st = sc_render_sources_prepare(sc, &rs, err);
+    sci_render_source *rs = NULL;
+    sc_status st = sci_render_sources_prepare(sc, &rs, err);
     if (st != SC_OK)
         return st;
     size_t n = sc->sensor.width * sc->sensor.height;
@@ -386,15 +386,15 @@ sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options 
         const sc_source *s = &sc->sources[i];
         double e = s->photons * sc->sensor.quantum_efficiency * sc_waveform_integral(&s->waveform, 0, E) / E;
         if (e > 0)
-            info->splats += sc_render_place(acc, sc->sensor.width, sc->sensor.height, &rs[i], s->path.start[0],
+            info->splats += sci_render_place(acc, sc->sensor.width, sc->sensor.height, &rs[i], s->path.start[0],
                                             s->path.start[1], 0.0, e);
     }
     if (sc->optics.blur_sigma_px > 0 &&
-        (st = sc_render_blur(acc, sc->sensor.width, sc->sensor.height, sc->optics.blur_sigma_px, err)) != SC_OK)
+        (st = sci_render_blur(acc, sc->sensor.width, sc->sensor.height, sc->optics.blur_sigma_px, err)) != SC_OK)
         goto done;
     double scale = sc->calibration.value;
     if (sc->calibration.exposure != SC_CALIB_SCALE) {
-        double peak = sc_render_peak_outside(sc, acc, sc->calibration.exposure == SC_CALIB_LOBE_FRACTION ? SC_CALIB_DC_GUARD_PX : 0);
+        double peak = sci_render_peak_outside(sc, acc, sc->calibration.exposure == SC_CALIB_LOBE_FRACTION ? SC_CALIB_DC_GUARD_PX : 0);
         if (!(peak > 0)) {
             st = sc_error_set(err, SC_ERR_NODATA, "%s: the calibration image would be black", sc->path);
             goto done;
@@ -415,7 +415,7 @@ sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options 
     }
     /* A stream of its own, so the calibration's noise is independent of the frame's. */
     gsl_rng_set(rng, opts->seed ^ 0x9e3779b9UL);
-    sc_render_apply_sensor(&sc->sensor, acc, out->data, n, sc->calibration.frames_averaged, rng);
+    sci_render_apply_sensor(&sc->sensor, acc, out->data, n, sc->calibration.frames_averaged, rng);
     int quantised = (sc->sensor.effects & SC_EFFECT_QUANTISATION) != 0;
     info->substeps = 1;
     info->lit_substeps = 1;
@@ -428,6 +428,6 @@ done:
         sc_image_free(out);
     gsl_rng_free(rng);
     free(acc);
-    sc_render_sources_free(sc, rs);
+    sci_render_sources_free(sc, rs);
     return st;
 }

@@ -5,7 +5,7 @@
  * p + a grad h on the sensor; a scale a sets the rms deflection. Rays traced on a fine
  * lattice of the aperture and splatted bilinearly give the caustic's bright folds; its
  * light sums to 1 (rays landing outside the square are dropped, and the rest renormalised). */
-#include "simulate_render.h"
+#include "internal/simulate_render.h"
 
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
@@ -16,7 +16,7 @@
 /* Rays per pixel and axis. */
 #define SC_CAUSTIC_RAYS 4
 
-sc_status sc_caustic_image(size_t size, double corr_px, double spread_px, unsigned long seed, double **out,
+sc_status sci_caustic_image(size_t size, double corr_px, double spread_px, unsigned long seed, double **out,
                            sc_error *err)
 {
     *out = NULL;
@@ -30,7 +30,7 @@ sc_status sc_caustic_image(size_t size, double corr_px, double spread_px, unsign
     gsl_rng_set(rng, seed);
     for (size_t i = 0; i < n; i++)
         h[i] = gsl_ran_ugaussian(rng);
-    sc_status st = sc_render_blur(h, size, size, corr_px, err);
+    sc_status st = sci_render_blur(h, size, size, corr_px, err);
     if (st != SC_OK) {
         free(h), free(img), gsl_rng_free(rng);
         return st;

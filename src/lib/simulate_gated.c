@@ -6,7 +6,7 @@
  * in time. Moving scenes: every gate step is cut into sub-steps (no source moves more than
  * substep_px, 8 per period of the fastest waveform), each lit sub-step rendered and added
  * to the rows whose window holds it. */
-#include "simulate_render.h"
+#include "internal/simulate_render.h"
 
 #include <math.h>
 #include <spincam/capture.h>
@@ -44,7 +44,7 @@ static void add_static(const sc_scene *sc, const sc_capture_gate *g, const sc_so
     }
 }
 
-static sc_status render_static(const sc_scene *sc, const sc_capture_gate *g, const sc_render_source *rs,
+static sc_status render_static(const sc_scene *sc, const sc_capture_gate *g, const sci_render_source *rs,
                                double *acc, sc_render_info *info, sc_error *err)
 {
     size_t W = sc->sensor.width, H = sc->sensor.height;
@@ -55,9 +55,9 @@ static sc_status render_static(const sc_scene *sc, const sc_capture_gate *g, con
     for (size_t i = 0; i < sc->source_count && st == SC_OK; i++) {
         const sc_source *s = &sc->sources[i];
         memset(img, 0, W * H * sizeof *img);
-        info->splats += sc_render_place(img, W, H, &rs[i], s->path.start[0], s->path.start[1], 0.0, 1.0);
+        info->splats += sci_render_place(img, W, H, &rs[i], s->path.start[0], s->path.start[1], 0.0, 1.0);
         if (sc->optics.blur_sigma_px > 0)
-            st = sc_render_blur(img, W, H, sc->optics.blur_sigma_px, err);
+            st = sci_render_blur(img, W, H, sc->optics.blur_sigma_px, err);
         if (st == SC_OK)
             add_static(sc, g, s, img, acc);
     }
@@ -67,7 +67,7 @@ static sc_status render_static(const sc_scene *sc, const sc_capture_gate *g, con
     return st;
 }
 
-static sc_status render_moving(const sc_scene *sc, const sc_capture_gate *g, const sc_render_source *rs,
+static sc_status render_moving(const sc_scene *sc, const sc_capture_gate *g, const sci_render_source *rs,
                                double *acc, sc_render_info *info, sc_error *err)
 {
     size_t W = sc->sensor.width, H = sc->sensor.height;
@@ -99,14 +99,14 @@ static sc_status render_moving(const sc_scene *sc, const sc_capture_gate *g, con
                     memset(img, 0, W * H * sizeof *img);
                 double x, y;
                 sc_path_position(&s->path, tm, &x, &y);
-                info->splats += sc_render_place(img, W, H, &rs[i], x, y, 0.0, e);
+                info->splats += sci_render_place(img, W, H, &rs[i], x, y, 0.0, e);
                 lit = 1;
             }
             if (!lit)
                 continue;
             info->lit_substeps++;
             if (sc->optics.blur_sigma_px > 0)
-                st = sc_render_blur(img, W, H, sc->optics.blur_sigma_px, err);
+                st = sci_render_blur(img, W, H, sc->optics.blur_sigma_px, err);
             for (size_t m = 0; m < g->rows_out && st == SC_OK; m++) {
                 if (k < g->first_step[m] || k >= g->first_step[m] + g->window_steps)
                     continue;
@@ -121,7 +121,7 @@ static sc_status render_moving(const sc_scene *sc, const sc_capture_gate *g, con
     return st;
 }
 
-sc_status sc_simulate_gated_frame(const sc_scene *sc, const sc_simulate_options *opts, sc_image *out,
+sc_status sci_simulate_gated_frame(const sc_scene *sc, const sc_simulate_options *opts, sc_image *out,
                                   sc_render_info *info, sc_notes *notes, sc_error *err)
 {
     (void)notes;
@@ -138,14 +138,14 @@ sc_status sc_simulate_gated_frame(const sc_scene *sc, const sc_simulate_options 
                             "limit of %.3g MiB (--max-memory raises it)", sc->path, g.width, g.rows_out,
                             need / 1048576.0, (double)opts->max_memory_bytes / 1048576.0);
     }
-    sc_render_source *rs = NULL;
+    sci_render_source *rs = NULL;
     double *acc = calloc(n, sizeof *acc);
     gsl_rng *rng = NULL;
     if (!acc) {
         st = sc_error_set(err, SC_ERR_NOMEM, "out of memory for a %zux%zu frame", g.width, g.rows_out);
         goto done;
     }
-    if ((st = sc_render_sources_prepare(sc, &rs, err)) != SC_OK)
+    if ((st = sci_render_sources_prepare(sc, &rs, err)) != SC_OK)
         goto done;
     st = sc_scene_is_video(sc) ? render_moving(sc, &g, rs, acc, info, err) : render_static(sc, &g, rs, acc, info, err);
     if (st != SC_OK)
@@ -167,13 +167,13 @@ sc_status sc_simulate_gated_frame(const sc_scene *sc, const sc_simulate_options 
         goto done;
     }
     gsl_rng_set(rng, opts->seed);
-    sc_render_apply_sensor(&sc->sensor, acc, out->data, n, 1, rng);
+    sci_render_apply_sensor(&sc->sensor, acc, out->data, n, 1, rng);
 done:
     if (st != SC_OK)
         sc_image_free(out);
     gsl_rng_free(rng);
     free(acc);
-    sc_render_sources_free(sc, rs);
+    sci_render_sources_free(sc, rs);
     sc_capture_gate_free(&g);
     return st;
 }

@@ -1,5 +1,5 @@
 /* PSF samples: the stationary PSF (grating angle 0) as weighted points about the source. */
-#include "simulate_render.h"
+#include "internal/simulate_render.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -194,7 +194,7 @@ static sc_status diffuser_samples(const sc_scene *sc, sample_buf *b, sc_error *e
                              c->diffuser_efficiency, b, err);
     double *img;
     size_t S = c->caustic_size_px;
-    sc_status st = sc_caustic_image(S, c->caustic_corr_px, c->caustic_spread_px, c->caustic_seed, &img, err);
+    sc_status st = sci_caustic_image(S, c->caustic_corr_px, c->caustic_spread_px, c->caustic_seed, &img, err);
     double h = 0.5 * (double)S;
     for (size_t i = 0; i < S * S && st == SC_OK; i++)
         if (img[i] > 0)

@@ -1,7 +1,7 @@
 /* M_PI is X/Open. */
 #define _XOPEN_SOURCE 700
 /* Placing rotated PSF samples: bilinear splats into a double accumulator, and the blur. */
-#include "simulate_render.h"
+#include "internal/simulate_render.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -32,7 +32,7 @@ static inline void splat(double *acc, long W, long H, double X, double Y, double
 }
 
 /* sin(pi (t - k)) alternates in sign with k; sin(pi (t - k) / 3) by the angle difference. */
-void sc_splat_weights(double t, double *w)
+void sci_splat_weights(double t, double *w)
 {
     double s1 = sin(M_PI * t), s3 = sin(M_PI * t / 3.0), c3 = cos(M_PI * t / 3.0), sum = 0;
     static const double sk[6] = {-0.86602540378443865, -0.86602540378443865, 0, 0.86602540378443865,
@@ -84,7 +84,7 @@ static inline void splat_lanczos(double *acc, long W, long H, const double *tabl
         }
 }
 
-size_t sc_render_place(double *acc, size_t width, size_t height, const sc_render_source *rs, double x,
+size_t sci_render_place(double *acc, size_t width, size_t height, const sci_render_source *rs, double x,
                        double y, double theta_deg, double electrons)
 {
     double th = theta_deg * M_PI / 180, c = cos(th), s = sin(th);
@@ -109,7 +109,7 @@ size_t sc_render_place(double *acc, size_t width, size_t height, const sc_render
     return n * rs->point_count;
 }
 
-void sc_render_object(double *acc, size_t width, size_t height, const sc_render_source *rs, double x,
+void sci_render_object(double *acc, size_t width, size_t height, const sci_render_source *rs, double x,
                       double y, double electrons)
 {
     for (size_t p = 0; p < rs->point_count; p++)
@@ -128,7 +128,7 @@ static void blur_line(const double *in, double *out, size_t n, size_t stride, co
     }
 }
 
-sc_status sc_render_blur(double *acc, size_t W, size_t H, double sigma, sc_error *err)
+sc_status sci_render_blur(double *acc, size_t W, size_t H, double sigma, sc_error *err)
 {
     int r = (int)ceil(4 * sigma);
     double *k = malloc((size_t)(2 * r + 1) * sizeof *k);

@@ -1,6 +1,6 @@
 /* Ground truth of a simulated frame: waveform samples and metrics, the rotation, where
  * each source and its lobes are, and for video scenes a truth video. */
-#include "simulate_render.h"
+#include "internal/simulate_render.h"
 
 #include <spincam/fileio.h>
 #include <spincam/json.h>
@@ -136,7 +136,7 @@ static double arc_on_sensor(const sc_scene *sc, double x, double y, double r, do
     return (double)in / (n + 1);
 }
 
-static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *rs)
+static cJSON *source_json(const sc_scene *sc, size_t i, const sci_render_source *rs)
 {
     static const char *const kinds[] = {"point", "disk", "sprite", "text"};
     const sc_source *s = &sc->sources[i];
@@ -222,7 +222,7 @@ static cJSON *source_json(const sc_scene *sc, size_t i, const sc_render_source *
     return o;
 }
 
-static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, size_t frames,
+static sc_status write_video(const sc_scene *sc, const sci_render_source *rs, size_t frames,
                              sc_atomic_file *out, const sc_simulate_options *opts, sc_error *err)
 {
     size_t max_bytes = opts ? opts->max_memory_bytes : 0;
@@ -254,7 +254,7 @@ static sc_status write_video(const sc_scene *sc, const sc_render_source *rs, siz
             double x, y;
             sc_path_position(&s->path, tm, &x, &y);
             if (e > 0)
-                sc_render_object(acc, W, H, &rs[i], x, y, e);
+                sci_render_object(acc, W, H, &rs[i], x, y, e);
         }
         for (size_t j = 0; j < n; j++)
             page.data[j] = (float)acc[j];
@@ -278,8 +278,8 @@ sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_optio
     if (sc_scene_is_video(sc) && sc_output_is_stdout(json_path))
         return sc_error_set(err, SC_ERR_INVALID, "-: the truth of a video scene has its video beside its "
                             "JSON; give a file name");
-    sc_render_source *rs = NULL;
-    sc_status st = sc_render_sources_prepare(sc, &rs, err);
+    sci_render_source *rs = NULL;
+    sc_status st = sci_render_sources_prepare(sc, &rs, err);
     if (st != SC_OK)
         return st;
     const sc_rotation *rot = &sc->rotation.schedule;
@@ -370,7 +370,7 @@ sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_optio
         sc_atomic_abort(json_out);
     }
     cJSON_Delete(root);
-    sc_render_sources_free(sc, rs);
+    sci_render_sources_free(sc, rs);
     return st;
 }
 

@@ -8,9 +8,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "calib_internal.h"
-#include "solve1d_setup.h"
-#include "solve1d_tv.h"
+#include "internal/calib_internal.h"
+#include "internal/solve1d_setup.h"
+#include "internal/solve1d_tv.h"
 
 void sc_recover_options_init(sc_recover_options *o)
 {
@@ -114,7 +114,7 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
         if ((st = sc_psf_check_geometry(&cal->psfs[i], "calibration", err)))
             return st;
     double bg, sigma;
-    if ((st = sc_image_background(frame, &bg, &sigma, err)))
+    if ((st = sci_image_background(frame, &bg, &sigma, err)))
         return st;
     double quant = (!frame->is_float && frame->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
     /* A plain comparison, not fmaxf: its NaN rules made it a libm call per pixel (the
@@ -395,7 +395,7 @@ sc_status sc_estimate_start_angle(const sc_image *frame, const sc_calibration *c
         return sc_error_set(err, SC_ERR_INVALID, "source (%.1f, %.1f) lies outside the %zux%zu frame",
                             x, y, frame->width, frame->height);
     double bg, sigma;
-    if ((st = sc_image_background(frame, &bg, &sigma, err)))
+    if ((st = sci_image_background(frame, &bg, &sigma, err)))
         return st;
     sigma = fmax(sigma, 1e-6);
     sc_notes notes = {0};

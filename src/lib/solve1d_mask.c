@@ -4,7 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "solve1d_mask.h"
+#include "internal/solve1d_mask.h"
 
 /* out (n) = IFFT(A .* X) for spectra A, X (nf); A NULL means 1. */
 static void spectrum_product_to_time(polar_problem *p, const fftw_complex *A, const fftw_complex *X, double *out)

@@ -12,8 +12,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "solve1d_setup.h"
-#include "solve1d_tv.h"
+#include "internal/solve1d_setup.h"
+#include "internal/solve1d_tv.h"
 
 struct sc_recovery_model {
     polar_problem p;    /* the source's polar problem (kernel spectrum G, plans) */

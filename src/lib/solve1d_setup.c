@@ -9,11 +9,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "polar.h"
-#include "solve1d_setup.h"
-#include "solve1d_mask.h"
-#include "alloc_large.h"
-#include "lib_init.h"
+#include "internal/polar.h"
+#include "internal/solve1d_setup.h"
+#include "internal/solve1d_mask.h"
+#include "internal/alloc_large.h"
+#include "internal/lib_init.h"
 
 void polar_apply_normal(polar_problem *p, const double *x, double *out)
 {
@@ -33,12 +33,12 @@ void polar_filter_b(polar_problem *p, const double *H, double *out)
 
 void polar_problem_free(polar_problem *p)
 {
-    sc_fftw_lock();
+    sci_fftw_lock();
     if (p->fwd)
         fftw_destroy_plan(p->fwd);
     if (p->inv)
         fftw_destroy_plan(p->inv);
-    sc_fftw_unlock();
+    sci_fftw_unlock();
     fftw_free(p->buf);
     fftw_free(p->spec);
     fftw_free(p->b);
@@ -419,8 +419,8 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                             "%zu angular samples per period over a %zu px radial band need %.0f MiB, over "
                             "the memory limit of %.0f MiB (fewer --samples, or --max-memory raises it)",
                             n, nr, need_bytes / 1048576.0, (double)o->max_bytes / 1048576.0);
-    double *F = sc_alloc_large(nbig * nfull, sizeof *F);
-    unsigned char *Fv = sc_alloc_large(nbig * nfull, 1);
+    double *F = sci_alloc_large(nbig * nfull, sizeof *F);
+    unsigned char *Fv = sci_alloc_large(nbig * nfull, 1);
     double *prof = calloc(n, sizeof *prof);
     size_t *profc = calloc(n, sizeof *profc), *profv = calloc(n, sizeof *profv);
     unsigned char *allv = malloc(nfull);
@@ -436,7 +436,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
         free(allv);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    sc_polar_resample(frame, fx, fy, (double)r0, (double)rstep, nrc, a0, dphi, nfull, F, Fv);
+    sci_polar_resample(frame, fx, fy, (double)r0, (double)rstep, nrc, a0, dphi, nfull, F, Fv);
     for (size_t i = 0; i < nrc; i++)
         for (size_t j = 0; j < nfull; j++)
             if (Fv[i * nfull + j]) {
@@ -643,7 +643,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->psi_ref_deg = lo_deg - (double)p->win0 * dphi;
     info->window_lo_deg = lo_deg;
     info->window_n = nwin;
-    sc_polar_resample_fine(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
+    sci_polar_resample_fine(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
     for (size_t i = 0; i < nr * nfull; i++)
         F[i] = Fv[i] ? F[i] - o->background : 0;
     /* Samples on another source's light: flagged 1 + its code (on the sensor, not this
@@ -728,18 +728,18 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
     p->b = fftw_alloc_complex(p->nf);
     p->buf = fftw_alloc_real(n);
     p->spec = fftw_alloc_complex(p->nf);
-    double *K = sc_alloc_large(nr * n, sizeof *K);
+    double *K = sci_alloc_large(nr * n, sizeof *K);
     double *Ksnr = malloc(nr * sizeof *Ksnr);
-    unsigned char *Kv = sc_alloc_large(nr * n, 1);
+    unsigned char *Kv = sci_alloc_large(nr * n, 1);
     double *kb = fftw_alloc_real(n);
     row_spectra *rows = calloc(4 * nr, sizeof *rows);
     masked_row *mrows = has_others(o, fx, fy) ? calloc(4 * nr, sizeof *mrows) : NULL;
-    double *mdata = mrows ? sc_alloc_large(4 * nr * n, sizeof *mdata) : NULL;
-    unsigned char *mclear = mrows ? sc_alloc_large(2 * 4 * nr * n, 1) : NULL;
+    double *mdata = mrows ? sci_alloc_large(4 * nr * n, sizeof *mdata) : NULL;
+    unsigned char *mclear = mrows ? sci_alloc_large(2 * 4 * nr * n, 1) : NULL;
     /* Every row's two spectra in one block (one allocation, huge pages when large); the
      * stride keeps each spectrum 64-byte aligned like the FFTW plan's own arrays. */
     size_t stride = (p->nf + 3) & ~(size_t)3;
-    fftw_complex *spectra = sc_alloc_large(2 * 4 * nr * stride, sizeof *spectra);
+    fftw_complex *spectra = sci_alloc_large(2 * 4 * nr * stride, sizeof *spectra);
     fftw_complex *hh = fftw_alloc_complex(p->nf), *X = fftw_alloc_complex(p->nf);
     sc_status result = SC_OK;
     if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Ksnr || !Kv || !kb || !rows || !spectra || !hh ||
@@ -747,10 +747,10 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
         result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
     }
-    sc_fftw_lock();
+    sci_fftw_lock();
     p->fwd = fftw_plan_dft_r2c_1d((int)n, p->buf, p->spec, FFTW_ESTIMATE);
     p->inv = fftw_plan_dft_c2r_1d((int)n, p->spec, p->buf, FFTW_ESTIMATE);
-    sc_fftw_unlock();
+    sci_fftw_unlock();
     int kernel_of = -1; /* which lobe's kernel K holds */
     /* Samples on another source's light get zero weight (never mixed in): a row that has
      * some is kept for its clear samples, fitted jointly with the rest (solve1d_mask.c). */
@@ -771,7 +771,7 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
                 continue;
             if (!kernel_ready) {
                 /* k[d] at angle offset d dphi, d in (-n/2, n/2]: sample from kc - n/2 dphi. */
-                sc_polar_resample_fine(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
+                sci_polar_resample_fine(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
                                   psf->lobe_angle_deg[qk] - (double)(n / 2) * dphi, dphi, n, K, Kv);
                 kernel_of = (int)qk;
                 kernel_ready = 1;

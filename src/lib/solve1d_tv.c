@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "solve1d_tv.h"
+#include "internal/solve1d_tv.h"
 
 /* The objective at x, given ax = A x. */
 static double window_objective(const polar_problem *p, const double *x, const double *ax,

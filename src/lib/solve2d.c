@@ -1,6 +1,6 @@
 /* The video solver's entry point: parameters, memory budget, objective, dispatch. */
-#include "solve2d_internal.h"
-#include "solve2d_solvers.h"
+#include "internal/solve2d_internal.h"
+#include "internal/solve2d_solvers.h"
 
 #include <gsl/gsl_statistics_float.h>
 #include <math.h>
@@ -75,8 +75,8 @@ sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err)
 size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *dict, sc_solver solver)
 {
     size_t r = dict->radius, n = dict->count;
-    size_t wp = sc_solve2d_good_size(width + (r < width ? r : width - 1));
-    size_t hp = sc_solve2d_good_size(height + (r < height ? r : height - 1));
+    size_t wp = sci_solve2d_good_size(width + (r < width ? r : width - 1));
+    size_t hp = sci_solve2d_good_size(height + (r < height ? r : height - 1));
     double pf = (double)hp * (double)(2 * (wp / 2 + 1)); /* floats per padded frame */
     double s = (double)width * (double)height;
     double fl = sizeof(float);
@@ -87,7 +87,7 @@ size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *di
     return total > (double)SIZE_MAX ? SIZE_MAX : (size_t)total;
 }
 
-double sc_solve2d_regulariser(const sc_solve2d_params *p, const float *x, size_t w, size_t h,
+double sci_solve2d_regulariser(const sc_solve2d_params *p, const float *x, size_t w, size_t h,
                               size_t n)
 {
     double l1 = 0;
@@ -96,7 +96,7 @@ double sc_solve2d_regulariser(const sc_solve2d_params *p, const float *x, size_t
     return p->lambda_l1 * l1 + sc_tv3d_value_f(x, w, h, n, p->lambda_x, p->lambda_y, p->lambda_t);
 }
 
-double sc_solve2d_eval(sc_video_op *op, const float *frame, const float *x,
+double sci_solve2d_eval(sc_video_op *op, const float *frame, const float *x,
                        const sc_solve2d_params *p, float *mx, double *data_term)
 {
     sc_video_op_forward(op, x, mx);
@@ -106,10 +106,10 @@ double sc_solve2d_eval(sc_video_op *op, const float *frame, const float *x,
         d += r * r;
     }
     if (data_term) *data_term = d;
-    return d + sc_solve2d_regulariser(p, x, op->w, op->h, op->n);
+    return d + sci_solve2d_regulariser(p, x, op->w, op->h, op->n);
 }
 
-sc_status sc_solve2d_trace_push(sc_solve2d_result *r, size_t it, double obj, double data,
+sc_status sci_solve2d_trace_push(sc_solve2d_result *r, size_t it, double obj, double data,
                                 double t0, sc_error *err)
 {
     if ((r->trace_count & (r->trace_count - 1)) == 0) {
@@ -120,18 +120,18 @@ sc_status sc_solve2d_trace_push(sc_solve2d_result *r, size_t it, double obj, dou
     }
     double s = (double)(r->width * r->height);
     r->trace[r->trace_count++] =
-        (sc_solve2d_trace){it, obj, data, sqrt(data / s), sc_now_seconds() - t0};
+        (sc_solve2d_trace){it, obj, data, sqrt(data / s), sci_now_seconds() - t0};
     r->objective = obj;
     r->data_term = data;
     r->residual_rms = sqrt(data / s);
     return SC_OK;
 }
 
-int sc_solve2d_should_stop(const sc_solve2d_params *p, sc_solve2d_result *r, double prev_obj,
+int sci_solve2d_should_stop(const sc_solve2d_params *p, sc_solve2d_result *r, double prev_obj,
                            double obj, size_t it, double t0)
 {
     if (p->progress && p->progress(p->progress_data, it, p->max_iterations, obj,
-                                   sc_now_seconds() - t0)) {
+                                   sci_now_seconds() - t0)) {
         r->stop_reason = "cancelled";
         return 1;
     }
@@ -200,7 +200,7 @@ sc_status sc_solve2d_gated(const sc_image *frame, const sc_psfdict *dict, const 
     sc_solve2d_applied_params(frame, dict->count, &relative, &p);
     out->lambda_l1 = p.lambda_l1, out->lambda_x = p.lambda_x;
     out->lambda_y = p.lambda_y, out->lambda_t = p.lambda_t;
-    double t0 = sc_now_seconds();
+    double t0 = sci_now_seconds();
     out->width = frame->width;
     out->height = vh;
     out->frames = dict->count;
@@ -228,10 +228,10 @@ sc_status sc_solve2d_gated(const sc_image *frame, const sc_psfdict *dict, const 
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the %zu-frame video", dict->count);
     }
-    if (p.solver == SC_SOLVER_FISTA) st = sc_solve2d_fista(op, frame->data, &p, out, t0, err);
-    else st = sc_solve2d_admm(op, frame->data, &p, out, t0, err);
+    if (p.solver == SC_SOLVER_FISTA) st = sci_solve2d_fista(op, frame->data, &p, out, t0, err);
+    else st = sci_solve2d_admm(op, frame->data, &p, out, t0, err);
     sc_video_op_free(op);
-    out->seconds = sc_now_seconds() - t0;
+    out->seconds = sci_now_seconds() - t0;
     if (st == SC_OK) {
         for (size_t i = 0; i < frame->width * vh * dict->count; i++)
             if (!isfinite(out->video[i])) {
@@ -258,7 +258,7 @@ sc_status sc_solve2d_objective(const sc_image *frame, const sc_psfdict *dict,
     }
     sc_solve2d_params applied;
     sc_solve2d_applied_params(frame, dict->count, p, &applied);
-    *objective = sc_solve2d_eval(op, frame->data, x, &applied, mx, data_term);
+    *objective = sci_solve2d_eval(op, frame->data, x, &applied, mx, data_term);
     free(mx);
     sc_video_op_free(op);
     return SC_OK;

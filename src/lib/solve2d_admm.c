@@ -22,7 +22,7 @@
  * instead of A x, z its last value, so the sensor-grid z of the w, x, y and t splits are
  * kept (the data split's is u). Weight-0 differences keep z = D x (an added proximal term
  * rho_d |D (x - x_prev)|^2 on them, which the x-update's circulant system absorbs). */
-#include "solve2d_solvers.h"
+#include "internal/solve2d_solvers.h"
 
 #include <complex.h>
 #include <math.h>
@@ -102,7 +102,7 @@ static void rhs_range(size_t k0, size_t k1, void *data)
     float mu = (float)(a->p->lambda_l1 / a->rho_w), al = a->alpha;
     float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
     float tt = (float)(a->p->lambda_t / a->rho_d);
-    float *buf = a->rhs_buf + sc_parallel_part(op->threads, n, k0) * (4 * wr + hp * wp);
+    float *buf = a->rhs_buf + sci_parallel_part(op->threads, n, k0) * (4 * wr + hp * wp);
     float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
     float *qt = buf + 4 * wr; /* per row: q of the t edge entering the current frame */
     if (k0 == 0) memset(qt, 0, hp * wp * sizeof(float));
@@ -177,7 +177,7 @@ static void rhs_all(admm *a)
 {
     size_t n = a->op->n, plane = a->op->hp * a->op->wp;
     for (size_t i = 1; i < a->parts; i++) t_edge_q(a, n * i / a->parts, a->qt_start + i * plane);
-    sc_parallel_for(a->op->threads, n, rhs_range, a);
+    sci_parallel_for(a->op->threads, n, rhs_range, a);
 }
 
 /* Frequencies per block of the x-update: one block of the DCT along t (complex pairs). */
@@ -195,7 +195,7 @@ static void solve_range(size_t f0, size_t f1, void *data)
     double P = (double)op->wp * (double)op->hp;
     double ru = a->rho_u, ruP = ru * P, ruP2 = ru * P * P;
     float *rhat = op->frame;
-    float *scratch = sc_video_op_dct_scratch(op, sc_parallel_part(op->threads, op->fc, f0));
+    float *scratch = sci_video_op_dct_scratch(op, sci_parallel_part(op->threads, op->fc, f0));
     double s1r[FBLOCK], s1i[FBLOCK], s2[FBLOCK], base[FBLOCK];
     for (size_t fb = f0; fb < f1; fb += FBLOCK) {
         size_t m = f1 - fb < FBLOCK ? f1 - fb : FBLOCK;
@@ -288,7 +288,7 @@ static void admm_free(admm *a, float *mframe)
     free(a->rhs_buf), free(mframe);
 }
 
-sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
+sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                           sc_solve2d_result *out, double t0, sc_error *err)
 {
     size_t n = op->n, s = op->w * op->h, ff = op->frame_floats;
@@ -299,7 +299,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.u = calloc(3 * ff, sizeof(float));
     a.lxy = malloc(op->fc * sizeof(double));
     a.lt = malloc(n * sizeof(double));
-    a.parts = sc_parallel_parts(op->threads, n);
+    a.parts = sci_parallel_parts(op->threads, n);
     a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
     a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
     float *mframe = malloc(s * sizeof(float));
@@ -333,7 +333,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     a.rho_w = a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
     out->rho = a.rho_w;
     a.alpha = (float)(p->relaxation > 0 ? p->relaxation : SC_SOLVE2D_RELAXATION);
-    if (sc_video_op_to_dct(op)) {
+    if (sci_video_op_to_dct(op)) {
         admm_free(&a, mframe);
         return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not plan the DCT along t");
     }
@@ -343,8 +343,8 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
     double prev_obj = INFINITY, data = 0, obj;
     sc_status st = SC_OK;
     current_w(&a, out->video);
-    obj = sc_solve2d_eval(op, frame, out->video, p, mframe, &data);
-    st = sc_solve2d_trace_push(out, 0, obj, data, t0, err);
+    obj = sci_solve2d_eval(op, frame, out->video, p, mframe, &data);
+    st = sci_solve2d_trace_push(out, 0, obj, data, t0, err);
     prev_obj = obj;
     size_t it = 0;
     while (st == SC_OK && it < p->max_iterations) {
@@ -353,7 +353,7 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
         fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
         for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
         fftwf_execute(op->r2c_frame);
-        sc_parallel_for(op->threads, op->fc, solve_range, &a);
+        sci_parallel_for(op->threads, op->fc, solve_range, &a);
         fftwf_execute(op->c2r_frame);
         memcpy(a.mx, op->frame, ff * sizeof(float));
         fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
@@ -363,17 +363,17 @@ sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_
         data_update(&a);
         if (it % p->check_every == 0 || it == p->max_iterations) {
             current_w(&a, out->video);
-            obj = sc_solve2d_eval(op, frame, out->video, p, mframe, &data);
-            st = sc_solve2d_trace_push(out, it, obj, data, t0, err);
-            if (st == SC_OK && sc_solve2d_should_stop(p, out, prev_obj, obj, it, t0)) break;
+            obj = sci_solve2d_eval(op, frame, out->video, p, mframe, &data);
+            st = sci_solve2d_trace_push(out, it, obj, data, t0, err);
+            if (st == SC_OK && sci_solve2d_should_stop(p, out, prev_obj, obj, it, t0)) break;
             prev_obj = obj;
         }
     }
     out->iterations = it;
     if (st == SC_OK && out->trace[out->trace_count - 1].iteration != it) {
         current_w(&a, out->video);
-        obj = sc_solve2d_eval(op, frame, out->video, p, mframe, &data);
-        st = sc_solve2d_trace_push(out, it, obj, data, t0, err);
+        obj = sci_solve2d_eval(op, frame, out->video, p, mframe, &data);
+        st = sci_solve2d_trace_push(out, it, obj, data, t0, err);
     }
     admm_free(&a, mframe);
     return st;

@@ -1,13 +1,13 @@
 /* FISTA as the paper runs it: gradient step 1/L with the exact L, then the approximate
  * (Kamilov) anisotropic TV prox, the l1 soft threshold and the clamp to x >= 0. */
-#include "solve2d_solvers.h"
+#include "internal/solve2d_solvers.h"
 
 #include <math.h>
 #include <spincam/prox3d.h>
 #include <stdlib.h>
 #include <string.h>
 
-sc_status sc_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
+sc_status sci_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                            sc_solve2d_result *out, double t0, sc_error *err)
 {
     size_t w = op->w, h = op->h, n = op->n, vol = w * h * n;
@@ -23,8 +23,8 @@ sc_status sc_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2d
     }
     const double L = op->lipschitz, step = 1.0 / L;
     double t = 1.0, prev_obj = INFINITY, data = 0;
-    double obj = sc_solve2d_eval(op, frame, x, p, r, &data);
-    sc_status st = sc_solve2d_trace_push(out, 0, obj, data, t0, err);
+    double obj = sci_solve2d_eval(op, frame, x, p, r, &data);
+    sc_status st = sci_solve2d_trace_push(out, 0, obj, data, t0, err);
     prev_obj = obj;
     size_t it = 0;
     while (st == SC_OK && it < p->max_iterations) {
@@ -41,7 +41,7 @@ sc_status sc_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2d
         float *z = x_old;
         int evaluate = p->monotone || it % p->check_every == 0 || it == p->max_iterations;
         double zobj = 0, zdata = 0;
-        if (evaluate) zobj = sc_solve2d_eval(op, frame, z, p, r, &zdata);
+        if (evaluate) zobj = sci_solve2d_eval(op, frame, z, p, r, &zdata);
         if (p->monotone && zobj > obj) {
             /* reject the uphill step and restart the momentum from x */
             memcpy(y, x, vol * sizeof(float));
@@ -61,15 +61,15 @@ sc_status sc_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2d
             }
         }
         if (evaluate && (it % p->check_every == 0 || it == p->max_iterations)) {
-            st = sc_solve2d_trace_push(out, it, obj, data, t0, err);
-            if (st == SC_OK && sc_solve2d_should_stop(p, out, prev_obj, obj, it, t0)) break;
+            st = sci_solve2d_trace_push(out, it, obj, data, t0, err);
+            if (st == SC_OK && sci_solve2d_should_stop(p, out, prev_obj, obj, it, t0)) break;
             prev_obj = obj;
         }
     }
     out->iterations = it;
     if (st == SC_OK && out->trace_count && out->trace[out->trace_count - 1].iteration != it) {
-        obj = sc_solve2d_eval(op, frame, x, p, r, &data);
-        st = sc_solve2d_trace_push(out, it, obj, data, t0, err);
+        obj = sci_solve2d_eval(op, frame, x, p, r, &data);
+        st = sci_solve2d_trace_push(out, it, obj, data, t0, err);
     }
     free(x_old), free(y), free(g), free(r);
     return st;

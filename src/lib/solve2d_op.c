@@ -1,6 +1,6 @@
 /* The forward operator M of the video model in FFT form: batched r2c/c2r plans over the
  * N frames, made once per operator and reused. */
-#include "solve2d_internal.h"
+#include "internal/solve2d_internal.h"
 
 #include <complex.h>
 #include <math.h>
@@ -10,14 +10,14 @@
 #include <time.h>
 
 
-double sc_now_seconds(void)
+double sci_now_seconds(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-size_t sc_solve2d_good_size(size_t m)
+size_t sci_solve2d_good_size(size_t m)
 {
     for (size_t n = m < 2 ? 2 : m;; n++) {
         size_t r = n;
@@ -44,23 +44,23 @@ static void *par_run(void *arg)
 
 enum { MAX_THREADS = 64 };
 
-size_t sc_parallel_parts(size_t threads, size_t count)
+size_t sci_parallel_parts(size_t threads, size_t count)
 {
     if (threads > MAX_THREADS) threads = MAX_THREADS;
     return threads <= 1 || count < 2 * threads ? 1 : threads;
 }
 
-size_t sc_parallel_part(size_t threads, size_t count, size_t begin)
+size_t sci_parallel_part(size_t threads, size_t count, size_t begin)
 {
-    size_t parts = sc_parallel_parts(threads, count);
+    size_t parts = sci_parallel_parts(threads, count);
     for (size_t i = 1; i < parts; i++)
         if (count * i / parts == begin) return i;
     return 0;
 }
 
-void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data)
+void sci_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data)
 {
-    threads = sc_parallel_parts(threads, count);
+    threads = sci_parallel_parts(threads, count);
     if (threads == 1) {
         fn(0, count, data);
         return;
@@ -83,7 +83,7 @@ void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, vo
     (void)started;
 }
 
-void sc_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n)
+void sci_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n)
 {
     for (size_t k = 0; k < n; k++) {
         float *f = vol + k * op->frame_floats;
@@ -93,7 +93,7 @@ void sc_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n)
     }
 }
 
-void sc_video_crop(const sc_video_op *op, const float *vol, float *x, size_t n, float scale)
+void sci_video_crop(const sc_video_op *op, const float *vol, float *x, size_t n, float scale)
 {
     for (size_t k = 0; k < n; k++) {
         const float *f = vol + k * op->frame_floats;
@@ -163,8 +163,8 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     op->mh = height;
     op->n = dict->count;
     op->threads = threads < 1 ? 1 : threads;
-    op->wp = sc_solve2d_good_size(width + (r < width ? r : width - 1));
-    op->hp = sc_solve2d_good_size(height + (r < height ? r : height - 1));
+    op->wp = sci_solve2d_good_size(width + (r < width ? r : width - 1));
+    op->hp = sci_solve2d_good_size(height + (r < height ? r : height - 1));
     op->wr = 2 * (op->wp / 2 + 1);
     op->fc = op->hp * (op->wp / 2 + 1);
     op->frame_floats = op->hp * op->wr;
@@ -183,8 +183,8 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
         op->dct_fwd_scale[j] = sqrt(1.0 / ((j == 0 ? 4.0 : 2.0) * (double)op->n));
         op->dct_inv_scale[j] = j == 0 ? 2.0 * op->dct_fwd_scale[0] : op->dct_fwd_scale[j];
     }
-    int fftw_threads_ok = sc_lib_fftwf_threads();
-    sc_fftw_lock();
+    int fftw_threads_ok = sci_lib_fftwf_threads();
+    sci_fftw_lock();
     if (fftw_threads_ok) fftwf_plan_with_nthreads((int)op->threads);
     unsigned flags = FFTW_ESTIMATE;
     op->r2c_many = plan_many(op, op->work, (int)op->n, 1, flags);
@@ -193,19 +193,19 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     op->r2c_frame = plan_many(op, op->frame, 1, 1, flags);
     op->c2r_frame = plan_many(op, op->frame, 1, 0, flags);
     if (fftw_threads_ok) fftwf_plan_with_nthreads(1);
-    sc_fftw_unlock();
+    sci_fftw_unlock();
     if (!op->r2c_many || !op->c2r_many || !r2c_table || !op->r2c_frame || !op->c2r_frame) {
-        sc_fftw_lock();
+        sci_fftw_lock();
         if (r2c_table) fftwf_destroy_plan(r2c_table);
-        sc_fftw_unlock();
+        sci_fftw_unlock();
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NUMERIC, "video operator: FFTW could not make a plan");
     }
     for (size_t k = 0; k < op->n; k++) place_kernel(op, dict, k, op->table + k * op->frame_floats);
     fftwf_execute(r2c_table);
-    sc_fftw_lock();
+    sci_fftw_lock();
     fftwf_destroy_plan(r2c_table);
-    sc_fftw_unlock();
+    sci_fftw_unlock();
     /* Scale so that c2r(H X) is the convolution, and find L and the temporal spread. */
     float scale = (float)(1.0 / ((double)op->wp * (double)op->hp));
     for (size_t i = 0; i < vol; i++) op->table[i] *= scale;
@@ -244,7 +244,7 @@ static void dct_range(size_t b0, size_t b1, void *data)
     dct_job *j = data;
     size_t n = j->op->n, ff = j->op->frame_floats, cols = SC_VIDEO_DCT_COLS;
     size_t blocks = (ff + cols - 1) / cols;
-    float *scratch = sc_video_op_dct_scratch(j->op, sc_parallel_part(j->op->threads, blocks, b0));
+    float *scratch = sci_video_op_dct_scratch(j->op, sci_parallel_part(j->op->threads, blocks, b0));
     for (size_t b = b0; b < b1; b++) {
         size_t c0 = b * cols, m = ff - c0 < cols ? ff - c0 : cols;
         for (size_t k = 0; k < n; k++) memcpy(scratch + k * cols, j->vol + k * ff + c0, m * sizeof(float));
@@ -253,19 +253,19 @@ static void dct_range(size_t b0, size_t b1, void *data)
     }
 }
 
-float *sc_video_op_dct_scratch(const sc_video_op *op, size_t part)
+float *sci_video_op_dct_scratch(const sc_video_op *op, size_t part)
 {
     return op->dct_scratch + part * op->n * SC_VIDEO_DCT_COLS;
 }
 
-void sc_video_op_dct_t(sc_video_op *op, float *vol, int inverse)
+void sci_video_op_dct_t(sc_video_op *op, float *vol, int inverse)
 {
     dct_job job = {op, vol, inverse ? op->blk_idct : op->blk_dct};
     size_t blocks = (op->frame_floats + SC_VIDEO_DCT_COLS - 1) / SC_VIDEO_DCT_COLS;
-    sc_parallel_for(op->threads, blocks, dct_range, &job);
+    sci_parallel_for(op->threads, blocks, dct_range, &job);
 }
 
-int sc_video_op_to_dct(sc_video_op *op)
+int sci_video_op_to_dct(sc_video_op *op)
 {
     if (op->dct_mode) return 0;
     size_t workers = op->threads < MAX_THREADS ? op->threads : MAX_THREADS;
@@ -281,7 +281,7 @@ int sc_video_op_to_dct(sc_video_op *op)
     /* columns past a partial block's end go through the DCT too: keep them finite */
     memset(op->dct_scratch, 0, workers * block * sizeof(float));
     /* small in-cache plans, run inside worker threads: single-threaded, measured */
-    sc_fftw_lock();
+    sci_fftw_lock();
     op->blk_dct = plan_block(op->n, buf, FFTW_REDFT10);
     op->blk_idct = plan_block(op->n, buf, FFTW_REDFT01);
     if (!op->blk_dct || !op->blk_idct) {
@@ -289,7 +289,7 @@ int sc_video_op_to_dct(sc_video_op *op)
         if (op->blk_idct) fftwf_destroy_plan(op->blk_idct);
         op->blk_dct = op->blk_idct = NULL;
     }
-    sc_fftw_unlock();
+    sci_fftw_unlock();
     fftwf_free(buf);
     if (!op->blk_dct) {
         fftwf_free(op->dct_scratch);
@@ -298,7 +298,7 @@ int sc_video_op_to_dct(sc_video_op *op)
     }
     size_t vol = op->n * op->frame_floats;
     for (size_t i = 1; i < vol; i += 2) op->table[i] = -op->table[i]; /* conj */
-    sc_video_op_dct_t(op, op->table, 0);
+    sci_video_op_dct_t(op, op->table, 0);
     for (size_t j = 0; j < op->n; j++) {
         float c = (float)op->dct_fwd_scale[j];
         float *t = op->table + j * op->frame_floats;
@@ -338,10 +338,10 @@ static void apply_range(size_t begin, size_t end, void *data)
     }
 }
 
-void sc_video_op_apply_spectra(sc_video_op *op)
+void sci_video_op_apply_spectra(sc_video_op *op)
 {
     apply_job job = {op};
-    sc_parallel_for(op->threads, op->fc, apply_range, &job);
+    sci_parallel_for(op->threads, op->fc, apply_range, &job);
     fftwf_execute(op->c2r_frame);
 }
 
@@ -434,7 +434,7 @@ static void multiply_spectra(sc_video_op *op, int conj_h)
 /* Gated M: convolve every frame, then each measured row gathers its sensor row over k. */
 static void gated_forward(sc_video_op *op, const float *x, float *frame)
 {
-    sc_video_pad(op, x, op->work, op->n);
+    sci_video_pad(op, x, op->work, op->n);
     fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
     multiply_spectra(op, 0);
     fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
@@ -467,7 +467,7 @@ static void gated_adjoint(sc_video_op *op, const float *frame, float *x)
     fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
     multiply_spectra(op, 1);
     fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
-    sc_video_crop(op, op->work, x, op->n, 1.0f);
+    sci_video_crop(op, op->work, x, op->n, 1.0f);
 }
 
 void sc_video_op_forward(sc_video_op *op, const float *x, float *frame)
@@ -476,11 +476,11 @@ void sc_video_op_forward(sc_video_op *op, const float *x, float *frame)
         gated_forward(op, x, frame);
         return;
     }
-    sc_video_pad(op, x, op->work, op->n);
-    if (op->dct_mode) sc_video_op_dct_t(op, op->work, 0);
+    sci_video_pad(op, x, op->work, op->n);
+    if (op->dct_mode) sci_video_op_dct_t(op, op->work, 0);
     fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
-    sc_video_op_apply_spectra(op);
-    sc_video_crop(op, op->frame, frame, 1, 1.0f);
+    sci_video_op_apply_spectra(op);
+    sci_video_crop(op, op->frame, frame, 1, 1.0f);
 }
 
 typedef struct adjoint_job {
@@ -511,13 +511,13 @@ void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x)
         gated_adjoint(op, frame, x);
         return;
     }
-    sc_video_pad(op, frame, op->frame, 1);
+    sci_video_pad(op, frame, op->frame, 1);
     fftwf_execute(op->r2c_frame);
     adjoint_job job = {op};
-    sc_parallel_for(op->threads, op->fc, adjoint_range, &job);
+    sci_parallel_for(op->threads, op->fc, adjoint_range, &job);
     fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
-    if (op->dct_mode) sc_video_op_dct_t(op, op->work, 1);
-    sc_video_crop(op, op->work, x, op->n, 1.0f);
+    if (op->dct_mode) sci_video_op_dct_t(op, op->work, 1);
+    sci_video_crop(op, op->work, x, op->n, 1.0f);
 }
 
 double sc_video_op_lipschitz(const sc_video_op *op)
@@ -528,12 +528,12 @@ double sc_video_op_lipschitz(const sc_video_op *op)
 void sc_video_op_free(sc_video_op *op)
 {
     if (!op) return;
-    sc_fftw_lock();
+    sci_fftw_lock();
     fftwf_plan plans[] = {op->r2c_many, op->c2r_many, op->r2c_frame, op->c2r_frame,
                           op->blk_dct, op->blk_idct};
     for (size_t i = 0; i < sizeof plans / sizeof plans[0]; i++)
         if (plans[i]) fftwf_destroy_plan(plans[i]);
-    sc_fftw_unlock();
+    sci_fftw_unlock();
     fftwf_free(op->table);
     fftwf_free(op->work);
     fftwf_free(op->frame);

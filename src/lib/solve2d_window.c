@@ -11,7 +11,7 @@
  * boundary, which could bias the jump there, so two period videos are made, offset by
  * P / 2, and each boundary's jump is read from the one where it lies farther from the
  * ends. */
-#include "solve2d_internal.h"
+#include "internal/solve2d_internal.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -141,11 +141,11 @@ sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, 
     p.tolerance = 0;
     p.max_memory_bytes = 0;
     p.progress = NULL;
-    double half = (double)sp->direction * sp->period_deg / 2, t0 = sc_now_seconds();
+    double half = (double)sp->direction * sp->period_deg / 2, t0 = sci_now_seconds();
     sc_status st = period_video(frame, kernel, cx, cy, scale * bin, sp, &p, 0, light_a, jump_a, err);
-    if (!st && pin->progress) pin->progress(pin->progress_data, 1, 2, 0, sc_now_seconds() - t0);
+    if (!st && pin->progress) pin->progress(pin->progress_data, 1, 2, 0, sci_now_seconds() - t0);
     if (!st) st = period_video(frame, kernel, cx, cy, scale * bin, sp, &p, half, light_b, jump_b, err);
-    if (!st && pin->progress) pin->progress(pin->progress_data, 2, 2, 0, sc_now_seconds() - t0);
+    if (!st && pin->progress) pin->progress(pin->progress_data, 2, 2, 0, sci_now_seconds() - t0);
     sc_image_free(&binned);
     if (st) {
         free(buf);

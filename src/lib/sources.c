@@ -13,9 +13,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "calib_internal.h"
-#include "polar.h"
-#include "alloc_large.h"
+#include "internal/calib_internal.h"
+#include "internal/polar.h"
+#include "internal/alloc_large.h"
 
 #define MAX_SOURCES 32
 #define MAX_PEAKS 4096
@@ -90,7 +90,7 @@ static double arc_level(const sc_image *frame, double bg, double ax, double ay, 
     for (size_t k = 0; k < steps; k++) {
         double a = 2.0 * M_PI * (double)k / (double)steps;
         double x = ax + r * cos(a), y = ay - r * sin(a);
-        if (hypot(x - cx, y - cy) <= keep || !sc_polar_sample_point(frame, x, y, &v))
+        if (hypot(x - cx, y - cy) <= keep || !sci_polar_sample_point(frame, x, y, &v))
             continue;
         m = fmax(m, v - bg);
     }
@@ -117,7 +117,7 @@ static sc_status frame_star(const sc_image *frame, double bg, double cx, double 
     }
     double best = -INFINITY, best2 = -INFINITY, r2 = 0, q2 = 0;
     for (double r = r_lo; r <= r_hi; r += 2.0) {
-        if (sc_polar_resample(frame, cx, cy, r, 1.0, 1, 0.0, 360.0 / STAR_NPHI, STAR_NPHI, ring, ok) == 0)
+        if (sci_polar_resample(frame, cx, cy, r, 1.0, 1, 0.0, 360.0 / STAR_NPHI, STAR_NPHI, ring, ok) == 0)
             continue;
         double s = 0, s2 = 0, sm = 0;
         size_t c = 0, c2 = 0;
@@ -179,7 +179,7 @@ static sc_status sources_find_noted(const sc_image *frame, const sc_calibration 
     double bg, sigma;
     sc_status st = sc_calibration_check_frame_size(cal, frame, err);
     if (!st)
-        st = sc_image_background(frame, &bg, &sigma, err);
+        st = sci_image_background(frame, &bg, &sigma, err);
     if (st)
         return st;
     size_t w = frame->width, h = frame->height, n = w * h;
@@ -199,12 +199,12 @@ static sc_status sources_find_noted(const sc_image *frame, const sc_calibration 
     }
     r_lo = fmax(8.0, 0.5 * r_lo);
     r_hi = 2.0 * r_hi;
-    sc_peak *pk = NULL;
+    sci_peak *pk = NULL;
     size_t np = 0;
-    if ((st = sc_image_local_maxima(frame, thr, &pk, &np, err)))
+    if ((st = sci_image_local_maxima(frame, thr, &pk, &np, err)))
         return st;
     sc_point *pts = calloc(MAX_SOURCES, sizeof *pts);
-    unsigned char *seen = sc_calloc_large(n, 1); /* pixels of spots already handled */
+    unsigned char *seen = sci_calloc_large(n, 1); /* pixels of spots already handled */
     if (!pts || !seen) {
         free(pk);
         free(pts);
@@ -217,7 +217,7 @@ static sc_status sources_find_noted(const sc_image *frame, const sc_calibration 
         if (seen[pk[c].i])
             continue;
         double cx, cy, hr;
-        sc_spot_centroid(frame, px, py, bg, &cx, &cy, &hr);
+        sci_spot_centroid(frame, px, py, bg, &cx, &cy, &hr);
         double rr = 3.0 * hr + 6.0;
         for (long yy = (long)floor((double)py - rr); yy <= (long)ceil((double)py + rr); yy++)
             for (long xx = (long)floor((double)px - rr); xx <= (long)ceil((double)px + rr); xx++)
@@ -313,7 +313,7 @@ sc_status sc_sources_find(const sc_image *frame, const sc_calibration *cal, sc_p
  * spot is placed by fitting the calibration's spot to it. */
 static int spot_saturated(const sc_image *frame, double cx, double cy, float frame_max);
 
-void sc_source_place(const sc_image *frame, const sc_psf *p, float frame_max, double *cx, double *cy)
+void sci_source_place(const sc_image *frame, const sc_psf *p, float frame_max, double *cx, double *cy)
 {
     if (spot_saturated(frame, *cx, *cy, frame_max)) {
         if (!p->dc_saturated && hypot(*cx - p->x, *cy - p->y) <= 1.0) {
@@ -321,7 +321,7 @@ void sc_source_place(const sc_image *frame, const sc_psf *p, float frame_max, do
             *cy = p->y;
         }
     } else {
-        sc_spot_refine(frame, p, frame_max, cx, cy);
+        sci_spot_refine(frame, p, frame_max, cx, cy);
     }
 }
 
@@ -351,7 +351,7 @@ sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, co
     if (opts->frame_only)
         return sources_find_noted(frame, cal, points, count, notes, err);
     double bg, sigma;
-    sc_status st = sc_image_background(frame, &bg, &sigma, err);
+    sc_status st = sci_image_background(frame, &bg, &sigma, err);
     if (st)
         return st;
     sc_point *pts = calloc(cal->count, sizeof *pts);
@@ -381,14 +381,14 @@ sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, co
             }
         double cx = 0, cy = 0, hr = 0;
         if (bx >= 0 && bv - bg > thr)
-            sc_spot_centroid(frame, (size_t)bx, (size_t)by, bg, &cx, &cy, &hr);
+            sci_spot_centroid(frame, (size_t)bx, (size_t)by, bg, &cx, &cy, &hr);
         if (bx < 0 || !(bv - bg > thr) || hypot(cx - p->x, cy - p->y) > opts->max_shift_px) {
             if (notes)
                 sc_notes_add(notes, "the calibrated source at (%.1f, %.1f) is not in the frame (no spot 30 sigma "
                              "over the background within %.0f px)", p->x, p->y, opts->max_shift_px);
             continue;
         }
-        sc_source_place(frame, p, frame_max, &cx, &cy);
+        sci_source_place(frame, p, frame_max, &cx, &cy);
         pts[found].x = cx;
         pts[found].y = cy;
         found++;

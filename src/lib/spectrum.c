@@ -11,7 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "lib_init.h"
+#include "internal/lib_init.h"
 
 #define PLAN_CACHE 8
 
@@ -30,7 +30,7 @@ struct sc_spectrum_context {
 
 sc_status sc_spectrum_context_new(sc_spectrum_context **ctx, sc_error *err)
 {
-    sc_lib_init();
+    sci_lib_init();
     *ctx = calloc(1, sizeof **ctx);
     if (!*ctx)
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the spectrum context");
@@ -39,12 +39,12 @@ sc_status sc_spectrum_context_new(sc_spectrum_context **ctx, sc_error *err)
 
 static void entry_clear(plan_entry *e)
 {
-    sc_fftw_lock();
+    sci_fftw_lock();
     if (e->r2c)
         fftw_destroy_plan(e->r2c);
     if (e->c2r)
         fftw_destroy_plan(e->c2r);
-    sc_fftw_unlock();
+    sci_fftw_unlock();
     fftw_free(e->real);
     fftw_free(e->cplx);
     memset(e, 0, sizeof *e);
@@ -76,10 +76,10 @@ static plan_entry *plans_for(sc_spectrum_context *ctx, size_t n, sc_error *err)
         sc_error_set(err, SC_ERR_NOMEM, "out of memory for a %zu-point FFT", n);
         return NULL;
     }
-    sc_fftw_lock();
+    sci_fftw_lock();
     e->r2c = fftw_plan_dft_r2c_1d((int)n, e->real, e->cplx, FFTW_ESTIMATE);
     e->c2r = fftw_plan_dft_c2r_1d((int)n, e->cplx, e->real, FFTW_ESTIMATE);
-    sc_fftw_unlock();
+    sci_fftw_unlock();
     if (!e->r2c || !e->c2r) {
         entry_clear(e);
         sc_error_set(err, SC_ERR_NUMERIC, "FFTW could not plan a %zu-point transform", n);

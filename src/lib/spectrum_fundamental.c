@@ -12,7 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "lib_init.h"
+#include "internal/lib_init.h"
 
 /* Least-squares workspace for one model order. */
 typedef struct harmonic_fit {
@@ -413,6 +413,6 @@ sc_status sc_spectrum_fundamental(const double *x, size_t n, double fs, const sc
                                   double f_max_hz, sc_fundamental *out, sc_error *err)
 {
     /* GSL's default handler aborts the process: the library turns it off once. */
-    sc_lib_init();
+    sci_lib_init();
     return fundamental(x, n, fs, spec, f_max_hz, out, err);
 }

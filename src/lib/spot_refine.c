@@ -5,15 +5,15 @@
 #include <gsl/gsl_multifit.h>
 #include <math.h>
 
-#include "calib_internal.h"
-#include "polar.h"
+#include "internal/calib_internal.h"
+#include "internal/polar.h"
 
 /* The fit's radius: the DC spot's core and shoulders (lens blur of a pixel or two), far
  * inside the first orders. */
 #define REFINE_RADIUS_PX 5
 #define REFINE_ITERATIONS 4
 
-int sc_spot_refine(const sc_image *frame, const sc_psf *psf, double frame_max, double *cx, double *cy)
+int sci_spot_refine(const sc_image *frame, const sc_psf *psf, double frame_max, double *cx, double *cy)
 {
     if (psf->dc_saturated || !(psf->dc_peak_dn > 0))
         return 0; /* the calibration's spot has no top to fit */
@@ -37,11 +37,11 @@ int sc_spot_refine(const sc_image *frame, const sc_psf *psf, double frame_max, d
                 /* the calibration's spot at the same offset from its centre */
                 double kx = psf->kernel_cx + ((double)u - x0), ky = psf->kernel_cy + ((double)v - y0), t, tl, tr,
                        tu, td;
-                if (!sc_polar_sample_point_fine(&psf->kernel, kx, ky, &t) ||
-                    !sc_polar_sample_point_fine(&psf->kernel, kx - 0.5, ky, &tl) ||
-                    !sc_polar_sample_point_fine(&psf->kernel, kx + 0.5, ky, &tr) ||
-                    !sc_polar_sample_point_fine(&psf->kernel, kx, ky - 0.5, &tu) ||
-                    !sc_polar_sample_point_fine(&psf->kernel, kx, ky + 0.5, &td))
+                if (!sci_polar_sample_point_fine(&psf->kernel, kx, ky, &t) ||
+                    !sci_polar_sample_point_fine(&psf->kernel, kx - 0.5, ky, &tl) ||
+                    !sci_polar_sample_point_fine(&psf->kernel, kx + 0.5, ky, &tr) ||
+                    !sci_polar_sample_point_fine(&psf->kernel, kx, ky - 0.5, &tu) ||
+                    !sci_polar_sample_point_fine(&psf->kernel, kx, ky + 0.5, &td))
                     continue;
                 gsl_matrix_set(X, np, 0, t);
                 gsl_matrix_set(X, np, 1, 1.0);

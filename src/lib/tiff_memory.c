@@ -1,5 +1,5 @@
 /* libtiff client procedures over a memory buffer (see tiff_memory.h). */
-#include "tiff_memory.h"
+#include "internal/tiff_memory.h"
 
 #include <stdint.h>
 #include <stdio.h>
@@ -8,7 +8,7 @@
 
 static tmsize_t mem_read(thandle_t h, void *buf, tmsize_t n)
 {
-    sc_tiff_memory *m = h;
+    sci_tiff_memory *m = h;
     size_t left = m->pos < m->size ? m->size - m->pos : 0;
     size_t k = (size_t)n < left ? (size_t)n : left;
     memcpy(buf, m->data + m->pos, k);
@@ -18,7 +18,7 @@ static tmsize_t mem_read(thandle_t h, void *buf, tmsize_t n)
 
 static tmsize_t mem_write(thandle_t h, void *buf, tmsize_t n)
 {
-    sc_tiff_memory *m = h;
+    sci_tiff_memory *m = h;
     if (n < 0 || (size_t)n > SIZE_MAX - m->pos)
         return -1;
     size_t end = m->pos + (size_t)n;
@@ -43,7 +43,7 @@ static tmsize_t mem_write(thandle_t h, void *buf, tmsize_t n)
 
 static toff_t mem_seek(thandle_t h, toff_t off, int whence)
 {
-    sc_tiff_memory *m = h;
+    sci_tiff_memory *m = h;
     uint64_t base = whence == SEEK_CUR ? m->pos : whence == SEEK_END ? m->size : 0;
     if (off > UINT64_MAX - base || base + off > SIZE_MAX / 2)
         return (toff_t)-1;
@@ -59,7 +59,7 @@ static int mem_close(thandle_t h)
 
 static toff_t mem_size(thandle_t h)
 {
-    return (toff_t)((sc_tiff_memory *)h)->size;
+    return (toff_t)((sci_tiff_memory *)h)->size;
 }
 
 static int mem_map(thandle_t h, void **base, toff_t *size)
@@ -73,7 +73,7 @@ static void mem_unmap(thandle_t h, void *base, toff_t size)
     (void)h, (void)base, (void)size;
 }
 
-TIFF *sc_tiff_memory_open(sc_tiff_memory *m, const char *name, const char *mode)
+TIFF *sci_tiff_memory_open(sci_tiff_memory *m, const char *name, const char *mode)
 {
     memset(m, 0, sizeof *m);
     return TIFFClientOpen(name, mode, (thandle_t)m, mem_read, mem_write, mem_seek, mem_close, mem_size,

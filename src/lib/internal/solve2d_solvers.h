@@ -5,21 +5,21 @@
 #include "solve2d_internal.h"
 
 /* Each fills out->video (already allocated, sensor grid), iterations, trace, rho. */
-sc_status sc_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
+sc_status sci_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                            sc_solve2d_result *out, double t0, sc_error *err);
-sc_status sc_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
+sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                           sc_solve2d_result *out, double t0, sc_error *err);
 
 /* l1 + TV part of the objective at x (sensor grid). */
-double sc_solve2d_regulariser(const sc_solve2d_params *p, const float *x, size_t w, size_t h, size_t n);
+double sci_solve2d_regulariser(const sc_solve2d_params *p, const float *x, size_t w, size_t h, size_t n);
 /* Objective at x; mx (w * h) receives M x. Uses op->work. */
-double sc_solve2d_eval(sc_video_op *op, const float *frame, const float *x,
+double sci_solve2d_eval(sc_video_op *op, const float *frame, const float *x,
                        const sc_solve2d_params *p, float *mx, double *data_term);
 /* Appends a trace entry and sets the result's objective, data term and residual. */
-sc_status sc_solve2d_trace_push(sc_solve2d_result *r, size_t it, double obj, double data,
+sc_status sci_solve2d_trace_push(sc_solve2d_result *r, size_t it, double obj, double data,
                                 double t0, sc_error *err);
 /* Progress callback and tolerance test; sets stop_reason and returns 1 to stop. */
-int sc_solve2d_should_stop(const sc_solve2d_params *p, sc_solve2d_result *r, double prev_obj,
+int sci_solve2d_should_stop(const sc_solve2d_params *p, sc_solve2d_result *r, double prev_obj,
                            double obj, size_t it, double t0);
 
 #endif

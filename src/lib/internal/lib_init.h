@@ -5,13 +5,13 @@
 /* Once per process (pthread_once), before the first plan or GSL call: makes both FFTW
  * planners thread-safe, starts fftwf's threads, and turns GSL's abort-on-error handler
  * off (libspincam checks every GSL status it gets). Cheap after the first call. */
-void sc_lib_init(void);
+void sci_lib_init(void);
 /* True when fftwf_init_threads succeeded (multi-threaded float plans are possible). */
-int sc_lib_fftwf_threads(void);
+int sci_lib_fftwf_threads(void);
 /* Every FFTW plan, float or double, is made and destroyed under this lock (it runs
- * sc_lib_init first): the planner is process-wide, and fftwf_plan_with_nthreads is a
+ * sci_lib_init first): the planner is process-wide, and fftwf_plan_with_nthreads is a
  * global setting the video operator changes around its plans. */
-void sc_fftw_lock(void);
-void sc_fftw_unlock(void);
+void sci_fftw_lock(void);
+void sci_fftw_unlock(void);
 
 #endif

@@ -5,50 +5,50 @@
 #include <spincam/psf.h>
 
 /* Median and robust (MAD) sigma of a subsample of the image. */
-sc_status sc_image_background(const sc_image *img, double *median, double *sigma, sc_error *err);
+sc_status sci_image_background(const sc_image *img, double *median, double *sigma, sc_error *err);
 /* Saturation level (requested if > 0, else a plateau at the maximum, else 0 = none) and
  * the number of pixels at or above it. */
-double sc_image_saturation_level(const sc_image *img, double requested, double background,
+double sci_image_saturation_level(const sc_image *img, double requested, double background,
                                  double sigma, size_t *count);
 /* A local maximum: value and pixel index. */
-typedef struct sc_peak {
+typedef struct sci_peak {
     float v;
     size_t i;
-} sc_peak;
+} sci_peak;
 /* The pixels >= their 8 neighbours and >= thr (so a clipped plateau yields candidates),
  * brightest first, in a malloc'd array. */
-sc_status sc_image_local_maxima(const sc_image *img, float thr, sc_peak **peaks, size_t *count,
+sc_status sci_image_local_maxima(const sc_image *img, float thr, sci_peak **peaks, size_t *count,
                                 sc_error *err);
 /* Sub-pixel centre and half-maximum radius of the spot whose brightest pixel is (px, py). */
-void sc_spot_centroid(const sc_image *img, size_t px, size_t py, double background,
+void sci_spot_centroid(const sc_image *img, size_t px, size_t py, double background,
                       double *cx, double *cy, double *half_radius);
 /* The frame's DC spot near (*cx, *cy) located by fitting the calibration's own DC spot to it
  * (shift, scale, offset; pixels at >= 0.98 frame_max left out): a saturated spot's
  * half-maximum centroid is off by up to 0.15 px (white40k_cw), which warps the time axis.
  * Returns 1 and moves (*cx, *cy) when the fit holds, else 0 and leaves them. */
-int sc_spot_refine(const sc_image *frame, const sc_psf *psf, double frame_max, double *cx, double *cy);
+int sci_spot_refine(const sc_image *frame, const sc_psf *psf, double frame_max, double *cx, double *cy);
 /* The frame's DC spot of calibrated source p, from its centroid (*cx, *cy): the
  * calibration's position for a saturated frame spot within a pixel of it, else the fit
  * above (sources.c; the same for automatic sources and a snapped --source). */
-void sc_source_place(const sc_image *frame, const sc_psf *p, float frame_max, double *cx, double *cy);
+void sci_source_place(const sc_image *frame, const sc_psf *p, float frame_max, double *cx, double *cy);
 /* What the star test found, to guide the lobe measurement (NULL: search freely): the
  * lattice angle, the star's radius, and other sources' light to ignore (mask of the
  * image's size, 1 = another source's DC spot or orders; NULL = none). */
-typedef struct sc_lobe_hint {
+typedef struct sci_lobe_hint {
     double lattice_deg;
     double radius_px;
     const unsigned char *others;
-} sc_lobe_hint;
+} sci_lobe_hint;
 /* Measures the lobes of the source at (cx, cy) of `work` (dark-subtracted, background
  * p->background_dn still in it) and cuts its kernel; `raw` tells saturated pixels
  * (>= sat when sat > 0). SC_ERR_NODATA when no lobe rises min_lobe_snr over the noise. */
-sc_status sc_psf_measure_lobes(const sc_image *work, const sc_image *raw, double cx, double cy,
+sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, double cx, double cy,
                                double dc_half_radius, double sigma, double sat,
-                               const sc_calibrate_options *opts, const sc_lobe_hint *hint,
+                               const sc_calibrate_options *opts, const sci_lobe_hint *hint,
                                sc_psf *p, const char *name, sc_error *err);
 
 /* What the grating's geometry says of a spot (psf_star.c). */
-typedef struct sc_star {
+typedef struct sci_star {
     int is_dc;                  /* its own star is there: a DC spot, not an order */
     int rays_on_image;          /* most of its four lattice rays on the image at one radius */
     double radius_px;           /* radius where all its on-image rays are lit best */
@@ -56,19 +56,19 @@ typedef struct sc_star {
     double level;               /* the dimmest ray's mean level there, DN */
     double brightest_neighbour; /* brightest on-ray value near that radius, DN */
     double order_peak;          /* brightest on-ray value in the band, DN */
-} sc_star;
+} sci_star;
 /* The lattice angle (mod 90 deg, in (-45, 45]) of the orders about the n brightest spots
  * xy (the brightest first): counts of pixels 5 sigma over bg by angle about the spot
  * they are nearest to, folded, beyond r_in. */
-double sc_star_lattice_angle(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
+double sci_star_lattice_angle(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
                              double r_in);
 /* The star test of the spot at (cx, cy) (half-max radius hr, peak above bg `peak`,
  * clipped: that peak is the saturation level). */
-sc_status sc_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
-                       double peak, int clipped, double lattice_deg, sc_star *out, sc_error *err);
+sc_status sci_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
+                       double peak, int clipped, double lattice_deg, sci_star *out, sc_error *err);
 /* Marks the light of the source at (cx, cy) in mask (w x h): its DC spot (dc_radius) and
  * every order ray (|m|, |n| <= 2) from its first-order band's inner radius r_lo out. */
-void sc_star_mask(unsigned char *mask, size_t w, size_t h, double cx, double cy, double dc_radius,
+void sci_star_mask(unsigned char *mask, size_t w, size_t h, double cx, double cy, double dc_radius,
                   double lattice_deg, double r_lo, double blur_px);
 
 #endif

@@ -4,7 +4,7 @@
  * pixel (cx + r cos phi, cy - r sin phi). Values are bilinear interpolations of the
  * float image: exact for images linear across a pixel, error <= h^2/8 |f''| otherwise
  * (h = 1 px). The same interpolation applied to frame and kernel does not give them the
- * same smoothing (see sc_polar_resample_fine): the recovery's band and kernel are read
+ * same smoothing (see sci_polar_resample_fine): the recovery's band and kernel are read
  * with Lanczos-4, the coarse searches bilinearly. (Both sample the float image directly;
  * GSL's interp2d would need a double copy of every frame.) */
 #ifndef SPINCAM_POLAR_H
@@ -14,11 +14,11 @@
 #include <spincam/image.h>
 
 /* Bilinear value at (x, y); returns 0 (and *v = 0) when (x, y) is outside the image. */
-int sc_polar_sample_point(const sc_image *img, double x, double y, double *v);
+int sci_polar_sample_point(const sc_image *img, double x, double y, double *v);
 
 /* Fills out[i * nphi + j] and valid[i * nphi + j] (1 inside the image, else 0, value 0);
  * valid may be NULL. Returns the number of valid samples. */
-size_t sc_polar_resample(const sc_image *img, double cx, double cy, double r0, double dr,
+size_t sci_polar_resample(const sc_image *img, double cx, double cy, double r0, double dr,
                          size_t nr, double phi0_deg, double dphi_deg, size_t nphi,
                          double *out, unsigned char *valid);
 
@@ -29,7 +29,7 @@ size_t sc_polar_resample(const sc_image *img, double cx, double cy, double r0, d
  * them, so the frame lost up to 10 % more of a 0.17 cycle/px component than the kernel
  * showed (issue 12: 0.894 against 0.955 at 300 kHz on the paper rig). Lanczos-4 keeps
  * components up to 0.25 cycle/px within 1 % at any phase (2 % at 0.3). */
-int sc_polar_sample_point_fine(const sc_image *img, double x, double y, double *v);
-size_t sc_polar_resample_fine(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
+int sci_polar_sample_point_fine(const sc_image *img, double x, double y, double *v);
+size_t sci_polar_resample_fine(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
                               double phi0_deg, double dphi_deg, size_t nphi, double *out, unsigned char *valid);
 #endif

@@ -35,7 +35,7 @@ struct sc_video_op {
     double temporal_spread; /* share of the kernels' spectral energy that varies with angle */
     fftwf_plan r2c_many, c2r_many, r2c_frame, c2r_frame;
     /* DCT-II (REDFT10) and DCT-III (REDFT01) along t of one block: n rows of
-     * SC_VIDEO_DCT_COLS floats in contiguous scratch (made by sc_video_op_to_dct) */
+     * SC_VIDEO_DCT_COLS floats in contiguous scratch (made by sci_video_op_to_dct) */
     fftwf_plan blk_dct, blk_idct;
     float *dct_scratch;     /* one n x SC_VIDEO_DCT_COLS block per worker (made with the plans) */
 };
@@ -45,31 +45,31 @@ struct sc_video_op {
 enum { SC_VIDEO_DCT_COLS = 128 };
 
 /* Padded size for m sensor pixels and kernel reach r: smallest 2^a 3^b 5^c 7^d >= m + r. */
-size_t sc_solve2d_good_size(size_t m);
+size_t sci_solve2d_good_size(size_t m);
 /* Switches the table to DCT mode (irreversible); plans the block DCTs. Returns 0, or -1
  * when FFTW cannot plan them (the operator is then unchanged). */
-int sc_video_op_to_dct(sc_video_op *op);
+int sci_video_op_to_dct(sc_video_op *op);
 /* In-place unnormalised DCT along t of a padded volume (n frames of frame_floats):
  * REDFT10 (inverse = 0) or REDFT01 (inverse = 1), block by block in cache-resident
  * scratch, the blocks split over op->threads. Needs DCT mode's plans. */
-void sc_video_op_dct_t(sc_video_op *op, float *vol, int inverse);
+void sci_video_op_dct_t(sc_video_op *op, float *vol, int inverse);
 /* Zero-pads n sensor frames into a padded volume (whole volume written). */
-void sc_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n);
+void sci_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n);
 /* Copies the sensor part of n padded frames out, multiplied by scale. */
-void sc_video_crop(const sc_video_op *op, const float *vol, float *x, size_t n, float scale);
+void sci_video_crop(const sc_video_op *op, const float *vol, float *x, size_t n, float scale);
 /* op->frame (padded, real) = M applied to the spectra in op->work (already transformed:
  * spatial r2c, and DCT-II along t in DCT mode); the frame is left in real form. */
-void sc_video_op_apply_spectra(sc_video_op *op);
-/* Runs fn(begin, end, data) over [0, count) split into sc_parallel_parts(threads, count)
+void sci_video_op_apply_spectra(sc_video_op *op);
+/* Runs fn(begin, end, data) over [0, count) split into sci_parallel_parts(threads, count)
  * contiguous parts, part i = [count i / parts, count (i + 1) / parts). */
-void sc_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data);
-/* The number of parts (threads used) sc_parallel_for makes of count items: <= threads. */
-size_t sc_parallel_parts(size_t threads, size_t count);
-/* The index of sc_parallel_for's part of count items that starts at begin. */
-size_t sc_parallel_part(size_t threads, size_t count, size_t begin);
+void sci_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, void *), void *data);
+/* The number of parts (threads used) sci_parallel_for makes of count items: <= threads. */
+size_t sci_parallel_parts(size_t threads, size_t count);
+/* The index of sci_parallel_for's part of count items that starts at begin. */
+size_t sci_parallel_part(size_t threads, size_t count, size_t begin);
 /* The block DCT scratch of worker part (n x SC_VIDEO_DCT_COLS floats, FFTW-aligned). */
-float *sc_video_op_dct_scratch(const sc_video_op *op, size_t part);
-#include "lib_init.h" /* sc_fftw_lock: every plan is made under it */
-double sc_now_seconds(void);
+float *sci_video_op_dct_scratch(const sc_video_op *op, size_t part);
+#include "lib_init.h" /* sci_fftw_lock: every plan is made under it */
+double sci_now_seconds(void);
 
 #endif

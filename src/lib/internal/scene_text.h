@@ -7,9 +7,9 @@
 #include <spincam/error.h>
 
 /* Text sources: 1 when every character has a glyph (else *bad is the first that has not). */
-int sc_text_supported(const char *text, char *bad);
+int sci_text_supported(const char *text, char *bad);
 /* The lit points of text drawn with dots of dot_px pixels, centred on (0, 0), weight 1
  * each (ox, oy, w triples, malloc'd). */
-sc_status sc_text_points(const char *text, double dot_px, float **points, size_t *count, sc_error *err);
+sc_status sci_text_points(const char *text, double dot_px, float **points, size_t *count, sc_error *err);
 
 #endif

@@ -7,12 +7,12 @@
 #include <stddef.h>
 #include <tiffio.h>
 
-typedef struct sc_tiff_memory {
+typedef struct sci_tiff_memory {
     unsigned char *data; /* size bytes of file (malloc'd; the caller frees it) */
     size_t size, cap, pos;
-} sc_tiff_memory;
+} sci_tiff_memory;
 
 /* Opens a TIFF for writing into m (zeroed by this call); name is for libtiff's messages. */
-TIFF *sc_tiff_memory_open(sc_tiff_memory *m, const char *name, const char *mode);
+TIFF *sci_tiff_memory_open(sci_tiff_memory *m, const char *name, const char *mode);
 
 #endif

@@ -13,9 +13,9 @@
 #include <stddef.h>
 
 /* Like malloc(count * size) (contents undefined); NULL on overflow or out of memory. */
-void *sc_alloc_large(size_t count, size_t size);
+void *sci_alloc_large(size_t count, size_t size);
 
 /* Like calloc(count, size); NULL on overflow or out of memory. */
-void *sc_calloc_large(size_t count, size_t size);
+void *sci_calloc_large(size_t count, size_t size);
 
 #endif
