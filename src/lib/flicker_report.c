@@ -411,6 +411,14 @@ static void check_saturation(sc_flicker_report *r)
  * over the whole area). Square waves keep the robust sample extremes (their plateaus are
  * the levels), and so do waveforms with sharp features (rectified mains cusps) that a
  * few harmonics cannot draw. */
+/* A component at f lies within the resolvable limit. The limit is found on a grid (the
+ * linear methods' bins, tv's bisection), so a harmonic on it (the third of a square at a
+ * third of the limit) is taken as in band within 1 % of it. */
+static int within_limit(const sc_flicker_report *r, double f_hz)
+{
+    return f_hz <= 1.01 * r->resolvable_hz;
+}
+
 static void denoised_percent_flicker(sc_flicker_report *r)
 {
     const sc_fundamental *f = &r->fundamental;
@@ -427,10 +435,17 @@ static void denoised_percent_flicker(sc_flicker_report *r)
     double gain[SC_SPECTRUM_MAX_HARMONICS];
     for (size_t h = 0; h < f->harmonic_count; h++) {
         double t = r->transfer_harmonic[h];
-        int use = isfinite(t) && f->harmonics[h].frequency_hz <= r->resolvable_hz &&
+        int use = isfinite(t) && within_limit(r, f->harmonics[h].frequency_hz) &&
                   fabs(t - 1) <= r->resolvable_tolerance + 1e-9;
         gain[h] = use ? 1.0 / t : 1.0;
     }
+    /* A component above the resolvable limit is not one whose level the recovery returns
+     * (tv's flattened troughs of a full-depth sine near the limit put a spurious third
+     * "harmonic" there, which lifted the model's trough: PF 93 % for 100 %): it stays out. */
+    int in_model[SC_SPECTRUM_MAX_HARMONICS];
+    for (size_t h = 0; h < f->harmonic_count; h++)
+        in_model[h] = f->harmonics[h].significant &&
+                      (f->harmonics[h].order == 1 || within_limit(r, f->harmonics[h].frequency_hz));
     hi = -INFINITY;
     lo = INFINITY;
     enum { STEPS = 1024 };
@@ -439,7 +454,7 @@ static void denoised_percent_flicker(sc_flicker_report *r)
         double t = (double)k / STEPS / f->frequency_hz;
         v[k] = f->model_mean;
         for (size_t h = 0; h < f->harmonic_count; h++)
-            if (f->harmonics[h].significant)
+            if (in_model[h])
                 v[k] += gain[h] * f->harmonics[h].amplitude *
                         cos(2 * M_PI * f->harmonics[h].frequency_hz * t + f->harmonics[h].phase_deg * M_PI / 180);
         v[k] = fmax(v[k], 0);

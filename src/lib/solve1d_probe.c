@@ -114,13 +114,16 @@ static double linear_probe(const struct sc_recovery_model *m, double cycles_per_
     for (int i = 0; i < 2; i++)
         t[i] = linear_transfer(p, m->method, m->lambda, k + i) *
                linear_compensation(p, m->method, m->lambda, k + i) * lobe_share(p, k + i);
-    return ((1 - w) * t[0] + w * t[1]) * sample_box(m, cycles_per_sample);
+    /* Relative to the mean: the mean (m = 0) loses the kernel noise's share too, and
+     * every level the report gives is relative to it. */
+    double t0 = lobe_share(p, 0);
+    return ((1 - w) * t[0] + w * t[1]) * sample_box(m, cycles_per_sample) / (t0 > 0 ? t0 : 1.0);
 }
 
-/* Least-squares amplitudes of sinusoids of known frequencies (with a mean) over x[lo, hi):
+/* Least-squares amplitudes of sinusoids of known frequencies and the mean over x[lo, hi):
  * the normal equations (1 + 2k unknowns) by Cholesky, the basis by rotation recurrences. */
 static sc_status fit_amplitudes(const double *x, size_t lo, size_t hi, size_t k, const double *omega,
-                                double *amp, sc_error *err)
+                                double *amp, double *mean, sc_error *err)
 {
     enum { MAXP = 1 + 2 * 32 };
     size_t n = hi - lo, p = 1 + 2 * k;
@@ -165,6 +168,7 @@ static sc_status fit_amplitudes(const double *x, size_t lo, size_t hi, size_t k,
     }
     for (size_t i = 0; i < k; i++)
         amp[i] = hypot(gsl_vector_get(c, 1 + 2 * i), gsl_vector_get(c, 2 + 2 * i));
+    *mean = gsl_vector_get(c, 0);
 out:
     gsl_matrix_free(M);
     gsl_vector_free(b);
@@ -175,7 +179,9 @@ out:
 /* The tv recovery of a probe: x = level (1 + sum_i depth_i box_i cos(omega_i j + phase_i))
  * on the window, beta = A x plus noise of the frame's spectrum (a fixed seed, so that
  * probes differ only in their waveform), the same Wiener start, tv solve and refit; the
- * ratio of each component's recovered amplitude to its true one. */
+ * ratio of each component's recovered depth (amplitude over the recovered mean, as every
+ * level of the report is relative to the mean, which the kernel's noise lowers too) to
+ * its true one. */
 static sc_status tv_probe(struct sc_recovery_model *m, size_t k, const double *u,
                           const double *depth, const double *phase, double *ratio, sc_error *err)
 {
@@ -226,10 +232,13 @@ static sc_status tv_probe(struct sc_recovery_model *m, size_t k, const double *u
     sc_status st = tv_solve(p, beta, &m->tp, x, &stats, err);
     if (st == SC_OK)
         st = tv_debias(p, beta, x, err);
+    double mean = 0;
     if (st == SC_OK)
-        st = fit_amplitudes(x, p->win0 + m->trim, p->win0 + p->nwin - m->trim, k, omega, amp, err);
+        st = fit_amplitudes(x, p->win0 + m->trim, p->win0 + p->nwin - m->trim, k, omega, amp, &mean, err);
+    if (st == SC_OK && !(mean > 0))
+        st = sc_error_set(err, SC_ERR_NUMERIC, "a transfer probe's recovered mean is not positive");
     for (size_t i = 0; st == SC_OK && i < k; i++)
-        ratio[i] = amp[i] / (m->level * depth[i]);
+        ratio[i] = amp[i] / (mean * depth[i]);
     free(buf);
     gsl_rng_free(rng);
     return st;

@@ -126,7 +126,8 @@ SC_API void sc_signal_free(sc_signal *sig);
 /* Amplitude transfer of the recovery that made sig: a sinusoid of frequency f_hz and
  * relative depth (amplitude over the mean, <= 1) at the signal's mean level is pushed
  * through the same recovery (method, weights, kernel; for tv the same solver, refit and
- * a draw of the frame's noise) and its recovered amplitude over the true one returned.
+ * a draw of the frame's noise) and its recovered depth (amplitude over the recovered
+ * mean, the relative level every metric uses) over the true depth returned.
  * Linear methods give their compensated closed form. Needs sig->model. */
 SC_API sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, double *transfer,
                              sc_error *err);
