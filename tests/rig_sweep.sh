@@ -26,12 +26,12 @@ expect_err "(1/4) step 0: 100.000000 Hz achieved, 100.000000 Hz measured, within
 expect_err "(4/4) step 3: 95808.383234 Hz achieved, 97724.550899 Hz measured, outside tolerance"
 [ "$(grep -c '^spincam rig sweep: ([1-4]/4) step ' "$tmp/err")" = 4 ] || { cat "$tmp/err"; fail "not one progress line per step"; }
 [ "$(wc -l < "$tmp/sweep.csv")" = 5 ] || { cat "$tmp/sweep.csv"; fail "CSV should hold a header and 4 rows"; }
-head -1 "$tmp/sweep.csv" | grep -q '^step,status,commanded_hz,commanded_duty,clock_hz,tolerance,achieved_hz,period_cycles,duty,measured_hz,relative_error,percent_flicker,amplitude_response,within_tolerance,source_x,source_y,frame,reason$' \
+head -1 "$tmp/sweep.csv" | grep -q '^step,status,commanded_hz,commanded_duty,clock_hz,tolerance_percent,achieved_hz,period_cycles,duty,measured_hz,relative_error,percent_flicker,amplitude_response,within_tolerance,source_x,source_y,frame,reason$' \
     || fail "CSV header"
 # step 3: 96 kHz makes 16 MHz / 167 and is measured 2 % off: outside 0.5 %
-grep -q '^3,ok,96000.000000,0.500000,16000000.000,0.005,95808.38323353[0-9]*,167,0.502994,' "$tmp/sweep.csv" || { cat "$tmp/sweep.csv"; fail "96 kHz row"; }
+grep -q '^3,ok,96000.000000,0.500000,16000000.000,0.5,95808.38323353[0-9]*,167,0.502994,' "$tmp/sweep.csv" || { cat "$tmp/sweep.csv"; fail "96 kHz row"; }
 grep -q '^3,.*,0,10,10,"[^"]*step-003.tif",""$' "$tmp/sweep.csv" || { cat "$tmp/sweep.csv"; fail "96 kHz should be outside tolerance"; }
-grep -q '^1,ok,1000.000000,0.500000,16000000.000,0.005,1000.000000000,16000,0.500000,1000.000000000,0,' "$tmp/sweep.csv" || { cat "$tmp/sweep.csv"; fail "1 kHz row"; }
+grep -q '^1,ok,1000.000000,0.500000,16000000.000,0.5,1000.000000000,16000,0.500000,1000.000000000,0,' "$tmp/sweep.csv" || { cat "$tmp/sweep.csv"; fail "1 kHz row"; }
 expect_out "highest frequency measured within 0.5 %: 2000.000000 Hz (every step up to 2000.000000 Hz)"
 grep -q '"highest_within_tolerance_hz":[[:space:]]*2000' "$tmp/sweep.json" || { cat "$tmp/sweep.json"; fail "JSON report"; }
 grep -q '"tolerance_percent":[[:space:]]*0.5,' "$tmp/sweep.json" || { cat "$tmp/sweep.json"; fail "tolerance in percent"; }

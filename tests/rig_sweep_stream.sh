@@ -20,7 +20,7 @@ expect_no_crash
 [ ! -e "$tmp/-" ] || fail "--csv - created a file named '-'"
 [ "$(wc -l < "$tmp/out")" = 4 ] || { cat "$tmp/out"; fail "standard output should hold the CSV header and 3 rows only"; }
 head -1 "$tmp/out" | grep -q '^step,status,commanded_hz,' || { cat "$tmp/out"; fail "CSV header on stdout"; }
-grep -q '^1,ok,1000.000000,0.500000,16000000.000,0.005,1000.000000000,16000,' "$tmp/out" || { cat "$tmp/out"; fail "1 kHz row"; }
+grep -q '^1,ok,1000.000000,0.500000,16000000.000,0.5,1000.000000000,16000,' "$tmp/out" || { cat "$tmp/out"; fail "1 kHz row"; }
 ! grep -q "highest frequency\|capturing" "$tmp/out" || fail "text report or capture output among the CSV rows"
 expect_err "capturing step 2"
 # the streamed rows are a sweep CSV: rig report reads them

@@ -213,12 +213,46 @@ int main(void)
               "latest per step: %zu records", m);
     }
     free(back);
+
+    /* the tolerance column is in percent (as the JSON and the command line say it); a CSV
+     * of the older layout, the tolerance a ratio in a column named "tolerance", is read
+     * with the same meaning */
+    CHECK(strstr(sc_rigsweep_csv_header(), ",clock_hz,tolerance_percent,achieved_hz,") != NULL, "header '%s'",
+          sc_rigsweep_csv_header());
+    CHECK(strncmp(csv + strlen(sc_rigsweep_csv_header()) + 1, "0,failed,100.000000,0.500000,16000000.000,0.5,", 46) == 0,
+          "0.5 %% written as 0.5: '%.60s'", csv + strlen(sc_rigsweep_csv_header()) + 1);
+    CHECK(sc_rigsweep_csv_layout(csv, len) == SC_RIGSWEEP_CSV_CURRENT, "the current layout not recognised");
+    static const char old_csv[] =
+        "step,status,commanded_hz,commanded_duty,clock_hz,tolerance,achieved_hz,period_cycles,duty,measured_hz,"
+        "relative_error,percent_flicker,amplitude_response,within_tolerance,source_x,source_y,frame,reason\n"
+        "0,ok,100.000000,0.500000,16000000.000,0.02,100.000000000,160000,0.500000,100.100000000,0.001,99,1,1,10,10,"
+        "\"a.tif\",\"\"\n";
+    CHECK(sc_rigsweep_csv_layout(old_csv, strlen(old_csv)) == SC_RIGSWEEP_CSV_TOLERANCE_RATIO, "older layout not seen");
+    CHECK(sc_rigsweep_csv_parse(old_csv, strlen(old_csv), "old.csv", &back, &nback, &complete, &err) == SC_OK,
+          "older layout: %s", err.message);
+    if (nback == 1) {
+        CHECK_NEAR(back[0].tolerance, 0.02, 1e-12, "older layout: the ratio 0.02 is 2 %%");
+        char line[512];
+        CHECK(sc_rigsweep_csv_format(&back[0], line, sizeof line, &err) == SC_OK, "format: %s", err.message);
+        CHECK(strncmp(line, "0,ok,100.000000,0.500000,16000000.000,2,", 40) == 0, "rewritten: '%s'", line);
+    }
+    free(back);
+    /* a tolerance_percent of 2 is 2 %, not 200 % */
+    char cur[1024];
+    snprintf(cur, sizeof cur, "%s\n%s", sc_rigsweep_csv_header(), strchr(old_csv, '\n') + 1);
+    CHECK(sc_rigsweep_csv_parse(cur, strlen(cur), "new.csv", &back, &nback, &complete, &err) == SC_OK, "parse: %s",
+          err.message);
+    if (nback == 1)
+        CHECK_NEAR(back[0].tolerance, 0.0002, 1e-15, "current layout: 0.02 %% is the ratio 0.0002");
+    free(back);
+    CHECK(sc_rigsweep_csv_layout("step,status\n", 12) == SC_RIGSWEEP_CSV_UNKNOWN, "a foreign header recognised");
+
     char bad[512];
-    snprintf(bad, sizeof bad, "%s\n0,maybe,100,0.5,16000000,0.005,,,,,,,,0,,,\"\",\"\"\n", sc_rigsweep_csv_header());
+    snprintf(bad, sizeof bad, "%s\n0,maybe,100,0.5,16000000,0.5,,,,,,,,0,,,\"\",\"\"\n", sc_rigsweep_csv_header());
     CHECK(sc_rigsweep_csv_parse(bad, strlen(bad), "bad.csv", &back, &nback, &complete, &err) == SC_ERR_FORMAT,
           "status 'maybe' accepted");
     CHECK_CONTAINS(err.message, "bad.csv: line 2: status 'maybe': expected ok or failed");
-    snprintf(bad, sizeof bad, "%s\n0,ok,100,0.5,16000000,0.005,nan,,,,,,,0,,,\"\",\"\"\n", sc_rigsweep_csv_header());
+    snprintf(bad, sizeof bad, "%s\n0,ok,100,0.5,16000000,0.5,nan,,,,,,,0,,,\"\",\"\"\n", sc_rigsweep_csv_header());
     CHECK(sc_rigsweep_csv_parse(bad, strlen(bad), "bad.csv", &back, &nback, &complete, &err) == SC_ERR_FORMAT,
           "nan accepted");
     CHECK_CONTAINS(err.message, "bad.csv: line 2: achieved_hz 'nan' is not a number");

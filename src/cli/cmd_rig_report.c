@@ -27,25 +27,28 @@ sc_status sweep_report(const sc_rigsweep_record *recs, size_t n, double toleranc
     if (text) {
         fprintf(text, "temporal-resolution sweep: %zu steps (%zu measured, %zu failed), tolerance %.3g %%\n", n, n - failed,
                failed, tolerance * 100);
-        fprintf(text, "%5s %14s %16s %16s %10s %10s %s\n", "step", "commanded_hz", "achieved_hz", "measured_hz", "error_%",
-               "amplitude", "ok");
+        /* The column names are the JSON report's keys, the numbers in its units. */
+        fprintf(text, "%5s %14s %16s %16s %14s %18s %s\n", "step", "commanded_hz", "achieved_hz", "measured_hz",
+                "relative_error", "amplitude_response", "within_tolerance");
         for (size_t i = 0; i < n; i++) {
             const sc_rigsweep_row *r = &rows[i];
-            char achieved[32] = "-";
+            char achieved[32] = "-", measured[32] = "-", error[32] = "-", amplitude[32] = "-";
             if (isfinite(r->achieved_hz))
                 snprintf(achieved, sizeof achieved, "%.6f", r->achieved_hz);
+            if (!recs[i].failed && isnan(r->measured_hz))
+                strcpy(measured, "none");
+            if (!recs[i].failed && isfinite(r->measured_hz)) {
+                snprintf(measured, sizeof measured, "%.6f", r->measured_hz);
+                snprintf(error, sizeof error, "%+.6f", r->rel_error);
+            }
+            if (!recs[i].failed && isfinite(r->amplitude))
+                snprintf(amplitude, sizeof amplitude, "%.4f", r->amplitude);
+            fprintf(text, "%5zu %14.6f %16s %16s %14s %18s ", recs[i].step, r->commanded_hz, achieved, measured, error,
+                    amplitude);
             if (recs[i].failed)
-                fprintf(text, "%5zu %14.6f %16s %16s %10s %10s failed: %s\n", recs[i].step, r->commanded_hz, achieved, "-", "-",
-                       "-", recs[i].reason);
-            else if (isnan(r->measured_hz))
-                fprintf(text, "%5zu %14.6f %16s %16s %10s %10s %s\n", recs[i].step, r->commanded_hz, achieved, "none", "-", "-",
-                       "no");
-            else if (isnan(r->amplitude))
-                fprintf(text, "%5zu %14.6f %16s %16.6f %10.4f %10s %s\n", recs[i].step, r->commanded_hz, achieved, r->measured_hz,
-                       r->rel_error * 100, "-", r->within ? "yes" : "no");
+                fprintf(text, "failed: %s\n", recs[i].reason);
             else
-                fprintf(text, "%5zu %14.6f %16s %16.6f %10.4f %10.4f %s\n", recs[i].step, r->commanded_hz, achieved,
-                       r->measured_hz, r->rel_error * 100, r->amplitude, r->within ? "yes" : "no");
+                fprintf(text, "%s\n", r->within ? "yes" : "no");
         }
         if (isnan(sum.highest_within_hz))
             fprintf(text, "no frequency was measured within %.3g %%\n", tolerance * 100);
@@ -133,8 +136,8 @@ int rig_report_main(int argc, char **argv)
     double tolerance = n ? recs[0].tolerance : NAN;
     for (size_t i = 1; i < n; i++)
         if (!(fabs(recs[i].tolerance - tolerance) <= 1e-9)) {
-            fprintf(stderr, "spincam %s: %s: step %zu was scored with tolerance %g, step %zu with %g: not one sweep\n",
-                    cmd, path, recs[0].step, tolerance, recs[i].step, recs[i].tolerance);
+            fprintf(stderr, "spincam %s: %s: step %zu was scored with tolerance %g %%, step %zu with %g %%: not one "
+                    "sweep\n", cmd, path, recs[0].step, 100 * tolerance, recs[i].step, 100 * recs[i].tolerance);
             free(recs);
             return EXIT_DATA;
         }
@@ -144,7 +147,8 @@ int rig_report_main(int argc, char **argv)
         return EXIT_DATA;
     }
     if (!(tolerance > 0 && tolerance < 1)) {
-        fprintf(stderr, "spincam %s: %s: tolerance %g: must be in (0,1)\n", cmd, path, tolerance);
+        fprintf(stderr, "spincam %s: %s: tolerance %g %%: must be above 0 and below 100 %%\n", cmd, path,
+                100 * tolerance);
         free(recs);
         return EXIT_DATA;
     }

@@ -194,9 +194,10 @@ static int near(double a, double b, double rel)
 }
 
 /* The records of an existing CSV, checked against this sweep's plan. Returns 0 (the
- * CSV's text length up to its last complete line in *complete), or an exit status. */
+ * CSV's text length up to its last complete line in *complete; *ratio_layout set when
+ * it is an older CSV whose tolerance column is a ratio), or an exit status. */
 static int load_existing(const sweep_opts *o, sc_rigsweep_record **recs, size_t *n, size_t *complete,
-                         size_t *file_size)
+                         size_t *file_size, int *ratio_layout)
 {
     char *text = NULL;
     size_t size = 0;
@@ -206,6 +207,7 @@ static int load_existing(const sweep_opts *o, sc_rigsweep_record **recs, size_t 
     if (sc_file_read_all(o->csv, limit, &text, &size, &err) != SC_OK)
         return cli_data_error(CMD, &err);
     *file_size = size;
+    *ratio_layout = sc_rigsweep_csv_layout(text, size) == SC_RIGSWEEP_CSV_TOLERANCE_RATIO;
     sc_status st = sc_rigsweep_csv_parse(text, size, o->csv, recs, n, complete, &err);
     free(text);
     if (st != SC_OK)
@@ -227,8 +229,8 @@ static int load_existing(const sweep_opts *o, sc_rigsweep_record **recs, size_t 
             what = "duty", snprintf(have, sizeof have, "%.6f", r->commanded_duty),
             snprintf(want, sizeof want, "%.6f", o->duty);
         else if (!near(r->tolerance, o->tolerance, 1e-6))
-            what = "tolerance", snprintf(have, sizeof have, "%.6g", r->tolerance),
-            snprintf(want, sizeof want, "%.6g", o->tolerance);
+            what = "tolerance", snprintf(have, sizeof have, "%.6g %%", 100 * r->tolerance),
+            snprintf(want, sizeof want, "%.6g %%", 100 * o->tolerance);
         if (what) {
             fprintf(stderr, "spincam " CMD ": %s: step %zu was measured with %s %s, this sweep asks for %s: a"
                             " different plan; give --force to start over\n", o->csv, r->step, what, have, want);
@@ -236,6 +238,39 @@ static int load_existing(const sweep_opts *o, sc_rigsweep_record **recs, size_t 
             return EXIT_DATA;
         }
     }
+    return 0;
+}
+
+/* Rewrites an older journal (tolerance as a ratio) in the current layout before rows
+ * are appended to it, so that one file never mixes two layouts. The rows are the ones
+ * read, in their order (an unfinished last line is not one of them); the new file
+ * replaces the old in one rename, synced first, so a crash leaves one or the other. */
+static int upgrade_journal(const sweep_opts *o, const sc_rigsweep_record *recs, size_t n, size_t *complete,
+                           size_t *file_size)
+{
+    sc_atomic_file f = {0};
+    sc_error err;
+    if (sc_atomic_begin(&f, o->csv, SC_OUTPUT_TEXT, &err) != SC_OK)
+        return cli_data_error(CMD, &err);
+    static char line[2 * PATH_MAX + 1024];
+    long size = fprintf(f.fp, "%s\n", sc_rigsweep_csv_header());
+    for (size_t i = 0; i < n && size >= 0; i++) {
+        if (sc_rigsweep_csv_format(&recs[i], line, sizeof line, &err) != SC_OK) {
+            sc_atomic_abort(&f);
+            return cli_data_error(CMD, &err);
+        }
+        size = fputs(line, f.fp) < 0 ? -1 : size + (long)strlen(line);
+    }
+    if (size < 0 || fflush(f.fp) != 0 || fsync(fileno(f.fp)) != 0) {
+        fprintf(stderr, "spincam " CMD ": %s: cannot write: %s\n", sc_atomic_name(&f), strerror(errno));
+        sc_atomic_abort(&f);
+        return EXIT_DATA;
+    }
+    if (sc_atomic_commit(&f, &err) != SC_OK)
+        return cli_data_error(CMD, &err);
+    sync_parent(o->csv);
+    cli_warn(CMD, "%s: an older sweep CSV (its tolerance column a ratio): rewritten with tolerance_percent", o->csv);
+    *complete = *file_size = (size_t)size;
     return 0;
 }
 
@@ -538,13 +573,14 @@ int rig_sweep_main(int argc, char **argv)
     static unsigned char done[MAX_STEPS];
     sc_rigsweep_record *recs = NULL;
     size_t nrecs = 0, complete = 0, file_size = 0;
+    int ratio_layout = 0;
     if (!stream && exists && st.st_size > 0 && !o.force) {
         if (!o.resume) {
             fprintf(stderr, "spincam " CMD ": %s already exists: give --resume to continue that sweep, or --force to"
                             " start over (its rows would be lost)\n", o.csv);
             return EXIT_DATA;
         }
-        if ((r = load_existing(&o, &recs, &nrecs, &complete, &file_size)) != 0)
+        if ((r = load_existing(&o, &recs, &nrecs, &complete, &file_size, &ratio_layout)) != 0)
             return r;
     }
     size_t cap = nrecs + o.nfreqs * (size_t)(o.retries + 2) + 1;
@@ -573,6 +609,16 @@ int rig_sweep_main(int argc, char **argv)
             free(recs);
             return EXIT_DATA;
         }
+    if (ratio_layout) {
+        if (complete < file_size)
+            cli_warn(CMD, "%s: its last line is unfinished (%zu bytes, cut by a crash?): dropped", o.csv,
+                     file_size - complete);
+        if ((r = upgrade_journal(&o, recs, nrecs, &complete, &file_size)) != 0) {
+            sc_serial_rig_close(rig.rig);
+            free(recs);
+            return r;
+        }
+    }
     sc_atomic_file csv_stream = {0};
     int fd = -1;
     FILE *csv = NULL;

@@ -14,13 +14,34 @@ enum {
     F_COUNT
 };
 
-static const char header[] = "step,status,commanded_hz,commanded_duty,clock_hz,tolerance,achieved_hz,period_cycles,"
-                             "duty,measured_hz,relative_error,percent_flicker,amplitude_response,within_tolerance,"
-                             "source_x,source_y,frame,reason";
+/* The tolerance is in percent, as in the JSON report and on the command line. Sweeps
+ * written before that (spincam 0.1.0 up to this change) held it as a ratio in a column
+ * named "tolerance": they are still read, the ratio taken as it is. */
+static const char header[] = "step,status,commanded_hz,commanded_duty,clock_hz,tolerance_percent,achieved_hz,"
+                             "period_cycles,duty,measured_hz,relative_error,percent_flicker,amplitude_response,"
+                             "within_tolerance,source_x,source_y,frame,reason";
+static const char header_ratio[] = "step,status,commanded_hz,commanded_duty,clock_hz,tolerance,achieved_hz,"
+                                   "period_cycles,duty,measured_hz,relative_error,percent_flicker,amplitude_response,"
+                                   "within_tolerance,source_x,source_y,frame,reason";
 
 const char *sc_rigsweep_csv_header(void)
 {
     return header;
+}
+
+static int starts_with_line(const char *text, size_t len, const char *line)
+{
+    size_t l = strlen(line);
+    return len >= l + 1 && memcmp(text, line, l) == 0 && (text[l] == '\n' || text[l] == '\r');
+}
+
+sc_rigsweep_csv_layout_kind sc_rigsweep_csv_layout(const char *text, size_t len)
+{
+    if (starts_with_line(text, len, header))
+        return SC_RIGSWEEP_CSV_CURRENT;
+    if (starts_with_line(text, len, header_ratio))
+        return SC_RIGSWEEP_CSV_TOLERANCE_RATIO;
+    return SC_RIGSWEEP_CSV_UNKNOWN;
 }
 
 typedef struct out_buf {
@@ -84,7 +105,7 @@ sc_status sc_rigsweep_csv_format(const sc_rigsweep_record *rec, char *buf, size_
     put_num(&o, F6, r->commanded_hz);
     put_num(&o, F6, rec->commanded_duty);
     put_num(&o, F3, rec->clock_hz);
-    put_num(&o, G6, rec->tolerance);
+    put_num(&o, G6, 100 * rec->tolerance);
     put_num(&o, F9, r->achieved_hz);
     if (r->period_cycles)
         put(&o, "%lu", r->period_cycles);
@@ -169,11 +190,12 @@ static sc_status bad_field(sc_error *err, const char *name, size_t line, const c
 }
 
 static const char *const field_names[F_COUNT] = {
-    "step", "status", "commanded_hz", "commanded_duty", "clock_hz", "tolerance", "achieved_hz", "period_cycles",
+    "step", "status", "commanded_hz", "commanded_duty", "clock_hz", "tolerance_percent", "achieved_hz", "period_cycles",
     "duty", "measured_hz", "relative_error", "percent_flicker", "amplitude_response", "within_tolerance",
     "source_x", "source_y", "frame", "reason"};
 
-static sc_status parse_fields(char **f, const char *name, size_t line, sc_rigsweep_record *rec, sc_error *err)
+static sc_status parse_fields(char **f, const char *name, size_t line, int ratio_layout, sc_rigsweep_record *rec,
+                              sc_error *err)
 {
     memset(rec, 0, sizeof *rec);
     double v[F_COUNT];
@@ -181,7 +203,7 @@ static sc_status parse_fields(char **f, const char *name, size_t line, sc_rigswe
         if (k == F_STATUS || k == F_FRAME || k == F_REASON)
             continue;
         if (parse_number(f[k], &v[k]) != 0)
-            return bad_field(err, name, line, field_names[k], f[k]);
+            return bad_field(err, name, line, k == F_TOLERANCE && ratio_layout ? "tolerance" : field_names[k], f[k]);
     }
     if (!(v[F_STEP] >= 0 && v[F_STEP] < 1e6 && v[F_STEP] == floor(v[F_STEP])))
         return sc_error_set(err, SC_ERR_FORMAT, "%s: line %zu: step '%s' is not a step number", name, line, f[F_STEP]);
@@ -200,7 +222,7 @@ static sc_status parse_fields(char **f, const char *name, size_t line, sc_rigswe
     rec->failed = strcmp(f[F_STATUS], "failed") == 0;
     rec->commanded_duty = v[F_COMMANDED_DUTY];
     rec->clock_hz = v[F_CLOCK];
-    rec->tolerance = v[F_TOLERANCE];
+    rec->tolerance = ratio_layout ? v[F_TOLERANCE] : v[F_TOLERANCE] / 100;
     sc_rigsweep_row *r = &rec->row;
     sc_rigsweep_row_init(r, v[F_COMMANDED]);
     r->achieved_hz = v[F_ACHIEVED];
@@ -226,8 +248,10 @@ sc_status sc_rigsweep_csv_parse(const char *text, size_t len, const char *name, 
     *recs = NULL;
     *n = 0;
     *complete = 0;
-    size_t hl = strlen(header);
-    if (len < hl + 1 || memcmp(text, header, hl) != 0 || (text[hl] != '\n' && text[hl] != '\r')) {
+    sc_rigsweep_csv_layout_kind layout = sc_rigsweep_csv_layout(text, len);
+    int ratio_layout = layout == SC_RIGSWEEP_CSV_TOLERANCE_RATIO;
+    size_t hl = strlen(ratio_layout ? header_ratio : header);
+    if (layout == SC_RIGSWEEP_CSV_UNKNOWN) {
         if (len >= 5 && memcmp(text, "step,", 5) == 0)
             return sc_error_set(err, SC_ERR_FORMAT,
                                 "%s: a sweep CSV of another layout (an older spincam?): its header is not '%s'",
@@ -268,7 +292,7 @@ sc_status sc_rigsweep_csv_parse(const char *text, size_t len, const char *name, 
             out = grown;
             cap *= 2;
         }
-        if ((st = parse_fields(fields, name, line, &out[count], err)) != SC_OK)
+        if ((st = parse_fields(fields, name, line, ratio_layout, &out[count], err)) != SC_OK)
             break;
         count++;
     }

@@ -75,11 +75,19 @@ typedef struct sc_rigsweep_record {
 } sc_rigsweep_record;
 
 /* The CSV header line (no newline). Text fields are quoted (RFC 4180), numbers that are
- * not known are empty. */
+ * not known are empty; the tolerance column is tolerance_percent (0.5 for 0.5 %). */
 SC_API const char *sc_rigsweep_csv_header(void);
+/* Which layout a sweep CSV's first line has: the current one, the older one whose
+ * "tolerance" column holds a ratio (0.005 for 0.5 %; still read, converted), or none. */
+typedef enum sc_rigsweep_csv_layout_kind {
+    SC_RIGSWEEP_CSV_UNKNOWN,
+    SC_RIGSWEEP_CSV_CURRENT,
+    SC_RIGSWEEP_CSV_TOLERANCE_RATIO
+} sc_rigsweep_csv_layout_kind;
+SC_API sc_rigsweep_csv_layout_kind sc_rigsweep_csv_layout(const char *text, size_t len);
 /* One record as a CSV line ending in "\n"; SC_ERR_LIMIT when size is too small. */
 SC_API sc_status sc_rigsweep_csv_format(const sc_rigsweep_record *rec, char *buf, size_t size, sc_error *err);
-/* Parses a sweep CSV (name for messages): the header, then every complete line
+/* Parses a sweep CSV of either layout (name for messages): the header, then every complete line
  * (a last line without its newline, as a crash in the middle of a write leaves, is not
  * taken; *complete is the length of the text up to it). *recs is freed with free(). */
 SC_API sc_status sc_rigsweep_csv_parse(const char *text, size_t len, const char *name, sc_rigsweep_record **recs,
