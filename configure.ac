@@ -1,6 +1,9 @@
 # spincam: flicker meter and compressive high-speed camera from a spinning grating.
 AC_PREREQ([2.69])
-AC_INIT([spincam], [0.1.0], [the spincam issue tracker (spincam issues)], [spincam])
+# The bug-report address and home page are printed by every --help and --version
+# ("Report bugs to: ..."). example.org is a placeholder (RFC 2606) until the project
+# has its own; a distributor sets theirs here (then autoreconf -fi).
+AC_INIT([spincam], [0.1.0], [spincam-bugs@example.org], [spincam], [https://spincam.example.org/])
 AC_CONFIG_SRCDIR([src/cli/main.c])
 AC_CONFIG_AUX_DIR([build-aux])
 AC_CONFIG_MACRO_DIR([m4])

@@ -27,11 +27,33 @@ expect_err "'frobnicate' is not a spincam command"
 expect_status 0 "$SPINCAM" rig list --help
 expect_out "Usage: spincam rig list"
 
-# --version names the copyright, the licence and where to report bugs.
-expect_status 0 "$SPINCAM" --version
-expect_out "Copyright (C)"
-expect_out "License MIT"
-expect_out "Report bugs to:"
+# --version names the copyright, the licence and where to report bugs; every --help
+# ends with the bug address and the home page. Both come from configure.ac's AC_INIT
+# through config.h (a distributor's address, not a copy written into the program).
+config_string() {
+    sed -n "s/^#define $1 \"\(.*\)\"\$/\1/p" "$top_builddir/config.h"
+}
+bugs=$(config_string PACKAGE_BUGREPORT)
+home=$(config_string PACKAGE_URL)
+case $bugs in *@*) ;; *) fail "config.h: PACKAGE_BUGREPORT '$bugs' is not an e-mail address" ;; esac
+# the man page and the README say the same (edit them with configure.ac)
+grep -qxF "Report bugs to: $bugs" "$top_srcdir/man/spincam.1" || fail "man/spincam.1 does not give the bug address $bugs"
+grep -qxF "spincam home page: <$home>" "$top_srcdir/man/spincam.1" || fail "man/spincam.1 does not give the home page $home"
+grep -qF "Report bugs to: $bugs" "$top_srcdir/README.md" || fail "README.md does not give the bug address $bugs"
+for c in "" calibrate flicker reconstruct simulate rig "rig list" "rig sweep" "rig report"; do
+    # shellcheck disable=SC2086 # $c is a command and its subcommand
+    expect_status 0 "$SPINCAM" $c --version
+    expect_out "Copyright (C) 2026 the spincam authors."
+    expect_out "License MIT"
+    expect_out "There is NO WARRANTY"
+    grep -qxF "Report bugs to: $bugs" "$tmp/out" || { cat "$tmp/out"; fail "spincam $c --version: no 'Report bugs to: $bugs'"; }
+    # shellcheck disable=SC2086
+    expect_status 0 "$SPINCAM" $c --help
+    [ "$(tail -n 2 "$tmp/out" | head -n 1)" = "Report bugs to: $bugs" ] \
+        || { tail -n 3 "$tmp/out"; fail "spincam $c --help does not end with the bug address"; }
+    [ -z "$home" ] || [ "$(tail -n 1 "$tmp/out")" = "spincam home page: <$home>" ] \
+        || { tail -n 3 "$tmp/out"; fail "spincam $c --help does not end with the home page"; }
+done
 # spincam help CMD is CMD's help, not the top-level one.
 for c in calibrate flicker reconstruct simulate rig; do
     expect_status 0 "$SPINCAM" help "$c"

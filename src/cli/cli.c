@@ -103,9 +103,26 @@ int cli_version(const char *cmd)
     else
         printf("spincam %s\n", PACKAGE_VERSION);
     printf("Copyright (C) 2026 the spincam authors.\n"
-           "License MIT: see the LICENSE file; there is NO WARRANTY.\n"
-           "Report bugs to: %s\n", PACKAGE_BUGREPORT);
+           "License MIT: see the LICENSE file.\n"
+           "This is free software: you are free to change and redistribute it.\n"
+           "There is NO WARRANTY, to the extent permitted by law.\n\n");
+    cli_bug_report_lines();
     return EXIT_OK;
+}
+
+/* Where to report bugs and the home page, the GNU way, from AC_INIT in configure.ac
+ * (PACKAGE_BUGREPORT, PACKAGE_URL), which a distributor may change. */
+void cli_bug_report_lines(void)
+{
+    printf("Report bugs to: %s\n", PACKAGE_BUGREPORT);
+    if (PACKAGE_URL[0])
+        printf("%s home page: <%s>\n", PACKAGE_NAME, PACKAGE_URL);
+}
+
+void cli_help_footer(void)
+{
+    putchar('\n');
+    cli_bug_report_lines();
 }
 
 int cli_quantity(const char *cmd, const char *option, const char *text, sc_unit_kind kind,

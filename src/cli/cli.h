@@ -30,6 +30,10 @@ const char *cli_closest_option(const char *typed, const struct option *longopts)
 int cli_data_error(const char *cmd, const sc_error *err);
 /* "spincam CMD: warning: text" on stderr. */
 void cli_warn(const char *cmd, const char *fmt, ...) SC_PRINTF(2, 3);
+/* "Report bugs to: ..." and the home page (from configure.ac's AC_INIT). */
+void cli_bug_report_lines(void);
+/* The same after a blank line: the last lines of every --help. */
+void cli_help_footer(void);
 /* Prints "spincam CMD VERSION" on stdout; returns EXIT_OK. */
 int cli_version(const char *cmd);
 /* Parses an option value with units; on error prints a usage error and returns non-zero. */

@@ -41,6 +41,7 @@ static void usage(void)
            "  -h, --help           this help\n"
            "  -V, --version        version\n\n"
            "Exit status: 0 ok, 1 the image could not be calibrated, 2 bad usage.\n");
+    cli_help_footer();
 }
 
 static void summary(const sc_calibration *cal, const char *path)

@@ -70,6 +70,7 @@ static void usage(void)
            "  -h, --help              this help\n"
            "  -V, --version           version\n\n"
            "Exit status: 0 ok, 1 the data could not be analysed, 2 bad usage.\n");
+    cli_help_footer();
 }
 
 typedef struct flicker_args {

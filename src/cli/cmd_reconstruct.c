@@ -58,6 +58,7 @@ static void usage(void)
            "frame's 99.9th percentile, so the same values suit any exposure, gain and N.\n"
            "Memory: admm 16 bytes per padded voxel + 16 per sensor voxel, fista 8 + 16.\n"
            "Exit status: 0 ok, 1 the data could not be reconstructed, 2 bad usage.\n");
+    cli_help_footer();
 }
 
 typedef struct progress_state {

@@ -39,12 +39,14 @@ static void print_help(void)
            "set and status print the waveform the timer really makes: its frequency is\n"
            "16 MHz / (prescaler x period ticks), e.g. 95808.383234 Hz for 96 kHz.\n"
            "Exit status: 0 ok, 1 the rig could not be reached or refused, 2 bad usage.\n");
+    cli_help_footer();
 }
 
 static int cmd_list(int argc, char **argv)
 {
     if (argc == 2 && (strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0)) {
         printf("Usage: spincam rig list\n\nLists the serial ports (name and description), one a line.\n");
+        cli_help_footer();
         return EXIT_OK;
     }
     if (argc == 2 && (strcmp(argv[1], "--version") == 0 || strcmp(argv[1], "-V") == 0))

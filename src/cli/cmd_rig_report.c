@@ -86,6 +86,7 @@ static void print_report_help(void)
            "                   the smaller of 4G and half of RAM)\n"
            "  -h, --help       this help;  -V, --version  the version\n"
            "Exit status: 0 ok, 1 the CSV cannot be read, 2 bad usage.\n");
+    cli_help_footer();
 }
 
 int rig_report_main(int argc, char **argv)

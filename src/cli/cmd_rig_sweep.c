@@ -110,6 +110,7 @@ static void print_help(void)
            "set again and the step captured again. 'spincam rig report FILE.csv' reports\n"
            "any sweep CSV, finished or not. Exit status: 0 ok, 1 a step failed or the rig\n"
            "was lost, 2 bad usage, 128+N after signal N (130 Ctrl-C, 143 SIGTERM).\n");
+    cli_help_footer();
 }
 
 static int cmp_double(const void *a, const void *b)

@@ -31,6 +31,7 @@ static void usage(void)
            "  -h, --help             this help\n"
            "  -V, --version          the version\n\n"
            "The scene format is described in spincam-scene(5).\n");
+    cli_help_footer();
 }
 
 /* "rendering 45 %" on a terminal's stderr, rewritten in place. */

@@ -37,6 +37,7 @@ static void print_help(void)
         printf("  %-12s %s\n", commands[i].name, commands[i].summary);
     printf("\nEach command takes --help and --version. Exit status: 0 ok, 1 the data could\n"
            "not be analysed, 2 bad usage. See spincam(1) and spincam-COMMAND(1).\n");
+    cli_help_footer();
 }
 
 /* A signal that ends the process first removes the temporaries of unfinished outputs,
