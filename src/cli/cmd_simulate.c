@@ -12,7 +12,7 @@ static void usage(void)
 {
     printf("Usage: spincam simulate SCENE.json -o FRAME.tif [--psf-out PSF.tif] [--truth TRUTH.json]\n"
            "                        [--seed N] [--time-model continuous|discrete] [--time-steps N]\n"
-           "                        [--compression deflate|lzw|none]\n\n"
+           "                        [--compression deflate|lzw|none] [--progress]\n\n"
            "Renders the frame a camera with a spinning diffraction grating records of the scene,\n"
            "with only the effects the scene names (noise, saturation, quantisation, blur...).\n\n"
            "Options:\n"
@@ -28,20 +28,37 @@ static void usage(void)
            "                         brightness render needing more memory (bytes, or K/M/G\n"
            "                         suffix; default the smaller of 4G and half of RAM)\n"
            "  -v, --verbose          print the number of sub-steps and splats\n"
+           "      --progress         show the render's progress even when standard error is\n"
+           "                         not a terminal (a line per 10 %%; on a terminal it\n"
+           "                         is always shown, rewritten in place)\n"
            "  -h, --help             this help\n"
            "  -V, --version          the version\n\n"
            "The scene format is described in spincam-scene(5).\n");
     cli_help_footer();
 }
 
-/* "rendering 45 %" on a terminal's stderr, rewritten in place. */
+/* "rendering 45 %": on a terminal's stderr rewritten in place at every percent; in a
+ * log (--progress with stderr redirected) one line per tenth, so a log stays short. */
+typedef struct progress_state {
+    int in_place;
+    int last_tenth;
+} progress_state;
+
 static void show_progress(void *data, size_t done, size_t total)
 {
-    (void)data;
-    fprintf(stderr, "\rspincam simulate: rendering %3.0f %% (%zu of %zu time steps)", 100.0 * (double)done / (double)total,
-            done, total);
-    if (done == total)
-        fputc('\n', stderr);
+    progress_state *p = data;
+    double percent = 100.0 * (double)done / (double)total;
+    if (p->in_place) {
+        fprintf(stderr, "\rspincam simulate: rendering %3.0f %% (%zu of %zu time steps)", percent, done, total);
+        if (done == total)
+            fputc('\n', stderr);
+        return;
+    }
+    int tenth = (int)(10 * done / total);
+    if (tenth == p->last_tenth)
+        return;
+    p->last_tenth = tenth;
+    fprintf(stderr, "spincam simulate: rendering %3.0f %% (%zu of %zu time steps)\n", percent, done, total);
 }
 
 int sc_cli_simulate(int argc, char **argv)
@@ -54,6 +71,7 @@ int sc_cli_simulate(int argc, char **argv)
                                              {"time-model", required_argument, NULL, 'm'},
                                              {"time-steps", required_argument, NULL, 'n'},
                                              {"verbose", no_argument, NULL, 'v'},
+                                             {"progress", no_argument, NULL, 'P'},
                                              {"max-memory", required_argument, NULL, 'M'},
                                              {"compression", required_argument, NULL, 'c'},
                                              {"help", no_argument, NULL, 'h'},
@@ -63,7 +81,7 @@ int sc_cli_simulate(int argc, char **argv)
     sc_simulate_options opts;
     sc_simulate_options_init(&opts);
     opts.max_memory_bytes = cli_default_max_memory();
-    int verbose = 0, c;
+    int verbose = 0, progress = 0, c;
     long v;
     opterr = 0;
     optind = 1;
@@ -98,6 +116,9 @@ int sc_cli_simulate(int argc, char **argv)
             break;
         case 'v':
             verbose = 1;
+            break;
+        case 'P':
+            progress = 1;
             break;
         case 'c': {
             sc_error cerr = {0};
@@ -153,10 +174,12 @@ int sc_cli_simulate(int argc, char **argv)
     enum { OUT_FRAME, OUT_PSF, OUT_VIDEO, OUT_TRUTH, OUT_COUNT };
     sc_atomic_file outs[OUT_COUNT];
     memset(outs, 0, sizeof outs);
-    /* Long renders (up to tens of seconds) say where they are, on a terminal only. */
-    if (cli_stderr_is_tty()) {
+    /* Long renders (up to tens of seconds) say where they are: on a terminal, or
+     * anywhere when asked (--progress); never into a file or pipe unasked. */
+    progress_state progress_at = {cli_stderr_is_tty(), 0};
+    if (progress_at.in_place || progress) {
         opts.progress = show_progress;
-        opts.progress_data = NULL;
+        opts.progress_data = &progress_at;
     }
     sc_image_write_options wo;
     sc_simulate_write_options(&opts, &wo);
