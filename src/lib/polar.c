@@ -47,10 +47,25 @@ size_t sci_polar_resample(const sc_image *img, double cx, double cy, double r0, 
     return count;
 }
 
+/* cos and sin of pi k / 4 for the eight taps k = -3 .. 4 of the Lanczos-4 window (the
+ * same expressions the weights used inline; computed once per resample, not per point). */
+typedef struct lanczos4_taps {
+    double cos_ak[8], sin_ak[8];
+} lanczos4_taps;
+
+static void lanczos4_taps_init(lanczos4_taps *t)
+{
+    for (int k = -3; k <= 4; k++) {
+        double ak = M_PI * (double)k / 4.0;
+        t->cos_ak[k + 3] = cos(ak);
+        t->sin_ak[k + 3] = sin(ak);
+    }
+}
+
 /* Lanczos-4 weights (sinc windowed by a 4-lobe sinc, normalised to unit sum) of the eight
  * pixels floor(x) - 3 .. floor(x) + 4 for a point at fraction t past floor(x). sin(pi (t -
  * k)) alternates in sign with k, so two sines serve all eight taps. */
-static void lanczos4_weights(double t, double *w)
+static void lanczos4_weights(const lanczos4_taps *taps, double t, double *w)
 {
     double s1 = sin(M_PI * t), s4 = sin(M_PI * t / 4.0), c4 = cos(M_PI * t / 4.0), sum = 0;
     for (int k = -3; k <= 4; k++) {
@@ -60,8 +75,7 @@ static void lanczos4_weights(double t, double *w)
         } else {
             /* sin(pi x) = (-1)^k sin(pi t); sin(pi x / 4) by the angle difference */
             double sp = (k & 1) ? -s1 : s1;
-            double ak = M_PI * (double)k / 4.0;
-            double sq = s4 * cos(ak) - c4 * sin(ak);
+            double sq = s4 * taps->cos_ak[k + 3] - c4 * taps->sin_ak[k + 3];
             v = 4.0 * sp * sq / (M_PI * M_PI * x * x);
         }
         w[k + 3] = v;
@@ -71,14 +85,14 @@ static void lanczos4_weights(double t, double *w)
         w[k] /= sum;
 }
 
-int sci_polar_sample_point_fine(const sc_image *img, double x, double y, double *v)
+static int sample_point_lanczos(const lanczos4_taps *taps, const sc_image *img, double x, double y, double *v)
 {
     if (!(x >= 3 && y >= 3 && x < (double)img->width - 5 && y < (double)img->height - 5))
         return sci_polar_sample_point(img, x, y, v);
     long ix = (long)floor(x), iy = (long)floor(y);
     double wx[8], wy[8], s = 0;
-    lanczos4_weights(x - (double)ix, wx);
-    lanczos4_weights(y - (double)iy, wy);
+    lanczos4_weights(taps, x - (double)ix, wx);
+    lanczos4_weights(taps, y - (double)iy, wy);
     const float *row = img->data + (size_t)(iy - 3) * img->width + (size_t)(ix - 3);
     for (int j = 0; j < 8; j++, row += img->width) {
         double rs = 0;
@@ -90,17 +104,26 @@ int sci_polar_sample_point_fine(const sc_image *img, double x, double y, double 
     return 1;
 }
 
+int sci_polar_sample_point_fine(const sc_image *img, double x, double y, double *v)
+{
+    lanczos4_taps taps;
+    lanczos4_taps_init(&taps);
+    return sample_point_lanczos(&taps, img, x, y, v);
+}
+
 size_t sci_polar_resample_fine(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
                               double phi0_deg, double dphi_deg, size_t nphi, double *out, unsigned char *valid)
 {
     const double d2r = M_PI / 180.0;
+    lanczos4_taps taps;
+    lanczos4_taps_init(&taps);
     size_t count = 0;
     for (size_t j = 0; j < nphi; j++) {
         double phi = (phi0_deg + (double)j * dphi_deg) * d2r;
         double c = cos(phi), s = sin(phi);
         for (size_t i = 0; i < nr; i++) {
             double r = r0 + (double)i * dr, v;
-            int ok = sci_polar_sample_point_fine(img, cx + r * c, cy - r * s, &v);
+            int ok = sample_point_lanczos(&taps, img, cx + r * c, cy - r * s, &v);
             out[i * nphi + j] = v;
             if (valid)
                 valid[i * nphi + j] = (unsigned char)ok;
