@@ -358,17 +358,101 @@ static double kernel_noise_floor(const row_spectra *rows, size_t nrows, size_t n
     return gsl_stats_median_from_sorted_data(work, 1, c);
 }
 
-sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const sc_psf *psf,
-                              const sc_rotation *rot, const polar_setup_options *o,
-                              polar_problem *p, polar_setup_info *info, sc_error *err)
+/* The radial band stops short of sqrt(2) r_min: beyond it a broadband source's (1, 1)
+ * orders, 45 deg away, share the radii of its first orders. */
+#define BAND_STOP_RATIO 1.38
+/* The coarse pass for the rotation window reads every third radius: enough to see the arc. */
+#define COARSE_RADIUS_STEP 3
+/* Searches of the window with the other sources' light left out: the second moves the
+ * light they cast only slightly. */
+#define OTHER_LIGHT_PASSES 2
+/* The window's sub-sample shift, at most half a sample (a plateau, as with a waveform
+ * dark at the ends, gives no better). */
+#define SUBSAMPLE_CLAMP 0.5
+/* The arc's bright level: this quantile of the profile inside the window (a waveform's
+ * mean would put the half-level crossings out in the blur tails of a low-duty wave). */
+#define ARC_BRIGHT_QUANTILE 0.9
+/* The arc's ends are where the profile crosses half its level. */
+#define ARC_HALF_LEVEL 0.5
+/* A dark run inside the window this long, relative to the gap between the sweep's ends,
+ * makes the window's position ambiguous. */
+#define AMBIGUOUS_DARK_RUN 0.8
+/* An end is refined on the light just inside it, past the lobe blur (this many FWHM and
+ * one sample), read on ARC_END_SAMPLES samples; only where that light is bright (this
+ * share of the arc's level) and steady (its spread within this share of its mean). */
+#define ARC_END_BLUR_FWHM 2.0
+#define ARC_END_SAMPLES 4
+#define ARC_END_MIN_BRIGHT 0.5
+#define ARC_END_MAX_SPREAD 0.2
+/* A lit arc longer than the sweep by more than 1.5 samples or half a lobe FWHM (the
+ * blur), and under 3 % longer, is a motor a little faster than --rpm says. */
+#define FAST_MOTOR_MIN_SAMPLES 1.5
+#define FAST_MOTOR_MIN_FWHM 0.5
+#define FAST_MOTOR_MAX_RATIO 1.03
+/* The sensor edge blurs a lobe this many FWHM (and two samples) into the window. */
+#define EDGE_MARGIN_FWHM 3.0
+/* A window cut by the sensor edge must keep this much of the sweep to be read. */
+#define MIN_CUT_WINDOW_SAMPLES 16.0
+#define MIN_CUT_WINDOW_FRACTION 0.05
+/* A kernel row's peak is looked for within this many FWHM (and three samples) of its lobe. */
+#define KERNEL_PEAK_HALF_FWHM 4.0
+/* The first pass's estimate b / G has a ridge of this share of G's peak. */
+#define FIRST_PASS_RIDGE 1e-6
+/* A row's residual variance is floored at this share of one frame sample's noise variance. */
+#define MIN_ROW_VARIANCE 0.25
+/* Periods round the circle (lobes of the double-axis grating). */
+#define LOBES 4
+
+/* The sampling of one source's problem, fixed by the calibration and the rotation. */
+typedef struct polar_grid {
+    double P;      /* the PSF's period, deg */
+    double sweep;  /* the nominal sweep of the exposure, deg */
+    double dphi;   /* the angular step, deg */
+    double a0;     /* lobe 0's display angle at grating angle 0 */
+    size_t n;      /* samples per period */
+    size_t nwin;   /* samples of the sweep */
+    size_t r0, nr; /* the radial band: radii r0 .. r0 + nr - 1 */
+    size_t nfull;  /* samples round the circle */
+    size_t nrc;    /* radii of the coarse pass */
+    size_t qref;   /* the first measured lobe */
+} polar_grid;
+
+/* The frame read about the source, and the folded profile the window is found on. */
+typedef struct window_work {
+    double *F;             /* polar samples, radius-major, nfull per radius */
+    unsigned char *Fv;     /* 1 on the sensor; 2 + code on another source's light */
+    double *prof;          /* n: the folded profile */
+    size_t *profc;         /* n: samples in each bin */
+    size_t *profv;         /* n: those before the other sources' light was left out */
+    unsigned char *allv;   /* nfull: on the sensor at every radius */
+    other_light *ol;
+    size_t nol;
+    int others;            /* the frame has other sources */
+} window_work;
+
+/* The kernel rows and the spectra of the rows used. */
+typedef struct rows_work {
+    double *K;             /* nr x n: the kernel of one lobe */
+    double *Ksnr;          /* nr: each kernel row's peak over the calibration's noise */
+    unsigned char *Kv;
+    double *kb;            /* n: one kernel row, centred at index 0 */
+    row_spectra *rows;
+    masked_row *mrows;     /* with other sources: rows with samples on their light */
+    double *mdata;
+    unsigned char *mclear;
+    size_t stride;         /* of one spectrum in spectra */
+    fftw_complex *spectra; /* every row's kernel and data spectra */
+    fftw_complex *hh, *X;  /* nf each: the impulse response's sum, the first estimate */
+} rows_work;
+
+static sc_status grid_choose(const sc_psf *psf, const sc_rotation *rot, const polar_setup_options *o,
+                             polar_grid *g, sc_error *err)
 {
-    memset(p, 0, sizeof *p);
-    memset(info, 0, sizeof *info);
-    const double P = psf->period_deg;
-    double sweep = sc_rotation_sweep_deg(rot);
+    g->P = psf->period_deg;
+    g->sweep = sc_rotation_sweep_deg(rot);
     double rpk = 0;
     int nmeas = 0, qref = -1;
-    for (size_t q = 0; q < psf->lobe_count && q < 4; q++)
+    for (size_t q = 0; q < psf->lobe_count && q < LOBES; q++)
         if (psf->lobe_measured[q]) {
             rpk += psf->lobe_radius_px[q];
             nmeas++;
@@ -379,450 +463,605 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
         return sc_error_set(err, SC_ERR_NODATA, "the calibration has no measured lobe");
     rpk /= nmeas;
     /* Default angular step: one pixel of arc at the lobes' peak radius. */
-    double dphi = o->samples ? sweep / (double)o->samples : (180.0 / M_PI) / rpk;
-    size_t n = (size_t)lround(P / dphi);
+    double dphi = o->samples ? g->sweep / (double)o->samples : (180.0 / M_PI) / rpk;
+    size_t n = (size_t)lround(g->P / dphi);
     if (n < 8)
         n = 8;
     n += n & 1;
-    dphi = P / (double)n;
-    size_t nwin = (size_t)lround(fmin(sweep, P) / dphi);
+    dphi = g->P / (double)n;
+    size_t nwin = (size_t)lround(fmin(g->sweep, g->P) / dphi);
     if (nwin < 2)
         nwin = 2;
     if (nwin > n)
         nwin = n;
-    p->n = n;
-    p->nf = n / 2 + 1;
-    p->dphi_deg = dphi;
-    p->lobe_fwhm_deg = psf->angular_fwhm_deg;
-    p->nwin = nwin;
-    info->sweep_exceeds_period = sweep > P;
-    info->usable_fraction = 1.0;
+    g->n = n;
+    g->dphi = dphi;
+    g->nwin = nwin;
+    g->qref = (size_t)qref;
+    g->r0 = (size_t)floor(psf->r_min_px);
+    size_t r1 = (size_t)ceil(fmin(psf->r_max_px, BAND_STOP_RATIO * psf->r_min_px));
+    g->nr = r1 - g->r0 + 1;
+    g->nfull = LOBES * n;
+    g->nrc = (g->nr + COARSE_RADIUS_STEP - 1) / COARSE_RADIUS_STEP;
+    g->a0 = psf->lobe_angle_deg[qref] - (double)qref * g->P;
+    return SC_OK;
+}
 
-    /* A broadband source's first orders span a wide band; beyond sqrt(2) r_min its
-     * (1, 1) orders, 45 deg away, share the radii: stop just short of them. */
-    size_t r0 = (size_t)floor(psf->r_min_px);
-    size_t r1 = (size_t)ceil(fmin(psf->r_max_px, 1.38 * psf->r_min_px));
-    size_t nr = r1 - r0 + 1, nfull = 4 * n;
-    double a0 = psf->lobe_angle_deg[qref] - (double)qref * P; /* lobe 0's angle */
-    /* Coarse pass for the rotation window: every third radius is enough to see the arc. */
-    const size_t rstep = 3;
-    size_t nrc = (nr + rstep - 1) / rstep;
-    size_t nbig = nr > nrc ? nr : nrc;
-    /* The working arrays below, all sized by the sample count and the radial band, are
-     * checked against the memory limit before any is allocated. */
+/* The working arrays, all sized by the sample count and the radial band, are checked
+ * against the memory limit before any is allocated. */
+static sc_status memory_check(const polar_grid *g, const polar_setup_options *o, int others, sc_error *err)
+{
+    size_t n = g->n, nr = g->nr, nfull = g->nfull;
+    size_t nbig = nr > g->nrc ? nr : g->nrc;
     double stride_est = (double)((n / 2 + 1 + 3) & ~(size_t)3);
     double need_bytes = (double)nbig * nfull * (sizeof(double) + 1) + (double)nr * n * (sizeof(double) + 1) +
                   8.0 * nr * stride_est * sizeof(fftw_complex) + 16.0 * n * sizeof(double) +
-                  (has_others(o, fx, fy) ? 4.0 * nr * n * (sizeof(double) + 2) : 0.0);
+                  (others ? 4.0 * nr * n * (sizeof(double) + 2) : 0.0);
     if (o->max_bytes && need_bytes > (double)o->max_bytes)
         return sc_error_set(err, SC_ERR_LIMIT,
                             "%zu angular samples per period over a %zu px radial band need %.0f MiB, over "
                             "the memory limit of %.0f MiB (fewer --samples, or --max-memory raises it)",
                             n, nr, need_bytes / 1048576.0, (double)o->max_bytes / 1048576.0);
-    double *F = sci_alloc_large(nbig * nfull, sizeof *F);
-    unsigned char *Fv = sci_alloc_large(nbig * nfull, 1);
-    double *prof = calloc(n, sizeof *prof);
-    size_t *profc = calloc(n, sizeof *profc), *profv = calloc(n, sizeof *profv);
-    unsigned char *allv = malloc(nfull);
-    size_t nol = 0;
-    other_light *ol = other_lights(o, fx, fy, &nol);
-    if (!F || !Fv || !prof || !profc || !profv || !allv || !ol) {
-        free(ol);
-        free(profv);
-        free(F);
-        free(Fv);
-        free(prof);
-        free(profc);
-        free(allv);
+    return SC_OK;
+}
+
+static void window_work_free(window_work *w)
+{
+    free(w->F);
+    free(w->Fv);
+    free(w->prof);
+    free(w->profc);
+    free(w->profv);
+    free(w->allv);
+    free(w->ol);
+    memset(w, 0, sizeof *w);
+}
+
+static sc_status window_work_alloc(window_work *w, const polar_grid *g, const polar_setup_options *o, double fx,
+                                   double fy, int others, sc_error *err)
+{
+    size_t n = g->n, nfull = g->nfull, nbig = g->nr > g->nrc ? g->nr : g->nrc;
+    memset(w, 0, sizeof *w);
+    w->others = others;
+    w->F = sci_alloc_large(nbig * nfull, sizeof *w->F);
+    w->Fv = sci_alloc_large(nbig * nfull, 1);
+    w->prof = calloc(n, sizeof *w->prof);
+    w->profc = calloc(n, sizeof *w->profc);
+    w->profv = calloc(n, sizeof *w->profv);
+    w->allv = malloc(nfull);
+    w->ol = other_lights(o, fx, fy, &w->nol);
+    if (!w->F || !w->Fv || !w->prof || !w->profc || !w->profv || !w->allv || !w->ol) {
+        window_work_free(w);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    sci_polar_resample(frame, fx, fy, (double)r0, (double)rstep, nrc, a0, dphi, nfull, F, Fv);
-    for (size_t i = 0; i < nrc; i++)
-        for (size_t j = 0; j < nfull; j++)
-            if (Fv[i * nfull + j]) {
-                prof[j % n] += F[i * nfull + j] - o->background;
-                profc[j % n]++;
-            }
+    return SC_OK;
+}
+
+/* The profile's bins as means of their counted samples. */
+static void profile_normalise(double *prof, const size_t *profc, size_t n)
+{
     for (size_t j = 0; j < n; j++)
         prof[j] = profc[j] ? prof[j] / (double)profc[j] : 0;
-    /* Rotation window: the lit arc on the folded profile, unless the start is given.
-     * x[m] is the light at grating angle m dphi relative to lobe 0 at angle 0. */
-    size_t win0 = best_window(prof, n, nwin);
-    /* Other sources' light would pull the window towards their arcs: once a first window
-     * says which grating angles were swept, drop the samples on their light and look
-     * again (twice: the second window moves the light they cast only slightly). */
-    /* The frame's start angle, when its sources agreed on one, says where the others'
-     * orders were swept better than this source's first window. */
-    int frame_start = o->frame_start_given && !o->start_angle_given;
-    double frame_lo = rot->direction == SC_CCW ? o->frame_start_deg : o->frame_start_deg - (double)nwin * dphi;
-    for (size_t j = 0; j < n; j++)
-        profv[j] = profc[j];
-    for (int again = 0; again < 2 && has_others(o, fx, fy); again++) {
-        memset(prof, 0, n * sizeof *prof);
-        memset(profc, 0, n * sizeof *profc);
-        double lo = frame_start ? frame_lo : ((double)win0 - 0.5) * dphi;
-        for (size_t j = 0; j < nfull; j++) {
-            double ang = (a0 + (double)j * dphi) * M_PI / 180.0, ca = cos(ang), sa = sin(ang);
-            for (size_t i = 0; i < nrc; i++) {
-                if (!Fv[i * nfull + j])
-                    continue;
-                double r = (double)r0 + (double)(i * rstep);
-                if (on_other_light(ol, nol, fx + r * ca, fy - r * sa, lo, (double)nwin * dphi, P))
-                    continue;
-                prof[j % n] += F[i * nfull + j] - o->background;
-                profc[j % n]++;
+}
+
+/* The coarse pass: every COARSE_RADIUS_STEP-th radius, folded onto one period, and the
+ * lit window on it. x[m] is the light at grating angle m dphi relative to lobe 0 at 0. */
+static size_t window_first(const sc_image *frame, double fx, double fy, const polar_grid *g,
+                           const polar_setup_options *o, window_work *w)
+{
+    size_t n = g->n, nfull = g->nfull;
+    sci_polar_resample(frame, fx, fy, (double)g->r0, (double)COARSE_RADIUS_STEP, g->nrc, g->a0, g->dphi, nfull,
+                       w->F, w->Fv);
+    for (size_t i = 0; i < g->nrc; i++)
+        for (size_t j = 0; j < nfull; j++)
+            if (w->Fv[i * nfull + j]) {
+                w->prof[j % n] += w->F[i * nfull + j] - o->background;
+                w->profc[j % n]++;
             }
+    profile_normalise(w->prof, w->profc, n);
+    return best_window(w->prof, n, g->nwin);
+}
+
+/* One fold of the coarse samples leaving out those on the other sources' light swept
+ * from lo. */
+static void profile_without_others(double fx, double fy, const polar_grid *g, const polar_setup_options *o,
+                                   double lo, window_work *w)
+{
+    size_t n = g->n, nfull = g->nfull;
+    memset(w->prof, 0, n * sizeof *w->prof);
+    memset(w->profc, 0, n * sizeof *w->profc);
+    for (size_t j = 0; j < nfull; j++) {
+        double ang = (g->a0 + (double)j * g->dphi) * M_PI / 180.0, ca = cos(ang), sa = sin(ang);
+        for (size_t i = 0; i < g->nrc; i++) {
+            if (!w->Fv[i * nfull + j])
+                continue;
+            double r = (double)g->r0 + (double)(i * COARSE_RADIUS_STEP);
+            if (on_other_light(w->ol, w->nol, fx + r * ca, fy - r * sa, lo, (double)g->nwin * g->dphi, g->P))
+                continue;
+            w->prof[j % n] += w->F[i * nfull + j] - o->background;
+            w->profc[j % n]++;
         }
-        for (size_t j = 0; j < n; j++)
-            prof[j] = profc[j] ? prof[j] / (double)profc[j] : 0;
-        win0 = best_window(prof, n, nwin);
     }
-    /* Sub-sample position: a parabola through the window energy at win0 - 1, win0, win0 + 1
-     * (clamped to half a sample: a plateau, as with a waveform dark at the ends, gives no
-     * better). Profile sample j is the bin centred at j dphi, so the window's edge sits
-     * half a sample before its first sample. */
+    profile_normalise(w->prof, w->profc, n);
+}
+
+/* Other sources' light would pull the window towards their arcs: once a first window
+ * says which grating angles were swept, drop the samples on their light and look again.
+ * The frame's start angle, when its sources agreed on one, says where the others' orders
+ * were swept better than this source's first window. */
+static size_t window_without_others(double fx, double fy, const polar_grid *g, const sc_rotation *rot,
+                                    const polar_setup_options *o, size_t win0, window_work *w)
+{
+    size_t n = g->n, nwin = g->nwin;
+    int frame_start = o->frame_start_given && !o->start_angle_given;
+    double frame_lo = rot->direction == SC_CCW ? o->frame_start_deg : o->frame_start_deg - (double)nwin * g->dphi;
+    for (size_t j = 0; j < n; j++)
+        w->profv[j] = w->profc[j];
+    for (int again = 0; again < OTHER_LIGHT_PASSES && w->others; again++) {
+        double lo = frame_start ? frame_lo : ((double)win0 - 0.5) * g->dphi;
+        profile_without_others(fx, fy, g, o, lo, w);
+        win0 = best_window(w->prof, n, nwin);
+    }
+    return win0;
+}
+
+/* The window's lower edge, deg: a parabola through the window energy at win0 - 1, win0,
+ * win0 + 1 gives its sub-sample position. Profile sample j is the bin centred at j dphi,
+ * so the window's edge sits half a sample before its first sample. */
+static double window_edge(const double *prof, const polar_grid *g, size_t win0)
+{
     double e[3];
     for (int d = -1; d <= 1; d++) {
         double sum = 0;
-        for (size_t j = 0; j < nwin; j++)
-            sum += prof[wrap_index((long)win0 + d + (long)j, n)];
+        for (size_t j = 0; j < g->nwin; j++)
+            sum += prof[wrap_index((long)win0 + d + (long)j, g->n)];
         e[d + 1] = sum;
     }
     double curv = e[0] - 2 * e[1] + e[2], frac = 0;
     if (curv < 0)
-        frac = fmax(-0.5, fmin(0.5, 0.5 * (e[0] - e[2]) / curv));
-    double lo_deg = ((double)win0 + frac - 0.5) * dphi;
-    if (o->start_angle_given) {
-        lo_deg = rot->direction == SC_CCW ? rot->start_angle_deg : rot->start_angle_deg - (double)nwin * dphi;
-        win0 = wrap_index(lround(lo_deg / dphi), n);
-    }
-    info->start_angle_deg = rot->direction == SC_CCW ? lo_deg : lo_deg + (double)nwin * dphi;
-    info->start_angle_deg = fmod(info->start_angle_deg + 180.0 * P, P);
-    if (info->start_angle_deg > P / 2)
-        info->start_angle_deg -= P;
-    /* Lit contrast: mean profile inside the window minus outside, a check that the arc
-     * was found at all. */
-    double inside = 0, outside = 0;
+        frac = fmax(-SUBSAMPLE_CLAMP, fmin(SUBSAMPLE_CLAMP, 0.5 * (e[0] - e[2]) / curv));
+    return ((double)win0 + frac - 0.5) * g->dphi;
+}
+
+/* The start angle of a window of nwin samples from lo_deg, in (-P/2, P/2]. */
+static double window_start_angle(double lo_deg, size_t nwin, double dphi, const sc_rotation *rot, double P)
+{
+    double a = rot->direction == SC_CCW ? lo_deg : lo_deg + (double)nwin * dphi;
+    a = fmod(a + 180.0 * P, P);
+    if (a > P / 2)
+        a -= P;
+    return a;
+}
+
+/* Lit contrast: the mean profile inside the window minus outside, a check that the arc
+ * was found at all; *inside gets the sum inside. */
+static double arc_contrast(const double *prof, size_t n, size_t nwin, size_t win0, double *inside)
+{
+    double in = 0, outside = 0;
     for (size_t j = 0; j < n; j++) {
         if (((j + n - win0) % n) < nwin)
-            inside += prof[j];
+            in += prof[j];
         else
             outside += prof[j];
     }
-    info->arc_contrast = inside / (double)nwin - (n > nwin ? outside / (double)(n - nwin) : 0);
-    /* The lit arc's own extent, between the half-level crossings that bound the longest
-     * dark run of the folded profile (sub-sample by linear interpolation; the lobe blur is
-     * symmetric, so half-level crossings sit on the arc's true ends). */
-    double lit_lo = 0;
-    if (info->arc_contrast > 0) {
-        unsigned char *dark = malloc(n);
-        if (dark) {
-            /* half the bright level (90th percentile inside the window): a waveform's
-             * mean would put the crossings out in the blur tails of a low-duty wave */
-            double *w = malloc(nwin * sizeof *w);
-            double bright = inside / (double)nwin;
-            if (w) {
-                for (size_t j = 0; j < nwin; j++)
-                    w[j] = prof[wrap_index((long)win0 + (long)j, n)];
-                gsl_sort(w, 1, nwin);
-                bright = gsl_stats_quantile_from_sorted_data(w, 1, nwin, 0.9);
-                free(w);
-            }
-            double level = 0.5 * bright;
-            for (size_t j = 0; j < n; j++)
-                dark[j] = prof[j] < level;
-            /* Dark runs inside the window as long as the gap between the sweep's ends
-             * make the window's position ambiguous. */
-            long ist, ilen;
-            longest_run(dark, (long)win0 + 2, (long)(win0 + nwin) - 2, n, &ist, &ilen);
-            info->start_ambiguous = !o->start_angle_given && (double)ilen >= 0.8 * (double)(n - nwin);
-            long st, len;
-            longest_run(dark, 0, (long)(2 * n), n, &st, &len);
-            /* the dark run must hold the gap between the sweep's ends, not an off phase
-             * of the light inside the arc */
-            long gap_mid = (long)win0 + (long)nwin + (long)(n - nwin) / 2;
-            int holds_gap = len > 0 && ((gap_mid - st) % (long)n + (long)n) % (long)n < len;
-            if (holds_gap && len < (long)n) {
-                double pf = prof[wrap_index(st - 1, n)], pd = prof[wrap_index(st, n)];
-                double x_fall = (double)(st - 1) + (pf - level) / fmax(pf - pd, 1e-300);
-                long last = st + len - 1; /* last dark sample */
-                double qd = prof[wrap_index(last, n)], ql = prof[wrap_index(last + 1, n)];
-                double x_rise = (double)last + (level - qd) / fmax(ql - qd, 1e-300);
-                /* Refine each end at half of its own edge height (the light just inside
-                 * the end, beyond the blur): a sine's ends sit anywhere on its swing. */
-                long k0 = (long)ceil(2.0 * psf->angular_fwhm_deg / dphi) + 1;
-                double hr = 0, hf = 0, rlo = INFINITY, rhi = -INFINITY, flo = INFINITY, fhi = -INFINITY;
-                for (long k = 0; k < 4; k++) {
-                    double a = prof[wrap_index((long)floor(x_rise) + k0 + k, n)];
-                    double b = prof[wrap_index((long)ceil(x_fall) - k0 - k, n)];
-                    hr += a / 4.0;
-                    hf += b / 4.0;
-                    rlo = fmin(rlo, a);
-                    rhi = fmax(rhi, a);
-                    flo = fmin(flo, b);
-                    fhi = fmax(fhi, b);
-                }
-                /* only where the light inside the end is steady and bright: a short
-                 * on-phase there would put the "edge" at the wrong place */
-                if (!(hr >= 0.5 * bright && rhi - rlo <= 0.2 * hr))
-                    hr = 2.0 * level;
-                if (!(hf >= 0.5 * bright && fhi - flo <= 0.2 * hf))
-                    hf = 2.0 * level;
-                for (long j = (long)floor(x_rise) - k0; j < (long)floor(x_rise) + k0; j++) {
-                    double a = prof[wrap_index(j, n)], b = prof[wrap_index(j + 1, n)];
-                    if (a < 0.5 * hr && b >= 0.5 * hr) {
-                        x_rise = (double)j + (0.5 * hr - a) / fmax(b - a, 1e-300);
-                        break;
-                    }
-                }
-                for (long j = (long)ceil(x_fall) + k0; j > (long)ceil(x_fall) - k0; j--) {
-                    double a = prof[wrap_index(j, n)], b = prof[wrap_index(j - 1, n)];
-                    if (a < 0.5 * hf && b >= 0.5 * hf) {
-                        x_fall = (double)j - (0.5 * hf - a) / fmax(b - a, 1e-300);
-                        break;
-                    }
-                }
-                double arc = x_fall - x_rise;
-                arc = fmod(fmod(arc, (double)n) + (double)n, (double)n);
-                /* Only ends read on samples clear of the other sources' light: where most
-                 * of a bin's samples are crossed, its level is the few left, or theirs. */
-                int ends_clear = 1;
-                for (long d = -k0; d <= k0; d++) {
-                    size_t a = wrap_index((long)floor(x_rise) + d, n), b = wrap_index((long)floor(x_fall) + d, n);
-                    ends_clear &= 2 * profc[a] >= profv[a] && 2 * profc[b] >= profv[b];
-                }
-                info->lit_arc_deg = ends_clear ? arc * dphi : 0.0;
-                info->lit_arc_crossed = !ends_clear;
-                lit_lo = x_rise * dphi;
-            }
-            free(dark);
-        }
+    *inside = in;
+    return in / (double)nwin - (n > nwin ? outside / (double)(n - nwin) : 0);
+}
+
+/* The arc's bright level (ARC_BRIGHT_QUANTILE inside the window; the mean when no
+ * memory). */
+static double arc_bright_level(const double *prof, size_t n, size_t nwin, size_t win0, double inside)
+{
+    double *w = malloc(nwin * sizeof *w);
+    double bright = inside / (double)nwin;
+    if (w) {
+        for (size_t j = 0; j < nwin; j++)
+            w[j] = prof[wrap_index((long)win0 + (long)j, n)];
+        gsl_sort(w, 1, nwin);
+        bright = gsl_stats_quantile_from_sorted_data(w, 1, nwin, ARC_BRIGHT_QUANTILE);
+        free(w);
     }
-    /* A motor a little faster than --rpm says (slow drift) lights an arc longer than the
-     * nominal sweep, and that arc is then the measured sweep: use it for the window and
-     * the time axis. A shorter lit arc proves nothing (the light may be off at an end). */
+    return bright;
+}
+
+/* The edge height at one end: the mean of the ARC_END_SAMPLES samples from 'from' on
+ * (step +1 or -1) when that light is bright and steady, else the arc's own level. */
+static double arc_end_height(const double *prof, size_t n, long from, long step, double bright, double level)
+{
+    double h = 0, lo = INFINITY, hi = -INFINITY;
+    for (long k = 0; k < ARC_END_SAMPLES; k++) {
+        double a = prof[wrap_index(from + step * k, n)];
+        h += a / (double)ARC_END_SAMPLES;
+        lo = fmin(lo, a);
+        hi = fmax(hi, a);
+    }
+    /* only where the light inside the end is steady and bright: a short on-phase there
+     * would put the "edge" at the wrong place */
+    if (!(h >= ARC_END_MIN_BRIGHT * bright && hi - lo <= ARC_END_MAX_SPREAD * h))
+        h = 2.0 * level;
+    return h;
+}
+
+/* The first crossing of half of h going from dark to light, over 'count' samples from
+ * 'from' in direction step; x when there is none. */
+static double arc_end_crossing(const double *prof, size_t n, long from, long step, long count, double h, double x)
+{
+    for (long s = 0, j = from; s < count; s++, j += step) {
+        double a = prof[wrap_index(j, n)], b = prof[wrap_index(j + step, n)];
+        if (a < ARC_HALF_LEVEL * h && b >= ARC_HALF_LEVEL * h)
+            return (double)j + (double)step * ((ARC_HALF_LEVEL * h - a) / fmax(b - a, 1e-300));
+    }
+    return x;
+}
+
+/* Only ends read on samples clear of the other sources' light: where most of a bin's
+ * samples are crossed, its level is the few left, or theirs. */
+static int arc_ends_clear(const window_work *w, size_t n, double x_rise, double x_fall, long k0)
+{
+    int clear = 1;
+    for (long d = -k0; d <= k0; d++) {
+        size_t a = wrap_index((long)floor(x_rise) + d, n), b = wrap_index((long)floor(x_fall) + d, n);
+        clear &= 2 * w->profc[a] >= w->profv[a] && 2 * w->profc[b] >= w->profv[b];
+    }
+    return clear;
+}
+
+/* The lit arc's own extent, between the half-level crossings that bound the longest dark
+ * run of the folded profile (sub-sample by linear interpolation; the lobe blur is
+ * symmetric, so half-level crossings sit on the arc's true ends): info's lit arc and
+ * ambiguity; *lit_lo its lower end, deg. */
+static void lit_arc_measure(const window_work *w, const polar_grid *g, size_t win0, double inside, double fwhm,
+                            const polar_setup_options *o, polar_setup_info *info, double *lit_lo)
+{
+    size_t n = g->n, nwin = g->nwin;
+    const double *prof = w->prof;
+    unsigned char *dark = malloc(n);
+    if (!dark)
+        return;
+    double bright = arc_bright_level(prof, n, nwin, win0, inside);
+    double level = ARC_HALF_LEVEL * bright;
+    for (size_t j = 0; j < n; j++)
+        dark[j] = prof[j] < level;
+    /* Dark runs inside the window as long as the gap between the sweep's ends make the
+     * window's position ambiguous. */
+    long ist, ilen;
+    longest_run(dark, (long)win0 + 2, (long)(win0 + nwin) - 2, n, &ist, &ilen);
+    info->start_ambiguous = !o->start_angle_given && (double)ilen >= AMBIGUOUS_DARK_RUN * (double)(n - nwin);
+    long st, len;
+    longest_run(dark, 0, (long)(2 * n), n, &st, &len);
+    free(dark);
+    /* the dark run must hold the gap between the sweep's ends, not an off phase of the
+     * light inside the arc */
+    long gap_mid = (long)win0 + (long)nwin + (long)(n - nwin) / 2;
+    int holds_gap = len > 0 && ((gap_mid - st) % (long)n + (long)n) % (long)n < len;
+    if (!holds_gap || len >= (long)n)
+        return;
+    double pf = prof[wrap_index(st - 1, n)], pd = prof[wrap_index(st, n)];
+    double x_fall = (double)(st - 1) + (pf - level) / fmax(pf - pd, 1e-300);
+    long last = st + len - 1; /* last dark sample */
+    double qd = prof[wrap_index(last, n)], ql = prof[wrap_index(last + 1, n)];
+    double x_rise = (double)last + (level - qd) / fmax(ql - qd, 1e-300);
+    /* Refine each end at half of its own edge height (the light just inside the end,
+     * beyond the blur): a sine's ends sit anywhere on its swing. */
+    long k0 = (long)ceil(ARC_END_BLUR_FWHM * fwhm / g->dphi) + 1;
+    double hr = arc_end_height(prof, n, (long)floor(x_rise) + k0, 1, bright, level);
+    double hf = arc_end_height(prof, n, (long)ceil(x_fall) - k0, -1, bright, level);
+    x_rise = arc_end_crossing(prof, n, (long)floor(x_rise) - k0, 1, 2 * k0, hr, x_rise);
+    x_fall = arc_end_crossing(prof, n, (long)ceil(x_fall) + k0, -1, 2 * k0, hf, x_fall);
+    double arc = x_fall - x_rise;
+    arc = fmod(fmod(arc, (double)n) + (double)n, (double)n);
+    int ends_clear = arc_ends_clear(w, n, x_rise, x_fall, k0);
+    info->lit_arc_deg = ends_clear ? arc * g->dphi : 0.0;
+    info->lit_arc_crossed = !ends_clear;
+    *lit_lo = x_rise * g->dphi;
+}
+
+/* A motor a little faster than --rpm says (slow drift) lights an arc longer than the
+ * nominal sweep, and that arc is then the measured sweep: use it for the window and the
+ * time axis. A shorter lit arc proves nothing (the light may be off at an end). */
+static void fast_motor_apply(polar_grid *g, const sc_rotation *rot, const polar_setup_options *o, double fwhm,
+                             double lit_lo, double *lo_deg, polar_setup_info *info)
+{
     info->speed_scale = 1.0;
-    double fwhm = psf->angular_fwhm_deg;
-    if (!o->start_angle_given && info->lit_arc_deg > sweep + fmax(1.5 * dphi, 0.5 * fwhm) &&
-        info->lit_arc_deg < 1.03 * sweep && info->lit_arc_deg < P - 2 * dphi) {
-        info->speed_scale = info->lit_arc_deg / sweep;
-        nwin = (size_t)lround(info->lit_arc_deg / dphi);
-        p->nwin = nwin;
-        lo_deg = lit_lo;
-        info->start_angle_deg = rot->direction == SC_CCW ? lo_deg : lo_deg + (double)nwin * dphi;
-        info->start_angle_deg = fmod(info->start_angle_deg + 180.0 * P, P);
-        if (info->start_angle_deg > P / 2)
-            info->start_angle_deg -= P;
-    }
+    double lit = info->lit_arc_deg, sweep = g->sweep, dphi = g->dphi;
+    if (o->start_angle_given || !(lit > sweep + fmax(FAST_MOTOR_MIN_SAMPLES * dphi, FAST_MOTOR_MIN_FWHM * fwhm)) ||
+        !(lit < FAST_MOTOR_MAX_RATIO * sweep) || !(lit < g->P - 2 * dphi))
+        return;
+    info->speed_scale = lit / sweep;
+    g->nwin = (size_t)lround(lit / dphi);
+    *lo_deg = lit_lo;
+    info->start_angle_deg = window_start_angle(*lo_deg, g->nwin, dphi, rot, g->P);
+}
 
+/* The frame's start angle, where its sources agreed on one, replaces this source's own:
+ * the window moves to the period this source's own window lies on (the rows are read
+ * per lobe). */
+static void frame_start_apply(const polar_grid *g, const sc_rotation *rot, const polar_setup_options *o,
+                              double *lo_deg, polar_setup_info *info)
+{
     info->own_start_angle_deg = info->start_angle_deg;
-    if (o->frame_start_given && !o->start_angle_given && info->speed_scale == 1.0) {
-        double s0 = o->frame_start_deg;
-        /* on the period this source's own window lies on: the rows are read per lobe */
-        double lo_frame = rot->direction == SC_CCW ? s0 : s0 - (double)nwin * dphi;
-        lo_deg += fmod(fmod(lo_frame - lo_deg, P) + 1.5 * P, P) - 0.5 * P;
-        info->start_angle_deg = fmod(fmod(s0, P) + P, P);
-        if (info->start_angle_deg > P / 2)
-            info->start_angle_deg -= P;
-        info->frame_start_used = 1;
+    if (!o->frame_start_given || o->start_angle_given || info->speed_scale != 1.0)
+        return;
+    double P = g->P, s0 = o->frame_start_deg;
+    double lo_frame = rot->direction == SC_CCW ? s0 : s0 - (double)g->nwin * g->dphi;
+    *lo_deg += fmod(fmod(lo_frame - *lo_deg, P) + 1.5 * P, P) - 0.5 * P;
+    info->start_angle_deg = fmod(fmod(s0, P) + P, P);
+    if (info->start_angle_deg > P / 2)
+        info->start_angle_deg -= P;
+    info->frame_start_used = 1;
+}
+
+/* The rotation window: its lower edge *lo_deg and (in g) its length, and info's start
+ * angle, contrast, lit arc and speed. */
+static void window_estimate(const sc_image *frame, double fx, double fy, const sc_psf *psf, const sc_rotation *rot,
+                            const polar_setup_options *o, polar_grid *g, window_work *w, double *lo_deg,
+                            polar_setup_info *info)
+{
+    size_t win0 = window_first(frame, fx, fy, g, o, w);
+    win0 = window_without_others(fx, fy, g, rot, o, win0, w);
+    *lo_deg = window_edge(w->prof, g, win0);
+    if (o->start_angle_given) {
+        *lo_deg = rot->direction == SC_CCW ? rot->start_angle_deg
+                                           : rot->start_angle_deg - (double)g->nwin * g->dphi;
+        win0 = wrap_index(lround(*lo_deg / g->dphi), g->n);
     }
-    if (o->window_only) {
-        free(F);
-        free(Fv);
-        free(prof);
-        free(profc);
-        free(allv);
-        free(ol);
-        free(profv);
-        return SC_OK;
-    }
-    /* Put the window in the middle of the circle, its edges on sample boundaries: x[m]
-     * is the light of the bin [psi_ref + m dphi, psi_ref + (m + 1) dphi), and the frame is
-     * read again at the bin centres, every radius of the band. */
-    p->win0 = (n - nwin) / 2;
-    p->psi_ref_deg = lo_deg - (double)p->win0 * dphi;
-    info->window_lo_deg = lo_deg;
-    info->window_n = nwin;
-    sci_polar_resample_fine(frame, fx, fy, (double)r0, 1.0, nr, a0 + p->psi_ref_deg + 0.5 * dphi, dphi, nfull, F, Fv);
-    for (size_t i = 0; i < nr * nfull; i++)
-        F[i] = Fv[i] ? F[i] - o->background : 0;
-    /* Samples on another source's light: flagged 1 + its code (on the sensor, not this
-     * source's light). */
-    if (has_others(o, fx, fy)) {
-        /* the whole row: the fit reads the dark gap between the sweep's ends too */
-        size_t nw = nwin, on = 0, crossed = 0;
-        for (size_t q = 0; q < 4; q++)
-            for (size_t j = 0; j < n; j++) {
-                double ang = (a0 + p->psi_ref_deg + ((double)(q * n + j) + 0.5) * dphi) * M_PI / 180.0;
-                double ca = cos(ang), sa = sin(ang);
-                for (size_t i = 0; i < nr; i++) {
-                    unsigned char *v = &Fv[i * nfull + q * n + j];
-                    if (!*v)
-                        continue;
-                    double r = (double)(r0 + i);
-                    on++;
-                    int code = on_other_light(ol, nol, fx + r * ca, fy - r * sa, lo_deg, (double)nw * dphi, P);
-                    if (code) {
-                        *v = (unsigned char)(1 + code);
-                        crossed++;
-                    }
+    info->start_angle_deg = window_start_angle(*lo_deg, g->nwin, g->dphi, rot, g->P);
+    double inside;
+    info->arc_contrast = arc_contrast(w->prof, g->n, g->nwin, win0, &inside);
+    double lit_lo = 0;
+    if (info->arc_contrast > 0)
+        lit_arc_measure(w, g, win0, inside, psf->angular_fwhm_deg, o, info, &lit_lo);
+    fast_motor_apply(g, rot, o, psf->angular_fwhm_deg, lit_lo, lo_deg, info);
+    frame_start_apply(g, rot, o, lo_deg, info);
+}
+
+/* The frame read again at the bin centres, every radius of the band, less the background
+ * (0 off the sensor). */
+static void band_read(const sc_image *frame, double fx, double fy, const polar_grid *g, const polar_setup_options *o,
+                      double psi_ref_deg, window_work *w)
+{
+    sci_polar_resample_fine(frame, fx, fy, (double)g->r0, 1.0, g->nr, g->a0 + psi_ref_deg + 0.5 * g->dphi, g->dphi,
+                            g->nfull, w->F, w->Fv);
+    for (size_t i = 0; i < g->nr * g->nfull; i++)
+        w->F[i] = w->Fv[i] ? w->F[i] - o->background : 0;
+}
+
+/* Samples on another source's light: flagged 1 + its code (on the sensor, not this
+ * source's light); the whole row, as the fit reads the dark gap between the sweep's
+ * ends too. */
+static void band_flag_others(double fx, double fy, const polar_grid *g, double psi_ref_deg, double lo_deg,
+                             window_work *w, polar_setup_info *info)
+{
+    size_t n = g->n, nr = g->nr, nfull = g->nfull, on = 0, crossed = 0;
+    for (size_t q = 0; q < LOBES; q++)
+        for (size_t j = 0; j < n; j++) {
+            double ang = (g->a0 + psi_ref_deg + ((double)(q * n + j) + 0.5) * g->dphi) * M_PI / 180.0;
+            double ca = cos(ang), sa = sin(ang);
+            for (size_t i = 0; i < nr; i++) {
+                unsigned char *v = &w->Fv[i * nfull + q * n + j];
+                if (!*v)
+                    continue;
+                double r = (double)(g->r0 + i);
+                on++;
+                int code = on_other_light(w->ol, w->nol, fx + r * ca, fy - r * sa, lo_deg,
+                                          (double)g->nwin * g->dphi, g->P);
+                if (code) {
+                    *v = (unsigned char)(1 + code);
+                    crossed++;
                 }
             }
-        info->crossed_fraction = on ? (double)crossed / (double)on : 0;
-        info->lobe_samples = on;
-        info->crossed_samples = crossed;
-    }
+        }
+    info->crossed_fraction = on ? (double)crossed / (double)on : 0;
+    info->lobe_samples = on;
+    info->crossed_samples = crossed;
+}
 
-    /* Which part of the window lies on the sensor: samples valid at every radius. */
-    size_t margin = (size_t)ceil(3.0 * psf->angular_fwhm_deg / dphi) + 2;
-    memset(allv, 1, nfull);
+/* The longest part of the window on the sensor at every radius of one lobe, shrunk by
+ * the blur margin where the sensor edge cuts it: [*sub0, *sub0 + *subn) when longer than
+ * the best so far; 1 when the lobe holds the whole window and its margins. */
+static int lobe_window_on_sensor(const unsigned char *allv, const polar_grid *g, size_t q, size_t win0,
+                                 size_t margin, long *sub0, long *subn)
+{
+    long lo = (long)win0 - (long)margin, hi = (long)(win0 + g->nwin + margin);
+    long st, len;
+    longest_run(allv, (long)(q * g->n) + lo, (long)(q * g->n) + hi, g->nfull, &st, &len);
+    if (len == hi - lo)
+        return 1;
+    long a = st - (long)(q * g->n), b = a + len;
+    if (a > lo)
+        a += (long)margin;
+    if (b < hi)
+        b -= (long)margin;
+    if (a < (long)win0)
+        a = (long)win0;
+    if (b > (long)(win0 + g->nwin))
+        b = (long)(win0 + g->nwin);
+    if (b - a > *subn) {
+        *subn = b - a;
+        *sub0 = a;
+    }
+    return 0;
+}
+
+/* Which part of the window lies on the sensor (samples valid at every radius): p's
+ * window cut to it; 0 when too little is left to read. */
+static int window_on_sensor(polar_problem *p, const polar_grid *g, size_t margin, window_work *w,
+                            polar_setup_info *info)
+{
+    size_t nr = g->nr, nfull = g->nfull;
+    memset(w->allv, 1, nfull);
     for (size_t i = 0; i < nr; i++)
         for (size_t j = 0; j < nfull; j++)
-            allv[j] &= Fv[i * nfull + j] != 0;
-    long lo = (long)p->win0 - (long)margin, hi = (long)(p->win0 + nwin + margin);
+            w->allv[j] &= w->Fv[i * nfull + j] != 0;
     long sub0 = (long)p->win0, subn = 0;
-    int full = 0;
-    for (size_t q = 0; q < 4 && !full; q++) {
-        long st, len;
-        longest_run(allv, (long)(q * n) + lo, (long)(q * n) + hi, nfull, &st, &len);
-        full = len == hi - lo;
-        if (full)
-            break;
-        /* Shrink the run by the blur margin where the sensor edge cuts it. */
-        long a = st - (long)(q * n), b = a + len;
-        if (a > lo)
-            a += (long)margin;
-        if (b < hi)
-            b -= (long)margin;
-        if (a < (long)p->win0)
-            a = (long)p->win0;
-        if (b > (long)(p->win0 + nwin))
-            b = (long)(p->win0 + nwin);
-        if (b - a > subn) {
-            subn = b - a;
-            sub0 = a;
+    for (size_t q = 0; q < LOBES; q++)
+        if (lobe_window_on_sensor(w->allv, g, q, p->win0, margin, &sub0, &subn)) {
+            info->best_lobe_valid_fraction = 1.0;
+            return 1;
         }
-    }
-    if (!full) {
-        long need = (long)fmax(16.0, 0.05 * (double)nwin);
-        info->best_lobe_valid_fraction = (double)(subn > 0 ? subn : 0) / (double)nwin;
-        if (subn < need) {
-            free(F);
-            free(Fv);
-            free(prof);
-            free(profc);
-            free(allv);
-            free(ol);
-            free(profv);
-            return SC_OK; /* rows = 0: the caller refuses with the coverage */
-        }
-        p->win0 = (size_t)sub0;
-        p->nwin = (size_t)subn;
-        info->usable_fraction = (double)subn / (double)nwin;
-    } else {
-        info->best_lobe_valid_fraction = 1.0;
-    }
+    long need = (long)fmax(MIN_CUT_WINDOW_SAMPLES, MIN_CUT_WINDOW_FRACTION * (double)g->nwin);
+    info->best_lobe_valid_fraction = (double)(subn > 0 ? subn : 0) / (double)g->nwin;
+    if (subn < need)
+        return 0;
+    p->win0 = (size_t)sub0;
+    p->nwin = (size_t)subn;
+    info->usable_fraction = (double)subn / (double)g->nwin;
+    return 1;
+}
+
+static void rows_work_free(rows_work *rw)
+{
+    free(rw->spectra);
+    free(rw->rows);
+    free(rw->mrows);
+    free(rw->mdata);
+    free(rw->mclear);
+    free(rw->K);
+    free(rw->Ksnr);
+    free(rw->Kv);
+    fftw_free(rw->kb);
+    fftw_free(rw->hh);
+    fftw_free(rw->X);
+    memset(rw, 0, sizeof *rw);
+}
+
+/* p's arrays and the rows' working arrays; 0 when any is missing (out of memory). */
+static int rows_work_alloc(polar_problem *p, const polar_grid *g, int others, rows_work *rw)
+{
+    size_t n = g->n, nr = g->nr;
+    memset(rw, 0, sizeof *rw);
     p->G = calloc(p->nf, sizeof *p->G);
     p->G_frame = calloc(p->nf, sizeof *p->G_frame);
     p->h = calloc(n, sizeof *p->h);
     p->b = fftw_alloc_complex(p->nf);
     p->buf = fftw_alloc_real(n);
     p->spec = fftw_alloc_complex(p->nf);
-    double *K = sci_alloc_large(nr * n, sizeof *K);
-    double *Ksnr = malloc(nr * sizeof *Ksnr);
-    unsigned char *Kv = sci_alloc_large(nr * n, 1);
-    double *kb = fftw_alloc_real(n);
-    row_spectra *rows = calloc(4 * nr, sizeof *rows);
-    masked_row *mrows = has_others(o, fx, fy) ? calloc(4 * nr, sizeof *mrows) : NULL;
-    double *mdata = mrows ? sci_alloc_large(4 * nr * n, sizeof *mdata) : NULL;
-    unsigned char *mclear = mrows ? sci_alloc_large(2 * 4 * nr * n, 1) : NULL;
+    rw->K = sci_alloc_large(nr * n, sizeof *rw->K);
+    rw->Ksnr = malloc(nr * sizeof *rw->Ksnr);
+    rw->Kv = sci_alloc_large(nr * n, 1);
+    rw->kb = fftw_alloc_real(n);
+    rw->rows = calloc(LOBES * nr, sizeof *rw->rows);
+    rw->mrows = others ? calloc(LOBES * nr, sizeof *rw->mrows) : NULL;
+    rw->mdata = rw->mrows ? sci_alloc_large(LOBES * nr * n, sizeof *rw->mdata) : NULL;
+    rw->mclear = rw->mrows ? sci_alloc_large(2 * LOBES * nr * n, 1) : NULL;
     /* Every row's two spectra in one block (one allocation, huge pages when large); the
      * stride keeps each spectrum 64-byte aligned like the FFTW plan's own arrays. */
-    size_t stride = (p->nf + 3) & ~(size_t)3;
-    fftw_complex *spectra = sci_alloc_large(2 * 4 * nr * stride, sizeof *spectra);
-    fftw_complex *hh = fftw_alloc_complex(p->nf), *X = fftw_alloc_complex(p->nf);
-    sc_status result = SC_OK;
-    if (!p->G || !p->G_frame || !p->h || !p->b || !p->buf || !p->spec || !K || !Ksnr || !Kv || !kb || !rows || !spectra || !hh ||
-        !X || (has_others(o, fx, fy) && (!mrows || !mdata || !mclear))) {
-        result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-        goto done;
+    rw->stride = (p->nf + 3) & ~(size_t)3;
+    rw->spectra = sci_alloc_large(2 * LOBES * nr * rw->stride, sizeof *rw->spectra);
+    rw->hh = fftw_alloc_complex(p->nf);
+    rw->X = fftw_alloc_complex(p->nf);
+    return p->G && p->G_frame && p->h && p->b && p->buf && p->spec && rw->K && rw->Ksnr && rw->Kv && rw->kb &&
+           rw->rows && rw->spectra && rw->hh && rw->X && (!others || (rw->mrows && rw->mdata && rw->mclear));
+}
+
+/* The kernel of lobe qk, k[d] at angle offset d dphi, d in (-n/2, n/2] (sampled from
+ * kc - n/2 dphi), and each row's peak over the calibration's noise. */
+static void kernel_lobe_read(const sc_psf *psf, const polar_grid *g, size_t qk, rows_work *rw)
+{
+    size_t n = g->n;
+    sci_polar_resample_fine(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)g->r0, 1.0, g->nr,
+                            psf->lobe_angle_deg[qk] - (double)(n / 2) * g->dphi, g->dphi, n, rw->K, rw->Kv);
+    kernel_row_snr(rw->K, g->nr, n, (size_t)ceil(KERNEL_PEAK_HALF_FWHM * psf->angular_fwhm_deg / g->dphi) + 3,
+                   psf->lobe_snr, rw->Ksnr);
+}
+
+/* Row (q, i) of the frame is usable when the window and its margins lie on the sensor;
+ * *crossed gets its samples on other sources' light. */
+static int row_on_sensor(const unsigned char *Fvr, const polar_problem *p, const polar_grid *g, size_t q,
+                         size_t margin, size_t *crossed)
+{
+    size_t bad = 0, c = 0;
+    for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
+        bad += !Fvr[wrap_index((long)(q * g->n) + j, g->nfull)];
+    for (size_t j = 0; j < g->n; j++)
+        c += Fvr[q * g->n + j] >= 2;
+    *crossed = c;
+    return bad == 0;
+}
+
+/* Row (q, i) of the frame with kernel row i: its two spectra, and, when crossed by other
+ * sources' light, its masked row. 0 when the kernel row holds no light. */
+static int row_add(polar_problem *p, const polar_grid *g, const window_work *w, size_t q, size_t i, size_t crossed,
+                   rows_work *rw, size_t *nmasked, polar_setup_info *info)
+{
+    size_t n = g->n, nfull = g->nfull;
+    const unsigned char *Fvr = w->Fv + i * nfull;
+    const double *Fr = w->F + i * nfull + q * n;
+    double ksum = 0;
+    for (size_t j = 0; j < n; j++) {
+        rw->kb[wrap_index((long)j - (long)(n / 2), n)] = rw->K[i * n + j];
+        ksum += rw->K[i * n + j];
     }
-    sci_fftw_lock();
-    p->fwd = fftw_plan_dft_r2c_1d((int)n, p->buf, p->spec, FFTW_ESTIMATE);
-    p->inv = fftw_plan_dft_c2r_1d((int)n, p->spec, p->buf, FFTW_ESTIMATE);
-    sci_fftw_unlock();
+    if (!(ksum > 0))
+        return 0;
+    row_spectra *rs = &rw->rows[p->rows];
+    rs->K = rw->spectra + 2 * p->rows * rw->stride;
+    rs->D = rs->K + rw->stride;
+    rs->ksum = ksum;
+    rs->masked = crossed > 0;
+    rs->lobe = q;
+    rs->radius = i;
+    for (size_t j = 0; j < n; j++)
+        p->buf[j] = Fvr[q * n + j] >= 2 ? 0 : Fr[j];
+    if (crossed) {
+        masked_row *mr = &rw->mrows[*nmasked];
+        mr->d = rw->mdata + *nmasked * n;
+        mr->clear = rw->mclear + 2 * *nmasked * n;
+        mr->who = mr->clear + n;
+        for (size_t j = 0; j < n; j++) {
+            mr->d[j] = Fr[j];
+            mr->who[j] = Fvr[q * n + j] >= 2 ? (unsigned char)(Fvr[q * n + j] - 1) : 0;
+            mr->clear[j] = !mr->who[j];
+        }
+        (*nmasked)++;
+        info->crossed_rows++;
+    }
+    fftw_execute_dft_r2c(p->fwd, rw->kb, rs->K);
+    fftw_execute_dft_r2c(p->fwd, p->buf, rs->D);
+    p->rows++;
+    return 1;
+}
+
+/* The usable (lobe, radius) rows with their spectra. Samples on another source's light
+ * get zero weight (never mixed in): a row that has some is kept for its clear samples,
+ * fitted jointly with the rest (solve1d_mask.c). */
+static void rows_collect(polar_problem *p, const polar_grid *g, const sc_psf *psf, size_t margin,
+                         const window_work *w, rows_work *rw, size_t *nmasked, polar_setup_info *info)
+{
     int kernel_of = -1; /* which lobe's kernel K holds */
-    /* Samples on another source's light get zero weight (never mixed in): a row that has
-     * some is kept for its clear samples, fitted jointly with the rest (solve1d_mask.c). */
-    size_t nmasked = 0;
-    for (size_t q = 0; q < 4; q++) {
+    *nmasked = 0;
+    for (size_t q = 0; q < LOBES; q++) {
         /* The kernel of lobe q, or of the first measured lobe (the PSF's symmetry). */
-        size_t qk = (q < psf->lobe_count && psf->lobe_measured[q]) ? q : (size_t)qref;
-        int kernel_ready = kernel_of == (int)qk;
+        size_t qk = (q < psf->lobe_count && psf->lobe_measured[q]) ? q : g->qref;
         size_t used_here = 0;
-        for (size_t i = 0; i < nr; i++) {
-            const unsigned char *Fvr = Fv + i * nfull;
-            size_t bad = 0, crossed = 0;
-            for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
-                bad += !Fvr[wrap_index((long)(q * n) + j, nfull)];
-            for (size_t j = 0; j < n; j++)
-                crossed += Fvr[q * n + j] >= 2;
-            if (bad)
+        for (size_t i = 0; i < g->nr; i++) {
+            size_t crossed;
+            if (!row_on_sensor(w->Fv + i * g->nfull, p, g, q, margin, &crossed))
                 continue;
-            if (!kernel_ready) {
-                /* k[d] at angle offset d dphi, d in (-n/2, n/2]: sample from kc - n/2 dphi. */
-                sci_polar_resample_fine(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)r0, 1.0, nr,
-                                  psf->lobe_angle_deg[qk] - (double)(n / 2) * dphi, dphi, n, K, Kv);
+            if (kernel_of != (int)qk) {
+                kernel_lobe_read(psf, g, qk, rw);
                 kernel_of = (int)qk;
-                kernel_ready = 1;
-                kernel_row_snr(K, nr, n, (size_t)ceil(4.0 * psf->angular_fwhm_deg / dphi) + 3, psf->lobe_snr, Ksnr);
             }
             /* A kernel row barely over the calibration's noise adds that noise's flat
              * spectrum to |K(m)|^2 and so damps every fast component: leave it out. */
-            if (Ksnr[i] < MIN_KERNEL_ROW_SNR) {
+            if (rw->Ksnr[i] < MIN_KERNEL_ROW_SNR) {
                 info->faint_rows++;
                 continue;
             }
-            double ksum = 0;
-            for (size_t j = 0; j < n; j++) {
-                kb[wrap_index((long)j - (long)(n / 2), n)] = K[i * n + j];
-                ksum += K[i * n + j];
-            }
-            if (!(ksum > 0))
-                continue;
-            row_spectra *rs = &rows[p->rows];
-            rs->K = spectra + 2 * p->rows * stride;
-            rs->D = rs->K + stride;
-            rs->ksum = ksum;
-            rs->masked = crossed > 0;
-            rs->lobe = q;
-            rs->radius = i;
-            for (size_t j = 0; j < n; j++)
-                p->buf[j] = Fvr[q * n + j] >= 2 ? 0 : F[i * nfull + q * n + j];
-            if (crossed) {
-                masked_row *mr = &mrows[nmasked];
-                mr->d = mdata + nmasked * n;
-                mr->clear = mclear + 2 * nmasked * n;
-                mr->who = mr->clear + n;
-                for (size_t j = 0; j < n; j++) {
-                    mr->d[j] = F[i * nfull + q * n + j];
-                    mr->who[j] = Fvr[q * n + j] >= 2 ? (unsigned char)(Fvr[q * n + j] - 1) : 0;
-                    mr->clear[j] = !mr->who[j];
-                }
-                nmasked++;
-                info->crossed_rows++;
-            }
-            fftw_execute_dft_r2c(p->fwd, kb, rs->K);
-            fftw_execute_dft_r2c(p->fwd, p->buf, rs->D);
-            p->rows++;
-            used_here++;
+            used_here += (size_t)row_add(p, g, w, q, i, crossed, rw, nmasked, info);
         }
         info->lobes_used += used_here > 0;
     }
-    /* Rows wholly clear of the other sources' light, where there are any, read the whole
-     * sweep without any of it: the crossed rows are left out (their clear samples border
-     * light the masks bound only roughly). Without such rows the crossed ones are read on
-     * their clear samples. */
+}
+
+/* Rows wholly clear of the other sources' light, where there are any, read the whole
+ * sweep without any of it: the crossed rows are left out (their clear samples border
+ * light the masks bound only roughly). Without such rows the crossed ones are read on
+ * their clear samples. */
+static sc_status crossed_rows_resolve(polar_problem *p, rows_work *rw, size_t nmasked, const polar_setup_options *o,
+                                      polar_setup_info *info, sc_error *err)
+{
+    row_spectra *rows = rw->rows;
     if (p->rows > nmasked && nmasked > 0) {
         size_t kept = 0;
         for (size_t r = 0; r < p->rows; r++)
@@ -832,98 +1071,163 @@ sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const
         info->crossed_rows_dropped = nmasked;
         info->crossed_weighted_fraction = info->crossed_fraction;
         info->crossing_kept_fraction = 1.0;
-        nmasked = 0;
+        return SC_OK;
     }
-    if (p->rows > 0 && nmasked > 0) {
-        for (size_t r = 0, k = 0; r < p->rows; r++)
-            if (rows[r].masked) {
-                mrows[k].K = rows[r].K;
-                mrows[k].D = rows[r].D;
-                k++;
-            }
-        if ((result = masked_rows_solve(p, rows, mrows, nmasked, 1.0 / sqrt(o->row_weight), info, err)))
-            goto done;
+    if (p->rows == 0 || nmasked == 0)
+        return SC_OK;
+    for (size_t r = 0, k = 0; r < p->rows; r++)
+        if (rows[r].masked) {
+            rw->mrows[k].K = rows[r].K;
+            rw->mrows[k].D = rows[r].D;
+            k++;
+        }
+    return masked_rows_solve(p, rows, rw->mrows, nmasked, 1.0 / sqrt(o->row_weight), info, err);
+}
+
+/* The first estimate X = b / G (a ridge of FIRST_PASS_RIDGE of G's peak). */
+static void first_estimate(const polar_problem *p, fftw_complex *X)
+{
+    double gmax = 0;
+    for (size_t m = 0; m < p->nf; m++)
+        gmax = fmax(gmax, p->G[m]);
+    for (size_t m = 0; m < p->nf; m++)
+        X[m] = p->b[m] / (p->G[m] + FIRST_PASS_RIDGE * gmax + 1e-300);
+}
+
+/* A row's weight: the frame's noise, or (reweighted) its own residual variance against
+ * X (Parseval over its spectrum), floored at MIN_ROW_VARIANCE of the frame's. */
+static double row_weight(const polar_problem *p, const row_spectra *rs, const fftw_complex *X, double frame_weight)
+{
+    if (!X)
+        return frame_weight;
+    double e2 = 0;
+    for (size_t m = 0; m < p->nf; m++) {
+        double mult = (m == 0 || m == p->nf - 1) ? 1.0 : 2.0;
+        fftw_complex d = rs->D[m] - rs->K[m] * X[m];
+        e2 += mult * (creal(d) * creal(d) + cimag(d) * cimag(d));
     }
-    if (p->rows == 0)
+    double var = e2 / ((double)p->n * (double)p->n);
+    return 1.0 / fmax(var, MIN_ROW_VARIANCE / frame_weight);
+}
+
+/* G, b and the impulse response's sum over the rows with their weights; the weighted
+ * square of the kernel sums is returned. */
+static double normal_accumulate(polar_problem *p, rows_work *rw, const fftw_complex *X, double frame_weight)
+{
+    memset(p->G, 0, p->nf * sizeof *p->G);
+    memset(p->b, 0, p->nf * sizeof *p->b);
+    memset(rw->hh, 0, p->nf * sizeof *rw->hh);
+    double wsum = 0;
+    for (size_t r = 0; r < p->rows; r++) {
+        row_spectra *rs = &rw->rows[r];
+        double w = row_weight(p, rs, X, frame_weight);
+        rs->weight = w;
+        for (size_t m = 0; m < p->nf; m++) {
+            double a = creal(rs->K[m]), c = cimag(rs->K[m]);
+            p->G[m] += w * (a * a + c * c);
+            p->b[m] += w * conj(rs->K[m]) * rs->D[m];
+            rw->hh[m] += w * rs->ksum * rs->K[m];
+        }
+        wsum += w * rs->ksum * rs->ksum;
+    }
+    return wsum;
+}
+
+/* Weights: one pass with the frame's noise, then each row's own residual variance, which
+ * holds the shot noise of its lit pixels.
+ * The kernel is the calibration image's lobe with its noise: |K|^2 carries that noise's
+ * power on top of the lobe's, while b = sum w K' D holds only the lobe's (the kernel's
+ * noise is independent of the frame's). So b / G returns a component at m with
+ * G_lobe(m) / G(m) of its amplitude: on the paper rig (calibration averaged over 16
+ * exposures) a 300 kHz sine came back at 0.88, 1.05 with a noise-free calibration (issue
+ * 12). The recovery keeps G (dividing by the difference would amplify the noise where the
+ * lobe is below it); the floor is kept for the transfer the probes and the limit
+ * measure. */
+static void normal_equations(polar_problem *p, rows_work *rw, const polar_setup_options *o)
+{
+    normal_accumulate(p, rw, NULL, o->row_weight);
+    first_estimate(p, rw->X);
+    memcpy(p->G_frame, p->G, p->nf * sizeof *p->G);
+    double wsum = normal_accumulate(p, rw, rw->X, o->row_weight);
+    double *acc = malloc(2 * p->nf * sizeof *acc);
+    if (acc)
+        p->kernel_noise_floor = kernel_noise_floor(rw->rows, p->rows, p->nf, acc, acc + p->nf);
+    free(acc);
+    if (wsum > 0) {
+        for (size_t m = 0; m < p->nf; m++)
+            p->spec[m] = rw->hh[m] / wsum / (double)p->n;
+        fftw_execute_dft_c2r(p->inv, p->spec, p->h);
+    }
+}
+
+/* The rows and the normal equations of a problem whose window is set. */
+static sc_status rows_build(polar_problem *p, const polar_grid *g, const sc_psf *psf, const polar_setup_options *o,
+                            size_t margin, const window_work *w, polar_setup_info *info, sc_error *err)
+{
+    rows_work rw;
+    sc_status result = SC_OK;
+    if (!rows_work_alloc(p, g, w->others, &rw)) {
+        result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
-    /* Weights: one pass with the frame's noise, then each row's own residual variance
-     * (Parseval over its spectrum), which holds the shot noise of its lit pixels. */
-    for (int pass = 0; pass < 2; pass++) {
-        double gmax = 0;
-        if (pass == 1) {
-            for (size_t m = 0; m < p->nf; m++)
-                gmax = fmax(gmax, p->G[m]);
-            for (size_t m = 0; m < p->nf; m++)
-                X[m] = p->b[m] / (p->G[m] + 1e-6 * gmax + 1e-300);
-        }
-        if (pass == 1)
-            memcpy(p->G_frame, p->G, p->nf * sizeof *p->G);
-        memset(p->G, 0, p->nf * sizeof *p->G);
-        memset(p->b, 0, p->nf * sizeof *p->b);
-        memset(hh, 0, p->nf * sizeof *hh);
-        double wsum = 0;
-        for (size_t r = 0; r < p->rows; r++) {
-            const row_spectra *rs = &rows[r];
-            double w = o->row_weight;
-            if (pass == 1) {
-                double e2 = 0;
-                for (size_t m = 0; m < p->nf; m++) {
-                    double mult = (m == 0 || m == p->nf - 1) ? 1.0 : 2.0;
-                    fftw_complex d = rs->D[m] - rs->K[m] * X[m];
-                    e2 += mult * (creal(d) * creal(d) + cimag(d) * cimag(d));
-                }
-                double var = e2 / ((double)n * (double)n);
-                w = 1.0 / fmax(var, 0.25 / o->row_weight);
-            }
-            rows[r].weight = w;
-            for (size_t m = 0; m < p->nf; m++) {
-                double a = creal(rs->K[m]), c = cimag(rs->K[m]);
-                p->G[m] += w * (a * a + c * c);
-                p->b[m] += w * conj(rs->K[m]) * rs->D[m];
-                hh[m] += w * rs->ksum * rs->K[m];
-            }
-            wsum += w * rs->ksum * rs->ksum;
-        }
-        /* The kernel is the calibration image's lobe with its noise: |K|^2 carries that
-         * noise's power on top of the lobe's, while b = sum w K' D holds only the lobe's
-         * (the kernel's noise is independent of the frame's). So b / G returns a
-         * component at m with G_lobe(m) / G(m) of its amplitude: on the paper rig
-         * (calibration averaged over 16 exposures) a 300 kHz sine came back at 0.88, 1.05
-         * with a noise-free calibration (issue 12). The recovery keeps G (dividing by the
-         * difference would amplify the noise where the lobe is below it); the floor is
-         * kept for the transfer the probes and the limit measure. */
-        if (pass == 1) {
-            double *acc = malloc(2 * p->nf * sizeof *acc);
-            if (acc)
-                p->kernel_noise_floor = kernel_noise_floor(rows, p->rows, p->nf, acc, acc + p->nf);
-            free(acc);
-        }
-        if (pass == 1 && wsum > 0) {
-            for (size_t m = 0; m < p->nf; m++)
-                p->spec[m] = hh[m] / wsum / (double)n;
-            fftw_execute_dft_c2r(p->inv, p->spec, p->h);
-        }
     }
+    sci_fftw_lock();
+    p->fwd = fftw_plan_dft_r2c_1d((int)g->n, p->buf, p->spec, FFTW_ESTIMATE);
+    p->inv = fftw_plan_dft_c2r_1d((int)g->n, p->spec, p->buf, FFTW_ESTIMATE);
+    sci_fftw_unlock();
+    size_t nmasked;
+    rows_collect(p, g, psf, margin, w, &rw, &nmasked, info);
+    if ((result = crossed_rows_resolve(p, &rw, nmasked, o, info, err)))
+        goto done;
+    if (p->rows > 0)
+        normal_equations(p, &rw, o);
 done:
-    free(spectra);
-    free(rows);
-    free(mrows);
-    free(mdata);
-    free(mclear);
-    free(F);
-    free(Fv);
-    free(prof);
-    free(profc);
-    free(allv);
-    free(ol);
-    free(profv);
-    free(K);
-    free(Ksnr);
-    free(Kv);
-    fftw_free(kb);
-    fftw_free(hh);
-    fftw_free(X);
-    if (result)
-        polar_problem_free(p);
+    rows_work_free(&rw);
     return result;
+}
+
+sc_status polar_problem_build(const sc_image *frame, double fx, double fy, const sc_psf *psf,
+                              const sc_rotation *rot, const polar_setup_options *o,
+                              polar_problem *p, polar_setup_info *info, sc_error *err)
+{
+    memset(p, 0, sizeof *p);
+    memset(info, 0, sizeof *info);
+    polar_grid g = {0};
+    sc_status st = grid_choose(psf, rot, o, &g, err);
+    if (st)
+        return st;
+    p->n = g.n;
+    p->nf = g.n / 2 + 1;
+    p->dphi_deg = g.dphi;
+    p->lobe_fwhm_deg = psf->angular_fwhm_deg;
+    p->nwin = g.nwin;
+    info->sweep_exceeds_period = g.sweep > g.P;
+    info->usable_fraction = 1.0;
+    int others = has_others(o, fx, fy);
+    window_work w;
+    if ((st = memory_check(&g, o, others, err)) || (st = window_work_alloc(&w, &g, o, fx, fy, others, err)))
+        return st;
+    double lo_deg;
+    window_estimate(frame, fx, fy, psf, rot, o, &g, &w, &lo_deg, info);
+    p->nwin = g.nwin;
+    if (o->window_only) {
+        window_work_free(&w);
+        return SC_OK;
+    }
+    /* Put the window in the middle of the circle, its edges on sample boundaries: x[m]
+     * is the light of the bin [psi_ref + m dphi, psi_ref + (m + 1) dphi). */
+    p->win0 = (g.n - g.nwin) / 2;
+    p->psi_ref_deg = lo_deg - (double)p->win0 * g.dphi;
+    info->window_lo_deg = lo_deg;
+    info->window_n = g.nwin;
+    band_read(frame, fx, fy, &g, o, p->psi_ref_deg, &w);
+    if (others)
+        band_flag_others(fx, fy, &g, p->psi_ref_deg, lo_deg, &w, info);
+    size_t margin = (size_t)ceil(EDGE_MARGIN_FWHM * psf->angular_fwhm_deg / g.dphi) + 2;
+    /* rows = 0 when too little lies on the sensor: the caller refuses with the coverage */
+    if (window_on_sensor(p, &g, margin, &w, info))
+        st = rows_build(p, &g, psf, o, margin, &w, info, err);
+    window_work_free(&w);
+    if (st)
+        polar_problem_free(p);
+    return st;
 }
