@@ -359,8 +359,9 @@ static int profile(const char *solver, size_t iters, size_t threads)
     render(&frame, truth, &dict);
     point pt = solve(&frame, &dict, truth, strcmp(solver, "fista") == 0 ? SC_SOLVER_FISTA : SC_SOLVER_ADMM,
                      iters, threads, 0);
-    printf("%s %zu iterations, %zu threads: %.3f s (%.2f ms per iteration), PSNR %.2f dB, objective %.6g\n",
-           solver, iters, threads, pt.seconds, 1e3 * pt.seconds / (double)iters, pt.psnr, pt.objective);
+    printf("%s %zu iterations, %zu threads: %.3f s wall, %.3f CPU s (%.2f CPU ms per iteration), PSNR %.2f dB, "
+           "objective %.6g\n",
+           solver, iters, threads, pt.seconds, pt.cpu, 1e3 * pt.cpu / (double)iters, pt.psnr, pt.objective);
     free(truth), free(frame.data);
     sc_psfdict_free(&dict);
     return 0;

@@ -75,8 +75,8 @@ sc_status sc_solver_parse(const char *text, sc_solver *out, sc_error *err)
 size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *dict, sc_solver solver)
 {
     size_t r = dict->radius, n = dict->count;
-    size_t wp = sci_solve2d_good_size(width + (r < width ? r : width - 1));
-    size_t hp = sci_solve2d_good_size(height + (r < height ? r : height - 1));
+    size_t wp = sci_solve2d_good_size(width + (r < width ? r : width - 1), 1);
+    size_t hp = sci_solve2d_good_size(height + (r < height ? r : height - 1), 0);
     double pf = (double)hp * (double)(2 * (wp / 2 + 1)); /* floats per padded frame */
     double s = (double)width * (double)height;
     double fl = sizeof(float);

@@ -17,14 +17,14 @@ double sci_now_seconds(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-size_t sci_solve2d_good_size(size_t m)
+size_t sci_solve2d_good_size(size_t m, int even)
 {
     for (size_t n = m < 2 ? 2 : m;; n++) {
+        if (even && n % 2) continue;
         size_t r = n;
         while (r % 2 == 0) r /= 2;
         while (r % 3 == 0) r /= 3;
         while (r % 5 == 0) r /= 5;
-        while (r % 7 == 0) r /= 7;
         if (r == 1) return n;
     }
 }
@@ -163,8 +163,8 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     op->mh = height;
     op->n = dict->count;
     op->threads = threads < 1 ? 1 : threads;
-    op->wp = sci_solve2d_good_size(width + (r < width ? r : width - 1));
-    op->hp = sci_solve2d_good_size(height + (r < height ? r : height - 1));
+    op->wp = sci_solve2d_good_size(width + (r < width ? r : width - 1), 1);
+    op->hp = sci_solve2d_good_size(height + (r < height ? r : height - 1), 0);
     op->wr = 2 * (op->wp / 2 + 1);
     op->fc = op->hp * (op->wp / 2 + 1);
     op->frame_floats = op->hp * op->wr;

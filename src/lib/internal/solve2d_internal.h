@@ -44,8 +44,11 @@ struct sc_video_op {
  * n x 128 floats (16 KiB at n = 32) stay in cache. */
 enum { SC_VIDEO_DCT_COLS = 128 };
 
-/* Padded size for m sensor pixels and kernel reach r: smallest 2^a 3^b 5^c 7^d >= m + r. */
-size_t sci_solve2d_good_size(size_t m);
+/* Padded size for m = sensor pixels + kernel reach: the smallest 2^a 3^b 5^c >= m, even
+ * when asked (the r2c dimension). Factors of 7 and odd r2c lengths run FFTW's slower
+ * codelets: a 144 x 189 x 32 r2c/c2r pair takes 14.8 ms, 144 x 192 x 32 8.5 ms (FFTW 3.3.10,
+ * FFTW_ESTIMATE, one thread). */
+size_t sci_solve2d_good_size(size_t m, int even);
 /* Switches the table to DCT mode (irreversible); plans the block DCTs. Returns 0, or -1
  * when FFTW cannot plan them (the operator is then unchanged). */
 int sci_video_op_to_dct(sc_video_op *op);
