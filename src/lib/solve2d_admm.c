@@ -326,12 +326,18 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
         double st = sin(SC_PI * (double)j / (2.0 * (double)n));
         a.lt[j] = 4 * st * st;
     }
-    /* Penalties: rho_u matches the data term's curvature (2); rho_w and rho_d match the
-     * mean per-frame share of M^T M's largest eigenvalue, L / (2N). */
+    /* Penalties: rho_u on the data term's curvature (2) and rho_d on the mean per-frame
+     * share of M^T M's largest eigenvalue, L / (2N), both times s; the data and the
+     * non-negativity splits get twice that. Measured on analysis/video.md's scene
+     * (over-relaxed, s = 0.02), against all four at the base value: 100 iterations 32.13
+     * dB (objective 0.5961) instead of 32.06 (0.5991), 200 iterations 32.19 dB (0.5922)
+     * instead of 32.13 (0.5933); x 4 instead of x 2: 32.13 dB at 100; rho_d x 2 as well
+     * (the same as s = 0.04): 32.07 dB at 100. */
     double scale = p->rho > 0 ? p->rho : 0.02; /* tuned with the scale-free default weights (tests/test_solve2d: 0.01..0.05 within 0.5 %) */
-    a.rho_u = 2.0 * scale;
-    a.rho_w = a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
-    out->rho = a.rho_w;
+    a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
+    a.rho_u = 2.0 * 2.0 * scale;
+    a.rho_w = 2.0 * a.rho_d;
+    out->rho = a.rho_d;
     a.alpha = (float)(p->relaxation > 0 ? p->relaxation : SC_SOLVE2D_RELAXATION);
     if (sci_video_op_to_dct(op)) {
         admm_free(&a, mframe);
