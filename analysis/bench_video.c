@@ -30,7 +30,7 @@ static double cpu_seconds(void);
 
 static size_t W = 160, H = 120, N = 32;
 
-static void render(sc_image *frame, float *truth, sc_psfdict *dict)
+static void render(sc_image *frame, float *truth, sc_psfdict *dict, unsigned long seed)
 {
     sc_image k;
     vt_star_kernel(&k, 49, 20.0, 0.25, 5.0);
@@ -58,6 +58,7 @@ static void render(sc_image *frame, float *truth, sc_psfdict *dict)
     frame->data = malloc(W * H * sizeof(float));
     sc_video_op_forward(op, x, frame->data);
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, seed); /* 0: GSL's default seed */
     for (size_t i = 0; i < W * H; i++) frame->data[i] += (float)gsl_ran_gaussian(rng, 0.002);
     gsl_rng_free(rng);
     sc_video_op_free(op);
@@ -175,17 +176,21 @@ enum { REPS = 3 };
 
 static const char *solver_label(int s) { return s == 1 ? "fista" : s == 2 ? "admm (plain)" : "admm"; }
 
-static void report_reach(const char *what, const point *pts, size_t np, int solver, const point *ref)
+/* The first point of the solver at or past the reference's PSNR minus tol (dB) and at or
+ * below its objective: the first point, not an interpolated crossing (an upper bound of
+ * the time). */
+static void report_reach(const char *what, const point *pts, size_t np, int solver, const point *ref, double tol)
 {
     int hit_psnr = 0, hit_obj = 0;
     for (size_t i = 0; i < np; i++) {
         if (pts[i].solver != solver) continue;
-        if (!hit_psnr && pts[i].psnr >= ref->psnr) {
-            printf("%s reaches FISTA 2000's PSNR at %zu iterations in %.3f CPU s: %.1fx sooner.\n", what,
-                   pts[i].iterations, pts[i].cpu, ref->cpu / pts[i].cpu);
+        if (!hit_psnr && pts[i].psnr >= ref->psnr - tol) {
+            printf("%s reaches FISTA 2000's PSNR%s at %zu iterations (%.2f dB) in %.3f CPU s: %.1fx sooner.\n",
+                   what, tol > 0 ? " minus the tolerance" : "", pts[i].iterations, pts[i].psnr, pts[i].cpu,
+                   ref->cpu / pts[i].cpu);
             hit_psnr = 1;
         }
-        if (!hit_obj && pts[i].objective <= ref->objective) {
+        if (tol == 0 && !hit_obj && pts[i].objective <= ref->objective) {
             printf("%s reaches FISTA 2000's objective at %zu iterations in %.3f CPU s: %.1fx sooner.\n", what,
                    pts[i].iterations, pts[i].cpu, ref->cpu / pts[i].cpu);
             hit_obj = 1;
@@ -196,9 +201,33 @@ static void report_reach(const char *what, const point *pts, size_t np, int solv
     for (size_t i = 0; i < np; i++)
         if (pts[i].solver == solver && pts[i].psnr > best) best = pts[i].psnr, at = pts[i].iterations;
     if (!hit_psnr)
-        printf("%s does not reach FISTA 2000's PSNR within its last point (best %.2f dB at %zu iterations).\n",
-               what, best, at);
-    if (!hit_obj) printf("%s does not reach FISTA 2000's objective within its last point.\n", what);
+        printf("%s does not reach FISTA 2000's PSNR%s within its last point (best %.2f dB at %zu iterations).\n",
+               what, tol > 0 ? " minus the tolerance" : "", best, at);
+    if (tol == 0 && !hit_obj) printf("%s does not reach FISTA 2000's objective within its last point.\n", what);
+}
+
+/* The spread of the PSNR over noise draws: the converged ADMM (300 iterations) on SEEDS
+ * renderings that differ only in the noise's seed. A PSNR difference below it is not a
+ * difference in quality this scene can show. */
+enum { SEEDS = 5 };
+
+static double noise_spread(void)
+{
+    double ps[SEEDS], mean = 0, var = 0, lo = 1e30, hi = -1e30;
+    for (unsigned long sd = 0; sd < SEEDS; sd++) {
+        sc_image frame;
+        float *truth = malloc(W * H * N * sizeof(float));
+        sc_psfdict dict;
+        render(&frame, truth, &dict, sd);
+        ps[sd] = solve(&frame, &dict, truth, SC_SOLVER_ADMM, 300, 1, 0).psnr;
+        free(truth), free(frame.data);
+        sc_psfdict_free(&dict);
+        mean += ps[sd] / SEEDS, lo = fmin(lo, ps[sd]), hi = fmax(hi, ps[sd]);
+    }
+    for (int i = 0; i < SEEDS; i++) var += (ps[i] - mean) * (ps[i] - mean) / (SEEDS - 1);
+    printf("Noise draws (ADMM 300 iterations, %d noise seeds, the same scene): PSNR %.3f..%.3f dB, "
+           "standard deviation %.3f dB.\n", SEEDS, lo, hi, sqrt(var));
+    return sqrt(var);
 }
 
 static int scene(const char *png_psnr, const char *png_motion)
@@ -206,8 +235,8 @@ static int scene(const char *png_psnr, const char *png_motion)
     sc_image frame;
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
-    render(&frame, truth, &dict);
-    size_t ai[] = {10, 20, 30, 40, 60, 80, 120, 160, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
+    render(&frame, truth, &dict, 0);
+    size_t ai[] = {10, 20, 30, 40, 60, 80, 100, 120, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
     size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0], npl = sizeof pi / sizeof pi[0];
     size_t np = na + nf + npl;
     point pts[32];
@@ -256,8 +285,15 @@ static int scene(const char *png_psnr, const char *png_motion)
     point f2000 = pts[na + nf - 1];
     printf("\nFISTA 2000 iterations: %.2f dB, motion correlation %.3f, objective %.6g, in %.2f CPU s.\n", f2000.psnr,
            f2000.motion, f2000.objective, f2000.cpu);
-    report_reach("ADMM (relaxation 1.8)", pts, np, 0, &f2000);
-    report_reach("Plain ADMM", pts, np, 2, &f2000);
+    report_reach("ADMM (relaxation 1.8)", pts, np, 0, &f2000, 0);
+    report_reach("Plain ADMM", pts, np, 2, &f2000, 0);
+    double sd = noise_spread();
+    double tols[2] = {sd, 0.1};
+    for (int i = 0; i < 2; i++) {
+        printf("Tolerance %.3f dB (%.1f standard deviations of the noise draws' PSNR):\n", tols[i], tols[i] / sd);
+        report_reach("ADMM (relaxation 1.8)", pts, np, 0, &f2000, tols[i]);
+        report_reach("Plain ADMM", pts, np, 2, &f2000, tols[i]);
+    }
     plot(png_psnr, pts, na + nf, 0);
     plot(png_motion, pts, na + nf, 1);
     free(truth), free(frame.data);
@@ -321,7 +357,7 @@ static int threads(void)
     sc_image frame;
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
-    render(&frame, truth, &dict);
+    render(&frame, truth, &dict, 0);
     enum { TREPS = 7 };
     double t1[TREPS], t2[TREPS], cpu[2] = {0, 0}, wall[2] = {0, 0};
     for (int rep = 0; rep < TREPS; rep++) {
@@ -356,7 +392,7 @@ static int profile(const char *solver, size_t iters, size_t threads)
     sc_image frame;
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
-    render(&frame, truth, &dict);
+    render(&frame, truth, &dict, 0);
     point pt = solve(&frame, &dict, truth, strcmp(solver, "fista") == 0 ? SC_SOLVER_FISTA : SC_SOLVER_ADMM,
                      iters, threads, 0);
     printf("%s %zu iterations, %zu threads: %.3f s wall, %.3f CPU s (%.2f CPU ms per iteration), PSNR %.2f dB, "

@@ -73,7 +73,7 @@ typedef struct sc_solve2d_params {
     double tolerance;        /* stop when the objective changes by less than this, relative,
                                 between two evaluations; 0 = run max_iterations */
     size_t check_every;      /* objective evaluated every this many iterations (default 10) */
-    double rho;              /* ADMM penalty scale s: rho_u = 2 s, rho_w = rho_d = s L / (2N);
+    double rho;              /* ADMM penalty scale s: rho_u = 4 s, rho_w = s L / N, rho_d = s L / (2N);
                                 0 = automatic (0.02, tuned on the test scenes) */
     double relaxation;       /* ADMM over-relaxation alpha in (0, 2): A x replaced by
                                 alpha A x + (1 - alpha) z in the split updates (Boyd et al.
