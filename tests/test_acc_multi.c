@@ -11,7 +11,9 @@
  * and nothing else; the recovery of every LED, with the samples on the other LEDs' light
  * at zero weight, gives the fundamental within 0.5 %, percent flicker within 3 points,
  * flicker index within 0.03 and a square's duty within 3 points. Where arcs cross, the
- * crossing note is there and says how much of the sweep was read. (At the last stop every
+ * crossing note is there and says how much of the sweep was read; where it says a part is
+ * lost, the figures agree with each other and with the span of the signal (scene (a) must
+ * produce that clause; a lone LED gets no crossing note at all). (At the last stop every
  * crossed LED here read the whole sweep; since the Lanczos resampling of issue 12, (a)'s blue
  * and green lose 61 % and 48 % of it to masked light, still within the tolerances above:
  * an open point of issue 11.) */
@@ -39,7 +41,34 @@ static void sources_are_the_leds(acc_run *run, int frame_only)
     }
 }
 
-static void multi(const char *path, unsigned long seed, int expect_crossing, const char *const labels[])
+/* The crossing note's sweep-lost clause ("U % of the sweep is seen on none of the clear
+ * ones, so only its longest clear part is read: L % of the sweep lost"): U is a part of
+ * the sweep, L at least U and under the 75 % past which the source is refused, and the
+ * signal covers the rest: its span is 100 - L % of the sweep (less the few samples the
+ * recovery trims at each end). Returns 1 when the note has the clause. */
+static int check_lost_clause(const acc_facts *f, size_t led, const char *note, const sc_signal *sig,
+                             double exposure_s)
+{
+    const char *clause = strstr(note, " % of the sweep is seen on none of the clear ones");
+    if (!clause)
+        return 0;
+    const char *u = clause, *l = strstr(note, "is read: ");
+    while (u > note && (u[-1] == '.' || (u[-1] >= '0' && u[-1] <= '9')))
+        u--;
+    double unseen = strtod(u, NULL), lost = l ? strtod(l + 9, NULL) : NAN;
+    CHECK(unseen > 0 && unseen < 75, "%s: LED %zu: %.1f %% of the sweep unseen: not a part of it", f->name, led,
+          unseen);
+    CHECK(lost >= unseen - 0.05 && lost < 75, "%s: LED %zu: %.1f %% lost, %.1f %% unseen", f->name, led, lost,
+          unseen);
+    double read = 100.0 * (double)sig->n / (sig->sample_rate_hz * exposure_s);
+    CHECK(read <= 100.0 - lost + 0.5 && read >= 100.0 - lost - 5.0,
+          "%s: LED %zu: the note reads %.1f %% of the sweep, the signal spans %.1f %%", f->name, led, 100.0 - lost,
+          read);
+    return 1;
+}
+
+static void multi(const char *path, unsigned long seed, int expect_crossing, int expect_lost,
+                  const char *const labels[])
 {
     acc_run *run = acc_prepare(path, seed);
     if (!run)
@@ -63,6 +92,7 @@ static void multi(const char *path, unsigned long seed, int expect_crossing, con
     sc_recover_options_init(&o);
     o.others = pts;
     o.n_others = n;
+    int lost_clauses = 0;
     for (size_t i = 0; i < f->source_count; i++) {
         acc_result res;
         acc_recover(run, i, &o, &res);
@@ -75,6 +105,11 @@ static void multi(const char *path, unsigned long seed, int expect_crossing, con
             /* the note says how much of the sweep was read: all of it, or the part lost */
             whole |= strstr(note, "crossing arcs") != NULL &&
                      (strstr(note, "(0 % of it lost)") != NULL || strstr(note, "% of the sweep lost") != NULL);
+            if (strstr(note, "crossing arcs"))
+                lost_clauses += check_lost_clause(f, i, note, &res.signal, f->user_rotation.exposure_s);
+            /* a lamp alone has nothing to cross */
+            CHECK(f->source_count > 1 || strstr(note, "crossing arcs") == NULL, "%s: the only LED: %s", f->name,
+                  note);
         }
         if (res.ok) {
             pass &= acc_check_f0(run, &res, 5e-3);
@@ -92,6 +127,10 @@ static void multi(const char *path, unsigned long seed, int expect_crossing, con
             acc_diagnose(run, &res, pass ? NULL : "a check failed");
         acc_result_free(&res);
     }
+    /* the produce case of the sweep-lost clause (scene (a), where blue's and green's
+     * arcs are crossed over part of the sweep on every lobe) */
+    if (expect_lost)
+        CHECK(lost_clauses > 0, "%s: no LED's crossing note says a part of the sweep is lost", f->name);
     acc_sim_free(run);
 }
 
@@ -103,9 +142,9 @@ int main(void)
     static const char *const same[] = {"(c) green, 4 kHz sine 50 %", "(c) green 60 px away, 2.5 kHz square 30 %"};
     static const char *const satdc[] = {"(d) red, 5 kHz square 30 %", "(d) blue, 3 kHz sine 40 %",
                                         "(d) white, 2 kHz sine 30 %"};
-    multi("tests/scenes/multi-rgbw.json", 5, 1, rgbw);
-    multi("tests/scenes/multi-corner-white.json", 5, 0, corner);
-    multi("tests/scenes/multi-same-colour.json", 5, 1, same);
-    multi("tests/scenes/multi-satdc.json", 5, 0, satdc);
+    multi("tests/scenes/multi-rgbw.json", 5, 1, 1, rgbw);
+    multi("tests/scenes/multi-corner-white.json", 5, 0, 0, corner);
+    multi("tests/scenes/multi-same-colour.json", 5, 1, 0, same);
+    multi("tests/scenes/multi-satdc.json", 5, 0, 0, satdc);
     return test_report("test_acc_multi");
 }
