@@ -59,6 +59,11 @@ for c in calibrate flicker reconstruct simulate rig; do
     expect_status 0 "$SPINCAM" help "$c"
     expect_out "Usage: spincam $c"
 done
+# and spincam help rig SUB is that subcommand's
+for c in sweep report; do
+    expect_status 0 "$SPINCAM" help rig "$c"
+    head -n 1 "$tmp/out" | grep -q "^Usage: spincam rig $c" || { head -n 3 "$tmp/out"; fail "spincam help rig $c"; }
+done
 expect_status 2 "$SPINCAM" help frobnicate
 expect_err "'frobnicate' is not a spincam command"
 # A mistyped option gets the nearest one; a made-up one gets none.

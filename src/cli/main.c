@@ -93,12 +93,14 @@ int main(int argc, char **argv)
         return EXIT_USAGE;
     }
     const char *name = argv[1];
-    /* "spincam help CMD" is "spincam CMD --help". */
+    /* "spincam help CMD [SUB]" is "spincam CMD [SUB] --help" (rig's subcommands). */
     if (strcmp(name, "help") == 0 && argc >= 3) {
+        if (argc > 4)
+            return cli_usage_error("help", "unexpected argument '%s'", argv[4]);
         for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
             if (strcmp(argv[2], commands[i].name) == 0) {
-                char *help_argv[] = {argv[2], (char *)"--help", NULL};
-                return close_stdout(commands[i].run(2, help_argv));
+                char *help_argv[] = {argv[2], argc == 4 ? argv[3] : (char *)"--help", (char *)"--help", NULL};
+                return close_stdout(commands[i].run(argc == 4 ? 3 : 2, help_argv));
             }
         fprintf(stderr, "spincam: '%s' is not a spincam command\nTry 'spincam --help'.\n", argv[2]);
         return EXIT_USAGE;
