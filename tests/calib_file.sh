@@ -89,6 +89,11 @@ sed 's/"period_deg":[[:space:]]*90/"period_deg": 180/' cal/calib.json >cal/p180.
 grep -q '"period_deg": 180' cal/p180.json || fail "test set-up: no period_deg to change"
 expect_status 1 "$SPINCAM" flicker frame.tif --calib cal/p180.json $rig
 expect_err "cal/p180.json: sources[0]: period_deg is 180: spincam models a double-axis grating"
+# A fifth lobe: a double-axis grating has four.
+sed 's/"lobes":[[:space:]]*\[{/"lobes": [{"angle_deg": 0, "radius_px": 1000, "measured": false}, {/' cal/calib.json >cal/l5.json
+cmp -s cal/l5.json cal/calib.json && fail "test set-up: no lobe added"
+expect_status 1 "$SPINCAM" flicker frame.tif --calib cal/l5.json $rig
+expect_err "cal/l5.json: sources[0]: 5 lobes: a double-axis grating has 1 to 4"
 # Lobe 1 moved 15 deg off lobe 0 + 90 deg.
 awk 'BEGIN { n = 0 } /"angle_deg"/ { n++; if (n == 2) { sub(/"angle_deg":[[:space:]]*[-0-9.e+]*/, "\"angle_deg\": 75") } } { print }' \
     cal/calib.json >cal/lobe.json

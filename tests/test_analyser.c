@@ -144,6 +144,20 @@ static void test_geometry(const sc_calibration *cal, const sc_image *frame)
     sc_signal sig;
     CHECK(sc_recover_signal(frame, &other, STAR.cx, STAR.cy, &rot, NULL, &sig, &err) == SC_ERR_UNSUPPORTED,
           "the recovery accepted period 180");
+    CHECK_CONTAINS(err.message, "calibration: period_deg is 180");
+    double start, confidence;
+    CHECK(sc_estimate_start_angle(frame, &other, STAR.cx, STAR.cy, &rot, NULL, &start, &confidence, &err) ==
+              SC_ERR_UNSUPPORTED, "the start-angle estimate accepted period 180");
+    CHECK_CONTAINS(err.message, "calibration: period_deg is 180");
+    /* More lobes than the grating's four, filled by hand (the loader refuses them too). */
+    psf.period_deg = 90;
+    psf.lobe_count = 5;
+    psf.lobe_angle_deg[4] = psf.lobe_angle_deg[0];
+    CHECK(sc_analyser_new(&other, &o, &an, &err) == SC_ERR_UNSUPPORTED && !an, "5 lobes accepted");
+    CHECK_CONTAINS(err.message, "5 lobes: a double-axis grating has 1 to 4");
+    CHECK(sc_recover_signal(frame, &other, STAR.cx, STAR.cy, &rot, NULL, &sig, &err) == SC_ERR_UNSUPPORTED,
+          "the recovery accepted 5 lobes");
+    psf.lobe_count = cal->psfs[0].lobe_count;
     psf.period_deg = 90;
     psf.lobe_angle_deg[1] += 20;
     CHECK(sc_analyser_new(&other, &o, &an, &err) == SC_ERR_INVALID && !an, "a lobe 20 deg off accepted");

@@ -469,6 +469,10 @@ sc_status sc_estimate_start_angle(const sc_image *frame, const sc_calibration *c
     if (!(x >= 0 && y >= 0 && x <= (double)frame->width - 1 && y <= (double)frame->height - 1))
         return sc_error_set(err, SC_ERR_INVALID, "source (%.1f, %.1f) lies outside the %zux%zu frame",
                             x, y, frame->width, frame->height);
+    /* An in-memory calibration never went through the loader's checks. */
+    for (size_t i = 0; i < cal->count; i++)
+        if ((st = sc_psf_check_geometry(&cal->psfs[i], "calibration", err)))
+            return st;
     double bg, sigma;
     if ((st = sci_image_background(frame, &bg, &sigma, err)))
         return st;
