@@ -146,7 +146,7 @@ int main(int argc, char **argv)
         if (sc_flicker_analyze(ctx, &sig, sc_method_name(o.method), &fo, &rep, &err))
             fail(&err);
         double t5 = bench_now();
-        sc_report_entry e = {argv[2], 0, &rep, NULL};
+        sc_report_entry e = {argv[2], 0, &rep, NULL, NULL, 0, 0};
         if (sc_report_write_json(json, NULL, &e, 1, &err))
             fail(&err);
         double t6 = bench_now();

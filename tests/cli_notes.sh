@@ -65,14 +65,18 @@ run "$tmp/cal.tif" "$tmp/cal.psf.tif" 15000
 # --find-sources says what the frame-only search found and rejected.
 run "$D/frame.tif" "$D/psf.tif" 15000 --find-sources
 pair "frame-only source search: 1 found" "--find-sources"
-# A calibration with two lamps, one on the image border. Known defect (issue 11): the
-# crossing masks assume the (1, 1) and (2, 0) orders of the other lamp that this star PSF
-# does not have, so the border lamp is refused as crossed (21 % clear) though one lobe arc
-# is wholly clear; the border notes come before that refusal.
-run_status 1 "$tmp/edge.tif" "$tmp/edge.psf.tif" 15000
+# A calibration with two lamps, one on the image border. This star PSF has no (1, 1) or
+# (2, 0) orders, and the calibration looked for them where they land on the image (their
+# levels stay under 3 sigma): the crossing masks leave them out, nothing crosses the border
+# lamp's one wholly clear lobe arc, and both lamps are measured (3 kHz and 5 kHz squares).
+run "$tmp/edge.tif" "$tmp/edge.psf.tif" 15000 --start-angle -4deg --json "$tmp/edge.json"
 pair "source at (1.0, 60.0): its DC spot touches the image border; its centre may be biased" "a DC spot on the border"
 pair "the source at (1.0, 60.0) is cut off by the image border" "a DC spot on the border"
 pair "2 sources calibrated;" "two lamps"
+! has "crossing arcs" && ! has "refused" || fail "edge scene: a star PSF without higher orders was masked as crossed"
+awk '/"fundamental_hz"/ { gsub(/[^0-9.e+-]/, "", $2); f = $2 + 0;
+        if (f > 2985 && f < 3015) a = 1; if (f > 4975 && f < 5025) b = 1 }
+     END { exit !(a && b) }' "$tmp/edge.json" || fail "edge scene: fundamentals not 3 kHz and 5 kHz within 0.5 %"
 # --source off its DC spot: moved (the pair's other half: the default run above).
 run "$D/frame.tif" "$D/psf.tif" 15000 --source 185,160
 pair "was moved 5.0 px to the DC spot at (180.0, 160.0)" "--source 5 px off"

@@ -248,18 +248,73 @@ static void test_text(const sc_report_entry *e, const char *dir)
     CHECK(!strstr(buf, "nan"), "nan in text report");
 }
 
+/* A refused source (report NULL) is in the text, JSON and CSV reports: where it is and
+ * why, nothing measured; an analysed source's "refused" is null (an empty CSV cell). */
+static void test_refused(const sc_report_entry *analysed, const char *dir)
+{
+    const char *why = "source (7.0, 8.0): its lobe arcs lie on other sources' light: 21 % clear";
+    sc_report_entry e[2] = {*analysed, {"a.tif", 1, NULL, NULL, why, 7.0, 8.0}};
+    char path[512], jpath[512], tpath[512];
+    snprintf(path, sizeof path, "%s/refused.csv", dir);
+    snprintf(jpath, sizeof jpath, "%s/refused.json", dir);
+    snprintf(tpath, sizeof tpath, "%s/refused.txt", dir);
+    sc_error err;
+    CHECK(sc_report_write_csv(path, e, 2, &err) == SC_OK, "%s", err.message);
+    CHECK(sc_report_write_json(jpath, NULL, e, 2, &err) == SC_OK, "%s", err.message);
+    FILE *fp = fopen(tpath, "w");
+    CHECK(fp != NULL, "%s", tpath);
+    if (!fp)
+        return;
+    CHECK(sc_report_text(fp, &e[1], &err) == SC_OK, "%s", err.message);
+    CHECK(sc_report_summary(fp, e, 2, &err) == SC_OK, "%s", err.message);
+    fclose(fp);
+    char *csv = NULL, *json = NULL, *text = NULL;
+    size_t size;
+    CHECK(sc_file_read_all(path, 1 << 20, &csv, &size, &err) == SC_OK, "%s", err.message);
+    CHECK(sc_file_read_all(jpath, 1 << 20, &json, &size, &err) == SC_OK, "%s", err.message);
+    CHECK(sc_file_read_all(tpath, 1 << 20, &text, &size, &err) == SC_OK, "%s", err.message);
+    if (!csv || !json || !text)
+        return;
+    CHECK_CONTAINS(text, "a.tif, source 1 at (7.00, 8.00)");
+    CHECK_CONTAINS(text, why);
+    CHECK(strstr(text, "refused") && !strstr(text, "nan"), "text: %s", text);
+    cJSON *root = cJSON_Parse(json);
+    cJSON *src = cJSON_GetObjectItem(root, "sources");
+    cJSON *a = cJSON_GetArrayItem(src, 0), *b = cJSON_GetArrayItem(src, 1);
+    CHECK(a && cJSON_IsNull(cJSON_GetObjectItem(a, "refused")), "analysed source: refused is not null");
+    const cJSON *rj = b ? cJSON_GetObjectItem(b, "refused") : NULL;
+    CHECK(rj && cJSON_IsString(rj) && !strcmp(rj->valuestring, why), "refused source: no reason in the JSON");
+    CHECK(b && cJSON_GetObjectItem(b, "x")->valuedouble == 7.0 && cJSON_GetObjectItem(b, "y")->valuedouble == 8.0,
+          "refused source: position");
+    CHECK(b && !cJSON_GetObjectItem(b, "fundamental_hz"), "refused source: a metric in the JSON");
+    cJSON_Delete(root);
+    /* the CSV's last column is the reason, the metrics' cells empty */
+    char *row = strchr(csv, '\n');
+    row = row ? strchr(row + 1, '\n') : NULL;
+    CHECK(row != NULL, "CSV: no second row");
+    if (row) {
+        char want[256];
+        snprintf(want, sizeof want, "a.tif,1,7,8,,,,,,,,,,,,,,,,,,,,,,,,,,\"%s\"\n", why); /* quoted: a comma */
+        CHECK(!strcmp(row + 1, want), "CSV refused row '%s', want '%s'", row + 1, want);
+    }
+    free(csv);
+    free(json);
+    free(text);
+}
+
 int main(void)
 {
     char dir[] = "/tmp/spincam-report-XXXXXX";
     CHECK(mkdtemp(dir) != NULL, "mkdtemp");
     sc_flicker_report r[2];
     make_reports(r);
-    sc_report_entry e[2] = {{"a.tif", 0, &r[0], SC_ORIGIN_OPTION}, {"b.tif", 0, &r[1], SC_ORIGIN_EXIF}};
+    sc_report_entry e[2] = {{"a.tif", 0, &r[0], SC_ORIGIN_OPTION, NULL, 0, 0}, {"b.tif", 0, &r[1], SC_ORIGIN_EXIF, NULL, 0, 0}};
     test_json(e, dir);
     test_series(e, dir);
     test_metrics_table(e, dir);
     test_run(e, dir);
     test_text(e, dir);
+    test_refused(&e[0], dir);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     CHECK(system(cmd) == 0, "cleanup");

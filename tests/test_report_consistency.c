@@ -28,7 +28,7 @@ static void render(sc_signal *s, size_t saturated, rendered *out)
         return;
     size_t len;
     FILE *fp = open_memstream(&out->text, &len);
-    sc_report_entry e = {"synthetic", 0, &out->r, NULL};
+    sc_report_entry e = {"synthetic", 0, &out->r, NULL, NULL, 0, 0};
     sc_report_text(fp, &e, &err);
     fclose(fp);
 }

@@ -383,18 +383,25 @@ static void analyse_frame(sc_analyser *an, const char *path, const sc_image_read
     sc_image_free(&frame);
 }
 
-/* What analysing a frame says on stderr, in the order it happened; returns the number of
- * failures (sources, or the frame itself). */
-static size_t print_frame(const frame_result *r)
+/* What analysing a frame says on stderr, in the order it happened; returns 1 when the
+ * frame itself failed, and counts the sources refused in *refused. A refused source is in
+ * the report too: it fails the run only when it was named with --source (an error here),
+ * or when no source at all was analysed (analyse_frames); else a warning. */
+static size_t print_frame(const frame_result *r, int named, size_t *refused)
 {
     const sc_frame_reports *fr = &r->reports;
     for (size_t i = 0; i < fr->notes.count; i++)
         cli_warn(CMD, "%s", fr->notes.items[i]);
-    for (size_t i = 0; i < fr->failure_count; i++)
-        cli_data_error(CMD, &fr->failures[i].error);
+    for (size_t i = 0; i < fr->failure_count; i++) {
+        if (named)
+            cli_data_error(CMD, &fr->failures[i].error);
+        else
+            cli_warn(CMD, "refused: %s", fr->failures[i].error.message);
+    }
+    *refused += fr->failure_count;
     if (r->status)
         cli_data_error(CMD, &r->error);
-    return fr->failure_count + (r->status != SC_OK);
+    return r->status != SC_OK;
 }
 
 /* What the report rests on: the analyser's settings, the rig settings' origins, the
@@ -419,25 +426,27 @@ static int fill_run(const flicker_args *a, const sc_analyser *an, double exposur
     return EXIT_OK;
 }
 
-static int write_outputs(const flicker_args *a, const sc_report_run *run, const sc_report_entry *entries,
-                         size_t count, size_t frames)
+/* all: every source, refused ones too (text, JSON, CSV); entries: the analysed ones
+ * (series, plot). */
+static int write_outputs(const flicker_args *a, const sc_report_run *run, const sc_report_entry *all,
+                         size_t all_count, const sc_report_entry *entries, size_t count, size_t frames)
 {
     sc_error err;
     if (!a->quiet) {
         sc_report_text_run(stdout, run, &err);
-        for (size_t i = 0; i < count; i++) {
+        for (size_t i = 0; i < all_count; i++) {
             if (i)
                 putchar('\n');
-            sc_report_text(stdout, &entries[i], &err);
+            sc_report_text(stdout, &all[i], &err);
         }
-        if (count > 1 || frames > 1) {
+        if (all_count > 1 || frames > 1) {
             putchar('\n');
-            sc_report_summary(stdout, entries, count, &err);
+            sc_report_summary(stdout, all, all_count, &err);
         }
     }
-    if (a->json && sc_report_write_json(a->json, run, entries, count, &err))
+    if (a->json && sc_report_write_json(a->json, run, all, all_count, &err))
         return cli_data_error(CMD, &err);
-    if (a->csv && sc_report_write_csv(a->csv, entries, count, &err))
+    if (a->csv && sc_report_write_csv(a->csv, all, all_count, &err))
         return cli_data_error(CMD, &err);
     if (a->series && sc_report_write_series(a->series, entries, count, &err))
         return cli_data_error(CMD, &err);
@@ -446,21 +455,42 @@ static int write_outputs(const flicker_args *a, const sc_report_run *run, const 
     return EXIT_OK;
 }
 
-/* Every frame's reports, in frame order, as report entries. */
-static sc_report_entry *collect_entries(char **paths, const frame_result *res, size_t frames, size_t *count)
+/* The reason of a refusal without the frame's name its message starts with. */
+static const char *refusal_reason(const char *frame, const sc_source_failure *f)
+{
+    size_t n = strlen(frame);
+    const char *m = f->error.message;
+    return !strncmp(m, frame, n) && m[n] == ':' && m[n + 1] == ' ' ? m + n + 2 : m;
+}
+
+/* Every frame's reports, in frame order, as report entries: with refused (1) the refused
+ * sources too, each in its place among the frame's sources. */
+static sc_report_entry *collect_entries(char **paths, const frame_result *res, size_t frames, int refused,
+                                        size_t *count)
 {
     size_t n = 0;
     for (size_t f = 0; f < frames; f++)
-        n += res[f].reports.count;
+        n += res[f].reports.count + (refused ? res[f].reports.failure_count : 0);
     *count = n;
     sc_report_entry *e = malloc((n ? n : 1) * sizeof *e);
     if (!e)
         return NULL;
     n = 0;
-    for (size_t f = 0; f < frames; f++)
-        for (size_t i = 0; i < res[f].reports.count; i++)
-            e[n++] = (sc_report_entry){paths[f], res[f].reports.source[i], &res[f].reports.reports[i],
-                                       res[f].exposure_origin};
+    for (size_t f = 0; f < frames; f++) {
+        const sc_frame_reports *fr = &res[f].reports;
+        size_t i = 0, j = refused ? 0 : fr->failure_count;
+        while (i < fr->count || j < fr->failure_count) {
+            if (j < fr->failure_count && (i == fr->count || fr->failures[j].source < fr->source[i])) {
+                const sc_source_failure *x = &fr->failures[j++];
+                e[n++] = (sc_report_entry){paths[f], x->source, NULL, res[f].exposure_origin,
+                                           refusal_reason(paths[f], x), x->x, x->y};
+            } else {
+                e[n++] = (sc_report_entry){paths[f], fr->source[i], &fr->reports[i], res[f].exposure_origin,
+                                           NULL, 0, 0};
+                i++;
+            }
+        }
+    }
     return e;
 }
 
@@ -515,7 +545,8 @@ static int analyse_frames(flicker_args *a, const sc_calibration *cal, sc_analyse
         sc_error_set(&err, SC_ERR_NOMEM, "out of memory for the reports");
         return cli_data_error(CMD, &err);
     }
-    size_t failed = 0, analysed = 0;
+    size_t failed = 0, analysed = 0, refused = 0;
+    const int named = a->analyser.source_count > 0;
     int rc = EXIT_OK, parallel = a->threads > 1 && frames > 1;
     const double first_exposure_s = a->analyser.rotation.exposure_s;
     /* --threads: every frame analysed at once by the first frame's analyser; below, a frame
@@ -549,7 +580,7 @@ static int analyse_frames(flicker_args *a, const sc_calibration *cal, sc_analyse
         if (!parallel || own)
             analyse_frame(own ? own : an, paths[f], &a->read, &res[f]);
         sc_analyser_free(own);
-        failed += print_frame(&res[f]);
+        failed += print_frame(&res[f], named, &refused);
         analysed += res[f].reports.count;
         /* Out of memory ends the run: what follows would fail the same way. */
         if (res[f].status == SC_ERR_NOMEM) {
@@ -558,27 +589,33 @@ static int analyse_frames(flicker_args *a, const sc_calibration *cal, sc_analyse
         }
     }
     if (rc == EXIT_OK && analysed == 0) {
-        if (!failed) {
+        if (refused) {
+            sc_error_set(&err, SC_ERR_NODATA, "no source could be analysed in %s: %zu refused (above)",
+                         frames == 1 ? paths[0] : "the frames", refused);
+            cli_data_error(CMD, &err);
+        } else if (!failed) {
             sc_error_set(&err, SC_ERR_NODATA, "no point source with lobes found in %s",
                          frames == 1 ? paths[0] : "the frames");
             cli_data_error(CMD, &err);
         }
         rc = EXIT_DATA;
     } else if (rc == EXIT_OK) {
-        size_t count;
-        sc_report_entry *entries = collect_entries(paths, res, frames, &count);
-        if (!entries) {
+        size_t count, all_count;
+        sc_report_entry *entries = collect_entries(paths, res, frames, 0, &count);
+        sc_report_entry *all = collect_entries(paths, res, frames, 1, &all_count);
+        if (!entries || !all) {
             sc_error_set(&err, SC_ERR_NOMEM, "out of memory for the reports");
             rc = cli_data_error(CMD, &err);
         } else {
             sc_report_run run;
             rc = fill_run(a, an, first_exposure_s, res[0].exposure_origin, &run);
             if (rc == EXIT_OK)
-                rc = write_outputs(a, &run, entries, count, frames);
-            if (rc == EXIT_OK && failed)
+                rc = write_outputs(a, &run, all, all_count, entries, count, frames);
+            if (rc == EXIT_OK && (failed || (named && refused)))
                 rc = EXIT_DATA;
         }
         free(entries);
+        free(all);
     }
     for (size_t f = 0; f < frames; f++)
         sc_frame_reports_free(&res[f].reports);

@@ -108,6 +108,12 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
         sc_json_add_number(s, "sin_diffraction", p->sin_diffraction);
         sc_json_add_number(s, "wavelength_nm", p->wavelength_nm);
         sc_json_add_number(s, "cross_order_ratio", p->cross_order_ratio);
+        /* absent: the order could not be looked for */
+        if (p->orders_looked & 1)
+            sc_json_add_number(s, "cross_order_snr", p->cross_order_snr);
+        if (p->orders_looked & 2)
+            sc_json_add_number(s, "second_order_snr", p->second_order_snr);
+        sc_json_add_number(s, "first_order_ratio", p->first_order_ratio);
         cJSON_AddStringToObject(s, "kernel", base);
         char sum[32];
         snprintf(sum, sizeof sum, "fnv1a64:%016llx", kernel_checksum(&p->kernel));
@@ -185,7 +191,8 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     static const char *const keys[] = {"x", "y", "background_dn", "noise_dn", "dc_peak_dn",
         "dc_saturated", "saturated_pixels", "period_deg", "lobes", "r_min_px", "r_max_px",
         "angular_fwhm_deg", "lobe_snr", "kernel", "kernel_checksum", "kernel_cx", "kernel_cy",
-        "sin_diffraction", "wavelength_nm", "cross_order_ratio", NULL};
+        "sin_diffraction", "wavelength_nm", "cross_order_ratio", "cross_order_snr", "second_order_snr",
+        "first_order_ratio", NULL};
     static const char *const lobe_keys[] = {"angle_deg", "radius_px", "measured", NULL};
     sc_status st;
     sc_json_field m;
@@ -213,12 +220,18 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     /* the colour fields came with issue 11: older files have none (0 = unknown) */
     struct { const char *key; double *dst; double hi; } colour[] = {
         {"sin_diffraction", &p->sin_diffraction, 1}, {"wavelength_nm", &p->wavelength_nm, 1e5},
-        {"cross_order_ratio", &p->cross_order_ratio, 10}};
+        {"cross_order_ratio", &p->cross_order_ratio, 10}, {"first_order_ratio", &p->first_order_ratio, 1e6},
+        {"cross_order_snr", &p->cross_order_snr, 1e12}, {"second_order_snr", &p->second_order_snr, 1e12}};
     for (size_t i = 0; i < sizeof colour / sizeof colour[0]; i++) {
         if ((st = sc_json_member(f, colour[i].key, 0, &m, err)))
             return st;
         if (m.node && (st = sc_json_number_in(&m, 0, 0, colour[i].hi, 0, colour[i].dst, err)))
             return st;
+        /* the higher orders' levels came later still: present = looked for */
+        if (m.node && colour[i].dst == &p->cross_order_snr)
+            p->orders_looked |= 1;
+        if (m.node && colour[i].dst == &p->second_order_snr)
+            p->orders_looked |= 2;
     }
     if ((st = sc_json_member(f, "dc_saturated", 1, &m, err)) || (st = sc_json_bool(&m, &p->dc_saturated, err)))
         return st;

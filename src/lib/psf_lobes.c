@@ -420,6 +420,7 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
         for (size_t i = 0; i < kw * kh; i++)
             p->kernel.data[i] = (float)(p->kernel.data[i] / band_sum);
     }
+    sci_psf_higher_orders(work, hint ? hint->others : NULL, r_in, sigma, p);
 done:
     free(P);
     free(valid);

@@ -28,11 +28,15 @@ static const char *const columns[] = {
     "start_angle_deg", "samples", "flicker_detected", "verdict", "fundamental_hz",
     "fundamental_sigma_hz", "periods", "whole_periods", "resolvable_hz", "percent_flicker",
     "flicker_index", "ieee1789", "svm", "duty_cycle_percent", "min", "mean", "max", "noise_sigma",
-    "saturated_pixels", "aliasing_warning", "unresolved_flicker", NULL};
+    "saturated_pixels", "aliasing_warning", "unresolved_flicker", "refused", NULL};
 
 static cell column(const sc_report_entry *e, size_t c)
 {
     const sc_flicker_report *r = e->report;
+    /* A refused source: where it is and why; every metric cell empty. */
+    if (!r)
+        return c == 0 ? str(e->frame) : c == 1 ? integer(e->source) : c == 2 ? num(e->x) : c == 3 ? num(e->y)
+               : c == 29 ? str(e->refused) : num(NAN);
     int f = r->flicker_detected;
     switch (c) {
     case 0: return str(e->frame);
@@ -63,7 +67,8 @@ static cell column(const sc_report_entry *e, size_t c)
     case 25: return num(r->noise_sigma);
     case 26: return integer(r->saturated_pixels);
     case 27: return flag(r->aliasing_warning);
-    default: return flag(r->unresolved_flicker);
+    case 28: return flag(r->unresolved_flicker);
+    default: return str(NULL); /* refused: empty for an analysed source */
     }
 }
 

@@ -39,12 +39,19 @@ static cJSON *ieee_object(const sc_ieee1789 *v)
 cJSON *sc_report_json_source(const sc_report_entry *e)
 {
     const sc_flicker_report *r = e->report;
-    const sc_fundamental *f = &r->fundamental;
     cJSON *o = cJSON_CreateObject();
     if (!o)
         return NULL;
     cJSON_AddStringToObject(o, "frame", e->frame ? e->frame : "");
     cJSON_AddNumberToObject(o, "source", (double)e->source);
+    if (!r) { /* refused: where and why, nothing measured */
+        sc_json_add_number(o, "x", e->x);
+        sc_json_add_number(o, "y", e->y);
+        cJSON_AddStringToObject(o, "refused", e->refused ? e->refused : "");
+        return o;
+    }
+    const sc_fundamental *f = &r->fundamental;
+    cJSON_AddNullToObject(o, "refused");
     sc_json_add_number(o, "x", r->x);
     sc_json_add_number(o, "y", r->y);
     sc_json_add_number(o, "sample_rate_hz", r->sample_rate_hz);

@@ -18,6 +18,11 @@ static void metric_line(FILE *fp, const char *name, const sc_metric *m, int digi
 sc_status sc_report_text(FILE *fp, const sc_report_entry *e, sc_error *err)
 {
     const sc_flicker_report *r = e->report;
+    if (!r) {
+        fprintf(fp, "%s, source %zu at (%.2f, %.2f)\n  %-30s %s\n", e->frame ? e->frame : "signal", e->source,
+                e->x, e->y, "refused", e->refused ? e->refused : "");
+        return ferror(fp) ? sc_error_set(err, SC_ERR_IO, "cannot write the report") : SC_OK;
+    }
     const sc_fundamental *f = &r->fundamental;
     fprintf(fp, "%s, source %zu at (%.2f, %.2f)\n", e->frame ? e->frame : "signal", e->source, r->x, r->y);
     fprintf(fp, "  %-30s %.6g S/s\n", "sample rate", r->sample_rate_hz);
@@ -104,6 +109,11 @@ sc_status sc_report_summary(FILE *fp, const sc_report_entry *entries, size_t n, 
             "percent_flicker", "flicker_index", "ieee1789");
     for (size_t i = 0; i < n; i++) {
         const sc_flicker_report *r = entries[i].report;
+        if (!r) {
+            fprintf(fp, "%-24s %6zu %9.2f %9.2f %14s %15s %13s  %s\n", entries[i].frame ? entries[i].frame : "-",
+                    entries[i].source, entries[i].x, entries[i].y, "refused", "n/a", "n/a", "n/a");
+            continue;
+        }
         fprintf(fp, "%-24s %6zu %9.2f %9.2f ", entries[i].frame ? entries[i].frame : "-", entries[i].source,
                 r->x, r->y);
         if (r->flicker_detected)

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "internal/calib_internal.h"
 #include "internal/polar.h"
 #include "internal/solve1d_setup.h"
 #include "internal/solve1d_mask.h"
@@ -100,25 +101,38 @@ static int is_self(const polar_setup_options *o, double fx, double fy, double bx
 }
 
 /* Another source's light as this source's rows see it: its DC spot and, for each order
- * (first, (1, 1), (2, 0)), the radial band it lands in, swept like every source's orders
- * over the grating angles of the exposure. */
+ * it has (first, (1, 1), (2, 0)), the radial band it lands in, swept like every source's
+ * orders over the grating angles of the exposure. */
 typedef struct other_light {
     double x, y;
     double lobe0_deg;      /* its lobe 0's angle at grating angle 0 */
     double fwhm_deg;       /* its lobes' angular width */
     double band[3][2];     /* per order, radii from its DC spot, px */
+    int present[3];        /* the order is there (the first always) */
 } other_light;
 
 static const double order_offset_deg[3] = {0.0, 45.0, 0.0};
 static const double order_norm[3] = {1.0, M_SQRT2, 2.0}; /* |(m, n)| */
 
-/* The radius of order |(m, n)| = g for the light whose first order lands at r1, with the
- * focal length f in px: sin of the first-order angle s = r1 / hypot(r1, f), the order's
- * g s (grating equation), r = f tan(asin(g s)); evanescent orders land nowhere. */
-static double order_radius(double f, double r1, double g)
+/* A higher order's level over the calibration's noise from which it is light to mask:
+ * the 3 sigma the lobe bands are cut at. */
+#define ORDER_SEEN_SNR 3.0
+
+/* Does the lamp pb have order k (1: (1, 1), 2: (2, 0))? Seen in the calibration where it
+ * lands on the image; else predicted from the grating's order ratios: a double-axis
+ * grating gives (m, n) the efficiency e_m e_n, so (1, 1) over (1, 0) is e1 / e0, one first
+ * order's light over the DC spot's, and (2, 0) over (1, 0), e2 / e1, is no more than that
+ * for efficiencies that fall off at least geometrically; the order's dispersion over
+ * sqrt 2 or 2 times the radius only lowers it further. Without that ratio, masked. */
+static int order_present(const sc_psf *pb, int k)
 {
-    double gs = g * r1 / hypot(r1, f);
-    return gs < 0.999 ? f * gs / sqrt(1.0 - gs * gs) : INFINITY;
+    if (k == 1 && pb->cross_order_ratio > 0) /* its radius was measured */
+        return 1;
+    if (pb->orders_looked & (1 << (k - 1)))
+        return (k == 1 ? pb->cross_order_snr : pb->second_order_snr) >= ORDER_SEEN_SNR;
+    if (pb->first_order_ratio > 0)
+        return pb->lobe_snr * pb->first_order_ratio >= ORDER_SEEN_SNR;
+    return 1;
 }
 
 static other_light *other_lights(const polar_setup_options *o, double fx, double fy, size_t *count)
@@ -129,9 +143,6 @@ static other_light *other_lights(const polar_setup_options *o, double fx, double
         return NULL;
     /* the bands are already where the light stands out of the noise; 6 px for the blur */
     const double m = 6.0;
-    /* Without the colour, bounds that hold from blue to red through a lens of 4 mm and
-     * up (the tangent stretches the outer orders: (2, 0) of red at 2.5 r). */
-    static const double fallback[3][2] = {{1.0, 1.0}, {1.41, 1.55}, {2.0, 2.6}};
     for (size_t b = 0; b < o->n_others; b++) {
         double bx = o->others[b].x, by = o->others[b].y;
         if (is_self(o, fx, fy, bx, by))
@@ -153,12 +164,15 @@ static other_light *other_lights(const polar_setup_options *o, double fx, double
         double s = pb->sin_diffraction;
         double f = s > 0 && s < 0.7 && rpk > 0 ? rpk / tan(asin(s)) : 0;
         for (int k = 0; k < 3; k++) {
+            l->present[k] = k == 0 || order_present(pb, k);
             if (f > 0) {
-                l->band[k][0] = order_radius(f, pb->r_min_px, order_norm[k]) - m;
-                l->band[k][1] = order_radius(f, pb->r_max_px, order_norm[k]) + m;
+                l->band[k][0] = sci_order_radius(f, pb->r_min_px, order_norm[k]) - m;
+                l->band[k][1] = sci_order_radius(f, pb->r_max_px, order_norm[k]) + m;
             } else {
-                l->band[k][0] = fallback[k][0] * pb->r_min_px - m;
-                l->band[k][1] = fallback[k][1] * pb->r_max_px + m;
+                double lo, hi;
+                sci_order_radius_bounds(k, &lo, &hi);
+                l->band[k][0] = lo * pb->r_min_px - m;
+                l->band[k][1] = hi * pb->r_max_px + m;
             }
         }
     }
@@ -190,7 +204,7 @@ static int on_other_light(const other_light *ol, size_t nol, double px, double p
         double w = l->fwhm_deg + (4.0 / fmax(rb, 1.0)) * 180.0 / M_PI;
         double rel = atan2(-dy, dx) * 180.0 / M_PI - l->lobe0_deg - lo;
         for (size_t k = 0; k < 3; k++) {
-            if (rb < l->band[k][0] || rb > l->band[k][1])
+            if (!l->present[k] || rb < l->band[k][0] || rb > l->band[k][1])
                 continue;
             double x = fmod(fmod(rel - order_offset_deg[k], P) + P, P);
             if (x <= sweep + w || x >= P - w)

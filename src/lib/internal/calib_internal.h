@@ -47,6 +47,19 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
                                const sc_calibrate_options *opts, const sci_lobe_hint *hint,
                                sc_psf *p, const char *name, sc_error *err);
 
+/* Looks for p's cross and second orders where the grating equation puts them (its first
+ * orders, band and colour measured) and weighs one first order's light against the DC
+ * spot's (within dc_radius): the orders_looked, *_order_snr and first_order_ratio fields
+ * of sc_psf (psf_orders.c). others: other sources' light to avoid (NULL: none). */
+void sci_psf_higher_orders(const sc_image *work, const unsigned char *others, double dc_radius, double sigma,
+                           sc_psf *p);
+/* Where order |(m, n)| = sqrt 2 (order 1) or 2 (order 2) may land, as multiples of the
+ * first order's radius, when the colour is unknown. */
+void sci_order_radius_bounds(int order, double *lo, double *hi);
+/* The radius of order |(m, n)| = g of the light whose first order lands at r1 (focal
+ * length f px; INFINITY when evanescent). */
+double sci_order_radius(double f, double r1, double g);
+
 /* What the grating's geometry says of a spot (psf_star.c). */
 typedef struct sci_star {
     int is_dc;                  /* its own star is there: a DC spot, not an order */

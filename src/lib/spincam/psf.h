@@ -49,6 +49,17 @@ typedef struct sc_psf {
     double sin_diffraction;
     double wavelength_nm;
     double cross_order_ratio;
+    /* The higher orders as the calibration saw them, so that other lamps' crossing masks
+     * cover only the orders this lamp has: orders_looked bit 0 (cross orders (1, 1)) and
+     * bit 1 (second orders (2, 0)) say that one of their rays lay wholly on the image,
+     * clear of other lamps' light (or that the order is evanescent); cross_order_snr and
+     * second_order_snr are then the brightest across-ray mean there over the noise.
+     * first_order_ratio is one first-order lobe's light over the DC spot's (the grating's
+     * e1 / e0; 0 when unknown, e.g. a clipped DC spot): where an order could not be
+     * looked for, lobe_snr times it bounds the order's level over the noise. */
+    int orders_looked;
+    double cross_order_snr, second_order_snr;
+    double first_order_ratio;
 } sc_psf;
 
 /* The rig settings a calibration may carry (calibrate --rpm --direction --exposure), so

@@ -76,12 +76,16 @@ SC_API void sc_report_run_init(sc_report_run *run, const char *command, const ch
  * reproducible reports). */
 SC_API void sc_report_run_stamp(sc_report_run *run);
 
-/* One analysed source of one frame. */
+/* One source of one frame: analysed (report), or refused (report NULL, refused says why
+ * and x, y where it is; the text, JSON and CSV reports carry it, the series and the plot
+ * skip it). */
 typedef struct sc_report_entry {
     const char *frame;                /* frame file name */
     size_t source;                    /* index of the source in that frame */
     const sc_flicker_report *report;
     const char *exposure_origin;      /* SC_ORIGIN_* of report->exposure_s (NULL: not said) */
+    const char *refused;              /* report NULL: why the source could not be analysed */
+    double x, y;                      /* report NULL: the source's position */
 } sc_report_entry;
 
 /* The text report's header: program, time, rig settings with their origins, calibration. */
