@@ -77,6 +77,16 @@ pair "2 sources calibrated;" "two lamps"
 awk '/"fundamental_hz"/ { gsub(/[^0-9.e+-]/, "", $2); f = $2 + 0;
         if (f > 2985 && f < 3015) a = 1; if (f > 4975 && f < 5025) b = 1 }
      END { exit !(a && b) }' "$tmp/edge.json" || fail "edge scene: fundamentals not 3 kHz and 5 kHz within 0.5 %"
+# A refused source is in the report (text, JSON, CSV: where and why) beside the measured
+# ones; named with --source, it fails the run (exit 1) once the reports are written.
+run_status 1 "$tmp/edge.tif" "$tmp/edge.psf.tif" 15000 --start-angle -4deg --source 150,80 --source 60,130 \
+    --json "$tmp/ref.json" --csv "$tmp/ref.csv"
+grep -q '"refused":[[:space:]]*"source at (60.0, 130.0): no source at (60.0, 130.0)' "$tmp/ref.json" ||
+    fail "--source on nothing: no refusal in the JSON report"
+grep -q '"refused":[[:space:]]*null' "$tmp/ref.json" && grep -q '"fundamental_hz"' "$tmp/ref.json" ||
+    fail "--source on nothing: the other source is not reported"
+grep -q '^[^,]*,1,60,130,.*,"source at (60.0, 130.0): no source' "$tmp/ref.csv" || fail "--source on nothing: no CSV row"
+has "refused                        source at (60.0, 130.0)" || fail "--source on nothing: not in the text report"
 # --source off its DC spot: moved (the pair's other half: the default run above).
 run "$D/frame.tif" "$D/psf.tif" 15000 --source 185,160
 pair "was moved 5.0 px to the DC spot at (180.0, 160.0)" "--source 5 px off"
