@@ -311,7 +311,6 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         if (orders[py * wk->width + px] && !clipped)
             for (size_t s = 0; s < ndc && !order_of_found; s++)
                 order_of_found = peak <= 3.0 * dcs[s].star.order_peak;
-        if (getenv("DBGC") && peak > 1000) fprintf(stderr, "cand (%.1f,%.1f) peak %.0f order_of_found %d inmask %d\n", cx, cy, peak, order_of_found, orders[py * wk->width + px]);
         if (order_of_found) {
             rejected_orders++;
             continue;
@@ -319,7 +318,6 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         sci_star star;
         if ((st = sci_star_test(wk, bg, floor_sigma, cx, cy, hr, peak, clipped, lattice, &star, err)))
             goto fail;
-        if (getenv("DBGC") && peak > 1000) fprintf(stderr, "  star dc %d r %.1f level %.2f nb %.2f op %.2f\n", star.is_dc, star.radius_px, star.level, star.brightest_neighbour, star.order_peak);
         if (!star.is_dc) {
             if (star.radius_px > 0)
                 rejected_orders++;
