@@ -549,5 +549,11 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
     p->lobe_snr = ls.best_snr;
     lobes_colour(work, cx, cy, sigma, opts, hint, p);
     lobes_infer(&ls, p);
-    return kernel_extract(work, raw, cx, cy, hr, sat, hint, p, err);
+    if ((result = kernel_extract(work, raw, cx, cy, hr, sat, hint, p, err)))
+        return result;
+    /* the higher orders where the grating equation puts them, past the DC spot's clear
+     * radius (psf_orders.c) */
+    sci_psf_higher_orders(work, hint ? hint->others : NULL,
+                          fmax(MIN_SEARCH_RADIUS_PX, DC_CLEAR_HALF_RADII * hr + DC_CLEAR_PX), sigma, p);
+    return SC_OK;
 }
