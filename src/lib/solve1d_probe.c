@@ -298,7 +298,13 @@ sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *l
         for (size_t k = 1; k < p->nf; k++) {
             double f = fs * (double)k / (double)p->n;
             double t = linear_probe(m, (double)k / (double)p->n);
-            if (fabs(t - 1) > tolerance) {
+            /* wiener's closed form misses a loss the frame has beyond the calibration
+             * (the paper rig at 300 kHz: 0.882 measured, 0.921 predicted; direct's
+             * matches, 0.998 for 0.977). Its absolute transfer (the mean's kernel-noise
+             * loss kept) bounds that loss from below, so wiener's stated limit also
+             * requires it within the tolerance: conservative, never optimistic. */
+            double t_abs = m->method == SC_METHOD_WIENER ? t * lobe_share(p, 0) : t;
+            if (fabs(t - 1) > tolerance || fabs(t_abs - 1) > tolerance) {
                 *limit_hz = prev;
                 return SC_OK;
             }
