@@ -94,6 +94,11 @@ sed 's/"lobes":[[:space:]]*\[{/"lobes": [{"angle_deg": 0, "radius_px": 1000, "me
 cmp -s cal/l5.json cal/calib.json && fail "test set-up: no lobe added"
 expect_status 1 "$SPINCAM" flicker frame.tif --calib cal/l5.json $rig
 expect_err "cal/l5.json: sources[0]: 5 lobes: a double-axis grating has 1 to 4"
+# Nine lobes, more than the array holds, get the same reason (not "1 to 8").
+extra='{"angle_deg": 0, "radius_px": 1000, "measured": false}, '
+sed "s/\"lobes\":[[:space:]]*\[{/\"lobes\": [$extra$extra$extra$extra$extra{/" cal/calib.json >cal/l9.json
+expect_status 1 "$SPINCAM" flicker frame.tif --calib cal/l9.json $rig
+expect_err "cal/l9.json: sources[0]: 9 lobes: a double-axis grating has 1 to 4"
 # Lobe 1 moved 15 deg off lobe 0 + 90 deg.
 awk 'BEGIN { n = 0 } /"angle_deg"/ { n++; if (n == 2) { sub(/"angle_deg":[[:space:]]*[-0-9.e+]*/, "\"angle_deg\": 75") } } { print }' \
     cal/calib.json >cal/lobe.json

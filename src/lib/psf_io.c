@@ -241,9 +241,12 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     size_t nl;
     if ((st = sc_json_member(f, "lobes", 1, &m, err)) || (st = sc_json_array(&m, &nl, err)))
         return st;
-    if (nl == 0 || nl > SC_PSF_MAX_LOBES)
-        return sc_error_set(err, SC_ERR_INVALID, "%s: %s: must hold 1 to %d lobes", json_path, m.path,
-                            SC_PSF_MAX_LOBES);
+    /* Said here, before the lobes are read, in the geometry check's own words: the array
+     * could hold SC_PSF_MAX_LOBES, but a double-axis grating has only four first orders. */
+    if (nl == 0 || nl > SC_PSF_GRATING_LOBES)
+        return sc_error_set(err, SC_ERR_UNSUPPORTED, "%s: sources[%zu]: %zu lobes: a double-axis grating has 1 to %d "
+                            "first-order lobes (one per %g deg)", json_path, index, nl, SC_PSF_GRATING_LOBES,
+                            SC_PSF_PERIOD_DEG);
     p->lobe_count = nl;
     size_t k = 0;
     const cJSON *node_k;
