@@ -4,19 +4,21 @@
  *   (a) red, green, blue and white-phosphor LEDs in one calibration and frame, the green
  *       one's DC spot on the blue one's (1, 0) lobe ray inside its radial band;
  *   (b) a white PWM LED near a corner, its rainbow streaks leaving the sensor;
- *   (c) two green LEDs 60 px apart (their arcs lie on each other);
- *   (d) a saturated-DC calibration image (lobes at 85 % of full scale) with three LEDs.
+ *   (c) two green LEDs 60 px apart (their arcs lie on each other), and the same pair 90 px
+ *       apart on a diagonal (the cross orders' ray) and 60 px apart at 30 deg (near the
+ *       (2, 1) orders' ray): where pixel counts by angle alone lost the lattice;
+ *   (d) a saturated-DC calibration image (lobes at 85 % of full scale) with three LEDs;
+ *   (e) a red LED 200 px from a white one, its lobe band inside the white's: a part of
+ *       its sweep is seen on none of its clear samples and is lost.
  * Each: the calibration holds exactly the scene's LEDs; the sources chosen for the frame
  * (the calibration's, and --find-sources' frame-only search) are every LED within 1 px
  * and nothing else; the recovery of every LED, with the samples on the other LEDs' light
  * at zero weight, gives the fundamental within 0.5 %, percent flicker within 3 points,
  * flicker index within 0.03 and a square's duty within 3 points. Where arcs cross, the
  * crossing note is there and says how much of the sweep was read; where it says a part is
- * lost, the figures agree with each other and with the span of the signal (scene (a) must
- * produce that clause; a lone LED gets no crossing note at all). (At the last stop every
- * crossed LED here read the whole sweep; since the Lanczos resampling of issue 12, (a)'s blue
- * and green lose 61 % and 48 % of it to masked light, still within the tolerances above:
- * an open point of issue 11.) */
+ * lost, the figures agree with each other and with the span of the signal (scene (e) must
+ * produce that clause, and (a), whose masked light is faint against its rows' brightest,
+ * must not; a lone LED gets no crossing note at all). */
 #include "testutil.h"
 #include "acc1d.h"
 
@@ -127,10 +129,15 @@ static void multi(const char *path, unsigned long seed, int expect_crossing, int
             acc_diagnose(run, &res, pass ? NULL : "a check failed");
         acc_result_free(&res);
     }
-    /* the produce case of the sweep-lost clause (scene (a), where blue's and green's
-     * arcs are crossed over part of the sweep on every lobe) */
-    if (expect_lost)
+    /* the produce case of the sweep-lost clause (scene (e), where the red LED's arcs are
+     * on the white's over part of the sweep on every lobe), and the cases that must read
+     * the whole sweep (scene (a): the masked light there is a few percent of the rows'
+     * brightest at most, once judged against it: in (a) blue and green lost 61 % and 48 %
+     * when it was judged against each row's own peak) */
+    if (expect_lost > 0)
         CHECK(lost_clauses > 0, "%s: no LED's crossing note says a part of the sweep is lost", f->name);
+    if (expect_lost < 0)
+        CHECK(lost_clauses == 0, "%s: %d LEDs lose a part of the sweep, expected none", f->name, lost_clauses);
     acc_sim_free(run);
 }
 
@@ -142,9 +149,17 @@ int main(void)
     static const char *const same[] = {"(c) green, 4 kHz sine 50 %", "(c) green 60 px away, 2.5 kHz square 30 %"};
     static const char *const satdc[] = {"(d) red, 5 kHz square 30 %", "(d) blue, 3 kHz sine 40 %",
                                         "(d) white, 2 kHz sine 30 %"};
-    multi("tests/scenes/multi-rgbw.json", 5, 1, 1, rgbw);
+    static const char *const diag[] = {"(c) 90 px on a diagonal: green, 4 kHz sine 50 %",
+                                       "(c) 90 px on a diagonal: green, 2.5 kHz square 30 %"};
+    static const char *const deg30[] = {"(c) 60 px at 30 deg: green, 4 kHz sine 50 %",
+                                        "(c) 60 px at 30 deg: green, 2.5 kHz square 30 %"};
+    static const char *const lost[] = {"(e) white, 2 kHz sine 30 %", "(e) red in white's band, 5 kHz square 30 %"};
+    multi("tests/scenes/multi-rgbw.json", 5, 1, -1, rgbw);
     multi("tests/scenes/multi-corner-white.json", 5, 0, 0, corner);
     multi("tests/scenes/multi-same-colour.json", 5, 1, 0, same);
+    multi("tests/scenes/multi-same-colour-diag.json", 5, 1, 0, diag);
+    multi("tests/scenes/multi-same-colour-30deg.json", 5, 1, 0, deg30);
     multi("tests/scenes/multi-satdc.json", 5, 0, 0, satdc);
+    multi("tests/scenes/multi-lost-sweep.json", 5, 1, 1, lost);
     return test_report("test_acc_multi");
 }

@@ -305,7 +305,26 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
                     nb++;
                 }
             }
-            lattice = sci_star_lattice_angle(wk, bg, floor_sigma, (const double (*)[2])xy, nb, dc_r);
+            /* Counted pixels cannot always tell the first orders' rays from another
+             * order's: the cross orders' (45 deg on: farther out, but dispersed over more
+             * pixels) or, with two lamps on a diagonal or at 30 deg, whose light smears
+             * each other's first orders, the (2, 1) orders' (then the lattice was lost and
+             * the (2, 1) orders became phantom sources). The first orders are the nearest
+             * star: of the candidates the lattice is the one whose star about the brightest
+             * spot lies nearest (another order's at sqrt 2 times or more). */
+            double lat[6];
+            size_t nc = sci_star_lattice_candidates(wk, bg, floor_sigma, (const double (*)[2])xy, nb, dc_r, lat, 6);
+            double best_r = 0;
+            lattice = lat[0];
+            for (size_t k = 0; k < nc; k++) {
+                sci_star sk;
+                if ((st = sci_star_test(wk, bg, floor_sigma, cx, cy, hr, peak, clipped, lat[k], &sk, err)))
+                    goto fail;
+                if (sk.radius_px > 0 && (!(best_r > 0) || sk.radius_px < 0.85 * best_r)) {
+                    best_r = sk.radius_px;
+                    lattice = lat[k];
+                }
+            }
         }
         int order_of_found = 0;
         if (orders[py * wk->width + px] && !clipped)

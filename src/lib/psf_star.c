@@ -37,8 +37,27 @@ static int ray_mean(const sc_image *img, double bg, double cx, double cy, double
     return 1;
 }
 
-double sci_star_lattice_angle(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
-                             double r_in)
+/* The brightness-weighted mean folded angle of the kept pixels (folded angle, weight)
+ * within 0.6 deg of a (a lobe is a fraction of a degree wide; the star test's rays 1-2
+ * px), in (-45, 45]. */
+static double lattice_refine(const double *kept, size_t nk, double a)
+{
+    double sw = 0, swa = 0;
+    for (size_t i = 0; i < nk; i++) {
+        double d = remainder(kept[2 * i] - a, 90.0);
+        if (fabs(d) <= 0.6) {
+            sw += kept[2 * i + 1];
+            swa += kept[2 * i + 1] * d;
+        }
+    }
+    if (sw > 0)
+        a += swa / sw;
+    a = fmod(fmod(a, 90.0) + 90.0, 90.0);
+    return a > 45.0 ? a - 90.0 : a;
+}
+
+size_t sci_star_lattice_candidates(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
+                                   double r_in, double *cand, size_t max)
 {
     /* Pixels clearly above the noise, counted by angle folded modulo 90 deg about the
      * bright spot they are nearest to: each source's orders add up at the lattice angle
@@ -95,35 +114,43 @@ double sci_star_lattice_angle(const sc_image *img, double bg, double sigma, cons
         for (size_t b = 0; b < NB && tot[k] > 0; b++)
             hist[b] += one[k * NB + b] / tot[k];
     /* 1 deg box smoothing, circular */
-    double best = -1;
-    size_t arg = 0;
+    double sm[NB];
     for (size_t b = 0; b < NB; b++) {
         double s = 0;
         for (int d = -2; d <= 2; d++)
             s += hist[(b + NB + (size_t)(NB + d)) % NB];
-        if (s > best) {
-            best = s;
-            arg = b;
-        }
+        sm[b] = s;
     }
-    double a = ((double)arg + 0.5) * 90.0 / NB;
-    /* Refine: the brightness-weighted mean angle of the brightest spot's pixels within
-     * 0.6 deg of it (a lobe is a fraction of a degree wide; the star test's rays 1-2 px). */
-    double sw = 0, swa = 0;
-    for (size_t i = 0; i < nk; i++) {
-        double d = remainder(kept[2 * i] - a, 90.0);
-        if (fabs(d) <= 0.6) {
-            sw += kept[2 * i + 1];
-            swa += kept[2 * i + 1] * d;
+    /* The strongest peaks (a bin no lower than any within 2 deg), strongest first: two
+     * lamps on a diagonal or at 30 deg can lift another order's ray (the cross orders',
+     * the (2, 1) orders') over the first orders'. */
+    size_t nc = 0;
+    unsigned char used[NB] = {0};
+    while (nc + 2 <= max) {
+        size_t arg = NB;
+        for (size_t b = 0; b < NB; b++) {
+            if (used[b] || !(sm[b] > 0))
+                continue;
+            int top = 1;
+            for (int d = -8; d <= 8 && top; d++)
+                top = sm[(b + NB + (size_t)(NB + d)) % NB] <= sm[b];
+            if (top && (arg == NB || sm[b] > sm[arg]))
+                arg = b;
         }
+        if (arg == NB)
+            break;
+        for (int d = -8; d <= 8; d++)
+            used[(arg + NB + (size_t)(NB + d)) % NB] = 1;
+        double a = ((double)arg + 0.5) * 90.0 / NB;
+        cand[nc++] = lattice_refine(kept, nk, a);
+        cand[nc++] = lattice_refine(kept, nk, a + 45.0);
     }
-    if (sw > 0)
-        a += swa / sw;
+    if (nc == 0 && max >= 1)
+        cand[nc++] = 0.0;
     free(one);
     free(tot);
     free(kept);
-    a = fmod(a + 90.0, 90.0);
-    return a > 45.0 ? a - 90.0 : a;
+    return nc;
 }
 
 sc_status sci_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,

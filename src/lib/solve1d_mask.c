@@ -283,13 +283,26 @@ sc_status polar_mask_release(polar_problem *p, const double *x, const double *co
     }
     size_t nv = 0;
     time_to_spectrum(p, x, X);
+    /* The scale a light is judged against: the brightest masked row's peak, not each
+     * row's own. In the least-squares fit light a on a row of peak k moves the signal by
+     * about a k / sum(k^2) <= a / k_max of its level, so a / k_max bounds the bias it can
+     * bring in. A row's own peak made the dim rows at a lobe band's edges (peaks a few
+     * thousandths of the brightest, where their weight is as small) judge any faint light
+     * as large: in scene (a) the red and white lamps' (2, 0) orders stayed masked on the
+     * green lamp's rows (90th percentiles 4.6 % and 4.8 % of the row peaks, 1.8 % and
+     * 1.1 % of the brightest), as did red's (1, 1) and blue's (2, 0) (60 % and 646 %;
+     * 1.1 % and 2.3 %), and 74 % of its sweep was lost (the CLI read 2978.9 Hz for
+     * 3 kHz; now the whole sweep, 2999.3 Hz). */
+    double peak = 0;
     for (size_t k = 0; k < nm; k++) {
         spectrum_product_to_time(p, mr[k].K, X, kx);
-        double peak = 0;
-        for (size_t j = 0; j < n; j++) {
+        for (size_t j = 0; j < n; j++)
             peak = fmax(peak, kx[j]);
+    }
+    for (size_t k = 0; k < nm; k++) {
+        spectrum_product_to_time(p, mr[k].K, X, kx);
+        for (size_t j = 0; j < n; j++)
             e[j] = mr[k].d[j] - kx[j];
-        }
         if (!(peak > 0))
             continue;
         for (size_t j = 0; j < n; j++) {

@@ -70,11 +70,14 @@ typedef struct sci_star {
     double brightest_neighbour; /* brightest on-ray value near that radius, DN */
     double order_peak;          /* brightest on-ray value in the band, DN */
 } sci_star;
-/* The lattice angle (mod 90 deg, in (-45, 45]) of the orders about the n brightest spots
- * xy (the brightest first): counts of pixels 5 sigma over bg by angle about the spot
- * they are nearest to, folded, beyond r_in. */
-double sci_star_lattice_angle(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
-                             double r_in);
+/* Candidates for the lattice angle (mod 90 deg, in (-45, 45]) of the orders about the n
+ * brightest spots xy (the brightest first): the strongest peaks of the counts of pixels
+ * 5 sigma over bg by angle about the spot they are nearest to, folded, beyond r_in, each
+ * with the angle 45 deg on (the fold cannot tell the first orders' rays from the cross
+ * orders'), each refined on the brightest spot's pixels; strongest first, at most max
+ * (even). Returns how many; the caller's star test chooses. */
+size_t sci_star_lattice_candidates(const sc_image *img, double bg, double sigma, const double (*xy)[2], size_t n,
+                                   double r_in, double *cand, size_t max);
 /* The star test of the spot at (cx, cy) (half-max radius hr, peak above bg `peak`,
  * clipped: that peak is the saturation level). */
 sc_status sci_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,

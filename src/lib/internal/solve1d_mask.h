@@ -46,8 +46,8 @@ sc_status polar_mask_refill(polar_problem *p, const double *x, masked_row *mr, s
  * light there. Each masking light (code) is judged by the misfit of its samples to x
  * where x is seen at all (cov, as polar_mask_coverage gives it, at least 0.1): the misfit's
  * local mean along the row, less what the noise (sigma per sample) gives such a mean, over
- * the row's own peak level; a light whose 90th percentile of that stays under rel is let
- * in, all its samples clear. DC spots are never let in. released counts the samples. */
+ * the brightest masked row's peak level (so it bounds the bias it would bring in); a light
+ * whose 90th percentile of that stays under rel is let in, all its samples clear. DC spots are never let in. released counts the samples. */
 sc_status polar_mask_release(polar_problem *p, const double *x, const double *cov, masked_row *mr, size_t nm,
                              double rel, double sigma, size_t *released, sc_error *err);
 
