@@ -3,7 +3,8 @@
  * the same LEDs held steady, 16 exposures averaged):
  *   (a) red, green, blue and white-phosphor LEDs in one calibration and frame, the green
  *       one's DC spot on the blue one's (1, 0) lobe ray inside its radial band;
- *   (b) a white PWM LED near a corner, its rainbow streaks leaving the sensor;
+ *   (b) a white PWM LED near a corner, its rainbow streaks leaving the sensor; and one in
+ *       the middle, three times as bright (its swept arcs near full scale);
  *   (c) two green LEDs 60 px apart (their arcs lie on each other), and the same pair 90 px
  *       apart on a diagonal (the cross orders' ray) and 60 px apart at 30 deg (near the
  *       (2, 1) orders' ray): where pixel counts by angle alone lost the lattice;
@@ -146,6 +147,7 @@ int main(void)
     static const char *const rgbw[] = {"(a) blue, 4 kHz square 50 %", "(a) green on blue's ray, 3 kHz sine 50 %",
                                        "(a) red, 5 kHz square 30 %", "(a) white phosphor, 6 kHz sine 30 %"};
     static const char *const corner[] = {"(b) white PWM near a corner, 3 kHz square 75 %"};
+    static const char *const bright[] = {"(b) bright white PWM, 3 kHz square 75 %"};
     static const char *const same[] = {"(c) green, 4 kHz sine 50 %", "(c) green 60 px away, 2.5 kHz square 30 %"};
     static const char *const satdc[] = {"(d) red, 5 kHz square 30 %", "(d) blue, 3 kHz sine 40 %",
                                         "(d) white, 2 kHz sine 30 %"};
@@ -156,6 +158,7 @@ int main(void)
     static const char *const lost[] = {"(e) white, 2 kHz sine 30 %", "(e) red in white's band, 5 kHz square 30 %"};
     multi("tests/scenes/multi-rgbw.json", 5, 1, -1, rgbw);
     multi("tests/scenes/multi-corner-white.json", 5, 0, 0, corner);
+    multi("tests/scenes/multi-bright-white.json", 7, 0, 0, bright);
     multi("tests/scenes/multi-same-colour.json", 5, 1, 0, same);
     multi("tests/scenes/multi-same-colour-diag.json", 5, 1, 0, diag);
     multi("tests/scenes/multi-same-colour-30deg.json", 5, 1, 0, deg30);

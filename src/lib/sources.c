@@ -268,8 +268,12 @@ static sc_status sources_find_noted(const sc_image *frame, const sc_calibration 
             return st;
         }
         /* its arcs lit over the noise (a mean of ~180 minima of 4), dimmer than it, and
-         * alike in every quarter on the image */
-        int star = level > 2.0 * floor_sigma && level < 0.5 * peak && (quality < 0 || quality > 0.5);
+         * alike in every quarter on the image. A clipped spot's true peak is unknown: a
+         * bright white LED's swept arcs reach 62 % of the clipped level of its DC spot
+         * (which was then rejected and an arc fragment near the image edge taken for the
+         * source), so only arcs clipped as well say it is no DC spot. */
+        int star = level > 2.0 * floor_sigma && level < (clipped ? 0.98 : 0.5) * peak &&
+                   (quality < 0 || quality > 0.5);
         /* On another source's arcs: a DC spot there outshines them (steady light in a few
          * pixels), a fragment of them is as bright as they are. */
         if (lobe && !(star && peak > 3.0 * arc)) {
