@@ -114,6 +114,8 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
         if (p->orders_looked & 2)
             sc_json_add_number(s, "second_order_snr", p->second_order_snr);
         sc_json_add_number(s, "first_order_ratio", p->first_order_ratio);
+        if (p->kernel_model_noise > 0) /* absent: the kernel is the raw crop */
+            sc_json_add_number(s, "kernel_model_noise", p->kernel_model_noise);
         cJSON_AddStringToObject(s, "kernel", base);
         char sum[32];
         snprintf(sum, sizeof sum, "fnv1a64:%016llx", kernel_checksum(&p->kernel));
@@ -192,7 +194,7 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
         "dc_saturated", "saturated_pixels", "period_deg", "lobes", "r_min_px", "r_max_px",
         "angular_fwhm_deg", "lobe_snr", "kernel", "kernel_checksum", "kernel_cx", "kernel_cy",
         "sin_diffraction", "wavelength_nm", "cross_order_ratio", "cross_order_snr", "second_order_snr",
-        "first_order_ratio", NULL};
+        "first_order_ratio", "kernel_model_noise", NULL};
     static const char *const lobe_keys[] = {"angle_deg", "radius_px", "measured", NULL};
     sc_status st;
     sc_json_field m;
@@ -221,7 +223,8 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     struct { const char *key; double *dst; double hi; } colour[] = {
         {"sin_diffraction", &p->sin_diffraction, 1}, {"wavelength_nm", &p->wavelength_nm, 1e5},
         {"cross_order_ratio", &p->cross_order_ratio, 10}, {"first_order_ratio", &p->first_order_ratio, 1e6},
-        {"cross_order_snr", &p->cross_order_snr, 1e12}, {"second_order_snr", &p->second_order_snr, 1e12}};
+        {"cross_order_snr", &p->cross_order_snr, 1e12}, {"second_order_snr", &p->second_order_snr, 1e12},
+        {"kernel_model_noise", &p->kernel_model_noise, 1}};
     for (size_t i = 0; i < sizeof colour / sizeof colour[0]; i++) {
         if ((st = sc_json_member(f, colour[i].key, 0, &m, err)))
             return st;

@@ -172,6 +172,13 @@ static void colour_estimate(sc_psf *p, double rpk, double r11, const sc_calibrat
 #define ON_IMAGE_SHARE 0.98
 /* The kernel crop reaches this far past the band's outer radius, px. */
 #define KERNEL_MARGIN_PX 8.0
+/* The kernel's lobes are modelled when the brightest lobe pixel stands under this many
+ * sigmas of the calibration's noise (psf_smooth.c). Measured on the white40k_cw rig
+ * (tests/scenes/acc-faintcal5.json, 40 kHz sine of 60 %): lobe SNR 10 and 15, percent
+ * flicker off by +30 points with the raw crop, within 1.6 with the model; at 26 and 79 the
+ * raw crop is the better (+3.9 and +3.1 points against +8.4 and +4.3 modelled: the model's
+ * rank misses some of a white LED's broad lobe). */
+#define KERNEL_MODEL_MAX_SNR 20.0
 /* Periods round the circle (the double-axis grating's four first-order lobes). */
 #define LOBES SC_PSF_GRATING_LOBES
 
@@ -518,6 +525,31 @@ static sc_status kernel_extract(const sc_image *work, const sc_image *raw, doubl
     return SC_OK;
 }
 
+/* Faint lobes: the kernel's lobes are replaced by their low-rank model (psf_smooth.c), so
+ * the kernel does not carry the calibration's noise into every recovery (issue 12 point
+ * 6). The pixels kernel_extract zeroed (other sources' light, saturated pixels) are the
+ * model's holes. */
+static sc_status kernel_model(const sc_image *work, const sc_image *raw, double cx, double cy, double sat,
+                              const sci_lobe_hint *hint, sc_psf *p, sc_error *err)
+{
+    if (!(p->lobe_snr < KERNEL_MODEL_MAX_SNR))
+        return SC_OK;
+    size_t kw = p->kernel.width, kh = p->kernel.height, x0 = (size_t)lround(cx - p->kernel_cx),
+           y0 = (size_t)lround(cy - p->kernel_cy);
+    unsigned char *zeroed = calloc(kw * kh, 1);
+    if (!zeroed)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the kernel's model");
+    for (size_t y = 0; y < kh; y++)
+        for (size_t x = 0; x < kw; x++) {
+            size_t src = (y + y0) * work->width + x + x0;
+            zeroed[y * kw + x] = (hint && hint->others && hint->others[src]) || (sat > 0 && raw->data[src] >= sat);
+        }
+    size_t rank;
+    sc_status st = sci_psf_smooth_kernel(p, zeroed, &rank, err);
+    free(zeroed);
+    return st;
+}
+
 sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, double cx, double cy,
                                double hr, double sigma, double sat,
                                const sc_calibrate_options *opts, const sci_lobe_hint *hint,
@@ -549,7 +581,8 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
     p->lobe_snr = ls.best_snr;
     lobes_colour(work, cx, cy, sigma, opts, hint, p);
     lobes_infer(&ls, p);
-    if ((result = kernel_extract(work, raw, cx, cy, hr, sat, hint, p, err)))
+    if ((result = kernel_extract(work, raw, cx, cy, hr, sat, hint, p, err)) ||
+        (result = kernel_model(work, raw, cx, cy, sat, hint, p, err)))
         return result;
     /* the higher orders where the grating equation puts them, past the DC spot's clear
      * radius (psf_orders.c) */

@@ -1174,6 +1174,23 @@ static void normal_equations(polar_problem *p, rows_work *rw, const polar_setup_
     }
 }
 
+/* A modelled kernel (psf_smooth.c) is smooth across radii, so the floor above does not see
+ * the noise its model kept, which is common to all radii and white along the arc: per
+ * frequency it adds n sigma^2 to each row's |K|^2 (sigma = psf->kernel_model_noise), the
+ * rows' weights summed. Without it the limit rose to fs/2 while the recovery returned
+ * 0.017 of a sine's depth near it (issue 12). */
+static void model_noise_floor(polar_problem *p, const rows_work *rw, const sc_psf *psf)
+{
+    if (!(psf->kernel_model_noise > 0))
+        return;
+    double wsum = 0;
+    for (size_t r = 0; r < p->rows; r++)
+        wsum += rw->rows[r].weight;
+    double floor_model = (double)p->n * psf->kernel_model_noise * psf->kernel_model_noise * wsum;
+    if (isfinite(floor_model))
+        p->kernel_noise_floor = fmax(p->kernel_noise_floor, floor_model);
+}
+
 /* The rows and the normal equations of a problem whose window is set. */
 static sc_status rows_build(polar_problem *p, const polar_grid *g, const sc_psf *psf, const polar_setup_options *o,
                             size_t margin, const window_work *w, polar_setup_info *info, sc_error *err)
@@ -1192,8 +1209,10 @@ static sc_status rows_build(polar_problem *p, const polar_grid *g, const sc_psf 
     rows_collect(p, g, psf, margin, w, &rw, &nmasked, info);
     if ((result = crossed_rows_resolve(p, &rw, nmasked, o, info, err)))
         goto done;
-    if (p->rows > 0)
+    if (p->rows > 0) {
         normal_equations(p, &rw, o);
+        model_noise_floor(p, &rw, psf);
+    }
 done:
     rows_work_free(&rw);
     return result;

@@ -47,6 +47,12 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
                                const sc_calibrate_options *opts, const sci_lobe_hint *hint,
                                sc_psf *p, const char *name, sc_error *err);
 
+/* Replaces the lobes of p's kernel (its measured lobes' band, the radii the solver reads)
+ * by their low-rank polar model and sets p->kernel_model_noise (psf_smooth.c). zeroed
+ * (the kernel's size, may be NULL): pixels the kernel set to 0, which stay 0 and are not
+ * read. *rank gets the largest rank kept (0: the kernel was left as it was). */
+sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *rank, sc_error *err);
+
 /* Looks for p's cross and second orders where the grating equation puts them (its first
  * orders, band and colour measured) and weighs one first order's light against the DC
  * spot's (within dc_radius): the orders_looked, *_order_snr and first_order_ratio fields

@@ -60,6 +60,10 @@ typedef struct sc_psf {
     int orders_looked;
     double cross_order_snr, second_order_snr;
     double first_order_ratio;
+    /* 0: the kernel is the raw crop (the solver measures its noise). > 0: its lobes are the
+     * low-rank model of psf_smooth.c, and this is the per-sample noise (kernel units) the
+     * model still carries, white along the arc and common to all radii (issue 12). */
+    double kernel_model_noise;
 } sc_psf;
 
 /* The rig settings a calibration may carry (calibrate --rpm --direction --exposure), so
