@@ -15,6 +15,13 @@
 
 #include "testutil.h"
 
+/* test_limits_faintcal.c runs the same checks on another scene */
+#ifndef LIMITS_SCENE
+#define LIMITS_SCENE "fixtures/scenes/paper-white-sine.json"
+#define LIMITS_READ_HZ 60e3 /* the frame the limit is read off */
+#define LIMITS_TEST "test_limits_sim"
+#endif
+
 static sc_scene scene;
 static sc_calibration cal;
 static double src_x, src_y;
@@ -87,7 +94,7 @@ static void check_method(sc_method m)
     sc_image frame;
     sc_signal sig;
     sc_flicker_report rep;
-    if (!frame_at(60e3, 11, &frame))
+    if (!frame_at(LIMITS_READ_HZ, 11, &frame))
         return;
     int ok = analyse(&frame, m, &sig, &rep);
     sc_image_free(&frame);
@@ -136,11 +143,11 @@ int main(void)
 {
     const char *top = getenv("top_srcdir");
     char path[4096];
-    snprintf(path, sizeof path, "%s/fixtures/scenes/paper-white-sine.json", top && *top ? top : ".");
+    snprintf(path, sizeof path, "%s/%s", top && *top ? top : ".", LIMITS_SCENE);
     sc_error err;
     if (sc_scene_load(path, &scene, NULL, &err)) {
         CHECK(0, "%s", err.message);
-        return test_report("test_limits_sim");
+        return test_report(LIMITS_TEST);
     }
     sc_simulate_options so;
     sc_simulate_options_init(&so);
@@ -150,7 +157,7 @@ int main(void)
         sc_calibrate(&calimg, NULL, "calibration", NULL, &cal, &err)) {
         CHECK(0, "calibration: %s", err.message);
         sc_scene_free(&scene);
-        return test_report("test_limits_sim");
+        return test_report(LIMITS_TEST);
     }
     sc_image_free(&calimg);
     sc_path_position(&scene.sources[0].path, 0, &src_x, &src_y);
@@ -158,5 +165,5 @@ int main(void)
     check_method(SC_METHOD_WIENER);
     sc_calibration_free(&cal);
     sc_scene_free(&scene);
-    return test_report("test_limits_sim");
+    return test_report(LIMITS_TEST);
 }

@@ -215,25 +215,75 @@ static void lobe_free(lobe_matrix *M)
     free(M->V);
 }
 
-/* The model at (r, angle) of lobe M: linear across radii, linear across angles of the
- * rank-k factors (the model's angular vectors are smooth on the 1 px grid). */
-static double lobe_eval(const lobe_matrix *M, double r, double a_deg)
+/* Grid values of lobe M (nr x n, e.g. its model) written onto the kernel's pixels of its
+ * quarter of the band: linear across radii (the lobe changes slowly with radius), a cubic
+ * spline across angles (linear interpolation lowers a lobe a few samples wide by ~12 % at
+ * 0.2 cycle/sample, which the recovery then over-compensates). add: added to out, else set.
+ * Pixels off the grid or zeroed are left. 0 when out of memory. */
+static double wrap_deg(double a);
+static int grid_write(const sc_psf *p, const lobe_matrix *M, const double *grid, const unsigned char *zeroed,
+                      double lobe_deg, float *out, int add)
 {
-    double fi = r - M->r0, fc = (a_deg - M->a0) / M->da;
-    if (fi < 0 || fc < 0 || fi > (double)(M->nr - 1) || fc > (double)(M->n - 1))
-        return NAN;
-    size_t i = (size_t)fi, c = (size_t)fc;
-    if (i + 1 >= M->nr)
-        i = M->nr - 2;
-    if (c + 1 >= M->n)
-        c = M->n - 2;
-    double wi = fi - (double)i, wc = fc - (double)c, v = 0;
-    for (size_t j = 0; j < M->rank; j++) {
-        double u = (1 - wi) * M->U[i * MAX_RANK + j] + wi * M->U[(i + 1) * MAX_RANK + j];
-        double vv = (1 - wc) * M->V[c * MAX_RANK + j] + wc * M->V[(c + 1) * MAX_RANK + j];
-        v += M->s[j] * u * vv;
+    size_t nr = M->nr, n = M->n, w = p->kernel.width, h = p->kernel.height;
+    double *xs = malloc(n * sizeof *xs);
+    gsl_interp **ip = calloc(nr, sizeof *ip);
+    gsl_interp_accel *acc = gsl_interp_accel_alloc();
+    int good = xs && ip && acc;
+    for (size_t c = 0; good && c < n; c++)
+        xs[c] = (double)c;
+    for (size_t i = 0; good && i < nr; i++)
+        good = (ip[i] = gsl_interp_alloc(gsl_interp_cspline, n)) && !gsl_interp_init(ip[i], xs, grid + i * n, n);
+    for (size_t y = 0; good && y < h; y++)
+        for (size_t x = 0; x < w; x++) {
+            if (zeroed && zeroed[y * w + x])
+                continue;
+            double dx = (double)x - p->kernel_cx, dy = (double)y - p->kernel_cy;
+            double off = wrap_deg(atan2(-dy, dx) * (180.0 / M_PI) - lobe_deg);
+            if (fabs(off) >= 0.5 * p->period_deg)
+                continue;
+            double fi = hypot(dx, dy) - M->r0, fc = (lobe_deg + off - M->a0) / M->da;
+            if (fi < 0 || fc < 0 || fi > (double)(nr - 1) || fc > (double)(n - 1))
+                continue;
+            size_t i = (size_t)fi;
+            if (i + 1 >= nr)
+                i = nr - 2;
+            double wi = fi - (double)i;
+            double v = (1 - wi) * gsl_interp_eval(ip[i], xs, grid + i * n, fc, acc) +
+                       wi * gsl_interp_eval(ip[i + 1], xs, grid + (i + 1) * n, fc, acc);
+            out[y * w + x] = (float)(add ? out[y * w + x] + v : v);
+        }
+    for (size_t i = 0; ip && i < nr; i++)
+        gsl_interp_free(ip[i]);
+    free(ip);
+    free(xs);
+    gsl_interp_accel_free(acc);
+    return good;
+}
+
+/* The solver reads the kernel's pixels back onto the grid (Lanczos-4): grid -> pixels ->
+ * grid is a low-pass, and a kernel weaker at high frequency than the frame's lobe makes the
+ * recovery over-amplify them (a sine's depth 1.19 at 0.2 fs on the white40k rig with a
+ * faint calibration). A few fixed-point passes write the grid's misfit back, so the kernel
+ * reads as the model. */
+#define ROUND_TRIP_PASSES 8
+static int round_trip_fix(const sc_psf *p, const lobe_matrix *M, const double *grid, const unsigned char *zeroed,
+                          double lobe_deg, float *out)
+{
+    size_t nr = M->nr, n = M->n;
+    double *R = malloc(nr * n * sizeof *R);
+    unsigned char *v = malloc(nr * n);
+    int good = R && v;
+    sc_image img = p->kernel;
+    img.data = out;
+    for (int pass = 0; good && pass < ROUND_TRIP_PASSES; pass++) {
+        sci_polar_resample_fine(&img, p->kernel_cx, p->kernel_cy, M->r0, 1.0, nr, M->a0, M->da, n, R, v);
+        for (size_t i = 0; i < nr * n; i++)
+            R[i] = v[i] && M->ok[i] ? grid[i] - R[i] : 0;
+        good = grid_write(p, M, R, zeroed, lobe_deg, out, 1);
     }
-    return v;
+    free(R);
+    free(v);
+    return good;
 }
 
 static double wrap_deg(double a)
@@ -299,21 +349,26 @@ sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the kernel's model");
     }
     memcpy(out, p->kernel.data, w * h * sizeof *out);
-    for (size_t y = 0; y < h; y++)
-        for (size_t x = 0; x < w; x++) {
-            if (zeroed && zeroed[y * w + x])
-                continue;
-            double dx = (double)x - p->kernel_cx, dy = (double)y - p->kernel_cy, r = hypot(dx, dy);
-            double a = atan2(-dy, dx) * (180.0 / M_PI);
-            for (size_t q = 0; q < L; q++) {
-                if (!have[q] || fabs(wrap_deg(a - p->lobe_angle_deg[q])) >= 0.5 * p->period_deg)
-                    continue;
-                double ang = M[q].a0 + wrap_deg(a - M[q].a0 - 0.5 * p->period_deg) + 0.5 * p->period_deg;
-                double v = lobe_eval(&M[q], r, ang);
-                if (isfinite(v))
-                    out[y * w + x] = (float)v;
-            }
-        }
+    int wrote = 1;
+    for (size_t q = 0; wrote && q < L; q++) {
+        if (!have[q])
+            continue;
+        size_t nn = M[q].nr * M[q].n;
+        double *grid = malloc(nn * sizeof *grid);
+        wrote = grid != NULL;
+        for (size_t i = 0; wrote && i < M[q].nr; i++)
+            for (size_t c = 0; c < M[q].n; c++)
+                grid[i * M[q].n + c] = lobe_model_at(&M[q], i, c);
+        wrote = wrote && grid_write(p, &M[q], grid, zeroed, p->lobe_angle_deg[q], out, 0) &&
+                round_trip_fix(p, &M[q], grid, zeroed, p->lobe_angle_deg[q], out);
+        free(grid);
+    }
+    if (!wrote) {
+        free(out);
+        for (size_t q = 0; q < L; q++)
+            lobe_free(&M[q]);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the kernel's model");
+    }
     /* the band sums to 1 again, as kernel_extract left it */
     double band = 0;
     const double rmin2 = p->r_min_px * p->r_min_px, rmax2 = p->r_max_px * p->r_max_px;

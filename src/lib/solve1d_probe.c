@@ -281,6 +281,7 @@ sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, do
     return sc_signal_transfer_waveform(sig, 1, &f_hz, &depth, &phase, transfer, err);
 }
 
+#define MODELLED_KERNEL_TOLERANCE_SHARE 0.5
 /* The limit: the first frequency from 0 up where the transfer leaves 1 +- tolerance. The
  * linear methods scan every bin; tv bisects on a few probes (its transfer falls with
  * frequency: the probes at 0 and fs/2 bracket the crossing). */
@@ -293,6 +294,14 @@ sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *l
     struct sc_recovery_model *m = sig->model;
     double fs = sig->sample_rate_hz, nyq = 0.5 * fs;
     if (m->method != SC_METHOD_TV) {
+        /* A modelled kernel (psf_smooth.c) carries an error the closed form cannot see:
+         * its lobes read back a little weaker at high frequency than the frame's, so the
+         * recovery over-amplifies there (white40k rig, calibration lobes ~10 sigma: wiener
+         * gave a full-depth sine's depth 1.12 at 0.9 x the limit with the whole tolerance,
+         * 1.09 with half). That error takes half the tolerance. tv's probes keep the whole
+         * (1.09 there; halved, its limit fell where its own bias is the larger: 0.79). */
+        if (m->p.kernel_modelled)
+            tolerance *= MODELLED_KERNEL_TOLERANCE_SHARE;
         const polar_problem *p = &m->p;
         double prev = 0;
         for (size_t k = 1; k < p->nf; k++) {

@@ -1186,6 +1186,7 @@ static void model_noise_floor(polar_problem *p, const rows_work *rw, const sc_ps
     double wsum = 0;
     for (size_t r = 0; r < p->rows; r++)
         wsum += rw->rows[r].weight;
+    p->kernel_modelled = 1;
     double floor_model = (double)p->n * psf->kernel_model_noise * psf->kernel_model_noise * wsum;
     if (isfinite(floor_model))
         p->kernel_noise_floor = fmax(p->kernel_noise_floor, floor_model);

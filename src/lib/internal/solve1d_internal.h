@@ -18,6 +18,7 @@ typedef struct polar_problem {
     double dphi_deg;
     double lobe_fwhm_deg; /* the calibrated lobe's angular FWHM */
     double kernel_noise_floor; /* the calibration noise's share of G (flat, per frequency) */
+    int kernel_modelled;       /* the kernel's lobes are psf_smooth.c's model (issue 12 point 6) */
     double psi_ref_deg;  /* grating angle of x[0], modulo the period */
     size_t win0, nwin; /* the sweep window: x[win0 .. win0 + nwin) (indices mod n) */
     double *G;         /* nf */
