@@ -296,6 +296,80 @@ static void judge_above_limit(sc_flicker_report *r, double above, double above_f
     r->verdict = SC_VERDICT_ABOVE_LIMIT;
 }
 
+/* A score of the frame's unexplained light above this is flicker the recovery cannot
+ * resolve (sc_signal_residual_peak: ~1 per bin for noise alone, its maximum over the
+ * band ~ln(bins) ~ 7). On the simulated paper rig (analysis/limits.md) noise and a steady
+ * lamp give at most 10.2 over 4 frames and two methods, the in-band flickers' own
+ * distortion products (harmonics of the in-band fundamental, judged as such below) up to
+ * 68, and sines at 600 kHz / 850 kHz / 1 MHz (its alias at 794 kHz) 1700-1940 / 1700-2100
+ * / 187-435: 40 sits 4 x above the steady lamp and 4.7 x below the weakest flagged. */
+#define RESIDUAL_FLICKER_SCORE 40.0
+
+/* f lies on harmonic k >= 1 of f0, directly or folded about a multiple of fs (a harmonic
+ * above fs/2 is seen at its alias): *k gets the order. */
+static int on_harmonic(double f, double f0, double fs, double tol, double *k)
+{
+    for (int j = 0; j <= 4; j++)
+        for (int sgn = -1; sgn <= 1; sgn += 2) {
+            double g = (double)j * fs + sgn * f; /* the harmonic's frequency before folding */
+            if (g <= 0)
+                continue;
+            double kk = round(g / f0);
+            if (kk >= 1 && fabs(g - kk * f0) <= tol) {
+                *k = kk;
+                return 1;
+            }
+        }
+    return 0;
+}
+
+/* Light in the frame that the recovery leaves unexplained above the resolvable limit,
+ * coherent across the lobes' radii (sc_signal_residual_peak): when no other rule found
+ * flicker above the limit, a strong line there is flicker faster than the recovery
+ * resolves (its frequency, or its alias below fs/2), unless it is a harmonic of an
+ * in-band fundamental (tv's and the lobes' own distortion of a fast crest puts a little
+ * light there) weaker than that fundamental. The recovered in-band "fundamental" is then
+ * a residue (a steady lamp leaves the same) and is not reported. */
+static sc_status judge_residual(const sc_signal *sig, sc_flicker_report *r, double a1, sc_error *err)
+{
+    r->residual_score = NAN;
+    r->residual_hz = NAN;
+    if (!sig->model || r->above_limit)
+        return SC_OK;
+    double score, f, depth;
+    sc_status st = sc_signal_residual_peak(sig, r->resolvable_hz, &score, &f, &depth, err);
+    if (st == SC_ERR_NODATA)
+        return SC_OK; /* every row crossed by other light: not measured */
+    if (st)
+        return st;
+    r->residual_score = score;
+    r->residual_hz = f;
+    if (!(score > RESIDUAL_FLICKER_SCORE))
+        return SC_OK;
+    double k = 0, bin = r->spectrum_bin_hz > 0 ? r->spectrum_bin_hz : 0;
+    if (r->flicker_detected && r->fundamental.frequency_hz <= r->resolvable_hz &&
+        on_harmonic(f, r->fundamental.frequency_hz, r->sample_rate_hz, fmax(0.01 * f, 3 * bin), &k) && k >= 2 &&
+        depth * r->mean < a1) {
+        sc_notes_add(&r->notes, "the frame holds light at %.4g Hz above the resolvable limit (%.0f times "
+                                "its noise): harmonic %.0f of the in-band fundamental (%.4g Hz), which the "
+                                "recovery does not resolve", f, score, k, r->fundamental.frequency_hz);
+        return SC_OK;
+    }
+    sc_notes_add(&r->notes, "flicker above the resolvable limit: the frame's lobe arcs hold light at %.4g Hz "
+                            "(or its alias about fs = %.4g Hz) that the recovery leaves unexplained, coherent "
+                            "across the lobes' radii (%.0f times its noise, over the %.0f that flags it)%s",
+                 f, r->sample_rate_hz, score, RESIDUAL_FLICKER_SCORE,
+                 r->flicker_detected ? "; the in-band candidate is a residue of it and is not reported" : "");
+    r->flicker_detected = 0;
+    r->transfer_fundamental = NAN;
+    for (size_t h = 0; h < SC_SPECTRUM_MAX_HARMONICS; h++)
+        r->transfer_harmonic[h] = NAN;
+    r->above_limit = 1;
+    r->aliasing_warning = 1;
+    r->verdict = SC_VERDICT_ABOVE_LIMIT;
+    return SC_OK;
+}
+
 static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
                                const sc_flicker_options *opts, sc_flicker_report *r, sc_error *err)
 {
@@ -333,6 +407,10 @@ static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
     }
     r->spectrum_bin_hz = spec.bin_hz;
     judge_above_limit(r, above, above_f, a1);
+    if ((st = judge_residual(sig, r, a1, err)) != SC_OK) {
+        sc_spectrum_free(&spec);
+        return st;
+    }
     if (r->flicker_detected && r->fundamental.frequency_hz > r->resolvable_hz) {
         r->aliasing_warning = 1;
         sc_notes_add(&r->notes, "the fundamental (%.4g Hz) exceeds the resolvable limit (%.4g Hz): "

@@ -86,6 +86,8 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     cJSON_AddStringToObject(o, "verdict", r->verdict ? r->verdict : "");
     cJSON_AddBoolToObject(o, "aliasing_warning", r->aliasing_warning);
     cJSON_AddBoolToObject(o, "unresolved_flicker", r->unresolved_flicker);
+    sc_json_add_number(o, "residual_score", r->residual_score);
+    sc_json_add_number(o, "residual_hz", r->residual_hz);
     cJSON_AddNumberToObject(o, "saturated_pixels", (double)r->saturated_pixels);
     sc_json_add_number(o, "noise_sigma", r->noise_sigma);
     sc_json_add_number(o, "min", r->min);

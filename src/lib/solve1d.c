@@ -420,8 +420,9 @@ static sc_status signal_from_problem(polar_problem *p, const polar_setup_info *i
     for (size_t k = 0; k < out->n; k++)
         level += out->value[k];
     level /= (double)out->n;
-    solve_work_free(w);
-    return recovery_model_new(p, opts->method, lambda, &tp, level, trim, &out->model, err);
+    if ((st = recovery_model_new(p, opts->method, lambda, &tp, level, trim, &out->model, err)))
+        return st;
+    return recovery_model_residual(out->model, w->xs, err);
 }
 
 static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,

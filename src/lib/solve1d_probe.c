@@ -8,6 +8,8 @@
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
+#include <gsl/gsl_sort.h>
+#include <gsl/gsl_statistics_double.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,6 +26,7 @@ struct sc_recovery_model {
     size_t trim;        /* samples left out at each end of the window */
     double *noise_amp;  /* nf: sqrt of the noise spectrum of beta the frame's noise gives */
     int kernel_resolved; /* the kernel's spectrum has died out by fs/2: no sample box */
+    double *residual;   /* nf: the unexplained light's power over its noise (NULL: none) */
 };
 
 /* The share of G(m) that is the lobe's, not the calibration noise's: what a component at
@@ -84,6 +87,7 @@ void recovery_model_free(struct sc_recovery_model *m)
         return;
     polar_problem_free(&m->p);
     free(m->noise_amp);
+    free(m->residual);
     free(m);
 }
 
@@ -338,5 +342,98 @@ sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *l
         }
     }
     *limit_hz = lo + (hi - lo) * mlo / (mlo - mhi);
+    return SC_OK;
+}
+
+/* Per lobe q and bin m, R_q(m) = sum_r w_r (D_r(m) - K_r(m) X(m)) over the lobe's radii:
+ * the light the recovered x leaves in the frame, summed coherently across radii. An
+ * unresolved flicker (which the regularised x leaves out) is seen by every radius with
+ * the lobe's phase and adds up; noise and the calibration's kernel noise do not. The
+ * lobes' powers are summed; the component's depth (amplitude over the recovered mean) is
+ * their least-squares fit sum K' R / sum |K|^2 against the kernel sums. */
+sc_status recovery_model_residual(struct sc_recovery_model *m, const double *x, sc_error *err)
+{
+    polar_problem *p = &m->p;
+    if (!p->lobes)
+        return SC_OK;
+    size_t nf = p->nf;
+    double *res = calloc(2 * nf, sizeof *res);
+    fftw_complex *num = calloc(nf, sizeof *num);
+    double *den = calloc(nf, sizeof *den);
+    if (!res || !num || !den) {
+        free(res);
+        free(num);
+        free(den);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the residual spectrum");
+    }
+    memcpy(p->buf, x, p->n * sizeof *x);
+    fftw_execute_dft_r2c(p->fwd, p->buf, p->spec);
+    double x0 = creal(p->spec[0]);
+    for (size_t q = 0; q < p->lobes; q++) {
+        const fftw_complex *d = p->lobe_D + q * nf, *k = p->lobe_K + q * nf;
+        for (size_t i = 0; i < nf; i++) {
+            fftw_complex r = d[i] - k[i] * p->spec[i];
+            res[i] += creal(r) * creal(r) + cimag(r) * cimag(r);
+            num[i] += conj(k[i]) * r;
+            den[i] += creal(k[i]) * creal(k[i]) + cimag(k[i]) * cimag(k[i]);
+        }
+    }
+    /* the window of nwin samples: a sinusoid of amplitude a over it has |X| = a nwin / 2 */
+    double scale = x0 > 0 ? 2.0 / x0 : 0;
+    for (size_t i = 0; i < nf; i++)
+        res[nf + i] = den[i] > 0 ? cabs(num[i]) / den[i] * scale : 0;
+    free(num);
+    free(den);
+    free(m->residual);
+    m->residual = res;
+    return SC_OK;
+}
+
+/* The local background of the residual power: its median over this many bins either
+ * side (a flicker's line spans ~n / nwin bins; the background falls with frequency, from
+ * the recovery's own misfit near the limit, so it is judged locally). */
+#define RESIDUAL_LOCAL_BINS 24
+/* The line itself (and its window leakage) is left out of its background. */
+#define RESIDUAL_GAP_BINS 3
+
+sc_status sc_signal_residual_peak(const sc_signal *sig, double f_lo_hz, double *score, double *f_hz,
+                                  double *depth, sc_error *err)
+{
+    *score = 0;
+    *f_hz = 0;
+    *depth = 0;
+    if (!sig || !sig->model)
+        return sc_error_set(err, SC_ERR_INVALID, "the signal carries no recovery model to read its residual");
+    if (!sig->model->residual)
+        return sc_error_set(err, SC_ERR_NODATA, "the recovery kept no rows clear of other light to read its "
+                            "residual on");
+    const struct sc_recovery_model *m = sig->model;
+    const polar_problem *p = &m->p;
+    const double *res = m->residual, *amp = m->residual + p->nf;
+    double fs = sig->sample_rate_hz;
+    /* bins 1 .. nf - 2: DC and fs/2 are real-valued, another distribution */
+    size_t k0 = (size_t)ceil(f_lo_hz / fs * (double)p->n), last = p->nf - 2;
+    if (k0 < 1)
+        k0 = 1;
+    if (k0 > last)
+        return SC_OK; /* nothing above f_lo: nothing flagged */
+    double work[2 * RESIDUAL_LOCAL_BINS];
+    for (size_t k = k0; k <= last; k++) {
+        size_t c = 0;
+        for (long j = (long)k - RESIDUAL_LOCAL_BINS; j <= (long)k + RESIDUAL_LOCAL_BINS; j++)
+            if (j >= 1 && j <= (long)last && labs(j - (long)k) > RESIDUAL_GAP_BINS)
+                work[c++] = res[j];
+        if (c < 8)
+            continue;
+        gsl_sort(work, 1, c);
+        /* the median of an exponential of mean mu is mu ln 2 */
+        double bgm = gsl_stats_median_from_sorted_data(work, 1, c) / M_LN2;
+        double s = bgm > 0 ? res[k] / bgm : 0;
+        if (s > *score) {
+            *score = s;
+            *f_hz = fs * (double)k / (double)p->n;
+            *depth = amp[k];
+        }
+    }
     return SC_OK;
 }

@@ -46,6 +46,8 @@ void polar_problem_free(polar_problem *p)
     free(p->G);
     free(p->G_frame);
     free(p->h);
+    fftw_free(p->lobe_D);
+    fftw_free(p->lobe_K);
     memset(p, 0, sizeof *p);
 }
 
@@ -1157,12 +1159,48 @@ static double normal_accumulate(polar_problem *p, rows_work *rw, const fftw_comp
  * 12). The recovery keeps G (dividing by the difference would amplify the noise where the
  * lobe is below it); the floor is kept for the transfer the probes and the limit
  * measure. */
+/* Each lobe's rows summed across radii with their weights, D and K apart: a component
+ * every radius sees with the same phase (the lobe's angular profile hardly changes with
+ * radius) adds up coherently in D - K X, noise and the calibration's kernel noise do not
+ * (sc_signal_residual_peak). Rows with masked samples are left out (their D has holes). */
+static void lobe_sums(polar_problem *p, const rows_work *rw)
+{
+    p->lobe_D = fftw_alloc_complex(LOBES * p->nf);
+    p->lobe_K = fftw_alloc_complex(LOBES * p->nf);
+    if (!p->lobe_D || !p->lobe_K)
+        return; /* the residual is then not available; the recovery does not need it */
+    memset(p->lobe_D, 0, LOBES * p->nf * sizeof *p->lobe_D);
+    memset(p->lobe_K, 0, LOBES * p->nf * sizeof *p->lobe_K);
+    size_t used[LOBES] = {0};
+    for (size_t r = 0; r < p->rows; r++) {
+        const row_spectra *rs = &rw->rows[r];
+        if (rs->masked || rs->lobe >= LOBES)
+            continue;
+        fftw_complex *d = p->lobe_D + rs->lobe * p->nf, *k = p->lobe_K + rs->lobe * p->nf;
+        for (size_t m = 0; m < p->nf; m++) {
+            d[m] += rs->weight * rs->D[m];
+            k[m] += rs->weight * rs->K[m];
+        }
+        used[rs->lobe]++;
+    }
+    /* pack the lobes that have rows */
+    for (size_t q = 0; q < LOBES; q++)
+        if (used[q]) {
+            if (p->lobes != q) {
+                memcpy(p->lobe_D + p->lobes * p->nf, p->lobe_D + q * p->nf, p->nf * sizeof *p->lobe_D);
+                memcpy(p->lobe_K + p->lobes * p->nf, p->lobe_K + q * p->nf, p->nf * sizeof *p->lobe_K);
+            }
+            p->lobes++;
+        }
+}
+
 static void normal_equations(polar_problem *p, rows_work *rw, const polar_setup_options *o)
 {
     normal_accumulate(p, rw, NULL, o->row_weight);
     first_estimate(p, rw->X);
     memcpy(p->G_frame, p->G, p->nf * sizeof *p->G);
     double wsum = normal_accumulate(p, rw, rw->X, o->row_weight);
+    lobe_sums(p, rw);
     double *acc = malloc(2 * p->nf * sizeof *acc);
     if (acc)
         p->kernel_noise_floor = kernel_noise_floor(rw->rows, p->rows, p->nf, acc, acc + p->nf);

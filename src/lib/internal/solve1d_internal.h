@@ -26,6 +26,9 @@ typedef struct polar_problem {
     fftw_complex *b;   /* nf */
     double *h;         /* n: weighted lobe profile (angular impulse response), unit sum, index 0 = centre */
     size_t rows;       /* (lobe, radius) rows used */
+    size_t lobes;      /* lobes with clear rows in lobe_D / lobe_K (0: none kept) */
+    fftw_complex *lobe_D, *lobe_K; /* lobes x nf: each lobe's clear rows' weighted sums of
+                          D and K, for the residual the recovered x leaves across radii */
     fftw_plan fwd, inv;  /* r2c / c2r of length n on buf/spec */
     double *buf;
     fftw_complex *spec;

@@ -47,5 +47,9 @@ sc_status recovery_model_new(polar_problem *p, sc_method method, double lambda,
                              const tv_params *tp, double level, size_t trim,
                              struct sc_recovery_model **out, sc_error *err);
 void recovery_model_free(struct sc_recovery_model *m);
+/* The light the recovered x (n, the whole period circle) leaves unexplained in the
+ * frame, per frequency bin: |b - G_lobe X|^2 over its noise-only expectation (see
+ * sc_signal_residual_peak). */
+sc_status recovery_model_residual(struct sc_recovery_model *m, const double *x, sc_error *err);
 
 #endif

@@ -160,6 +160,10 @@ typedef struct sc_flicker_report {
     double timebase_scale;        /* the factor that calibration applied to every frequency */
     int above_limit;              /* the flicker lies above the resolvable limit: levels and
                                      frequency cannot be measured */
+    double residual_score;        /* the frame's light the recovery leaves unexplained above
+                                     the resolvable limit: its strongest line over the noise
+                                     (sc_signal_residual_peak; NaN: not measured) */
+    double residual_hz;           /* that line's frequency (or its alias below fs/2) */
     double noise_sigma;           /* per sample, signal units */
     int aliasing_warning;         /* energy near or above the resolvable limit */
     int unresolved_flicker;       /* no fundamental, but the samples vary well beyond their

@@ -141,6 +141,19 @@ SC_API sc_status sc_signal_transfer_waveform(const sc_signal *sig, size_t k, con
  * full-depth sinusoid's amplitude comes back within tolerance (e.g. 0.1) of the truth. */
 SC_API sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *limit_hz,
                                sc_error *err);
+/* Light the recovery leaves unexplained in the frame: for each frequency bin of the
+ * period circle, the residual of each lobe's rows after the recovered model, D - K X summed
+ * across the lobe's radii (a component every radius sees with the lobe's phase adds up,
+ * noise and the calibration kernel's noise do not), its power summed over the lobes. A
+ * flicker the recovery cannot resolve (the regularised X leaves it out) gives a line at
+ * its frequency, or at its alias below fs/2. *score is the strongest bin at or above
+ * f_lo_hz over its local background (the median of its neighbours: ~1 for noise alone,
+ * whatever the weights), *f_hz its frequency, *depth a rough amplitude over the mean (a
+ * least-squares fit against the kernel's own weak, noisy response there: order of
+ * magnitude only). SC_ERR_NODATA when every row was crossed by other light. Needs
+ * sig->model. */
+SC_API sc_status sc_signal_residual_peak(const sc_signal *sig, double f_lo_hz, double *score, double *f_hz,
+                                  double *depth, sc_error *err);
 /* "direct" / "wiener" / "tv". */
 SC_API const char *sc_method_name(sc_method m);
 SC_API sc_status sc_method_parse(const char *text, sc_method *out, sc_error *err);
