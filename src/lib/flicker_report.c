@@ -298,11 +298,12 @@ static void judge_above_limit(sc_flicker_report *r, double above, double above_f
 
 /* A score of the frame's unexplained light above this is flicker the recovery cannot
  * resolve (sc_signal_residual_peak: ~1 per bin for noise alone, its maximum over the
- * band ~ln(bins) ~ 7). On the simulated paper rig (analysis/limits.md) noise and a steady
- * lamp give at most 10.2 over 4 frames and two methods, the in-band flickers' own
- * distortion products (harmonics of the in-band fundamental, judged as such below) up to
- * 68, and sines at 600 kHz / 850 kHz / 1 MHz (its alias at 794 kHz) 1700-1940 / 1700-2100
- * / 187-435: 40 sits 4 x above the steady lamp and 4.7 x below the weakest flagged. */
+ * band ~ln(bins) ~ 7). On the simulated paper rig (analysis/limits.md, 4 noise seeds, tv
+ * and direct) a steady lamp gives at most 10.2, the in-band flickers' own distortion
+ * products (harmonics of the in-band fundamental, judged as such below) up to 109 (tv's
+ * fifth of 190 kHz folded to 844 kHz), and sines at 600 kHz / 850 kHz / 1 MHz (its alias
+ * at 794 kHz) 1700-1940 / 1700-2410 / 182-435: 40 sits 4 x above the steady lamp and
+ * 4.5 x below the weakest flagged. */
 #define RESIDUAL_FLICKER_SCORE 40.0
 
 /* f lies on harmonic k >= 1 of f0, directly or folded about a multiple of fs (a harmonic
