@@ -220,6 +220,20 @@ int main(void)
         CHECK_NEAR(rb.reports[0].percent_flicker.value, 100 * sb.depth, 3.0, "frame b percent flicker");
         CHECK_NEAR(ra.reports[0].x, STAR.cx, 0.5, "frame a source x");
         CHECK(same_report(&ra.reports[0], &ra2.reports[0]), "frame a analysed twice gives two answers");
+        /* The second run read the kernel rows the analyser kept from the first: the samples
+         * are the library's plain recovery's (sc_recover_signal, no kept rows), bit for bit. */
+        sc_recover_options ro = *sc_analyser_recover_options(an);
+        sc_point at = {cal.psfs[0].x, cal.psfs[0].y};
+        ro.others = &at;
+        ro.n_others = 1;
+        sc_signal sig;
+        CHECK(sc_recover_signal(&fa, &cal, at.x, at.y, &o.rotation, &ro, &sig, &err) == SC_OK,
+              "plain recovery: %s", err.message);
+        CHECK(sig.n == ra2.reports[0].samples &&
+                  !memcmp(sig.value, ra2.reports[0].value, sig.n * sizeof *sig.value),
+              "the analyser's kept kernel rows change the samples (%zu against %zu)", sig.n,
+              ra2.reports[0].samples);
+        sc_signal_free(&sig);
         CHECK(ra.reports[0].saturated_pixels == 0, "float frame: %zu saturated pixels",
               ra.reports[0].saturated_pixels);
     }

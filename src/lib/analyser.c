@@ -148,31 +148,49 @@ const sc_recover_options *sc_analyser_recover_options(const sc_analyser *an)
     return &an->recover;
 }
 
-sc_status analyser_context_take(sc_analyser *an, sc_spectrum_context **ctx, sc_error *err)
+static void slot_free(analyser_slot *slot)
 {
-    pthread_mutex_lock(&an->pool_lock);
-    *ctx = an->pool_count ? an->pool[--an->pool_count] : NULL;
-    pthread_mutex_unlock(&an->pool_lock);
-    return *ctx ? SC_OK : sc_spectrum_context_new(ctx, err);
+    if (!slot)
+        return;
+    sc_spectrum_context_free(slot->ctx);
+    sci_kernel_cache_free(&slot->kernels);
+    free(slot);
 }
 
-void analyser_context_give(sc_analyser *an, sc_spectrum_context *ctx)
+sc_status analyser_slot_take(sc_analyser *an, analyser_slot **slot, sc_error *err)
+{
+    pthread_mutex_lock(&an->pool_lock);
+    *slot = an->pool_count ? an->pool[--an->pool_count] : NULL;
+    pthread_mutex_unlock(&an->pool_lock);
+    if (*slot)
+        return SC_OK;
+    if (!(*slot = calloc(1, sizeof **slot)))
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    sc_status st = sc_spectrum_context_new(&(*slot)->ctx, err);
+    if (st) {
+        free(*slot);
+        *slot = NULL;
+    }
+    return st;
+}
+
+void analyser_slot_give(sc_analyser *an, analyser_slot *slot)
 {
     pthread_mutex_lock(&an->pool_lock);
     if (an->pool_count == an->pool_cap) {
         size_t cap = an->pool_cap ? 2 * an->pool_cap : 4;
-        sc_spectrum_context **p = realloc(an->pool, cap * sizeof *p);
+        analyser_slot **p = realloc(an->pool, cap * sizeof *p);
         if (p) {
             an->pool = p;
             an->pool_cap = cap;
         }
     }
     if (an->pool_count < an->pool_cap) {
-        an->pool[an->pool_count++] = ctx;
-        ctx = NULL;
+        an->pool[an->pool_count++] = slot;
+        slot = NULL;
     }
     pthread_mutex_unlock(&an->pool_lock);
-    sc_spectrum_context_free(ctx); /* no room to keep it (out of memory): plans are remade */
+    slot_free(slot); /* no room to keep it (out of memory): plans and rows are remade */
 }
 
 void sc_analyser_free(sc_analyser *an)
@@ -180,7 +198,7 @@ void sc_analyser_free(sc_analyser *an)
     if (!an)
         return;
     for (size_t i = 0; i < an->pool_count; i++)
-        sc_spectrum_context_free(an->pool[i]);
+        slot_free(an->pool[i]);
     free(an->pool);
     pthread_mutex_destroy(&an->pool_lock);
     sc_notes_free(&an->notes);

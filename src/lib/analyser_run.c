@@ -111,7 +111,7 @@ static sc_status kernel_for_colour(const sc_image *frame, const sc_calibration *
 
 /* Recovers and analyses source i of pts; a failure of that source alone is *why
  * (returned as SC_OK with *failed set), anything else an error. */
-static sc_status analyse_source(sc_analyser *an, sc_spectrum_context *ctx, const sc_image *frame,
+static sc_status analyse_source(sc_analyser *an, analyser_slot *slot, const sc_image *frame,
                                 const char *name, const sc_point *pts, size_t count, size_t i, double clip,
                                 const double *frame_start, sc_flicker_report *report, int *failed,
                                 sc_error *why)
@@ -133,8 +133,11 @@ static sc_status analyse_source(sc_analyser *an, sc_spectrum_context *ctx, const
     sc_signal sig;
     memset(&sig, 0, sizeof sig);
     const sc_psf *cp = sc_calibration_for(cal, pts[i].x, pts[i].y);
-    sc_status rst = sc_recover_signal(frame, scale != 1.0 ? &one : cal, pts[i].x, pts[i].y, &an->opts.rotation,
-                                      &ro, &sig, why);
+    /* The kernel rows are kept for the calibration's own kernels; a kernel stretched to
+     * another colour is this frame's only. */
+    sc_status rst = sci_recover_signal_cached(frame, scale != 1.0 ? &one : cal, pts[i].x, pts[i].y,
+                                              &an->opts.rotation, &ro, scale != 1.0 ? NULL : &slot->kernels,
+                                              &sig, why);
     if (!rst && scale != 1.0)
         sc_notes_add(&sig.notes, "the calibration's lamp at (%.1f, %.1f) has another colour: its kernel was "
                      "scaled radially by %.4f to the lobe radius the frame shows (%.1f px)", cp->x, cp->y,
@@ -146,7 +149,7 @@ static sc_status analyse_source(sc_analyser *an, sc_spectrum_context *ctx, const
     }
     sc_flicker_options fo = an->flicker;
     fo.saturated_pixels = analyser_saturated_lobe_pixels(frame, clip, cal, sig.x, sig.y, pts, count);
-    sc_status st = sc_flicker_analyze(ctx, &sig, sc_method_name(ro.method), &fo, report, why);
+    sc_status st = sc_flicker_analyze(slot->ctx, &sig, sc_method_name(ro.method), &fo, report, why);
     sc_signal_free(&sig);
     if (st) {
         sc_error_prefix(why, "%s: source at (%.1f, %.1f)", name, pts[i].x, pts[i].y);
@@ -214,7 +217,7 @@ static void frame_start_angle(sc_analyser *an, const sc_image *frame, const char
     free(w);
 }
 
-static sc_status run_sources(sc_analyser *an, sc_spectrum_context *ctx, const sc_image *frame, const char *name,
+static sc_status run_sources(sc_analyser *an, analyser_slot *slot, const sc_image *frame, const char *name,
                              const sc_point *pts, size_t count, sc_frame_reports *fr, sc_error *err)
 {
     double start = 0;
@@ -228,7 +231,7 @@ static sc_status run_sources(sc_analyser *an, sc_spectrum_context *ctx, const sc
     for (size_t i = 0; i < count; i++) {
         sc_error why;
         int failed;
-        sc_status st = analyse_source(an, ctx, frame, name, pts, count, i, clip, have_start ? &start : NULL,
+        sc_status st = analyse_source(an, slot, frame, name, pts, count, i, clip, have_start ? &start : NULL,
                                       &fr->reports[fr->count], &failed, &why);
         if (st)
             return st;
@@ -255,13 +258,13 @@ sc_status sc_analyser_run(sc_analyser *an, const sc_image *frame, const char *na
     sc_status st = choose_sources(an, frame, name, &found, &count, out, err);
     if (st)
         return st;
-    sc_spectrum_context *ctx;
-    if ((st = analyser_context_take(an, &ctx, err))) {
+    analyser_slot *slot;
+    if ((st = analyser_slot_take(an, &slot, err))) {
         free(found);
         return st;
     }
-    st = run_sources(an, ctx, frame, name, found ? found : an->sources, count, out, err);
-    analyser_context_give(an, ctx);
+    st = run_sources(an, slot, frame, name, found ? found : an->sources, count, out, err);
+    analyser_slot_give(an, slot);
     free(found);
     if (!st && an->opts.reference_given && out->count)
         st = apply_reference(an, name, out, err);

@@ -132,3 +132,44 @@ size_t sci_polar_resample_fine(const sc_image *img, double cx, double cy, double
     }
     return count;
 }
+
+void sci_polar_angles(double phi0_deg, double dphi_deg, size_t nphi, double *cs)
+{
+    const double d2r = M_PI / 180.0;
+    for (size_t j = 0; j < nphi; j++) {
+        double phi = (phi0_deg + (double)j * dphi_deg) * d2r;
+        cs[2 * j] = cos(phi);
+        cs[2 * j + 1] = sin(phi);
+    }
+}
+
+/* The test sample_point_lanczos makes through sci_polar_sample_point: on the image. */
+static int on_image(const sc_image *img, double x, double y)
+{
+    return x >= 0 && y >= 0 && x <= (double)img->width - 1 && y <= (double)img->height - 1;
+}
+
+size_t sci_polar_on_image(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
+                          const double *cs, size_t nphi, unsigned char *valid)
+{
+    size_t count = 0;
+    for (size_t j = 0; j < nphi; j++) {
+        double c = cs[2 * j], s = cs[2 * j + 1];
+        for (size_t i = 0; i < nr; i++) {
+            double r = r0 + (double)i * dr;
+            int ok = on_image(img, cx + r * c, cy - r * s);
+            valid[i * nphi + j] = (unsigned char)ok;
+            count += (size_t)ok;
+        }
+    }
+    return count;
+}
+
+void sci_polar_arc_fine(const sc_image *img, double cx, double cy, double r, const double *cs, size_t count,
+                        double *out)
+{
+    lanczos4_taps taps;
+    lanczos4_taps_init(&taps);
+    for (size_t j = 0; j < count; j++)
+        sample_point_lanczos(&taps, img, cx + r * cs[2 * j], cy - r * cs[2 * j + 1], &out[j]);
+}

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "internal/calib_internal.h"
+#include "internal/solve1d_kernels.h"
 #include "internal/solve1d_setup.h"
 #include "internal/solve1d_tv.h"
 
@@ -425,8 +426,8 @@ static sc_status signal_from_problem(polar_problem *p, const polar_setup_info *i
 }
 
 static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
-                                const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
-                                sc_error *err)
+                                const sc_rotation *rot, const sc_recover_options *opts,
+                                sci_kernel_cache *kernels, sc_signal *out, sc_error *err)
 {
     sc_recover_options defaults;
     if (!opts) {
@@ -441,7 +442,7 @@ static sc_status recover_signal(const sc_image *frame, const sc_calibration *cal
         return st;
     polar_setup_options so = {opts->samples, opts->start_angle_given, bg, 1.0 / (sigma * sigma),
                               opts->others, opts->n_others, cal, opts->max_memory_bytes,
-                              opts->frame_start_given, opts->frame_start_deg, 0};
+                              opts->frame_start_given, opts->frame_start_deg, 0, kernels};
     polar_problem p;
     polar_setup_info info;
     if ((st = polar_problem_build(frame, x, y, psf, rot, &so, &p, &info, err)))
@@ -485,7 +486,7 @@ sc_status sc_estimate_start_angle(const sc_image *frame, const sc_calibration *c
     const sc_psf *psf = sc_calibration_for(cal, x, y);
     polar_setup_options so = {opts ? opts->samples : 0, 0, bg, 1.0 / (sigma * sigma),
                               opts ? opts->others : NULL, opts ? opts->n_others : 0, cal,
-                              opts ? opts->max_memory_bytes : 0, 0, 0, 1};
+                              opts ? opts->max_memory_bytes : 0, 0, 0, 1, NULL};
     polar_problem p;
     polar_setup_info info;
     if ((st = polar_problem_build(frame, x, y, psf, rot, &so, &p, &info, err)))
@@ -540,12 +541,19 @@ int sc_start_angle_combine(const double *start_deg, const double *confidence, si
 /* Notes may be added before a failure is found: on error the signal is freed here, so
  * that a caller has nothing to free (found by fuzz_flicker: a lobe arc off the sensor
  * leaked its notes). */
+sc_status sci_recover_signal_cached(const sc_image *frame, const sc_calibration *cal, double x, double y,
+                                    const sc_rotation *rot, const sc_recover_options *opts,
+                                    sci_kernel_cache *kernels, sc_signal *out, sc_error *err)
+{
+    sc_status st = recover_signal(frame, cal, x, y, rot, opts, kernels, out, err);
+    if (st)
+        sc_signal_free(out);
+    return st;
+}
+
 sc_status sc_recover_signal(const sc_image *frame, const sc_calibration *cal, double x, double y,
                             const sc_rotation *rot, const sc_recover_options *opts, sc_signal *out,
                             sc_error *err)
 {
-    sc_status st = recover_signal(frame, cal, x, y, rot, opts, out, err);
-    if (st)
-        sc_signal_free(out);
-    return st;
+    return sci_recover_signal_cached(frame, cal, x, y, rot, opts, NULL, out, err);
 }

@@ -13,6 +13,7 @@
 #include "internal/polar.h"
 #include "internal/solve1d_setup.h"
 #include "internal/solve1d_mask.h"
+#include "internal/solve1d_kernels.h"
 #include "internal/alloc_large.h"
 #include "internal/lib_init.h"
 
@@ -433,7 +434,8 @@ typedef struct polar_grid {
 
 /* The frame read about the source, and the folded profile the window is found on. */
 typedef struct window_work {
-    double *F;             /* polar samples, radius-major, nfull per radius */
+    double *F;             /* the coarse pass's polar samples, radius-major, nfull per radius */
+    double *band_row;      /* n: one row of the band (band_row_read) */
     unsigned char *Fv;     /* 1 on the sensor; 2 + code on another source's light */
     double *prof;          /* n: the folded profile */
     size_t *profc;         /* n: samples in each bin */
@@ -442,12 +444,18 @@ typedef struct window_work {
     other_light *ol;
     size_t nol;
     int others;            /* the frame has other sources */
+    double *band_cs;       /* 2 nfull: cos and sin of the band's sample angles */
+    const sc_image *frame; /* the frame the band is read from, about (fx, fy) */
+    double fx, fy, background;
 } window_work;
 
 /* The kernel rows and the spectra of the rows used. */
 typedef struct rows_work {
-    double *K;             /* nr x n: the kernel of one lobe */
+    double *K;             /* nr x n: the kernel of one lobe (K_own's or the cache's) */
     double *Ksnr;          /* nr: each kernel row's peak over the calibration's noise */
+    double *K_own, *Ksnr_own; /* without a cache */
+    sci_kernel_lobe *lobe; /* the cache's entry K is, else NULL */
+    sci_kernel_cache *cache;
     unsigned char *Kv;
     double *kb;            /* n: one kernel row, centred at index 0 */
     row_spectra *rows;
@@ -528,6 +536,8 @@ static void window_work_free(window_work *w)
     free(w->profv);
     free(w->allv);
     free(w->ol);
+    free(w->band_cs);
+    free(w->band_row);
     memset(w, 0, sizeof *w);
 }
 
@@ -537,14 +547,17 @@ static sc_status window_work_alloc(window_work *w, const polar_grid *g, const po
     size_t n = g->n, nfull = g->nfull, nbig = g->nr > g->nrc ? g->nr : g->nrc;
     memset(w, 0, sizeof *w);
     w->others = others;
-    w->F = sci_alloc_large(nbig * nfull, sizeof *w->F);
+    w->F = sci_alloc_large(g->nrc * nfull, sizeof *w->F);
     w->Fv = sci_alloc_large(nbig * nfull, 1);
     w->prof = calloc(n, sizeof *w->prof);
     w->profc = calloc(n, sizeof *w->profc);
     w->profv = calloc(n, sizeof *w->profv);
     w->allv = malloc(nfull);
     w->ol = other_lights(o, fx, fy, &w->nol);
-    if (!w->F || !w->Fv || !w->prof || !w->profc || !w->profv || !w->allv || !w->ol) {
+    w->band_cs = malloc(2 * nfull * sizeof *w->band_cs);
+    w->band_row = malloc(n * sizeof *w->band_row);
+    if (!w->F || !w->Fv || !w->prof || !w->profc || !w->profv || !w->allv || !w->ol || !w->band_cs ||
+        !w->band_row) {
         window_work_free(w);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
@@ -829,15 +842,32 @@ static void window_estimate(const sc_image *frame, double fx, double fy, const s
     frame_start_apply(g, rot, o, lo_deg, info);
 }
 
-/* The frame read again at the bin centres, every radius of the band, less the background
- * (0 off the sensor). */
+/* The band: the frame about the source at the bin centres, every radius; here which
+ * samples lie on the sensor. Its values are read only on the rows used (band_row_read):
+ * most of the circle is another lobe's or off the sensor, and faint kernel rows are left
+ * out. */
 static void band_read(const sc_image *frame, double fx, double fy, const polar_grid *g, const polar_setup_options *o,
                       double psi_ref_deg, window_work *w)
 {
-    sci_polar_resample_fine(frame, fx, fy, (double)g->r0, 1.0, g->nr, g->a0 + psi_ref_deg + 0.5 * g->dphi, g->dphi,
-                            g->nfull, w->F, w->Fv);
-    for (size_t i = 0; i < g->nr * g->nfull; i++)
-        w->F[i] = w->Fv[i] ? w->F[i] - o->background : 0;
+    sci_polar_angles(g->a0 + psi_ref_deg + 0.5 * g->dphi, g->dphi, g->nfull, w->band_cs);
+    sci_polar_on_image(frame, fx, fy, (double)g->r0, 1.0, g->nr, w->band_cs, g->nfull, w->Fv);
+    w->frame = frame;
+    w->fx = fx;
+    w->fy = fy;
+    w->background = o->background;
+}
+
+/* Row (q, i) of the band into w->band_row, less the background (0 off the sensor): the
+ * values sci_polar_resample_fine gives there. */
+static const double *band_row_read(const window_work *w, const polar_grid *g, size_t q, size_t i)
+{
+    size_t n = g->n;
+    const unsigned char *v = w->Fv + i * g->nfull + q * n;
+    double *row = w->band_row;
+    sci_polar_arc_fine(w->frame, w->fx, w->fy, (double)g->r0 + (double)i * 1.0, w->band_cs + 2 * q * n, n, row);
+    for (size_t j = 0; j < n; j++)
+        row[j] = v[j] ? row[j] - w->background : 0;
+    return row;
 }
 
 /* Samples on another source's light: flagged 1 + its code (on the sensor, not this
@@ -930,8 +960,8 @@ static void rows_work_free(rows_work *rw)
     free(rw->mrows);
     free(rw->mdata);
     free(rw->mclear);
-    free(rw->K);
-    free(rw->Ksnr);
+    free(rw->K_own);
+    free(rw->Ksnr_own);
     free(rw->Kv);
     fftw_free(rw->kb);
     fftw_free(rw->hh);
@@ -939,8 +969,10 @@ static void rows_work_free(rows_work *rw)
     memset(rw, 0, sizeof *rw);
 }
 
-/* p's arrays and the rows' working arrays; 0 when any is missing (out of memory). */
-static int rows_work_alloc(polar_problem *p, const polar_grid *g, int others, rows_work *rw)
+/* p's arrays and the rows' working arrays; 0 when any is missing (out of memory). With a
+ * cache the kernel rows are its own. */
+static int rows_work_alloc(polar_problem *p, const polar_grid *g, int others, sci_kernel_cache *cache,
+                           rows_work *rw)
 {
     size_t n = g->n, nr = g->nr;
     memset(rw, 0, sizeof *rw);
@@ -950,8 +982,9 @@ static int rows_work_alloc(polar_problem *p, const polar_grid *g, int others, ro
     p->b = fftw_alloc_complex(p->nf);
     p->buf = fftw_alloc_real(n);
     p->spec = fftw_alloc_complex(p->nf);
-    rw->K = sci_alloc_large(nr * n, sizeof *rw->K);
-    rw->Ksnr = malloc(nr * sizeof *rw->Ksnr);
+    rw->cache = cache;
+    rw->K = rw->K_own = cache ? NULL : sci_alloc_large(nr * n, sizeof *rw->K);
+    rw->Ksnr = rw->Ksnr_own = cache ? NULL : malloc(nr * sizeof *rw->Ksnr);
     rw->Kv = sci_alloc_large(nr * n, 1);
     rw->kb = fftw_alloc_real(n);
     rw->rows = calloc(LOBES * nr, sizeof *rw->rows);
@@ -964,19 +997,62 @@ static int rows_work_alloc(polar_problem *p, const polar_grid *g, int others, ro
     rw->spectra = sci_alloc_large(2 * LOBES * nr * rw->stride, sizeof *rw->spectra);
     rw->hh = fftw_alloc_complex(p->nf);
     rw->X = fftw_alloc_complex(p->nf);
-    return p->G && p->G_frame && p->h && p->b && p->buf && p->spec && rw->K && rw->Ksnr && rw->Kv && rw->kb &&
+    return p->G && p->G_frame && p->h && p->b && p->buf && p->spec && (cache || (rw->K && rw->Ksnr)) && rw->Kv && rw->kb &&
            rw->rows && rw->spectra && rw->hh && rw->X && (!others || (rw->mrows && rw->mdata && rw->mclear));
 }
 
 /* The kernel of lobe qk, k[d] at angle offset d dphi, d in (-n/2, n/2] (sampled from
- * kc - n/2 dphi), and each row's peak over the calibration's noise. */
-static void kernel_lobe_read(const sc_psf *psf, const polar_grid *g, size_t qk, rows_work *rw)
+ * kc - n/2 dphi), and each row's peak over the calibration's noise: from the cache when it
+ * holds them (read into it when not); 0 when out of memory. */
+static int kernel_lobe_read(const sc_psf *psf, const polar_grid *g, size_t qk, rows_work *rw)
 {
     size_t n = g->n;
+    double angle = psf->lobe_angle_deg[qk];
+    rw->lobe = NULL;
+    if (rw->cache) {
+        sci_kernel_lobe *e = sci_kernel_cache_find(rw->cache, psf, qk, n, g->dphi, angle, g->r0, g->nr);
+        int fresh = !e;
+        if (fresh && !(e = sci_kernel_cache_add(rw->cache, psf, qk, n, g->dphi, angle, g->r0, g->nr)))
+            return 0;
+        rw->lobe = e;
+        rw->K = e->K;
+        rw->Ksnr = e->snr;
+        if (!fresh)
+            return 1;
+    }
     sci_polar_resample_fine(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)g->r0, 1.0, g->nr,
-                            psf->lobe_angle_deg[qk] - (double)(n / 2) * g->dphi, g->dphi, n, rw->K, rw->Kv);
+                            angle - (double)(n / 2) * g->dphi, g->dphi, n, rw->K, rw->Kv);
     kernel_row_snr(rw->K, g->nr, n, (size_t)ceil(KERNEL_PEAK_HALF_FWHM * psf->angular_fwhm_deg / g->dphi) + 3,
                    psf->lobe_snr, rw->Ksnr);
+    return 1;
+}
+
+/* Kernel row i centred at index 0, transformed, into *K (the cache's when it has one,
+ * else into 'into'), and its sum: once per cached row. */
+static double kernel_row_spectrum(polar_problem *p, const polar_grid *g, size_t i, rows_work *rw,
+                                  fftw_complex *into, fftw_complex **K)
+{
+    size_t n = g->n;
+    sci_kernel_lobe *e = rw->lobe;
+    if (e) {
+        *K = e->spectra + i * e->stride;
+        if (e->have[i])
+            return e->sum[i];
+    } else {
+        *K = into;
+    }
+    double ksum = 0;
+    for (size_t j = 0; j < n; j++) {
+        rw->kb[wrap_index((long)j - (long)(n / 2), n)] = rw->K[i * n + j];
+        ksum += rw->K[i * n + j];
+    }
+    if (ksum > 0)
+        fftw_execute_dft_r2c(p->fwd, rw->kb, *K);
+    if (e) {
+        e->sum[i] = ksum;
+        e->have[i] = 1;
+    }
+    return ksum;
 }
 
 /* Row (q, i) of the frame is usable when the window and its margins lie on the sensor;
@@ -1000,17 +1076,12 @@ static int row_add(polar_problem *p, const polar_grid *g, const window_work *w, 
 {
     size_t n = g->n, nfull = g->nfull;
     const unsigned char *Fvr = w->Fv + i * nfull;
-    const double *Fr = w->F + i * nfull + q * n;
-    double ksum = 0;
-    for (size_t j = 0; j < n; j++) {
-        rw->kb[wrap_index((long)j - (long)(n / 2), n)] = rw->K[i * n + j];
-        ksum += rw->K[i * n + j];
-    }
+    row_spectra *rs = &rw->rows[p->rows];
+    double ksum = kernel_row_spectrum(p, g, i, rw, rw->spectra + 2 * p->rows * rw->stride, &rs->K);
     if (!(ksum > 0))
         return 0;
-    row_spectra *rs = &rw->rows[p->rows];
-    rs->K = rw->spectra + 2 * p->rows * rw->stride;
-    rs->D = rs->K + rw->stride;
+    const double *Fr = band_row_read(w, g, q, i);
+    rs->D = rw->spectra + 2 * p->rows * rw->stride + rw->stride;
     rs->ksum = ksum;
     rs->masked = crossed > 0;
     rs->lobe = q;
@@ -1030,7 +1101,6 @@ static int row_add(polar_problem *p, const polar_grid *g, const window_work *w, 
         (*nmasked)++;
         info->crossed_rows++;
     }
-    fftw_execute_dft_r2c(p->fwd, rw->kb, rs->K);
     fftw_execute_dft_r2c(p->fwd, p->buf, rs->D);
     p->rows++;
     return 1;
@@ -1039,8 +1109,8 @@ static int row_add(polar_problem *p, const polar_grid *g, const window_work *w, 
 /* The usable (lobe, radius) rows with their spectra. Samples on another source's light
  * get zero weight (never mixed in): a row that has some is kept for its clear samples,
  * fitted jointly with the rest (solve1d_mask.c). */
-static void rows_collect(polar_problem *p, const polar_grid *g, const sc_psf *psf, size_t margin,
-                         const window_work *w, rows_work *rw, size_t *nmasked, polar_setup_info *info)
+static int rows_collect(polar_problem *p, const polar_grid *g, const sc_psf *psf, size_t margin,
+                        const window_work *w, rows_work *rw, size_t *nmasked, polar_setup_info *info)
 {
     int kernel_of = -1; /* which lobe's kernel K holds */
     *nmasked = 0;
@@ -1053,7 +1123,8 @@ static void rows_collect(polar_problem *p, const polar_grid *g, const sc_psf *ps
             if (!row_on_sensor(w->Fv + i * g->nfull, p, g, q, margin, &crossed))
                 continue;
             if (kernel_of != (int)qk) {
-                kernel_lobe_read(psf, g, qk, rw);
+                if (!kernel_lobe_read(psf, g, qk, rw))
+                    return 0;
                 kernel_of = (int)qk;
             }
             /* A kernel row barely over the calibration's noise adds that noise's flat
@@ -1066,6 +1137,7 @@ static void rows_collect(polar_problem *p, const polar_grid *g, const sc_psf *ps
         }
         info->lobes_used += used_here > 0;
     }
+    return 1;
 }
 
 /* Rows wholly clear of the other sources' light, where there are any, read the whole
@@ -1180,7 +1252,7 @@ static sc_status rows_build(polar_problem *p, const polar_grid *g, const sc_psf 
 {
     rows_work rw;
     sc_status result = SC_OK;
-    if (!rows_work_alloc(p, g, w->others, &rw)) {
+    if (!rows_work_alloc(p, g, w->others, o->kernels, &rw)) {
         result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
     }
@@ -1189,7 +1261,10 @@ static sc_status rows_build(polar_problem *p, const polar_grid *g, const sc_psf 
     p->inv = fftw_plan_dft_c2r_1d((int)g->n, p->spec, p->buf, FFTW_ESTIMATE);
     sci_fftw_unlock();
     size_t nmasked;
-    rows_collect(p, g, psf, margin, w, &rw, &nmasked, info);
+    if (!rows_collect(p, g, psf, margin, w, &rw, &nmasked, info)) {
+        result = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        goto done;
+    }
     if ((result = crossed_rows_resolve(p, &rw, nmasked, o, info, err)))
         goto done;
     if (p->rows > 0)

@@ -6,6 +6,16 @@
 #include <spincam/analyser.h>
 #include <spincam/spectrum.h>
 
+#include "solve1d_kernels.h"
+
+/* What one run works with and the next run on the same thread of work reuses: the
+ * spectrum context (FFTW plans per length) and the calibration's kernel rows and spectra
+ * (they depend on the calibration and the options only). */
+typedef struct analyser_slot {
+    sc_spectrum_context *ctx;
+    sci_kernel_cache kernels;
+} analyser_slot;
+
 struct sc_analyser {
     const sc_calibration *cal;     /* borrowed */
     sc_analyser_options opts;      /* opts.sources points at sources below */
@@ -14,11 +24,11 @@ struct sc_analyser {
     sc_flicker_options flicker;
     char *calibration_name;        /* copied; "" when none */
     sc_notes notes;
-    /* Spectrum contexts (FFTW plans per length) not in use by a run: a run takes one
-     * (or makes one when none is free) and puts it back, so plans are reused across
-     * frames and threads never share one. */
+    /* Slots not in use by a run: a run takes one (or makes one when none is free) and
+     * puts it back, so plans and kernel rows are reused across frames and threads never
+     * share one. */
     pthread_mutex_t pool_lock;
-    sc_spectrum_context **pool;
+    analyser_slot **pool;
     size_t pool_count, pool_cap;
 };
 
@@ -33,9 +43,9 @@ double analyser_saturation_level(const sc_image *frame);
 size_t analyser_saturated_lobe_pixels(const sc_image *frame, double level, const sc_calibration *cal,
                                       double x, double y, const sc_point *others, size_t n_others);
 
-/* Borrows a spectrum context from the pool (a new one when none is free) and gives it
- * back; both thread-safe. */
-sc_status analyser_context_take(sc_analyser *an, sc_spectrum_context **ctx, sc_error *err);
-void analyser_context_give(sc_analyser *an, sc_spectrum_context *ctx);
+/* Borrows a slot from the pool (a new one when none is free) and gives it back; both
+ * thread-safe. */
+sc_status analyser_slot_take(sc_analyser *an, analyser_slot **slot, sc_error *err);
+void analyser_slot_give(sc_analyser *an, analyser_slot *slot);
 
 #endif

@@ -32,4 +32,16 @@ size_t sci_polar_resample(const sc_image *img, double cx, double cy, double r0, 
 int sci_polar_sample_point_fine(const sc_image *img, double x, double y, double *v);
 size_t sci_polar_resample_fine(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
                               double phi0_deg, double dphi_deg, size_t nphi, double *out, unsigned char *valid);
+
+/* The same samples in parts, for a caller that needs only some of them (the recovery
+ * reads the band only on the rows it uses): cs[2 j], cs[2 j + 1] are cos and sin of the
+ * display angle phi0 + j dphi; valid[i * nphi + j] as sci_polar_resample_fine sets it
+ * (returns their count); out[j], j < count, the Lanczos-4 values at radius r and the
+ * angles of cs (0 off the image). The values are those of sci_polar_resample_fine, bit
+ * for bit. */
+void sci_polar_angles(double phi0_deg, double dphi_deg, size_t nphi, double *cs);
+size_t sci_polar_on_image(const sc_image *img, double cx, double cy, double r0, double dr, size_t nr,
+                          const double *cs, size_t nphi, unsigned char *valid);
+void sci_polar_arc_fine(const sc_image *img, double cx, double cy, double r, const double *cs, size_t count,
+                        double *out);
 #endif

@@ -18,6 +18,7 @@ typedef struct polar_setup_options {
     int frame_start_given; /* the frame's start angle replaces this source's estimate */
     double frame_start_deg;
     int window_only;       /* stop once the start angle is estimated (no rows built) */
+    struct sci_kernel_cache *kernels; /* the kernel rows kept across frames; NULL = none */
 } polar_setup_options;
 
 typedef struct polar_setup_info {
