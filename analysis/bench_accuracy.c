@@ -139,7 +139,7 @@ static size_t study_scene(const char *path, int runs, int seeds, const config *c
 {
     sc_error err;
     sc_scene scene;
-    if (sc_scene_load(path, &scene, NULL, &err))
+    if (sc_scene_load(path, &scene, NULL, &err) || sc_simulate_resolve_brightness(&scene, &err))
         fail(path, &err);
     sc_simulate_options so;
     sc_simulate_options_init(&so);

@@ -69,7 +69,7 @@ static int load_text(const char *text, sc_scene *s)
     fputs(text, f);
     fclose(f);
     sc_error err = {0};
-    if (sc_scene_load(path, s, NULL, &err) != SC_OK) {
+    if (sc_scene_load(path, s, NULL, &err) != SC_OK || sc_simulate_resolve_brightness(s, &err) != SC_OK) {
         fprintf(stderr, "bench_architectures: %s\n%s\n", err.message, text);
         return -1;
     }

@@ -182,7 +182,7 @@ int main(int argc, char **argv)
     }
     sc_error err;
     sc_scene scene;
-    if (sc_scene_load(argv[1], &scene, NULL, &err)) {
+    if (sc_scene_load(argv[1], &scene, NULL, &err) || sc_simulate_resolve_brightness(&scene, &err)) {
         fprintf(stderr, "%s\n", err.message);
         return 1;
     }

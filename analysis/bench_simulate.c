@@ -45,7 +45,7 @@ int main(int argc, char **argv)
     const int runs = 7;
     sc_scene s;
     sc_error err = {0};
-    if (sc_scene_load(path, &s, NULL, &err) != SC_OK) {
+    if (sc_scene_load(path, &s, NULL, &err) != SC_OK || sc_simulate_resolve_brightness(&s, &err) != SC_OK) {
         fprintf(stderr, "bench_simulate: %s\n", err.message);
         return 1;
     }

@@ -42,6 +42,8 @@ int acc_sim_prepare(const char *rel_path, unsigned long seed, acc_run **out, cha
     so.seed = seed;
     const char *stage = "scene did not load";
     sc_status st = sc_scene_load(path, &r->scene, NULL, &err);
+    if (!st)
+        st = sc_simulate_resolve_brightness(&r->scene, &err); /* rendered twice below */
     sc_render_info info;
     if (!st) {
         stage = "frame";

@@ -138,7 +138,7 @@ int main(void)
     char path[4096];
     snprintf(path, sizeof path, "%s/fixtures/scenes/paper-white-sine.json", top && *top ? top : ".");
     sc_error err;
-    if (sc_scene_load(path, &scene, NULL, &err)) {
+    if (sc_scene_load(path, &scene, NULL, &err) || sc_simulate_resolve_brightness(&scene, &err)) {
         CHECK(0, "%s", err.message);
         return test_report("test_limits_sim");
     }

@@ -57,6 +57,31 @@ static void test_energy(void)
         "\"sources\": [{\"position\": [100.3, 74.6], \"peak_lobe_electrons\": 500, \"waveform\": " SQUARE_WAVE "}]}",
         1, &pi);
     CHECK_NEAR(pi.peak_lobe_e, 500.0, 1e-6 * 500, "peak_lobe_electrons: brightest lobe pixel");
+
+    /* Loading only parses: photons stay 0 until the simulator resolves them. A render of
+     * the scene as loaded (resolved on a copy) equals the render after
+     * sc_simulate_resolve_brightness, bit for bit, and leaves the scene as it was. */
+    sc_scene ps;
+    load_scene_text("{\"sensor\": {\"width\": 200, \"height\": 150},"
+                    "\"optics\": {\"psf\": \"star\", \"lobes\": 4, \"radius_px\": 40, \"width_px\": 1.5, \"dc_fraction\": 0.4},"
+                    "\"rotation\": {\"rpm\": 15000, \"exposure\": \"0.95ms\"},"
+                    "\"sources\": [{\"position\": [100.3, 74.6], \"peak_lobe_electrons\": 500, \"waveform\": " SQUARE_WAVE "}]}",
+                    &ps);
+    CHECK(ps.sources[0].photons == 0 && ps.sources[0].peak_lobe_e == 500, "loaded: photons %g (want 0 until "
+          "resolved), peak_lobe_electrons %g", ps.sources[0].photons, ps.sources[0].peak_lobe_e);
+    sc_image lazy = render_scene(&ps, 1, NULL);
+    CHECK(ps.sources[0].photons == 0, "a render changed the loaded scene's photons to %g", ps.sources[0].photons);
+    sc_error err;
+    CHECK(sc_simulate_resolve_brightness(&ps, &err) == SC_OK, "resolve: %s", err.message);
+    CHECK(ps.sources[0].photons > 0, "resolved photons %g", ps.sources[0].photons);
+    sc_image once = render_scene(&ps, 1, NULL);
+    CHECK(lazy.width == p.width && once.width == p.width &&
+              !memcmp(lazy.data, p.data, p.width * p.height * sizeof *p.data) &&
+              !memcmp(once.data, p.data, p.width * p.height * sizeof *p.data),
+          "renders before and after sc_simulate_resolve_brightness differ");
+    sc_image_free(&lazy);
+    sc_image_free(&once);
+    sc_scene_free(&ps);
     sc_image_free(&p);
 }
 

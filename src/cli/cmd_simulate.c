@@ -166,6 +166,12 @@ int sc_cli_simulate(int argc, char **argv)
         sc_notes_free(&notes);
         return cli_data_error(cmd, &err);
     }
+    /* Once for the frame, the calibration image and the truth. */
+    if (sc_simulate_resolve_brightness(&scene, &err) != SC_OK) {
+        sc_scene_free(&scene);
+        sc_notes_free(&notes);
+        return cli_data_error(cmd, &err);
+    }
     int status = EXIT_OK;
     sc_image frame = {0}, psf = {0};
     sc_render_info info, pinfo;

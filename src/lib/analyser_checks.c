@@ -57,12 +57,20 @@ double analyser_saturation_level(const sc_image *frame)
 {
     if (frame->is_float)
         return 0;
+    /* One pass, the maximum and how many pixels hold it: a new maximum restarts the count
+     * (both branches are rare, so the scan runs at the memory's pace rather than a
+     * compare chain's). */
     size_t n = frame->width * frame->height, at = 0;
     float maxv = -INFINITY;
-    for (size_t i = 0; i < n; i++)
-        maxv = frame->data[i] > maxv ? frame->data[i] : maxv;
-    for (size_t i = 0; i < n; i++)
-        at += frame->data[i] == maxv;
+    for (size_t i = 0; i < n; i++) {
+        float v = frame->data[i];
+        if (v > maxv) {
+            maxv = v;
+            at = 1;
+        } else if (v == maxv) {
+            at++;
+        }
+    }
     return at >= MIN_CLIPPED_PIXELS && maxv > 0 ? maxv : 0;
 }
 

@@ -1,7 +1,6 @@
 /* Scene files: the top level, optics, rotation, sensor and calibration exposure. */
 #include "internal/scene_parse.h"
 
-#include <spincam/simulate.h>
 
 #include <math.h>
 #include <stdarg.h>
@@ -358,42 +357,6 @@ static sc_status parse_scene(const sc_json_field *root, const char *dir, sc_scen
     return SC_OK;
 }
 
-/* Photons for the sources that gave peak_lobe_electrons: each is rendered alone, without
- * sensor effects or background, and scaled so its brightest lobe pixel hits the target. */
-static sc_status resolve_brightness(sc_scene *s, sc_error *err)
-{
-    for (size_t i = 0; i < s->source_count; i++) {
-        sc_source *src = &s->sources[i];
-        if (!(src->peak_lobe_e > 0))
-            continue;
-        sc_scene alone = *s;
-        sc_source one = *src;
-        one.photons = 1;
-        alone.sources = &one;
-        alone.source_count = 1;
-        alone.sensor.effects = 0;
-        alone.background_e = 0;
-        sc_image img;
-        sc_render_info info;
-        /* the render is sensor-sized: bounded by the caller's memory limit before it starts */
-        sc_simulate_options so;
-        sc_simulate_options_init(&so);
-        so.max_memory_bytes = s->image_limits.max_bytes;
-        sc_status st = sc_simulate_frame(&alone, &so, &img, &info, NULL, err);
-        if (st != SC_OK) {
-            sc_error_prefix(err, "sources[%zu].peak_lobe_electrons (a render sets its brightness)", i);
-            return st;
-        }
-        sc_image_free(&img);
-        if (!(info.peak_lobe_e > 0))
-            return sc_error_set(err, SC_ERR_INVALID,
-                                "%s: sources[%zu].peak_lobe_electrons: no light of this source lands farther than 12 px from it",
-                                s->path, i);
-        src->photons = src->peak_lobe_e / info.peak_lobe_e;
-    }
-    return SC_OK;
-}
-
 sc_status sc_scene_load(const char *path, sc_scene *s, sc_notes *notes, sc_error *err)
 {
     return sc_scene_load_limited(path, NULL, s, notes, err);
@@ -429,8 +392,6 @@ sc_status sc_scene_load_limited(const char *path, const sc_image_read_options *l
     sc_status st = parse_scene(&top, dir, s, err);
     free(dir);
     cJSON_Delete(root);
-    if (st == SC_OK)
-        st = resolve_brightness(s, err);
     if (st != SC_OK) {
         sc_scene_free(s);
         return st;

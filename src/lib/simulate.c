@@ -278,8 +278,8 @@ static sc_status finish(const sc_scene *sc, double *acc, gsl_rng *rng, sc_image 
     return SC_OK;
 }
 
-sc_status sc_simulate_frame(const sc_scene *sc, const sc_simulate_options *opts, sc_image *out,
-                            sc_render_info *info, sc_notes *notes, sc_error *err)
+static sc_status simulate_frame(const sc_scene *sc, const sc_simulate_options *opts, sc_image *out,
+                                sc_render_info *info, sc_notes *notes, sc_error *err)
 {
     sc_simulate_options defaults;
     if (!opts) {
@@ -359,8 +359,8 @@ done:
     return st;
 }
 
-sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options *opts, sc_image *out,
-                                  sc_render_info *info, sc_error *err)
+static sc_status simulate_calibration(const sc_scene *sc, const sc_simulate_options *opts, sc_image *out,
+                                      sc_render_info *info, sc_error *err)
 {
     sc_simulate_options defaults;
     if (!opts) {
@@ -429,5 +429,33 @@ done:
     gsl_rng_free(rng);
     free(acc);
     sci_render_sources_free(sc, rs);
+    return st;
+}
+
+/* The renders read photons: a scene whose brightness was not resolved is resolved on a
+ * copy first. */
+sc_status sc_simulate_frame(const sc_scene *sc, const sc_simulate_options *opts, sc_image *out,
+                            sc_render_info *info, sc_notes *notes, sc_error *err)
+{
+    sc_scene copy;
+    sc_source *own;
+    sc_status st = sci_scene_with_brightness(sc, &copy, &own, err);
+    if (st)
+        return st;
+    st = simulate_frame(own ? &copy : sc, opts, out, info, notes, err);
+    free(own);
+    return st;
+}
+
+sc_status sc_simulate_calibration(const sc_scene *sc, const sc_simulate_options *opts, sc_image *out,
+                                  sc_render_info *info, sc_error *err)
+{
+    sc_scene copy;
+    sc_source *own;
+    sc_status st = sci_scene_with_brightness(sc, &copy, &own, err);
+    if (st)
+        return st;
+    st = simulate_calibration(own ? &copy : sc, opts, out, info, err);
+    free(own);
     return st;
 }

@@ -270,8 +270,8 @@ static sc_status write_video(const sc_scene *sc, const sci_render_source *rs, si
     return st;
 }
 
-sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
-                                     sc_atomic_file *json_out, sc_atomic_file *video_out, sc_error *err)
+static sc_status truth_write_to(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
+                                sc_atomic_file *json_out, sc_atomic_file *video_out, sc_error *err)
 {
     memset(json_out, 0, sizeof *json_out);
     memset(video_out, 0, sizeof *video_out);
@@ -371,6 +371,23 @@ sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_optio
     }
     cJSON_Delete(root);
     sci_render_sources_free(sc, rs);
+    return st;
+}
+
+/* The truth reads photons: a scene whose brightness was not resolved is resolved on a
+ * copy first. */
+sc_status sc_simulate_truth_write_to(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
+                                     sc_atomic_file *json_out, sc_atomic_file *video_out, sc_error *err)
+{
+    memset(json_out, 0, sizeof *json_out);
+    memset(video_out, 0, sizeof *video_out);
+    sc_scene copy;
+    sc_source *own;
+    sc_status st = sci_scene_with_brightness(sc, &copy, &own, err);
+    if (st)
+        return st;
+    st = truth_write_to(own ? &copy : sc, opts, json_path, json_out, video_out, err);
+    free(own);
     return st;
 }
 

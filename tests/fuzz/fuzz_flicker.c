@@ -37,7 +37,7 @@ static void setup(void)
     sc_error err;
     const char *path = fuzz_file("scene.json", (const uint8_t *)SCENE, sizeof SCENE - 1);
     sc_scene scene;
-    if (sc_scene_load(path, &scene, NULL, &err) != SC_OK)
+    if (sc_scene_load(path, &scene, NULL, &err) != SC_OK || sc_simulate_resolve_brightness(&scene, &err) != SC_OK)
         fail_setup("scene", &err);
     sc_image psf;
     if (sc_simulate_frame(&scene, NULL, &frame0, NULL, NULL, &err) != SC_OK ||

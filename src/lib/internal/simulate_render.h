@@ -24,6 +24,11 @@ typedef struct sci_render_source {
  * at fraction t past floor(X). */
 void sci_splat_weights(double t, double *w);
 
+/* *own NULL when every source of sc has its photons; else a copy of its sources with the
+ * brightness resolved (sc_simulate_resolve_brightness) in *own, *copy the scene holding
+ * them (free *own after). */
+sc_status sci_scene_with_brightness(const sc_scene *sc, sc_scene *copy, sc_source **own, sc_error *err);
+
 sc_status sci_render_sources_prepare(const sc_scene *scene, sci_render_source **out, sc_error *err);
 void sci_render_sources_free(const sc_scene *scene, sci_render_source *rs);
 

@@ -14,7 +14,9 @@
  *
  * A source may instead give `peak_lobe_electrons`, the level of its brightest noise-free
  * pixel farther than 12 px from it (its lobes), as the sample captures do; sc_scene_load
- * then renders it alone once and sets photons to match (the image is linear in photons).
+ * only parses it (photons stay 0) and the simulator renders the source alone once and
+ * sets photons to match (the image is linear in photons): sc_simulate_resolve_brightness
+ * (spincam/simulate.h), which every render does on a copy of a scene not resolved.
  *
  * Ownership: sc_scene_load fills a sc_scene that owns every array in it; release it
  * with sc_scene_free. */
@@ -158,7 +160,7 @@ typedef struct sc_source {
     double photons;          /* at level 1 over the whole exposure, see top */
     double peak_lobe_e;      /* > 0: the scene gave the brightest noise-free lobe pixel
                                 (electrons, > 12 px from the source) instead of photons;
-                                sc_scene_load has turned it into photons */
+                                sc_simulate_resolve_brightness turns it into photons */
     sc_light_spectrum spectrum;
     sc_waveform waveform;
     double radius_px;        /* disk */
@@ -264,9 +266,10 @@ SC_API sc_status sc_sensor_preset(const char *name, sc_sensor *out, sc_error *er
 SC_API sc_status sc_scene_load(const char *path, sc_scene *scene, sc_notes *notes, sc_error *err);
 /* The same within the caller's limits (NULL: the library's defaults, as sc_scene_load): the
  * images the scene names (sprites, a measured PSF) are read within limits->max_pixels and
- * limits->max_bytes, and the renders that turn peak_lobe_electrons into photons (one
+ * limits->max_bytes. The scene keeps them (scene->image_limits): the renders that later
+ * turn peak_lobe_electrons into photons (sc_simulate_resolve_brightness, one
  * sensor-sized image each) are refused before they start when they need more than
- * limits->max_bytes (0: no limit). */
+ * limits->max_bytes (0: no limit). Loading renders nothing. */
 SC_API sc_status sc_scene_load_limited(const char *path, const sc_image_read_options *limits, sc_scene *scene,
                                 sc_notes *notes, sc_error *err);
 SC_API void sc_scene_free(sc_scene *scene);

@@ -83,6 +83,14 @@ typedef struct sc_render_info {
     int is_uint16;            /* the image holds DN to be written as uint16 */
 } sc_render_info;
 
+/* Sets the photons of the sources that gave peak_lobe_electrons (sc_scene_load leaves
+ * them 0): each is rendered alone, without sensor effects or background, within the
+ * memory limit the scene was loaded with (scene->image_limits.max_bytes), and scaled so
+ * its brightest lobe pixel hits the target. The renders below do the same on a copy of
+ * a scene that was not resolved, on every call: a caller rendering a scene more than
+ * once, or reading its photons, resolves it once after loading. */
+SC_API sc_status sc_simulate_resolve_brightness(sc_scene *scene, sc_error *err);
+
 /* Renders the frame. out is allocated (sensor size). info may be NULL. */
 SC_API sc_status sc_simulate_frame(const sc_scene *scene, const sc_simulate_options *opts,
                             sc_image *out, sc_render_info *info, sc_notes *notes, sc_error *err);
