@@ -16,7 +16,22 @@ void sc_rows_options_init(sc_rows_options *o)
     o->tolerance = 1e-6;
 }
 
-/* Median and 1.4826 MAD of the n values (sorted in place). */
+/* The median absolute deviation of Gaussian noise times this is its sigma. */
+#define MAD_TO_SIGMA 1.4826
+/* Calibration pixels within this many sigmas of its background hold no light. */
+#define CAL_LIGHT_SIGMAS 5.0
+/* Fewer dark pixels than this give no background or noise estimate (both stay 0). */
+#define MIN_DARK_PIXELS 16
+/* Rows under this share of the median precision (the rim of a caustic or a disk: a few
+ * dim pixels under the whole row's read noise) carry next to nothing and start far off. */
+#define FAINT_ROW_PRECISION 0.01
+/* The precision of a row read without noise (a noise-free frame), until it is set to
+ * the largest real one. */
+#define NOISE_FREE_PRECISION 1e300
+/* The TV weight: this share of the per-sample noise of the least-squares signal. */
+#define TV_WEIGHT_NOISE_SHARE 0.5
+
+/* Median and MAD_TO_SIGMA x MAD of the n values (sorted in place). */
 static void robust_level(double *v, size_t n, double *median, double *sigma)
 {
     gsl_sort(v, 1, n);
@@ -24,10 +39,11 @@ static void robust_level(double *v, size_t n, double *median, double *sigma)
     for (size_t i = 0; i < n; i++)
         v[i] = fabs(v[i] - *median);
     gsl_sort(v, 1, n);
-    *sigma = 1.4826 * gsl_stats_median_from_sorted_data(v, 1, n);
+    *sigma = MAD_TO_SIGMA * gsl_stats_median_from_sorted_data(v, 1, n);
 }
 
-/* The calibration's light above its background: pixels within 5 sigma of it are zero. */
+/* The calibration's light above its background: pixels within CAL_LIGHT_SIGMAS of it are
+ * zero. */
 static sc_status calibration_light(const sc_image *cal, double **out, sc_error *err)
 {
     size_t n = cal->width * cal->height;
@@ -43,7 +59,7 @@ static sc_status calibration_light(const sc_image *cal, double **out, sc_error *
     free(tmp);
     for (size_t i = 0; i < n; i++) {
         double v = cal->data[i] - b;
-        k[i] = v > 5 * s && v > 0 ? v : 0;
+        k[i] = v > CAL_LIGHT_SIGMAS * s && v > 0 ? v : 0;
     }
     *out = k;
     return SC_OK;
@@ -144,15 +160,10 @@ static size_t solve(const rows_problem *p, double lambda, int nonneg, const sc_r
     return it;
 }
 
-sc_status sc_recover_rows_signal(const sc_image *frame, const sc_image *cal, const sc_capture_gate *gate,
-                                 const sc_rows_options *opts, sc_signal *out, sc_error *err)
+/* The frame and the calibration image match the capture's geometry. */
+static sc_status inputs_check(const sc_image *frame, const sc_image *cal, const sc_capture_gate *gate,
+                              sc_error *err)
 {
-    memset(out, 0, sizeof *out);
-    sc_rows_options defaults;
-    if (!opts) {
-        sc_rows_options_init(&defaults);
-        opts = &defaults;
-    }
     size_t W = gate->width;
     if (frame->width != W || frame->height != gate->rows_out)
         return sc_error_set(err, SC_ERR_INVALID, "the frame is %zux%zu but the %s capture writes %zux%zu",
@@ -160,31 +171,37 @@ sc_status sc_recover_rows_signal(const sc_image *frame, const sc_image *cal, con
     if (cal->width != W || cal->height != gate->sensor_height)
         return sc_error_set(err, SC_ERR_INVALID, "the calibration image is %zux%zu but the sensor is %zux%zu",
                             cal->width, cal->height, W, gate->sensor_height);
-    double *K = NULL;
-    sc_status st = calibration_light(cal, &K, err);
-    if (st != SC_OK)
-        return st;
-    /* the frame's background and read noise from the pixels the calibration leaves dark */
-    size_t nf = frame->width * frame->height, nd = 0;
-    double *dark = malloc(nf * sizeof *dark);
-    rows_problem p = {0};
-    p.start = malloc(gate->rows_out * sizeof *p.start);
-    p.y = malloc(gate->rows_out * sizeof *p.y);
-    p.q = malloc(gate->rows_out * sizeof *p.q);
-    double *a = NULL;
-    if (!dark || !p.start || !p.y || !p.q) {
-        st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-        goto done;
-    }
+    return SC_OK;
+}
+
+/* The frame's background and read noise from the pixels the calibration leaves dark (0
+ * and 0 with fewer than MIN_DARK_PIXELS). */
+static sc_status frame_background(const sc_image *frame, const double *K, const sc_capture_gate *gate,
+                                  double *bg, double *sigma, sc_error *err)
+{
+    size_t W = gate->width, nd = 0;
+    double *dark = malloc(frame->width * frame->height * sizeof *dark);
+    if (!dark)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     for (size_t m = 0; m < gate->rows_out; m++)
         for (size_t c = 0; c < W; c++)
             if (K[gate->src_row[m] * W + c] == 0)
                 dark[nd++] = frame->data[m * W + c];
-    double bg = 0, sigma = 0;
-    if (nd >= 16)
-        robust_level(dark, nd, &bg, &sigma);
-    /* matched filter per row */
-    size_t s0 = (size_t)-1, s1 = 0;
+    *bg = 0;
+    *sigma = 0;
+    if (nd >= MIN_DARK_PIXELS)
+        robust_level(dark, nd, bg, sigma);
+    free(dark);
+    return SC_OK;
+}
+
+/* Each row's matched-filter reading of the light (the calibration row as the filter), its
+ * precision (shot and read noise) and the first unknown step it sees; rows the
+ * calibration leaves dark are skipped. */
+static void rows_read(const sc_image *frame, const double *K, const sc_capture_gate *gate, double bg,
+                      double sigma, rows_problem *p)
+{
+    size_t W = gate->width;
     for (size_t m = 0; m < gate->rows_out; m++) {
         const double *k = K + gate->src_row[m] * W;
         const float *f = frame->data + m * W;
@@ -200,113 +217,157 @@ sc_status sc_recover_rows_signal(const sc_image *frame, const sc_image *cal, con
         if (!(kk > 0))
             continue;
         double vy = var / (kk * kk);
-        p.y[p.nm] = kf / kk;
-        p.q[p.nm] = vy > 0 ? 1 / vy : 1e300;
-        p.start[p.nm] = gate->first_step[m];
-        if (gate->first_step[m] < s0)
-            s0 = gate->first_step[m];
-        if (gate->first_step[m] + gate->window_steps > s1)
-            s1 = gate->first_step[m] + gate->window_steps;
-        p.nm++;
+        p->y[p->nm] = kf / kk;
+        p->q[p->nm] = vy > 0 ? 1 / vy : NOISE_FREE_PRECISION;
+        p->start[p->nm] = gate->first_step[m];
+        p->nm++;
     }
+}
+
+/* The rows kept (noise-free ones at the largest real precision, faint ones dropped), the
+ * unknowns they see, [*s0, *s0 + p->n), and each row's start relative to *s0. */
+static sc_status rows_keep(rows_problem *p, const sc_capture_gate *gate, size_t *s0, sc_error *err)
+{
+    double *qs = malloc(p->nm * sizeof *qs), qmax = 0;
+    if (!qs)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    for (size_t m = 0; m < p->nm; m++) {
+        qs[m] = p->q[m];
+        if (p->q[m] < NOISE_FREE_PRECISION)
+            qmax = fmax(qmax, p->q[m]);
+    }
+    gsl_sort(qs, 1, p->nm);
+    double qmed = gsl_stats_median_from_sorted_data(qs, 1, p->nm);
+    free(qs);
+    size_t kept = 0, lo = (size_t)-1, hi = 0;
+    for (size_t m = 0; m < p->nm; m++) {
+        if (p->q[m] >= NOISE_FREE_PRECISION)
+            p->q[m] = qmax > 0 ? qmax : 1; /* a noise-free frame: equal weights */
+        if (p->q[m] < FAINT_ROW_PRECISION * qmed)
+            continue;
+        p->q[kept] = p->q[m], p->y[kept] = p->y[m], p->start[kept] = p->start[m];
+        lo = p->start[kept] < lo ? p->start[kept] : lo;
+        hi = p->start[kept] + gate->window_steps > hi ? p->start[kept] + gate->window_steps : hi;
+        kept++;
+    }
+    p->nm = kept;
+    for (size_t m = 0; m < p->nm; m++)
+        p->start[m] -= lo;
+    p->e = gate->window_steps;
+    p->n = hi - lo;
+    *s0 = lo;
+    return SC_OK;
+}
+
+/* The start a: each step's weighted mean reading (steps no row sees take the mean), and
+ * the median per-sample precision of the least-squares signal (its noise is 1 / sqrt of
+ * precision / e^2). */
+static sc_status first_estimate(const rows_problem *p, double *a, double *pmed, sc_error *err)
+{
+    double *prec = calloc(p->n, sizeof *prec);
+    if (!prec)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    double ysum = 0, qsum = 0;
+    for (size_t m = 0; m < p->nm; m++)
+        for (size_t j = 0; j < p->e; j++) {
+            a[p->start[m] + j] += p->q[m] * p->y[m] / (double)p->e;
+            prec[p->start[m] + j] += p->q[m];
+            ysum += p->q[m] * p->y[m] / (double)p->e;
+            qsum += p->q[m];
+        }
+    for (size_t k = 0; k < p->n; k++)
+        a[k] = prec[k] > 0 ? a[k] / prec[k] : ysum / qsum;
+    for (size_t k = 0; k < p->n; k++)
+        prec[k] /= (double)(p->e * p->e);
+    gsl_sort(prec, 1, p->n);
+    *pmed = gsl_stats_median_from_sorted_data(prec, 1, p->n);
+    free(prec);
+    return SC_OK;
+}
+
+/* The signal: a (taken) over its mean on the steps' time axis. */
+static sc_status signal_fill(double **a, const rows_problem *p, size_t s0, const sc_capture_gate *gate,
+                             double pmed, sc_signal *out, sc_error *err)
+{
+    double mean = 0;
+    for (size_t k = 0; k < p->n; k++)
+        mean += (*a)[k];
+    mean /= (double)p->n;
+    if (!(fabs(mean) > 0) || !isfinite(mean))
+        return sc_error_set(err, SC_ERR_NODATA, "the %s frame holds no light of the source",
+                            sc_architecture_name(gate->arch));
+    out->n = p->n;
+    out->t_s = malloc(p->n * sizeof *out->t_s);
+    if (!out->t_s)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    for (size_t k = 0; k < p->n; k++) {
+        out->t_s[k] = ((double)(s0 + k) + 0.5) * gate->step_s;
+        (*a)[k] /= mean;
+    }
+    out->value = *a;
+    *a = NULL;
+    out->sample_rate_hz = 1 / gate->step_s;
+    out->noise_sigma = pmed > 0 ? 1 / sqrt(pmed) / fabs(mean) : 0;
+    out->usable_fraction = (double)p->n / (double)gate->steps;
+    out->speed_scale = 1;
+    return SC_OK;
+}
+
+sc_status sc_recover_rows_signal(const sc_image *frame, const sc_image *cal, const sc_capture_gate *gate,
+                                 const sc_rows_options *opts, sc_signal *out, sc_error *err)
+{
+    memset(out, 0, sizeof *out);
+    sc_rows_options defaults;
+    if (!opts) {
+        sc_rows_options_init(&defaults);
+        opts = &defaults;
+    }
+    sc_status st = inputs_check(frame, cal, gate, err);
+    if (st != SC_OK)
+        return st;
+    double *K = NULL, *a = NULL;
+    if ((st = calibration_light(cal, &K, err)) != SC_OK)
+        return st;
+    rows_problem p = {0};
+    p.start = malloc(gate->rows_out * sizeof *p.start);
+    p.y = malloc(gate->rows_out * sizeof *p.y);
+    p.q = malloc(gate->rows_out * sizeof *p.q);
+    double bg = 0, sigma = 0;
+    if (!p.start || !p.y || !p.q) {
+        st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        goto done;
+    }
+    if ((st = frame_background(frame, K, gate, &bg, &sigma, err)) != SC_OK)
+        goto done;
+    rows_read(frame, K, gate, bg, sigma, &p);
     if (p.nm == 0) {
         st = sc_error_set(err, SC_ERR_NODATA, "no row the %s capture reads holds light in the calibration image",
                           sc_architecture_name(gate->arch));
         goto done;
     }
-    /* rows below 1 % of the median precision (the rim of a caustic or a disk: a few dim
-     * pixels under the whole row's read noise) carry next to nothing and start far off */
-    double *qs = malloc(p.nm * sizeof *qs), qmax = 0;
-    if (!qs) {
+    size_t s0 = 0;
+    double pmed = 0;
+    if ((st = rows_keep(&p, gate, &s0, err)) != SC_OK)
+        goto done;
+    if (!(a = calloc(p.n, sizeof *a))) {
         st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
         goto done;
     }
-    for (size_t m = 0; m < p.nm; m++) {
-        qs[m] = p.q[m];
-        if (p.q[m] < 1e300)
-            qmax = fmax(qmax, p.q[m]);
-    }
-    gsl_sort(qs, 1, p.nm);
-    double qmed = gsl_stats_median_from_sorted_data(qs, 1, p.nm);
-    free(qs);
-    size_t kept = 0;
-    s0 = (size_t)-1, s1 = 0;
-    for (size_t m = 0; m < p.nm; m++) {
-        if (p.q[m] >= 1e300)
-            p.q[m] = qmax > 0 ? qmax : 1; /* a noise-free frame: equal weights */
-        if (p.q[m] < 0.01 * qmed)
-            continue;
-        p.q[kept] = p.q[m], p.y[kept] = p.y[m], p.start[kept] = p.start[m];
-        s0 = p.start[kept] < s0 ? p.start[kept] : s0;
-        s1 = p.start[kept] + gate->window_steps > s1 ? p.start[kept] + gate->window_steps : s1;
-        kept++;
-    }
-    p.nm = kept;
-    for (size_t m = 0; m < p.nm; m++)
-        p.start[m] -= s0;
-    p.e = gate->window_steps;
-    p.n = s1 - s0;
-    a = calloc(p.n, sizeof *a);
-    double *prec = calloc(p.n, sizeof *prec);
-    if (!a || !prec) {
-        free(prec);
-        st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    if ((st = first_estimate(&p, a, &pmed, err)) != SC_OK)
         goto done;
-    }
-    /* start from each step's weighted mean reading; steps no row sees take the mean */
-    double ysum = 0, qsum = 0;
-    for (size_t m = 0; m < p.nm; m++)
-        for (size_t j = 0; j < p.e; j++) {
-            a[p.start[m] + j] += p.q[m] * p.y[m] / (double)p.e;
-            prec[p.start[m] + j] += p.q[m];
-            ysum += p.q[m] * p.y[m] / (double)p.e;
-            qsum += p.q[m];
-        }
-    for (size_t k = 0; k < p.n; k++)
-        a[k] = prec[k] > 0 ? a[k] / prec[k] : ysum / qsum;
-    /* per-sample noise of the least-squares signal: 1 / sqrt(precision / e^2) */
-    for (size_t k = 0; k < p.n; k++)
-        prec[k] /= (double)(p.e * p.e);
-    gsl_sort(prec, 1, p.n);
-    double pmed = gsl_stats_median_from_sorted_data(prec, 1, p.n);
-    free(prec);
-    double lambda = opts->tv ? (opts->lambda_tv >= 0 ? opts->lambda_tv : 1) * 0.5 * sqrt(pmed) : 0;
+    double lambda = opts->tv ? (opts->lambda_tv >= 0 ? opts->lambda_tv : 1) * TV_WEIGHT_NOISE_SHARE * sqrt(pmed) : 0;
     double rel = 0;
     out->iterations = solve(&p, lambda, opts->tv, opts, a, &rel, &st, err);
     if (st != SC_OK)
         goto done;
     out->relative_change = rel;
     out->stop_reason = out->iterations >= opts->max_iterations ? "iteration limit" : "converged";
-    double mean = 0;
-    for (size_t k = 0; k < p.n; k++)
-        mean += a[k];
-    mean /= (double)p.n;
-    if (!(fabs(mean) > 0) || !isfinite(mean)) {
-        st = sc_error_set(err, SC_ERR_NODATA, "the %s frame holds no light of the source",
-                          sc_architecture_name(gate->arch));
-        goto done;
-    }
-    out->n = p.n;
-    out->t_s = malloc(p.n * sizeof *out->t_s);
-    if (!out->t_s) {
-        st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-        goto done;
-    }
-    for (size_t k = 0; k < p.n; k++) {
-        out->t_s[k] = ((double)(s0 + k) + 0.5) * gate->step_s;
-        a[k] /= mean;
-    }
-    out->value = a;
-    a = NULL;
-    out->sample_rate_hz = 1 / gate->step_s;
-    out->noise_sigma = pmed > 0 ? 1 / sqrt(pmed) / fabs(mean) : 0;
-    out->usable_fraction = (double)p.n / (double)gate->steps;
-    out->speed_scale = 1;
+    st = signal_fill(&a, &p, s0, gate, pmed, out, err);
 done:
     if (st != SC_OK)
         sc_signal_free(out);
     free(a);
-    free(K), free(dark);
+    free(K);
     free(p.start), free(p.y), free(p.q);
     return st;
 }
