@@ -230,13 +230,26 @@ static double noise_spread(void)
     return sqrt(var);
 }
 
+static void print_load(const char *when)
+{
+    double load[3] = {0, 0, 0};
+    FILE *f = fopen("/proc/loadavg", "r");
+    if (f) {
+        if (fscanf(f, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = -1;
+        fclose(f);
+    }
+    printf("Load average %s: %.2f (1 min), %.2f (5 min) on %ld cores.\n", when, load[0], load[1],
+           sysconf(_SC_NPROCESSORS_ONLN));
+}
+
 static int scene(const char *png_psnr, const char *png_motion)
 {
+    print_load("before the scene runs");
     sc_image frame;
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
     render(&frame, truth, &dict, 0);
-    size_t ai[] = {10, 20, 30, 40, 60, 80, 100, 120, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
+    size_t ai[] = {10, 20, 30, 40, 60, 80, 100, 110, 120, 130, 140, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
     size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0], npl = sizeof pi / sizeof pi[0];
     size_t np = na + nf + npl;
     point pts[32];
@@ -294,6 +307,7 @@ static int scene(const char *png_psnr, const char *png_motion)
         report_reach("ADMM (relaxation 1.8)", pts, np, 0, &f2000, tols[i]);
         report_reach("Plain ADMM", pts, np, 2, &f2000, tols[i]);
     }
+    print_load("after the scene runs");
     plot(png_psnr, pts, na + nf, 0);
     plot(png_motion, pts, na + nf, 1);
     free(truth), free(frame.data);

@@ -1,4 +1,5 @@
 /* Proximal pieces on float volumes for the video solver (see <spincam/prox3d.h>). */
+#include "internal/hot_loops.h" /* first: its #pragma applies to the whole file */
 #include <spincam/prox3d.h>
 
 #include <math.h>
@@ -29,7 +30,7 @@ static inline float shrink(float h, float t)
 /* out += weight * W_s^T S(W_s in) along one axis (length na, stride st), both shifts s.
  * With m the pair mean and h the half difference, the Haar detail is sqrt(2) h and its
  * soft threshold by 2 D sqrt(2) lambda is sqrt(2) shrink(h, 2 D lambda): thr = 2 D lambda. */
-static void haar_axis(const float *in, float *out, size_t total, size_t na, size_t st, float thr,
+SCI_HOT_CLONES static void haar_axis(const float *restrict in, float *restrict out, size_t total, size_t na, size_t st, float thr,
                       float weight)
 {
     size_t block = na * st;
@@ -75,11 +76,15 @@ void sc_prox3d_tv_haar_f(const float *in, float *out, size_t nx, size_t ny, size
             haar_axis(in, out, total, len[a], stride[a], (float)(2.0 * axes * lam[a]), weight);
 }
 
-void sc_prox3d_l1_nonneg_f(float *v, size_t n, double mu)
+SCI_HOT_CLONES static void l1_nonneg(float *v, size_t n, float m)
 {
-    float m = (float)mu;
     for (size_t i = 0; i < n; i++) {
         float t = v[i] - m;
         v[i] = t > 0 ? t : 0.0f;
     }
+}
+
+void sc_prox3d_l1_nonneg_f(float *v, size_t n, double mu)
+{
+    l1_nonneg(v, n, (float)mu);
 }

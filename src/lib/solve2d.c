@@ -82,7 +82,7 @@ size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *di
     double fl = sizeof(float);
     double op = 2 * n * pf * fl + 4 * pf * fl;          /* table + work + frame buffers */
     double extra = solver == SC_SOLVER_FISTA ? 4 * n * s * fl  /* x, x_prev, y, gradient */
-                                             : 2 * n * pf * fl + 8 * n * s * fl; /* x, dw; 3 duals, 4 z, w */
+                                             : 2 * n * pf * fl + 4 * n * s * fl; /* x, dw; 3 TV splits, w */
     double total = op + extra + 2.0 * (double)n * (double)dict->size * (double)dict->size * fl;
     return total > (double)SIZE_MAX ? SIZE_MAX : (size_t)total;
 }

@@ -19,9 +19,16 @@
  * sensor grid only.
  *
  * Over-relaxation (Boyd et al. 2011, 3.4.3): every split sees alpha A x + (1 - alpha) z
- * instead of A x, z its last value, so the sensor-grid z of the w, x, y and t splits are
- * kept (the data split's is u). Weight-0 differences keep z = D x (an added proximal term
- * rho_d |D (x - x_prev)|^2 on them, which the x-update's circulant system absorbs). */
+ * instead of A x, z its last value (the data split's is u). Weight-0 differences keep
+ * z = D x (an added proximal term rho_d |D (x - x_prev)|^2 on them, which the x-update's
+ * circulant system absorbs).
+ *
+ * One float per split voxel: the prox input v. A split's dual and z are both functions of
+ * it, d = v - prox(v) and z = prox(v) (for TV the clip and the soft threshold of v, for
+ * w the l1 + non-negativity prox), so storing v instead of (d, z) halves the sensor-grid
+ * state the right-hand-side pass streams (it is memory-bound: 6 sensor volumes read and
+ * written per iteration instead of 10, analysis/video.md "Speed"). v = 0 is d = z = 0. */
+#include "internal/hot_loops.h" /* first: its #pragma applies to the whole file */
 #include "internal/solve2d_solvers.h"
 
 #include <complex.h>
@@ -36,11 +43,10 @@ typedef struct admm {
     const sc_solve2d_params *p;
     const float *image;        /* sensor frame */
     float *x;                  /* padded volume, current x */
-    float *dw;                 /* padded volume, dual of w = x */
-    float *dx, *dy, *dt;       /* sensor volumes, duals of the TV splits */
+    float *dw;                 /* padded volume: prox input v of w = x (off the sensor v = dual) */
+    float *dx, *dy, *dt;       /* sensor volumes: prox inputs v of the TV splits */
     float *u, *eta;            /* padded frames: data split and its dual */
     float *mx;                 /* padded frame: M x */
-    float *zw, *zx, *zy, *zt;  /* sensor volumes: the splits' last z (over-relaxation) */
     double rho_u, rho_w, rho_d;
     float alpha;               /* over-relaxation: A x replaced by alpha A x + (1 - alpha) z */
     double *lxy;               /* fc: 4 sin^2(pi fx / wp) + 4 sin^2(pi fy / hp) */
@@ -58,16 +64,18 @@ static inline float clampf(float v, float t)
 /* The loops below are split at the sensor's edge so that each inner loop is branch-free
  * (vectorisable): voxels and differences on the sensor carry a dual, the others not. */
 
-/* Dual update of a split z = prox(v), v = D x + d, for m differences whose D x is dx:
- * d' = clip(v, t) (stored) and q = z - d' = v - 2 d' (returned for the right-hand side). */
-static void tv_dual_row(const float *dx, float *d, float *zp, float *q, size_t m, float t, float alpha)
+/* Update of a TV split z = prox(v) for m differences whose D x is dx; e holds the last
+ * prox inputs (last dual clip(e, t), last z = e - clip(e, t)) and receives the new ones,
+ * v = alpha D x + (1 - alpha) z + d. Returns q = z' - d' = v - 2 clip(v, t) for the
+ * right-hand side. */
+static void tv_dual_row(const float *restrict dx, float *restrict e, float *restrict q, size_t m, float t,
+                        float alpha)
 {
     for (size_t i = 0; i < m; i++) {
-        float v = alpha * dx[i] + (1 - alpha) * zp[i] + d[i];
-        float c = clampf(v, t), z = v - c;
-        d[i] = c;
-        zp[i] = z;
-        q[i] = z - c;
+        float d = clampf(e[i], t), z = e[i] - d;
+        float v = alpha * dx[i] + (1 - alpha) * z + d;
+        e[i] = v;
+        q[i] = v - 2 * clampf(v, t);
     }
 }
 
@@ -82,9 +90,9 @@ static void t_edge_q(const admm *a, size_t k, float *q)
         const float *x = a->x + k * ff + y * op->wr, *xp = x - ff;
         float *qr = q + y * wp;
         size_t et = y < h ? w : 0;
-        const float *d = a->dt + ((k - 1) * h + y) * w, *zp = a->zt + ((k - 1) * h + y) * w;
+        const float *e = a->dt + ((k - 1) * h + y) * w;
         for (size_t i = 0; i < et; i++) {
-            float v = al * (x[i] - xp[i]) + (1 - al) * zp[i] + d[i];
+            float d = clampf(e[i], tt), v = al * (x[i] - xp[i]) + (1 - al) * (e[i] - d) + d;
             qr[i] = v - 2 * clampf(v, tt);
         }
         for (size_t i = et; i < wp; i++) qr[i] = x[i] - xp[i];
@@ -93,7 +101,7 @@ static void t_edge_q(const admm *a, size_t k, float *q)
 
 /* rhs = rho_w (w - dw') + rho_d (Dx^T qx + Dy^T qy + Dt^T qt) for frames [k0, k1), all
  * duals updated, in one pass over the volume. */
-static void rhs_range(size_t k0, size_t k1, void *data)
+SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
 {
     admm *a = data;
     const sc_video_op *op = a->op;
@@ -121,13 +129,12 @@ static void rhs_range(size_t k0, size_t k1, void *data)
             int row_in = y < h;
             /* w split: prox of [w >= 0] + l1 on the sensor, w = 0 off it */
             size_t lim = row_in ? w : 0;
-            float *zwr = row_in ? a->zw + (k * h + y) * w : NULL;
             for (size_t i = 0; i < lim; i++) {
-                float v = al * xr[i] + (1 - al) * zwr[i] + dwr[i];
-                float z = v - mu > 0 ? v - mu : 0.0f, c = v - z;
-                dwr[i] = c;
-                zwr[i] = z;
-                rr[i] = rw * (z - c);
+                float e = dwr[i], zp = e - mu > 0 ? e - mu : 0.0f;
+                float v = al * xr[i] + (1 - al) * zp + (e - zp);
+                float z = v - mu > 0 ? v - mu : 0.0f;
+                dwr[i] = v;
+                rr[i] = rw * (2 * z - v);
             }
             for (size_t i = lim; i < wp; i++) { /* w = 0 off the sensor */
                 float v = al * xr[i] + dwr[i];
@@ -140,14 +147,14 @@ static void rhs_range(size_t k0, size_t k1, void *data)
             size_t ex = row_in && w > 1 ? w - 1 : 0;
             for (size_t i = 0; i + 1 < wp; i++) diff[i] = xr[i + 1] - xr[i];
             diff[wp - 1] = xr[0] - xr[wp - 1];
-            if (ex) tv_dual_row(diff, a->dx + (k * h + y) * w, a->zx + (k * h + y) * w, qx, ex, tx, al);
+            if (ex) tv_dual_row(diff, a->dx + (k * h + y) * w, qx, ex, tx, al);
             for (size_t i = ex; i < wp; i++) qx[i] = diff[i];
             rr[0] += rd * (qx[wp - 1] - qx[0]);
             for (size_t i = 1; i < wp; i++) rr[i] += rd * (qx[i - 1] - qx[i]);
             /* y edges from this row to the next */
             size_t ey = y + 1 < h ? w : 0;
             for (size_t i = 0; i < wp; i++) diff[i] = xn[i] - xr[i];
-            if (ey) tv_dual_row(diff, a->dy + (k * h + y) * w, a->zy + (k * h + y) * w, qrow, ey, ty, al);
+            if (ey) tv_dual_row(diff, a->dy + (k * h + y) * w, qrow, ey, ty, al);
             for (size_t i = ey; i < wp; i++) qrow[i] = diff[i];
             for (size_t i = 0; i < wp; i++) rr[i] += rd * (qprev[i] - qrow[i]);
             float *tmp = qprev;
@@ -162,7 +169,7 @@ static void rhs_range(size_t k0, size_t k1, void *data)
             const float *xt = xr + op->frame_floats;
             size_t et = row_in ? w : 0;
             for (size_t i = 0; i < wp; i++) diff[i] = xt[i] - xr[i];
-            if (et) tv_dual_row(diff, a->dt + (k * h + y) * w, a->zt + (k * h + y) * w, qrow, et, tt, al);
+            if (et) tv_dual_row(diff, a->dt + (k * h + y) * w, qrow, et, tt, al);
             for (size_t i = et; i < wp; i++) qrow[i] = diff[i];
             for (size_t i = 0; i < wp; i++) {
                 rr[i] += rd * (qtr[i] - qrow[i]);
@@ -187,7 +194,7 @@ enum { FBLOCK = SC_VIDEO_DCT_COLS / 2 };
  * in space, not in t): per block, the N spectra are copied into contiguous scratch, taken
  * along t by the DCT-II, solved per frequency by Sherman-Morrison, taken back by the
  * DCT-III and copied back. One pass over the volume instead of three strided ones. */
-static void solve_range(size_t f0, size_t f1, void *data)
+SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
 {
     admm *a = data;
     sc_video_op *op = a->op;
@@ -249,7 +256,8 @@ static void solve_range(size_t f0, size_t f1, void *data)
     }
 }
 
-/* w = prox(x + dw) on the sensor grid, without touching the duals. */
+/* w = prox(x + d) on the sensor grid, d the w split's dual (from its prox input), without
+ * touching it. */
 static void current_w(const admm *a, float *out)
 {
     const sc_video_op *op = a->op;
@@ -260,7 +268,8 @@ static void current_w(const admm *a, float *out)
             const float *d = a->dw + k * op->frame_floats + y * op->wr;
             float *o = out + (k * op->h + y) * op->w;
             for (size_t i = 0; i < op->w; i++) {
-                float v = x[i] + d[i] - mu;
+                float zp = d[i] - mu > 0 ? d[i] - mu : 0.0f;
+                float v = x[i] + (d[i] - zp) - mu;
                 o[i] = v > 0 ? v : 0.0f;
             }
         }
@@ -295,7 +304,7 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     admm a = {.op = op, .p = p, .image = frame};
     a.x = fftwf_malloc(n * ff * sizeof(float));
     a.dw = calloc(n * ff, sizeof(float));
-    a.dx = calloc(7 * n * s, sizeof(float));
+    a.dx = calloc(3 * n * s, sizeof(float));
     a.u = calloc(3 * ff, sizeof(float));
     a.lxy = malloc(op->fc * sizeof(double));
     a.lt = malloc(n * sizeof(double));
@@ -310,10 +319,6 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     memset(a.x, 0, n * ff * sizeof(float));
     a.dy = a.dx + n * s;
     a.dt = a.dy + n * s;
-    a.zw = a.dt + n * s;
-    a.zx = a.zw + n * s;
-    a.zy = a.zx + n * s;
-    a.zt = a.zy + n * s;
     a.eta = a.u + ff;
     a.mx = a.eta + ff;
     size_t wc = op->wp / 2 + 1;

@@ -1,11 +1,33 @@
 /* FISTA as the paper runs it: gradient step 1/L with the exact L, then the approximate
  * (Kamilov) anisotropic TV prox, the l1 soft threshold and the clamp to x >= 0. */
+#include "internal/hot_loops.h" /* first: its #pragma applies to the whole file */
 #include "internal/solve2d_solvers.h"
 
 #include <math.h>
 #include <spincam/prox3d.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* g = y - c g (the gradient step, g holding M^T (M y - I)) */
+SCI_HOT_CLONES static void gradient_step(const float *restrict y, float *restrict g, size_t vol, float c)
+{
+    for (size_t i = 0; i < vol; i++) g[i] = y[i] - c * g[i];
+}
+
+/* (y - z).(z - x), the restart test */
+SCI_HOT_CLONES static double restart_dot(const float *y, const float *z, const float *x, size_t vol)
+{
+    double dot = 0;
+    for (size_t i = 0; i < vol; i++) dot += ((double)y[i] - z[i]) * ((double)z[i] - x[i]);
+    return dot;
+}
+
+/* y = z + beta (z - x) */
+SCI_HOT_CLONES static void momentum(float *restrict y, const float *restrict z, const float *restrict x,
+                                    size_t vol, float beta)
+{
+    for (size_t i = 0; i < vol; i++) y[i] = z[i] + beta * (z[i] - x[i]);
+}
 
 sc_status sci_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                            sc_solve2d_result *out, double t0, sc_error *err)
@@ -33,7 +55,7 @@ sc_status sci_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2
         sc_video_op_forward(op, y, r);
         for (size_t i = 0; i < s; i++) r[i] -= frame[i];
         sc_video_op_adjoint(op, r, g);
-        for (size_t i = 0; i < vol; i++) g[i] = y[i] - (float)(2.0 * step) * g[i];
+        gradient_step(y, g, vol, (float)(2.0 * step));
         /* new iterate into x_old's memory; the previous one becomes x_old */
         sc_prox3d_tv_haar_f(g, x_old, w, h, n, step * p->lambda_x, step * p->lambda_y,
                             step * p->lambda_t);
@@ -48,12 +70,11 @@ sc_status sci_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2
             t = 1.0;
         } else {
             /* O'Donoghue-Candes restart: momentum pointing uphill, (y - z).(z - x) > 0 */
-            double dot = 0;
-            for (size_t i = 0; i < vol; i++) dot += ((double)y[i] - z[i]) * ((double)z[i] - x[i]);
+            double dot = restart_dot(y, z, x, vol);
             double t_new = 0.5 * (1.0 + sqrt(1.0 + 4.0 * t * t));
             double beta = dot > 0 ? 0.0 : (t - 1.0) / t_new;
             t = dot > 0 ? 1.0 : t_new;
-            for (size_t i = 0; i < vol; i++) y[i] = z[i] + (float)beta * (z[i] - x[i]);
+            momentum(y, z, x, vol, (float)beta);
             memcpy(x, z, vol * sizeof(float)); /* x lives in out->video */
             if (evaluate) {
                 obj = zobj;

@@ -1,5 +1,6 @@
 /* The forward operator M of the video model in FFT form: batched r2c/c2r plans over the
  * N frames, made once per operator and reused. */
+#include "internal/hot_loops.h" /* first: its #pragma applies to the whole file */
 #include "internal/solve2d_internal.h"
 
 #include <complex.h>
@@ -313,7 +314,7 @@ typedef struct apply_job {
 } apply_job;
 
 /* acc(w) = sum_k H_k X_k (plain) or sum_j conj(u_j) c_j Y_j (DCT mode, Y = REDFT10). */
-static void apply_range(size_t begin, size_t end, void *data)
+SCI_HOT_CLONES static void apply_range(size_t begin, size_t end, void *data)
 {
     sc_video_op *op = ((apply_job *)data)->op;
     float *acc = op->frame;
@@ -488,7 +489,7 @@ typedef struct adjoint_job {
 } adjoint_job;
 
 /* X_k = conj(H_k) R (plain) or Z_j = s_j u_j R (DCT mode, s_j the REDFT01 pre-scale). */
-static void adjoint_range(size_t begin, size_t end, void *data)
+SCI_HOT_CLONES static void adjoint_range(size_t begin, size_t end, void *data)
 {
     sc_video_op *op = ((adjoint_job *)data)->op;
     const float *r = op->frame;
