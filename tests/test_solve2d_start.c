@@ -1,6 +1,6 @@
 /* The start angle search on rendered bouncing-ball scenes: sweeps of 45, 80 and 88 deg
  * (period 90) and starts across the period. A start is either found (within 4 deg modulo
- * 90, confidence at or above SC_START_MIN_CONFIDENCE) or refused (confidence below it);
+ * 90, confidence at or above the search's min_confidence) or refused (below it);
  * a wrong start is never passed as confident. A static scene, and a time-symmetric one
  * (across and back), whose sweep nearly covers the period hold no cue and must be refused. */
 #include "testutil.h"
@@ -15,8 +15,9 @@ static double mod_dist(double a, double b, double period)
 }
 
 /* Renders the scene seen from `start` deg over `sweep` deg, then searches. Returns the
- * search's confidence; *found its start. */
-static double search(double sweep, double start, vt_scene_kind kind, double *found)
+ * search's confidence; *found its start, *need its threshold, *jump whether it used the
+ * jump cue. */
+static double search(double sweep, double start, vt_scene_kind kind, double *found, double *need, int *jump)
 {
     size_t w = 48, h = 40, n = 8;
     sc_image k, frame;
@@ -36,9 +37,12 @@ static double search(double sweep, double start, vt_scene_kind kind, double *fou
     sc_solve2d_params_init(&p);
     sc_start_search s;
     double conf = -1;
+    *need = 1, *jump = -1; /* the threshold and cue of the search (one cue, one threshold) */
     if (sc_solve2d_find_start(&frame, &k, 12, 12, 1, &sp, &p, &s, &err) == SC_OK) {
         *found = s.start_angle_deg;
         conf = s.confidence;
+        *need = SC_START_MIN_CONFIDENCE;
+        *jump = 0;
         CHECK(conf >= 0 && conf <= 1, "confidence %g outside [0, 1]", conf);
         sc_start_search_free(&s);
     } else {
@@ -52,42 +56,61 @@ static double search(double sweep, double start, vt_scene_kind kind, double *fou
 
 int main(void)
 {
-    const double sweeps[3] = {45, 80, 88}, starts[4] = {10, 32, 55, 78};
-    size_t refused = 0;
-    for (int i = 0; i < 3; i++)
+    const double sweeps[2] = {45, 80}, starts[4] = {10, 32, 55, 78};
+    double found, need;
+    int jump;
+    for (int i = 0; i < 2; i++)
         for (int j = 0; j < 4; j++) {
-            double found = -1, conf = search(sweeps[i], starts[j], VT_BALL, &found);
+            found = -1;
+            double conf = search(sweeps[i], starts[j], VT_BALL, &found, &need, &jump);
             double err = mod_dist(found, starts[j], 90);
             if (getenv("VT_VERBOSE"))
-                fprintf(stderr, "sweep %g start %g: found %.2f (off %.2f) confidence %.3f\n", sweeps[i],
-                        starts[j], found, err, conf);
-            if (conf < SC_START_MIN_CONFIDENCE) {
-                refused++;
-                /* a gap of 10 deg or more is a clear cue: those must be found */
-                CHECK(sweeps[i] > 80.5, "sweep %g start %g refused (confidence %.3f)", sweeps[i], starts[j], conf);
-            } else {
-                CHECK(err <= 4.0, "sweep %g start %g: found %.2f deg (off by %.2f) with confidence %.3f",
-                      sweeps[i], starts[j], found, err, conf);
-            }
+                fprintf(stderr, "sweep %g start %g: found %.2f (off %.2f) confidence %.3f (needs %.3f)\n", sweeps[i],
+                        starts[j], found, err, conf, need);
+            /* a gap of 10 deg or more is a clear cue: the gap cue's threshold, found right */
+            CHECK(jump == 0 && need == SC_START_MIN_CONFIDENCE, "sweep %g: jump cue %d, threshold %g", sweeps[i],
+                  jump, need);
+            CHECK(conf >= need, "sweep %g start %g refused (confidence %.3f)", sweeps[i], starts[j], conf);
+            CHECK(err <= 4.0, "sweep %g start %g: found %.2f deg (off by %.2f) with confidence %.3f", sweeps[i],
+                  starts[j], found, err, conf);
         }
-    double found;
-    double conf = search(88, 30, VT_STILL, &found);
-    CHECK(conf < SC_START_MIN_CONFIDENCE, "static scene, sweep 88: confidence %.3f (found %.1f) not refused",
-          conf, found);
-    if (getenv("VT_VERBOSE")) fprintf(stderr, "static: found %.2f confidence %.3f\n", found, conf);
+    /* 88 deg, a gap of half a period frame: found (within 2.4 deg at these 8 starts) but
+     * with confidences 0.024-0.081 (analysis/video.md, "Start angle"), so refused; never a
+     * confident wrong start. */
+    const double s88[8] = {0, 10, 22, 32, 47, 55, 62, 78};
+    for (int j = 0; j < 8; j++) {
+        found = -1;
+        double conf = search(88, s88[j], VT_BALL, &found, &need, &jump);
+        double err = mod_dist(found, s88[j], 90);
+        if (getenv("VT_VERBOSE"))
+            fprintf(stderr, "sweep 88 start %g: found %.2f (off %.2f) confidence %.3f (needs %.3f)\n", s88[j], found,
+                    err, conf, need);
+        if (conf >= need)
+            CHECK(err <= 4.0, "sweep 88 start %g: found %.2f deg (off by %.2f) with confidence %.3f", s88[j], found,
+                  err, conf);
+    }
+    /* a static scene over 88 deg holds no cue: refused from any start */
+    const double sstill[3] = {0, 30, 62};
+    for (int j = 0; j < 3; j++) {
+        double conf = search(88, sstill[j], VT_STILL, &found, &need, &jump);
+        if (getenv("VT_VERBOSE"))
+            fprintf(stderr, "static 88 start %g: found %.2f confidence %.3f\n", sstill[j], found, conf);
+        CHECK(conf < need, "static scene, sweep 88 start %g: confidence %.3f (found %.1f) not refused", sstill[j],
+              conf, found);
+    }
     /* time-symmetric (across and back, ending where it began): no jump to find, two mirror
-     * cuts; refused, or else found right */
-    const double rsweep[3] = {88, 88, 80}, rstart[3] = {30, 60, 30};
-    for (int i = 0; i < 3; i++) {
-        conf = search(rsweep[i], rstart[i], VT_RETURN, &found);
+     * cuts; refused, or else found right; over 88 deg refused */
+    const double rsweep[4] = {88, 88, 88, 80}, rstart[4] = {7, 30, 60, 30};
+    for (int i = 0; i < 4; i++) {
+        double conf = search(rsweep[i], rstart[i], VT_RETURN, &found, &need, &jump);
         if (getenv("VT_VERBOSE"))
             fprintf(stderr, "there and back, sweep %g start %g: found %.2f confidence %.3f\n", rsweep[i], rstart[i],
                     found, conf);
-        CHECK(conf < SC_START_MIN_CONFIDENCE || mod_dist(found, rstart[i], 90) <= 4.0,
+        CHECK(conf < need || mod_dist(found, rstart[i], 90) <= 4.0,
               "there and back, sweep %g start %g: found %.2f with confidence %.3f", rsweep[i], rstart[i], found, conf);
         if (rsweep[i] > 80.5)
-            CHECK(conf < SC_START_MIN_CONFIDENCE, "there and back, sweep %g start %g: confidence %.3f not refused",
-                  rsweep[i], rstart[i], conf);
+            CHECK(conf < need, "there and back, sweep %g start %g: confidence %.3f not refused", rsweep[i], rstart[i],
+                  conf);
     }
     return test_report("test_solve2d_start");
 }
