@@ -2,7 +2,8 @@
  *   bench_video scene PSNR.png MOTION.png   PSNR, motion correlation and objective vs CPU
  *                                seconds, ADMM and FISTA side by side
  *   bench_video threads          1 vs 2 workers (ADMM), with the cores actually obtained
- *   bench_video paper            the paper's 400x300x146 problem: time and peak RSS (ADMM)
+ *   bench_video paper [N]        the paper's 400x300x146 problem, N ADMM iterations (default
+ *                                10): time and peak RSS
  *   bench_video profile SOLVER ITERATIONS THREADS [RHO]   one run, for a profiler */
 #include <config.h>
 
@@ -315,7 +316,7 @@ static int scene(const char *png_psnr, const char *png_motion)
     return 0;
 }
 
-static int paper(void)
+static int paper(size_t iters)
 {
     W = 400, H = 300, N = 146;
     sc_image k;
@@ -330,8 +331,8 @@ static int paper(void)
         for (size_t x = 150; x < 250; x++) frame.data[y * W + x] = 1.0f;
     sc_solve2d_params p;
     sc_solve2d_params_init(&p);
-    p.max_iterations = 10;
-    p.check_every = 10;
+    p.max_iterations = iters;
+    p.check_every = iters;
     p.max_memory_bytes = (size_t)2 << 30;
     p.threads = 2;
     sc_solve2d_result r;
@@ -344,10 +345,10 @@ static int paper(void)
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     printf("Paper size %zux%zux%zu, PSF radius %zu, within the 2 GiB limit: ADMM estimate %.0f MiB, peak "
-           "RSS %.0f MiB; 10 iterations (2 threads) %.1f s wall, %.1f CPU s, setup included: %.2f s wall "
-           "per iteration, so 60 iterations take about %.0f s wall here. FISTA estimate %.0f MiB.\n",
+           "RSS %.0f MiB; %zu iterations (2 threads) %.1f s wall, %.1f CPU s, setup included: %.2f s wall "
+           "per iteration. FISTA estimate %.0f MiB.\n",
            W, H, N, dict.radius, (double)r.memory_bytes / 1048576.0, (double)ru.ru_maxrss / 1024.0,
-           r.seconds, cpu, r.seconds / 10.0, 6 * r.seconds,
+           iters, r.seconds, cpu, r.seconds / (double)iters,
            (double)sc_solve2d_memory_bytes(W, H, &dict, SC_SOLVER_FISTA) / 1048576.0);
     sc_solve2d_result_free(&r);
     sc_psfdict_free(&dict);
@@ -424,9 +425,10 @@ int main(int argc, char **argv)
         return profile(argv[2], (size_t)atol(argv[3]), (size_t)atol(argv[4]));
     }
     if (argc == 4 && strcmp(argv[1], "scene") == 0) return scene(argv[2], argv[3]);
-    if (argc == 2 && strcmp(argv[1], "paper") == 0) return paper();
+    if ((argc == 2 || argc == 3) && strcmp(argv[1], "paper") == 0)
+        return paper(argc == 3 ? (size_t)atol(argv[2]) : 10);
     if (argc == 2 && strcmp(argv[1], "threads") == 0) return threads();
-    fprintf(stderr, "usage: bench_video scene PSNR.png MOTION.png | bench_video paper | "
+    fprintf(stderr, "usage: bench_video scene PSNR.png MOTION.png | bench_video paper [ITERATIONS] | "
                     "bench_video threads | bench_video profile admm|fista ITERATIONS THREADS [RHO]\n");
     return 2;
 }

@@ -17,7 +17,7 @@ tmp="$out.tmp"
     echo
     "$bench" threads
     echo
-    "$bench" paper
+    "$bench" paper 150
     echo
     sed -n '/^<!-- end -->$/,$p' "$here/video.md.in"
 } >"$tmp"
