@@ -74,7 +74,7 @@ int main(void)
             CHECK(err <= 4.0, "sweep %g start %g: found %.2f deg (off by %.2f) with confidence %.3f", sweeps[i],
                   starts[j], found, err, conf);
         }
-    /* 88 deg, a gap of half a period frame: found (within 2.4 deg at these 8 starts) but
+    /* 88 deg, a gap of half a period frame: found (within 3.2 deg at these 8 starts) but
      * with confidences 0.024-0.081 (analysis/video.md, "Start angle"), so refused; never a
      * confident wrong start. */
     const double s88[8] = {0, 10, 22, 32, 47, 55, 62, 78};
