@@ -2,7 +2,8 @@
  *   bench_video scene PSNR.png MOTION.png   PSNR, motion correlation and objective vs CPU
  *                                seconds, ADMM and FISTA side by side
  *   bench_video threads          1 vs 2 workers (ADMM), with the cores actually obtained
- *   bench_video paper            the paper's 400x300x146 problem: time and peak RSS (ADMM)
+ *   bench_video paper [N]        the paper's 400x300x146 problem, N ADMM iterations (default
+ *                                10): time and peak RSS
  *   bench_video profile SOLVER ITERATIONS THREADS [RHO]   one run, for a profiler */
 #include <config.h>
 
@@ -230,13 +231,26 @@ static double noise_spread(void)
     return sqrt(var);
 }
 
+static void print_load(const char *when)
+{
+    double load[3] = {0, 0, 0};
+    FILE *f = fopen("/proc/loadavg", "r");
+    if (f) {
+        if (fscanf(f, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = -1;
+        fclose(f);
+    }
+    printf("Load average %s: %.2f (1 min), %.2f (5 min) on %ld cores.\n", when, load[0], load[1],
+           sysconf(_SC_NPROCESSORS_ONLN));
+}
+
 static int scene(const char *png_psnr, const char *png_motion)
 {
+    print_load("before the scene runs");
     sc_image frame;
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
     render(&frame, truth, &dict, 0);
-    size_t ai[] = {10, 20, 30, 40, 60, 80, 100, 120, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
+    size_t ai[] = {10, 20, 30, 40, 60, 80, 100, 110, 120, 130, 140, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
     size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0], npl = sizeof pi / sizeof pi[0];
     size_t np = na + nf + npl;
     point pts[32];
@@ -294,6 +308,7 @@ static int scene(const char *png_psnr, const char *png_motion)
         report_reach("ADMM (relaxation 1.8)", pts, np, 0, &f2000, tols[i]);
         report_reach("Plain ADMM", pts, np, 2, &f2000, tols[i]);
     }
+    print_load("after the scene runs");
     plot(png_psnr, pts, na + nf, 0);
     plot(png_motion, pts, na + nf, 1);
     free(truth), free(frame.data);
@@ -301,7 +316,7 @@ static int scene(const char *png_psnr, const char *png_motion)
     return 0;
 }
 
-static int paper(void)
+static int paper(size_t iters)
 {
     W = 400, H = 300, N = 146;
     sc_image k;
@@ -316,8 +331,8 @@ static int paper(void)
         for (size_t x = 150; x < 250; x++) frame.data[y * W + x] = 1.0f;
     sc_solve2d_params p;
     sc_solve2d_params_init(&p);
-    p.max_iterations = 10;
-    p.check_every = 10;
+    p.max_iterations = iters;
+    p.check_every = iters;
     p.max_memory_bytes = (size_t)2 << 30;
     p.threads = 2;
     sc_solve2d_result r;
@@ -330,10 +345,10 @@ static int paper(void)
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     printf("Paper size %zux%zux%zu, PSF radius %zu, within the 2 GiB limit: ADMM estimate %.0f MiB, peak "
-           "RSS %.0f MiB; 10 iterations (2 threads) %.1f s wall, %.1f CPU s, setup included: %.2f s wall "
-           "per iteration, so 60 iterations take about %.0f s wall here. FISTA estimate %.0f MiB.\n",
+           "RSS %.0f MiB; %zu iterations (2 threads) %.1f s wall, %.1f CPU s, setup included: %.2f s wall "
+           "per iteration. FISTA estimate %.0f MiB.\n",
            W, H, N, dict.radius, (double)r.memory_bytes / 1048576.0, (double)ru.ru_maxrss / 1024.0,
-           r.seconds, cpu, r.seconds / 10.0, 6 * r.seconds,
+           iters, r.seconds, cpu, r.seconds / (double)iters,
            (double)sc_solve2d_memory_bytes(W, H, &dict, SC_SOLVER_FISTA) / 1048576.0);
     sc_solve2d_result_free(&r);
     sc_psfdict_free(&dict);
@@ -410,9 +425,10 @@ int main(int argc, char **argv)
         return profile(argv[2], (size_t)atol(argv[3]), (size_t)atol(argv[4]));
     }
     if (argc == 4 && strcmp(argv[1], "scene") == 0) return scene(argv[2], argv[3]);
-    if (argc == 2 && strcmp(argv[1], "paper") == 0) return paper();
+    if ((argc == 2 || argc == 3) && strcmp(argv[1], "paper") == 0)
+        return paper(argc == 3 ? (size_t)atol(argv[2]) : 10);
     if (argc == 2 && strcmp(argv[1], "threads") == 0) return threads();
-    fprintf(stderr, "usage: bench_video scene PSNR.png MOTION.png | bench_video paper | "
+    fprintf(stderr, "usage: bench_video scene PSNR.png MOTION.png | bench_video paper [ITERATIONS] | "
                     "bench_video threads | bench_video profile admm|fista ITERATIONS THREADS [RHO]\n");
     return 2;
 }
