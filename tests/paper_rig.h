@@ -18,7 +18,7 @@ static double src_x, src_y;
 
 /* A frame of the scene's source 0 flickering as `kind` at f_hz with the given depth (the
  * rest of the waveform as the caller or the scene left it). */
-static int paper_frame(sc_wave_kind kind, double f_hz, double depth, unsigned long seed, sc_image *frame)
+static inline int paper_frame(sc_wave_kind kind, double f_hz, double depth, unsigned long seed, sc_image *frame)
 {
     sc_waveform *wf = &scene.sources[0].waveform;
     wf->kind = kind;
@@ -36,7 +36,7 @@ static int paper_frame(sc_wave_kind kind, double f_hz, double depth, unsigned lo
 }
 
 /* Depth (amplitude over mean) of the recovered samples at f: least squares a + b cos + c sin. */
-static double fitted_depth(const sc_signal *s, double f)
+static inline double fitted_depth(const sc_signal *s, double f)
 {
     gsl_matrix *X = gsl_matrix_alloc(s->n, 3), *cov = gsl_matrix_alloc(3, 3);
     gsl_vector *y = gsl_vector_alloc(s->n), *c = gsl_vector_alloc(3);
@@ -59,7 +59,7 @@ static double fitted_depth(const sc_signal *s, double f)
 }
 
 /* Recover and analyse one frame; 1 when both worked (then sig and rep are the caller's). */
-static int analyse(const sc_image *frame, sc_method m, sc_signal *sig, sc_flicker_report *rep)
+static inline int analyse(const sc_image *frame, sc_method m, sc_signal *sig, sc_flicker_report *rep)
 {
     sc_recover_options ro;
     sc_recover_options_init(&ro);
