@@ -1,5 +1,6 @@
-/* The analysis half of bench_accuracy, in its own file: spincam/scene.h and
- * spincam/spectrum.h both define a struct sc_light_spectrum, so one file cannot include both. */
+/* The analysis half of bench_accuracy, in its own file (split when spincam/scene.h and
+ * spincam/spectrum.h both defined struct sc_light_spectrum; tests/headers_cxx.sh now
+ * compiles every public header in one file). */
 #ifndef BENCH_ACCURACY_H
 #define BENCH_ACCURACY_H
 

@@ -18,6 +18,17 @@ for h in "$top_srcdir"/src/lib/spincam/*.h; do
     n=$((n + 1))
 done
 [ $n -ge 20 ] || fail "only $n public headers found"
+# All of them in one translation unit, C and C++: no two headers define the same name
+# (scene.h and spectrum.h once both defined struct sc_light_spectrum).
+for h in "$top_srcdir"/src/lib/spincam/*.h; do printf '#include <spincam/%s>\n' "$(basename "$h")"; done >"$tmp/all.c"
+echo 'int main(void) { return 0; }' >>"$tmp/all.c"
+cp "$tmp/all.c" "$tmp/all.cc"
+# shellcheck disable=SC2086
+$SPINCAM_CC -std=c11 -Wall -Wextra -Werror -fsyntax-only $SPINCAM_HEADER_CFLAGS "$tmp/all.c" 2>"$tmp/err" ||
+    { cat "$tmp/err" >&2; fail "the public headers do not compile together as C"; }
+# shellcheck disable=SC2086
+$SPINCAM_CXX -std=c++11 -Wall -Wextra -Werror -fsyntax-only $SPINCAM_HEADER_CFLAGS "$tmp/all.cc" 2>"$tmp/err" ||
+    { cat "$tmp/err" >&2; fail "the public headers do not compile together as C++"; }
 # Linked from C++: the image and analyser calls resolve to libspincam's C symbols.
 cat >"$tmp/use.cc" <<'CC'
 #include <spincam/analyser.h>
@@ -41,4 +52,4 @@ $SPINCAM_CXX -std=c++11 $SPINCAM_HEADER_CFLAGS "$tmp/use.cc" -L"$lib" -lspincam 
 # libraries: allowed for this one program (it is not instrumented itself).
 LD_LIBRARY_PATH="$lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
     ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}verify_asan_link_order=0" "$tmp/use" || fail "the C++ program failed"
-echo "$n public headers: C11 and C++ alone, C++ link: ok"
+echo "$n public headers: C11 and C++ alone and together, C++ link: ok"
