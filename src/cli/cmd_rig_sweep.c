@@ -221,6 +221,7 @@ static int load_existing(const sweep_opts *o, sc_rigsweep_record **recs, size_t 
             fprintf(stderr, "spincam " CMD ": %s holds step %zu, this sweep has %zu steps (--freqs): a different plan;"
                             " give --force to start over\n", o->csv, r->step, o->nfreqs);
             free(*recs);
+            *recs = NULL;
             return EXIT_DATA;
         }
         if (!near(r->row.commanded_hz, o->freqs[r->step], 1e-9))
@@ -236,6 +237,7 @@ static int load_existing(const sweep_opts *o, sc_rigsweep_record **recs, size_t 
             fprintf(stderr, "spincam " CMD ": %s: step %zu was measured with %s %s, this sweep asks for %s: a"
                             " different plan; give --force to start over\n", o->csv, r->step, what, have, want);
             free(*recs);
+            *recs = NULL;
             return EXIT_DATA;
         }
     }
@@ -512,278 +514,359 @@ static size_t count_measured(sc_rigsweep_record *recs, size_t n, const sweep_opt
     return k;
 }
 
-int rig_sweep_main(int argc, char **argv)
-{
-    static sweep_opts o;
-    memset(&o, 0, sizeof o);
-    o.duty = 0.5;
-    o.tolerance = 0.005;
-    o.step_timeout_s = 60;
-    o.direction = "ccw";
-    o.source_x = o.source_y = NAN;
-    o.clock_hz = NAN;
-    o.trigger_delay_s = 0.5;
-    o.trigger_width_s = NAN;
-    o.retries = 2;
-    o.max_memory_bytes = cli_default_max_memory();
-    int r = parse_args(&o, argc, argv);
-    if (r)
-        return r < 0 ? EXIT_OK : r;
+/* What a sweep holds while it runs; sweep_close releases it. */
+typedef struct sweep_run {
+    sweep_opts *o;
+    char self[PATH_MAX];            /* the flicker program each step runs */
+    char frames[PATH_MAX];          /* where the captured frames and the step's report go */
+    char json_tmp[PATH_MAX + 32];   /* the step's flicker report, removed at the end */
+    const char *csv_name;           /* the CSV as messages name it */
+    int stream;                     /* the CSV is a stream, not a resumable journal */
+    sc_rigsweep_record *recs;       /* the journal's records, then this run's */
+    size_t nrecs, complete, file_size;
+    int ratio_layout;               /* the journal has the old layout: rewritten first */
+    sweep_rig rig;
+    sc_atomic_file csv_stream;
+    int fd;
+    FILE *csv;
+    sc_rigsweep sweep;
+    size_t kept, failed;            /* steps measured (journal and this run), failed here */
+} sweep_run;
 
-    char self[PATH_MAX];
-    if (o.flicker) {
-        snprintf(self, sizeof self, "%s", o.flicker);
+static void sweep_opts_defaults(sweep_opts *o)
+{
+    memset(o, 0, sizeof *o);
+    o->duty = 0.5;
+    o->tolerance = 0.005;
+    o->step_timeout_s = 60;
+    o->direction = "ccw";
+    o->source_x = o->source_y = NAN;
+    o->clock_hz = NAN;
+    o->trigger_delay_s = 0.5;
+    o->trigger_width_s = NAN;
+    o->retries = 2;
+    o->max_memory_bytes = cli_default_max_memory();
+}
+
+/* Closes what is open: the CSV (aborted if a stream not yet committed), the rig. */
+static void sweep_close(sweep_run *w)
+{
+    if (w->csv) {
+        if (w->stream)
+            sc_atomic_abort(&w->csv_stream);
+        else
+            fclose(w->csv);
+        w->csv = NULL;
+    }
+    sc_serial_rig_close(w->rig.rig);
+    w->rig.rig = NULL;
+    free(w->recs);
+    w->recs = NULL;
+}
+
+/* The flicker program (--flicker, else this executable) and the frames' folder (--frames,
+ * else the CSV's). */
+static int sweep_paths(sweep_run *w)
+{
+    const sweep_opts *o = w->o;
+    if (o->flicker) {
+        snprintf(w->self, sizeof w->self, "%s", o->flicker);
     } else {
-        ssize_t l = readlink("/proc/self/exe", self, sizeof self - 1);
+        ssize_t l = readlink("/proc/self/exe", w->self, sizeof w->self - 1);
         if (l <= 0) {
             fprintf(stderr, "spincam " CMD ": cannot find this program (/proc/self/exe): %s\n", strerror(errno));
             return EXIT_DATA;
         }
-        self[l] = 0;
+        w->self[l] = 0;
     }
-    /* A stream (standard output, a FIFO, a device) gets the rows as they are measured,
-     * through the output helper, which writes it in place; a file is the sweep's journal:
-     * appended, synced, resumable. */
-    struct stat st;
-    int exists = stat(o.csv, &st) == 0;
-    int stream = sc_output_is_stdout(o.csv) || (exists && !S_ISREG(st.st_mode));
-    if (stream && (o.resume || o.force)) {
-        fprintf(stderr, "spincam " CMD ": %s is not a regular file: its rows stream out as they are measured, "
-                        "and such a sweep cannot be %s; give a CSV file\n", o.csv,
-                o.resume ? "continued (--resume)" : "started over (--force)");
-        return EXIT_USAGE;
-    }
-    const char *csv_name = sc_output_is_stdout(o.csv) ? "standard output" : o.csv;
-    char frames[PATH_MAX];
-    if (o.frames) {
-        snprintf(frames, sizeof frames, "%s", o.frames);
-    } else if (sc_output_is_stdout(o.csv)) {
-        strcpy(frames, ".");
+    if (o->frames) {
+        snprintf(w->frames, sizeof w->frames, "%s", o->frames);
+    } else if (sc_output_is_stdout(o->csv)) {
+        strcpy(w->frames, ".");
     } else {
-        snprintf(frames, sizeof frames, "%s", o.csv);
-        char *slash = strrchr(frames, '/');
+        snprintf(w->frames, sizeof w->frames, "%s", o->csv);
+        char *slash = strrchr(w->frames, '/');
         if (slash)
             *slash = 0;
         else
-            strcpy(frames, ".");
+            strcpy(w->frames, ".");
     }
-    char json_tmp[PATH_MAX + 32];
-    snprintf(json_tmp, sizeof json_tmp, "%s/.spincam-sweep-%ld.json", frames, (long)getpid());
+    snprintf(w->json_tmp, sizeof w->json_tmp, "%s/.spincam-sweep-%ld.json", w->frames, (long)getpid());
+    return 0;
+}
 
-    /* The CSV: never truncated unless --force; --resume reads what it holds. */
-    static unsigned char done[MAX_STEPS];
-    sc_rigsweep_record *recs = NULL;
-    size_t nrecs = 0, complete = 0, file_size = 0;
-    int ratio_layout = 0;
-    if (!stream && exists && st.st_size > 0 && !o.force) {
-        if (!o.resume) {
+/* A stream (standard output, a FIFO, a device) gets the rows as they are measured,
+ * through the output helper, which writes it in place; a file is the sweep's journal:
+ * appended, synced, resumable, never truncated unless --force; --resume reads what it
+ * holds. Room is made for this run's records. */
+static int journal_read(sweep_run *w)
+{
+    const sweep_opts *o = w->o;
+    struct stat st;
+    int exists = stat(o->csv, &st) == 0, r;
+    w->stream = sc_output_is_stdout(o->csv) || (exists && !S_ISREG(st.st_mode));
+    w->csv_name = sc_output_is_stdout(o->csv) ? "standard output" : o->csv;
+    if (w->stream && (o->resume || o->force)) {
+        fprintf(stderr, "spincam " CMD ": %s is not a regular file: its rows stream out as they are measured, "
+                        "and such a sweep cannot be %s; give a CSV file\n", o->csv,
+                o->resume ? "continued (--resume)" : "started over (--force)");
+        return EXIT_USAGE;
+    }
+    if (!w->stream && exists && st.st_size > 0 && !o->force) {
+        if (!o->resume) {
             fprintf(stderr, "spincam " CMD ": %s already exists: give --resume to continue that sweep, or --force to"
-                            " start over (its rows would be lost)\n", o.csv);
+                            " start over (its rows would be lost)\n", o->csv);
             return EXIT_DATA;
         }
-        if ((r = load_existing(&o, &recs, &nrecs, &complete, &file_size, &ratio_layout)) != 0)
+        if ((r = load_existing(o, &w->recs, &w->nrecs, &w->complete, &w->file_size, &w->ratio_layout)) != 0)
             return r;
     }
-    size_t cap = nrecs + o.nfreqs * (size_t)(o.retries + 2) + 1;
-    sc_rigsweep_record *grown = realloc(recs, cap * sizeof *recs);
+    size_t cap = w->nrecs + o->nfreqs * (size_t)(o->retries + 2) + 1;
+    sc_rigsweep_record *grown = realloc(w->recs, cap * sizeof *w->recs);
     if (!grown) {
-        free(recs);
         fprintf(stderr, "spincam " CMD ": out of memory\n");
         return EXIT_DATA;
     }
-    recs = grown;
+    w->recs = grown;
+    return 0;
+}
 
-    catch_signals();
-    remove_stale_temporaries(frames);
-    sweep_rig rig = {0};
-    sc_error err;
-    if (rig_open(&o, &rig, &err) != 0) {
-        free(recs);
-        return cli_data_error(CMD, &err);
-    }
-    for (size_t i = 0; i < nrecs; i++)
-        if (!near(recs[i].clock_hz, rig.clock_hz, 1e-9)) {
+/* The journal's steps were measured with this board's clock (else another plan), and an
+ * old layout is rewritten before anything is appended. */
+static int journal_check(sweep_run *w)
+{
+    const sweep_opts *o = w->o;
+    for (size_t i = 0; i < w->nrecs; i++)
+        if (!near(w->recs[i].clock_hz, w->rig.clock_hz, 1e-9)) {
             fprintf(stderr, "spincam " CMD ": %s: step %zu was measured with a board clock of %.3f Hz, this sweep uses"
-                            " %.3f Hz (%s): a different plan; give --force to start over\n", o.csv, recs[i].step,
-                    recs[i].clock_hz, rig.clock_hz, isnan(o.clock_hz) ? "the rig's banner" : "--clock-hz");
-            sc_serial_rig_close(rig.rig);
-            free(recs);
+                            " %.3f Hz (%s): a different plan; give --force to start over\n", o->csv, w->recs[i].step,
+                    w->recs[i].clock_hz, w->rig.clock_hz, isnan(o->clock_hz) ? "the rig's banner" : "--clock-hz");
             return EXIT_DATA;
         }
-    if (ratio_layout) {
-        if (complete < file_size)
-            cli_warn(CMD, "%s: its last line is unfinished (%zu bytes, cut by a crash?): dropped", o.csv,
-                     file_size - complete);
-        if ((r = upgrade_journal(&o, recs, nrecs, &complete, &file_size)) != 0) {
-            sc_serial_rig_close(rig.rig);
-            free(recs);
-            return r;
-        }
-    }
-    sc_atomic_file csv_stream = {0};
-    int fd = -1;
-    FILE *csv = NULL;
-    if (stream) {
-        if (sc_atomic_begin(&csv_stream, o.csv, SC_OUTPUT_TEXT, &err) != SC_OK) {
-            sc_serial_rig_close(rig.rig);
-            free(recs);
+    if (!w->ratio_layout)
+        return 0;
+    if (w->complete < w->file_size)
+        cli_warn(CMD, "%s: its last line is unfinished (%zu bytes, cut by a crash?): dropped", o->csv,
+                 w->file_size - w->complete);
+    return upgrade_journal(o, w->recs, w->nrecs, &w->complete, &w->file_size);
+}
+
+/* Opens the CSV for appending (or the stream), drops a line cut by a crash, writes the
+ * header to a new one. */
+static int journal_open(sweep_run *w)
+{
+    const sweep_opts *o = w->o;
+    sc_error err;
+    if (w->stream) {
+        if (sc_atomic_begin(&w->csv_stream, o->csv, SC_OUTPUT_TEXT, &err) != SC_OK)
             return cli_data_error(CMD, &err);
-        }
-        csv = csv_stream.fp;
-        fd = fileno(csv);
+        w->csv = w->csv_stream.fp;
+        w->fd = fileno(w->csv);
     } else {
-        fd = open(o.csv, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | (o.force ? O_TRUNC : 0), 0666);
-        csv = fd >= 0 ? fdopen(fd, "a") : NULL;
+        w->fd = open(o->csv, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC | (o->force ? O_TRUNC : 0), 0666);
+        w->csv = w->fd >= 0 ? fdopen(w->fd, "a") : NULL;
+        if (!w->csv) {
+            fprintf(stderr, "spincam " CMD ": %s: cannot open: %s\n", o->csv, strerror(errno));
+            if (w->fd >= 0)
+                close(w->fd);
+            return EXIT_DATA;
+        }
     }
-    if (!csv) {
-        fprintf(stderr, "spincam " CMD ": %s: cannot open: %s\n", o.csv, strerror(errno));
-        if (fd >= 0)
-            close(fd);
-        sc_serial_rig_close(rig.rig);
-        free(recs);
-        return EXIT_DATA;
-    }
-    if (complete < file_size) {
+    if (w->complete < w->file_size) {
         /* a line cut by a crash in the middle of a write: never a finished row */
-        cli_warn(CMD, "%s: its last line is unfinished (%zu bytes, cut by a crash?): dropped", o.csv,
-                 file_size - complete);
-        if (ftruncate(fd, (off_t)complete) != 0) {
-            fprintf(stderr, "spincam " CMD ": %s: cannot drop the unfinished line: %s\n", o.csv, strerror(errno));
-            fclose(csv);
-            sc_serial_rig_close(rig.rig);
-            free(recs);
+        cli_warn(CMD, "%s: its last line is unfinished (%zu bytes, cut by a crash?): dropped", o->csv,
+                 w->file_size - w->complete);
+        if (ftruncate(w->fd, (off_t)w->complete) != 0) {
+            fprintf(stderr, "spincam " CMD ": %s: cannot drop the unfinished line: %s\n", o->csv, strerror(errno));
             return EXIT_DATA;
         }
     }
-    if (nrecs == 0 && complete == 0) {
-        fprintf(csv, "%s\n", sc_rigsweep_csv_header());
-        if (fflush(csv) != 0 || (!stream && fsync(fd) != 0)) {
-            fprintf(stderr, "spincam " CMD ": %s: cannot write: %s\n", csv_name, strerror(errno));
-            if (stream)
-                sc_atomic_abort(&csv_stream);
-            else
-                fclose(csv);
-            sc_serial_rig_close(rig.rig);
-            free(recs);
+    if (w->nrecs == 0 && w->complete == 0) {
+        fprintf(w->csv, "%s\n", sc_rigsweep_csv_header());
+        if (fflush(w->csv) != 0 || (!w->stream && fsync(w->fd) != 0)) {
+            fprintf(stderr, "spincam " CMD ": %s: cannot write: %s\n", w->csv_name, strerror(errno));
             return EXIT_DATA;
         }
-        if (!stream)
-            sync_parent(o.csv);
+        if (!w->stream)
+            sync_parent(o->csv);
     }
+    return 0;
+}
 
-    sc_rigsweep sweep;
-    if (sc_rigsweep_init(&sweep, o.tolerance, o.source_x, o.source_y, &err) != SC_OK) {
-        if (stream)
-            sc_atomic_abort(&csv_stream);
-        else
-            fclose(csv);
-        sc_serial_rig_close(rig.rig);
-        free(recs);
+/* The sweep's state, resumed from the journal's kept steps (the amplitude reference and
+ * the LED's position come from them). */
+static int sweep_start(sweep_run *w, unsigned char *done)
+{
+    const sweep_opts *o = w->o;
+    sc_error err;
+    if (sc_rigsweep_init(&w->sweep, o->tolerance, o->source_x, o->source_y, &err) != SC_OK)
         return cli_data_error(CMD, &err);
+    w->kept = count_measured(w->recs, w->nrecs, o, done);
+    if (!w->nrecs)
+        return 0;
+    sc_rigsweep_record *latest = malloc(w->nrecs * sizeof *latest);
+    if (latest) {
+        memcpy(latest, w->recs, w->nrecs * sizeof *latest);
+        size_t nl = sc_rigsweep_records_latest(latest, w->nrecs);
+        sc_rigsweep_resume(&w->sweep, latest, nl);
+        free(latest);
     }
-    size_t kept = count_measured(recs, nrecs, &o, done);
-    if (nrecs) {
-        /* the amplitude reference and the LED's position come from the kept steps */
-        size_t nl = nrecs;
-        sc_rigsweep_record *latest = malloc(nrecs * sizeof *latest);
-        if (latest) {
-            memcpy(latest, recs, nrecs * sizeof *latest);
-            nl = sc_rigsweep_records_latest(latest, nrecs);
-            sc_rigsweep_resume(&sweep, latest, nl);
-            free(latest);
-        }
-        fprintf(stderr, "spincam " CMD ": resuming %s: %zu of %zu steps measured, %zu to go\n", o.csv, kept, o.nfreqs,
-                o.nfreqs - kept);
-    }
+    fprintf(stderr, "spincam " CMD ": resuming %s: %zu of %zu steps measured, %zu to go\n", o->csv, w->kept,
+            o->nfreqs, o->nfreqs - w->kept);
+    return 0;
+}
 
-    sweep_ctx ctx = {&o, &rig, &sweep, self, frames, json_tmp};
-    int status = EXIT_OK, lost = 0;
-    size_t failed = 0;
-    for (size_t i = 0; i < o.nfreqs && !lost; i++) {
+/* One line per step: where the sweep is and what it measured. */
+static void step_say(const sweep_opts *o, size_t i, const sc_rigsweep_record *rec, int res)
+{
+    if (res == RIG_LOST) {
+        fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): the rig stopped answering (%s); stopping\n", i,
+                rec->row.commanded_hz, rec->reason);
+    } else if (rec->failed) {
+        fprintf(stderr, "spincam " CMD ": (%zu/%zu) step %zu (%.6f Hz): failed: %s\n", i + 1, o->nfreqs, i,
+                rec->row.commanded_hz, rec->reason);
+    } else {
+        fprintf(stderr, "spincam " CMD ": (%zu/%zu) step %zu: %.6f Hz achieved, ", i + 1, o->nfreqs, i,
+                rec->row.achieved_hz);
+        if (isfinite(rec->row.measured_hz))
+            fprintf(stderr, "%.6f Hz measured, %s\n", rec->row.measured_hz,
+                    rec->row.within ? "within tolerance" : "outside tolerance");
+        else
+            fprintf(stderr, "no flicker measured\n");
+    }
+}
+
+/* Measures the steps not done, each appended to the CSV as it ends. *lost when the rig
+ * stopped answering; EXIT_DATA when the CSV could not be written. */
+static int sweep_steps(sweep_run *w, const unsigned char *done, int *lost)
+{
+    const sweep_opts *o = w->o;
+    sweep_ctx ctx = {o, &w->rig, &w->sweep, w->self, w->frames, w->json_tmp};
+    sc_error err;
+    *lost = 0;
+    for (size_t i = 0; i < o->nfreqs && !*lost; i++) {
         if (done[i])
             continue;
         if (rig_sweep_signal)
             break;
-        sc_rigsweep_record *rec = &recs[nrecs];
+        sc_rigsweep_record *rec = &w->recs[w->nrecs];
         memset(rec, 0, sizeof *rec);
         rec->step = i;
-        rec->commanded_duty = o.duty;
-        rec->clock_hz = rig.clock_hz;
-        rec->tolerance = o.tolerance;
+        rec->commanded_duty = o->duty;
+        rec->clock_hz = w->rig.clock_hz;
+        rec->tolerance = o->tolerance;
         int res = run_step(&ctx, rec);
         if (res == -3)
             break; /* interrupted: nothing half-measured is written */
-        if (res == RIG_LOST) {
-            fprintf(stderr, "spincam " CMD ": step %zu (%.6f Hz): the rig stopped answering (%s); stopping\n", i,
-                    rec->row.commanded_hz, rec->reason);
-            lost = 1;
-        } else if (rec->failed) {
-            fprintf(stderr, "spincam " CMD ": (%zu/%zu) step %zu (%.6f Hz): failed: %s\n", i + 1, o.nfreqs, i,
-                    rec->row.commanded_hz, rec->reason);
-        } else {
-            /* One line per step: where the sweep is and what it measured. */
-            fprintf(stderr, "spincam " CMD ": (%zu/%zu) step %zu: %.6f Hz achieved, ", i + 1, o.nfreqs, i,
-                    rec->row.achieved_hz);
-            if (isfinite(rec->row.measured_hz))
-                fprintf(stderr, "%.6f Hz measured, %s\n", rec->row.measured_hz,
-                        rec->row.within ? "within tolerance" : "outside tolerance");
-            else
-                fprintf(stderr, "no flicker measured\n");
+        *lost = res == RIG_LOST;
+        step_say(o, i, rec, res);
+        if (append_record(w->csv, !w->stream, rec, &err) != 0) {
+            fprintf(stderr, "spincam " CMD ": %s: %s\n", w->csv_name, err.message);
+            return EXIT_DATA;
         }
-        if (append_record(csv, !stream, rec, &err) != 0) {
-            fprintf(stderr, "spincam " CMD ": %s: %s\n", csv_name, err.message);
-            status = EXIT_DATA;
-            break;
-        }
-        nrecs++;
+        w->nrecs++;
         if (rec->failed)
-            failed++;
+            w->failed++;
         else
-            kept++;
+            w->kept++;
     }
-    unlink(json_tmp);
-    if (!stream) {
+    return EXIT_OK;
+}
+
+/* Ends the CSV: a file is closed (every row already synced), a stream committed (a
+ * write error there, a closed pipe or a full device, is the run's error). */
+static int journal_end(sweep_run *w, int status)
+{
+    sc_error err;
+    FILE *csv = w->csv;
+    w->csv = NULL;
+    if (!w->stream) {
         fclose(csv);
-    } else if (sc_atomic_commit(&csv_stream, &err) != SC_OK && status == EXIT_OK) {
-        /* a write error on the stream (a closed pipe, a full device) */
+    } else if (sc_atomic_commit(&w->csv_stream, &err) != SC_OK && status == EXIT_OK) {
         fprintf(stderr, "spincam " CMD ": %s\n", err.message);
-        status = EXIT_DATA;
+        return EXIT_DATA;
     }
-    if (rig_sweep_signal) {
-        free(recs);
-        return interrupted(&o, &rig, kept, o.nfreqs);
-    }
-    if (rig.rig && !lost)
-        sc_serial_rig_set_mode(rig.rig, SC_SERIAL_RIG_OFF, 0, 0, NULL, NULL);
+    return status;
+}
+
+/* The LED off, the serial line's troubles told, the rig closed. */
+static void rig_finish(sweep_run *w, int lost)
+{
+    if (w->rig.rig && !lost)
+        sc_serial_rig_set_mode(w->rig.rig, SC_SERIAL_RIG_OFF, 0, 0, NULL, NULL);
     sc_serial_rig_stats stats = {0};
-    if (rig.rig)
-        sc_serial_rig_get_stats(rig.rig, &stats);
-    sc_serial_rig_close(rig.rig);
+    if (w->rig.rig)
+        sc_serial_rig_get_stats(w->rig.rig, &stats);
+    sc_serial_rig_close(w->rig.rig);
+    w->rig.rig = NULL;
     if (stats.retries || stats.stale || stats.noise)
         cli_warn(CMD, "the serial line needed %lu retries (%lu timeouts, %lu garbled replies); %lu late replies and"
                       " %lu noise lines were dropped", stats.retries, stats.timeouts, stats.garbled, stats.stale,
                  stats.noise);
-    if (status != EXIT_OK || lost) {
-        fprintf(stderr, "spincam " CMD ": %zu of %zu steps measured and kept in %s\n", kept, o.nfreqs, csv_name);
-        free(recs);
-        return EXIT_DATA;
-    }
-    size_t nl = sc_rigsweep_records_latest(recs, nrecs);
-    /* The text report goes to standard output unless the CSV or the JSON stream there. */
-    int text_free = !sc_output_is_stdout(o.csv) && !(o.json && sc_output_is_stdout(o.json));
-    if (sweep_report(recs, nl, o.tolerance, text_free ? stdout : NULL, o.json, &err) != SC_OK) {
-        free(recs);
+}
+
+/* The text report (to standard output unless the CSV or the JSON stream there), the
+ * JSON, the plot, and the exit status: failed steps make it EXIT_DATA. */
+static int sweep_results(sweep_run *w)
+{
+    const sweep_opts *o = w->o;
+    sc_error err;
+    size_t nl = sc_rigsweep_records_latest(w->recs, w->nrecs);
+    int text_free = !sc_output_is_stdout(o->csv) && !(o->json && sc_output_is_stdout(o->json));
+    if (sweep_report(w->recs, nl, o->tolerance, text_free ? stdout : NULL, o->json, &err) != SC_OK)
         return cli_data_error(CMD, &err);
-    }
-    if (o.plot && sweep_plot(recs, nl, o.tolerance, o.plot, &err) != SC_OK) {
-        free(recs);
+    if (o->plot && sweep_plot(w->recs, nl, o->tolerance, o->plot, &err) != SC_OK)
         return cli_data_error(CMD, &err);
-    }
-    free(recs);
-    if (failed) {
-        fprintf(stderr, "spincam " CMD ": %zu of %zu steps failed (reasons in %s); %s\n", failed, o.nfreqs, csv_name,
-                stream ? "run again to measure them" : "run again with --resume to measure them");
+    if (w->failed) {
+        fprintf(stderr, "spincam " CMD ": %zu of %zu steps failed (reasons in %s); %s\n", w->failed, o->nfreqs,
+                w->csv_name, w->stream ? "run again to measure them" : "run again with --resume to measure them");
         return EXIT_DATA;
     }
     return EXIT_OK;
+}
+
+int rig_sweep_main(int argc, char **argv)
+{
+    static sweep_opts o;
+    static unsigned char done[MAX_STEPS];
+    static sweep_run w;
+    sweep_opts_defaults(&o);
+    int r = parse_args(&o, argc, argv);
+    if (r)
+        return r < 0 ? EXIT_OK : r;
+    memset(&w, 0, sizeof w);
+    w.o = &o;
+    w.fd = -1;
+    if ((r = sweep_paths(&w)) != 0 || (r = journal_read(&w)) != 0) {
+        sweep_close(&w);
+        return r;
+    }
+    catch_signals();
+    remove_stale_temporaries(w.frames);
+    sc_error err;
+    if (rig_open(&o, &w.rig, &err) != 0) {
+        sweep_close(&w);
+        return cli_data_error(CMD, &err);
+    }
+    if ((r = journal_check(&w)) != 0 || (r = journal_open(&w)) != 0 || (r = sweep_start(&w, done)) != 0) {
+        sweep_close(&w);
+        return r;
+    }
+    int lost;
+    int status = sweep_steps(&w, done, &lost);
+    unlink(w.json_tmp);
+    status = journal_end(&w, status);
+    if (rig_sweep_signal) {
+        free(w.recs);
+        return interrupted(&o, &w.rig, w.kept, o.nfreqs);
+    }
+    rig_finish(&w, lost);
+    if (status != EXIT_OK || lost) {
+        fprintf(stderr, "spincam " CMD ": %zu of %zu steps measured and kept in %s\n", w.kept, o.nfreqs, w.csv_name);
+        sweep_close(&w);
+        return EXIT_DATA;
+    }
+    r = sweep_results(&w);
+    sweep_close(&w);
+    return r;
 }
