@@ -2,8 +2,6 @@
  * lobes (angles, radial band, angular width, SNR), and cut out a normalised kernel. */
 #include <spincam/psf.h>
 
-#include <gsl/gsl_sort.h>
-#include <gsl/gsl_statistics_double.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -31,61 +29,6 @@ void sc_calibrate_options_init(sc_calibrate_options *opts)
     opts->min_lobe_snr = 3.0;
     opts->lines_per_mm = 531.0;
     opts->focal_px = 0;
-}
-
-sc_status sci_image_background(const sc_image *img, double *median, double *sigma, sc_error *err)
-{
-    size_t n = img->width * img->height;
-    /* 2^16 samples give the median to well under a DN and keep this off the hot path. */
-    size_t step = n > 65536 ? n / 65536 : 1;
-    size_t m = (n + step - 1) / step;
-    double *buf = malloc(m * sizeof *buf);
-    if (!buf)
-        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-    size_t k = 0;
-    for (size_t i = 0; i < n && k < m; i += step)
-        buf[k++] = img->data[i];
-    /* quickselect medians (gsl_stats_median reorders buf), no full sort */
-    double med = gsl_stats_median(buf, 1, k);
-    for (size_t i = 0; i < k; i++)
-        buf[i] = fabs(buf[i] - med);
-    /* 1.4826 MAD estimates a Gaussian sigma; the sources occupy few pixels. */
-    double mad = gsl_stats_median(buf, 1, k);
-    double sig = 1.4826 * mad;
-    if (!(sig > 0)) {
-        /* Averaged or quantised images can have more than half their pixels at one value
-         * (MAD = 0): fall back to the sigma-clipped standard deviation about the median. */
-        size_t kk = 0;
-        for (size_t i = 0; i < n && kk < m; i += step)
-            buf[kk++] = img->data[i];
-        double clip = INFINITY;
-        for (int pass = 0; pass < 5; pass++) {
-            double s2 = 0;
-            size_t c = 0;
-            for (size_t i = 0; i < kk; i++) {
-                double d = buf[i] - med;
-                if (fabs(d) <= clip) {
-                    s2 += d * d;
-                    c++;
-                }
-            }
-            sig = c > 1 ? sqrt(s2 / (double)(c - 1)) : 0;
-            clip = 3.0 * sig;
-            if (!(sig > 0))
-                break;
-        }
-    }
-    /* An image of whole numbers (quantised DN, whatever container it came in) carries
-     * at least the quantisation step's own noise, 1/sqrt(12) DN. */
-    int integral = 1;
-    for (size_t i = 0; i < n && integral; i += step)
-        integral = img->data[i] == floorf(img->data[i]);
-    if (integral)
-        sig = fmax(sig, 1.0 / sqrt(12.0));
-    *median = med;
-    *sigma = sig;
-    free(buf);
-    return SC_OK;
 }
 
 double sci_image_saturation_level(const sc_image *img, double requested, double background,

@@ -4,8 +4,9 @@
 
 #include <spincam/psf.h>
 
-/* Median and robust (MAD) sigma of a subsample of the image. */
-sc_status sci_image_background(const sc_image *img, double *median, double *sigma, sc_error *err);
+/* The image's background level (its densest level: the black level where the sources
+ * cover most of the sensor) and robust (MAD) sigma, from a subsample (image_background.c). */
+sc_status sci_image_background(const sc_image *img, double *level, double *sigma, sc_error *err);
 /* Saturation level (requested if > 0, else a plateau at the maximum, else 0 = none) and
  * the number of pixels at or above it. */
 double sci_image_saturation_level(const sc_image *img, double requested, double background,

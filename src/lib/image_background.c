@@ -1,0 +1,119 @@
+/* The image's background level (the sensor's black level plus any even ambient light)
+ * and its noise, from a subsample of the pixels. */
+#include <gsl/gsl_sort.h>
+#include <gsl/gsl_statistics_double.h>
+#include <math.h>
+#include <stdlib.h>
+
+#include "internal/calib_internal.h"
+
+/* 2^16 samples give the level to well under a DN and keep this off the hot path. */
+#define BACKGROUND_SAMPLES 65536
+/* The half-sample mode stops refining below this many samples. */
+#define MODE_MIN_SAMPLES 64
+/* Pixels within this many sigmas of the level are the background's own. */
+#define BACKGROUND_CLIP_SIGMAS 3.0
+#define BACKGROUND_CLIP_PASSES 5
+
+/* The half-sample mode of sorted x (Bickel and Fruhwirth 2006): the shortest half of the
+ * data, halved again until few samples are left; their median. The densest level of the
+ * image, wherever its median lies. */
+static double half_sample_mode(const double *x, size_t n)
+{
+    while (n > MODE_MIN_SAMPLES) {
+        size_t h = (n + 1) / 2, best = 0;
+        double w = INFINITY;
+        for (size_t i = 0; i + h <= n; i++)
+            if (x[i + h - 1] - x[i] < w) {
+                w = x[i + h - 1] - x[i];
+                best = i;
+            }
+        x += best;
+        n = h;
+    }
+    return gsl_stats_median_from_sorted_data(x, 1, n);
+}
+
+/* The level is the image's densest level, not its median: a frame whose swept arcs cover
+ * more than half of the sensor (a broadband lamp's lobes on a short lens: the independent
+ * samples' white40k_cw has its median at 53 DN over a black level of 20 DN) would
+ * otherwise have part of its sources' light taken for background, and every recovered
+ * mean lowered by it (percent flicker and flicker index read high). The noise stays the
+ * robust spread about the median (1.4826 MAD): what the solvers' weights and thresholds
+ * were set on. */
+sc_status sci_image_background(const sc_image *img, double *level, double *sigma, sc_error *err)
+{
+    size_t n = img->width * img->height;
+    size_t step = n > BACKGROUND_SAMPLES ? n / BACKGROUND_SAMPLES : 1;
+    size_t m = (n + step - 1) / step;
+    double *buf = malloc(2 * m * sizeof *buf);
+    if (!buf)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    double *sorted = buf + m;
+    size_t k = 0;
+    for (size_t i = 0; i < n && k < m; i += step)
+        sorted[k++] = img->data[i];
+    gsl_sort(sorted, 1, k);
+    double med = gsl_stats_median_from_sorted_data(sorted, 1, k);
+    for (size_t i = 0; i < k; i++)
+        buf[i] = fabs(sorted[i] - med);
+    /* 1.4826 MAD estimates a Gaussian sigma (quickselect: gsl_stats_median reorders buf) */
+    double sig = 1.4826 * gsl_stats_median(buf, 1, k);
+    if (!(sig > 0)) {
+        /* Averaged or quantised images can have more than half their pixels at one value
+         * (MAD = 0): the sigma-clipped standard deviation about the median. */
+        double clip = INFINITY;
+        for (int pass = 0; pass < BACKGROUND_CLIP_PASSES; pass++) {
+            double s2 = 0;
+            size_t c = 0;
+            for (size_t i = 0; i < k; i++) {
+                double d = sorted[i] - med;
+                if (fabs(d) <= clip) {
+                    s2 += d * d;
+                    c++;
+                }
+            }
+            sig = c > 1 ? sqrt(s2 / (double)(c - 1)) : 0;
+            clip = BACKGROUND_CLIP_SIGMAS * sig;
+            if (!(sig > 0))
+                break;
+        }
+    }
+    /* An image of whole numbers (quantised DN, whatever container it came in) carries
+     * at least the quantisation step's own noise, 1/sqrt(12) DN. */
+    int integral = 1;
+    for (size_t i = 0; i < k && integral; i++)
+        integral = sorted[i] == floor(sorted[i]);
+    if (integral)
+        sig = fmax(sig, 1.0 / sqrt(12.0));
+    /* The level: the mode, refined as the mean of the pixels about it (their own spread,
+     * clipped, so the arcs' light is left out). */
+    double lvl = half_sample_mode(sorted, k);
+    if (lvl < med) {
+        double s = sig;
+        for (int pass = 0; pass < BACKGROUND_CLIP_PASSES; pass++) {
+            double sum = 0, s2 = 0;
+            size_t c = 0;
+            for (size_t i = 0; i < k; i++) {
+                double d = sorted[i] - lvl;
+                if (fabs(d) <= BACKGROUND_CLIP_SIGMAS * s) {
+                    sum += d;
+                    s2 += d * d;
+                    c++;
+                }
+            }
+            if (c < 2)
+                break;
+            lvl += sum / (double)c;
+            s = fmax(sqrt(s2 / (double)(c - 1)), integral ? 1.0 / sqrt(12.0) : 0.0);
+            if (!(s > 0))
+                break;
+        }
+    } else {
+        lvl = med; /* the median is the densest level already (or below it: keep it) */
+    }
+    *level = lvl;
+    *sigma = sig;
+    free(buf);
+    return SC_OK;
+}
