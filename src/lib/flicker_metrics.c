@@ -77,12 +77,35 @@ static size_t whole_period_samples(size_t n, double fs, double f0, size_t *perio
     return m > n ? n : m;
 }
 
-/* A square-like record (80 % of its samples within 15 % of the range from either level)
- * is a two-level signal whose edges the sampling and the optics blur. Its duty and
- * flicker index then follow from the levels and the mean, which blurring and binning
+/* A record with this share of its samples within 15 % of the range from either level is
+ * square-like: a two-level signal whose edges the sampling and the optics blur. Its duty
+ * and flicker index then follow from the levels and the mean, which blurring and binning
  * preserve: D = (mean - L) / (H - L), FI = D (H - mean) / mean. Counting samples, or
- * areas of the blurred record, would bias both by the edge samples. */
-static int two_level(const double *x, size_t m, double low, double high, double *D, double *H,
+ * areas of the blurred record, would bias both by the edge samples. A sine has 51 % of its
+ * samples there, a rectified sine 45 %, a blurred square all but its edges': at 30 samples
+ * a period a recovered 4 kHz square (scene (a) of test_acc_multi) keeps 2-3 samples on
+ * each edge, 79-80 % on its levels, so the 80 % this was once left it on the edge of the
+ * rule, and a change of a few samples moved its flicker index by 0.027 (0.4842 two-level,
+ * 0.4575 by areas, truth 0.5) and took its duty away. */
+#define SQUARE_LEVEL_SHARE 0.7
+/* Below it the flicker index moves from the two-level value to the areas' linearly over
+ * this much of the share (so that no sample's change jumps it), reaching the areas' at
+ * 0.55, still above a sine's 51 %. */
+#define SQUARE_BLEND_SHARE 0.15
+/* The share of the record's plateau samples (within 15 % of the range from low or high). */
+static double level_share(const double *x, size_t m, double low, double high)
+{
+    double range = high - low;
+    size_t plateau = 0;
+    for (size_t i = 0; i < m; i++)
+        if (x[i] >= high - 0.15 * range || x[i] <= low + 0.15 * range)
+            plateau++;
+    return m ? (double)plateau / (double)m : 0;
+}
+
+/* The two levels and the duty of x[0..m) between low and high, when min_share of its
+ * samples lie on them. */
+static int two_level(const double *x, size_t m, double low, double high, double min_share, double *D, double *H,
                      double *L, double *mean)
 {
     double range = high - low;
@@ -100,7 +123,7 @@ static int two_level(const double *x, size_t m, double low, double high, double 
             nl++;
         }
     }
-    if (nh == 0 || nl == 0 || (double)(nh + nl) < 0.8 * (double)m)
+    if (nh == 0 || nl == 0 || (double)(nh + nl) < min_share * (double)m)
         return 0;
     *H = sh / (double)nh;
     *L = sl / (double)nl;
@@ -138,7 +161,9 @@ int sc_flicker_levels(const double *x, size_t n, double *high, double *low)
     if (n < 4)
         return 0;
     robust_levels(x, n, &lo, &hi);
-    return two_level(x, n, lo, hi, &D, high, low, &mean);
+    /* the denoised percent flicker's test (flicker_report.c), kept at the 80 % it was
+     * tuned with */
+    return two_level(x, n, lo, hi, 0.8, &D, high, low, &mean);
 }
 
 void sc_flicker_index(const double *x, size_t n, double fs, double f0_hz, sc_metric *out)
@@ -156,9 +181,14 @@ void sc_flicker_index(const double *x, size_t n, double fs, double f0_hz, sc_met
     }
     double lo, hi, D, H, L, tm;
     robust_levels(x, m, &lo, &hi);
-    if (two_level(x, m, lo, hi, &D, &H, &L, &tm) && tm > 0) {
-        sc_metric_set(out, D * (H - tm) / tm);
-        return;
+    double share = level_share(x, m, lo, hi), w = 0;
+    int square = two_level(x, m, lo, hi, SQUARE_LEVEL_SHARE - SQUARE_BLEND_SHARE, &D, &H, &L, &tm) && tm > 0;
+    if (square) {
+        w = fmin(1.0, (share - (SQUARE_LEVEL_SHARE - SQUARE_BLEND_SHARE)) / SQUARE_BLEND_SHARE);
+        if (w >= 1.0) {
+            sc_metric_set(out, D * (H - tm) / tm);
+            return;
+        }
     }
     double mean = 0;
     for (size_t i = 0; i < m; i++)
@@ -175,7 +205,8 @@ void sc_flicker_index(const double *x, size_t n, double fs, double f0_hz, sc_met
         sc_metric_na(out, "the signal has no positive light level");
         return;
     }
-    sc_metric_set(out, above / total);
+    double areas = above / total;
+    sc_metric_set(out, square ? w * D * (H - tm) / tm + (1.0 - w) * areas : areas);
 }
 
 const char *sc_ieee1789_name(sc_ieee1789_verdict v)
@@ -295,15 +326,11 @@ void sc_flicker_duty(const double *x, size_t n, double fs, double f0_hz, double 
         sc_metric_na(out, "the signal does not vary");
         return;
     }
-    size_t plateau = 0;
-    for (size_t i = 0; i < m; i++)
-        if (x[i] >= high - 0.15 * range || x[i] <= low + 0.15 * range)
-            plateau++;
-    double frac = (double)plateau / (double)m;
+    double frac = level_share(x, m, low, high);
     double D, H, L, tm;
-    if (frac < 0.8 || !two_level(x, m, low, high, &D, &H, &L, &tm)) {
+    if (frac < SQUARE_LEVEL_SHARE || !two_level(x, m, low, high, SQUARE_LEVEL_SHARE, &D, &H, &L, &tm)) {
         sc_metric_na(out, "the waveform is not square-like (%.0f %% of samples on its two levels, "
-                          "needs 80 %%)", 100.0 * frac);
+                          "needs %.0f %%)", 100.0 * frac, 100.0 * SQUARE_LEVEL_SHARE);
         return;
     }
     sc_metric_set(out, D);
