@@ -44,6 +44,7 @@ typedef struct acc_facts {
 typedef struct acc_truth {
     double x, y;                   /* source position at t = 0 */
     double fundamental_hz, percent_flicker, flicker_index, duty; /* duty NaN unless square */
+    double wavelength_nm;          /* the peak of its spectrum (a white LED's: its blue line) */
 } acc_truth;
 
 /* Loads tests' scene `rel_path` (relative to $top_srcdir), renders the frame (seed) and an

@@ -116,6 +116,7 @@ void acc_sim_truth(const acc_run *r, size_t index, acc_truth *t)
     t->percent_flicker = m.percent_flicker;
     t->flicker_index = m.flicker_index;
     t->duty = m.duty;
+    t->wavelength_nm = sc_light_spectrum_peak_nm(&src->spectrum);
 }
 
 double acc_sim_nrmse(const acc_run *r, size_t index, const sc_signal *s)

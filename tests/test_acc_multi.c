@@ -19,9 +19,12 @@
  * crossing note is there and says how much of the sweep was read; where it says a part is
  * lost, the figures agree with each other and with the span of the signal (scene (e) must
  * produce that clause, and (a), whose masked light is faint against its rows' brightest,
- * must not; a lone LED gets no crossing note at all). */
+ * must not; a lone LED gets no crossing note at all). Every LED's dominant wavelength in the
+ * calibration is its spectrum's peak within 15 nm. */
 #include "testutil.h"
 #include "acc1d.h"
+
+#define WAVELENGTH_TOL_NM 15.0
 
 static void sources_are_the_leds(acc_run *run, int frame_only)
 {
@@ -86,6 +89,15 @@ static void multi(const char *path, unsigned long seed, int expect_crossing, int
         const sc_psf *p = sc_calibration_for(cal, t.x, t.y);
         CHECK(hypot(p->x - t.x, p->y - t.y) <= 1.0, "%s: LED %zu calibrated at (%.2f, %.2f), truth (%.1f, %.1f)",
               f->name, i, p->x, p->y, t.x, t.y);
+        /* the colour from the orders' radii: the spectrum's peak (a white LED's blue line)
+         * within 15 nm, a tenth of the blue-to-red span (the cross orders' ratio alone read
+         * scene (a)'s green 550-565 nm and blue 618 nm) */
+        CHECK(fabs(p->wavelength_nm - t.wavelength_nm) <= WAVELENGTH_TOL_NM,
+              "%s: LED %zu's dominant wavelength %.1f nm (from %d), truth %.0f nm (tolerance %.0f nm)", f->name, i,
+              p->wavelength_nm, p->colour_from, t.wavelength_nm, WAVELENGTH_TOL_NM);
+        if (acc_verbose())
+            printf("%s: LED %zu: %.1f nm (from %d), truth %.0f nm\n", f->name, i, p->wavelength_nm, p->colour_from,
+                   t.wavelength_nm);
     }
     sources_are_the_leds(run, 1);
     sources_are_the_leds(run, 0);

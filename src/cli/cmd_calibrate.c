@@ -71,15 +71,24 @@ static void summary(const sc_calibration *cal, const char *path)
             printf(" %.2f%s", p->lobe_angle_deg[k], p->lobe_measured[k] ? "" : "(off image)");
         printf(" deg; radial band %.0f-%.0f px; angular FWHM %.3f deg; lobe SNR %.1f\n",
                p->r_min_px, p->r_max_px, p->angular_fwhm_deg, p->lobe_snr);
-        if (p->wavelength_nm > 0 && p->cross_order_ratio > 0)
-            printf("    dominant wavelength ~%.0f nm (sin of the diffraction angle %.4f; cross orders at "
-                   "%.4f x the lobe radius)\n", p->wavelength_nm, p->sin_diffraction, p->cross_order_ratio);
-        else if (p->wavelength_nm > 0)
-            printf("    dominant wavelength ~%.0f nm (sin of the diffraction angle %.4f)\n", p->wavelength_nm,
-                   p->sin_diffraction);
-        else
-            printf("    dominant wavelength unknown (no cross order measured; give --focal-length and "
+        /* say where the colour came from */
+        if (!(p->wavelength_nm > 0))
+            printf("    dominant wavelength unknown (no second or cross order measured; give --focal-length and "
                    "--pixel-pitch)\n");
+        else if (p->colour_from == SC_COLOUR_OPTICS)
+            printf("    dominant wavelength ~%.0f nm (sin of the diffraction angle %.4f, from the focal length)\n",
+                   p->wavelength_nm, p->sin_diffraction);
+        else if (p->colour_from == SC_COLOUR_SECOND_ORDERS)
+            printf("    dominant wavelength ~%.0f nm (sin of the diffraction angle %.4f, from its second orders%s)\n",
+                   p->wavelength_nm, p->sin_diffraction,
+                   p->second_order_ratio > 0 ? "" : " and the focal length other lamps' orders give");
+        else if (p->colour_from == SC_COLOUR_FIRST_ORDERS)
+            printf("    dominant wavelength ~%.0f nm (sin of the diffraction angle %.4f, from its first orders and "
+                   "the focal length other lamps' orders give)\n", p->wavelength_nm, p->sin_diffraction);
+        else
+            printf("    dominant wavelength ~%.0f nm, coarse (sin of the diffraction angle %.4f; no second order "
+                   "seen, cross orders at %.4f x the lobe radius)\n", p->wavelength_nm, p->sin_diffraction,
+                   p->cross_order_ratio);
     }
 }
 

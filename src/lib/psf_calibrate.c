@@ -24,6 +24,21 @@ typedef struct dc_spot {
     sci_star star;
 } dc_spot;
 
+/* The other sources' DC spots and order rays as source d's measurements must leave them
+ * out, in mask (the image's size): NULL when d is alone. */
+static const unsigned char *others_mask(unsigned char *mask, const sc_image *wk, const dc_spot *dcs, size_t ndc,
+                                        size_t d, double lattice)
+{
+    if (ndc < 2)
+        return NULL;
+    memset(mask, 0, wk->width * wk->height);
+    for (size_t o = 0; o < ndc; o++)
+        if (o != d)
+            sci_star_mask(mask, wk->width, wk->height, dcs[o].x, dcs[o].y, dcs[o].dc_r, lattice, dcs[o].star.r_lo_px,
+                          1.0);
+    return mask;
+}
+
 void sc_calibrate_options_init(sc_calibrate_options *opts)
 {
     opts->saturation_dn = 0;
@@ -264,6 +279,8 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
      * own orders); each spot is judged by its own star (psf_star.c). A spot on the order
      * rays of a source already found and no brighter than a few times that source's
      * orders is one of them, without the cost of its own star test. */
+    sci_colour_radii *colour = NULL;
+    size_t *which = NULL; /* the DC spot of each calibrated source */
     dc_spot *dcs = calloc(MAX_SOURCES, sizeof *dcs);
     unsigned char *orders = sci_calloc_large(n, 1); /* order rays of the DC spots found */
     if (!dcs || !orders) {
@@ -349,18 +366,16 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         ndc++;
     }
     /* Pass 2: each source's lobes along its own rays, every other source's DC spot and
-     * orders masked out. */
+     * orders masked out, and the radii of its orders its colour is judged from. */
+    colour = calloc(ndc ? ndc : 1, sizeof *colour);
+    which = calloc(ndc ? ndc : 1, sizeof *which);
+    if (!colour || !which) {
+        st = sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", name);
+        goto fail;
+    }
     for (size_t d = 0; d < ndc; d++) {
         const dc_spot *c = &dcs[d];
-        sci_lobe_hint hint = {lattice, c->star.radius_px, NULL};
-        if (ndc > 1) {
-            memset(orders, 0, n);
-            for (size_t o = 0; o < ndc; o++)
-                if (o != d)
-                    sci_star_mask(orders, wk->width, wk->height, dcs[o].x, dcs[o].y, dcs[o].dc_r, lattice,
-                                 dcs[o].star.r_lo_px, 1.0);
-            hint.others = orders;
-        }
+        sci_lobe_hint hint = {lattice, c->star.radius_px, others_mask(orders, wk, dcs, ndc, d, lattice)};
         sc_psf *p = &out->psfs[out->count];
         memset(p, 0, sizeof *p);
         p->x = c->x;
@@ -381,7 +396,19 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
         if (edge < c->hr + 2.0)
             sc_notes_add(&out->notes, "source at (%.1f, %.1f): its DC spot touches the image border; "
                          "its centre may be biased", c->x, c->y);
-        out->count++;
+        sci_colour_radii_measure(wk, hint.others, c->x, c->y, floor_sigma, p, &colour[out->count]);
+        which[out->count++] = d;
+    }
+    /* Pass 3: the colours, with the one lens's focal length the lamps' second orders
+     * agree on (a lamp whose own first or second order another lamp's light hides still
+     * shows the other), then the higher orders where each colour puts them. */
+    double focal = sci_colour_focal_px(colour, out->count);
+    for (size_t i = 0; i < out->count; i++) {
+        sc_psf *p = &out->psfs[i];
+        const dc_spot *c = &dcs[which[i]];
+        sci_psf_colour_set(p, &colour[i], focal, opts);
+        sci_psf_higher_orders(wk, others_mask(orders, wk, dcs, ndc, which[i], lattice),
+                              sci_psf_dc_clear_radius(c->hr), floor_sigma, p);
     }
     if (out->count > 1 || rejected_no_lobes)
         sc_notes_add(&out->notes, "%zu source%s calibrated; %zu bright spot%s rejected as diffraction orders "
@@ -390,6 +417,8 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
                      rejected_no_lobes);
     free(dcs);
     free(orders);
+    free(colour);
+    free(which);
     free(mask);
     free(peaks);
     sc_image_free(&owned);
@@ -411,6 +440,8 @@ sc_status sc_calibrate(const sc_image *image, const sc_image *dark, const char *
 fail:
     free(dcs);
     free(orders);
+    free(colour);
+    free(which);
     free(mask);
     free(peaks);
     sc_image_free(&owned);

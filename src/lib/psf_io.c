@@ -22,6 +22,10 @@
  * patterns, least significant byte first whatever the host's order), recorded in the JSON
  * so that a JSON moved beside another calibration's kernels is refused instead of
  * silently read with them. */
+/* calib.json's "colour_from", indexed by SC_COLOUR_* (absent: unknown) */
+static const char *const colour_from_names[] = {"unknown", "optics", "second_orders", "first_orders",
+                                                "cross_orders", NULL};
+
 static unsigned long long fnv1a_word(unsigned long long h, uint64_t w, int bytes)
 {
     for (int i = 0; i < bytes; i++)
@@ -108,6 +112,9 @@ sc_status sc_calibration_save(const sc_calibration *cal, const char *json_path, 
         sc_json_add_number(s, "sin_diffraction", p->sin_diffraction);
         sc_json_add_number(s, "wavelength_nm", p->wavelength_nm);
         sc_json_add_number(s, "cross_order_ratio", p->cross_order_ratio);
+        sc_json_add_number(s, "second_order_ratio", p->second_order_ratio);
+        if (p->colour_from > SC_COLOUR_UNKNOWN && p->colour_from <= SC_COLOUR_CROSS_ORDERS)
+            cJSON_AddStringToObject(s, "colour_from", colour_from_names[p->colour_from]);
         /* absent: the order could not be looked for */
         if (p->orders_looked & 1)
             sc_json_add_number(s, "cross_order_snr", p->cross_order_snr);
@@ -193,7 +200,7 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     static const char *const keys[] = {"x", "y", "background_dn", "noise_dn", "dc_peak_dn",
         "dc_saturated", "saturated_pixels", "period_deg", "lobes", "r_min_px", "r_max_px",
         "angular_fwhm_deg", "lobe_snr", "kernel", "kernel_checksum", "kernel_cx", "kernel_cy",
-        "sin_diffraction", "wavelength_nm", "cross_order_ratio", "cross_order_snr", "second_order_snr",
+        "sin_diffraction", "wavelength_nm", "cross_order_ratio", "second_order_ratio", "colour_from", "cross_order_snr", "second_order_snr",
         "first_order_ratio", "kernel_model_noise", NULL};
     static const char *const lobe_keys[] = {"angle_deg", "radius_px", "measured", NULL};
     sc_status st;
@@ -222,7 +229,8 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
     /* the colour fields came with issue 11: older files have none (0 = unknown) */
     struct { const char *key; double *dst; double hi; } colour[] = {
         {"sin_diffraction", &p->sin_diffraction, 1}, {"wavelength_nm", &p->wavelength_nm, 1e5},
-        {"cross_order_ratio", &p->cross_order_ratio, 10}, {"first_order_ratio", &p->first_order_ratio, 1e6},
+        {"cross_order_ratio", &p->cross_order_ratio, 10}, {"second_order_ratio", &p->second_order_ratio, 10},
+        {"first_order_ratio", &p->first_order_ratio, 1e6},
         {"cross_order_snr", &p->cross_order_snr, 1e12}, {"second_order_snr", &p->second_order_snr, 1e12},
         {"kernel_model_noise", &p->kernel_model_noise, 1}};
     for (size_t i = 0; i < sizeof colour / sizeof colour[0]; i++) {
@@ -236,6 +244,10 @@ static sc_status load_source(const sc_json_field *f, const char *json_path, size
         if (m.node && colour[i].dst == &p->second_order_snr)
             p->orders_looked |= 2;
     }
+    if ((st = sc_json_member(f, "colour_from", 0, &m, err)))
+        return st;
+    if (m.node && (st = sc_json_enum(&m, colour_from_names, &p->colour_from, err)))
+        return st;
     if ((st = sc_json_member(f, "dc_saturated", 1, &m, err)) || (st = sc_json_bool(&m, &p->dc_saturated, err)))
         return st;
     if ((st = sc_json_member(f, "saturated_pixels", 1, &m, err)) ||

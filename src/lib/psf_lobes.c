@@ -94,58 +94,6 @@ static void thin_extent(const sc_image *work, double bg, const unsigned char *ot
     *hi = fmax(*hi, prof_hi);
 }
 
-/* The peak radius of the brightest cross order (1, 1) near 45 deg from the lobes, between
- * 1.40 and 1.75 times the first-order radius rpk (0: none 10 sigma over the noise). */
-static double cross_order_radius(const sc_image *work, double bg, const unsigned char *others, double cx,
-                                 double cy, double lobe0_deg, double rpk, double sigma)
-{
-    double best = 0, rbest = 0;
-    for (int k = 0; k < 4; k++) {
-        double a = (lobe0_deg + 45.0 + 90.0 * k) * M_PI / 180.0, ca = cos(a), sa = sin(a);
-        for (double r = 1.40 * rpk; r <= 1.75 * rpk; r += 0.5) {
-            double s = 0, t;
-            int c = 0;
-            for (int o = -1; o <= 1; o++) {
-                double x = cx + r * ca + o * sa, y = cy - r * sa + o * ca;
-                if (!sci_polar_sample_point(work, x, y, &t))
-                    continue;
-                if (others && others[(size_t)lround(y) * work->width + (size_t)lround(x)])
-                    continue;
-                s += t - bg;
-                c++;
-            }
-            if (c == 3 && s / 3 > best) {
-                best = s / 3;
-                rbest = r;
-            }
-        }
-    }
-    return best > 10.0 * sigma ? rbest : 0;
-}
-
-/* sin of the diffraction angle and the wavelength of the lobe peak (see sc_psf). With the
- * focal length F in px: r = F tan(asin(alpha)). From the cross orders alone: their radius
- * ratio rho = sqrt 2 sqrt(1 - alpha^2) / sqrt(1 - 2 alpha^2), so with q = rho^2 / 2,
- * alpha^2 = (q - 1) / (2 q - 1). */
-static void colour_estimate(sc_psf *p, double rpk, double r11, const sc_calibrate_options *opts)
-{
-    double alpha = 0;
-    if (r11 > 0)
-        p->cross_order_ratio = r11 / rpk;
-    if (opts->focal_px > 0) {
-        alpha = sin(atan(rpk / opts->focal_px));
-    } else if (r11 > 0) {
-        double q = 0.5 * (r11 / rpk) * (r11 / rpk);
-        if (q > 1.0)
-            alpha = sqrt((q - 1.0) / (2.0 * q - 1.0));
-    }
-    if (!(alpha > 0 && alpha < 0.7))
-        return;
-    p->sin_diffraction = alpha;
-    if (opts->lines_per_mm > 0)
-        p->wavelength_nm = alpha * 1e6 / opts->lines_per_mm;
-}
-
 /* The coarse search starts clear of the DC spot: this many of its half radii and px out
  * (6 px at least), and reads no farther than MAX_SEARCH_RADIUS_PX. */
 #define DC_CLEAR_HALF_RADII 3.0
@@ -430,28 +378,6 @@ static sc_status lobe_measure(const sc_image *work, const coarse_polar *c, doubl
     return SC_OK;
 }
 
-/* The colour from the measured lobes' mean radius and the cross orders. */
-static void lobes_colour(const sc_image *work, double cx, double cy, double sigma, const sc_calibrate_options *opts,
-                         const sci_lobe_hint *hint, sc_psf *p)
-{
-    double rsum = 0;
-    int nm = 0;
-    for (int k = 0; k < LOBES; k++)
-        if (p->lobe_measured[k]) {
-            rsum += p->lobe_radius_px[k];
-            nm++;
-        }
-    double rpk = rsum / nm;
-    double lobe0 = p->lobe_angle_deg[0];
-    for (int k = 0; k < LOBES; k++)
-        if (p->lobe_measured[k]) {
-            lobe0 = p->lobe_angle_deg[k] - 90.0 * k;
-            break;
-        }
-    double r11 = cross_order_radius(work, p->background_dn, hint ? hint->others : NULL, cx, cy, lobe0, rpk, sigma);
-    colour_estimate(p, rpk, r11, opts);
-}
-
 /* The lobes off the image: their angles from the measured ones' mean offset, their radius
  * the first measured lobe's. */
 static void lobes_infer(const lobe_search *ls, sc_psf *p)
@@ -579,14 +505,16 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
     p->lobe_count = LOBES;
     p->period_deg = SC_PSF_PERIOD_DEG;
     p->lobe_snr = ls.best_snr;
-    lobes_colour(work, cx, cy, sigma, opts, hint, p);
     lobes_infer(&ls, p);
     if ((result = kernel_extract(work, raw, cx, cy, hr, sat, hint, p, err)) ||
         (result = kernel_model(work, raw, cx, cy, sat, hint, p, err)))
         return result;
-    /* the higher orders where the grating equation puts them, past the DC spot's clear
-     * radius (psf_orders.c) */
-    sci_psf_higher_orders(work, hint ? hint->others : NULL,
-                          fmax(MIN_SEARCH_RADIUS_PX, DC_CLEAR_HALF_RADII * hr + DC_CLEAR_PX), sigma, p);
+    /* the colour and the higher orders come once every source is measured (the lens is
+     * one: psf_colour.c, psf_orders.c, called by psf_calibrate.c) */
     return SC_OK;
+}
+
+double sci_psf_dc_clear_radius(double dc_half_radius)
+{
+    return fmax(MIN_SEARCH_RADIUS_PX, DC_CLEAR_HALF_RADII * dc_half_radius + DC_CLEAR_PX);
 }

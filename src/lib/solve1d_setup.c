@@ -13,6 +13,7 @@
 #include "internal/polar.h"
 #include "internal/solve1d_setup.h"
 #include "internal/solve1d_mask.h"
+#include "internal/other_light.h"
 #include "internal/solve1d_kernels.h"
 #include "internal/alloc_large.h"
 #include "internal/lib_init.h"
@@ -96,127 +97,6 @@ static void longest_run(const unsigned char *v, long lo, long hi, size_t n, long
     *len = best;
 }
 
-/* A listed point within the snap radius of this source is this source: a position given
- * by hand is moved to the DC spot (sc_source_snap), the list keeps it as typed. */
-static int is_self(const polar_setup_options *o, double fx, double fy, double bx, double by)
-{
-    return hypot(bx - fx, by - fy) < sc_source_snap_radius(sc_calibration_for(o->cal, fx, fy));
-}
-
-/* Another source's light as this source's rows see it: its DC spot and, for each order
- * it has (first, (1, 1), (2, 0)), the radial band it lands in, swept like every source's
- * orders over the grating angles of the exposure. */
-typedef struct other_light {
-    double x, y;
-    double lobe0_deg;      /* its lobe 0's angle at grating angle 0 */
-    double fwhm_deg;       /* its lobes' angular width */
-    double band[3][2];     /* per order, radii from its DC spot, px */
-    int present[3];        /* the order is there (the first always) */
-} other_light;
-
-static const double order_offset_deg[3] = {0.0, 45.0, 0.0};
-static const double order_norm[3] = {1.0, M_SQRT2, 2.0}; /* |(m, n)| */
-
-/* A higher order's level over the calibration's noise from which it is light to mask:
- * the 3 sigma the lobe bands are cut at. */
-#define ORDER_SEEN_SNR 3.0
-
-/* Does the lamp pb have order k (1: (1, 1), 2: (2, 0))? Seen in the calibration where it
- * lands on the image; else predicted from the grating's order ratios: a double-axis
- * grating gives (m, n) the efficiency e_m e_n, so (1, 1) over (1, 0) is e1 / e0, one first
- * order's light over the DC spot's, and (2, 0) over (1, 0), e2 / e1, is no more than that
- * for efficiencies that fall off at least geometrically; the order's dispersion over
- * sqrt 2 or 2 times the radius only lowers it further. Without that ratio, masked. */
-static int order_present(const sc_psf *pb, int k)
-{
-    if (k == 1 && pb->cross_order_ratio > 0) /* its radius was measured */
-        return 1;
-    if (pb->orders_looked & (1 << (k - 1)))
-        return (k == 1 ? pb->cross_order_snr : pb->second_order_snr) >= ORDER_SEEN_SNR;
-    if (pb->first_order_ratio > 0)
-        return pb->lobe_snr * pb->first_order_ratio >= ORDER_SEEN_SNR;
-    return 1;
-}
-
-static other_light *other_lights(const polar_setup_options *o, double fx, double fy, size_t *count)
-{
-    *count = 0;
-    other_light *ol = malloc((o->n_others ? o->n_others : 1) * sizeof *ol);
-    if (!ol)
-        return NULL;
-    /* the bands are already where the light stands out of the noise; 6 px for the blur */
-    const double m = 6.0;
-    for (size_t b = 0; b < o->n_others; b++) {
-        double bx = o->others[b].x, by = o->others[b].y;
-        if (is_self(o, fx, fy, bx, by))
-            continue;
-        const sc_psf *pb = sc_calibration_for(o->cal, bx, by);
-        other_light *l = &ol[(*count)++];
-        l->x = bx;
-        l->y = by;
-        l->lobe0_deg = pb->lobe_angle_deg[0];
-        l->fwhm_deg = pb->angular_fwhm_deg;
-        double rpk = 0;
-        int nm = 0;
-        for (size_t q = 0; q < pb->lobe_count && q < 4; q++)
-            if (pb->lobe_measured[q]) {
-                rpk += pb->lobe_radius_px[q];
-                nm++;
-            }
-        rpk = nm ? rpk / nm : 0;
-        double s = pb->sin_diffraction;
-        double f = s > 0 && s < 0.7 && rpk > 0 ? rpk / tan(asin(s)) : 0;
-        for (int k = 0; k < 3; k++) {
-            l->present[k] = k == 0 || order_present(pb, k);
-            if (f > 0) {
-                l->band[k][0] = sci_order_radius(f, pb->r_min_px, order_norm[k]) - m;
-                l->band[k][1] = sci_order_radius(f, pb->r_max_px, order_norm[k]) + m;
-            } else {
-                double lo, hi;
-                sci_order_radius_bounds(k, &lo, &hi);
-                l->band[k][0] = lo * pb->r_min_px - m;
-                l->band[k][1] = hi * pb->r_max_px + m;
-            }
-        }
-    }
-    return ol;
-}
-
-/* Which light masks a sample, 1 + 4 b + k for order k of other source b (k = 3 its DC
- * spot), in a byte: 1 to 254 (the last shared by the sources past the 63rd). */
-static int other_light_code(size_t b, size_t k)
-{
-    size_t c = 1 + 4 * b + k;
-    return c < MASK_CODE_MANY ? (int)c : MASK_CODE_MANY;
-}
-
-/* Is the frame pixel (px, py) on another source's light (the code of that light, 0 if
- * not): its DC spot, or one of its
- * first, (1, 1) or (2, 0) orders swept over the grating angles [lo, lo + sweep] (relative to the
- * lobe 0 angle at grating angle 0, as every source shares the grating)?
- * (2, 1) and (1, 2) are left out: e2 e1 of the light, spread over 2.2x the radius and
- * its dispersion, some 1/40 of a first order's level per pixel. */
-static int on_other_light(const other_light *ol, size_t nol, double px, double py, double lo, double sweep,
-                          double P)
-{
-    for (size_t b = 0; b < nol; b++) {
-        const other_light *l = &ol[b];
-        double dx = px - l->x, dy = py - l->y, rb = hypot(dx, dy);
-        if (rb < 15.0)
-            return other_light_code(b, 3);
-        double w = l->fwhm_deg + (4.0 / fmax(rb, 1.0)) * 180.0 / M_PI;
-        double rel = atan2(-dy, dx) * 180.0 / M_PI - l->lobe0_deg - lo;
-        for (size_t k = 0; k < 3; k++) {
-            if (!l->present[k] || rb < l->band[k][0] || rb > l->band[k][1])
-                continue;
-            double x = fmod(fmod(rel - order_offset_deg[k], P) + P, P);
-            if (x <= sweep + w || x >= P - w)
-                return other_light_code(b, k);
-        }
-    }
-    return 0;
-}
-
 #define MIN_KERNEL_ROW_SNR 10.0
 
 /* Each kernel row's lobe peak (within +-half samples of the lobe at n/2) over the
@@ -240,7 +120,7 @@ static void kernel_row_snr(const double *K, size_t nr, size_t n, size_t half, do
 static int has_others(const polar_setup_options *o, double fx, double fy)
 {
     for (size_t b = 0; b < o->n_others; b++)
-        if (!is_self(o, fx, fy, o->others[b].x, o->others[b].y))
+        if (!sci_is_self(o->cal, fx, fy, o->others[b].x, o->others[b].y))
             return 1;
     return 0;
 }
@@ -443,7 +323,7 @@ typedef struct window_work {
     size_t *profc;         /* n: samples in each bin */
     size_t *profv;         /* n: those before the other sources' light was left out */
     unsigned char *allv;   /* nfull: on the sensor at every radius */
-    other_light *ol;
+    sci_other_light *ol;
     size_t nol;
     int others;            /* the frame has other sources */
     double *band_cs;       /* 2 nfull: cos and sin of the band's sample angles */
@@ -555,7 +435,7 @@ static sc_status window_work_alloc(window_work *w, const polar_grid *g, const po
     w->profc = calloc(n, sizeof *w->profc);
     w->profv = calloc(n, sizeof *w->profv);
     w->allv = malloc(nfull);
-    w->ol = other_lights(o, fx, fy, &w->nol);
+    w->ol = sci_other_lights(o->cal, o->others, o->n_others, fx, fy, &w->nol);
     w->band_cs = malloc(2 * nfull * sizeof *w->band_cs);
     w->band_row = malloc(n * sizeof *w->band_row);
     if (!w->F || !w->Fv || !w->prof || !w->profc || !w->profv || !w->allv || !w->ol || !w->band_cs ||
@@ -605,7 +485,7 @@ static void profile_without_others(double fx, double fy, const polar_grid *g, co
             if (!w->Fv[i * nfull + j])
                 continue;
             double r = (double)g->r0 + (double)(i * COARSE_RADIUS_STEP);
-            if (on_other_light(w->ol, w->nol, fx + r * ca, fy - r * sa, lo, (double)g->nwin * g->dphi, g->P))
+            if (sci_on_other_light(w->ol, w->nol, fx + r * ca, fy - r * sa, lo, (double)g->nwin * g->dphi, g->P))
                 continue;
             w->prof[j % n] += w->F[i * nfull + j] - o->background;
             w->profc[j % n]++;
@@ -889,7 +769,7 @@ static void band_flag_others(double fx, double fy, const polar_grid *g, double p
                     continue;
                 double r = (double)(g->r0 + i);
                 on++;
-                int code = on_other_light(w->ol, w->nol, fx + r * ca, fy - r * sa, lo_deg,
+                int code = sci_on_other_light(w->ol, w->nol, fx + r * ca, fy - r * sa, lo_deg,
                                           (double)g->nwin * g->dphi, g->P);
                 if (code) {
                     *v = (unsigned char)(1 + code);

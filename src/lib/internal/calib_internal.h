@@ -53,6 +53,27 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
  * read. *rank gets the largest rank kept (0: the kernel was left as it was). */
 sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *rank, sc_error *err);
 
+/* What the colour is judged from (psf_colour.c): the mean measured lobe radius rpk, the
+ * first and second orders' radii along the lobes' rays (centroids; r1 is rpk where no
+ * ray shows it, r2 0 where none shows the second order) and their ratio (0: no ray
+ * showed both), with the weights of their means. */
+typedef struct sci_colour_radii {
+    double rpk, r1, r2, r2_weight, ratio, ratio_weight;
+} sci_colour_radii;
+/* Measures them for p (its first orders measured) about (cx, cy), and sets
+ * p->cross_order_ratio and p->second_order_ratio. others: other sources' light to avoid
+ * (NULL: none). */
+void sci_colour_radii_measure(const sc_image *work, const unsigned char *others, double cx, double cy,
+                              double sigma, sc_psf *p, sci_colour_radii *out);
+/* The lens's focal length in px the lamps' second orders agree on (0: none seen). */
+double sci_colour_focal_px(const sci_colour_radii *r, size_t n);
+/* p's sin_diffraction and wavelength_nm: from the optics when given, else from the second
+ * orders' radius with the shared focal length (the first orders' where none is seen),
+ * else, coarsely, from the cross orders' ratio. */
+void sci_psf_colour_set(sc_psf *p, const sci_colour_radii *r, double shared_focal_px, const sc_calibrate_options *opts);
+/* The radius about a DC spot of half-maximum radius hr inside which its own light is
+ * (the lobe search starts past it). */
+double sci_psf_dc_clear_radius(double dc_half_radius);
 /* Looks for p's cross and second orders where the grating equation puts them (its first
  * orders, band and colour measured) and weighs one first order's light against the DC
  * spot's (within dc_radius): the orders_looked, *_order_snr and first_order_ratio fields

@@ -20,6 +20,18 @@ extern "C" {
 #define SC_PSF_PERIOD_DEG 90.0
 #define SC_PSF_GRATING_LOBES 4
 
+/* Where a calibrated source's colour (sc_psf's sin_diffraction) came from. */
+enum {
+    SC_COLOUR_UNKNOWN = 0,
+    SC_COLOUR_OPTICS,        /* the focal length and pixel pitch given */
+    SC_COLOUR_SECOND_ORDERS, /* its second orders' radius and the focal length the lamps'
+                                second orders agree on (first and second seen somewhere) */
+    SC_COLOUR_FIRST_ORDERS,  /* its first orders' radius and that focal length (its own
+                                second orders hidden) */
+    SC_COLOUR_CROSS_ORDERS   /* its cross orders' ratio alone: coarse (the ratio moves 3 %
+                                from blue to red) */
+};
+
 /* One calibrated point source. Positions in pixels of the calibration image, levels in
  * the image's DN after background subtraction. */
 typedef struct sc_psf {
@@ -44,8 +56,9 @@ typedef struct sc_psf {
     /* Colour (DESIGN.md's grating equation): sin of the first order's diffraction angle at
      * the lobe peak, lambda / d, and the dominant wavelength it gives; both 0 when unknown.
      * From the focal length in pixels when the optics are given, else from the radius of
-     * the cross orders (1, 1) over that of the first orders (cross_order_ratio, 0 when
-     * they could not be measured: their ratio, sqrt 2 and a little more, sets lambda / d). */
+     * the second orders (2, 0) over that of the first orders (second_order_ratio, below),
+     * else from that of the cross orders (1, 1) (cross_order_ratio, 0 when they could not
+     * be measured: their ratio, sqrt 2 and a little more, sets lambda / d, coarsely). */
     double sin_diffraction;
     double wavelength_nm;
     double cross_order_ratio;
@@ -64,6 +77,13 @@ typedef struct sc_psf {
      * low-rank model of psf_smooth.c, and this is the per-sample noise (kernel units) the
      * model still carries, white along the arc and common to all radii (issue 12). */
     double kernel_model_noise;
+    /* The radius of the second orders (2, 0) over that of the first orders, each the
+     * centroid of its half-maximum run along the lobes' rays (0 when not seen 10 sigma over
+     * the noise, whole): 2.23 (465 nm) to 2.52 (625 nm) through a 4 mm lens, eight times as
+     * sensitive to the colour as cross_order_ratio, so it sets sin_diffraction when seen. */
+    double second_order_ratio;
+    /* Where sin_diffraction came from (SC_COLOUR_*; calib.json's "colour_from"). */
+    int colour_from;
 } sc_psf;
 
 /* The rig settings a calibration may carry (calibrate --rpm --direction --exposure), so
