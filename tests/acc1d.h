@@ -53,6 +53,8 @@ typedef struct acc_truth {
 int acc_sim_prepare(const char *rel_path, unsigned long seed, acc_run **out, char *msg, size_t msg_size);
 const acc_facts *acc_sim_facts(const acc_run *r);
 const sc_image *acc_sim_frame(const acc_run *r);
+/* The calibration image (grating stopped, sources steady): a frame of stationary lobes. */
+const sc_image *acc_sim_calibration_image(const acc_run *r);
 const sc_calibration *acc_sim_calibration(const acc_run *r);
 const sc_point *acc_sim_points(const acc_run *r, size_t *count);
 void acc_sim_truth(const acc_run *r, size_t index, acc_truth *t);

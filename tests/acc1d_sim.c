@@ -98,6 +98,7 @@ int acc_sim_prepare(const char *rel_path, unsigned long seed, acc_run **out, cha
 
 const acc_facts *acc_sim_facts(const acc_run *r) { return &r->facts; }
 const sc_image *acc_sim_frame(const acc_run *r) { return &r->frame; }
+const sc_image *acc_sim_calibration_image(const acc_run *r) { return &r->calib_image; }
 const sc_calibration *acc_sim_calibration(const acc_run *r) { return &r->cal; }
 
 const sc_point *acc_sim_points(const acc_run *r, size_t *count)

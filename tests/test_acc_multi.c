@@ -10,7 +10,13 @@
  *       (2, 1) orders' ray): where pixel counts by angle alone lost the lattice;
  *   (d) a saturated-DC calibration image (lobes at 85 % of full scale) with three LEDs;
  *   (e) a red LED 200 px from a white one, its lobe band inside the white's: a part of
- *       its sweep is seen on none of its clear samples and is lost.
+ *       its sweep is seen on none of its clear samples and is lost;
+ *   (f) a green LED near a corner whose one lobe wholly on the sensor sweeps over a red
+ *       LED's DC spot: the frame check must leave the red's light out of the lit arc (it
+ *       called the green's lobes stationary), and, the grating stopped (the calibration
+ *       image as the frame), still refuse both as stationary (as (a)'s four). The frame-only
+ *       search misses its red LED (its DC spot on the green's arc reads as an arc
+ *       fragment): only the calibration's sources are checked there.
  * Each: the calibration holds exactly the scene's LEDs; the sources chosen for the frame
  * (the calibration's, and --find-sources' frame-only search) are every LED within 1 px
  * and nothing else; the recovery of every LED, with the samples on the other LEDs' light
@@ -74,7 +80,7 @@ static int check_lost_clause(const acc_facts *f, size_t led, const char *note, c
 }
 
 static void multi(const char *path, unsigned long seed, int expect_crossing, int expect_lost,
-                  const char *const labels[])
+                  int check_stationary, int frame_only, const char *const labels[])
 {
     acc_run *run = acc_prepare(path, seed);
     if (!run)
@@ -99,7 +105,8 @@ static void multi(const char *path, unsigned long seed, int expect_crossing, int
             printf("%s: LED %zu: %.1f nm (from %d), truth %.0f nm\n", f->name, i, p->wavelength_nm, p->colour_from,
                    t.wavelength_nm);
     }
-    sources_are_the_leds(run, 1);
+    if (frame_only)
+        sources_are_the_leds(run, 1);
     sources_are_the_leds(run, 0);
     size_t n;
     const sc_point *pts = acc_sim_points(run, &n);
@@ -142,6 +149,22 @@ static void multi(const char *path, unsigned long seed, int expect_crossing, int
             acc_diagnose(run, &res, pass ? NULL : "a check failed");
         acc_result_free(&res);
     }
+    /* the grating stopped (the calibration image given as the frame): every LED's lobes
+     * are stationary spots, with or without the other LEDs' light left out of the check */
+    if (check_stationary)
+        for (size_t i = 0; i < f->source_count; i++) {
+            acc_truth t;
+            acc_sim_truth(run, i, &t);
+            sc_signal sig;
+            sc_error err = {0};
+            sc_status st = sc_recover_signal(acc_sim_calibration_image(run), cal, t.x, t.y, &f->user_rotation, &o,
+                                             &sig, &err);
+            CHECK(st != SC_OK && strstr(err.message, "stationary"),
+                  "%s: LED %zu with the grating stopped: %s (expected refused as stationary)", f->name, i,
+                  st ? err.message : "accepted");
+            if (st == SC_OK)
+                sc_signal_free(&sig);
+        }
     /* the produce case of the sweep-lost clause (scene (e), where the red LED's arcs are
      * on the white's over part of the sweep on every lobe), and the cases that must read
      * the whole sweep (scene (a): the masked light there is a few percent of the rows'
@@ -168,13 +191,16 @@ int main(void)
     static const char *const deg30[] = {"(c) 60 px at 30 deg: green, 4 kHz sine 50 %",
                                         "(c) 60 px at 30 deg: green, 2.5 kHz square 30 %"};
     static const char *const lost[] = {"(e) white, 2 kHz sine 30 %", "(e) red in white's band, 5 kHz square 30 %"};
-    multi("tests/scenes/multi-rgbw.json", 5, 1, -1, rgbw);
-    multi("tests/scenes/multi-corner-white.json", 5, 0, 0, corner);
-    multi("tests/scenes/multi-bright-white.json", 7, 0, 0, bright);
-    multi("tests/scenes/multi-same-colour.json", 5, 1, 0, same);
-    multi("tests/scenes/multi-same-colour-diag.json", 5, 1, 0, diag);
-    multi("tests/scenes/multi-same-colour-30deg.json", 5, 1, 0, deg30);
-    multi("tests/scenes/multi-satdc.json", 5, 0, 0, satdc);
-    multi("tests/scenes/multi-lost-sweep.json", 5, 1, 1, lost);
+    static const char *const corner_dc[] = {"(f) green near a corner, its one lobe over red's DC spot, 3 kHz sine 50 %",
+                                            "(f) red, 5 kHz sine 40 %"};
+    multi("tests/scenes/multi-rgbw.json", 5, 1, -1, 1, 1, rgbw);
+    multi("tests/scenes/multi-corner-white.json", 5, 0, 0, 0, 1, corner);
+    multi("tests/scenes/multi-bright-white.json", 7, 0, 0, 0, 1, bright);
+    multi("tests/scenes/multi-same-colour.json", 5, 1, 0, 0, 1, same);
+    multi("tests/scenes/multi-same-colour-diag.json", 5, 1, 0, 0, 1, diag);
+    multi("tests/scenes/multi-same-colour-30deg.json", 5, 1, 0, 0, 1, deg30);
+    multi("tests/scenes/multi-satdc.json", 5, 0, 0, 0, 1, satdc);
+    multi("tests/scenes/multi-lost-sweep.json", 5, 1, 1, 0, 1, lost);
+    multi("tests/scenes/multi-corner-dc.json", 5, 1, 0, 1, 0, corner_dc);
     return test_report("test_acc_multi");
 }

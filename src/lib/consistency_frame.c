@@ -7,6 +7,7 @@
 #include <spincam/solve1d.h>
 
 #include "internal/calib_internal.h"
+#include "internal/frame_check.h"
 
 sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const sc_rotation *rot,
                          int start_given, sc_error *err)
@@ -46,8 +47,8 @@ sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const
         sc_notes notes = {0};
         /* a spot the finder took that is no DC spot (no 30 sigma peak) is not checked */
         if (sc_source_snap(frame, cal, bg, sigma, &x, &y, &notes, &none) == SC_OK)
-            st = sc_frame_check_source(frame, sc_calibration_for(cal, x, y), x, y, rot, start_given, bg,
-                                       sigma, err);
+            st = sci_frame_check_source_among(frame, sc_calibration_for(cal, x, y), x, y, rot, start_given, bg,
+                                              sigma, cal, pts, n, err);
         sc_notes_free(&notes);
         if (st)
             sc_error_prefix(err, "source at (%.1f, %.1f)", x, y);

@@ -8,12 +8,34 @@
 #include <string.h>
 
 #include "internal/polar.h"
+#include "internal/other_light.h"
+#include "internal/frame_check.h"
+#include "internal/solve1d_mask.h"
 
 #define DEG (M_PI / 180.0)
 
+/* Which of the other sources' light the folded profile leaves out. */
+enum { LEAVE_NONE, LEAVE_DC, LEAVE_DC_AND_ORDERS };
+
 typedef struct ring_geom {
     double x, y, a0, period, bg;
+    const sci_other_light *ol; /* the frame's other sources' light (nol of them) */
+    size_t nol;
+    int leave;                 /* LEAVE_* */
 } ring_geom;
+
+/* Is the sample at radius r, display angle a (deg) about the source on light g leaves
+ * out? Another source's DC spot; with LEAVE_DC_AND_ORDERS its orders too, swept over the
+ * whole period (the start angle is not known yet): the recovery's own masks
+ * (other_light.c). */
+static int left_out(const ring_geom *g, double r, double a)
+{
+    if (g->leave == LEAVE_NONE || g->nol == 0)
+        return 0;
+    int code = sci_on_other_light(g->ol, g->nol, g->x + r * cos(a * DEG), g->y - r * sin(a * DEG), 0.0, g->period,
+                                  g->period);
+    return code && (g->leave == LEAVE_DC_AND_ORDERS || MASK_CODE_IS_DC(code));
+}
 
 /* The mean radius and lobe-0 angle of the calibrated lobes. */
 static int lobe_geometry(const sc_psf *psf, double *rpk, double *a0)
@@ -37,9 +59,12 @@ static int lobe_geometry(const sc_psf *psf, double *rpk, double *a0)
 /* Folded profile: out[i * n + j] = the least, over the quadrants on the sensor, of the
  * background-subtracted frame at radius r0 + i dr and angle a0 + q P + j P / n; NaN where
  * no quadrant is on it. Light that is not 90 deg periodic (another source's DC spot or
- * arcs crossing this ring) shows in one quadrant only and is suppressed. */
+ * arcs crossing this ring) shows in one quadrant only and is suppressed where another
+ * quadrant is on the sensor. Where only one is (a lamp near a corner, one lobe on the
+ * sensor), nothing suppresses it: the other sources' light g leaves out (the recovery's
+ * masks) is left out there, NaN with held 1 (when held is not NULL). */
 static sc_status folded(const sc_image *frame, const ring_geom *g, double r0, double dr, size_t nr,
-                        size_t n, double *out, sc_error *err)
+                        size_t n, double *out, unsigned char *held, sc_error *err)
 {
     size_t nfull = 4 * n;
     double *buf = malloc(nr * nfull * sizeof *buf);
@@ -53,12 +78,21 @@ static sc_status folded(const sc_image *frame, const ring_geom *g, double r0, do
     for (size_t i = 0; i < nr; i++)
         for (size_t j = 0; j < n; j++) {
             double m = INFINITY;
+            size_t on = 0, q1 = 0;
             for (size_t q = 0; q < 4; q++) {
                 size_t k = i * nfull + q * n + j;
-                if (valid[k] && buf[k] - g->bg < m)
-                    m = buf[k] - g->bg;
+                if (valid[k]) {
+                    on++;
+                    q1 = q;
+                    m = fmin(m, buf[k] - g->bg);
+                }
             }
-            out[i * n + j] = isfinite(m) ? m : NAN;
+            /* one quadrant alone: nothing to suppress another lamp's light by */
+            int out_of_it = on == 1 && left_out(g, r0 + (double)i * dr,
+                                                g->a0 + (double)(q1 * n + j) * g->period / (double)n);
+            out[i * n + j] = isfinite(m) && !out_of_it ? m : NAN;
+            if (held)
+                held[i * n + j] = out_of_it;
         }
     free(buf);
     free(valid);
@@ -82,7 +116,7 @@ static sc_status ring_radius(const sc_image *frame, const ring_geom *g, double r
         free(a);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    sc_status st = folded(frame, g, r0, dr, nr, n, f, err);
+    sc_status st = folded(frame, g, r0, dr, nr, n, f, NULL, err);
     for (size_t i = 0; i < nr && !st; i++) {
         double s = 0;
         size_t c = 0;
@@ -126,10 +160,35 @@ static sc_status ring_radius(const sc_image *frame, const ring_geom *g, double r
     return st;
 }
 
-/* Lit arc at radius r (5 radii about it, 1 px of arc a step). */
-static sc_status lit_arc(const sc_image *frame, const ring_geom *g, double r, double sigma,
-                         sc_arc_facts *out, sc_error *err)
+/* Fills the NaN entries of the circular profile p (n, some known) linearly between the
+ * nearest known entries either side. */
+static void bridge_unknown(double *p, size_t n)
 {
+    size_t first = n;
+    for (size_t j = 0; j < n && first == n; j++)
+        if (!isnan(p[j]))
+            first = j;
+    if (first == n)
+        return;
+    for (size_t k = 1; k <= n; k++) {
+        size_t j = (first + k) % n;
+        if (!isnan(p[j]))
+            continue;
+        size_t a = (j + n - 1) % n, len = 0; /* p[a] known: filled or known before */
+        while (len < n && isnan(p[(j + len) % n]))
+            len++;
+        double va = p[a], vb = p[(j + len) % n];
+        for (size_t t = 0; t < len; t++)
+            p[(j + t) % n] = va + (vb - va) * (double)(t + 1) / (double)(len + 1);
+    }
+}
+
+/* Lit arc at radius r (5 radii about it, 1 px of arc a step); *unknown set when the
+ * other light g leaves out left under half the period to read. */
+static sc_status lit_arc(const sc_image *frame, const ring_geom *g, double r, double sigma,
+                         sc_arc_facts *out, int *unknown, sc_error *err)
+{
+    *unknown = 0;
     const size_t nr = 5;
     size_t n = (size_t)lround(g->period * DEG * r);
     if (n < 16)
@@ -140,21 +199,34 @@ static sc_status lit_arc(const sc_image *frame, const ring_geom *g, double r, do
     out->fills_period = 0;
     out->longest_dark_deg = 0;
     double *f = malloc(nr * n * sizeof *f), *p = malloc(n * sizeof *p);
-    unsigned char *dark = malloc(n);
-    sc_status st = (!f || !p || !dark) ? sc_error_set(err, SC_ERR_NOMEM, "out of memory")
-                                       : folded(frame, g, r - 2.0, 1.0, nr, n, f, err);
+    unsigned char *dark = malloc(n), *held = malloc(nr * n);
+    sc_status st = (!f || !p || !dark || !held) ? sc_error_set(err, SC_ERR_NOMEM, "out of memory")
+                                                : folded(frame, g, r - 2.0, 1.0, nr, n, f, held, err);
     if (st)
         goto done;
+    size_t known = 0;
     for (size_t j = 0; j < n; j++) {
         double s = 0;
         size_t c = 0;
-        for (size_t i = 0; i < nr; i++)
+        int on_other = 0;
+        for (size_t i = 0; i < nr; i++) {
             if (!isnan(f[i * n + j])) {
                 s += f[i * n + j];
                 c++;
             }
-        p[j] = c ? s / (double)c : 0;
+            on_other |= held[i * n + j];
+        }
+        /* off the sensor: dark; wholly on other light: neither lit nor dark (NaN) */
+        p[j] = c ? s / (double)c : on_other ? NAN : 0;
+        known += !isnan(p[j]);
     }
+    /* The unknown bins are bridged from the known ones either side; with under half the
+     * period known, nothing is said. */
+    if (2 * known < n) {
+        *unknown = 1;
+        goto done;
+    }
+    bridge_unknown(p, n);
     /* The bright level: the largest 3-sample mean (a single noisy sample is not it). */
     double bright = -INFINITY;
     for (size_t j = 0; j < n; j++)
@@ -201,17 +273,21 @@ done:
     free(f);
     free(p);
     free(dark);
+    free(held);
     return st;
 }
 
-sc_status sc_arc_facts_measure(const sc_image *frame, const sc_psf *psf, double x, double y,
-                               double background, double sigma, sc_arc_facts *out, sc_error *err)
+/* The arc facts with the light of nol other sources ol left out: their DC spots from the
+ * ring's radius, their DC spots and orders from the lit arc (only their DC spots where
+ * that leaves under half the period: two lamps of one colour close by share their rings). */
+static sc_status arc_facts(const sc_image *frame, const sc_psf *psf, double x, double y, double background,
+                           double sigma, const sci_other_light *ol, size_t nol, sc_arc_facts *out, sc_error *err)
 {
     memset(out, 0, sizeof *out);
     double rpk, a0;
     if (!lobe_geometry(psf, &rpk, &a0))
         return SC_OK;
-    ring_geom g = {x, y, a0, psf->period_deg, background};
+    ring_geom g = {x, y, a0, psf->period_deg, background, ol, nol, LEAVE_DC};
     /* Near the calibration's radius first (cheap); the wide band only when not there. */
     /* Radial steps of a quarter of the tolerance (the parabola then places the peak to a
      * small fraction of it), at least 0.5 px for narrow lobes. */
@@ -229,20 +305,45 @@ sc_status sc_arc_facts_measure(const sc_image *frame, const sc_psf *psf, double 
     /* The arc is read where the frame's ring is, or at the calibration's radius. */
     double r = out->radius_px > 0 ? out->radius_px : rpk;
     double keep = out->radius_px;
-    st = lit_arc(frame, &g, r, sigma, out, err);
+    int unknown;
+    g.leave = LEAVE_DC_AND_ORDERS;
+    st = lit_arc(frame, &g, r, sigma, out, &unknown, err);
+    if (!st && unknown) {
+        g.leave = LEAVE_DC;
+        st = lit_arc(frame, &g, r, sigma, out, &unknown, err);
+    }
     out->radius_px = keep;
     return st;
+}
+
+sc_status sc_arc_facts_measure(const sc_image *frame, const sc_psf *psf, double x, double y,
+                               double background, double sigma, sc_arc_facts *out, sc_error *err)
+{
+    return arc_facts(frame, psf, x, y, background, sigma, NULL, 0, out, err);
 }
 
 sc_status sc_frame_check_source(const sc_image *frame, const sc_psf *psf, double x, double y,
                                 const sc_rotation *rot, int start_given, double background,
                                 double sigma, sc_error *err)
 {
+    return sci_frame_check_source_among(frame, psf, x, y, rot, start_given, background, sigma, NULL, NULL, 0, err);
+}
+
+sc_status sci_frame_check_source_among(const sc_image *frame, const sc_psf *psf, double x, double y,
+                                       const sc_rotation *rot, int start_given, double background, double sigma,
+                                       const sc_calibration *cal, const sc_point *others, size_t n_others,
+                                       sc_error *err)
+{
     double rpk, a0;
     if (!lobe_geometry(psf, &rpk, &a0))
         return SC_OK;
+    size_t nol = 0;
+    sci_other_light *ol = cal && n_others ? sci_other_lights(cal, others, n_others, x, y, &nol) : NULL;
+    if (cal && n_others && !ol)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     sc_arc_facts f;
-    sc_status st = sc_arc_facts_measure(frame, psf, x, y, background, sigma, &f, err);
+    sc_status st = arc_facts(frame, psf, x, y, background, sigma, ol, nol, &f, err);
+    free(ol);
     if (st)
         return st;
     const double P = psf->period_deg, W = psf->angular_fwhm_deg, S = sc_rotation_sweep_deg(rot);

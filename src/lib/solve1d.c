@@ -12,6 +12,7 @@
 #include "internal/solve1d_kernels.h"
 #include "internal/solve1d_setup.h"
 #include "internal/solve1d_tv.h"
+#include "internal/frame_check.h"
 
 void sc_recover_options_init(sc_recover_options *o)
 {
@@ -145,8 +146,9 @@ static sc_status recover_inputs(const sc_image *frame, const sc_calibration *cal
      * and the rotation options. */
     if (!opts->skip_checks &&
         ((st = sc_source_snap(frame, cal, *bg, *sigma, x, y, &out->notes, err)) ||
-         (st = sc_frame_check_source(frame, *psf = sc_calibration_for(cal, *x, *y), *x, *y, rot,
-                                     opts->start_angle_given, *bg, *sigma, err)))) {
+         (st = sci_frame_check_source_among(frame, *psf = sc_calibration_for(cal, *x, *y), *x, *y, rot,
+                                            opts->start_angle_given, *bg, *sigma, cal, opts->others,
+                                            opts->n_others, err)))) {
         sc_notes_free(&out->notes);
         return st;
     }
