@@ -115,5 +115,6 @@ sc_status sc_psf_scaled(const sc_psf *in, double scale, sc_psf *out, sc_error *e
     out->angular_fwhm_deg = in->angular_fwhm_deg / scale;
     if (out->wavelength_nm > 0)
         out->wavelength_nm = 0, out->sin_diffraction = 0; /* no longer measured */
+    out->colour_from = SC_COLOUR_UNKNOWN;
     return SC_OK;
 }
