@@ -14,9 +14,8 @@
  *   (f) a green LED near a corner whose one lobe wholly on the sensor sweeps over a red
  *       LED's DC spot: the frame check must leave the red's light out of the lit arc (it
  *       called the green's lobes stationary), and, the grating stopped (the calibration
- *       image as the frame), still refuse both as stationary (as (a)'s four). The frame-only
- *       search misses its red LED (its DC spot on the green's arc reads as an arc
- *       fragment): only the calibration's sources are checked there.
+ *       image as the frame), still refuse both as stationary (as (a)'s four); the frame-only
+ *       search must find the red, its clipped DC spot on the green's arcs.
  * Each: the calibration holds exactly the scene's LEDs; the sources chosen for the frame
  * (the calibration's, and --find-sources' frame-only search) are every LED within 1 px
  * and nothing else; the recovery of every LED, with the samples on the other LEDs' light
@@ -201,6 +200,6 @@ int main(void)
     multi("tests/scenes/multi-same-colour-30deg.json", 5, 1, 0, 0, 1, deg30);
     multi("tests/scenes/multi-satdc.json", 5, 0, 0, 0, 1, satdc);
     multi("tests/scenes/multi-lost-sweep.json", 5, 1, 1, 0, 1, lost);
-    multi("tests/scenes/multi-corner-dc.json", 5, 1, 0, 1, 0, corner_dc);
+    multi("tests/scenes/multi-corner-dc.json", 5, 1, 0, 1, 1, corner_dc);
     return test_report("test_acc_multi");
 }

@@ -275,8 +275,12 @@ static sc_status sources_find_noted(const sc_image *frame, const sc_calibration 
         int star = level > 2.0 * floor_sigma && level < (clipped ? 0.98 : 0.5) * peak &&
                    (quality < 0 || quality > 0.5);
         /* On another source's arcs: a DC spot there outshines them (steady light in a few
-         * pixels), a fragment of them is as bright as they are. */
-        if (lobe && !(star && peak > 3.0 * arc)) {
+         * pixels), a fragment of them is as bright as they are. A clipped spot's true peak
+         * is unknown: with its star, only arcs clipped as well say it is theirs (scene (f)
+         * of test_acc_multi: a red LED's clipped DC spot, 4074 DN, on a green LED's arcs,
+         * 2294 DN at their brightest there, was taken for a fragment of them). */
+        int outshines = clipped ? arc < 0.98 * peak : peak > 3.0 * arc;
+        if (lobe && !(star && outshines)) {
             on_arcs++;
             continue;
         }
