@@ -98,6 +98,7 @@ int acc_sim_prepare(const char *rel_path, unsigned long seed, acc_run **out, cha
 
 const acc_facts *acc_sim_facts(const acc_run *r) { return &r->facts; }
 const sc_image *acc_sim_frame(const acc_run *r) { return &r->frame; }
+const sc_image *acc_sim_calibration_image(const acc_run *r) { return &r->calib_image; }
 const sc_calibration *acc_sim_calibration(const acc_run *r) { return &r->cal; }
 
 const sc_point *acc_sim_points(const acc_run *r, size_t *count)
@@ -116,6 +117,7 @@ void acc_sim_truth(const acc_run *r, size_t index, acc_truth *t)
     t->percent_flicker = m.percent_flicker;
     t->flicker_index = m.flicker_index;
     t->duty = m.duty;
+    t->wavelength_nm = sc_light_spectrum_peak_nm(&src->spectrum);
 }
 
 double acc_sim_nrmse(const acc_run *r, size_t index, const sc_signal *s)
