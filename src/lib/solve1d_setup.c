@@ -342,12 +342,16 @@ done:
  * profile changes slowly with radius (its spectrum profile), the noise of one radius is
  * its own. The second difference across radii, K_i - (K_{i-1} + K_{i+1}) / 2, keeps the
  * noise (1.5 times its power, for independent rows) and cancels the lobe, and what the
- * image edge or a mask cuts off alike at neighbouring radii (the power at the top of the
- * band is not all noise: white40k_cw's kernel, cut by the image corner, holds real power
- * there). The floor is its weighted power's median over the upper half of the band, where
- * the lobe's curvature across radii is smallest; rows without both neighbours are left
- * out. Adjacent radii share interpolated pixels, so this under- rather than over-states
- * the noise. */
+ * image edge or a mask cuts off alike at neighbouring radii. The floor is its weighted
+ * power's median over the lower half of the band (DC left out); rows without both
+ * neighbours are left out. With the rows cut to the lobe's support (kernel_support_cut)
+ * the noise left is that of ~35 samples, and in the upper half the second difference
+ * over-states it: the Lanczos-read noise at high angular frequency alternates across
+ * radii too, which the second difference amplifies past 1.5. On the paper rig
+ * (test_levels_sim's calibration) it rose from 6.5e-10 in the lower half to 1.1e-9 near
+ * fs/2, where G less G from the noise-free calibration of the same seed (each scaled to
+ * its G(0)) says 6e-10 to 9e-10 from fs/4 to 0.85 fs/2, falling to 2e-10 at fs/2: the
+ * lower half's median (6.8e-10) matches, the upper half's (9.3e-10) over-stated it. */
 static double kernel_noise_floor(const row_spectra *rows, size_t nrows, size_t nf, double *acc, double *work)
 {
     size_t used = 0;
@@ -369,7 +373,7 @@ static double kernel_noise_floor(const row_spectra *rows, size_t nrows, size_t n
     if (used < 4 || !(wused > 0))
         return 0;
     size_t c = 0;
-    for (size_t m = nf / 2; m < nf; m++)
+    for (size_t m = 1; m < nf / 2; m++)
         work[c++] = acc[m] * wsum / wused; /* scaled to every row's weight */
     gsl_sort(work, 1, c);
     return gsl_stats_median_from_sorted_data(work, 1, c);
@@ -432,6 +436,7 @@ typedef struct polar_grid {
     size_t nfull;  /* samples round the circle */
     size_t nrc;    /* radii of the coarse pass */
     size_t qref;   /* the first measured lobe */
+    double rpk;    /* the measured lobes' mean peak radius, px */
 } polar_grid;
 
 /* The frame read about the source, and the folded profile the window is found on. */
@@ -486,6 +491,7 @@ static sc_status grid_choose(const sc_psf *psf, const sc_rotation *rot, const po
     if (nmeas == 0)
         return sc_error_set(err, SC_ERR_NODATA, "the calibration has no measured lobe");
     rpk /= nmeas;
+    g->rpk = rpk;
     /* Default angular step: one pixel of arc at the lobes' peak radius. */
     double dphi = o->samples ? g->sweep / (double)o->samples : (180.0 / M_PI) / rpk;
     size_t n = (size_t)lround(g->P / dphi);
@@ -1003,6 +1009,46 @@ static int rows_work_alloc(polar_problem *p, const polar_grid *g, int others, sc
            rw->rows && rw->spectra && rw->hh && rw->X && (!others || (rw->mrows && rw->mdata && rw->mclear));
 }
 
+/* Half the width of a kernel row's lobe support, in the calibration's measured angular
+ * FWHM: a lobe holds its light within +-2 FWHM (a Gaussian is at 1.5e-5 of its peak there);
+ * the rest of the 90 deg period the row spans (~1850 samples against a ~2.5-sample FWHM on
+ * the paper rig) is the calibration image's noise and background error (white40k_cw: -4.4
+ * % of the lobe's sum, over-subtracted). Read with the row, that noise acts on
+ * the light as a random convolution: its shifted copies of the sweep window's edges give
+ * the recovered record a slowly wandering phase, i.e. a frequency error (17x the frame's
+ * Cramer-Rao bound at 3000 e-, 3x at 300 e-; analysis/flicker-crb-frames.md). 6 FWHM
+ * keeps the lobe's tails and whatever of its skirt the sensor's blur adds. */
+#define KERNEL_SUPPORT_HALF_FWHM 6.0
+/* ... and this many samples more (a lobe under a sample wide still keeps its neighbours). */
+#define KERNEL_SUPPORT_PAD 2.0
+
+/* Row i's support half-width, samples: the FWHM measured at the lobes' peak radius spans
+ * the same pixels, so more degrees, at a smaller radius. */
+static double kernel_support_half(const sc_psf *psf, const polar_grid *g, size_t i)
+{
+    double rpk = g->rpk, r = (double)g->r0 + (double)i;
+    double fw = psf->angular_fwhm_deg / g->dphi;
+    return KERNEL_SUPPORT_HALF_FWHM * fw * (r > 0 && rpk > r ? rpk / r : 1.0) + KERNEL_SUPPORT_PAD;
+}
+
+/* Every kernel row zeroed outside its lobe's support (the lobe at n / 2). A modelled
+ * kernel (psf_smooth.c, faint calibrations) is left whole: its error is the model's, not
+ * white noise along the arc, and its transfer (model_noise_floor, the limit's halved
+ * tolerance) was measured on the whole rows; cut, the faint rig's full-depth sine at 0.9 x
+ * the then higher limit read 0.91 of its depth (PF 94 %). */
+static void kernel_support_cut(const sc_psf *psf, const polar_grid *g, double *K)
+{
+    if (psf->kernel_model_noise > 0)
+        return;
+    size_t n = g->n;
+    for (size_t i = 0; i < g->nr; i++) {
+        double half = kernel_support_half(psf, g, i);
+        for (size_t j = 0; j < n; j++)
+            if (fabs((double)j - (double)(n / 2)) > half)
+                K[i * n + j] = 0;
+    }
+}
+
 /* The kernel of lobe qk, k[d] at angle offset d dphi, d in (-n/2, n/2] (sampled from
  * kc - n/2 dphi), and each row's peak over the calibration's noise: from the cache when it
  * holds them (read into it when not); 0 when out of memory. */
@@ -1026,6 +1072,7 @@ static int kernel_lobe_read(const sc_psf *psf, const polar_grid *g, size_t qk, r
                             angle - (double)(n / 2) * g->dphi, g->dphi, n, rw->K, rw->Kv);
     kernel_row_snr(rw->K, g->nr, n, (size_t)ceil(KERNEL_PEAK_HALF_FWHM * psf->angular_fwhm_deg / g->dphi) + 3,
                    psf->lobe_snr, rw->Ksnr);
+    kernel_support_cut(psf, g, rw->K);
     return 1;
 }
 
