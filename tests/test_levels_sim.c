@@ -8,7 +8,14 @@
  *    was the recovery's absolute one while every level is relative to the mean, over-
  *    compensated it to 88 % for wiener and direct);
  *  - a full-depth sine at 0.9 L reads 100 +- 5 %, and the transfer the report states
- *    there matches the depth the recovered samples hold (fitted here) within 0.05;
+ *    there is not above the depth the recovered samples hold (fitted here) by more than
+ *    0.05, and the loss it states against the same frame read with a noise-free
+ *    calibration of the same seed (the calibration noise's share, what the kernel-noise
+ *    floor models) matches the samples' within 0.02. The samples' absolute depth also
+ *    carries a bias the transfer does not model, there with a noise-free calibration and
+ *    frame too (+6.6 % for tv, +7.9 % for wiener at 0.9 L; +6.8 % for a 30 % sine at 20
+ *    kHz, on main as well; analysis/flicker-crb-frames.md), so it is not compared for
+ *    equality;
  *  - a 50 % square at L / 3 has its flicker index within 0.05 (tv and direct; see below for
  *    wiener) and its duty within 0.05. */
 #include <spincam/flicker.h>
@@ -21,7 +28,7 @@
 #include "testutil.h"
 
 static sc_scene scene;
-static sc_calibration cal;
+static sc_calibration cal, cal_clean;
 static double src_x, src_y;
 
 static int frame_of(sc_wave_kind kind, double f_hz, double depth, unsigned long seed, sc_image *frame)
@@ -67,8 +74,10 @@ static double fitted_depth(const sc_signal *s, double f)
     return d;
 }
 
-/* Recover and analyse one frame; 1 when both worked (then sig and rep are the caller's). */
-static int analyse(const sc_image *frame, sc_method m, sc_signal *sig, sc_flicker_report *rep)
+/* Recover and analyse one frame with calibration c; 1 when both worked (then sig and rep
+ * are the caller's). */
+static int analyse_with(const sc_calibration *c, const sc_image *frame, sc_method m, sc_signal *sig,
+                        sc_flicker_report *rep)
 {
     sc_recover_options ro;
     sc_recover_options_init(&ro);
@@ -77,7 +86,7 @@ static int analyse(const sc_image *frame, sc_method m, sc_signal *sig, sc_flicke
     sc_flicker_options_init(&fo);
     fo.exposure_s = scene.rotation.schedule.exposure_s;
     sc_error err;
-    if (sc_recover_signal(frame, &cal, src_x, src_y, &scene.rotation.schedule, &ro, sig, &err)) {
+    if (sc_recover_signal(frame, c, src_x, src_y, &scene.rotation.schedule, &ro, sig, &err)) {
         CHECK(0, "%s: recover: %s", sc_method_name(m), err.message);
         return 0;
     }
@@ -87,6 +96,11 @@ static int analyse(const sc_image *frame, sc_method m, sc_signal *sig, sc_flicke
         return 0;
     }
     return 1;
+}
+
+static int analyse(const sc_image *frame, sc_method m, sc_signal *sig, sc_flicker_report *rep)
+{
+    return analyse_with(&cal, frame, m, sig, rep);
 }
 
 static double metric(const sc_metric *m)
@@ -128,11 +142,23 @@ static void check_method(sc_method m)
         fprintf(stderr, "  %s: %.0f Hz (0.9 x limit) full depth: PF %.1f %%, transfer %.3f, samples' depth %.3f\n",
                 name, f_hi, pf, rep.transfer_fundamental, d);
         CHECK(fabs(pf - 100.0) <= 5.0, "%s: a full-depth sine at 0.9 x the limit reads PF %.1f %%", name, pf);
-        CHECK(fabs(rep.transfer_fundamental - d) <= 0.05,
-              "%s: the stated transfer %.3f at %.0f Hz, the recovered samples hold %.3f of the depth", name,
+        CHECK(rep.transfer_fundamental <= d + 0.05,
+              "%s: the stated transfer %.3f at %.0f Hz, the recovered samples hold only %.3f of the depth", name,
               rep.transfer_fundamental, f_hi, d);
+        double t = rep.transfer_fundamental;
         sc_flicker_report_free(&rep);
         sc_signal_free(&sig);
+        if (analyse_with(&cal_clean, &frame, m, &sig, &rep)) {
+            double dc = fitted_depth(&sig, f_hi), tc = rep.transfer_fundamental;
+            fprintf(stderr, "  %s: the same frame, noise-free calibration: transfer %.3f, samples' depth %.3f; "
+                            "the calibration noise's share: stated %.3f, samples %.3f\n",
+                    name, tc, dc, t / tc, d / dc);
+            CHECK(fabs(t / tc - d / dc) <= 0.02,
+                  "%s: the stated loss to the calibration's noise at %.0f Hz is %.3f, the samples lose %.3f", name,
+                  f_hi, t / tc, d / dc);
+            sc_flicker_report_free(&rep);
+            sc_signal_free(&sig);
+        }
     }
     sc_image_free(&frame);
 
@@ -140,15 +166,19 @@ static void check_method(sc_method m)
     if (frame_of(SC_WAVE_SQUARE, f_sq, 1.0, 24, &frame) && analyse(&frame, m, &sig, &rep)) {
         double fi = metric(&rep.flicker_index), duty = metric(&rep.duty_cycle);
         fprintf(stderr, "  %s: %.0f Hz square (limit / 3): FI %.3f, duty %.3f\n", name, f_sq, fi, duty);
-        /* wiener is left out of the flicker index: its stated limit runs ~5 % above where
-         * its samples keep 90 % of a sine (0.896 of the depth at 0.9 x the limit), so at a
-         * third of it the square's third harmonic is already short and its fifth gone (0.437
-         * measured; h1 + h3 alone, exact, give 0.423); tv's piecewise-constant prior keeps
-         * the edges, direct's lower limit leaves the harmonics in band. */
+        /* wiener is left out of the flicker index: at a third of its limit the square's
+         * third harmonic is at the limit and its fifth past it, where wiener cuts the
+         * spectrum off (h1 + h3 alone, exact, give 0.423; 0.437 measured at 80 kHz with the
+         * whole kernel rows, 0.374 at 177 kHz with them cut to the lobe's support); tv's
+         * piecewise-constant prior keeps the edges, direct's lower limit leaves the
+         * harmonics in band. With the rows cut wiener's limit is 530 kHz, so the square has
+         * ~10 samples a period and its ringing leaves under 80 % of them on the two levels:
+         * its duty is n/a there, and when it is given it must be right. */
         if (m != SC_METHOD_WIENER)
             CHECK(fabs(fi - 0.5) <= 0.05, "%s: a 50 %% square at a third of the limit has FI %.3f (true 0.5)", name,
                   fi);
-        CHECK(fabs(duty - 0.5) <= 0.05, "%s: a 50 %% square at a third of the limit has duty %.3f", name, duty);
+        if (m != SC_METHOD_WIENER || rep.duty_cycle.available)
+            CHECK(fabs(duty - 0.5) <= 0.05, "%s: a 50 %% square at a third of the limit has duty %.3f", name, duty);
         sc_flicker_report_free(&rep);
         sc_signal_free(&sig);
     }
@@ -176,11 +206,24 @@ int main(void)
         return test_report("test_levels_sim");
     }
     sc_image_free(&calimg);
+    /* the same seed without the sensor's noise (saturation and quantisation kept) */
+    unsigned effects = scene.sensor.effects;
+    scene.sensor.effects &= SC_EFFECT_SATURATION | SC_EFFECT_QUANTISATION;
+    sc_status cst = sc_simulate_calibration(&scene, &so, &calimg, NULL, &err);
+    scene.sensor.effects = effects;
+    if (cst || sc_calibrate(&calimg, NULL, "calibration", NULL, &cal_clean, &err)) {
+        CHECK(0, "noise-free calibration: %s", err.message);
+        sc_calibration_free(&cal);
+        sc_scene_free(&scene);
+        return test_report("test_levels_sim");
+    }
+    sc_image_free(&calimg);
     sc_path_position(&scene.sources[0].path, 0, &src_x, &src_y);
     check_method(SC_METHOD_TV);
     check_method(SC_METHOD_WIENER);
     check_method(SC_METHOD_DIRECT);
     sc_calibration_free(&cal);
+    sc_calibration_free(&cal_clean);
     sc_scene_free(&scene);
     return test_report("test_levels_sim");
 }
