@@ -142,8 +142,8 @@ static sc_status analyse_source(sc_analyser *an, analyser_slot *slot, const sc_i
         sc_notes_add(&sig.notes, "the calibration's lamp at (%.1f, %.1f) has another colour: its kernel was "
                      "scaled radially by %.4f to the lobe radius the frame shows (%.1f px)", cp->x, cp->y,
                      scale, scale * cp->lobe_radius_px[0]);
-    sc_image_free(&scaled.kernel);
     if (rst) {
+        sc_image_free(&scaled.kernel);
         sc_error_prefix(why, "%s: source at (%.1f, %.1f)", name, pts[i].x, pts[i].y);
         return SC_OK;
     }
@@ -151,6 +151,12 @@ static sc_status analyse_source(sc_analyser *an, analyser_slot *slot, const sc_i
     fo.saturated_pixels = analyser_saturated_lobe_pixels(frame, clip, cal, sig.x, sig.y, pts, count);
     sc_status st = sc_flicker_analyze(slot->ctx, &sig, sc_method_name(ro.method), &fo, report, why);
     sc_signal_free(&sig);
+    if (!st) {
+        sci_start_spread_in in = {slot->ctx, frame, scale != 1.0 ? &one : cal, pts[i], &an->opts.rotation, &ro,
+                                  scale != 1.0 ? NULL : &slot->kernels, &fo, sc_method_name(ro.method)};
+        sci_analyser_start_spread(&in, report);
+    }
+    sc_image_free(&scaled.kernel);
     if (st) {
         sc_error_prefix(why, "%s: source at (%.1f, %.1f)", name, pts[i].x, pts[i].y);
         return SC_OK;

@@ -45,6 +45,7 @@ static sc_status copy_signal(const sc_signal *sig, const char *method, sc_flicke
     r->sweep_deg = sig->sweep_deg;
     r->start_angle_deg = sig->start_angle_deg;
     r->start_angle_estimated = sig->start_angle_estimated;
+    r->start_search = sig->start_search;
     r->lit_arc_deg = sig->lit_arc_deg;
     r->usable_fraction = sig->usable_fraction;
     r->speed_scale = sig->speed_scale > 0 ? sig->speed_scale : 1.0;

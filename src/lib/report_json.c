@@ -21,6 +21,38 @@ static void add_metric(cJSON *o, const char *name, const sc_metric *m)
     add_scaled_metric(o, name, m, 1.0);
 }
 
+/* An ambiguous start's cuts (null when the start was not ambiguous): how many dark runs
+ * were tried, whether the record's periodicity picked one, and, when not, the other cuts
+ * and how far the analysis differs across them. */
+static void start_search_json(cJSON *o, const sc_start_cuts *c)
+{
+    if (!c->cuts) {
+        cJSON_AddNullToObject(o, "start_angle_search");
+        return;
+    }
+    cJSON *s = cJSON_AddObjectToObject(o, "start_angle_search");
+    if (!s)
+        return;
+    cJSON_AddNumberToObject(s, "cuts", (double)c->cuts);
+    cJSON_AddBoolToObject(s, "found", c->found);
+    sc_json_add_number(s, "margin", c->margin);
+    sc_json_add_number(s, "halfwidth_deg", c->halfwidth_deg);
+    cJSON *alt = cJSON_AddArrayToObject(s, "alternatives_deg");
+    for (size_t i = 0; alt && i < c->alternatives; i++)
+        cJSON_AddItemToArray(alt, cJSON_CreateNumber(c->alternative_deg[i]));
+    if (c->found) {
+        cJSON_AddNullToObject(s, "spread");
+        return;
+    }
+    cJSON *sp = cJSON_AddObjectToObject(s, "spread");
+    if (!sp)
+        return;
+    sc_json_add_number(sp, "fundamental_hz", c->spread_fundamental_hz);
+    sc_json_add_number(sp, "percent_flicker", c->spread_percent_flicker);
+    sc_json_add_number(sp, "flicker_index", c->spread_flicker_index);
+    sc_json_add_number(sp, "svm", c->spread_svm);
+}
+
 static cJSON *ieee_object(const sc_ieee1789 *v)
 {
     cJSON *o = cJSON_CreateObject();
@@ -62,6 +94,7 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     sc_json_add_number(o, "sweep_deg", r->sweep_deg);
     sc_json_add_number(o, "start_angle_deg", r->start_angle_deg);
     cJSON_AddBoolToObject(o, "start_angle_estimated", r->start_angle_estimated);
+    start_search_json(o, &r->start_search);
     if (r->lit_arc_deg > 0)
         sc_json_add_number(o, "lit_arc_deg", r->lit_arc_deg);
     else

@@ -11,6 +11,7 @@
 #include "internal/calib_internal.h"
 #include "internal/solve1d_kernels.h"
 #include "internal/solve1d_setup.h"
+#include "internal/solve1d_start.h"
 #include "internal/solve1d_tv.h"
 
 void sc_recover_options_init(sc_recover_options *o)
@@ -165,6 +166,10 @@ static void window_report(const polar_problem *p, const polar_setup_info *info, 
                          "from the %.2f deg the frame's sources agree on (the grating is shared); the frame's is "
                          "used", info->own_start_angle_deg, d, info->start_angle_deg);
     }
+    out->start_search = info->start_search;
+    if (!out->start_search.cuts)
+        out->start_search.spread_fundamental_hz = out->start_search.spread_percent_flicker =
+            out->start_search.spread_flicker_index = out->start_search.spread_svm = NAN;
     out->x = x;
     out->y = y;
     out->sweep_deg = sc_rotation_sweep_deg(rot);
@@ -347,7 +352,22 @@ static sc_status signal_samples(const polar_problem *p, const polar_setup_info *
 static void recovery_notes(const polar_problem *p, const polar_setup_info *info, double x, double y, double sigma,
                            sc_signal *out)
 {
-    if (info->start_ambiguous)
+    const sc_start_cuts *c = &info->start_search;
+    if (c->cuts && c->found)
+        sc_notes_add(&out->notes, "the start angle was found by the record's continuity: the light is off inside "
+                     "the arc for as long as the gap between the sweep's ends, and of the %zu dark runs that could "
+                     "hold the gap %s; it is known to +-%.2f deg (the gap's room in its dark run: the time axis "
+                     "may shift by +-%.3g ms)", c->cuts,
+                     c->cuts > 1 ? "one leaves a record one periodic signal fits clearly best" : "one is long enough",
+                     c->halfwidth_deg, 1e3 * c->halfwidth_deg / (out->sample_rate_hz * p->dphi_deg));
+    else if (info->start_ambiguous && c->cuts)
+        sc_notes_add(&out->notes, "the start angle is ambiguous: the light is off inside the arc for as long as "
+                     "the gap between the sweep's ends, and %zu of the %zu dark runs that could hold the gap leave "
+                     "records one periodic signal fits about as well (the runner-up's residual %.2f times the "
+                     "best's, under the %.2f that tells them apart); the best is used (the signal may be shifted in "
+                     "time and spliced); give --start-angle", 1 + c->alternatives, c->cuts, c->margin,
+                     SCI_START_CLEAR_RATIO);
+    else if (info->start_ambiguous)
         sc_notes_add(&out->notes, "the start angle is ambiguous: the light is off inside the arc for "
                      "as long as the gap between the sweep's ends; give --start-angle (the signal may "
                      "be shifted in time)");

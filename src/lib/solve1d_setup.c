@@ -14,6 +14,7 @@
 #include "internal/solve1d_setup.h"
 #include "internal/solve1d_mask.h"
 #include "internal/solve1d_kernels.h"
+#include "internal/solve1d_start.h"
 #include "internal/alloc_large.h"
 #include "internal/lib_init.h"
 
@@ -740,7 +741,8 @@ static int arc_ends_clear(const window_work *w, size_t n, double x_rise, double 
  * symmetric, so half-level crossings sit on the arc's true ends): info's lit arc and
  * ambiguity; *lit_lo its lower end, deg. */
 static void lit_arc_measure(const window_work *w, const polar_grid *g, size_t win0, double inside, double fwhm,
-                            const polar_setup_options *o, polar_setup_info *info, double *lit_lo)
+                            const polar_setup_options *o, polar_setup_info *info, double *lit_lo,
+                            double *dark_level)
 {
     size_t n = g->n, nwin = g->nwin;
     const double *prof = w->prof;
@@ -749,6 +751,7 @@ static void lit_arc_measure(const window_work *w, const polar_grid *g, size_t wi
         return;
     double bright = arc_bright_level(prof, n, nwin, win0, inside);
     double level = ARC_HALF_LEVEL * bright;
+    *dark_level = level;
     for (size_t j = 0; j < n; j++)
         dark[j] = prof[j] < level;
     /* Dark runs inside the window as long as the gap between the sweep's ends make the
@@ -802,6 +805,47 @@ static void fast_motor_apply(polar_grid *g, const sc_rotation *rot, const polar_
     info->start_angle_deg = window_start_angle(*lo_deg, g->nwin, dphi, rot, g->P);
 }
 
+/* A dark run this much shorter than the gap (samples, or lobe FWHM) may still hold it: the
+ * half-level crossings move by noise and by the blur of a short on-phase. */
+#define CUT_SLACK_SAMPLES 2.0
+#define CUT_SLACK_FWHM 0.5
+/* The comb fit's harmonics reach this over the lobe FWHM (cycles per sample): a Gaussian
+ * blur leaves a tenth of a component there, beyond it the profile holds mostly noise. */
+#define COMB_BLUR_LIMIT 0.8
+
+/* An ambiguous start: every dark run that can hold the gap is tried as the cut where the
+ * record's time wraps; the one whose record one periodic signal fits best is used (the gap
+ * in its middle). Found when it clearly beats the runner-up, else the cuts close to it
+ * are listed for the analysis to compare. */
+static void start_cut_choose(const window_work *w, const polar_grid *g, const sc_rotation *rot, double fwhm,
+                             double level, double *lo_deg, polar_setup_info *info)
+{
+    sci_start_cut cuts[SCI_START_CUTS_MAX];
+    double fw = fwhm / g->dphi;
+    size_t trim = (size_t)ceil(fw) + 1;
+    double slack = fmax(CUT_SLACK_SAMPLES, CUT_SLACK_FWHM * fw);
+    double f_lim = fmin(0.5, COMB_BLUR_LIMIT / fmax(fw, 1.0));
+    size_t k = sci_start_cuts(w->prof, g->n, g->nwin, level, slack, trim, f_lim, cuts, SCI_START_CUTS_MAX);
+    sc_start_cuts *s = &info->start_search;
+    s->spread_fundamental_hz = s->spread_percent_flicker = s->spread_flicker_index = s->spread_svm = NAN;
+    s->cuts = k;
+    if (k == 0)
+        return;
+    *lo_deg = cuts[0].lo * g->dphi;
+    info->start_angle_deg = window_start_angle(*lo_deg, g->nwin, g->dphi, rot, g->P);
+    s->halfwidth_deg = cuts[0].halfwidth * g->dphi;
+    s->margin = k > 1 && cuts[0].residual > 0 ? cuts[1].residual / cuts[0].residual : INFINITY;
+    s->found = !(s->margin < SCI_START_CLEAR_RATIO);
+    if (s->found) {
+        info->start_ambiguous = 0;
+        return;
+    }
+    for (size_t i = 1; i < k && s->alternatives < SC_START_ALTERNATIVES_MAX; i++)
+        if (cuts[i].residual < SCI_START_CLEAR_RATIO * cuts[0].residual)
+            s->alternative_deg[s->alternatives++] =
+                window_start_angle(cuts[i].lo * g->dphi, g->nwin, g->dphi, rot, g->P);
+}
+
 /* The frame's start angle, where its sources agreed on one, replaces this source's own:
  * the window moves to the period this source's own window lies on (the rows are read
  * per lobe). */
@@ -814,6 +858,9 @@ static void frame_start_apply(const polar_grid *g, const sc_rotation *rot, const
     double P = g->P, s0 = o->frame_start_deg;
     double lo_frame = rot->direction == SC_CCW ? s0 : s0 - (double)g->nwin * g->dphi;
     *lo_deg += fmod(fmod(lo_frame - *lo_deg, P) + 1.5 * P, P) - 0.5 * P;
+    /* the frame's sources had clear arcs: this source's own ambiguity no longer matters */
+    info->start_ambiguous = 0;
+    memset(&info->start_search, 0, sizeof info->start_search);
     info->start_angle_deg = fmod(fmod(s0, P) + P, P);
     if (info->start_angle_deg > P / 2)
         info->start_angle_deg -= P;
@@ -837,9 +884,11 @@ static void window_estimate(const sc_image *frame, double fx, double fy, const s
     info->start_angle_deg = window_start_angle(*lo_deg, g->nwin, g->dphi, rot, g->P);
     double inside;
     info->arc_contrast = arc_contrast(w->prof, g->n, g->nwin, win0, &inside);
-    double lit_lo = 0;
+    double lit_lo = 0, dark_level = 0;
     if (info->arc_contrast > 0)
-        lit_arc_measure(w, g, win0, inside, psf->angular_fwhm_deg, o, info, &lit_lo);
+        lit_arc_measure(w, g, win0, inside, psf->angular_fwhm_deg, o, info, &lit_lo, &dark_level);
+    if (info->start_ambiguous)
+        start_cut_choose(w, g, rot, psf->angular_fwhm_deg, dark_level, lo_deg, info);
     fast_motor_apply(g, rot, o, psf->angular_fwhm_deg, lit_lo, lo_deg, info);
     frame_start_apply(g, rot, o, lo_deg, info);
 }

@@ -48,4 +48,22 @@ size_t analyser_saturated_lobe_pixels(const sc_image *frame, double level, const
 sc_status analyser_slot_take(sc_analyser *an, analyser_slot **slot, sc_error *err);
 void analyser_slot_give(sc_analyser *an, analyser_slot *slot);
 
+/* What an unfound start's repeated analyses need: the source's own recovery inputs. */
+typedef struct sci_start_spread_in {
+    sc_spectrum_context *ctx;
+    const sc_image *frame;
+    const sc_calibration *cal;         /* the one the source was recovered with */
+    sc_point at;
+    const sc_rotation *rotation;
+    const sc_recover_options *recover;
+    sci_kernel_cache *kernels;         /* may be NULL */
+    const sc_flicker_options *flicker;
+    const char *method;
+} sci_start_spread_in;
+/* The start angle could not be found (report->start_search, not given): the source
+ * recovered and analysed again at each alternative cut, the spread of its fundamental,
+ * percent flicker, flicker index and SVM across them into report->start_search, and a
+ * note saying so (analyser_start.c). A cut that fails is left out. */
+void sci_analyser_start_spread(const sci_start_spread_in *in, sc_flicker_report *report);
+
 #endif

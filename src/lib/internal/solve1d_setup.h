@@ -31,6 +31,8 @@ typedef struct polar_setup_info {
     int lit_arc_crossed;             /* 0 because an end lies on other sources' light */
     int start_ambiguous;             /* the light is off inside the arc for as long as the
                                         gap between the sweep's ends */
+    sc_start_cuts start_search;      /* an ambiguous start's cuts (solve1d_start.c); when
+                                        found, start_ambiguous is cleared */
     double speed_scale;              /* measured mean speed / nominal (1 unless the lit arc
                                         shows a faster motor) */
     size_t lobes_used;

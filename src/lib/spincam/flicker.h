@@ -193,6 +193,7 @@ typedef struct sc_flicker_report {
     double relative_change, objective;
 
     sc_notes notes;               /* the recovery's notes followed by the analysis' own */
+    sc_start_cuts start_search; /* the recovery's, with the spread across unfound cuts */
 } sc_flicker_report;
 
 /* Analyses one recovered signal. ctx may be NULL (a private context is used).

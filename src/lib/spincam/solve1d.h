@@ -52,6 +52,26 @@ typedef struct sc_recover_options {
  * count, so metrics use ratios (modulation, relative harmonics) only. */
 struct sc_recovery_model; /* opaque: what a transfer probe needs (see sc_signal_transfer) */
 
+/* The most cuts an unfound start lists besides the one used. */
+#define SC_START_ALTERNATIVES_MAX 4
+
+/* An ambiguous start (the light off inside the arc for as long as the gap between the
+ * sweep's ends, as with a low-duty PWM): every dark run that can hold the gap is tried as
+ * the cut where the record's time wraps, and the record each leaves is fitted by one
+ * periodic signal; only the right cut leaves it continuous in time (issue 12). */
+typedef struct sc_start_cuts {
+    size_t cuts;              /* dark runs tried (0: the start was not ambiguous) */
+    int found;                /* 1: the best cut's record fits clearly better than any other */
+    double margin;            /* the runner-up's residual over the best's (inf: one cut) */
+    double halfwidth_deg;     /* the gap may sit this far either side in its dark run: the
+                                 start angle's own uncertainty (the time axis shifts by it) */
+    size_t alternatives;      /* not found: the cuts not clearly worse, besides the one used */
+    double alternative_deg[SC_START_ALTERNATIVES_MAX]; /* their start angles, best first */
+    /* Not found: how far the analysis differs across the used and alternative cuts,
+     * max - min (filled by sc_analyser; NaN when not measured). */
+    double spread_fundamental_hz, spread_percent_flicker, spread_flicker_index, spread_svm;
+} sc_start_cuts;
+
 typedef struct sc_signal {
     double x, y;              /* source DC spot in the frame, pixels */
     size_t n;                 /* samples: the sweep less a few at each end, within the
@@ -79,6 +99,7 @@ typedef struct sc_signal {
     const char *stop_reason;  /* static string: "converged", "iteration limit", "closed form" */
     sc_notes notes;           /* warnings: ambiguous sweep, arc off the sensor, overlap... */
     struct sc_recovery_model *model; /* owned; NULL for a signal not made by sc_recover_signal */
+    sc_start_cuts start_search; /* an ambiguous start's cuts (start_search.cuts 0: none) */
 } sc_signal;
 
 SC_API void sc_recover_options_init(sc_recover_options *opts);
