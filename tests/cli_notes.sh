@@ -91,7 +91,10 @@ has "refused                        source at (60.0, 130.0)" || fail "--source o
 run "$D/frame.tif" "$D/psf.tif" 15000 --source 185,160
 pair "was moved 5.0 px to the DC spot at (180.0, 160.0)" "--source 5 px off"
 # A dim lamp (5e4 photons): the noise is too high for any level to come back within 10 %.
+# Its 5 kHz square has exactly 5 periods in the PSF period's time (1 ms): every cut of
+# the record is as good, so the start cannot be found (issue 12); given, as here, the
+# note is the noise's alone.
 sed 's/"photons": 3e6/"photons": 5e4/' "$tmp/cal.json" >"$tmp/dim.json"
 "$SPINCAM" simulate "$tmp/dim.json" -o "$tmp/dim.tif" --seed 3 2>"$tmp/sim.err" || { cat "$tmp/sim.err" >&2; fail "simulate dim"; }
-run "$tmp/dim.tif" "$tmp/cal.psf.tif" 15000
+run "$tmp/dim.tif" "$tmp/cal.psf.tif" 15000 --start-angle -4deg
 pair "is too high for any full-depth amplitude to come back within 10 %: the resolvable limit is 0" "a dim lamp"

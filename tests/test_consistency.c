@@ -319,14 +319,38 @@ static void test_recovery_notes(const sc_calibration *cal)
     }
     sc_image_free(&f);
     /* off phases as long as the gap between the sweep's ends (85 deg sweep, 5 deg gap;
-     * 7.6 deg off phases): the start is ambiguous */
+     * 7.6 deg off phases): the start is ambiguous by darkness, but the PSF period's time
+     * (1.059 ms) holds 5.88 periods of the square, so a wrong cut would splice the record
+     * with a jump of 0.33 periods: the record's periodicity finds the start (issue 12),
+     * within the room the gap has in its dark run, and says so */
     square_arg sq = {0.18e-3, 0.5};
     f = swept_frame(&STAR, -40, 85000, E, square_wave, &sq);
     sc_rotation r85 = rotation(85000, E);
     st = recover(&f, cal, STAR.cx, STAR.cy, &r85, 0, &s, &err);
     CHECK(st == SC_OK, "long off phases: %s", err.message);
     if (!st) {
-        CHECK(has_note(&s, "start angle is ambiguous"), "long off phases: no ambiguity note");
+        CHECK(s.start_search.cuts >= 2 && s.start_search.found, "long off phases: %zu cuts, found %d",
+              s.start_search.cuts, s.start_search.found);
+        CHECK(has_note(&s, "start angle was found by the record's continuity") &&
+                  !has_note(&s, "start angle is ambiguous"),
+              "long off phases: no note on the start found");
+        CHECK(fabs(s.start_angle_deg - -40.0) <= s.start_search.halfwidth_deg + 1.0,
+              "long off phases: start %.2f deg, true -40 (room +-%.2f)", s.start_angle_deg,
+              s.start_search.halfwidth_deg);
+        sc_signal_free(&s);
+    }
+    sc_image_free(&f);
+    /* a square of 4.722 kHz: the PSF period's time holds exactly 5 periods, so every cut leaves the same record: not found, and said so */
+    square_arg sq5 = {90.0 / 85000 / 5.0, 0.5};
+    f = swept_frame(&STAR, -40, 85000, E, square_wave, &sq5);
+    st = recover(&f, cal, STAR.cx, STAR.cy, &r85, 0, &s, &err);
+    CHECK(st == SC_OK, "whole periods per PSF period: %s", err.message);
+    if (!st) {
+        CHECK(s.start_search.cuts >= 2 && !s.start_search.found && s.start_search.alternatives >= 1,
+              "whole periods per PSF period: %zu cuts, found %d, %zu alternatives", s.start_search.cuts,
+              s.start_search.found, s.start_search.alternatives);
+        CHECK(has_note(&s, "start angle is ambiguous") && has_note(&s, "fits about as well"),
+              "whole periods per PSF period: no note that the start is ambiguous");
         sc_signal_free(&s);
     }
     sc_image_free(&f);
