@@ -825,23 +825,37 @@ static void start_cut_choose(const window_work *w, const polar_grid *g, const sc
     size_t trim = (size_t)ceil(fw) + 1;
     double slack = fmax(CUT_SLACK_SAMPLES, CUT_SLACK_FWHM * fw);
     double f_lim = fmin(0.5, COMB_BLUR_LIMIT / fmax(fw, 1.0));
-    size_t k = sci_start_cuts(w->prof, g->n, g->nwin, level, slack, trim, f_lim, cuts, SCI_START_CUTS_MAX);
+    size_t k = sci_start_cuts(w->prof, w->profc, g->n, g->nwin, level, slack, trim, f_lim, cuts, SCI_START_CUTS_MAX);
     sc_start_cuts *s = &info->start_search;
     s->spread_fundamental_hz = s->spread_percent_flicker = s->spread_flicker_index = s->spread_svm = NAN;
     s->cuts = k;
     if (k == 0)
         return;
-    *lo_deg = cuts[0].lo * g->dphi;
+    /* A run with unseen bins (another source's light, the sensor edge) has no known
+     * extent to centre the gap in: the lit-arc window stays where it is when it lies in
+     * that run (its gap next to the seen light). */
+    double lo_old = *lo_deg / g->dphi, n = (double)g->n;
+    double in_run = fmod(fmod(lo_old - cuts[0].run_lo, n) + n, n);
+    int keep = cuts[0].unseen && in_run <= cuts[0].run_hi - cuts[0].run_lo + slack;
+    if (!keep)
+        *lo_deg = cuts[0].lo * g->dphi;
     info->start_angle_deg = window_start_angle(*lo_deg, g->nwin, g->dphi, rot, g->P);
-    s->halfwidth_deg = cuts[0].halfwidth * g->dphi;
-    s->margin = k > 1 && cuts[0].residual > 0 ? cuts[1].residual / cuts[0].residual : INFINITY;
+    /* kept off-centre, the gap may lie anywhere in the run's room */
+    s->halfwidth_deg = (keep ? 2.0 : 1.0) * cuts[0].halfwidth * g->dphi;
+    double r0 = cuts[0].residual, r1 = k > 1 ? cuts[1].residual : INFINITY;
+    if (k == 1)
+        s->margin = INFINITY; /* one dark run holds the gap: nothing to tell apart */
+    else if (!isfinite(r0))
+        s->margin = 1.0; /* no record could be fitted: no evidence either way */
+    else
+        s->margin = r0 > 0 ? r1 / r0 : (r1 > 0 ? INFINITY : 1.0);
     s->found = !(s->margin < SCI_START_CLEAR_RATIO);
     if (s->found) {
         info->start_ambiguous = 0;
         return;
     }
     for (size_t i = 1; i < k && s->alternatives < SC_START_ALTERNATIVES_MAX; i++)
-        if (cuts[i].residual < SCI_START_CLEAR_RATIO * cuts[0].residual)
+        if (!isfinite(r0) || cuts[i].residual < SCI_START_CLEAR_RATIO * r0)
             s->alternative_deg[s->alternatives++] =
                 window_start_angle(cuts[i].lo * g->dphi, g->nwin, g->dphi, rot, g->P);
 }

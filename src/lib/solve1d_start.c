@@ -268,8 +268,8 @@ static int cut_cmp(const void *a, const void *b)
     return (ra > rb) - (ra < rb);
 }
 
-size_t sci_start_cuts(const double *prof, size_t n, size_t nwin, double level, double slack, size_t trim,
-                      double f_lim, sci_start_cut *cuts, size_t max)
+size_t sci_start_cuts(const double *prof, const size_t *count_in_bin, size_t n, size_t nwin, double level,
+                      double slack, size_t trim, double f_lim, sci_start_cut *cuts, size_t max)
 {
     if (nwin >= n || 2 * trim + 8 >= nwin || !(f_lim > 0))
         return 0;
@@ -311,7 +311,12 @@ size_t sci_start_cuts(const double *prof, size_t n, size_t nwin, double level, d
         /* the gap in the middle of its run: the error is at most half the run's slack */
         double mid = 0.5 * (x_fall + x_rise);
         c->lo = fmod(mid + 0.5 * gap, (double)n);
+        c->run_lo = x_fall + gap;
+        c->run_hi = x_rise;
         c->halfwidth = fmax(0.0, 0.5 * (len - gap));
+        c->unseen = 0;
+        for (long q = st; q <= last && count_in_bin; q++)
+            c->unseen |= count_in_bin[wrap(q, n)] == 0;
         long w0 = lround(c->lo + 0.5);
         for (size_t k = 0; k < N; k++)
             rec[k] = prof[wrap(w0 + (long)(trim + k), n)];

@@ -25,17 +25,21 @@
 typedef struct sci_start_cut {
     double lo;        /* the window's lower edge, in samples (sample j centred at j) */
     double halfwidth; /* the gap may sit this far either side in its dark run, samples */
+    double run_lo, run_hi; /* the window's lower edges that keep the gap in the run */
+    int unseen;       /* the run holds bins with no sample (off the sensor or on other light):
+                         its true extent is not known */
     double residual;  /* the comb fit's residual variance (per degree of freedom) */
     double relative;  /* its residual sum of squares over the record's variance sum */
     double f0;        /* the comb's fundamental, cycles per sample (0: no fit) */
 } sci_start_cut;
 
-/* The cuts of profile prof (n samples round one period, circular) whose gap of n - nwin
- * samples fits in a run darker than level (within slack samples), each with its record's
+/* The cuts of profile prof (n samples round one period, circular; count_in_bin, may be
+ * NULL, the samples each bin averages, 0 where none was seen, which counts as dark) whose
+ * gap of n - nwin samples fits in a run darker than level (within slack samples), each with its record's
  * periodic fit: the record is the nwin - 2 trim samples after the gap, the comb's
  * harmonics reach f_lim cycles per sample. Sorted by residual, best first; returns the
  * count (at most max), 0 when none or out of memory. */
-size_t sci_start_cuts(const double *prof, size_t n, size_t nwin, double level, double slack, size_t trim,
-                      double f_lim, sci_start_cut *cuts, size_t max);
+size_t sci_start_cuts(const double *prof, const size_t *count_in_bin, size_t n, size_t nwin, double level,
+                      double slack, size_t trim, double f_lim, sci_start_cut *cuts, size_t max);
 
 #endif

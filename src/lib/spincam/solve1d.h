@@ -62,7 +62,8 @@ struct sc_recovery_model; /* opaque: what a transfer probe needs (see sc_signal_
 typedef struct sc_start_cuts {
     size_t cuts;              /* dark runs tried (0: the start was not ambiguous) */
     int found;                /* 1: the best cut's record fits clearly better than any other */
-    double margin;            /* the runner-up's residual over the best's (inf: one cut) */
+    double margin;            /* the runner-up's residual over the best's (inf: one cut;
+                                 1: no record could be fitted) */
     double halfwidth_deg;     /* the gap may sit this far either side in its dark run: the
                                  start angle's own uncertainty (the time axis shifts by it) */
     size_t alternatives;      /* not found: the cuts not clearly worse, besides the one used */
