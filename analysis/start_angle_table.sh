@@ -32,7 +32,8 @@ if ss == "absent":
 elif ss is None:
     search = "not ambiguous"
 elif ss["found"]:
-    search = "found of %d, margin %.0f, +-%.2f deg" % (ss["cuts"], ss["margin"], ss["halfwidth_deg"])
+    m = "only one" if ss["margin"] is None else "margin %.0f" % ss["margin"]
+    search = "found of %d, %s, +-%.2f deg" % (ss["cuts"], m, ss["halfwidth_deg"])
 else:
     sp = ss["spread"]
     search = "NOT found (margin %.2f; spread f0 %.3g Hz, FI %.3g, SVM %.3g)" % (

@@ -24,7 +24,7 @@
 #define COARSE_PICKS 3
 /* Refinement: each coarse pick scanned in REFINE_SCAN steps over +-1 padded bin, then
  * REFINE_GOLDEN golden-section steps about the best point of all. */
-#define REFINE_SCAN 8
+#define REFINE_SCAN 6
 #define REFINE_GOLDEN 12
 
 static size_t wrap(long i, size_t n)
@@ -48,6 +48,7 @@ typedef struct comb_work {
     size_t N, hmax;
     double *c, *s;       /* hmax + 1: the record's projections on cos and sin */
     double *Gc, *Gs;     /* the two Gram blocks */
+    double *D;           /* 2 hmax + 1: the Dirichlet sums at multiples of the fundamental */
     double *pad;         /* M: the zero-padded record */
     fftw_complex *spec;  /* M / 2 + 1 */
     double *power;       /* M / 2 + 1 */
@@ -86,18 +87,22 @@ static double comb_residual(const double *x, double xx, double f, size_t h, comb
     double om = 2.0 * M_PI * f;
     memset(w->c, 0, (h + 1) * sizeof *w->c);
     memset(w->s, 0, (h + 1) * sizeof *w->s);
-    for (size_t j = 0; j < N; j++) {
-        double t = (double)j - 0.5 * (double)(N - 1);
-        double complex z = cexp(I * om * t), zh = z;
+    /* e^(i om t) by recurrence over the samples (rounding ~1e-13 over them) */
+    double complex z = cexp(-I * om * 0.5 * (double)(N - 1)), step = cexp(I * om);
+    for (size_t j = 0; j < N; j++, z *= step) {
+        double complex zh = z;
         w->c[0] += x[j];
         for (size_t a = 1; a <= h; a++, zh *= z) {
             w->c[a] += x[j] * creal(zh);
             w->s[a] += x[j] * cimag(zh);
         }
     }
+    /* the Gram entries take D at 2 h + 1 multiples of om only (D is even) */
+    for (size_t k = 0; k <= 2 * h; k++)
+        w->D[k] = dirichlet((double)k * om, N);
     for (size_t a = 0; a <= h; a++)
         for (size_t b = 0; b <= h; b++) {
-            double dm = dirichlet(((double)a - (double)b) * om, N), dp = dirichlet((double)(a + b) * om, N);
+            double dm = w->D[a > b ? a - b : b - a], dp = w->D[a + b];
             w->Gc[a * (h + 1) + b] = 0.5 * (dm + dp);
             if (a >= 1 && b >= 1)
                 w->Gs[(a - 1) * h + (b - 1)] = 0.5 * (dm - dp);
@@ -232,6 +237,7 @@ static void comb_work_free(comb_work *w)
     free(w->s);
     free(w->Gc);
     free(w->Gs);
+    free(w->D);
     fftw_free(w->pad);
     fftw_free(w->spec);
     free(w->power);
@@ -251,10 +257,11 @@ static int comb_work_alloc(comb_work *w, size_t N)
     w->s = malloc(h1 * sizeof *w->s);
     w->Gc = malloc(h1 * h1 * sizeof *w->Gc);
     w->Gs = malloc(h1 * h1 * sizeof *w->Gs);
+    w->D = malloc((2 * w->hmax + 1) * sizeof *w->D);
     w->pad = fftw_alloc_real(M);
     w->spec = fftw_alloc_complex(M / 2 + 1);
     w->power = malloc((M / 2 + 1) * sizeof *w->power);
-    if (!w->c || !w->s || !w->Gc || !w->Gs || !w->pad || !w->spec || !w->power)
+    if (!w->c || !w->s || !w->Gc || !w->Gs || !w->D || !w->pad || !w->spec || !w->power)
         return 0;
     sci_fftw_lock();
     w->plan = fftw_plan_dft_r2c_1d((int)M, w->pad, w->spec, FFTW_ESTIMATE);
