@@ -35,9 +35,8 @@ elif ss["found"]:
     m = "only one" if ss["margin"] is None else "margin %.0f" % ss["margin"]
     search = "found of %d, %s, +-%.2f deg" % (ss["cuts"], m, ss["halfwidth_deg"])
 else:
-    sp = ss["spread"]
     search = "NOT found (margin %.2f; spread f0 %.3g Hz, FI %.3g, SVM %.3g)" % (
-        ss["margin"], sp["fundamental_hz"], sp["flicker_index"], sp["svm"])
+        ss["margin"], ss["spread_fundamental_hz"], ss["spread_flicker_index"], ss["spread_svm"])
 notes = [n for n in r.get("notes", []) if "start angle" in n]
 kinds = []
 for n in notes:

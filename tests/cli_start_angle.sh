@@ -89,9 +89,8 @@ import json, sys
 s = json.load(open(sys.argv[1]))["sources"][0]["start_angle_search"]
 assert s is not None and not s["found"], s
 assert len(s["alternatives_deg"]) >= 1, s
-sp = s["spread"]
 for k in ("fundamental_hz", "percent_flicker", "flicker_index", "svm"):
-    assert sp[k] is not None and sp[k] >= 0, (k, sp)
+    assert s["spread_" + k] is not None and s["spread_" + k] >= 0, (k, s)
 # the cuts leave the same periodic record: the metrics agree across them
-assert sp["fundamental_hz"] < 0.5 and sp["flicker_index"] < 0.03, sp
+assert s["spread_fundamental_hz"] < 0.5 and s["spread_flicker_index"] < 0.03, s
 PY

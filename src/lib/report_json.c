@@ -40,17 +40,13 @@ static void start_search_json(cJSON *o, const sc_start_cuts *c)
     cJSON *alt = cJSON_AddArrayToObject(s, "alternatives_deg");
     for (size_t i = 0; alt && i < c->alternatives; i++)
         cJSON_AddItemToArray(alt, cJSON_CreateNumber(c->alternative_deg[i]));
-    if (c->found) {
-        cJSON_AddNullToObject(s, "spread");
-        return;
-    }
-    cJSON *sp = cJSON_AddObjectToObject(s, "spread");
-    if (!sp)
-        return;
-    sc_json_add_number(sp, "fundamental_hz", c->spread_fundamental_hz);
-    sc_json_add_number(sp, "percent_flicker", c->spread_percent_flicker);
-    sc_json_add_number(sp, "flicker_index", c->spread_flicker_index);
-    sc_json_add_number(sp, "svm", c->spread_svm);
+    /* flat spread_ names: a "fundamental_hz" here would be read as the source's own by
+     * scripts that grep the report */
+    int na = c->found;
+    sc_json_add_number(s, "spread_fundamental_hz", na ? NAN : c->spread_fundamental_hz);
+    sc_json_add_number(s, "spread_percent_flicker", na ? NAN : c->spread_percent_flicker);
+    sc_json_add_number(s, "spread_flicker_index", na ? NAN : c->spread_flicker_index);
+    sc_json_add_number(s, "spread_svm", na ? NAN : c->spread_svm);
 }
 
 static cJSON *ieee_object(const sc_ieee1789 *v)
