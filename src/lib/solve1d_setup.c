@@ -812,6 +812,9 @@ static void fast_motor_apply(polar_grid *g, const sc_rotation *rot, const polar_
 /* The comb fit's harmonics reach this over the lobe FWHM (cycles per sample): a Gaussian
  * blur leaves a tenth of a component there, beyond it the profile holds mostly noise. */
 #define COMB_BLUR_LIMIT 0.8
+/* ... and stop short of the Nyquist frequency, where a sine column vanishes on the samples
+ * and the comb's Gram matrix would be singular. */
+#define COMB_MAX_FREQ 0.45
 
 /* An ambiguous start: every dark run that can hold the gap is tried as the cut where the
  * record's time wraps; the one whose record one periodic signal fits best is used (the gap
@@ -824,7 +827,7 @@ static void start_cut_choose(const window_work *w, const polar_grid *g, const sc
     double fw = fwhm / g->dphi;
     size_t trim = (size_t)ceil(fw) + 1;
     double slack = fmax(CUT_SLACK_SAMPLES, CUT_SLACK_FWHM * fw);
-    double f_lim = fmin(0.5, COMB_BLUR_LIMIT / fmax(fw, 1.0));
+    double f_lim = fmin(COMB_MAX_FREQ, COMB_BLUR_LIMIT / fmax(fw, 1.0));
     size_t k = sci_start_cuts(w->prof, w->profc, g->n, g->nwin, level, slack, trim, f_lim, cuts, SCI_START_CUTS_MAX);
     sc_start_cuts *s = &info->start_search;
     s->spread_fundamental_hz = s->spread_percent_flicker = s->spread_flicker_index = s->spread_svm = NAN;
