@@ -34,6 +34,24 @@ static double half_sample_mode(const double *x, size_t n)
     return gsl_stats_median_from_sorted_data(x, 1, n);
 }
 
+/* The background's own spread about lvl, from the pixels below it (within clip): light
+ * only adds, so below the level there is noise alone. The spread about the median (the
+ * MAD sigma) also holds the arcs' light where the median sits on them: as the clip of
+ * the mean about the mode it let that light in (a noise-free frame of the paper rig,
+ * white LED in a corner: level 19.99 instead of 0, every recovered mean 3-20 % low by
+ * radius, a 30 % sine read 0.312). Never under floor_s. */
+static double lower_spread(const double *sorted, size_t k, double lvl, double clip, double floor_s)
+{
+    double s2 = 0;
+    size_t c = 0;
+    for (size_t i = 0; i < k && sorted[i] < lvl; i++)
+        if (lvl - sorted[i] <= clip) {
+            s2 += (sorted[i] - lvl) * (sorted[i] - lvl);
+            c++;
+        }
+    return fmax(c > 0 ? sqrt(s2 / (double)c) : 0.0, floor_s);
+}
+
 /* The level is the image's densest level, not its median: a frame whose swept arcs cover
  * more than half of the sensor (a broadband lamp's lobes on a short lens: the independent
  * samples' white40k_cw has its median at 53 DN over a black level of 20 DN) would
@@ -90,24 +108,22 @@ sc_status sci_image_background(const sc_image *img, double *level, double *sigma
      * clipped, so the arcs' light is left out). */
     double lvl = half_sample_mode(sorted, k);
     if (lvl < med) {
-        double s = sig;
-        for (int pass = 0; pass < BACKGROUND_CLIP_PASSES; pass++) {
-            double sum = 0, s2 = 0;
+        double floor_s = integral ? 1.0 / sqrt(12.0) : 0.0;
+        double s = lower_spread(sorted, k, lvl, BACKGROUND_CLIP_SIGMAS * sig, floor_s);
+        for (int pass = 0; pass < BACKGROUND_CLIP_PASSES && s > 0; pass++) {
+            double sum = 0;
             size_t c = 0;
             for (size_t i = 0; i < k; i++) {
                 double d = sorted[i] - lvl;
                 if (fabs(d) <= BACKGROUND_CLIP_SIGMAS * s) {
                     sum += d;
-                    s2 += d * d;
                     c++;
                 }
             }
             if (c < 2)
                 break;
             lvl += sum / (double)c;
-            s = fmax(sqrt(s2 / (double)(c - 1)), integral ? 1.0 / sqrt(12.0) : 0.0);
-            if (!(s > 0))
-                break;
+            s = lower_spread(sorted, k, lvl, BACKGROUND_CLIP_SIGMAS * s, floor_s);
         }
     } else {
         lvl = med; /* the median is the densest level already (or below it: keep it) */
