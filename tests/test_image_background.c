@@ -1,0 +1,67 @@
+/* The image's background level (sci_image_background) where the median lies on the
+ * light: a share of the pixels is background alone, the rest carries light spread over
+ * hundreds of DN, as the swept arcs of a broadband lamp near a corner give it (the paper
+ * rig's white LED: 34 % of the noise-free frame at 0, its median ~30 DN). Expected levels
+ * come from the construction: the background that was put in. */
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+#include <math.h>
+
+#include "testutil.h"
+#include "internal/calib_internal.h"
+
+#define W 512
+#define H 512
+#define BLACK 20.0     /* DN */
+#define LIGHT_MAX 600.0 /* DN: the lit pixels' light, uniform over [0, LIGHT_MAX] */
+
+/* A frame with the share `bg_share` of pixels background alone, the others lit; noise
+ * sigma (0: none) on every pixel; whole DN when quantised. */
+static void make(sc_image *img, double bg_share, double black, double noise, int quantise, gsl_rng *rng)
+{
+    for (size_t i = 0; i < (size_t)W * H; i++) {
+        double v = black;
+        if (gsl_rng_uniform(rng) >= bg_share)
+            v += LIGHT_MAX * gsl_rng_uniform(rng);
+        if (noise > 0)
+            v += gsl_ran_gaussian(rng, noise);
+        if (quantise)
+            v = nearbyint(v);
+        img->data[i] = (float)v;
+    }
+}
+
+static void check_level(const char *what, double bg_share, double black, double noise, int quantise, double tol,
+                        gsl_rng *rng)
+{
+    sc_image img;
+    sc_error err;
+    if (sc_image_alloc(&img, W, H, &err)) {
+        CHECK(0, "%s: alloc: %s", what, err.message);
+        return;
+    }
+    make(&img, bg_share, black, noise, quantise, rng);
+    double level = NAN, sigma = NAN;
+    CHECK(sci_image_background(&img, &level, &sigma, &err) == SC_OK, "%s: %s", what, err.message);
+    /* tolerance: the pixels of light within the clip of the mean (a few sigma of ~600 DN
+     * spread) move it by well under tol; the bug this guards let in ~300 DN of it */
+    CHECK_NEAR(level, black, tol, what);
+    fprintf(stderr, "  %s: level %.4f (put in %.1f), sigma %.3g\n", what, level, black, sigma);
+    sc_image_free(&img);
+}
+
+int main(void)
+{
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, 5);
+    /* the median on the light (background 34-45 % of the pixels) */
+    check_level("noise-free, 34 % background at 0", 0.34, 0.0, 0.0, 0, 0.01, rng);
+    check_level("noise-free, 45 % background at 20 DN", 0.45, BLACK, 0.0, 0, 0.01, rng);
+    check_level("noise 1 DN, 40 % background", 0.40, BLACK, 1.0, 0, 0.1, rng);
+    check_level("noise 1 DN, quantised, 40 % background", 0.40, BLACK, 1.0, 1, 0.15, rng);
+    /* the median on the background: unchanged */
+    check_level("noise 1 DN, 80 % background", 0.80, BLACK, 1.0, 0, 0.05, rng);
+    check_level("noise 2.5 DN, quantised, 95 % background", 0.95, BLACK, 2.5, 1, 0.1, rng);
+    gsl_rng_free(rng);
+    return test_report("test_image_background");
+}
