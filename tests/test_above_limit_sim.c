@@ -15,6 +15,7 @@
 
 #include "testutil.h"
 #include "paper_rig.h"
+#include "sim_scene_setup.h"
 
 static void check_case(double f_hz, sc_method m, unsigned long seed)
 {
@@ -62,26 +63,8 @@ static void check_case(double f_hz, sc_method m, unsigned long seed)
 
 int main(void)
 {
-    const char *top = getenv("top_srcdir");
-    char path[4096];
-    snprintf(path, sizeof path, "%s/fixtures/scenes/paper-white-sine.json", top && *top ? top : ".");
-    sc_error err;
-    if (sc_scene_load(path, &scene, NULL, &err)) {
-        CHECK(0, "%s", err.message);
+    if (!sim_scene_calibrated("fixtures/scenes/paper-white-sine.json", &scene, &cal, &src_x, &src_y))
         return test_report("test_above_limit_sim");
-    }
-    sc_simulate_options so;
-    sc_simulate_options_init(&so);
-    so.seed = 1212;
-    sc_image calimg;
-    if (sc_simulate_calibration(&scene, &so, &calimg, NULL, &err) ||
-        sc_calibrate(&calimg, NULL, "calibration", NULL, &cal, &err)) {
-        CHECK(0, "calibration: %s", err.message);
-        sc_scene_free(&scene);
-        return test_report("test_above_limit_sim");
-    }
-    sc_image_free(&calimg);
-    sc_path_position(&scene.sources[0].path, 0, &src_x, &src_y);
     static const double freqs[] = {0, 96e3, 190e3, 600e3, 850e3, 1e6};
     static const sc_method methods[] = {SC_METHOD_TV, SC_METHOD_DIRECT};
     for (size_t s = 0; s < 2; s++)

@@ -26,6 +26,7 @@
 #include <stdlib.h>
 
 #include "testutil.h"
+#include "sim_scene_setup.h"
 
 static sc_scene scene;
 static sc_calibration cal, cal_clean;
@@ -187,25 +188,13 @@ static void check_method(sc_method m)
 
 int main(void)
 {
-    const char *top = getenv("top_srcdir");
-    char path[4096];
-    snprintf(path, sizeof path, "%s/fixtures/scenes/paper-white-sine.json", top && *top ? top : ".");
-    sc_error err;
-    if (sc_scene_load(path, &scene, NULL, &err) || sc_simulate_resolve_brightness(&scene, &err)) {
-        CHECK(0, "%s", err.message);
+    if (!sim_scene_calibrated("fixtures/scenes/paper-white-sine.json", &scene, &cal, &src_x, &src_y))
         return test_report("test_levels_sim");
-    }
     sc_simulate_options so;
     sc_simulate_options_init(&so);
-    so.seed = 1212;
+    so.seed = SIM_SCENE_CALIBRATION_SEED;
     sc_image calimg;
-    if (sc_simulate_calibration(&scene, &so, &calimg, NULL, &err) ||
-        sc_calibrate(&calimg, NULL, "calibration", NULL, &cal, &err)) {
-        CHECK(0, "calibration: %s", err.message);
-        sc_scene_free(&scene);
-        return test_report("test_levels_sim");
-    }
-    sc_image_free(&calimg);
+    sc_error err;
     /* the same seed without the sensor's noise (saturation and quantisation kept) */
     unsigned effects = scene.sensor.effects;
     scene.sensor.effects &= SC_EFFECT_SATURATION | SC_EFFECT_QUANTISATION;
@@ -218,7 +207,6 @@ int main(void)
         return test_report("test_levels_sim");
     }
     sc_image_free(&calimg);
-    sc_path_position(&scene.sources[0].path, 0, &src_x, &src_y);
     check_method(SC_METHOD_TV);
     check_method(SC_METHOD_WIENER);
     check_method(SC_METHOD_DIRECT);

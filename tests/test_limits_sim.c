@@ -14,6 +14,7 @@
 #include <stdlib.h>
 
 #include "testutil.h"
+#include "sim_scene_setup.h"
 
 /* test_limits_faintcal.c runs the same checks on another scene */
 #ifndef LIMITS_SCENE
@@ -141,26 +142,8 @@ static void check_method(sc_method m)
 
 int main(void)
 {
-    const char *top = getenv("top_srcdir");
-    char path[4096];
-    snprintf(path, sizeof path, "%s/%s", top && *top ? top : ".", LIMITS_SCENE);
-    sc_error err;
-    if (sc_scene_load(path, &scene, NULL, &err) || sc_simulate_resolve_brightness(&scene, &err)) {
-        CHECK(0, "%s", err.message);
+    if (!sim_scene_calibrated(LIMITS_SCENE, &scene, &cal, &src_x, &src_y))
         return test_report(LIMITS_TEST);
-    }
-    sc_simulate_options so;
-    sc_simulate_options_init(&so);
-    so.seed = 1212;
-    sc_image calimg;
-    if (sc_simulate_calibration(&scene, &so, &calimg, NULL, &err) ||
-        sc_calibrate(&calimg, NULL, "calibration", NULL, &cal, &err)) {
-        CHECK(0, "calibration: %s", err.message);
-        sc_scene_free(&scene);
-        return test_report(LIMITS_TEST);
-    }
-    sc_image_free(&calimg);
-    sc_path_position(&scene.sources[0].path, 0, &src_x, &src_y);
     check_method(SC_METHOD_TV);
     check_method(SC_METHOD_WIENER);
     sc_calibration_free(&cal);
