@@ -760,7 +760,16 @@ static void frame_start_apply(const polar_grid *g, const sc_rotation *rot, const
         return;
     double P = g->P, s0 = o->frame_start_deg;
     double lo_frame = rot->direction == SC_CCW ? s0 : s0 - (double)g->nwin * g->dphi;
-    *lo_deg += fmod(fmod(lo_frame - *lo_deg, P) + 1.5 * P, P) - 0.5 * P;
+    /* The frame's angle is known only modulo the period, but the window's edge labels the
+     * lobes: lobe q's band starts at its calibrated direction plus lo, so lo is kept in the
+     * period window_edge gives, [-dphi / 2, P - dphi / 2), as a source read on its own arc
+     * would have it. Moving the own edge to the nearest equivalent of the frame's instead
+     * put it a period out when the own edge was off: in multi-red-near-green the blue
+     * lamp's own edge sat at 54.0 deg, the frame's at 6.3, lo became 96.3, every lobe's
+     * light was read with the next lobe's kernel (radii 294 vs 286 px) and the other
+     * lights' masks (flagged on the rows used) missed green's: FI 0.378 for 0.5. */
+    double half = 0.5 * g->dphi;
+    *lo_deg = lo_frame - P * floor((lo_frame + half) / P);
     /* the frame's sources had clear arcs: this source's own ambiguity no longer matters */
     info->start_ambiguous = 0;
     memset(&info->start_search, 0, sizeof info->start_search);
