@@ -8,6 +8,7 @@
 #include <spincam/analyser.h>
 
 #include "internal/analyser_internal.h"
+#include "internal/other_light.h"
 
 /* A source farther than this from every calibrated lamp is a lamp the calibration did not
  * hold (sc_source_options' default re-centroiding radius). */
@@ -72,6 +73,48 @@ static sc_status choose_sources(const sc_analyser *an, const sc_image *frame, co
     return st;
 }
 
+/* The sources given by hand (pts, count) and the others the frame shows: the light a given
+ * source's recovery masks and the arcs the frame's start angle is agreed on are the
+ * frame's, not only the ones chosen for analysis. With --source 1250,330 alone in
+ * multi-red-near-green nothing was masked and the green lamp's saturated DC spot on the
+ * blue lamp's lobe ray counted as 37 clipped lobe pixels (levels refused), where the
+ * frame's run read the same lamp. A frame whose sources cannot be found keeps pts alone
+ * (*all NULL). */
+static sc_status frame_sources_with(const sc_analyser *an, const sc_image *frame, const sc_point *pts,
+                                    size_t count, sc_point **all, size_t *n_all, sc_error *err)
+{
+    *all = NULL;
+    *n_all = count;
+    sc_source_options so;
+    sc_source_options_init(&so);
+    so.frame_only = an->opts.find_sources;
+    sc_point *found = NULL;
+    size_t nf = 0;
+    sc_error ignored;
+    if (sc_sources_select(frame, an->cal, &so, &found, &nf, NULL, &ignored) || !nf) {
+        free(found);
+        return SC_OK;
+    }
+    sc_point *u = malloc((count + nf) * sizeof *u);
+    if (!u) {
+        free(found);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    }
+    memcpy(u, pts, count * sizeof *u);
+    size_t n = count;
+    for (size_t k = 0; k < nf; k++) {
+        int given = 0;
+        for (size_t i = 0; i < count && !given; i++)
+            given = sci_is_self(an->cal, pts[i].x, pts[i].y, found[k].x, found[k].y);
+        if (!given)
+            u[n++] = found[k];
+    }
+    free(found);
+    *all = u;
+    *n_all = n;
+    return SC_OK;
+}
+
 /* A lamp the calibration did not hold may be of another colour: its kernel is stretched
  * to the lobe radius the frame shows (before any consistency check of that radius), or,
  * when that cannot be measured, the source is refused. *scale is 1 when the calibration
@@ -112,14 +155,15 @@ static sc_status kernel_for_colour(const sc_image *frame, const sc_calibration *
 /* Recovers and analyses source i of pts; a failure of that source alone is *why
  * (returned as SC_OK with *failed set), anything else an error. */
 static sc_status analyse_source(sc_analyser *an, analyser_slot *slot, const sc_image *frame,
-                                const char *name, const sc_point *pts, size_t count, size_t i, double clip,
+                                const char *name, const sc_point *pts, size_t i, const sc_point *all,
+                                size_t n_all, double clip,
                                 const double *frame_start, sc_flicker_report *report, int *failed,
                                 sc_error *why)
 {
     const sc_calibration *cal = an->cal;
     sc_recover_options ro = an->recover;
-    ro.others = pts;
-    ro.n_others = count;
+    ro.others = all;
+    ro.n_others = n_all;
     if (frame_start) {
         ro.frame_start_given = 1;
         ro.frame_start_deg = *frame_start;
@@ -148,7 +192,7 @@ static sc_status analyse_source(sc_analyser *an, analyser_slot *slot, const sc_i
         return SC_OK;
     }
     sc_flicker_options fo = an->flicker;
-    fo.saturated_pixels = analyser_saturated_lobe_pixels(frame, clip, cal, sig.x, sig.y, pts, count);
+    fo.saturated_pixels = analyser_saturated_lobe_pixels(frame, clip, cal, sig.x, sig.y, all, n_all);
     sc_status st = sc_flicker_analyze(slot->ctx, &sig, sc_method_name(ro.method), &fo, report, why);
     sc_signal_free(&sig);
     if (!st) {
@@ -223,12 +267,15 @@ static void frame_start_angle(sc_analyser *an, const sc_image *frame, const char
     free(w);
 }
 
+/* pts (count) are analysed; all (n_all) are the frame's sources, whose light is masked and
+ * whose arcs give the frame's start angle, whichever of them are analysed. */
 static sc_status run_sources(sc_analyser *an, analyser_slot *slot, const sc_image *frame, const char *name,
-                             const sc_point *pts, size_t count, sc_frame_reports *fr, sc_error *err)
+                             const sc_point *pts, size_t count, const sc_point *all, size_t n_all,
+                             sc_frame_reports *fr, sc_error *err)
 {
     double start = 0;
     int have_start = 0;
-    frame_start_angle(an, frame, name, pts, count, &start, &have_start);
+    frame_start_angle(an, frame, name, all, n_all, &start, &have_start);
     fr->reports = count ? calloc(count, sizeof *fr->reports) : NULL;
     fr->source = count ? calloc(count, sizeof *fr->source) : NULL;
     if (count && (!fr->reports || !fr->source))
@@ -237,7 +284,7 @@ static sc_status run_sources(sc_analyser *an, analyser_slot *slot, const sc_imag
     for (size_t i = 0; i < count; i++) {
         sc_error why;
         int failed;
-        sc_status st = analyse_source(an, slot, frame, name, pts, count, i, clip, have_start ? &start : NULL,
+        sc_status st = analyse_source(an, slot, frame, name, pts, i, all, n_all, clip, have_start ? &start : NULL,
                                       &fr->reports[fr->count], &failed, &why);
         if (st)
             return st;
@@ -269,8 +316,16 @@ sc_status sc_analyser_run(sc_analyser *an, const sc_image *frame, const char *na
         free(found);
         return st;
     }
-    st = run_sources(an, slot, frame, name, found ? found : an->sources, count, out, err);
+    const sc_point *pts = found ? found : an->sources;
+    sc_point *all = NULL;
+    size_t n_all = count;
+    if (!found && (st = frame_sources_with(an, frame, pts, count, &all, &n_all, err))) {
+        analyser_slot_give(an, slot);
+        return st;
+    }
+    st = run_sources(an, slot, frame, name, pts, count, all ? all : pts, n_all, out, err);
     analyser_slot_give(an, slot);
+    free(all);
     free(found);
     if (!st && an->opts.reference_given && out->count)
         st = apply_reference(an, name, out, err);
