@@ -193,22 +193,33 @@ static double fit_rss(double f, void *param)
  * RSS of high orders has side minima about 1/(K T) apart), Brent polishes it. */
 static double fit_minimise(harmonic_fit *w, double f0, double half)
 {
-    enum { GRID = 17 };
-    double lo = f0 - half, hi = f0 + half;
-    double floor_f = 0.5 * w->fs / (double)w->n;
-    if (lo < floor_f)
-        lo = floor_f;
-    if (hi > 0.5 * w->fs / (double)w->order)
-        hi = 0.5 * w->fs / (double)w->order;
-    if (!(hi > lo))
-        return f0;
+    enum { GRID = 17, MOVES = 4 };
+    double floor_f = 0.5 * w->fs / (double)w->n, ceil_f = 0.5 * w->fs / (double)w->order;
     double fg[GRID], rg[GRID];
     size_t best = 0;
-    for (size_t i = 0; i < GRID; i++) {
-        fg[i] = lo + (hi - lo) * (double)i / (GRID - 1);
-        rg[i] = fit_rss(fg[i], w);
-        if (rg[i] < rg[best])
-            best = i;
+    /* A grid whose least RSS is at its edge has not bracketed the minimum: it is moved to
+     * centre on that edge (the coarse peak of a capture of a few periods can sit more than
+     * the half-width off: multi-red-near-green seed 5, 3.5 periods of 4 kHz, stopped at the
+     * edge 3592.2 Hz, fs / 34, where the RSS falls to 1.86e9 at 4000 from 6.1e9). */
+    for (int move = 0; move <= MOVES; move++) {
+        double lo = f0 - half, hi = f0 + half;
+        if (lo < floor_f)
+            lo = floor_f;
+        if (hi > ceil_f)
+            hi = ceil_f;
+        if (!(hi > lo))
+            return f0;
+        best = 0;
+        for (size_t i = 0; i < GRID; i++) {
+            fg[i] = lo + (hi - lo) * (double)i / (GRID - 1);
+            rg[i] = fit_rss(fg[i], w);
+            if (rg[i] < rg[best])
+                best = i;
+        }
+        int at_bound = (best == 0 && lo <= floor_f) || (best == GRID - 1 && hi >= ceil_f);
+        if ((best != 0 && best != GRID - 1) || at_bound)
+            break;
+        f0 = fg[best];
     }
     if (best == 0 || best == GRID - 1)
         return fg[best];
