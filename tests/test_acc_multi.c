@@ -15,7 +15,11 @@
  *       LED's DC spot: the frame check must leave the red's light out of the lit arc (it
  *       called the green's lobes stationary), and, the grating stopped (the calibration
  *       image as the frame), still refuse both as stationary (as (a)'s four); the frame-only
- *       search must find the red, its clipped DC spot on the green's arcs.
+ *       search must find the red, its clipped DC spot on the green's arcs;
+ *   (g) (a) with the red LED at (440, 390): its arcs on the others' over the whole sweep
+ *       (refused, which is allowed), its (1, 1) and (2, 0) orders across the blue's ring
+ *       (masked: the blue keeps about a third of its sweep), recovered with the frame's
+ *       start angle as the analyser gives it (the blue's own arc is 42 deg off).
  * Each: the calibration holds exactly the scene's LEDs; the sources chosen for the frame
  * (the calibration's, and --find-sources' frame-only search) are every LED within 1 px
  * and nothing else; the recovery of every LED, with the samples on the other LEDs' light
@@ -28,6 +32,8 @@
  * calibration is its spectrum's peak within 15 nm. */
 #include "testutil.h"
 #include "acc1d.h"
+
+#include <stdint.h>
 
 #define WAVELENGTH_TOL_NM 15.0
 
@@ -78,8 +84,53 @@ static int check_lost_clause(const acc_facts *f, size_t led, const char *note, c
     return 1;
 }
 
+/* LED i refused because its arcs lie on the others' light over most of the sweep (an
+ * honest answer where they do): 1, the refusal checked; 0 when it is recovered. */
+static int refused_for_crossing(acc_run *run, size_t i, const sc_recover_options *o)
+{
+    const acc_facts *f = acc_sim_facts(run);
+    acc_truth t;
+    acc_sim_truth(run, i, &t);
+    sc_signal sig;
+    sc_error err = {0};
+    sc_status st = sc_recover_signal(acc_sim_frame(run), acc_sim_calibration(run), t.x, t.y, &f->user_rotation, o,
+                                     &sig, &err);
+    if (st == SC_OK) {
+        sc_signal_free(&sig);
+        return 0;
+    }
+    CHECK(strstr(err.message, "lie on other sources' DC spots or arcs") != NULL,
+          "%s: LED %zu refused, not for its crossing arcs: %s", f->name, i, err.message);
+    if (acc_verbose())
+        printf("%s: LED %zu refused: %s\n", f->name, i, err.message);
+    return 1;
+}
+
+/* The start angle the frame's sources agree on, given to every recovery as the analyser
+ * (and so the CLI) does: scene (g)'s red and blue read their own arcs 45 and 42 deg off. */
+static void frame_start(acc_run *run, const sc_point *pts, size_t n, sc_recover_options *o)
+{
+    const acc_facts *f = acc_sim_facts(run);
+    const sc_calibration *cal = acc_sim_calibration(run);
+    double a[16] = {0}, w[16] = {0}, start = 0;
+    size_t m = n < 16 ? n : 16;
+    for (size_t i = 0; i < m; i++) {
+        sc_error why = {0};
+        if (sc_estimate_start_angle(acc_sim_frame(run), cal, pts[i].x, pts[i].y, &f->user_rotation, o, &a[i], &w[i],
+                                    &why))
+            w[i] = 0;
+    }
+    double period = sc_calibration_for(cal, pts[0].x, pts[0].y)->period_deg;
+    int rc = sc_start_angle_combine(a, w, m, period, SC_START_ANGLE_AGREE_DEG, &start);
+    CHECK(rc == 0, "%s: the sources agree on no start angle", f->name);
+    if (rc == 0) {
+        o->frame_start_given = 1;
+        o->frame_start_deg = start;
+    }
+}
+
 static void multi(const char *path, unsigned long seed, int expect_crossing, int expect_lost,
-                  int check_stationary, int frame_only, const char *const labels[])
+                  int check_stationary, int frame_only, size_t refusable, const char *const labels[])
 {
     acc_run *run = acc_prepare(path, seed);
     if (!run)
@@ -113,9 +164,13 @@ static void multi(const char *path, unsigned long seed, int expect_crossing, int
     sc_recover_options_init(&o);
     o.others = pts;
     o.n_others = n;
+    if (refusable != SIZE_MAX)
+        frame_start(run, pts, n, &o);
     int lost_clauses = 0;
     for (size_t i = 0; i < f->source_count; i++) {
         acc_result res;
+        if (i == refusable && refused_for_crossing(run, i, &o))
+            continue;
         acc_recover(run, i, &o, &res);
         int pass = 1, crossed = 0, whole = 0;
         for (size_t k = 0; res.recovered && k < res.signal.notes.count; k++) {
@@ -190,16 +245,20 @@ int main(void)
     static const char *const deg30[] = {"(c) 60 px at 30 deg: green, 4 kHz sine 50 %",
                                         "(c) 60 px at 30 deg: green, 2.5 kHz square 30 %"};
     static const char *const lost[] = {"(e) white, 2 kHz sine 30 %", "(e) red in white's band, 5 kHz square 30 %"};
+    static const char *const near_green[] = {"(g) blue, 4 kHz square 50 %", "(g) green on blue's ray, 3 kHz sine 50 %",
+                                             "(g) red at (440, 390), 5 kHz square 30 %",
+                                             "(g) white phosphor, 6 kHz sine 30 %"};
     static const char *const corner_dc[] = {"(f) green near a corner, its one lobe over red's DC spot, 3 kHz sine 50 %",
                                             "(f) red, 5 kHz sine 40 %"};
-    multi("tests/scenes/multi-rgbw.json", 5, 1, -1, 1, 1, rgbw);
-    multi("tests/scenes/multi-corner-white.json", 5, 0, 0, 0, 1, corner);
-    multi("tests/scenes/multi-bright-white.json", 7, 0, 0, 0, 1, bright);
-    multi("tests/scenes/multi-same-colour.json", 5, 1, 0, 0, 1, same);
-    multi("tests/scenes/multi-same-colour-diag.json", 5, 1, 0, 0, 1, diag);
-    multi("tests/scenes/multi-same-colour-30deg.json", 5, 1, 0, 0, 1, deg30);
-    multi("tests/scenes/multi-satdc.json", 5, 0, 0, 0, 1, satdc);
-    multi("tests/scenes/multi-lost-sweep.json", 5, 1, 1, 0, 1, lost);
-    multi("tests/scenes/multi-corner-dc.json", 5, 1, 0, 1, 1, corner_dc);
+    multi("tests/scenes/multi-rgbw.json", 5, 1, -1, 1, 1, SIZE_MAX, rgbw);
+    multi("tests/scenes/multi-corner-white.json", 5, 0, 0, 0, 1, SIZE_MAX, corner);
+    multi("tests/scenes/multi-bright-white.json", 7, 0, 0, 0, 1, SIZE_MAX, bright);
+    multi("tests/scenes/multi-same-colour.json", 5, 1, 0, 0, 1, SIZE_MAX, same);
+    multi("tests/scenes/multi-same-colour-diag.json", 5, 1, 0, 0, 1, SIZE_MAX, diag);
+    multi("tests/scenes/multi-same-colour-30deg.json", 5, 1, 0, 0, 1, SIZE_MAX, deg30);
+    multi("tests/scenes/multi-satdc.json", 5, 0, 0, 0, 1, SIZE_MAX, satdc);
+    multi("tests/scenes/multi-lost-sweep.json", 5, 1, 1, 0, 1, SIZE_MAX, lost);
+    multi("tests/scenes/multi-corner-dc.json", 5, 1, 0, 1, 1, SIZE_MAX, corner_dc);
+    multi("tests/scenes/multi-red-near-green.json", 5, 1, 0, 0, 1, 2, near_green);
     return test_report("test_acc_multi");
 }
