@@ -38,6 +38,31 @@ static void cut_list(const sc_flicker_report *r, char *buf, size_t size)
                                  c->alternative_deg[i]);
 }
 
+/* "the fundamental differs by ..., percent flicker by ..." over the quantities some cut
+ * measured (a report never prints NaN: one no cut gave is left out). */
+static void spread_text(const spread *s, double f, char *buf, size_t size)
+{
+    static const char *const what[4] = {"the fundamental", "percent flicker", "flicker index", "SVM"};
+    size_t used = 0;
+    buf[0] = 0;
+    for (int k = 0; k < 4 && used < size; k++) {
+        double d = spread_of(s, k);
+        if (!isfinite(d))
+            continue;
+        const char *sep = used ? ", " : "";
+        if (k == 0 && isfinite(f) && f > 0)
+            used += (size_t)snprintf(buf + used, size - used, "%s%s differs by %.3g Hz (%.2g %%)", sep, what[k], d,
+                                     100.0 * d / f);
+        else if (k == 0)
+            used += (size_t)snprintf(buf + used, size - used, "%s%s differs by %.3g Hz", sep, what[k], d);
+        else
+            used += (size_t)snprintf(buf + used, size - used, "%s%s%s %.4g%s", sep, what[k],
+                                     used ? " by" : " differs by", d, k == 1 ? " points" : "");
+    }
+    if (!used)
+        snprintf(buf, size, "no cut gave a fundamental or a level to compare");
+}
+
 void sci_analyser_start_spread(const sci_start_spread_in *in, sc_flicker_report *report)
 {
     sc_start_cuts *c = &report->start_search;
@@ -73,15 +98,12 @@ void sci_analyser_start_spread(const sci_start_spread_in *in, sc_flicker_report 
     c->spread_percent_flicker = spread_of(&s, 1);
     c->spread_flicker_index = spread_of(&s, 2);
     c->spread_svm = spread_of(&s, 3);
-    char cuts[160];
+    char cuts[160], diff[256];
     cut_list(report, cuts, sizeof cuts);
-    double f = report->fundamental.frequency_hz;
+    spread_text(&s, report->fundamental.frequency_hz, diff, sizeof diff);
     sc_notes_add(&report->notes,
                  "the start angle could not be found: the cuts starting at %s deg leave records as "
-                 "periodic as each other; across the %zu analysed the fundamental differs by %.3g Hz (%.2g %%), "
-                 "percent flicker by %.2f points, flicker index by %.4f and SVM by %.3f: the frequency and levels "
-                 "may be off by that much; give --start-angle",
-                 cuts, measured, c->spread_fundamental_hz,
-                 isfinite(f) && f > 0 ? 100.0 * c->spread_fundamental_hz / f : NAN, c->spread_percent_flicker,
-                 c->spread_flicker_index, c->spread_svm);
+                 "periodic as each other; across the %zu analysed %s: the frequency and levels may be off by "
+                 "that much; give --start-angle",
+                 cuts, measured, diff);
 }
