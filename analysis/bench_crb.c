@@ -13,7 +13,8 @@
  * assumes; tv's samples are denoised and correlated, so their own residual would
  * understate the noise the estimate actually carries.
  * Usage: bench_crb SCENE.json TRIALS OUT.md (BENCH_CRB_CLEAN_CALIBRATION=1: a noise-free
- * calibration image) */
+ * calibration image; BENCH_CRB_SCALES=0.1,0.01: only those brightnesses of the four, with
+ * the seeds the full run gives them, so a row can be re-run with more trials) */
 #include <spincam/flicker.h>
 #include <spincam/simulate.h>
 #include <spincam/solve1d.h>
@@ -105,6 +106,21 @@ static double true_crb(const sc_sensor *sn, const double *mu, double *const d[NP
     return out;
 }
 
+/* Whether the comma-separated list names the scale (to 0.1 %). */
+static int scale_listed(const char *list, double scale)
+{
+    for (const char *p = list; *p;) {
+        char *end;
+        double v = strtod(p, &end);
+        if (end == p)
+            return 0;
+        if (fabs(v - scale) <= 1e-3 * scale)
+            return 1;
+        p = *end == ',' ? end + 1 : end;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     if (argc != 4) {
@@ -125,6 +141,7 @@ int main(int argc, char **argv)
     const double f_true = scene.sources[0].waveform.freq_hz;
     const double base = scene.sources[0].photons;
     const double scales[] = {1.0, 0.1, 0.01, 0.003};
+    const char *only = getenv("BENCH_CRB_SCALES");
     double *mu = NULL, *dmu[NP] = {NULL};
     size_t npix = 0;
     if (frame_derivatives(&scene, &mu, dmu, &npix)) {
@@ -139,6 +156,8 @@ int main(int argc, char **argv)
     fprintf(md, "| brightness | peak lobe e- | trials | SNR (dB) | N | true CRB (Hz) | samples' bound (Hz) | wiener RMSE (Hz) | wiener / CRB | tv RMSE (Hz) | tv / CRB | tv bias (Hz) |\n");
     fprintf(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (size_t si = 0; si < sizeof scales / sizeof scales[0]; si++) {
+        if (only && !scale_listed(only, scales[si]))
+            continue;
         scene.sources[0].photons = base * scales[si];
         double se = 0, se_tv = 0, sb = 0, crb2 = 0, snr_db = 0;
         size_t ok = 0, N = 0;

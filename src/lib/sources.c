@@ -169,6 +169,136 @@ static sc_status frame_star(const sc_image *frame, double bg, double cx, double 
     return SC_OK;
 }
 
+/* A candidate must rise this far over the background's noise to be tested at all. */
+#define CANDIDATE_SIGMAS 30.0
+/* A DC spot's half radius: compact, or a wider plateau when clipped. */
+#define SPOT_MAX_HALF_RADIUS 20.0
+#define CLIPPED_SPOT_MAX_HALF_RADIUS 60.0
+/* Longer than wide by more than this: a streak, not a spot. */
+#define SPOT_MAX_ELONGATION 2.0
+/* An arc fragment's light carries on around it: a spot's ring holds under this share of it. */
+#define SPOT_RING_MAX_SHARE 0.5
+/* Arcs a DC spot can have: lit over the noise by this many sigmas (a mean of ~180 minima
+ * of 4), dimmer than the spot (a clipped spot's true peak is unknown: a bright white
+ * LED's swept arcs reach 62 % of the clipped level), and alike in every quarter. */
+#define STAR_MIN_SIGMAS 2.0
+#define STAR_MAX_SHARE 0.5
+#define STAR_MAX_SHARE_CLIPPED 0.98
+#define STAR_MIN_QUALITY 0.5
+/* On another source's arcs, a DC spot outshines them by this factor. */
+#define SPOT_OVER_ARCS 3.0
+
+/* What the frame-only search works with: the background, its noise, the candidates'
+ * threshold and the radii arcs of any colour can sit at. */
+typedef struct {
+    const sc_image *frame;
+    const sc_calibration *cal;
+    double bg, floor_sigma, r_lo, r_hi;
+    float maxv;
+} find_ctx;
+
+typedef enum { CAND_SOURCE, CAND_ON_ARCS, CAND_AT_EDGE, CAND_STREAK, CAND_STARLESS } cand_verdict;
+
+static sc_status find_ctx_init(const sc_image *frame, const sc_calibration *cal, find_ctx *c, sc_error *err)
+{
+    double sigma;
+    sc_status st = sc_calibration_check_frame_size(cal, frame, err);
+    if (!st)
+        st = sci_image_background(frame, &c->bg, &sigma, err);
+    if (st)
+        return st;
+    c->frame = frame;
+    c->cal = cal;
+    size_t n = frame->width * frame->height;
+    c->maxv = -INFINITY;
+    for (size_t i = 0; i < n; i++)
+        if (frame->data[i] > c->maxv)
+            c->maxv = frame->data[i];
+    c->floor_sigma = fmax(sigma, 1e-6 * fabs(c->maxv - c->bg) + 1e-30);
+    /* Arcs of a colour the calibration lacks sit at its radii scaled by the wavelength
+     * ratio: visible light spans under a factor 2. */
+    c->r_lo = INFINITY;
+    c->r_hi = 0;
+    for (size_t s = 0; s < cal->count; s++) {
+        c->r_lo = fmin(c->r_lo, cal->psfs[s].r_min_px);
+        c->r_hi = fmax(c->r_hi, cal->psfs[s].r_max_px);
+    }
+    c->r_lo = fmax(8.0, 0.5 * c->r_lo);
+    c->r_hi = 2.0 * c->r_hi;
+    return SC_OK;
+}
+
+/* Marks the disc of radius rr about (px, py) as handled. */
+static void mark_seen(unsigned char *seen, size_t w, size_t h, size_t px, size_t py, double rr)
+{
+    for (long yy = (long)floor((double)py - rr); yy <= (long)ceil((double)py + rr); yy++)
+        for (long xx = (long)floor((double)px - rr); xx <= (long)ceil((double)px + rr); xx++)
+            if (xx >= 0 && yy >= 0 && xx < (long)w && yy < (long)h &&
+                (xx - (long)px) * (xx - (long)px) + (yy - (long)py) * (yy - (long)py) <= rr * rr)
+                seen[(size_t)yy * w + (size_t)xx] = 1;
+}
+
+/* The spot's own shape: compact, whole on the image, round, standing alone. */
+static int spot_shape(const find_ctx *c, size_t px, size_t py, double cx, double cy, double hr, int clipped,
+                      double peak, cand_verdict *why)
+{
+    const sc_image *f = c->frame;
+    if (hr > (clipped ? CLIPPED_SPOT_MAX_HALF_RADIUS : SPOT_MAX_HALF_RADIUS)) {
+        *why = CAND_STREAK;
+        return 0;
+    }
+    /* Cut by the image edge: no centre to trust, and most often a streak leaving it. */
+    double edge = fmin(fmin(cx, cy), fmin((double)f->width - 1 - cx, (double)f->height - 1 - cy));
+    if (edge < hr + 3.0) {
+        *why = CAND_AT_EDGE;
+        return 0;
+    }
+    if (elongation(f, px, py, c->bg, (long)ceil(2.0 * hr + 3.0)) > SPOT_MAX_ELONGATION) {
+        *why = CAND_STREAK;
+        return 0;
+    }
+    if (annulus_max(f, c->bg, cx, cy, 2.0 * hr + 4.0, 2.0 * hr + 8.0) > SPOT_RING_MAX_SHARE * peak) {
+        *why = CAND_ON_ARCS;
+        return 0;
+    }
+    return 1;
+}
+
+/* The candidate's star of arcs and its place on the sources found so far: *why says
+ * whether it is a source. */
+static sc_status spot_star(const find_ctx *c, const sc_point *pts, size_t found, double cx, double cy, double rr,
+                           int clipped, double peak, cand_verdict *why, sc_error *err)
+{
+    /* Light on the lobe bands of a source already found is its arcs, unless it is a
+     * spot far brighter than they are there. */
+    int lobe = 0;
+    double arc = 0;
+    for (size_t s2 = 0; s2 < found; s2++) {
+        const sc_psf *psf = sc_calibration_for(c->cal, pts[s2].x, pts[s2].y);
+        if (in_lobe_bands(psf, cx - pts[s2].x, cy - pts[s2].y)) {
+            lobe = 1;
+            arc = fmax(arc, arc_level(c->frame, c->bg, pts[s2].x, pts[s2].y, cx, cy, rr));
+        }
+    }
+    double level, radius, quality;
+    sc_status st = frame_star(c->frame, c->bg, cx, cy, c->r_lo, c->r_hi, &level, &radius, &quality, err);
+    if (st)
+        return st;
+    /* Only arcs clipped as well say a clipped spot is no DC spot (the spot then rejected
+     * and an arc fragment near the image edge taken for the source). */
+    int star = level > STAR_MIN_SIGMAS * c->floor_sigma &&
+               level < (clipped ? STAR_MAX_SHARE_CLIPPED : STAR_MAX_SHARE) * peak &&
+               (quality < 0 || quality > STAR_MIN_QUALITY);
+    /* On another source's arcs: a DC spot there outshines them (steady light in a few
+     * pixels), a fragment of them is as bright as they are. With a clipped spot, only arcs
+     * clipped as well say it is theirs (scene (f) of test_acc_multi: a red LED's clipped
+     * DC spot, 4074 DN, on a green LED's arcs, 2294 DN at their brightest there, was taken
+     * for a fragment of them). */
+    int outshines = clipped ? arc < STAR_MAX_SHARE_CLIPPED * peak : peak > SPOT_OVER_ARCS * arc;
+    *why = lobe && !(star && outshines) ? CAND_ON_ARCS : (star ? CAND_SOURCE : CAND_STARLESS);
+    return SC_OK;
+}
+
 static sc_status sources_find_noted(const sc_image *frame, const sc_calibration *cal, sc_point **points,
                                  size_t *count, sc_notes *notes, sc_error *err)
 {
@@ -176,132 +306,60 @@ static sc_status sources_find_noted(const sc_image *frame, const sc_calibration 
     *count = 0;
     if (!cal || cal->count == 0)
         return sc_error_set(err, SC_ERR_INVALID, "no calibration");
-    double bg, sigma;
-    sc_status st = sc_calibration_check_frame_size(cal, frame, err);
-    if (!st)
-        st = sci_image_background(frame, &bg, &sigma, err);
+    find_ctx c;
+    sc_status st = find_ctx_init(frame, cal, &c, err);
     if (st)
         return st;
-    size_t w = frame->width, h = frame->height, n = w * h;
-    const float *d = frame->data;
-    float maxv = -INFINITY;
-    for (size_t i = 0; i < n; i++)
-        if (d[i] > maxv)
-            maxv = d[i];
-    double floor_sigma = fmax(sigma, 1e-6 * fabs(maxv - bg) + 1e-30);
-    float thr = (float)(bg + 30.0 * floor_sigma);
-    /* Arcs of a colour the calibration lacks sit at its radii scaled by the wavelength
-     * ratio: visible light spans under a factor 2. */
-    double r_lo = INFINITY, r_hi = 0;
-    for (size_t s = 0; s < cal->count; s++) {
-        r_lo = fmin(r_lo, cal->psfs[s].r_min_px);
-        r_hi = fmax(r_hi, cal->psfs[s].r_max_px);
-    }
-    r_lo = fmax(8.0, 0.5 * r_lo);
-    r_hi = 2.0 * r_hi;
+    size_t w = frame->width, h = frame->height;
     sci_peak *pk = NULL;
     size_t np = 0;
-    if ((st = sci_image_local_maxima(frame, thr, &pk, &np, err)))
+    if ((st = sci_image_local_maxima(frame, (float)(c.bg + CANDIDATE_SIGMAS * c.floor_sigma), &pk, &np, err)))
         return st;
     sc_point *pts = calloc(MAX_SOURCES, sizeof *pts);
-    unsigned char *seen = sci_calloc_large(n, 1); /* pixels of spots already handled */
+    unsigned char *seen = sci_calloc_large(w * h, 1); /* pixels of spots already handled */
     if (!pts || !seen) {
         free(pk);
         free(pts);
         free(seen);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
-    size_t found = 0, on_arcs = 0, at_edge = 0, streaks = 0, starless = 0, tests = 0;
-    for (size_t c = 0; c < np && c < MAX_PEAKS && found < MAX_SOURCES; c++) {
-        size_t px = pk[c].i % w, py = pk[c].i / w;
-        if (seen[pk[c].i])
+    size_t found = 0, tally[CAND_STARLESS + 1] = {0}, tests = 0;
+    for (size_t k = 0; k < np && k < MAX_PEAKS && found < MAX_SOURCES; k++) {
+        size_t px = pk[k].i % w, py = pk[k].i / w;
+        if (seen[pk[k].i])
             continue;
         double cx, cy, hr;
-        sci_spot_centroid(frame, px, py, bg, &cx, &cy, &hr);
+        sci_spot_centroid(frame, px, py, c.bg, &cx, &cy, &hr);
         double rr = 3.0 * hr + 6.0;
-        for (long yy = (long)floor((double)py - rr); yy <= (long)ceil((double)py + rr); yy++)
-            for (long xx = (long)floor((double)px - rr); xx <= (long)ceil((double)px + rr); xx++)
-                if (xx >= 0 && yy >= 0 && xx < (long)w && yy < (long)h &&
-                    (xx - (long)px) * (xx - (long)px) + (yy - (long)py) * (yy - (long)py) <= rr * rr)
-                    seen[(size_t)yy * w + (size_t)xx] = 1;
-        /* A DC spot is compact; a clipped one may be a wide plateau. */
-        int clipped = pk[c].v >= maxv;
-        if (hr > (clipped ? 60.0 : 20.0)) {
-            streaks++;
-            continue;
+        mark_seen(seen, w, h, px, py, rr);
+        int clipped = pk[k].v >= c.maxv;
+        double peak = pk[k].v - c.bg;
+        cand_verdict why;
+        if (spot_shape(&c, px, py, cx, cy, hr, clipped, peak, &why)) {
+            if (tests == MAX_STAR_TESTS)
+                break;
+            tests++;
+            if ((st = spot_star(&c, pts, found, cx, cy, rr, clipped, peak, &why, err)))
+                break;
         }
-        /* Cut by the image edge: no centre to trust, and most often a streak leaving it. */
-        double edge = fmin(fmin(cx, cy), fmin((double)w - 1 - cx, (double)h - 1 - cy));
-        if (edge < hr + 3.0) {
-            at_edge++;
-            continue;
-        }
-        if (elongation(frame, px, py, bg, (long)ceil(2.0 * hr + 3.0)) > 2.0) {
-            streaks++;
-            continue;
-        }
-        double peak = pk[c].v - bg;
-        /* An arc fragment's light carries on around it: a DC spot stands alone. */
-        if (annulus_max(frame, bg, cx, cy, 2.0 * hr + 4.0, 2.0 * hr + 8.0) > 0.5 * peak) {
-            on_arcs++;
-            continue;
-        }
-        /* Light on the lobe bands of a source already found is its arcs, unless it is a
-         * spot far brighter than they are there. */
-        int lobe = 0;
-        double arc = 0;
-        for (size_t s2 = 0; s2 < found; s2++) {
-            const sc_psf *psf = sc_calibration_for(cal, pts[s2].x, pts[s2].y);
-            if (in_lobe_bands(psf, cx - pts[s2].x, cy - pts[s2].y)) {
-                lobe = 1;
-                arc = fmax(arc, arc_level(frame, bg, pts[s2].x, pts[s2].y, cx, cy, rr));
-            }
-        }
-        double level, radius, quality;
-        if (tests == MAX_STAR_TESTS)
-            break;
-        tests++;
-        if ((st = frame_star(frame, bg, cx, cy, r_lo, r_hi, &level, &radius, &quality, err))) {
-            free(pk);
-            free(pts);
-            free(seen);
-            return st;
-        }
-        /* its arcs lit over the noise (a mean of ~180 minima of 4), dimmer than it, and
-         * alike in every quarter on the image. A clipped spot's true peak is unknown: a
-         * bright white LED's swept arcs reach 62 % of the clipped level of its DC spot
-         * (which was then rejected and an arc fragment near the image edge taken for the
-         * source), so only arcs clipped as well say it is no DC spot. */
-        int star = level > 2.0 * floor_sigma && level < (clipped ? 0.98 : 0.5) * peak &&
-                   (quality < 0 || quality > 0.5);
-        /* On another source's arcs: a DC spot there outshines them (steady light in a few
-         * pixels), a fragment of them is as bright as they are. A clipped spot's true peak
-         * is unknown: with its star, only arcs clipped as well say it is theirs (scene (f)
-         * of test_acc_multi: a red LED's clipped DC spot, 4074 DN, on a green LED's arcs,
-         * 2294 DN at their brightest there, was taken for a fragment of them). */
-        int outshines = clipped ? arc < 0.98 * peak : peak > 3.0 * arc;
-        if (lobe && !(star && outshines)) {
-            on_arcs++;
-            continue;
-        }
-        if (!star) {
-            starless++;
-            continue;
-        }
-        pts[found].x = cx;
-        pts[found].y = cy;
-        found++;
+        if (why == CAND_SOURCE)
+            pts[found++] = (sc_point){.x = cx, .y = cy};
+        tally[why]++;
     }
     free(pk);
     free(seen);
-    if (notes && (on_arcs || at_edge || streaks || starless))
+    if (st) {
+        free(pts);
+        return st;
+    }
+    if (notes && (tally[CAND_ON_ARCS] || tally[CAND_AT_EDGE] || tally[CAND_STREAK] || tally[CAND_STARLESS]))
         sc_notes_add(notes, "frame-only source search: %zu found; candidates rejected: %zu on the arcs of a "
                      "brighter source, %zu cut by the image edge, %zu streaks, %zu without a star of arcs",
-                     found, on_arcs, at_edge, streaks, starless);
+                     found, tally[CAND_ON_ARCS], tally[CAND_AT_EDGE], tally[CAND_STREAK], tally[CAND_STARLESS]);
     if (found == 0) {
         free(pts);
         return sc_error_set(err, SC_ERR_NODATA, "no point source found (nothing rises 30 sigma above "
-                            "the background %.4g +- %.3g DN with a star of arcs around it)", bg, floor_sigma);
+                            "the background %.4g +- %.3g DN with a star of arcs around it)", c.bg, c.floor_sigma);
     }
     *points = pts;
     *count = found;
