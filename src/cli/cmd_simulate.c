@@ -61,9 +61,19 @@ static void show_progress(void *data, size_t done, size_t total)
     fprintf(stderr, "spincam simulate: rendering %3.0f %% (%zu of %zu time steps)\n", percent, done, total);
 }
 
-int sc_cli_simulate(int argc, char **argv)
+/* What the command line asks for. */
+typedef struct sim_args {
+    const char *scene_path, *out_path, *psf_path, *truth_path;
+    sc_simulate_options opts;
+    int verbose, progress;
+} sim_args;
+
+static const char *cmd = "simulate";
+
+/* Parses the command line into *a; returns EXIT_OK to go on, else the exit status
+ * (*done set for --help and --version). */
+static int parse_args(int argc, char **argv, sim_args *a, int *done)
 {
-    static const char *cmd = "simulate";
     static const struct option longopts[] = {{"output", required_argument, NULL, 'o'},
                                              {"psf-out", required_argument, NULL, 'p'},
                                              {"truth", required_argument, NULL, 't'},
@@ -77,63 +87,65 @@ int sc_cli_simulate(int argc, char **argv)
                                              {"help", no_argument, NULL, 'h'},
                                              {"version", no_argument, NULL, 'V'},
                                              {NULL, 0, NULL, 0}};
-    const char *out_path = NULL, *psf_path = NULL, *truth_path = NULL;
-    sc_simulate_options opts;
-    sc_simulate_options_init(&opts);
-    opts.max_memory_bytes = cli_default_max_memory();
-    int verbose = 0, progress = 0, c;
+    memset(a, 0, sizeof *a);
+    sc_simulate_options_init(&a->opts);
+    a->opts.max_memory_bytes = cli_default_max_memory();
+    *done = 0;
+    int c;
     long v;
     opterr = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, ":o:vhV", longopts, NULL)) != -1) {
         switch (c) {
         case 'o':
-            out_path = optarg;
+            a->out_path = optarg;
             break;
         case 'p':
-            psf_path = optarg;
+            a->psf_path = optarg;
             break;
         case 't':
-            truth_path = optarg;
+            a->truth_path = optarg;
             break;
         case 's':
             if (cli_integer(cmd, "--seed", optarg, 0, 4294967295L, &v))
                 return EXIT_USAGE;
-            opts.seed = (unsigned long)v;
+            a->opts.seed = (unsigned long)v;
             break;
         case 'm':
             if (strcmp(optarg, "continuous") == 0)
-                opts.time_model = SC_TIME_CONTINUOUS;
+                a->opts.time_model = SC_TIME_CONTINUOUS;
             else if (strcmp(optarg, "discrete") == 0)
-                opts.time_model = SC_TIME_DISCRETE;
+                a->opts.time_model = SC_TIME_DISCRETE;
             else
                 return cli_usage_error(cmd, "--time-model: '%s': expected continuous or discrete", optarg);
             break;
         case 'n':
             if (cli_integer(cmd, "--time-steps", optarg, 1, 1000000, &v))
                 return EXIT_USAGE;
-            opts.time_steps = (size_t)v;
+            a->opts.time_steps = (size_t)v;
             break;
         case 'v':
-            verbose = 1;
+            a->verbose = 1;
             break;
         case 'P':
-            progress = 1;
+            a->progress = 1;
             break;
         case 'c': {
             sc_error cerr = {0};
-            if (sc_tiff_compression_parse(optarg, &opts.compression, &cerr) != SC_OK)
+            if (sc_tiff_compression_parse(optarg, &a->opts.compression, &cerr) != SC_OK)
                 return cli_usage_error(cmd, "--compression: %s", cerr.message);
             break;
         }
         case 'M':
-            if (cli_max_memory(cmd, optarg, &opts.max_memory_bytes))
+            if (cli_max_memory(cmd, optarg, &a->opts.max_memory_bytes))
                 return EXIT_USAGE;
             break;
         case 'h':
             usage();
+            *done = 1;
             return EXIT_OK;
         case 'V':
+            *done = 1;
             return cli_version(cmd);
         case ':':
             return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
@@ -145,83 +157,104 @@ int sc_cli_simulate(int argc, char **argv)
         return cli_usage_error(cmd, "no scene file given");
     if (optind + 1 < argc)
         return cli_usage_error(cmd, "one scene file expected, got '%s' too", argv[optind + 1]);
-    if (!out_path)
+    if (!a->out_path)
         return cli_usage_error(cmd, "no output frame given (-o FRAME.tif)");
-    const char *scene_path = argv[optind];
-    const cli_output outputs[] = {{"-o", out_path, SC_OUTPUT_BINARY}, {"--psf-out", psf_path, SC_OUTPUT_BINARY},
-                                  {"--truth", truth_path, SC_OUTPUT_TEXT}};
-    int to_stdout, rc = cli_check_outputs(cmd, outputs, sizeof outputs / sizeof outputs[0], &to_stdout);
-    if (rc != EXIT_OK)
-        return rc;
+    a->scene_path = argv[optind];
+    return EXIT_OK;
+}
 
-    sc_error err = {0};
-    sc_notes notes = {0};
-    sc_scene scene;
+/* Loads the scene within the render's memory limit and resolves its brightness once
+ * for the frame, the calibration image and the truth. */
+static sc_status scene_prepare(const sim_args *a, sc_scene *scene, sc_notes *notes, sc_error *err)
+{
     /* The images the scene names and the renders its loading makes share the memory
      * limit of the frame's render. */
     sc_image_read_options limits;
     sc_image_read_options_init(&limits);
-    limits.max_bytes = opts.max_memory_bytes;
-    if (sc_scene_load_limited(scene_path, &limits, &scene, &notes, &err) != SC_OK) {
-        sc_notes_free(&notes);
-        return cli_data_error(cmd, &err);
-    }
-    /* Once for the frame, the calibration image and the truth. */
-    if (sc_simulate_resolve_brightness(&scene, &err) != SC_OK) {
-        sc_scene_free(&scene);
-        sc_notes_free(&notes);
-        return cli_data_error(cmd, &err);
-    }
-    int status = EXIT_OK;
+    limits.max_bytes = a->opts.max_memory_bytes;
+    sc_status st = sc_scene_load_limited(a->scene_path, &limits, scene, notes, err);
+    if (st)
+        return st;
+    st = sc_simulate_resolve_brightness(scene, err);
+    if (st)
+        sc_scene_free(scene);
+    return st;
+}
+
+/* One transaction: the frame, the calibration image, the truth video and the truth JSON
+ * (last) are renamed into place only when all are written; a failure replaces none. */
+enum { OUT_FRAME, OUT_PSF, OUT_VIDEO, OUT_TRUTH, OUT_COUNT };
+
+/* Renders what was asked into the transaction's files and commits them. */
+static sc_status render_all(const sim_args *a, const sc_scene *scene, const sc_simulate_options *opts,
+                            sc_atomic_file *outs, sc_notes *notes, sc_error *err)
+{
     sc_image frame = {0}, psf = {0};
     sc_render_info info, pinfo;
-    /* One transaction: the frame, the calibration image, the truth video and the truth JSON
-     * (last) are renamed into place only when all are written; a failure replaces none. */
-    enum { OUT_FRAME, OUT_PSF, OUT_VIDEO, OUT_TRUTH, OUT_COUNT };
-    sc_atomic_file outs[OUT_COUNT];
-    memset(outs, 0, sizeof outs);
-    /* Long renders (up to tens of seconds) say where they are: on a terminal, or
-     * anywhere when asked (--progress); never into a file or pipe unasked. */
-    progress_state progress_at = {cli_stderr_is_tty(), 0};
-    if (progress_at.in_place || progress) {
-        opts.progress = show_progress;
-        opts.progress_data = &progress_at;
-    }
     sc_image_write_options wo;
-    sc_simulate_write_options(&opts, &wo);
-    if (sc_simulate_frame(&scene, &opts, &frame, &info, &notes, &err) != SC_OK ||
-        sc_atomic_begin(&outs[OUT_FRAME], out_path, SC_OUTPUT_BINARY, &err) != SC_OK ||
-        sc_image_write_to(&outs[OUT_FRAME], &frame, 1, info.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32,
-                          &wo, &err) != SC_OK) {
-        status = cli_data_error(cmd, &err);
-        goto done;
-    }
-    if (verbose)
+    sc_simulate_write_options(opts, &wo);
+    sc_status st = sc_simulate_frame(scene, opts, &frame, &info, notes, err);
+    if (!st)
+        st = sc_atomic_begin(&outs[OUT_FRAME], a->out_path, SC_OUTPUT_BINARY, err);
+    if (!st)
+        st = sc_image_write_to(&outs[OUT_FRAME], &frame, 1, info.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32,
+                               &wo, err);
+    if (!st && a->verbose)
         fprintf(stderr, "spincam simulate: %zu time steps (%zu lit), %zu PSF samples placed, %.6g electrons, "
                 "brightest lobe pixel %.6g electrons\n",
                 info.substeps, info.lit_substeps, info.splats, info.energy_e, info.peak_lobe_e);
-    if (psf_path && (sc_simulate_calibration(&scene, &opts, &psf, &pinfo, &err) != SC_OK ||
-                     sc_atomic_begin(&outs[OUT_PSF], psf_path, SC_OUTPUT_BINARY, &err) != SC_OK ||
-                     sc_image_write_to(&outs[OUT_PSF], &psf, 1,
-                                       pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32, &wo, &err) != SC_OK)) {
-        status = cli_data_error(cmd, &err);
-        goto done;
+    if (!st && a->psf_path) {
+        st = sc_simulate_calibration(scene, opts, &psf, &pinfo, err);
+        if (!st)
+            st = sc_atomic_begin(&outs[OUT_PSF], a->psf_path, SC_OUTPUT_BINARY, err);
+        if (!st)
+            st = sc_image_write_to(&outs[OUT_PSF], &psf, 1, pinfo.is_uint16 ? SC_SAMPLE_UINT16 : SC_SAMPLE_FLOAT32,
+                                   &wo, err);
     }
-    if (truth_path && sc_simulate_truth_write_to(&scene, &opts, truth_path, &outs[OUT_TRUTH], &outs[OUT_VIDEO],
-                                                 &err) != SC_OK) {
-        status = cli_data_error(cmd, &err);
-        goto done;
+    if (!st && a->truth_path)
+        st = sc_simulate_truth_write_to(scene, opts, a->truth_path, &outs[OUT_TRUTH], &outs[OUT_VIDEO], err);
+    if (!st)
+        st = sc_atomic_commit_all(outs, OUT_COUNT, err);
+    sc_image_free(&frame);
+    sc_image_free(&psf);
+    return st;
+}
+
+int sc_cli_simulate(int argc, char **argv)
+{
+    sim_args a;
+    int done, rc = parse_args(argc, argv, &a, &done);
+    if (rc != EXIT_OK || done)
+        return rc;
+    const cli_output outputs[] = {{"-o", a.out_path, SC_OUTPUT_BINARY},
+                                  {"--psf-out", a.psf_path, SC_OUTPUT_BINARY},
+                                  {"--truth", a.truth_path, SC_OUTPUT_TEXT}};
+    int to_stdout;
+    rc = cli_check_outputs(cmd, outputs, sizeof outputs / sizeof outputs[0], &to_stdout);
+    if (rc != EXIT_OK)
+        return rc;
+    sc_error err = {0};
+    sc_notes notes = {0};
+    sc_scene scene;
+    if (scene_prepare(&a, &scene, &notes, &err) != SC_OK) {
+        sc_notes_free(&notes);
+        return cli_data_error(cmd, &err);
     }
-    if (sc_atomic_commit_all(outs, OUT_COUNT, &err) != SC_OK)
-        status = cli_data_error(cmd, &err);
-done:
+    /* Long renders (up to tens of seconds) say where they are: on a terminal, or
+     * anywhere when asked (--progress); never into a file or pipe unasked. */
+    progress_state progress_at = {cli_stderr_is_tty(), 0};
+    if (progress_at.in_place || a.progress) {
+        a.opts.progress = show_progress;
+        a.opts.progress_data = &progress_at;
+    }
+    sc_atomic_file outs[OUT_COUNT];
+    memset(outs, 0, sizeof outs);
+    int status = render_all(&a, &scene, &a.opts, outs, &notes, &err) == SC_OK ? EXIT_OK : cli_data_error(cmd, &err);
     for (int i = 0; i < OUT_COUNT; i++)
         sc_atomic_abort(&outs[i]);
     for (size_t i = 0; i < notes.count; i++)
         cli_warn(cmd, "%s", notes.items[i]);
     sc_notes_free(&notes);
-    sc_image_free(&frame);
-    sc_image_free(&psf);
     sc_scene_free(&scene);
     return status;
 }
