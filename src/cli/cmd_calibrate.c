@@ -92,7 +92,18 @@ static void summary(const sc_calibration *cal, const char *path)
     }
 }
 
-int sc_cli_calibrate(int argc, char **argv)
+/* What the command line asks for. */
+typedef struct calib_args {
+    const char *output, *dark_path, *path;
+    sc_rig_defaults rig;
+    int quiet;
+    sc_calibrate_options copts;
+    sc_image_read_options ropts;
+} calib_args;
+
+/* Parses the command line into *a; returns EXIT_OK to go on, else the exit status
+ * (*done set for --help and --version). */
+static int parse_args(int argc, char **argv, calib_args *a, int *done)
 {
     static const struct option longopts[] = {
         {"output", required_argument, NULL, 'o'}, {"dark", required_argument, NULL, 'd'},
@@ -104,39 +115,37 @@ int sc_cli_calibrate(int argc, char **argv)
         {"rpm", required_argument, NULL, 'r'}, {"direction", required_argument, NULL, 'D'},
         {"exposure", required_argument, NULL, 'e'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
-    const char *output = "calib.json", *dark_path = NULL;
+    memset(a, 0, sizeof *a);
+    a->output = "calib.json";
     double focal_m = 0, pitch_m = 0;
-    sc_rig_defaults rig = {0, 0, 0};
     sc_error err;
-    int quiet = 0;
-    sc_calibrate_options copts;
-    sc_calibrate_options_init(&copts);
-    sc_image_read_options ropts;
-    sc_image_read_options_init(&ropts);
-    ropts.max_bytes = cli_default_max_memory();
+    *done = 0;
+    sc_calibrate_options_init(&a->copts);
+    sc_image_read_options_init(&a->ropts);
+    a->ropts.max_bytes = cli_default_max_memory();
     int c;
     long lv;
     opterr = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, ":o:qhV", longopts, NULL)) != -1) {
         switch (c) {
-        case 'o': output = optarg; break;
-        case 'd': dark_path = optarg; break;
+        case 'o': a->output = optarg; break;
+        case 'd': a->dark_path = optarg; break;
         case 's':
-            if (cli_quantity(CMD, "--saturation", optarg, SC_UNIT_NONE, SC_POSITIVE, &copts.saturation_dn))
+            if (cli_quantity(CMD, "--saturation", optarg, SC_UNIT_NONE, SC_POSITIVE, &a->copts.saturation_dn))
                 return EXIT_USAGE;
             break;
         case 'm':
-            if (cli_quantity(CMD, "--min-snr", optarg, SC_UNIT_NONE, SC_POSITIVE, &copts.min_lobe_snr))
+            if (cli_quantity(CMD, "--min-snr", optarg, SC_UNIT_NONE, SC_POSITIVE, &a->copts.min_lobe_snr))
                 return EXIT_USAGE;
             break;
         case 'n':
             if (cli_integer(CMD, "--max-sources", optarg, 1, 64, &lv))
                 return EXIT_USAGE;
-            copts.max_sources = (size_t)lv;
+            a->copts.max_sources = (size_t)lv;
             break;
         case 'L':
-            if (cli_quantity(CMD, "--lines-per-mm", optarg, SC_UNIT_NONE, SC_POSITIVE, &copts.lines_per_mm))
+            if (cli_quantity(CMD, "--lines-per-mm", optarg, SC_UNIT_NONE, SC_POSITIVE, &a->copts.lines_per_mm))
                 return EXIT_USAGE;
             break;
         case 'F':
@@ -148,40 +157,40 @@ int sc_cli_calibrate(int argc, char **argv)
                 return EXIT_USAGE;
             break;
         case 'r':
-            if (cli_quantity(CMD, "--rpm", optarg, SC_UNIT_SPEED, SC_POSITIVE, &rig.rpm))
+            if (cli_quantity(CMD, "--rpm", optarg, SC_UNIT_SPEED, SC_POSITIVE, &a->rig.rpm))
                 return EXIT_USAGE;
-            if (rig.rpm > 1e6)
-                return cli_usage_error(CMD, "--rpm: %g rpm is absurd (at most 1e+06)", rig.rpm);
+            if (a->rig.rpm > 1e6)
+                return cli_usage_error(CMD, "--rpm: %g rpm is absurd (at most 1e+06)", a->rig.rpm);
             break;
         case 'e':
-            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &rig.exposure_s))
+            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &a->rig.exposure_s))
                 return EXIT_USAGE;
-            if (rig.exposure_s > 10)
+            if (a->rig.exposure_s > 10)
                 return cli_usage_error(CMD, "--exposure: %g s is absurd for a spinning-grating frame (at most "
-                                            "10 s)", rig.exposure_s);
+                                            "10 s)", a->rig.exposure_s);
             break;
         case 'D': {
             sc_direction dir;
             if (sc_direction_parse(optarg, &dir, &err))
                 return cli_usage_error(CMD, "--direction: %s", err.message);
-            rig.direction = (int)dir;
+            a->rig.direction = (int)dir;
             break;
         }
-        case 'q': quiet = 1; break;
+        case 'q': a->quiet = 1; break;
         case 'c':
-            if (cli_channel(CMD, optarg, &ropts))
+            if (cli_channel(CMD, optarg, &a->ropts))
                 return EXIT_USAGE;
             break;
         case 'P':
-            if (cli_max_pixels(CMD, optarg, &ropts))
+            if (cli_max_pixels(CMD, optarg, &a->ropts))
                 return EXIT_USAGE;
             break;
         case 'M':
-            if (cli_max_memory(CMD, optarg, &ropts.max_bytes))
+            if (cli_max_memory(CMD, optarg, &a->ropts.max_bytes))
                 return EXIT_USAGE;
             break;
-        case 'h': usage(); return EXIT_OK;
-        case 'V': return cli_version(CMD);
+        case 'h': usage(); *done = 1; return EXIT_OK;
+        case 'V': *done = 1; return cli_version(CMD);
         case ':': return cli_usage_error(CMD, "option '%s' needs a value", argv[optind - 1]);
         default: return cli_unknown_option(CMD, argv[optind - 1], longopts);
         }
@@ -189,39 +198,50 @@ int sc_cli_calibrate(int argc, char **argv)
     if ((focal_m > 0) != (pitch_m > 0))
         return cli_usage_error(CMD, "--focal-length and --pixel-pitch go together");
     if (focal_m > 0)
-        copts.focal_px = focal_m / pitch_m;
+        a->copts.focal_px = focal_m / pitch_m;
     if (optind != argc - 1)
         return cli_usage_error(CMD, optind == argc ? "no calibration image given" : "expected one calibration image");
-    if (sc_output_is_stdout(output))
+    if (sc_output_is_stdout(a->output))
         return cli_usage_error(CMD, "-o -: the kernel TIFFs are written beside the calibration; give a file name");
-    const cli_output outs[] = {{"-o", output, SC_OUTPUT_TEXT}};
-    int to_stdout, rc = cli_check_outputs(CMD, outs, 1, &to_stdout);
+    a->path = argv[optind];
+    return EXIT_OK;
+}
+
+int sc_cli_calibrate(int argc, char **argv)
+{
+    calib_args a;
+    int done, rc = parse_args(argc, argv, &a, &done);
+    if (rc != EXIT_OK || done)
+        return rc;
+    const cli_output outs[] = {{"-o", a.output, SC_OUTPUT_TEXT}};
+    int to_stdout;
+    rc = cli_check_outputs(CMD, outs, 1, &to_stdout);
     if (rc != EXIT_OK)
         return rc;
-    const char *path = argv[optind];
+    sc_error err;
     sc_image img = {0}, dark = {0};
-    if (sc_image_read(path, &ropts, 0, &img, &err))
+    if (sc_image_read(a.path, &a.ropts, 0, &img, &err))
         return cli_data_error(CMD, &err);
-    if (dark_path && sc_image_read(dark_path, &ropts, 0, &dark, &err)) {
+    if (a.dark_path && sc_image_read(a.dark_path, &a.ropts, 0, &dark, &err)) {
         sc_image_free(&img);
         return cli_data_error(CMD, &err);
     }
     sc_calibration cal;
-    sc_status st = sc_calibrate(&img, dark_path ? &dark : NULL, path, &copts, &cal, &err);
+    sc_status st = sc_calibrate(&img, a.dark_path ? &dark : NULL, a.path, &a.copts, &cal, &err);
     sc_image_free(&img);
     sc_image_free(&dark);
     if (st)
         return cli_data_error(CMD, &err);
     for (size_t i = 0; i < cal.notes.count; i++)
-        cli_warn(CMD, "%s: %s", path, cal.notes.items[i]);
-    cal.rig = rig;
-    st = sc_calibration_save(&cal, output, &err);
+        cli_warn(CMD, "%s: %s", a.path, cal.notes.items[i]);
+    cal.rig = a.rig;
+    st = sc_calibration_save(&cal, a.output, &err);
     if (st) {
         sc_calibration_free(&cal);
         return cli_data_error(CMD, &err);
     }
-    if (!quiet)
-        summary(&cal, path);
+    if (!a.quiet)
+        summary(&cal, a.path);
     sc_calibration_free(&cal);
     return EXIT_OK;
 }
