@@ -299,6 +299,109 @@ static void remove_stale_temporaries(const char *dir)
     closedir(d);
 }
 
+/* The options passed on to 'spincam flicker' for each step: 1 taken, 0 not one of
+ * them, -1 bad usage (reported). */
+static int analysis_option(sweep_opts *o, int c, const char *arg)
+{
+    double v;
+    switch (c) {
+    case 'F': o->frames = arg; return 1;
+    case 'k': o->flicker = arg; return 1;
+    case 's': o->psf = arg; return 1;
+    case 'L': o->calib = arg; return 1;
+    case 'x':
+        if (cli_quantity(CMD, "--exposure", arg, SC_UNIT_TIME, SC_POSITIVE, &v))
+            return -1;
+        o->exposure = arg;
+        return 1;
+    case 'r':
+        if (cli_quantity(CMD, "--rpm", arg, SC_UNIT_SPEED, SC_POSITIVE, &v))
+            return -1;
+        o->rpm = arg;
+        return 1;
+    case 'A':
+        if (cli_quantity(CMD, "--start-angle", arg, SC_UNIT_ANGLE, SC_ANY_SIGN, &v))
+            return -1;
+        o->start_angle = arg;
+        return 1;
+    case 'D':
+        if (strcmp(arg, "ccw") && strcmp(arg, "cw")) {
+            cli_usage_error(CMD, "--direction: '%s': expected ccw or cw", arg);
+            return -1;
+        }
+        o->direction = arg;
+        return 1;
+    case 'T': {
+        char num[64];
+        snprintf(num, sizeof num, "%s", arg);
+        size_t l = strlen(num);
+        int pct = l && num[l - 1] == '%';
+        if (pct)
+            num[l - 1] = 0;
+        if (cli_quantity(CMD, "--tolerance", num, SC_UNIT_NONE, SC_POSITIVE, &o->tolerance))
+            return -1;
+        if (pct)
+            o->tolerance /= 100;
+        if (o->tolerance >= 1) {
+            cli_usage_error(CMD, "--tolerance: '%s': must be below 100%%", arg);
+            return -1;
+        }
+        return 1;
+    }
+    case 'X': {
+        char *end;
+        o->source_x = strtod(arg, &end);
+        if (end == arg || *end != ',') {
+            cli_usage_error(CMD, "--source: '%s': expected X,Y in pixels", arg);
+            return -1;
+        }
+        const char *ys = end + 1;
+        o->source_y = strtod(ys, &end);
+        if (end == ys || *end || !isfinite(o->source_x) || !isfinite(o->source_y)) {
+            cli_usage_error(CMD, "--source: '%s': expected X,Y in pixels", arg);
+            return -1;
+        }
+        return 1;
+    }
+    default:
+        return 0;
+    }
+}
+
+/* The combinations the sweep cannot run with, and the outputs' paths. */
+static int args_check(const sweep_opts *o)
+{
+    if (!o->conn.port)
+        return cli_usage_error(CMD, "--port is required (see 'spincam rig list')");
+    if (!o->nfreqs)
+        return cli_usage_error(CMD, "--freqs is required");
+    if (!o->csv)
+        return cli_usage_error(CMD, "--csv FILE is required (each step is appended to it)");
+    if (!o->capture == !o->watch)
+        return cli_usage_error(CMD, "give exactly one of --capture COMMAND and --watch DIR");
+    if (!o->psf == !o->calib)
+        return cli_usage_error(CMD, "give exactly one of --psf and --calib (for 'spincam flicker')");
+    if (!o->exposure || !o->rpm)
+        return cli_usage_error(CMD, "--exposure and --rpm are required (for 'spincam flicker')");
+    if (o->resume && o->force)
+        return cli_usage_error(CMD, "--resume continues the CSV, --force starts it over: give one");
+    if (o->trigger && o->release_port)
+        return cli_usage_error(CMD, "--trigger fires the trigger from the sweep, --release-port leaves the port to"
+                                    " the capture command: give one");
+    if (!o->trigger && (o->trigger_delay_given || !isnan(o->trigger_width_s)))
+        return cli_usage_error(CMD, "--trigger-delay and --trigger-width need --trigger");
+    if (o->release_port && !o->capture)
+        return cli_usage_error(CMD, "--release-port is for a --capture command that uses the rig");
+    if (sc_output_is_stdout(o->csv) && (o->resume || o->force))
+        return cli_usage_error(CMD, "--csv -: the rows stream to standard output as they are measured, where "
+                                    "no sweep can be continued or started over: %s needs the CSV file that "
+                                    "keeps the sweep (--csv FILE)", o->resume ? "--resume" : "--force");
+    const cli_output outs[] = {{"--csv", o->csv, SC_OUTPUT_TEXT}, {"--json", o->json, SC_OUTPUT_TEXT},
+                               {"--plot", o->plot, SC_OUTPUT_BINARY}};
+    int to_stdout;
+    return cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
+}
+
 static int parse_args(sweep_opts *o, int argc, char **argv)
 {
     static const struct option longopts[] = {
@@ -320,11 +423,15 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         {"retries", required_argument, NULL, 'Y'}, {"max-memory", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
-    double v;
     opterr = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, ":hV", longopts, NULL)) != -1) {
         int r = rig_connection_option(&o->conn, CMD, c, optarg);
+        if (r < 0)
+            return EXIT_USAGE;
+        if (r > 0)
+            continue;
+        r = analysis_option(o, c, optarg);
         if (r < 0)
             return EXIT_USAGE;
         if (r > 0)
@@ -345,56 +452,6 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
         case 'C': o->csv = optarg; break;
         case 'j': o->json = optarg; break;
         case 'P': o->plot = optarg; break;
-        case 'F': o->frames = optarg; break;
-        case 'k': o->flicker = optarg; break;
-        case 's': o->psf = optarg; break;
-        case 'L': o->calib = optarg; break;
-        case 'x':
-            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &v))
-                return EXIT_USAGE;
-            o->exposure = optarg;
-            break;
-        case 'r':
-            if (cli_quantity(CMD, "--rpm", optarg, SC_UNIT_SPEED, SC_POSITIVE, &v))
-                return EXIT_USAGE;
-            o->rpm = optarg;
-            break;
-        case 'A':
-            if (cli_quantity(CMD, "--start-angle", optarg, SC_UNIT_ANGLE, SC_ANY_SIGN, &v))
-                return EXIT_USAGE;
-            o->start_angle = optarg;
-            break;
-        case 'D':
-            if (strcmp(optarg, "ccw") && strcmp(optarg, "cw"))
-                return cli_usage_error(CMD, "--direction: '%s': expected ccw or cw", optarg);
-            o->direction = optarg;
-            break;
-        case 'T': {
-            char num[64];
-            snprintf(num, sizeof num, "%s", optarg);
-            size_t l = strlen(num);
-            int pct = l && num[l - 1] == '%';
-            if (pct)
-                num[l - 1] = 0;
-            if (cli_quantity(CMD, "--tolerance", num, SC_UNIT_NONE, SC_POSITIVE, &o->tolerance))
-                return EXIT_USAGE;
-            if (pct)
-                o->tolerance /= 100;
-            if (o->tolerance >= 1)
-                return cli_usage_error(CMD, "--tolerance: '%s': must be below 100%%", optarg);
-            break;
-        }
-        case 'X': {
-            char *end;
-            o->source_x = strtod(optarg, &end);
-            if (end == optarg || *end != ',')
-                return cli_usage_error(CMD, "--source: '%s': expected X,Y in pixels", optarg);
-            const char *ys = end + 1;
-            o->source_y = strtod(ys, &end);
-            if (end == ys || *end || !isfinite(o->source_x) || !isfinite(o->source_y))
-                return cli_usage_error(CMD, "--source: '%s': expected X,Y in pixels", optarg);
-            break;
-        }
         case 'S':
             if (cli_quantity(CMD, "--settle", optarg, SC_UNIT_TIME, SC_NONNEGATIVE, &o->settle_s))
                 return EXIT_USAGE;
@@ -445,35 +502,7 @@ static int parse_args(sweep_opts *o, int argc, char **argv)
     }
     if (optind < argc)
         return cli_usage_error(CMD, "unexpected argument '%s'", argv[optind]);
-    if (!o->conn.port)
-        return cli_usage_error(CMD, "--port is required (see 'spincam rig list')");
-    if (!o->nfreqs)
-        return cli_usage_error(CMD, "--freqs is required");
-    if (!o->csv)
-        return cli_usage_error(CMD, "--csv FILE is required (each step is appended to it)");
-    if (!o->capture == !o->watch)
-        return cli_usage_error(CMD, "give exactly one of --capture COMMAND and --watch DIR");
-    if (!o->psf == !o->calib)
-        return cli_usage_error(CMD, "give exactly one of --psf and --calib (for 'spincam flicker')");
-    if (!o->exposure || !o->rpm)
-        return cli_usage_error(CMD, "--exposure and --rpm are required (for 'spincam flicker')");
-    if (o->resume && o->force)
-        return cli_usage_error(CMD, "--resume continues the CSV, --force starts it over: give one");
-    if (o->trigger && o->release_port)
-        return cli_usage_error(CMD, "--trigger fires the trigger from the sweep, --release-port leaves the port to"
-                                    " the capture command: give one");
-    if (!o->trigger && (o->trigger_delay_given || !isnan(o->trigger_width_s)))
-        return cli_usage_error(CMD, "--trigger-delay and --trigger-width need --trigger");
-    if (o->release_port && !o->capture)
-        return cli_usage_error(CMD, "--release-port is for a --capture command that uses the rig");
-    if (sc_output_is_stdout(o->csv) && (o->resume || o->force))
-        return cli_usage_error(CMD, "--csv -: the rows stream to standard output as they are measured, where "
-                                    "no sweep can be continued or started over: %s needs the CSV file that "
-                                    "keeps the sweep (--csv FILE)", o->resume ? "--resume" : "--force");
-    const cli_output outs[] = {{"--csv", o->csv, SC_OUTPUT_TEXT}, {"--json", o->json, SC_OUTPUT_TEXT},
-                               {"--plot", o->plot, SC_OUTPUT_BINARY}};
-    int to_stdout;
-    return cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
+    return args_check(o);
 }
 
 /* The CSV is a stream (standard output, a FIFO, a device), not a resumable journal. */
