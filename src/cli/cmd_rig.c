@@ -78,10 +78,19 @@ static int parse_mode(const char *text, sc_serial_rig_mode *mode)
 }
 
 /* id, status, set, trigger: one connection, one or two commands. */
-static int cmd_device(const char *sub, int argc, char **argv)
+/* What 'rig id|status|set|trigger' is asked to do. */
+typedef struct device_args {
+    rig_connection conn;
+    double freq, duty;
+    sc_serial_rig_mode mode;
+    int have_mode;
+    long count, every, periods;
+} device_args;
+
+/* Parses the command line into *d; returns EXIT_OK to go on, else the exit status (*done
+ * set for --help and --version). */
+static int device_parse(const char *cmd, const char *sub, int argc, char **argv, device_args *d, int *done)
 {
-    char cmd[32];
-    snprintf(cmd, sizeof cmd, "rig %s", sub);
     int is_set = strcmp(sub, "set") == 0;
     static const struct option longopts[] = {
         {"port", required_argument, NULL, 'p'}, {"baud", required_argument, NULL, 'b'},
@@ -90,16 +99,16 @@ static int cmd_device(const char *sub, int argc, char **argv)
         {"count", required_argument, NULL, 'n'}, {"every", required_argument, NULL, 'e'},
         {"boot-wait", required_argument, NULL, 'W'}, {"periods", required_argument, NULL, 'N'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
-    rig_connection conn = {0};
-    double freq = NAN, duty = NAN;
-    sc_serial_rig_mode mode = SC_SERIAL_RIG_SQUARE;
-    int have_mode = 0;
-    long count = 0, every = 0, periods = 1;
+    memset(d, 0, sizeof *d);
+    d->freq = d->duty = NAN;
+    d->mode = SC_SERIAL_RIG_SQUARE;
+    d->periods = 1;
+    *done = 0;
     int c;
     opterr = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, ":hV", longopts, NULL)) != -1) {
-        int r = rig_connection_option(&conn, cmd, c, optarg);
+        int r = rig_connection_option(&d->conn, cmd, c, optarg);
         if (r < 0)
             return EXIT_USAGE;
         if (r > 0)
@@ -110,37 +119,39 @@ static int cmd_device(const char *sub, int argc, char **argv)
             return cli_usage_error(cmd, "option '%s' is for 'spincam rig trigger'", argv[optind - 1]);
         switch (c) {
         case 'f':
-            if (cli_quantity(cmd, "--freq", optarg, SC_UNIT_FREQUENCY, SC_POSITIVE, &freq))
+            if (cli_quantity(cmd, "--freq", optarg, SC_UNIT_FREQUENCY, SC_POSITIVE, &d->freq))
                 return EXIT_USAGE;
             break;
         case 'd':
-            if (cli_quantity(cmd, "--duty", optarg, SC_UNIT_NONE, SC_POSITIVE, &duty))
+            if (cli_quantity(cmd, "--duty", optarg, SC_UNIT_NONE, SC_POSITIVE, &d->duty))
                 return EXIT_USAGE;
-            if (duty >= 1)
+            if (d->duty >= 1)
                 return cli_usage_error(cmd, "--duty: '%s': must be in (0,1) (use --mode on for steady light)",
                                        optarg);
             break;
         case 'm':
-            if (parse_mode(optarg, &mode))
+            if (parse_mode(optarg, &d->mode))
                 return cli_usage_error(cmd, "--mode: '%s': expected square, on, off or burst", optarg);
-            have_mode = 1;
+            d->have_mode = 1;
             break;
         case 'n':
-            if (cli_integer(cmd, "--count", optarg, 1, 60000, &count))
+            if (cli_integer(cmd, "--count", optarg, 1, 60000, &d->count))
                 return EXIT_USAGE;
             break;
         case 'e':
-            if (cli_integer(cmd, "--every", optarg, 0, 60000, &every))
+            if (cli_integer(cmd, "--every", optarg, 0, 60000, &d->every))
                 return EXIT_USAGE;
             break;
         case 'N':
-            if (cli_integer(cmd, "--periods", optarg, 1, 255, &periods))
+            if (cli_integer(cmd, "--periods", optarg, 1, 255, &d->periods))
                 return EXIT_USAGE;
             break;
         case 'h':
             print_help();
+            *done = 1;
             return EXIT_OK;
         case 'V':
+            *done = 1;
             return cli_version(cmd);
         case ':':
             return cli_usage_error(cmd, "option '%s' needs a value", argv[optind - 1]);
@@ -150,40 +161,56 @@ static int cmd_device(const char *sub, int argc, char **argv)
     }
     if (optind < argc)
         return cli_usage_error(cmd, "unexpected argument '%s'", argv[optind]);
-    if (!conn.port)
+    if (!d->conn.port)
         return cli_usage_error(cmd, "--port is required (see 'spincam rig list')");
-    if (is_set && isnan(freq) && isnan(duty) && !have_mode)
+    if (is_set && isnan(d->freq) && isnan(d->duty) && !d->have_mode)
         return cli_usage_error(cmd, "nothing to set: give --freq, --duty or --mode");
-    if (mode == SC_SERIAL_RIG_BURST && count == 0)
+    if (d->mode == SC_SERIAL_RIG_BURST && d->count == 0)
         return cli_usage_error(cmd, "--mode burst needs --count N");
-    if (mode == SC_SERIAL_RIG_BURST && every && every <= count)
+    if (d->mode == SC_SERIAL_RIG_BURST && d->every && d->every <= d->count)
         return cli_usage_error(cmd, "--every must exceed --count (periods per burst cycle)");
+    return EXIT_OK;
+}
 
+/* Connects and runs the subcommand. */
+static int device_run(const char *cmd, const char *sub, const device_args *d)
+{
     sc_serial_rig *rig;
     sc_serial_rig_info info;
-    if (rig_connect(&conn, cmd, &rig, &info) != SC_OK)
+    if (rig_connect(&d->conn, cmd, &rig, &info) != SC_OK)
         return EXIT_DATA;
     sc_error err;
     sc_serial_rig_state state;
     sc_status st = SC_OK;
     if (strcmp(sub, "id") == 0) {
         printf("%s\n", info.banner);
-        printf("port: %s (%s)\n", conn.port, sc_serial_rig_driver(rig));
+        printf("port: %s (%s)\n", d->conn.port, sc_serial_rig_driver(rig));
     } else if (strcmp(sub, "status") == 0) {
         if ((st = sc_serial_rig_status(rig, &state, &err)) == SC_OK)
             rig_print_state(&state);
     } else if (strcmp(sub, "trigger") == 0) {
-        st = sc_serial_rig_trigger(rig, (unsigned)periods, &err);
+        st = sc_serial_rig_trigger(rig, (unsigned)d->periods, &err);
     } else {
-        if (!isnan(freq) || !isnan(duty))
-            st = sc_serial_rig_set(rig, freq, duty, &state, &err);
-        if (st == SC_OK && (have_mode || !isnan(freq)))
-            st = sc_serial_rig_set_mode(rig, mode, (unsigned)count, (unsigned)every, &state, &err);
+        if (!isnan(d->freq) || !isnan(d->duty))
+            st = sc_serial_rig_set(rig, d->freq, d->duty, &state, &err);
+        if (st == SC_OK && (d->have_mode || !isnan(d->freq)))
+            st = sc_serial_rig_set_mode(rig, d->mode, (unsigned)d->count, (unsigned)d->every, &state, &err);
         if (st == SC_OK)
             rig_print_state(&state);
     }
     sc_serial_rig_close(rig);
     return st == SC_OK ? EXIT_OK : cli_data_error(cmd, &err);
+}
+
+static int cmd_device(const char *sub, int argc, char **argv)
+{
+    char cmd[32];
+    snprintf(cmd, sizeof cmd, "rig %s", sub);
+    device_args d;
+    int done, rc = device_parse(cmd, sub, argc, argv, &d, &done);
+    if (rc != EXIT_OK || done)
+        return rc;
+    return device_run(cmd, sub, &d);
 }
 
 int sc_cli_rig(int argc, char **argv)
