@@ -64,24 +64,9 @@ static cJSON *ieee_object(const sc_ieee1789 *v)
     return o;
 }
 
-cJSON *sc_report_json_source(const sc_report_entry *e)
+/* The recording: rate, exposure, sweep, start angle and what of it was read. */
+static void json_recording(cJSON *o, const sc_report_entry *e, const sc_flicker_report *r)
 {
-    const sc_flicker_report *r = e->report;
-    cJSON *o = cJSON_CreateObject();
-    if (!o)
-        return NULL;
-    cJSON_AddStringToObject(o, "frame", e->frame ? e->frame : "");
-    cJSON_AddNumberToObject(o, "source", (double)e->source);
-    if (!r) { /* refused: where and why, nothing measured */
-        sc_json_add_number(o, "x", e->x);
-        sc_json_add_number(o, "y", e->y);
-        cJSON_AddStringToObject(o, "refused", e->refused ? e->refused : "");
-        return o;
-    }
-    const sc_fundamental *f = &r->fundamental;
-    cJSON_AddNullToObject(o, "refused");
-    sc_json_add_number(o, "x", r->x);
-    sc_json_add_number(o, "y", r->y);
     sc_json_add_number(o, "sample_rate_hz", r->sample_rate_hz);
     sc_json_add_number(o, "exposure_s", r->exposure_s);
     if (e->exposure_origin)
@@ -97,6 +82,12 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
         cJSON_AddNullToObject(o, "lit_arc_deg");
     sc_json_add_number(o, "usable_fraction", r->usable_fraction);
     cJSON_AddNumberToObject(o, "samples", (double)r->samples);
+}
+
+/* The fundamental with its error budget and time base. */
+static void json_frequency(cJSON *o, const sc_flicker_report *r)
+{
+    const sc_fundamental *f = &r->fundamental;
     cJSON_AddBoolToObject(o, "flicker_detected", r->flicker_detected);
     sc_json_add_number(o, "fundamental_hz", r->flicker_detected ? f->frequency_hz : NAN);
     sc_json_add_number(o, "fundamental_sigma_hz", r->flicker_detected ? r->sigma_total_hz : NAN);
@@ -107,6 +98,11 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     sc_json_add_number(o, "timebase_scale", r->timebase_scale);
     sc_json_add_number(o, "periods", r->periods);
     cJSON_AddNumberToObject(o, "whole_periods", (double)r->whole_periods);
+}
+
+/* The resolvable limit, the verdict and what lies above the limit. */
+static void json_limits(cJSON *o, const sc_flicker_report *r)
+{
     sc_json_add_number(o, "resolvable_hz", r->resolvable_hz);
     sc_json_add_number(o, "resolvable_factor", r->resolvable_factor);
     sc_json_add_number(o, "resolvable_tolerance_percent", 100 * r->resolvable_tolerance);
@@ -117,6 +113,11 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     cJSON_AddBoolToObject(o, "unresolved_flicker", r->unresolved_flicker);
     sc_json_add_number(o, "residual_score", r->residual_score);
     sc_json_add_number(o, "residual_hz", r->residual_hz);
+}
+
+/* Levels and the scalar metrics. */
+static void json_levels(cJSON *o, const sc_flicker_report *r)
+{
     cJSON_AddNumberToObject(o, "saturated_pixels", (double)r->saturated_pixels);
     sc_json_add_number(o, "noise_sigma", r->noise_sigma);
     sc_json_add_number(o, "min", r->min);
@@ -131,6 +132,12 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     add_metric(o, "svm", &r->svm);
     add_metric(o, "pstlm", &r->pstlm);
     add_scaled_metric(o, "duty_cycle_percent", &r->duty_cycle, 100.0);
+}
+
+/* The JA10 bands and the harmonics. */
+static void json_bands_harmonics(cJSON *o, const sc_flicker_report *r)
+{
+    const sc_fundamental *f = &r->fundamental;
     cJSON *ja = cJSON_AddArrayToObject(o, "ja10");
     for (size_t b = 0; ja && b < SC_JA10_BANDS; b++) {
         cJSON *band = cJSON_CreateObject();
@@ -154,6 +161,12 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
         sc_json_add_number(ho, "transfer", r->transfer_harmonic[h]);
         cJSON_AddItemToArray(harm, ho);
     }
+}
+
+/* The solver's run and the report's notes. */
+static void json_solver_notes(cJSON *o, const sc_flicker_report *r)
+{
+    const sc_fundamental *f = &r->fundamental;
     cJSON *solver = cJSON_AddObjectToObject(o, "solver");
     if (solver) {
         cJSON_AddStringToObject(solver, "method", r->method ? r->method : "");
@@ -166,6 +179,31 @@ cJSON *sc_report_json_source(const sc_report_entry *e)
     cJSON *notes = cJSON_AddArrayToObject(o, "notes");
     for (size_t i = 0; notes && i < r->notes.count; i++)
         cJSON_AddItemToArray(notes, cJSON_CreateString(r->notes.items[i]));
+}
+
+cJSON *sc_report_json_source(const sc_report_entry *e)
+{
+    const sc_flicker_report *r = e->report;
+    cJSON *o = cJSON_CreateObject();
+    if (!o)
+        return NULL;
+    cJSON_AddStringToObject(o, "frame", e->frame ? e->frame : "");
+    cJSON_AddNumberToObject(o, "source", (double)e->source);
+    if (!r) { /* refused: where and why, nothing measured */
+        sc_json_add_number(o, "x", e->x);
+        sc_json_add_number(o, "y", e->y);
+        cJSON_AddStringToObject(o, "refused", e->refused ? e->refused : "");
+        return o;
+    }
+    cJSON_AddNullToObject(o, "refused");
+    sc_json_add_number(o, "x", r->x);
+    sc_json_add_number(o, "y", r->y);
+    json_recording(o, e, r);
+    json_frequency(o, r);
+    json_limits(o, r);
+    json_levels(o, r);
+    json_bands_harmonics(o, r);
+    json_solver_notes(o, r);
     return o;
 }
 
