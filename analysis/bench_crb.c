@@ -49,6 +49,37 @@ static double *expected_frame(sc_scene *scene, size_t *n)
 
 enum { NP = 4 }; /* frequency, phase, depth, mean */
 
+/* 1 for the pixels within a noise-free calibration's first-order radii of the source. */
+static unsigned char *first_order_band(sc_scene *scene, size_t n)
+{
+    unsigned keep = scene->sensor.effects;
+    scene->sensor.effects &= SC_EFFECT_SATURATION | SC_EFFECT_QUANTISATION;
+    sc_simulate_options so;
+    sc_simulate_options_init(&so);
+    sc_image calimg;
+    sc_calibration cal;
+    sc_error err;
+    unsigned char *band = NULL;
+    if (sc_simulate_calibration(scene, &so, &calimg, NULL, &err) == SC_OK) {
+        if (calimg.width * calimg.height == n && sc_calibrate(&calimg, NULL, "calibration", NULL, &cal, &err) == SC_OK) {
+            double x, y;
+            sc_path_position(&scene->sources[0].path, 0, &x, &y);
+            const sc_psf *psf = &cal.psfs[0];
+            band = malloc(n);
+            for (size_t i = 0; band && i < n; i++) {
+                double r = hypot((double)(i % calimg.width) - x, (double)(i / calimg.width) - y);
+                band[i] = r >= psf->r_min_px && r <= psf->r_max_px;
+            }
+            sc_calibration_free(&cal);
+        }
+        sc_image_free(&calimg);
+    }
+    if (!band)
+        fprintf(stderr, "%s\n", err.message);
+    scene->sensor.effects = keep;
+    return band;
+}
+
 static double *param(sc_waveform *w, int k)
 {
     return k == 0 ? &w->freq_hz : k == 1 ? &w->phase_cycles : k == 2 ? &w->depth : &w->mean;
@@ -81,12 +112,15 @@ static int frame_derivatives(sc_scene *scene, double *mu_out[1], double *d[NP], 
     return 0;
 }
 
-/* sqrt((J^-1)_ff) for the frame at brightness `scale` x base: expected value scale mu,
+/* sqrt((J^-1)_ff) for the frame (only the pixels `only` flags, when given) at brightness `scale` x base: expected value scale mu,
  * derivatives scale d, variance (scale mu gain + read^2) / gain^2 + 1/12 DN^2. */
-static double true_crb(const sc_sensor *sn, const double *mu, double *const d[NP], size_t n, double scale)
+static double true_crb(const sc_sensor *sn, const double *mu, double *const d[NP], size_t n, double scale,
+                       const unsigned char *only)
 {
     double J[NP * NP] = {0}, g = sn->gain_e_per_dn > 0 ? sn->gain_e_per_dn : 1;
     for (size_t i = 0; i < n; i++) {
+        if (only && !only[i])
+            continue;
         double var = (fmax(scale * mu[i], 0) * g + sn->read_noise_e * sn->read_noise_e) / (g * g) + 1.0 / 12;
         for (int a = 0; a < NP; a++)
             for (int b = 0; b <= a; b++)
@@ -148,13 +182,22 @@ int main(int argc, char **argv)
         fprintf(stderr, "the noise-free frames could not be rendered\n");
         return 1;
     }
+    /* The pixels of the first orders' radial band (a noise-free calibration's r_min..r_max
+     * about the source): the light spincam reads. The rest of the frame's information (DC
+     * spot, cross and second orders) is in the true bound but not in any first-order
+     * reading, so the bound of the band alone shows what the reading could reach. */
+    unsigned char *band = first_order_band(&scene, npix);
+    if (!band) {
+        fprintf(stderr, "the first orders' band could not be found\n");
+        return 1;
+    }
     FILE *md = fopen(argv[3], "w");
     if (!md) {
         perror(argv[3]);
         return 1;
     }
-    fprintf(md, "| brightness | peak lobe e- | trials | SNR (dB) | N | true CRB (Hz) | samples' bound (Hz) | wiener RMSE (Hz) | wiener / CRB | tv RMSE (Hz) | tv / CRB | tv bias (Hz) |\n");
-    fprintf(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    fprintf(md, "| brightness | peak lobe e- | trials | SNR (dB) | N | true CRB (Hz) | first orders' CRB (Hz) | samples' bound (Hz) | wiener RMSE (Hz) | wiener / CRB | tv RMSE (Hz) | tv / CRB | tv / first orders' CRB | tv bias (Hz) |\n");
+    fprintf(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (size_t si = 0; si < sizeof scales / sizeof scales[0]; si++) {
         if (only && !scale_listed(only, scales[si]))
             continue;
@@ -239,14 +282,16 @@ int main(int argc, char **argv)
         if (!ok)
             continue;
         double rmse = sqrt(se / (double)ok), rtv = sqrt(se_tv / (double)ok), old = sqrt(crb2 / (double)ok);
-        double crb = true_crb(&scene.sensor, mu, dmu, npix, scales[si]);
-        fprintf(md, "| x%g | %.0f | %zu | %.1f | %zu | %.4g | %.4g | %.4g | %.2f | %.4g | %.2f | %+.3g |\n",
-                scales[si], 3000.0 * scales[si], ok, snr_db / (double)ok, N, crb, old, rmse, rmse / crb, rtv,
-                rtv / crb, sb / (double)ok);
+        double crb = true_crb(&scene.sensor, mu, dmu, npix, scales[si], NULL);
+        double crb1 = true_crb(&scene.sensor, mu, dmu, npix, scales[si], band);
+        fprintf(md, "| x%g | %.0f | %zu | %.1f | %zu | %.4g | %.4g | %.4g | %.4g | %.2f | %.4g | %.2f | %.2f | %+.3g |\n",
+                scales[si], 3000.0 * scales[si], ok, snr_db / (double)ok, N, crb, crb1, old, rmse, rmse / crb, rtv,
+                rtv / crb, rtv / crb1, sb / (double)ok);
         fflush(md);
         printf("x%g: %zu trials, CRB %.4g Hz, wiener %.2fx, tv %.2fx\n", scales[si], ok, crb, rmse / crb, rtv / crb);
     }
     fclose(md);
+    free(band);
     free(mu);
     for (int k = 0; k < NP; k++)
         free(dmu[k]);
