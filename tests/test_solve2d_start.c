@@ -1,4 +1,4 @@
-/* The start angle search on rendered bouncing-ball scenes: sweeps of 45, 80 and 88 deg
+/* The start angle search on rendered bouncing-ball scenes: sweeps of 45, 80, 84 and 88 deg
  * (period 90) and starts across the period. A start is either found (within 4 deg modulo
  * 90, confidence at or above the search's min_confidence) or refused (below it);
  * a wrong start is never passed as confident. A static scene, and a time-symmetric one
@@ -17,6 +17,8 @@ static double mod_dist(double a, double b, double period)
 /* Renders the scene seen from `start` deg over `sweep` deg, then searches. Returns the
  * search's confidence; *found its start, *need its threshold, *jump whether it used the
  * jump cue. */
+static double last_uncertainty; /* the last search's stated uncertainty, deg */
+
 static double search(double sweep, double start, vt_scene_kind kind, double *found, double *need, int *jump)
 {
     size_t w = 48, h = 40, n = 8;
@@ -41,6 +43,7 @@ static double search(double sweep, double start, vt_scene_kind kind, double *fou
     if (sc_solve2d_find_start(&frame, &k, 12, 12, 1, &sp, &p, &s, &err) == SC_OK) {
         *found = s.start_angle_deg;
         conf = s.confidence;
+        last_uncertainty = s.uncertainty_deg;
         *need = SC_START_MIN_CONFIDENCE;
         *jump = 0;
         CHECK(conf >= 0 && conf <= 1, "confidence %g outside [0, 1]", conf);
@@ -56,10 +59,10 @@ static double search(double sweep, double start, vt_scene_kind kind, double *fou
 
 int main(void)
 {
-    const double sweeps[2] = {45, 80}, starts[4] = {10, 32, 55, 78};
+    const double sweeps[3] = {45, 80, 84}, starts[4] = {10, 32, 55, 78};
     double found, need;
     int jump;
-    for (int i = 0; i < 2; i++)
+    for (int i = 0; i < 3; i++)
         for (int j = 0; j < 4; j++) {
             found = -1;
             double conf = search(sweeps[i], starts[j], VT_BALL, &found, &need, &jump);
@@ -73,6 +76,29 @@ int main(void)
             CHECK(conf >= need, "sweep %g start %g refused (confidence %.3f)", sweeps[i], starts[j], conf);
             CHECK(err <= 4.0, "sweep %g start %g: found %.2f deg (off by %.2f) with confidence %.3f", sweeps[i],
                   starts[j], found, err, conf);
+            /* a moving scene's cut is sharp: the stated bound is tight (a 90-degree period
+             * in 24 steps of 3.75 deg: at most a step and a half either side) and holds */
+            CHECK(last_uncertainty <= 3.75 * 2.5 + 1e-9 && err <= last_uncertainty,
+                  "sweep %g start %g: off by %.2f deg, stated +- %.2f", sweeps[i], starts[j], err, last_uncertainty);
+        }
+    /* A static scene over 80-84 deg: only the sweep's ends place the cut, its light smeared
+     * over +-22 deg of the lobes by the object's size, so the start is found 1-8 deg off.
+     * The search must say so: the truth within the stated bound, the bound loose (over the
+     * 8 deg the CLI flags; a moving scene's is 5.6 at most here). */
+    const double still_sweeps[2] = {80, 84};
+    for (int i = 0; i < 2; i++)
+        for (int j = 0; j < 4; j++) {
+            double conf = search(still_sweeps[i], starts[j], VT_STILL, &found, &need, &jump);
+            double err = mod_dist(found, starts[j], 90);
+            if (getenv("VT_VERBOSE"))
+                fprintf(stderr, "static %g start %g: found %.2f (off %.2f) +- %.2f confidence %.3f\n",
+                        still_sweeps[i], starts[j], found, err, last_uncertainty, conf);
+            if (conf < need)
+                continue;
+            CHECK(err <= last_uncertainty, "static scene, sweep %g start %g: off by %.2f deg, stated +- %.2f",
+                  still_sweeps[i], starts[j], err, last_uncertainty);
+            CHECK(last_uncertainty > 8.0, "static scene, sweep %g start %g: stated +- %.2f deg, not flagged loose",
+                  still_sweeps[i], starts[j], last_uncertainty);
         }
     /* 88 deg, a gap of half a period frame: found (within 3.2 deg at these 8 starts) but
      * with confidences 0.024-0.081 (analysis/video.md, "Start angle"), so refused; never a

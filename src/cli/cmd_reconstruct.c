@@ -7,6 +7,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* Start angles found looser than this (deg) are flagged. */
+#define LOOSE_START_DEG 8.0
 #include <sys/resource.h>
 #include <time.h>
 
@@ -289,7 +292,7 @@ int sc_cli_reconstruct(int argc, char **argv)
     o.p.progress = progress_cb;
     o.p.progress_data = &ps;
     recon_info info = {frame_path, o.psf, o.calib, frame.width, frame.height, (size_t)o.downsample,
-                       o.exposure, o.rpm, 0, sweep, o.direction, 0, 0, 0};
+                       o.exposure, o.rpm, 0, sweep, o.direction, 0, 0, 0, 0};
     if (o.have_start) {
         rot.start_angle_deg = o.start_angle;
     } else {
@@ -308,6 +311,7 @@ int sc_cli_reconstruct(int argc, char **argv)
         rot.start_angle_deg = ss.start_angle_deg;
         info.start_angle_searched = 1;
         info.start_confidence = ss.confidence;
+        info.start_uncertainty_deg = ss.uncertainty_deg;
         sc_start_search_free(&ss);
         if (info.start_confidence < SC_START_MIN_CONFIDENCE) {
             sc_error_set(&err, SC_ERR_NODATA,
@@ -318,9 +322,15 @@ int sc_cli_reconstruct(int argc, char **argv)
             goto fail;
         }
         if (!o.quiet)
-            fprintf(stderr, "spincam reconstruct: start angle %.1f deg (modulo the PSF's %.0f-degree period) "
-                    "from the start angle search, confidence %.2f\n", rot.start_angle_deg, sp.period_deg,
-                    info.start_confidence);
+            fprintf(stderr, "spincam reconstruct: start angle %.1f +- %.1f deg (modulo the PSF's %.0f-degree "
+                    "period) from the start angle search, confidence %.2f\n", rot.start_angle_deg,
+                    info.start_uncertainty_deg, sp.period_deg, info.start_confidence);
+        /* A bound this loose (a static scene's: only its sweep's ends place it) costs the
+         * video ~1.5 dB on the tests' scenes against the true start: said, not refused. */
+        if (!o.quiet && info.start_uncertainty_deg > LOOSE_START_DEG)
+            fprintf(stderr, "spincam reconstruct: warning: the start angle is bound only to +- %.1f deg (a "
+                    "scene that hardly moves shows no cut in time); give --start-angle for a sharper video\n",
+                    info.start_uncertainty_deg);
     }
     info.start_angle_deg = rot.start_angle_deg;
     angles = malloc((size_t)o.frames * sizeof(double));

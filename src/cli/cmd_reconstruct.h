@@ -14,6 +14,7 @@ typedef struct recon_info {
     int direction;
     int start_angle_searched;
     double start_confidence;
+    double start_uncertainty_deg; /* the search's: half-width of the cuts about as good */
     long peak_rss_kib;
 } recon_info;
 

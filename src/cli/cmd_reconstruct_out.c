@@ -160,7 +160,10 @@ sc_status recon_write_log(sc_atomic_file *out, const recon_info *in, const sc_so
     cJSON_AddNumberToObject(root, "sweep_deg", in->sweep_deg);
     cJSON_AddNumberToObject(root, "start_angle_deg", in->start_angle_deg);
     cJSON_AddBoolToObject(root, "start_angle_searched", in->start_angle_searched);
-    if (in->start_angle_searched) cJSON_AddNumberToObject(root, "start_angle_confidence", in->start_confidence);
+    if (in->start_angle_searched) {
+        cJSON_AddNumberToObject(root, "start_angle_confidence", in->start_confidence);
+        cJSON_AddNumberToObject(root, "start_angle_uncertainty_deg", in->start_uncertainty_deg);
+    }
     cJSON_AddNumberToObject(root, "frame_rate_hz", (double)r->frames / in->exposure_s);
     cJSON_AddNumberToObject(root, "psf_radius_px", (double)dict->radius);
     cJSON *lam = cJSON_AddObjectToObject(root, "lambdas");

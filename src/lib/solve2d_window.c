@@ -95,6 +95,24 @@ static double cut_cost(const double *light, const double *jump, size_t m, double
     return (total - in) + tv;
 }
 
+/* The start's uncertainty in candidate steps: the cuts next to the best whose cost stays
+ * within SC_START_BASIN_SHARE of the way to the best cut > P/4 away, on the wider side,
+ * plus half a step (the grid's own). On the tests' scenes (tests/test_solve2d_start) a
+ * moving ball's basin is 1 step either side (5.6 deg at 24 per 90 deg) and holds the true
+ * start; a static scene's is 2-4 steps wide (9-17 deg): only the sweep's ends bound it. */
+static double basin_half_width(const double *cost, size_t m, size_t best, double f0, double second)
+{
+    if (!isfinite(second))
+        return 0.5 * (double)m; /* nothing far away to compare: no bound within the period */
+    double tol = f0 + SC_START_BASIN_SHARE * (second - f0);
+    size_t lo = 0, hi = 0;
+    while (lo < m / 2 && cost[(best + m - lo - 1) % m] <= tol)
+        lo++;
+    while (hi < m / 2 && cost[(best + hi + 1) % m] <= tol)
+        hi++;
+    return (double)(lo > hi ? lo : hi) + 0.5;
+}
+
 sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, double cx, double cy,
                                 size_t scale, const sc_start_search_params *sp, const sc_solve2d_params *pin,
                                 sc_start_search *out, sc_error *err)
@@ -185,6 +203,7 @@ sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, 
     double frame_light = win > 0 ? total / win : 0;
     double conf = frame_light > 0 && isfinite(second) ? (second - f0) / (2 * frame_light) : 0;
     out->confidence = fmax(0, fmin(1, conf));
+    out->uncertainty_deg = basin_half_width(out->objective, m, best, f0, second) * sp->period_deg / (double)m;
     free(buf);
     return SC_OK;
 }

@@ -220,10 +220,18 @@ typedef struct sc_start_search_params {
 typedef struct sc_start_search {
     double start_angle_deg;  /* theta0 in [0, period) */
     double confidence;       /* 0..1, see above */
+    double uncertainty_deg;  /* half-width of the cuts that explain the frame about as well
+                                (cost within SC_START_BASIN_SHARE of the way to the best
+                                cut > P/4 away), plus half a candidate step: a moving scene's
+                                cut is sharp, a static scene's only its sweep's ends bound */
     size_t candidates, bin;
     double *angles_deg;      /* candidates start angles, malloc'd */
     double *objective;       /* candidates cut costs (light units), malloc'd */
 } sc_start_search;
+
+/* The share of (second best - best) cost under which a cut counts as explaining the frame
+ * about as well as the best (the uncertainty's basin). */
+#define SC_START_BASIN_SHARE 0.25
 
 SC_API void sc_start_search_params_init(sc_start_search_params *sp);
 /* kernel: the calibrated PSF (DC at cx, cy) at the frame's scale times `scale` (the
