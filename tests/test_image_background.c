@@ -9,6 +9,11 @@
 
 #include "testutil.h"
 #include "internal/calib_internal.h"
+#include "internal/sort_values.h"
+
+#include <gsl/gsl_sort.h>
+#include <stdlib.h>
+#include <string.h>
 
 #define W 512
 #define H 512
@@ -50,6 +55,32 @@ static void check_level(const char *what, double bg_share, double black, double 
     sc_image_free(&img);
 }
 
+/* sci_sort_values returns gsl_sort's array, bit for bit: whole DN (counted), the same with
+ * one fraction, one -0.0 or one negative value (compared), and too few to count. */
+static void check_sort(gsl_rng *rng)
+{
+    enum { N = 5000 };
+    double *a = malloc(N * sizeof *a), *b = malloc(N * sizeof *b);
+    if (!a || !b) {
+        CHECK(0, "sort: alloc");
+        free(a), free(b);
+        return;
+    }
+    const double odd[] = {0, 0.5, -0.0, -3.0};
+    const char *what[] = {"whole DN", "one fraction", "one -0.0", "one negative"};
+    for (size_t c = 0; c < 4; c++)
+        for (size_t n = 100; n <= N; n += N - 100) {
+            for (size_t i = 0; i < n; i++)
+                a[i] = b[i] = (double)gsl_rng_uniform_int(rng, 4096);
+            if (c)
+                a[n / 2] = b[n / 2] = odd[c];
+            sci_sort_values(a, n);
+            gsl_sort(b, 1, n);
+            CHECK(memcmp(a, b, n * sizeof *a) == 0, "sort of %zu values, %s: not gsl_sort's", n, what[c]);
+        }
+    free(a), free(b);
+}
+
 int main(void)
 {
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
@@ -62,6 +93,7 @@ int main(void)
     /* the median on the background: unchanged */
     check_level("noise 1 DN, 80 % background", 0.80, BLACK, 1.0, 0, 0.05, rng);
     check_level("noise 2.5 DN, quantised, 95 % background", 0.95, BLACK, 2.5, 1, 0.1, rng);
+    check_sort(rng);
     gsl_rng_free(rng);
     return test_report("test_image_background");
 }

@@ -1,11 +1,11 @@
 /* The image's background level (the sensor's black level plus any even ambient light)
  * and its noise, from a subsample of the pixels. */
-#include <gsl/gsl_sort.h>
 #include <gsl/gsl_statistics_double.h>
 #include <math.h>
 #include <stdlib.h>
 
 #include "internal/calib_internal.h"
+#include "internal/sort_values.h"
 
 /* 2^16 samples give the level to well under a DN and keep this off the hot path. */
 #define BACKGROUND_SAMPLES 65536
@@ -71,7 +71,7 @@ sc_status sci_image_background(const sc_image *img, double *level, double *sigma
     size_t k = 0;
     for (size_t i = 0; i < n && k < m; i += step)
         sorted[k++] = img->data[i];
-    gsl_sort(sorted, 1, k);
+    sci_sort_values(sorted, k);
     double med = gsl_stats_median_from_sorted_data(sorted, 1, k);
     for (size_t i = 0; i < k; i++)
         buf[i] = fabs(sorted[i] - med);
