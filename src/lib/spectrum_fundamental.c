@@ -98,6 +98,12 @@ static double fit_rss_qr(double f, harmonic_fit *w)
     return isfinite(rss) ? rss : HUGE_VAL;
 }
 
+/* Samples whose harmonic recurrences run side by side: each sample's chain of 2K complex
+ * products is serial, but the samples' chains are independent, so a block of them keeps
+ * the floating-point units busy. Every sum still adds the samples in index order, so the
+ * sums are those of a sample-by-sample loop, bit for bit. */
+#define FIT_BLOCK 8
+
 /* The RSS by the normal equations, built in O(n K): every Gram entry of the harmonic basis
  * is a weighted sum of cos(k phi_i) or sin(k phi_i) for k = |h - g| or h + g, so 4K + 2
  * such sums (plus the 2K + 1 projections of x) give the whole (2K+1)^2 matrix; Cholesky
@@ -110,25 +116,34 @@ static double fit_rss_gram(double f, harmonic_fit *w)
            *bs = w->sums + 2 * (2 * K + 1) + (K + 1);
     memset(w->sums, 0, (2 * (2 * K + 1) + 2 * (K + 1)) * sizeof *w->sums);
     double step = 2.0 * M_PI * f / w->fs;
-    for (size_t i = 0; i < w->n; i++) {
-        /* Kept for the residual pass below: the phases cost more than the sums. */
-        double c1 = w->cos1[i] = cos(step * (double)i), s1 = w->sin1[i] = sin(step * (double)i);
-        double wt = w->sqrt_w ? w->sqrt_w[i] * w->sqrt_w[i] : 1.0, xi = w->x[i], c = 1, s = 0;
-        for (size_t k = 0; k <= K; k++) {
-            sc[k] += wt * c;
-            ss[k] += wt * s;
-            bc[k] += wt * xi * c;
-            bs[k] += wt * xi * s;
-            double cn = c * c1 - s * s1; /* (c + i s) e^{i phi}: exact to ~k eps */
-            s = s * c1 + c * s1;
-            c = cn;
+    for (size_t i0 = 0; i0 < w->n; i0 += FIT_BLOCK) {
+        size_t nb = w->n - i0 < FIT_BLOCK ? w->n - i0 : FIT_BLOCK;
+        double c[FIT_BLOCK], s[FIT_BLOCK], c1[FIT_BLOCK], s1[FIT_BLOCK], wt[FIT_BLOCK], wx[FIT_BLOCK];
+        for (size_t b = 0; b < nb; b++) {
+            size_t i = i0 + b;
+            /* Kept for the residual pass below: the phases cost more than the sums. */
+            c1[b] = w->cos1[i] = cos(step * (double)i);
+            s1[b] = w->sin1[i] = sin(step * (double)i);
+            wt[b] = w->sqrt_w ? w->sqrt_w[i] * w->sqrt_w[i] : 1.0;
+            wx[b] = wt[b] * w->x[i];
+            c[b] = 1;
+            s[b] = 0;
         }
-        for (size_t k = K + 1; k <= 2 * K; k++) {
-            sc[k] += wt * c;
-            ss[k] += wt * s;
-            double cn = c * c1 - s * s1;
-            s = s * c1 + c * s1;
-            c = cn;
+        for (size_t k = 0; k <= 2 * K; k++) {
+            for (size_t b = 0; b < nb; b++) {
+                sc[k] += wt[b] * c[b];
+                ss[k] += wt[b] * s[b];
+            }
+            if (k <= K)
+                for (size_t b = 0; b < nb; b++) {
+                    bc[k] += wx[b] * c[b];
+                    bs[k] += wx[b] * s[b];
+                }
+            for (size_t b = 0; b < nb; b++) {
+                double cn = c[b] * c1[b] - s[b] * s1[b]; /* (c + i s) e^{i phi}: exact to ~k eps */
+                s[b] = s[b] * c1[b] + c[b] * s1[b];
+                c[b] = cn;
+            }
         }
     }
     gsl_matrix *G = w->gram;
@@ -160,16 +175,27 @@ static double fit_rss_gram(double f, harmonic_fit *w)
      * enough to move the minimum of a noise-free fit by 1e-7 of a bin). */
     const double *cf = w->coef->data; /* gsl_vector_alloc: stride 1 */
     double rss = 0, c0 = cf[0];
-    for (size_t i = 0; i < w->n; i++) {
-        double c1 = w->cos1[i], s1 = w->sin1[i], c = c1, s = s1, model = c0;
-        for (size_t h = 1; h <= K; h++) {
-            model += cf[2 * h - 1] * c + cf[2 * h] * s;
-            double cn = c * c1 - s * s1;
-            s = s * c1 + c * s1;
-            c = cn;
+    for (size_t i0 = 0; i0 < w->n; i0 += FIT_BLOCK) {
+        size_t nb = w->n - i0 < FIT_BLOCK ? w->n - i0 : FIT_BLOCK;
+        const double *c1 = w->cos1 + i0, *s1 = w->sin1 + i0;
+        double c[FIT_BLOCK], s[FIT_BLOCK], model[FIT_BLOCK];
+        for (size_t b = 0; b < nb; b++) {
+            c[b] = c1[b];
+            s[b] = s1[b];
+            model[b] = c0;
         }
-        double d = w->x[i] - model, wt = w->sqrt_w ? w->sqrt_w[i] * w->sqrt_w[i] : 1.0;
-        rss += wt * d * d;
+        for (size_t h = 1; h <= K; h++)
+            for (size_t b = 0; b < nb; b++) {
+                model[b] += cf[2 * h - 1] * c[b] + cf[2 * h] * s[b];
+                double cn = c[b] * c1[b] - s[b] * s1[b];
+                s[b] = s[b] * c1[b] + c[b] * s1[b];
+                c[b] = cn;
+            }
+        for (size_t b = 0; b < nb; b++) {
+            size_t i = i0 + b;
+            double d = w->x[i] - model[b], wt = w->sqrt_w ? w->sqrt_w[i] * w->sqrt_w[i] : 1.0;
+            rss += wt * d * d;
+        }
     }
     return isfinite(rss) ? rss : NAN;
 }
