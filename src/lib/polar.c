@@ -48,9 +48,10 @@ size_t sci_polar_resample(const sc_image *img, double cx, double cy, double r0, 
 }
 
 /* cos and sin of pi k / 4 for the eight taps k = -3 .. 4 of the Lanczos-4 window (the
- * same expressions the weights used inline; computed once per resample, not per point). */
+ * same expressions the weights used inline; computed once per resample, not per point),
+ * k itself and the sign (-1)^k of sin(pi (t - k)). */
 typedef struct lanczos4_taps {
-    double cos_ak[8], sin_ak[8];
+    double cos_ak[8], sin_ak[8], k[8], sign[8];
 } lanczos4_taps;
 
 static void lanczos4_taps_init(lanczos4_taps *t)
@@ -59,30 +60,34 @@ static void lanczos4_taps_init(lanczos4_taps *t)
         double ak = M_PI * (double)k / 4.0;
         t->cos_ak[k + 3] = cos(ak);
         t->sin_ak[k + 3] = sin(ak);
+        t->k[k + 3] = (double)k;
+        t->sign[k + 3] = (k & 1) ? -1.0 : 1.0;
     }
 }
 
 /* Lanczos-4 weights (sinc windowed by a 4-lobe sinc, normalised to unit sum) of the eight
  * pixels floor(x) - 3 .. floor(x) + 4 for a point at fraction t past floor(x). sin(pi (t -
- * k)) alternates in sign with k, so two sines serve all eight taps. */
+ * k)) alternates in sign with k, so two sines serve all eight taps. The taps are computed
+ * without a branch (the compiler can then do two at once) and the tap at x = 0 set to 1
+ * afterwards; the sum adds them in tap order: the weights are those of a tap-by-tap loop,
+ * bit for bit (a sign flip by -1.0 is exact). */
 static void lanczos4_weights(const lanczos4_taps *taps, double t, double *w)
 {
-    double s1 = sin(M_PI * t), s4 = sin(M_PI * t / 4.0), c4 = cos(M_PI * t / 4.0), sum = 0;
-    for (int k = -3; k <= 4; k++) {
-        double x = t - (double)k, v;
-        if (fabs(x) < 1e-9) {
-            v = 1.0;
-        } else {
-            /* sin(pi x) = (-1)^k sin(pi t); sin(pi x / 4) by the angle difference */
-            double sp = (k & 1) ? -s1 : s1;
-            double sq = s4 * taps->cos_ak[k + 3] - c4 * taps->sin_ak[k + 3];
-            v = 4.0 * sp * sq / (M_PI * M_PI * x * x);
-        }
-        w[k + 3] = v;
-        sum += v;
+    double s1 = sin(M_PI * t), s4 = sin(M_PI * t / 4.0), c4 = cos(M_PI * t / 4.0), v[8], sum = 0;
+    for (int k = 0; k < 8; k++) {
+        double x = t - taps->k[k];
+        /* sin(pi x) = (-1)^k sin(pi t); sin(pi x / 4) by the angle difference */
+        double sp = taps->sign[k] * s1;
+        double sq = s4 * taps->cos_ak[k] - c4 * taps->sin_ak[k];
+        v[k] = 4.0 * sp * sq / (M_PI * M_PI * x * x);
+    }
+    for (int k = 0; k < 8; k++) {
+        if (fabs(t - taps->k[k]) < 1e-9)
+            v[k] = 1.0;
+        sum += v[k];
     }
     for (int k = 0; k < 8; k++)
-        w[k] /= sum;
+        w[k] = v[k] / sum;
 }
 
 static int sample_point_lanczos(const lanczos4_taps *taps, const sc_image *img, double x, double y, double *v)

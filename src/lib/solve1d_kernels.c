@@ -1,4 +1,5 @@
 /* The kernel rows kept across frames (internal/solve1d_kernels.h). */
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -53,10 +54,25 @@ sci_kernel_lobe *sci_kernel_cache_add(sci_kernel_cache *c, const sc_psf *psf, si
     return e;
 }
 
+void *sci_kernel_cache_work(sci_kernel_cache *c, int which, size_t count, size_t size)
+{
+    if (size && count > SIZE_MAX / size)
+        return NULL;
+    size_t bytes = count * size;
+    if (c->work[which] && c->work_bytes[which] >= bytes)
+        return c->work[which];
+    free(c->work[which]);
+    c->work[which] = sci_alloc_large(bytes, 1);
+    c->work_bytes[which] = c->work[which] ? bytes : 0;
+    return c->work[which];
+}
+
 void sci_kernel_cache_free(sci_kernel_cache *c)
 {
     for (size_t k = 0; k < c->count; k++)
         lobe_free(&c->lobes[k]);
     free(c->lobes);
+    for (int k = 0; k < SCI_WORK_BLOCKS; k++)
+        free(c->work[k]);
     memset(c, 0, sizeof *c);
 }

@@ -323,6 +323,7 @@ typedef struct polar_grid {
 /* The frame read about the source, and the folded profile the window is found on. */
 typedef struct window_work {
     double *F;             /* the coarse pass's polar samples, radius-major, nfull per radius */
+    sci_kernel_cache *blocks; /* F and Fv are its working blocks (not freed here); NULL: own */
     double *band_row;      /* n: one row of the band (band_row_read) */
     unsigned char *Fv;     /* 1 on the sensor; 2 + code on another source's light */
     double *prof;          /* n: the folded profile */
@@ -418,8 +419,10 @@ static sc_status memory_check(const polar_grid *g, const polar_setup_options *o,
 
 static void window_work_free(window_work *w)
 {
-    free(w->F);
-    free(w->Fv);
+    if (!w->blocks) {
+        free(w->F);
+        free(w->Fv);
+    }
     free(w->prof);
     free(w->profc);
     free(w->profv);
@@ -436,8 +439,11 @@ static sc_status window_work_alloc(window_work *w, const polar_grid *g, const po
     size_t n = g->n, nfull = g->nfull, nbig = g->nr > g->nrc ? g->nr : g->nrc;
     memset(w, 0, sizeof *w);
     w->others = others;
-    w->F = sci_alloc_large(g->nrc * nfull, sizeof *w->F);
-    w->Fv = sci_alloc_large(nbig * nfull, 1);
+    w->blocks = o->kernels;
+    w->F = w->blocks ? sci_kernel_cache_work(w->blocks, SCI_WORK_COARSE, g->nrc * nfull, sizeof *w->F)
+                     : sci_alloc_large(g->nrc * nfull, sizeof *w->F);
+    w->Fv = w->blocks ? sci_kernel_cache_work(w->blocks, SCI_WORK_FLAGS, nbig * nfull, 1)
+                      : sci_alloc_large(nbig * nfull, 1);
     w->prof = calloc(n, sizeof *w->prof);
     w->profc = calloc(n, sizeof *w->profc);
     w->profv = calloc(n, sizeof *w->profv);
@@ -918,7 +924,8 @@ static int window_on_sensor(polar_problem *p, const polar_grid *g, size_t margin
 
 static void rows_work_free(rows_work *rw)
 {
-    free(rw->spectra);
+    if (!rw->cache)
+        free(rw->spectra);
     free(rw->rows);
     free(rw->mrows);
     free(rw->mdata);
@@ -957,7 +964,9 @@ static int rows_work_alloc(polar_problem *p, const polar_grid *g, int others, sc
     /* Every row's two spectra in one block (one allocation, huge pages when large); the
      * stride keeps each spectrum 64-byte aligned like the FFTW plan's own arrays. */
     rw->stride = (p->nf + 3) & ~(size_t)3;
-    rw->spectra = sci_alloc_large(2 * LOBES * nr * rw->stride, sizeof *rw->spectra);
+    rw->spectra = cache ? sci_kernel_cache_work(cache, SCI_WORK_SPECTRA, 2 * LOBES * nr * rw->stride,
+                                                sizeof *rw->spectra)
+                        : sci_alloc_large(2 * LOBES * nr * rw->stride, sizeof *rw->spectra);
     rw->hh = fftw_alloc_complex(p->nf);
     rw->X = fftw_alloc_complex(p->nf);
     return p->G && p->G_frame && p->h && p->b && p->buf && p->spec && (cache || (rw->K && rw->Ksnr)) && rw->Kv && rw->kb &&

@@ -130,15 +130,23 @@ static double fit_rss_gram(double f, harmonic_fit *w)
             s[b] = 0;
         }
         for (size_t k = 0; k <= 2 * K; k++) {
+            /* in registers: through memory each add waited for the last one's store */
+            double ac = sc[k], as = ss[k];
             for (size_t b = 0; b < nb; b++) {
-                sc[k] += wt[b] * c[b];
-                ss[k] += wt[b] * s[b];
+                ac += wt[b] * c[b];
+                as += wt[b] * s[b];
             }
-            if (k <= K)
+            sc[k] = ac;
+            ss[k] = as;
+            if (k <= K) {
+                double xc = bc[k], xs = bs[k];
                 for (size_t b = 0; b < nb; b++) {
-                    bc[k] += wx[b] * c[b];
-                    bs[k] += wx[b] * s[b];
+                    xc += wx[b] * c[b];
+                    xs += wx[b] * s[b];
                 }
+                bc[k] = xc;
+                bs[k] = xs;
+            }
             for (size_t b = 0; b < nb; b++) {
                 double cn = c[b] * c1[b] - s[b] * s1[b]; /* (c + i s) e^{i phi}: exact to ~k eps */
                 s[b] = s[b] * c1[b] + c[b] * s1[b];

@@ -29,9 +29,16 @@ typedef struct sci_kernel_lobe {
     unsigned char *have;   /* nr */
 } sci_kernel_lobe;
 
+/* The recovery's large working blocks (its coarse polar samples, their sensor flags and
+ * the rows' spectra), kept with the rows so that the next frame reuses them: fresh, each
+ * was ~8 MB of pages the kernel zeroed per frame (~3 % of a batch). */
+enum { SCI_WORK_COARSE, SCI_WORK_FLAGS, SCI_WORK_SPECTRA, SCI_WORK_BLOCKS };
+
 typedef struct sci_kernel_cache {
     sci_kernel_lobe *lobes;
     size_t count;
+    void *work[SCI_WORK_BLOCKS];
+    size_t work_bytes[SCI_WORK_BLOCKS];
 } sci_kernel_cache;
 
 /* The entry read from psf's lobe on the grid (n samples of dphi_deg from angle_deg - n/2
@@ -43,6 +50,12 @@ sci_kernel_lobe *sci_kernel_cache_find(sci_kernel_cache *c, const sc_psf *psf, s
 sci_kernel_lobe *sci_kernel_cache_add(sci_kernel_cache *c, const sc_psf *psf, size_t lobe, size_t n,
                                       double dphi_deg, double angle_deg, size_t r0, size_t nr);
 void sci_kernel_cache_free(sci_kernel_cache *c);
+
+/* Working block `which` of at least count x size bytes (contents undefined, as
+ * sci_alloc_large's; 64-byte aligned), owned by the cache: valid until the next call for
+ * the same block or sci_kernel_cache_free; NULL on overflow or out of memory. One user
+ * at a time (the recovery takes each block for the length of one problem build). */
+void *sci_kernel_cache_work(sci_kernel_cache *c, int which, size_t count, size_t size);
 
 /* sc_recover_signal with the kernel rows taken from (and added to) kernels; kernels NULL
  * is sc_recover_signal. The caller keeps the calibration unchanged while kernels holds its
