@@ -474,12 +474,18 @@ static size_t window_first(const sc_image *frame, double fx, double fy, const po
     size_t n = g->n, nfull = g->nfull;
     sci_polar_resample(frame, fx, fy, (double)g->r0, (double)COARSE_RADIUS_STEP, g->nrc, g->a0, g->dphi, nfull,
                        w->F, w->Fv);
+    /* sample j = q n + k of the circle folds onto k (no division per sample; the same
+     * order of additions as a loop over j) */
     for (size_t i = 0; i < g->nrc; i++)
-        for (size_t j = 0; j < nfull; j++)
-            if (w->Fv[i * nfull + j]) {
-                w->prof[j % n] += w->F[i * nfull + j] - o->background;
-                w->profc[j % n]++;
-            }
+        for (size_t q = 0; q < LOBES; q++) {
+            const double *F = w->F + i * nfull + q * n;
+            const unsigned char *v = w->Fv + i * nfull + q * n;
+            for (size_t k = 0; k < n; k++)
+                if (v[k]) {
+                    w->prof[k] += F[k] - o->background;
+                    w->profc[k]++;
+                }
+        }
     profile_normalise(w->prof, w->profc, n);
     return best_window(w->prof, n, g->nwin);
 }
@@ -1073,9 +1079,14 @@ static double kernel_row_spectrum(polar_problem *p, const polar_grid *g, size_t 
 static int row_on_sensor(const unsigned char *Fvr, const polar_problem *p, const polar_grid *g, size_t q,
                          size_t margin, size_t *crossed)
 {
-    size_t bad = 0, c = 0;
-    for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
-        bad += !Fvr[wrap_index((long)(q * g->n) + j, g->nfull)];
+    size_t bad = 0, c = 0, span = p->nwin + 2 * margin;
+    /* the index wrapped once, then stepped (a division per sample was ~2 % of a batch) */
+    size_t at = wrap_index((long)(q * g->n) + (long)p->win0 - (long)margin, g->nfull);
+    for (size_t j = 0; j < span; j++) {
+        bad += !Fvr[at];
+        if (++at == g->nfull)
+            at = 0;
+    }
     for (size_t j = 0; j < g->n; j++)
         c += Fvr[q * g->n + j] >= 2;
     *crossed = c;

@@ -78,6 +78,8 @@ static double quad_form(double *G, const double *x, size_t k)
     return q;
 }
 
+#define COMB_BLOCK 8
+
 /* The residual variance of the least-squares comb at fundamental f (cycles per sample)
  * with h harmonics and a constant; *rss its sum of squares. The centred time makes the
  * cosine and sine blocks of the Gram matrix independent, each in closed form. */
@@ -89,12 +91,25 @@ static double comb_residual(const double *x, double xx, double f, size_t h, comb
     memset(w->s, 0, (h + 1) * sizeof *w->s);
     /* e^(i om t) by recurrence over the samples (rounding ~1e-13 over them) */
     double complex z = cexp(-I * om * 0.5 * (double)(N - 1)), step = cexp(I * om);
-    for (size_t j = 0; j < N; j++, z *= step) {
-        double complex zh = z;
-        w->c[0] += x[j];
-        for (size_t a = 1; a <= h; a++, zh *= z) {
-            w->c[a] += x[j] * creal(zh);
-            w->s[a] += x[j] * cimag(zh);
+    /* COMB_BLOCK samples side by side: each one's chain of harmonic products is serial,
+     * the samples' chains independent; every sum still adds the samples in order, so the
+     * sums are a sample-by-sample loop's, bit for bit */
+    for (size_t j0 = 0; j0 < N; j0 += COMB_BLOCK) {
+        size_t nb = N - j0 < COMB_BLOCK ? N - j0 : COMB_BLOCK;
+        double complex zb[COMB_BLOCK], zh[COMB_BLOCK];
+        for (size_t b = 0; b < nb; b++, z *= step) {
+            zb[b] = zh[b] = z;
+            w->c[0] += x[j0 + b];
+        }
+        for (size_t a = 1; a <= h; a++) {
+            double ca = w->c[a], sa = w->s[a];
+            for (size_t b = 0; b < nb; b++) {
+                ca += x[j0 + b] * creal(zh[b]);
+                sa += x[j0 + b] * cimag(zh[b]);
+                zh[b] *= zb[b];
+            }
+            w->c[a] = ca;
+            w->s[a] = sa;
         }
     }
     /* the Gram entries take D at 2 h + 1 multiples of om only (D is even) */
