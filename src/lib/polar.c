@@ -100,9 +100,13 @@ static int sample_point_lanczos(const lanczos4_taps *taps, const sc_image *img, 
     lanczos4_weights(taps, y - (double)iy, wy);
     const float *row = img->data + (size_t)(iy - 3) * img->width + (size_t)(ix - 3);
     for (int j = 0; j < 8; j++, row += img->width) {
-        double rs = 0;
+        /* the products apart (the compiler takes them two at a time), summed in tap order
+         * as before: the same value */
+        double prod[8], rs = 0;
         for (int i = 0; i < 8; i++)
-            rs += wx[i] * row[i];
+            prod[i] = wx[i] * row[i];
+        for (int i = 0; i < 8; i++)
+            rs += prod[i];
         s += wy[j] * rs;
     }
     *v = s;
