@@ -23,8 +23,12 @@ void polar_apply_normal(polar_problem *p, const double *x, double *out)
 {
     memcpy(p->buf, x, p->n * sizeof *x);
     fftw_execute_dft_r2c(p->fwd, p->buf, p->spec);
-    for (size_t m = 0; m < p->nf; m++)
-        p->spec[m] *= p->G[m] / (double)p->n;
+    if (p->G_over_n)
+        for (size_t m = 0; m < p->nf; m++)
+            p->spec[m] *= p->G_over_n[m];
+    else
+        for (size_t m = 0; m < p->nf; m++)
+            p->spec[m] *= p->G[m] / (double)p->n;
     fftw_execute_dft_c2r(p->inv, p->spec, out);
 }
 
@@ -47,6 +51,7 @@ void polar_problem_free(polar_problem *p)
     fftw_free(p->spec);
     fftw_free(p->b);
     free(p->G);
+    free(p->G_over_n);
     free(p->G_frame);
     free(p->h);
     fftw_free(p->lobe_D);
@@ -1294,6 +1299,10 @@ static void normal_equations(polar_problem *p, rows_work *rw, const polar_setup_
     first_estimate(p, rw->X);
     memcpy(p->G_frame, p->G, p->nf * sizeof *p->G);
     double wsum = normal_accumulate(p, rw, rw->X, o->row_weight);
+    /* G is final: the solvers apply A hundreds of times (the same quotients each time) */
+    if ((p->G_over_n = malloc(p->nf * sizeof *p->G_over_n)))
+        for (size_t m = 0; m < p->nf; m++)
+            p->G_over_n[m] = p->G[m] / (double)p->n;
     lobe_sums(p, rw);
     double *acc = malloc(2 * p->nf * sizeof *acc);
     if (acc)

@@ -22,6 +22,8 @@ typedef struct polar_problem {
     double psi_ref_deg;  /* grating angle of x[0], modulo the period */
     size_t win0, nwin; /* the sweep window: x[win0 .. win0 + nwin) (indices mod n) */
     double *G;         /* nf */
+    double *G_over_n;  /* nf: G / n, what A applies per frequency, once G is final (NULL:
+                          divided per application) */
     double *G_frame;   /* nf: G with every row weighted by the frame's own noise (the noise
                           the samples carry, before the residual reweighting) */
     fftw_complex *b;   /* nf */
