@@ -23,8 +23,12 @@ void polar_apply_normal(polar_problem *p, const double *x, double *out)
 {
     memcpy(p->buf, x, p->n * sizeof *x);
     fftw_execute_dft_r2c(p->fwd, p->buf, p->spec);
-    for (size_t m = 0; m < p->nf; m++)
-        p->spec[m] *= p->G[m] / (double)p->n;
+    if (p->G_over_n)
+        for (size_t m = 0; m < p->nf; m++)
+            p->spec[m] *= p->G_over_n[m];
+    else
+        for (size_t m = 0; m < p->nf; m++)
+            p->spec[m] *= p->G[m] / (double)p->n;
     fftw_execute_dft_c2r(p->inv, p->spec, out);
 }
 
@@ -47,6 +51,7 @@ void polar_problem_free(polar_problem *p)
     fftw_free(p->spec);
     fftw_free(p->b);
     free(p->G);
+    free(p->G_over_n);
     free(p->G_frame);
     free(p->h);
     fftw_free(p->lobe_D);
@@ -323,6 +328,7 @@ typedef struct polar_grid {
 /* The frame read about the source, and the folded profile the window is found on. */
 typedef struct window_work {
     double *F;             /* the coarse pass's polar samples, radius-major, nfull per radius */
+    sci_kernel_cache *blocks; /* F and Fv are its working blocks (not freed here); NULL: own */
     double *band_row;      /* n: one row of the band (band_row_read) */
     unsigned char *Fv;     /* 1 on the sensor; 2 + code on another source's light */
     double *prof;          /* n: the folded profile */
@@ -418,8 +424,10 @@ static sc_status memory_check(const polar_grid *g, const polar_setup_options *o,
 
 static void window_work_free(window_work *w)
 {
-    free(w->F);
-    free(w->Fv);
+    if (!w->blocks) {
+        free(w->F);
+        free(w->Fv);
+    }
     free(w->prof);
     free(w->profc);
     free(w->profv);
@@ -436,8 +444,11 @@ static sc_status window_work_alloc(window_work *w, const polar_grid *g, const po
     size_t n = g->n, nfull = g->nfull, nbig = g->nr > g->nrc ? g->nr : g->nrc;
     memset(w, 0, sizeof *w);
     w->others = others;
-    w->F = sci_alloc_large(g->nrc * nfull, sizeof *w->F);
-    w->Fv = sci_alloc_large(nbig * nfull, 1);
+    w->blocks = o->kernels;
+    w->F = w->blocks ? sci_kernel_cache_work(w->blocks, SCI_WORK_COARSE, g->nrc * nfull, sizeof *w->F)
+                     : sci_alloc_large(g->nrc * nfull, sizeof *w->F);
+    w->Fv = w->blocks ? sci_kernel_cache_work(w->blocks, SCI_WORK_FLAGS, nbig * nfull, 1)
+                      : sci_alloc_large(nbig * nfull, 1);
     w->prof = calloc(n, sizeof *w->prof);
     w->profc = calloc(n, sizeof *w->profc);
     w->profv = calloc(n, sizeof *w->profv);
@@ -468,12 +479,18 @@ static size_t window_first(const sc_image *frame, double fx, double fy, const po
     size_t n = g->n, nfull = g->nfull;
     sci_polar_resample(frame, fx, fy, (double)g->r0, (double)COARSE_RADIUS_STEP, g->nrc, g->a0, g->dphi, nfull,
                        w->F, w->Fv);
+    /* sample j = q n + k of the circle folds onto k (no division per sample; the same
+     * order of additions as a loop over j) */
     for (size_t i = 0; i < g->nrc; i++)
-        for (size_t j = 0; j < nfull; j++)
-            if (w->Fv[i * nfull + j]) {
-                w->prof[j % n] += w->F[i * nfull + j] - o->background;
-                w->profc[j % n]++;
-            }
+        for (size_t q = 0; q < LOBES; q++) {
+            const double *F = w->F + i * nfull + q * n;
+            const unsigned char *v = w->Fv + i * nfull + q * n;
+            for (size_t k = 0; k < n; k++)
+                if (v[k]) {
+                    w->prof[k] += F[k] - o->background;
+                    w->profc[k]++;
+                }
+        }
     profile_normalise(w->prof, w->profc, n);
     return best_window(w->prof, n, g->nwin);
 }
@@ -918,7 +935,8 @@ static int window_on_sensor(polar_problem *p, const polar_grid *g, size_t margin
 
 static void rows_work_free(rows_work *rw)
 {
-    free(rw->spectra);
+    if (!rw->cache)
+        free(rw->spectra);
     free(rw->rows);
     free(rw->mrows);
     free(rw->mdata);
@@ -957,7 +975,9 @@ static int rows_work_alloc(polar_problem *p, const polar_grid *g, int others, sc
     /* Every row's two spectra in one block (one allocation, huge pages when large); the
      * stride keeps each spectrum 64-byte aligned like the FFTW plan's own arrays. */
     rw->stride = (p->nf + 3) & ~(size_t)3;
-    rw->spectra = sci_alloc_large(2 * LOBES * nr * rw->stride, sizeof *rw->spectra);
+    rw->spectra = cache ? sci_kernel_cache_work(cache, SCI_WORK_SPECTRA, 2 * LOBES * nr * rw->stride,
+                                                sizeof *rw->spectra)
+                        : sci_alloc_large(2 * LOBES * nr * rw->stride, sizeof *rw->spectra);
     rw->hh = fftw_alloc_complex(p->nf);
     rw->X = fftw_alloc_complex(p->nf);
     return p->G && p->G_frame && p->h && p->b && p->buf && p->spec && (cache || (rw->K && rw->Ksnr)) && rw->Kv && rw->kb &&
@@ -1064,9 +1084,14 @@ static double kernel_row_spectrum(polar_problem *p, const polar_grid *g, size_t 
 static int row_on_sensor(const unsigned char *Fvr, const polar_problem *p, const polar_grid *g, size_t q,
                          size_t margin, size_t *crossed)
 {
-    size_t bad = 0, c = 0;
-    for (long j = (long)p->win0 - (long)margin; j < (long)(p->win0 + p->nwin + margin); j++)
-        bad += !Fvr[wrap_index((long)(q * g->n) + j, g->nfull)];
+    size_t bad = 0, c = 0, span = p->nwin + 2 * margin;
+    /* the index wrapped once, then stepped (a division per sample was ~2 % of a batch) */
+    size_t at = wrap_index((long)(q * g->n) + (long)p->win0 - (long)margin, g->nfull);
+    for (size_t j = 0; j < span; j++) {
+        bad += !Fvr[at];
+        if (++at == g->nfull)
+            at = 0;
+    }
     for (size_t j = 0; j < g->n; j++)
         c += Fvr[q * g->n + j] >= 2;
     *crossed = c;
@@ -1274,6 +1299,10 @@ static void normal_equations(polar_problem *p, rows_work *rw, const polar_setup_
     first_estimate(p, rw->X);
     memcpy(p->G_frame, p->G, p->nf * sizeof *p->G);
     double wsum = normal_accumulate(p, rw, rw->X, o->row_weight);
+    /* G is final: the solvers apply A hundreds of times (the same quotients each time) */
+    if ((p->G_over_n = malloc(p->nf * sizeof *p->G_over_n)))
+        for (size_t m = 0; m < p->nf; m++)
+            p->G_over_n[m] = p->G[m] / (double)p->n;
     lobe_sums(p, rw);
     double *acc = malloc(2 * p->nf * sizeof *acc);
     if (acc)
