@@ -302,16 +302,15 @@ static int bin_detected(const sc_spectrum *s, size_t k)
     return a * a / s->noise_power[k] >= s->detect_threshold && a > 1e-4 * fabs(s->mean);
 }
 
-static sc_status fundamental(const double *x, size_t n, double fs, const sc_spectrum *spec,
-                             double f_max_hz, sc_fundamental *out, sc_error *err)
+/* A sub-harmonic this strong against the peak is the true fundamental. */
+#define SUBHARMONIC_MIN_SHARE 0.2
+/* The Tukey window of a multi-harmonic fit tapers this share of the record at each end. */
+#define TUKEY_TAPER 0.25
+
+/* The coarse fundamental: the strongest detected bin, or a real sub-harmonic under it.
+ * Returns 0 when nothing rises above the noise. */
+static int coarse_peak(const sc_spectrum *spec, size_t n, double fs, double *f_out, double *peak_snr)
 {
-    memset(out, 0, sizeof *out);
-    out->frequency_hz = NAN;
-    out->sigma_hz = NAN;
-    out->residual_sigma = NAN;
-    out->model_mean = spec->mean;
-    if (!(f_max_hz > 0) || f_max_hz > 0.5 * fs)
-        f_max_hz = 0.5 * fs;
     size_t k_lo = (size_t)ceil(0.75 * SC_SPECTRUM_PAD);
     size_t peak = 0;
     double peak_amp = -1;
@@ -322,10 +321,8 @@ static sc_status fundamental(const double *x, size_t n, double fs, const sc_spec
         }
     }
     if (peak == 0)
-        return SC_OK; /* nothing above the noise */
-    out->detected = 1;
-    out->peak_snr = spec->noise_power[peak] > 0 ? peak_amp * peak_amp / spec->noise_power[peak]
-                                                : HUGE_VAL;
+        return 0;
+    *peak_snr = spec->noise_power[peak] > 0 ? peak_amp * peak_amp / spec->noise_power[peak] : HUGE_VAL;
     double f = (double)peak * spec->bin_hz;
     /* A weaker, real sub-harmonic is the true fundamental (e.g. 50 Hz under a strong
      * 100 Hz line). */
@@ -337,11 +334,119 @@ static sc_status fundamental(const double *x, size_t n, double fs, const sc_spec
             continue;
         size_t kb = 0;
         double a = local_peak(spec, fc, &kb);
-        if (a >= 0.2 * peak_amp && kb && bin_detected(spec, kb)) {
+        if (a >= SUBHARMONIC_MIN_SHARE * peak_amp && kb && bin_detected(spec, kb)) {
             f = (double)kb * spec->bin_hz;
             break;
         }
     }
+    *f_out = f;
+    return 1;
+}
+
+/* Stage 2: which harmonics are real. Fit every candidate order at f and test each
+ * amplitude against the noise of an LS amplitude estimate (E|a + ib|^2 = 4 s^2 / N).
+ * *order gets the highest real one; significant[h] flags each. */
+static int harmonics_significant(const double *x, size_t n, double fs, const sc_spectrum *spec, double f_max_hz,
+                                 double f, size_t *order, int *significant, size_t *evals)
+{
+    double bin = fs / (double)n;
+    size_t cand = 1;
+    /* A harmonic within a bin of fs/2 has no independent sine and cosine on the sample
+     * grid: its fit is degenerate (a 20 % sine once read as 100 % through it). */
+    while (cand < SC_SPECTRUM_MAX_HARMONICS && (double)(cand + 1) * f < f_max_hz &&
+           (double)(cand + 1) * f < 0.5 * fs - bin &&
+           2 * (cand + 1) + 1 <= n / 4)
+        cand++;
+    *order = 1;
+    significant[1] = 1;
+    if (cand == 1)
+        return 1;
+    harmonic_fit w;
+    if (!fit_init(&w, x, n, fs, cand)) {
+        fit_free(&w);
+        return 0;
+    }
+    double rss = fit_rss(f, &w);
+    (*evals)++;
+    double s2 = n > 2 * cand + 1 ? rss / (double)(n - 2 * cand - 1) : 0;
+    if (spec->noise_sigma * spec->noise_sigma > s2)
+        s2 = spec->noise_sigma * spec->noise_sigma;
+    double c0 = fabs(gsl_vector_get(w.coef, 0));
+    for (size_t h = 2; h <= cand; h++) {
+        double a = gsl_vector_get(w.coef, 2 * h - 1), b = gsl_vector_get(w.coef, 2 * h);
+        double p2 = a * a + b * b;
+        if (p2 > 1e-8 * c0 * c0 && p2 * (double)n / (4.0 * s2) >= spec->detect_threshold) {
+            significant[h] = 1;
+            *order = h;
+        }
+    }
+    fit_free(&w);
+    return 1;
+}
+
+/* The square roots of a Tukey window's weights over n samples (cosine tapers over
+ * TUKEY_TAPER of the record at each end); NULL when out of memory. */
+static double *tukey_sqrt_weights(size_t n)
+{
+    double *sqrt_w = malloc(n * sizeof *sqrt_w);
+    if (!sqrt_w)
+        return NULL;
+    for (size_t i = 0; i < n; i++) {
+        double u = (double)i / (double)(n - 1), wt = 1.0;
+        if (u < TUKEY_TAPER)
+            wt = 0.5 - 0.5 * cos(M_PI * u / TUKEY_TAPER);
+        else if (u > 1.0 - TUKEY_TAPER)
+            wt = 0.5 - 0.5 * cos(M_PI * (1.0 - u) / TUKEY_TAPER);
+        sqrt_w[i] = sqrt(wt);
+    }
+    return sqrt_w;
+}
+
+/* The harmonics of the final fit w at f into out, and the frequency's Cramer-Rao sigma
+ * from the significant ones and the fit's residual (rss). */
+static void fundamental_fill(const harmonic_fit *w, double f, double rss, size_t n, double fs, size_t order,
+                             const int *significant, sc_fundamental *out)
+{
+    size_t p = 2 * order + 1;
+    double sigma = n > p ? sqrt(rss / (double)(n - p)) : 0;
+    double c0 = gsl_vector_get(w->coef, 0);
+    double fisher = 0; /* sum_h h^2 A_h^2 / 2 */
+    out->harmonic_count = order;
+    for (size_t h = 1; h <= order; h++) {
+        double a = gsl_vector_get(w->coef, 2 * h - 1), b = gsl_vector_get(w->coef, 2 * h);
+        sc_harmonic *hh = &out->harmonics[h - 1];
+        hh->order = (unsigned)h;
+        hh->frequency_hz = (double)h * f;
+        hh->amplitude = hypot(a, b);
+        hh->relative_amplitude = c0 != 0 ? hh->amplitude / fabs(c0) : NAN;
+        hh->phase_deg = atan2(-b, a) * 180.0 / M_PI;
+        hh->significant = significant[h];
+        if (significant[h])
+            fisher += (double)(h * h) * hh->amplitude * hh->amplitude / 2.0;
+    }
+    double nn = (double)n;
+    out->frequency_hz = f;
+    out->residual_sigma = sigma;
+    out->model_mean = c0;
+    out->sigma_hz = fisher > 0 ? fs * sqrt(12.0 * sigma * sigma /
+                                            (4.0 * M_PI * M_PI * nn * (nn * nn - 1.0) * fisher))
+                               : NAN;
+}
+
+static sc_status fundamental(const double *x, size_t n, double fs, const sc_spectrum *spec,
+                             double f_max_hz, sc_fundamental *out, sc_error *err)
+{
+    memset(out, 0, sizeof *out);
+    out->frequency_hz = NAN;
+    out->sigma_hz = NAN;
+    out->residual_sigma = NAN;
+    out->model_mean = spec->mean;
+    if (!(f_max_hz > 0) || f_max_hz > 0.5 * fs)
+        f_max_hz = 0.5 * fs;
+    double f;
+    if (!coarse_peak(spec, n, fs, &f, &out->peak_snr))
+        return SC_OK; /* nothing above the noise */
+    out->detected = 1;
     /* Stage 1: single-tone ML (unweighted) around the coarse peak: +-1 bin holds the
      * true frequency even when a peak of few periods is pulled by its DC-side image. */
     double bin = fs / (double)n;
@@ -353,60 +458,17 @@ static sc_status fundamental(const double *x, size_t n, double fs, const sc_spec
     f = fit_minimise(&w, f, bin);
     size_t evals = w.evaluations;
     fit_free(&w);
-
-    /* Stage 2: which harmonics are real. Fit every candidate order at f and test each
-     * amplitude against the noise of an LS amplitude estimate (E|a + ib|^2 = 4 s^2 / N). */
-    size_t cand = 1;
-    /* A harmonic within a bin of fs/2 has no independent sine and cosine on the sample
-     * grid: its fit is degenerate (a 20 % sine once read as 100 % through it). */
-    while (cand < SC_SPECTRUM_MAX_HARMONICS && (double)(cand + 1) * f < f_max_hz &&
-           (double)(cand + 1) * f < 0.5 * fs - bin &&
-           2 * (cand + 1) + 1 <= n / 4)
-        cand++;
     size_t order = 1;
     int significant[SC_SPECTRUM_MAX_HARMONICS + 1] = {0};
-    significant[1] = 1;
-    double *sqrt_w = NULL;
-    if (cand > 1) {
-        if (!fit_init(&w, x, n, fs, cand)) {
-            fit_free(&w);
-            return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the frequency fit");
-        }
-        double rss = fit_rss(f, &w);
-        evals++;
-        double s2 = n > 2 * cand + 1 ? rss / (double)(n - 2 * cand - 1) : 0;
-        if (spec->noise_sigma * spec->noise_sigma > s2)
-            s2 = spec->noise_sigma * spec->noise_sigma;
-        double c0 = fabs(gsl_vector_get(w.coef, 0));
-        for (size_t h = 2; h <= cand; h++) {
-            double a = gsl_vector_get(w.coef, 2 * h - 1), b = gsl_vector_get(w.coef, 2 * h);
-            double p2 = a * a + b * b;
-            if (p2 > 1e-8 * c0 * c0 && p2 * (double)n / (4.0 * s2) >= spec->detect_threshold) {
-                significant[h] = 1;
-                order = h;
-            }
-        }
-        fit_free(&w);
-    }
-
+    if (!harmonics_significant(x, n, fs, spec, f_max_hz, f, &order, significant, &evals))
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the frequency fit");
     /* Stage 3: the fit with the K significant harmonics. Harmonics beyond K (square
      * waves have many) leak into a rectangular-window fit and bias f; with K > 1 the fit
-     * is weighted by a Tukey window (cosine tapers over 25 % at each end) whose leakage
-     * falls much faster, for a small loss of variance. A single tone keeps the exact,
-     * unweighted ML fit. */
-    if (order > 1) {
-        sqrt_w = malloc(n * sizeof *sqrt_w);
-        if (!sqrt_w)
-            return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the frequency fit");
-        for (size_t i = 0; i < n; i++) {
-            double u = (double)i / (double)(n - 1), wt = 1.0;
-            if (u < 0.25)
-                wt = 0.5 - 0.5 * cos(M_PI * u / 0.25);
-            else if (u > 0.75)
-                wt = 0.5 - 0.5 * cos(M_PI * (1.0 - u) / 0.25);
-            sqrt_w[i] = sqrt(wt);
-        }
-    }
+     * is weighted by a Tukey window whose leakage falls much faster, for a small loss of
+     * variance. A single tone keeps the exact, unweighted ML fit. */
+    double *sqrt_w = NULL;
+    if (order > 1 && !(sqrt_w = tukey_sqrt_weights(n)))
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the frequency fit");
     if (!fit_init(&w, x, n, fs, order)) {
         fit_free(&w);
         free(sqrt_w);
@@ -425,31 +487,8 @@ static sc_status fundamental(const double *x, size_t n, double fs, const sc_spec
         fit_free(&w);
         return sc_error_set(err, SC_ERR_NUMERIC, "the harmonic fit of the fundamental did not converge");
     }
-    size_t p = 2 * order + 1;
-    double sigma = n > p ? sqrt(rss / (double)(n - p)) : 0;
-    double c0 = gsl_vector_get(w.coef, 0);
-    double fisher = 0; /* sum_h h^2 A_h^2 / 2 */
-    out->harmonic_count = order;
-    for (size_t h = 1; h <= order; h++) {
-        double a = gsl_vector_get(w.coef, 2 * h - 1), b = gsl_vector_get(w.coef, 2 * h);
-        sc_harmonic *hh = &out->harmonics[h - 1];
-        hh->order = (unsigned)h;
-        hh->frequency_hz = (double)h * f;
-        hh->amplitude = hypot(a, b);
-        hh->relative_amplitude = c0 != 0 ? hh->amplitude / fabs(c0) : NAN;
-        hh->phase_deg = atan2(-b, a) * 180.0 / M_PI;
-        hh->significant = significant[h];
-        if (significant[h])
-            fisher += (double)(h * h) * hh->amplitude * hh->amplitude / 2.0;
-    }
+    fundamental_fill(&w, f, rss, n, fs, order, significant, out);
     fit_free(&w);
-    double nn = (double)n;
-    out->frequency_hz = f;
-    out->residual_sigma = sigma;
-    out->model_mean = c0;
-    out->sigma_hz = fisher > 0 ? fs * sqrt(12.0 * sigma * sigma /
-                                            (4.0 * M_PI * M_PI * nn * (nn * nn - 1.0) * fisher))
-                               : NAN;
     out->evaluations = evals;
     return SC_OK;
 }
