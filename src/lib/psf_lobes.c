@@ -455,8 +455,8 @@ static sc_status kernel_extract(const sc_image *work, const sc_image *raw, doubl
  * the kernel does not carry the calibration's noise into every recovery (issue 12 point
  * 6). The pixels kernel_extract zeroed (other sources' light, saturated pixels) are the
  * model's holes. */
-static sc_status kernel_model(const sc_image *work, const sc_image *raw, double cx, double cy, double sat,
-                              const sci_lobe_hint *hint, sc_psf *p, sc_error *err)
+static sc_status kernel_model(const sc_image *work, const sc_image *raw, double cx, double cy, double hr,
+                              double sat, const sci_lobe_hint *hint, sc_psf *p, sc_error *err)
 {
     if (!(p->lobe_snr < KERNEL_MODEL_MAX_SNR))
         return SC_OK;
@@ -470,8 +470,13 @@ static sc_status kernel_model(const sc_image *work, const sc_image *raw, double 
             size_t src = (y + y0) * work->width + x + x0;
             zeroed[y * kw + x] = (hint && hint->others && hint->others[src]) || (sat > 0 && raw->data[src] >= sat);
         }
+    /* the DC spot's profile when it is there to read (psf_separable.c), else the
+     * lobes' low-rank model */
+    int done = 0;
+    sc_status st = sci_psf_separable_kernel(p, zeroed, hr, &done, err);
     size_t rank;
-    sc_status st = sci_psf_smooth_kernel(p, zeroed, &rank, err);
+    if (!st && !done)
+        st = sci_psf_smooth_kernel(p, zeroed, &rank, err);
     free(zeroed);
     return st;
 }
@@ -507,7 +512,7 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
     p->lobe_snr = ls.best_snr;
     lobes_infer(&ls, p);
     if ((result = kernel_extract(work, raw, cx, cy, hr, sat, hint, p, err)) ||
-        (result = kernel_model(work, raw, cx, cy, sat, hint, p, err)))
+        (result = kernel_model(work, raw, cx, cy, hr, sat, hint, p, err)))
         return result;
     /* the colour and the higher orders come once every source is measured (the lens is
      * one: psf_colour.c, psf_orders.c, called by psf_calibrate.c) */

@@ -103,7 +103,8 @@ static void longest_run(const unsigned char *v, long lo, long hi, size_t n, long
 /* Each kernel row's lobe peak (within +-half samples of the lobe at n/2) over the
  * calibration's noise in kernel units: the brightest row's peak is the lobe's brightest
  * pixel, lobe_snr times that noise. */
-static void kernel_row_snr(const double *K, size_t nr, size_t n, size_t half, double lobe_snr, double *snr)
+static void kernel_row_snr(const double *K, size_t nr, size_t n, size_t half, double lobe_snr, double model_noise,
+                           double *snr)
 {
     double top = 0;
     for (size_t i = 0; i < nr; i++) {
@@ -114,6 +115,15 @@ static void kernel_row_snr(const double *K, size_t nr, size_t n, size_t half, do
         top = fmax(top, peak);
     }
     double sigma = lobe_snr > 0 && top > 0 ? top / lobe_snr : 0;
+    /* A modelled kernel (psf_smooth.c) no longer carries the calibration's per-pixel
+     * noise: what is left in a row is the noise its model kept (kernel_model_noise, in
+     * kernel units), so a row is judged against that. Judged against the pixels' noise,
+     * every row of a calibration whose brightest lobe pixel stands under
+     * MIN_KERNEL_ROW_SNR sigmas (lobe SNR 8.3: ~5 sigma of its own noise, issue 12 point
+     * 6) was left out, and the recovery refused a source whose arc was wholly on the
+     * sensor ("no lobe arc lies wholly on the sensor (at best 100 %)"). */
+    if (model_noise > 0 && top > 0)
+        sigma = model_noise;
     for (size_t i = 0; i < nr; i++)
         snr[i] = sigma > 0 ? snr[i] / sigma : HUGE_VAL;
 }
@@ -1026,7 +1036,7 @@ static int kernel_lobe_read(const sc_psf *psf, const polar_grid *g, size_t qk, r
     sci_polar_resample_fine(&psf->kernel, psf->kernel_cx, psf->kernel_cy, (double)g->r0, 1.0, g->nr,
                             angle - (double)(n / 2) * g->dphi, g->dphi, n, rw->K, rw->Kv);
     kernel_row_snr(rw->K, g->nr, n, (size_t)ceil(KERNEL_PEAK_HALF_FWHM * psf->angular_fwhm_deg / g->dphi) + 3,
-                   psf->lobe_snr, rw->Ksnr);
+                   psf->lobe_snr, psf->kernel_model_noise, rw->Ksnr);
     kernel_support_cut(psf, g, rw->K);
     return 1;
 }

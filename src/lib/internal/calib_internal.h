@@ -54,6 +54,13 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
  * read. *rank gets the largest rank kept (0: the kernel was left as it was). */
 sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *rank, sc_error *err);
 
+/* Replaces the lobes of p's kernel (the radii the solver reads) by the DC spot's own
+ * tangential profile times each lobe's matched-filter radial profile, and sets
+ * p->kernel_model_noise (psf_separable.c). *done 0: not applicable (a saturated DC spot,
+ * an unresolved one), the kernel left as it was. zeroed as above (may be NULL). */
+sc_status sci_psf_separable_kernel(sc_psf *p, const unsigned char *zeroed, double dc_half_radius, int *done,
+                                   sc_error *err);
+
 /* What the colour is judged from (psf_colour.c): the mean measured lobe radius rpk, the
  * first and second orders' radii along the lobes' rays (centroids; r1 is rpk where no
  * ray shows it, r2 0 where none shows the second order) and their ratio (0: no ray
