@@ -335,7 +335,8 @@ static sc_status calib_measure_sources(calib_run *c, sc_calibration *out, sc_err
         return sc_error_set(err, SC_ERR_NOMEM, "%s: out of memory", c->name);
     for (size_t d = 0; d < c->ndc; d++) {
         const dc_spot *dc = &c->dcs[d];
-        sci_lobe_hint hint = {c->lattice, dc->star.radius_px, others_mask(c->orders, wk, c->dcs, c->ndc, d, c->lattice)};
+        sci_lobe_hint hint = {c->lattice, dc->star.radius_px, others_mask(c->orders, wk, c->dcs, c->ndc, d, c->lattice),
+                             dc->star.r_lo_px, dc->star.r_hi_px};
         sc_psf *p = &out->psfs[out->count];
         memset(p, 0, sizeof *p);
         p->x = dc->x;

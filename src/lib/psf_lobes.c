@@ -355,6 +355,32 @@ static sc_status lobe_measure(const sc_image *work, const coarse_polar *c, doubl
     double snr = peakpix / fmax(sigma, 1e-30);
     int on_image = band_total && (double)band_valid >= ON_IMAGE_SHARE * (double)band_total && nvalid > 0;
     int present = on_image && snr >= opts->min_lobe_snr && best > noise_mean;
+    /* A faint calibration's lobe the coarse bins dilute: sought along its lattice ray
+     * over the star's band (psf_lobe_match.c). Only while no lobe stands out brightly,
+     * so that a bright calibration is measured as it was. */
+    sci_lobe_matched mt = {0};
+    if (!present && nvalid > 0 && hint && ls->r_ref > 0 && ls->best_snr < KERNEL_MODEL_MAX_SNR) {
+        double ra = hint->r_lo_px > 0 ? hint->r_lo_px : (1.0 - RADIUS_SEARCH_SHARE) * ls->r_ref;
+        double rb = hint->r_hi_px > ra ? hint->r_hi_px : (1.0 + RADIUS_SEARCH_SHARE) * ls->r_ref;
+        if (sci_lobe_match(work, bg, hint->others, cx, cy, phi, ra, rb, sigma, &mt) && mt.present) {
+            rpk = mt.r_peak_px;
+            if (pass == 0)
+                ls->r_ref = rpk;
+            double a = (mt.r_lo_px - c->r_in) / DR, b = (mt.r_hi_px - c->r_in) / DR;
+            lo = a > 0 ? (size_t)a : 0;
+            hi = b > 0 ? (size_t)b : 0;
+            hi = hi < c->nr ? hi : c->nr - 1;
+            lo = lo < hi ? lo : hi;
+            peakpix = band_peak(c, jc, lo, hi, &band_valid, &band_total);
+            snr = peakpix / fmax(sigma, 1e-30);
+            /* on the image judged on the lobe's own band (the coarse extent of a faint
+             * lobe follows the noise, off the sensor too) */
+            on_image = band_total && (double)band_valid >= ON_IMAGE_SHARE * (double)band_total;
+            present = on_image && snr >= opts->min_lobe_snr;
+        } else {
+            mt.present = 0;
+        }
+    }
     p->lobe_measured[k] = present;
     p->lobe_angle_deg[k] = wrap180(phi);
     p->lobe_radius_px[k] = rpk;
@@ -368,7 +394,8 @@ static sc_status lobe_measure(const sc_image *work, const coarse_polar *c, doubl
         p->angular_fwhm_deg = fwhm;
     if (snr > ls->best_snr)
         ls->best_snr = snr;
-    double rlo = c->r_in + DR * (double)lo, rhi = c->r_in + DR * (double)hi;
+    double rlo = mt.present ? mt.r_lo_px : c->r_in + DR * (double)lo;
+    double rhi = mt.present ? mt.r_hi_px : c->r_in + DR * (double)hi;
     thin_extent(work, bg, hint ? hint->others : NULL, cx, cy, ang, rpk, sigma, &rlo, &rhi);
     if (ls->measured == 0 || rlo < p->r_min_px)
         p->r_min_px = rlo;

@@ -39,7 +39,21 @@ typedef struct sci_lobe_hint {
     double lattice_deg;
     double radius_px;
     const unsigned char *others;
+    double r_lo_px, r_hi_px;    /* the star's band (0: not known) */
 } sci_lobe_hint;
+/* A faint lobe sought along its lattice ray (psf_lobe_match.c). */
+typedef struct sci_lobe_matched {
+    int present;                /* over the noise and over the control rays */
+    double z;                   /* the ray's statistic, sigmas of its pixels' noise */
+    double null_mean, null_sd;  /* the control rays' */
+    double column_px;           /* the lobe's offset across the ray, px */
+    double r_peak_px, r_lo_px, r_hi_px; /* its radial profile's peak and extent */
+} sci_lobe_matched;
+/* Looks for a lobe along display angle phi about (cx, cy) over radii [ra, rb] of work
+ * (background bg, noise sigma; others: other sources' light, NULL none). 0 when it could
+ * not be judged (out is then not present). */
+int sci_lobe_match(const sc_image *work, double bg, const unsigned char *others, double cx, double cy,
+                   double phi_deg, double ra, double rb, double sigma, sci_lobe_matched *out);
 /* Measures the lobes of the source at (cx, cy) of `work` (dark-subtracted, background
  * p->background_dn still in it) and cuts its kernel; `raw` tells saturated pixels
  * (>= sat when sat > 0). SC_ERR_NODATA when no lobe rises min_lobe_snr over the noise. */
