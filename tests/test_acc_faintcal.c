@@ -1,12 +1,14 @@
 /* Issue 12 point 6: a calibration kernel that does not carry its noise. On the white40k_cw
- * rig (spincam's simulator: 16 mm lens, 12000 rpm, 1.15 ms, cw, a white LED, a 40 kHz sine
- * of 60 % depth), tests/scenes/acc-faintcal5.json's calibration image has its brightest
- * noise-free lobe pixel ~10 sigma over black (lobe SNR as measured ~10; fainter, the
- * calibration finds no lobes or the recovery no arc). Its kernel is modelled
- * (psf_smooth.c) and must still give the fundamental within 0.1 % and the percent flicker
- * within 5 points (the raw crop gives +30 points at lobe SNR 15). The same scene calibrated
- * brightly (acc-brightcal40k.json, kernel left raw) must give the same result with the
- * lobes' model forced onto its kernel: the model keeps what a clean calibration shows. */
+ * rig (spincam's simulator: 16 mm lens, 12000 rpm, 1.15 ms, cw, a white LED near a corner,
+ * a 40 kHz sine of 60 % depth), tests/scenes/acc-faintcal5.json's calibration image has its
+ * brightest noise-free lobe pixel ~10 sigma of the image's dark noise over black (5.6 of
+ * that pixel's own noise, shot noise and quantisation included; test_acc_faintcal5x goes to
+ * 5). Its kernel is modelled (psf_separable.c: the DC spot's tangential profile times the
+ * lobe's radial profile) and must still give the fundamental within 0.1 % and the percent
+ * flicker within 5 points (the raw crop gives +30 points at lobe SNR 15). The same scene
+ * calibrated brightly (acc-brightcal40k.json, kernel left raw) must give the same result
+ * with either model (the low-rank one of psf_smooth.c, the DC-profile one) forced onto its
+ * kernel: the models keep what a clean calibration shows. */
 #include "testutil.h"
 #include "acc1d.h"
 #include "internal/calib_internal.h"
@@ -89,6 +91,22 @@ int main(void)
                 CHECK(fabs(an.f0 / res.truth.fundamental_hz - 1) < 1e-3 &&
                           fabs(an.percent - res.truth.percent_flicker) < 5.0,
                       "modelled bright kernel: %.3f Hz, PF %.2f %%", an.f0, an.percent);
+            }
+            /* the DC-profile model (psf_separable.c, what a faint calibration with an
+             * unsaturated DC spot gets) forced onto the same bright kernel; the DC spot's
+             * half-maximum radius ~1.2 px (the scene's 1 px blur), 1.5 given */
+            memcpy(p2.kernel.data, cal->psfs[0].kernel.data,
+                   p2.kernel.width * p2.kernel.height * sizeof *p2.kernel.data);
+            p2.kernel_model_noise = 0;
+            int done = 0;
+            CHECK(sci_psf_separable_kernel(&p2, NULL, 1.5, &done, &err) == SC_OK && done && p2.kernel_model_noise > 0,
+                  "separable model on the bright kernel: done %d %s", done, err.message);
+            if (res.ok && done && recover_with(run, &c2, &res, &an)) {
+                fprintf(stderr, "bright calibration: DC-profile model %.3f Hz PF %.2f %%\n", an.f0, an.percent);
+                CHECK(fabs(an.f0 / res.an.f0 - 1) < 2e-4, "DC-profile model moves f0 %.3f -> %.3f Hz", res.an.f0,
+                      an.f0);
+                CHECK(fabs(an.percent - res.an.percent) < 2.0, "DC-profile model moves PF %.2f -> %.2f %%",
+                      res.an.percent, an.percent);
             }
             sc_image_free(&p2.kernel);
         }
