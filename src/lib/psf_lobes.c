@@ -121,7 +121,8 @@ static void thin_extent(const sc_image *work, double bg, const unsigned char *ot
 /* The kernel crop reaches this far past the band's outer radius, px. */
 #define KERNEL_MARGIN_PX 8.0
 /* The kernel's lobes are modelled when the brightest lobe pixel stands under this many
- * sigmas of the calibration's noise (psf_smooth.c). Measured on the white40k_cw rig
+ * sigmas of the calibration's noise (psf_separable.c, or psf_smooth.c for a saturated DC
+ * spot); the figures below are the low-rank model's (psf_smooth.c), the first one. Measured on the white40k_cw rig
  * (tests/scenes/acc-faintcal5.json, 40 kHz sine of 60 %): lobe SNR 10 and 15, percent
  * flicker off by +30 points with the raw crop, within 1.6 with the model; at 26 and 79 the
  * raw crop is the better (+3.9 and +3.1 points against +8.4 and +4.3 modelled: the model's
