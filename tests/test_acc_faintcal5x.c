@@ -70,7 +70,8 @@ static int raw_kernel(const sc_image *img, const sc_psf *p, sc_psf *out)
 
 /* The seed's frame read with calibration psf (one source): 1 when within the tolerances;
  * *refused when the recovery refused. */
-static int read_with(const acc_run *run, const sc_psf *psf, const acc_result *at, double *f0, double *pf, int *refused)
+static int read_with(const acc_run *run, const sc_psf *psf, const acc_result *at, double *f0, double *pf, int *refused,
+                     char *why, size_t why_size)
 {
     sc_calibration c = *acc_sim_calibration(run);
     c.count = 1;
@@ -80,6 +81,7 @@ static int read_with(const acc_run *run, const sc_psf *psf, const acc_result *at
     sc_error err = {0};
     *refused = sc_recover_signal(acc_sim_frame(run), &c, at->x, at->y, &f->user_rotation, NULL, &s, &err) != SC_OK;
     *f0 = *pf = NAN;
+    snprintf(why, why_size, "%s", *refused ? err.message : "");
     if (*refused)
         return 0;
     acc_analysis an;
@@ -202,7 +204,10 @@ int main(void)
         if (res.ok && raw_kernel(acc_sim_calibration_image(run), p, &raw)) {
             double f0, pf;
             int refused;
-            int ok = read_with(run, &raw, &res, &f0, &pf, &refused);
+            char why[512];
+            int ok = read_with(run, &raw, &res, &f0, &pf, &refused, why, sizeof why);
+            /* refused, it says why: the kernel rows' noise, not the sensor's edge */
+            CHECK(!refused || strstr(why, "too close to the calibration's noise"), "raw crop refused: %s", why);
             fprintf(stderr, "seed %lu: modelled kernel f0 %.3f Hz PF %.2f %%; raw crop %s f0 %.3f Hz PF %.2f %%\n",
                     seeds[k], res.an.f0, res.an.percent, refused ? "refused," : "", f0, pf);
             raw_failed += !ok;

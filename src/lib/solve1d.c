@@ -202,6 +202,14 @@ static void window_report(const polar_problem *p, const polar_setup_info *info, 
 static sc_status problem_usable(const polar_problem *p, const polar_setup_info *info, double x, double y,
                                 sc_error *err)
 {
+    /* every row on the sensor left out for its kernel row's noise: the arc is there, the
+     * calibration too faint (a raw kernel whose brightest lobe pixel is under the rows'
+     * SNR; a faint one is modelled, psf_lobes.c) */
+    if (p->rows == 0 && info->faint_rows > 0)
+        return sc_error_set(err, SC_ERR_NODATA,
+                            "source (%.1f, %.1f): every kernel row its lobe arcs need lies too close to the "
+                            "calibration's noise (%zu rows left out); calibrate with brighter lobes (average "
+                            "more exposures)", x, y, info->faint_rows);
     if (p->rows == 0)
         return sc_error_set(err, SC_ERR_NODATA,
                             "source (%.1f, %.1f): no lobe arc lies wholly on the sensor (at best "
