@@ -357,10 +357,11 @@ static sc_status lobe_measure(const sc_image *work, const coarse_polar *c, doubl
     int on_image = band_total && (double)band_valid >= ON_IMAGE_SHARE * (double)band_total && nvalid > 0;
     int present = on_image && snr >= opts->min_lobe_snr && best > noise_mean;
     /* A faint calibration's lobe the coarse bins dilute: sought along its lattice ray
-     * over the star's band (psf_lobe_match.c). Only while no lobe stands out brightly,
-     * so that a bright calibration is measured as it was. */
+     * over the star's band (psf_lobe_match.c). Only while no lobe, nor this one's band,
+     * stands out brightly, so that a bright calibration is measured as it was. */
     sci_lobe_matched mt = {0};
-    if (!present && nvalid > 0 && hint && ls->r_ref > 0 && ls->best_snr < KERNEL_MODEL_MAX_SNR) {
+    if (!present && nvalid > 0 && hint && ls->r_ref > 0 && ls->best_snr < KERNEL_MODEL_MAX_SNR &&
+        snr < KERNEL_MODEL_MAX_SNR) {
         double ra = hint->r_lo_px > 0 ? hint->r_lo_px : (1.0 - RADIUS_SEARCH_SHARE) * ls->r_ref;
         double rb = hint->r_hi_px > ra ? hint->r_hi_px : (1.0 + RADIUS_SEARCH_SHARE) * ls->r_ref;
         if (sci_lobe_match(work, bg, hint->others, cx, cy, phi, ra, rb, sigma, &mt) && mt.present) {
