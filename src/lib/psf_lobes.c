@@ -121,7 +121,8 @@ static void thin_extent(const sc_image *work, double bg, const unsigned char *ot
 /* The kernel crop reaches this far past the band's outer radius, px. */
 #define KERNEL_MARGIN_PX 8.0
 /* The kernel's lobes are modelled when the brightest lobe pixel stands under this many
- * sigmas of the calibration's noise (psf_smooth.c). Measured on the white40k_cw rig
+ * sigmas of the calibration's noise (psf_separable.c, or psf_smooth.c for a saturated DC
+ * spot); the figures below are the low-rank model's (psf_smooth.c), the first one. Measured on the white40k_cw rig
  * (tests/scenes/acc-faintcal5.json, 40 kHz sine of 60 %): lobe SNR 10 and 15, percent
  * flicker off by +30 points with the raw crop, within 1.6 with the model; at 26 and 79 the
  * raw crop is the better (+3.9 and +3.1 points against +8.4 and +4.3 modelled: the model's
@@ -355,6 +356,33 @@ static sc_status lobe_measure(const sc_image *work, const coarse_polar *c, doubl
     double snr = peakpix / fmax(sigma, 1e-30);
     int on_image = band_total && (double)band_valid >= ON_IMAGE_SHARE * (double)band_total && nvalid > 0;
     int present = on_image && snr >= opts->min_lobe_snr && best > noise_mean;
+    /* A faint calibration's lobe the coarse bins dilute: sought along its lattice ray
+     * over the star's band (psf_lobe_match.c). Only while no lobe, nor this one's band,
+     * stands out brightly, so that a bright calibration is measured as it was. */
+    sci_lobe_matched mt = {0};
+    if (!present && nvalid > 0 && hint && ls->r_ref > 0 && ls->best_snr < KERNEL_MODEL_MAX_SNR &&
+        snr < KERNEL_MODEL_MAX_SNR) {
+        double ra = hint->r_lo_px > 0 ? hint->r_lo_px : (1.0 - RADIUS_SEARCH_SHARE) * ls->r_ref;
+        double rb = hint->r_hi_px > ra ? hint->r_hi_px : (1.0 + RADIUS_SEARCH_SHARE) * ls->r_ref;
+        if (sci_lobe_match(work, bg, hint->others, cx, cy, phi, ra, rb, sigma, &mt) && mt.present) {
+            rpk = mt.r_peak_px;
+            if (pass == 0)
+                ls->r_ref = rpk;
+            double a = (mt.r_lo_px - c->r_in) / DR, b = (mt.r_hi_px - c->r_in) / DR;
+            lo = a > 0 ? (size_t)a : 0;
+            hi = b > 0 ? (size_t)b : 0;
+            hi = hi < c->nr ? hi : c->nr - 1;
+            lo = lo < hi ? lo : hi;
+            peakpix = band_peak(c, jc, lo, hi, &band_valid, &band_total);
+            snr = peakpix / fmax(sigma, 1e-30);
+            /* on the image judged on the lobe's own band (the coarse extent of a faint
+             * lobe follows the noise, off the sensor too) */
+            on_image = band_total && (double)band_valid >= ON_IMAGE_SHARE * (double)band_total;
+            present = on_image && snr >= opts->min_lobe_snr;
+        } else {
+            mt.present = 0;
+        }
+    }
     p->lobe_measured[k] = present;
     p->lobe_angle_deg[k] = wrap180(phi);
     p->lobe_radius_px[k] = rpk;
@@ -368,7 +396,8 @@ static sc_status lobe_measure(const sc_image *work, const coarse_polar *c, doubl
         p->angular_fwhm_deg = fwhm;
     if (snr > ls->best_snr)
         ls->best_snr = snr;
-    double rlo = c->r_in + DR * (double)lo, rhi = c->r_in + DR * (double)hi;
+    double rlo = mt.present ? mt.r_lo_px : c->r_in + DR * (double)lo;
+    double rhi = mt.present ? mt.r_hi_px : c->r_in + DR * (double)hi;
     thin_extent(work, bg, hint ? hint->others : NULL, cx, cy, ang, rpk, sigma, &rlo, &rhi);
     if (ls->measured == 0 || rlo < p->r_min_px)
         p->r_min_px = rlo;
@@ -455,8 +484,8 @@ static sc_status kernel_extract(const sc_image *work, const sc_image *raw, doubl
  * the kernel does not carry the calibration's noise into every recovery (issue 12 point
  * 6). The pixels kernel_extract zeroed (other sources' light, saturated pixels) are the
  * model's holes. */
-static sc_status kernel_model(const sc_image *work, const sc_image *raw, double cx, double cy, double sat,
-                              const sci_lobe_hint *hint, sc_psf *p, sc_error *err)
+static sc_status kernel_model(const sc_image *work, const sc_image *raw, double cx, double cy, double hr,
+                              double sat, const sci_lobe_hint *hint, sc_psf *p, sc_error *err)
 {
     if (!(p->lobe_snr < KERNEL_MODEL_MAX_SNR))
         return SC_OK;
@@ -470,8 +499,13 @@ static sc_status kernel_model(const sc_image *work, const sc_image *raw, double 
             size_t src = (y + y0) * work->width + x + x0;
             zeroed[y * kw + x] = (hint && hint->others && hint->others[src]) || (sat > 0 && raw->data[src] >= sat);
         }
+    /* the DC spot's profile when it is there to read (psf_separable.c), else the
+     * lobes' low-rank model */
+    int done = 0;
+    sc_status st = sci_psf_separable_kernel(p, zeroed, hr, &done, err);
     size_t rank;
-    sc_status st = sci_psf_smooth_kernel(p, zeroed, &rank, err);
+    if (!st && !done)
+        st = sci_psf_smooth_kernel(p, zeroed, &rank, err);
     free(zeroed);
     return st;
 }
@@ -507,7 +541,7 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
     p->lobe_snr = ls.best_snr;
     lobes_infer(&ls, p);
     if ((result = kernel_extract(work, raw, cx, cy, hr, sat, hint, p, err)) ||
-        (result = kernel_model(work, raw, cx, cy, sat, hint, p, err)))
+        (result = kernel_model(work, raw, cx, cy, hr, sat, hint, p, err)))
         return result;
     /* the colour and the higher orders come once every source is measured (the lens is
      * one: psf_colour.c, psf_orders.c, called by psf_calibrate.c) */

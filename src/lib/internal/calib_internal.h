@@ -39,7 +39,21 @@ typedef struct sci_lobe_hint {
     double lattice_deg;
     double radius_px;
     const unsigned char *others;
+    double r_lo_px, r_hi_px;    /* the star's band (0: not known) */
 } sci_lobe_hint;
+/* A faint lobe sought along its lattice ray (psf_lobe_match.c). */
+typedef struct sci_lobe_matched {
+    int present;                /* over the noise and over the control rays */
+    double z;                   /* the ray's statistic, sigmas of its pixels' noise */
+    double null_mean, null_sd;  /* the control rays' */
+    double column_px;           /* the lobe's offset across the ray, px */
+    double r_peak_px, r_lo_px, r_hi_px; /* its radial profile's peak and extent */
+} sci_lobe_matched;
+/* Looks for a lobe along display angle phi about (cx, cy) over radii [ra, rb] of work
+ * (background bg, noise sigma; others: other sources' light, NULL none). 0 when it could
+ * not be judged (out is then not present). */
+int sci_lobe_match(const sc_image *work, double bg, const unsigned char *others, double cx, double cy,
+                   double phi_deg, double ra, double rb, double sigma, sci_lobe_matched *out);
 /* Measures the lobes of the source at (cx, cy) of `work` (dark-subtracted, background
  * p->background_dn still in it) and cuts its kernel; `raw` tells saturated pixels
  * (>= sat when sat > 0). SC_ERR_NODATA when no lobe rises min_lobe_snr over the noise. */
@@ -53,6 +67,13 @@ sc_status sci_psf_measure_lobes(const sc_image *work, const sc_image *raw, doubl
  * (the kernel's size, may be NULL): pixels the kernel set to 0, which stay 0 and are not
  * read. *rank gets the largest rank kept (0: the kernel was left as it was). */
 sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *rank, sc_error *err);
+
+/* Replaces the lobes of p's kernel (the radii the solver reads) by the DC spot's own
+ * tangential profile times each lobe's matched-filter radial profile, and sets
+ * p->kernel_model_noise (psf_separable.c). *done 0: not applicable (a saturated DC spot,
+ * an unresolved one), the kernel left as it was. zeroed as above (may be NULL). */
+sc_status sci_psf_separable_kernel(sc_psf *p, const unsigned char *zeroed, double dc_half_radius, int *done,
+                                   sc_error *err);
 
 /* What the colour is judged from (psf_colour.c): the mean measured lobe radius rpk, the
  * first and second orders' radii along the lobes' rays (centroids; r1 is rpk where no
