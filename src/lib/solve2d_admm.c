@@ -50,10 +50,10 @@ typedef struct admm {
     double rho_u, rho_w, rho_d;
     float alpha;               /* over-relaxation: A x replaced by alpha A x + (1 - alpha) z */
     double *lxy;               /* fc: 4 sin^2(pi fx / wp) + 4 sin^2(pi fy / hp) */
-    double *lt;                /* n: 4 sin^2(pi j / 2n) */
     size_t parts;              /* frame blocks of the right-hand side pass (threads used) */
     float *qt_start;           /* parts frames (hp x wp): q of the t edge entering each block */
     float *rhs_buf;            /* parts x (4 wr + hp wp) floats: row and t-edge buffers */
+    float *solve_buf;          /* per part of the x-update: 3 n FBLOCK floats (Thomas factors, g) */
 } admm;
 
 static inline float clampf(float v, float t)
@@ -187,72 +187,106 @@ static void rhs_all(admm *a)
     sci_parallel_for(a->op->threads, n, rhs_range, a);
 }
 
-/* Frequencies per block of the x-update: one block of the DCT along t (complex pairs). */
-enum { FBLOCK = SC_VIDEO_DCT_COLS / 2 };
+/* Frequencies per block of the x-update: a block's N x FBLOCK complex spectra (16 KiB at
+ * N = 32) and its scratch stay in cache through the three passes. */
+enum { FBLOCK = 64 };
 
-/* The x-update over frequencies [f0, f1) of the spatial spectra in op->work (transformed
- * in space, not in t): per block, the N spectra are copied into contiguous scratch, taken
- * along t by the DCT-II, solved per frequency by Sherman-Morrison, taken back by the
- * DCT-III and copied back. One pass over the volume instead of three strided ones. */
+/* The x-update over frequencies [f0, f1) of the spatial spectra in op->work (r2c in space).
+ * Per spatial frequency the system along t is
+ *   (A0 + ruP2 c c^H) x = b',   A0 = a I + rho_d T,   b'_k = B_k + ruP c_k R,
+ * with a = rho_w + rho_d (Lx + Ly), T = D_t^T D_t the tridiagonal [1 2 ... 2 1] Laplacian of
+ * the forward differences without wrap, c_k = conj(H_k) / P and R the data split's spectrum.
+ * A0 is tridiagonal, real and diagonally dominant (a >= rho_w = 2 rho_d against 2 rho_d off
+ * the diagonal), so Thomas' algorithm solves it in place in O(N) without pivoting, in float;
+ * Sherman-Morrison adds the rank one: x = y - g ruP2 (c^H y) / (1 + ruP2 c^H g), y = A0^-1 b',
+ * g = A0^-1 c. Solving along t directly replaces the DCT-II / DCT-III pair along t around a
+ * diagonal solve (the same system, diagonalised), which cost a copy to scratch and two
+ * transforms of the volume per iteration (analysis/video.md "Speed").
+ * Pass 1 forms b' and runs the forward sweeps of y (in op->work) and g (scratch); pass 2
+ * the back substitutions with c^H y and c^H g; pass 3 the rank-one correction, scaled 1/P
+ * for the c2r. op->frame holds R on entry and c^H x (M x's spectrum, scaled) on return. */
 SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
 {
     admm *a = data;
     sc_video_op *op = a->op;
-    size_t n = op->n, ff = op->frame_floats, row = 2 * FBLOCK;
-    double P = (double)op->wp * (double)op->hp;
-    double ru = a->rho_u, ruP = ru * P, ruP2 = ru * P * P;
+    size_t n = op->n, ff = op->frame_floats;
+    double Pd = (double)op->wp * (double)op->hp;
+    float ruP = (float)(a->rho_u * Pd), ruP2 = (float)(a->rho_u * Pd * Pd), invP = (float)(1.0 / Pd);
+    float r = (float)a->rho_d, r2 = r * r;
     float *rhat = op->frame;
-    float *scratch = sci_video_op_dct_scratch(op, sci_parallel_part(op->threads, op->fc, f0));
-    double s1r[FBLOCK], s1i[FBLOCK], s2[FBLOCK], base[FBLOCK];
+    float *es = a->solve_buf + sci_parallel_part(op->threads, op->fc, f0) * 3 * n * FBLOCK;
+    float *gs = es + n * FBLOCK;
+    float av[FBLOCK], sr[FBLOCK], si[FBLOCK], sg[FBLOCK];
     for (size_t fb = f0; fb < f1; fb += FBLOCK) {
         size_t m = f1 - fb < FBLOCK ? f1 - fb : FBLOCK;
-        for (size_t j = 0; j < n; j++)
-            memcpy(scratch + j * row, op->work + j * ff + 2 * fb, 2 * m * sizeof(float));
-        fftwf_execute_r2r(op->blk_dct, scratch, scratch);
-        for (size_t q = 0; q < m; q++) {
-            s1r[q] = s1i[q] = s2[q] = 0;
-            base[q] = a->rho_w + a->rho_d * a->lxy[fb + q];
-        }
-        for (size_t j = 0; j < n; j++) {
-            const float *uj = op->table + j * ff + 2 * fb;
-            float *bj = scratch + j * row;
-            const float *rh = rhat + 2 * fb;
-            double c = op->dct_fwd_scale[j], ltj = a->rho_d * a->lt[j];
+        const float *rh = rhat + 2 * fb;
+        for (size_t q = 0; q < m; q++) av[q] = (float)(a->rho_w + a->rho_d * a->lxy[fb + q]);
+        for (size_t k = 0; k < n; k++) {
+            const float *h = op->table + k * ff + 2 * fb;
+            float *b = op->work + k * ff + 2 * fb, *g = gs + 2 * k * FBLOCK, *e = es + k * FBLOCK;
+            float dk = r * (float)((k > 0) + (k + 1 < n));
+            if (k == 0) {
+                for (size_t q = 0; q < m; q++) {
+                    float hr = h[2 * q], hi = h[2 * q + 1], Rr = rh[2 * q], Ri = rh[2 * q + 1];
+                    float ek = 1.0f / (av[q] + dk);
+                    e[q] = ek;
+                    b[2 * q] = (b[2 * q] + ruP * (hr * Rr + hi * Ri)) * ek;
+                    b[2 * q + 1] = (b[2 * q + 1] + ruP * (hr * Ri - hi * Rr)) * ek;
+                    g[2 * q] = hr * ek;
+                    g[2 * q + 1] = -hi * ek;
+                }
+                continue;
+            }
+            const float *bp = b - ff, *gp = g - 2 * FBLOCK, *ep = e - FBLOCK;
             for (size_t q = 0; q < m; q++) {
-                double ur = uj[2 * q], ui = uj[2 * q + 1];
-                double br = c * bj[2 * q] + ruP * (ur * rh[2 * q] - ui * rh[2 * q + 1]);
-                double bi = c * bj[2 * q + 1] + ruP * (ur * rh[2 * q + 1] + ui * rh[2 * q]);
-                bj[2 * q] = (float)br;
-                bj[2 * q + 1] = (float)bi;
-                double inv = 1.0 / (base[q] + ltj);
-                s1r[q] += (ur * br + ui * bi) * inv; /* conj(u) b / D */
-                s1i[q] += (ur * bi - ui * br) * inv;
-                s2[q] += (ur * ur + ui * ui) * inv;
+                float hr = h[2 * q], hi = h[2 * q + 1], Rr = rh[2 * q], Ri = rh[2 * q + 1];
+                float ek = 1.0f / (av[q] + dk - r2 * ep[q]);
+                e[q] = ek;
+                b[2 * q] = (b[2 * q] + ruP * (hr * Rr + hi * Ri) + r * bp[2 * q]) * ek;
+                b[2 * q + 1] = (b[2 * q + 1] + ruP * (hr * Ri - hi * Rr) + r * bp[2 * q + 1]) * ek;
+                g[2 * q] = (hr + r * gp[2 * q]) * ek;
+                g[2 * q + 1] = (-hi + r * gp[2 * q + 1]) * ek;
+            }
+        }
+        for (size_t q = 0; q < m; q++) sr[q] = si[q] = sg[q] = 0;
+        for (size_t k = n; k-- > 0;) {
+            const float *h = op->table + k * ff + 2 * fb, *e = es + k * FBLOCK;
+            float *b = op->work + k * ff + 2 * fb, *g = gs + 2 * k * FBLOCK;
+            if (k + 1 < n) {
+                const float *bn = b + ff, *gn = g + 2 * FBLOCK;
+                for (size_t q = 0; q < m; q++) {
+                    float re = r * e[q];
+                    b[2 * q] += re * bn[2 * q];
+                    b[2 * q + 1] += re * bn[2 * q + 1];
+                    g[2 * q] += re * gn[2 * q];
+                    g[2 * q + 1] += re * gn[2 * q + 1];
+                }
+            }
+            for (size_t q = 0; q < m; q++) {
+                float hr = h[2 * q], hi = h[2 * q + 1];
+                sr[q] += hr * b[2 * q] - hi * b[2 * q + 1];
+                si[q] += hr * b[2 * q + 1] + hi * b[2 * q];
+                sg[q] += hr * g[2 * q] - hi * g[2 * q + 1];
             }
         }
         for (size_t q = 0; q < m; q++) {
-            double den = 1.0 + ruP2 * s2[q];
-            s1r[q] /= den;
-            s1i[q] /= den;
-            /* M x spectrum, scaled for the c2r */
-            rhat[2 * (fb + q)] = (float)s1r[q];
-            rhat[2 * (fb + q) + 1] = (float)s1i[q];
+            float inv = 1.0f / (1.0f + ruP2 * sg[q]);
+            sr[q] *= inv;
+            si[q] *= inv;
+            rhat[2 * (fb + q)] = sr[q];
+            rhat[2 * (fb + q) + 1] = si[q];
+            sr[q] *= ruP2;
+            si[q] *= ruP2;
         }
-        for (size_t j = 0; j < n; j++) {
-            const float *uj = op->table + j * ff + 2 * fb;
-            float *bj = scratch + j * row;
-            double sc = op->dct_inv_scale[j] / P, ltj = a->rho_d * a->lt[j];
+        for (size_t k = 0; k < n; k++) {
+            float *b = op->work + k * ff + 2 * fb;
+            const float *g = gs + 2 * k * FBLOCK;
             for (size_t q = 0; q < m; q++) {
-                double ur = uj[2 * q], ui = uj[2 * q + 1];
-                double gr = ruP2 * s1r[q], gi = ruP2 * s1i[q];
-                double inv = sc / (base[q] + ltj);
-                bj[2 * q] = (float)((bj[2 * q] - (ur * gr - ui * gi)) * inv);
-                bj[2 * q + 1] = (float)((bj[2 * q + 1] - (ur * gi + ui * gr)) * inv);
+                float gr = g[2 * q], gi = g[2 * q + 1];
+                b[2 * q] = (b[2 * q] - (gr * sr[q] - gi * si[q])) * invP;
+                b[2 * q + 1] = (b[2 * q + 1] - (gr * si[q] + gi * sr[q])) * invP;
             }
         }
-        fftwf_execute_r2r(op->blk_idct, scratch, scratch);
-        for (size_t j = 0; j < n; j++)
-            memcpy(op->work + j * ff + 2 * fb, scratch + j * row, 2 * m * sizeof(float));
     }
 }
 
@@ -293,8 +327,8 @@ static void data_update(admm *a)
 static void admm_free(admm *a, float *mframe)
 {
     fftwf_free(a->x);
-    free(a->dw), free(a->dx), free(a->u), free(a->lxy), free(a->lt), free(a->qt_start);
-    free(a->rhs_buf), free(mframe);
+    free(a->dw), free(a->dx), free(a->u), free(a->lxy), free(a->qt_start);
+    free(a->rhs_buf), free(a->solve_buf), free(mframe);
 }
 
 sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
@@ -307,12 +341,12 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     a.dx = calloc(3 * n * s, sizeof(float));
     a.u = calloc(3 * ff, sizeof(float));
     a.lxy = malloc(op->fc * sizeof(double));
-    a.lt = malloc(n * sizeof(double));
+    a.solve_buf = malloc(sci_parallel_parts(op->threads, op->fc) * 3 * n * FBLOCK * sizeof(float));
     a.parts = sci_parallel_parts(op->threads, n);
     a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
     a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
     float *mframe = malloc(s * sizeof(float));
-    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.lt || !a.qt_start || !a.rhs_buf || !mframe) {
+    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.solve_buf || !a.qt_start || !a.rhs_buf || !mframe) {
         admm_free(&a, mframe);
         return sc_error_set(err, SC_ERR_NOMEM, "ADMM: out of memory");
     }
@@ -327,10 +361,6 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
         double sy = sin(SC_PI * (double)(f / wc) / (double)op->hp);
         a.lxy[f] = 4 * (sx * sx + sy * sy);
     }
-    for (size_t j = 0; j < n; j++) {
-        double st = sin(SC_PI * (double)j / (2.0 * (double)n));
-        a.lt[j] = 4 * st * st;
-    }
     /* Penalties: rho_u on the data term's curvature (2) and rho_d on the mean per-frame
      * share of M^T M's largest eigenvalue, L / (2N), both times s; the data and the
      * non-negativity splits get twice that. Measured on analysis/video.md's scene
@@ -344,10 +374,6 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     a.rho_w = 2.0 * a.rho_d;
     out->rho = a.rho_d;
     a.alpha = (float)(p->relaxation > 0 ? p->relaxation : SC_SOLVE2D_RELAXATION);
-    if (sci_video_op_to_dct(op)) {
-        admm_free(&a, mframe);
-        return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not plan the DCT along t");
-    }
     for (size_t y = 0; y < op->h; y++)
         for (size_t i = 0; i < op->w; i++) a.u[y * op->wr + i] = frame[y * op->w + i];
 
