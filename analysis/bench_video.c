@@ -410,7 +410,7 @@ static int profile(const char *solver, size_t iters, size_t threads)
     render(&frame, truth, &dict, 0);
     point pt = solve(&frame, &dict, truth, strcmp(solver, "fista") == 0 ? SC_SOLVER_FISTA : SC_SOLVER_ADMM,
                      iters, threads, 0);
-    printf("%s %zu iterations, %zu threads: %.3f s wall, %.3f CPU s (%.2f CPU ms per iteration), PSNR %.2f dB, "
+    printf("%s %zu iterations, %zu threads: %.3f s wall, %.3f CPU s (%.2f CPU ms per iteration), PSNR %.3f dB, "
            "objective %.6g\n",
            solver, iters, threads, pt.seconds, pt.cpu, 1e3 * pt.cpu / (double)iters, pt.psnr, pt.objective);
     free(truth), free(frame.data);

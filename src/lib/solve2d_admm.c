@@ -3,14 +3,14 @@
  * Splits (scaled form, x on the padded grid P x N):
  *   u = M_P x     data: ||I - C u||^2, C the crop to the sensor          penalty rho_u
  *   w = x         [w >= 0] + l1 ||w||_1 + [w = 0 off the sensor]          penalty rho_w
- *   z_a = D_a x   a = x, y (circular on P), t (forward, no wrap)          penalty rho_d
+ *   z_a = D_a x   a = x, y (circular on P)                                 penalty rho_d
+ *   z_t = D_t x   (forward along t, no wrap)                              penalty rho_t
  * with weight lambda_a on differences joining two sensor voxels and 0 on the others, so
  * the objective is exactly Eq. 4 on the sensor grid. The x-update solves
- *   (rho_u M^T M + rho_w I + rho_d sum_a D_a^T D_a) x = rhs,
- * which a DCT-II along t and an FFT in space turn, per spatial frequency, into
- * diag(rho_w + rho_d (Lx + Ly + Lt_j)) + rho_u u u^H with u the DCT of conj(H_k):
- * Sherman-Morrison in O(N). The spatial FFTs run over whole frames (contiguous); the DCT
- * along t runs per block of frequencies in cache-resident scratch, fused with the solve.
+ *   (rho_u M^T M + rho_w I + rho_d (Dx^T Dx + Dy^T Dy) + rho_t Dt^T Dt) x = rhs,
+ * which an FFT in space turns, per spatial frequency, into a tridiagonal system along t
+ * (rho_w + rho_d (Lx + Ly)) I + rho_t Dt^T Dt plus the rank one rho_u u u^H, u = conj(H_k):
+ * Thomas' algorithm and Sherman-Morrison in O(N), per block of frequencies in cache.
  *
  * Memory: only the duals are stored. For a split z = prox(v), v = D x + d, the new dual
  * is d' = v - z = clip(v) and the x-update needs z - d' = v - 2 clip(v), which is folded
@@ -20,8 +20,8 @@
  *
  * Over-relaxation (Boyd et al. 2011, 3.4.3): every split sees alpha A x + (1 - alpha) z
  * instead of A x, z its last value (the data split's is u). Weight-0 differences keep
- * z = D x (an added proximal term rho_d |D (x - x_prev)|^2 on them, which the x-update's
- * circulant system absorbs).
+ * z = D x (an added proximal term rho |D (x - x_prev)|^2 on them, which the x-update's
+ * system absorbs).
  *
  * One float per split voxel: the prox input v. A split's dual and z are both functions of
  * it, d = v - prox(v) and z = prox(v) (for TV the clip and the soft threshold of v, for
@@ -47,7 +47,7 @@ typedef struct admm {
     float *dx, *dy, *dt;       /* sensor volumes: prox inputs v of the TV splits */
     float *u, *eta;            /* padded frames: data split and its dual */
     float *mx;                 /* padded frame: M x */
-    double rho_u, rho_w, rho_d;
+    double rho_u, rho_w, rho_d, rho_t; /* rho_d: the x and y differences, rho_t: the t ones */
     float alpha;               /* over-relaxation: A x replaced by alpha A x + (1 - alpha) z */
     double *lxy;               /* fc: 4 sin^2(pi fx / wp) + 4 sin^2(pi fy / hp) */
     size_t parts;              /* frame blocks of the right-hand side pass (threads used) */
@@ -85,7 +85,7 @@ static void t_edge_q(const admm *a, size_t k, float *q)
 {
     const sc_video_op *op = a->op;
     size_t w = op->w, h = op->h, wp = op->wp, ff = op->frame_floats;
-    float tt = (float)(a->p->lambda_t / a->rho_d), al = a->alpha;
+    float tt = (float)(a->p->lambda_t / a->rho_t), al = a->alpha;
     for (size_t y = 0; y < op->hp; y++) {
         const float *x = a->x + k * ff + y * op->wr, *xp = x - ff;
         float *qr = q + y * wp;
@@ -109,7 +109,7 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
     float rw = (float)a->rho_w, rd = (float)a->rho_d;
     float mu = (float)(a->p->lambda_l1 / a->rho_w), al = a->alpha;
     float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
-    float tt = (float)(a->p->lambda_t / a->rho_d);
+    float tt = (float)(a->p->lambda_t / a->rho_t), rt = (float)a->rho_t;
     float *buf = a->rhs_buf + sci_parallel_part(op->threads, n, k0) * (4 * wr + hp * wp);
     float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
     float *qt = buf + 4 * wr; /* per row: q of the t edge entering the current frame */
@@ -163,7 +163,7 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
             /* t edges: from this frame to the next (forward differences, no wrap) */
             float *qtr = qt + y * wp;
             if (k + 1 == n) {
-                for (size_t i = 0; i < wp; i++) rr[i] += rd * qtr[i];
+                for (size_t i = 0; i < wp; i++) rr[i] += rt * qtr[i];
                 continue;
             }
             const float *xt = xr + op->frame_floats;
@@ -172,7 +172,7 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
             if (et) tv_dual_row(diff, a->dt + (k * h + y) * w, qrow, et, tt, al);
             for (size_t i = et; i < wp; i++) qrow[i] = diff[i];
             for (size_t i = 0; i < wp; i++) {
-                rr[i] += rd * (qtr[i] - qrow[i]);
+                rr[i] += rt * (qtr[i] - qrow[i]);
                 qtr[i] = qrow[i];
             }
         }
@@ -191,6 +191,9 @@ static void rhs_all(admm *a)
  * N = 32) and its scratch stay in cache through the three passes. */
 enum { FBLOCK = 64 };
 
+/* rho_t / rho_d (see the penalties in sci_solve2d_admm) */
+#define RHO_T_SHARE 0.5
+
 /* The x-update over frequencies [f0, f1) of the spatial spectra in op->work (r2c in space).
  * Per spatial frequency the system along t is
  *   (A0 + ruP2 c c^H) x = b',   A0 = a I + rho_d T,   b'_k = B_k + ruP c_k R,
@@ -205,6 +208,25 @@ enum { FBLOCK = 64 };
  * Pass 1 forms b' and runs the forward sweeps of y (in op->work) and g (scratch); pass 2
  * the back substitutions with c^H y and c^H g; pass 3 the rank-one correction, scaled 1/P
  * for the c2r. op->frame holds R on entry and c^H x (M x's spectrum, scaled) on return. */
+/* Pass 1 of the x-update at frame k for m frequencies: b' = B + ruP conj(H) R and the
+ * forward sweeps y'_k = (b'_k + rho_d y'_{k-1}) e_k, g'_k = (c_k + rho_d g'_{k-1}) e_k with
+ * e_k = 1 / (a + dk - rho_d^2 e_{k-1}) (previous rows zero at k = 0). */
+static inline void forward_step(const float *restrict h, const float *restrict rh, const float *restrict av,
+                                const float *restrict bp, const float *restrict gp, const float *restrict ep,
+                                float *restrict b, float *restrict g, float *restrict e, size_t m, float dk,
+                                float r, float r2, float ruP)
+{
+    for (size_t q = 0; q < m; q++) {
+        float hr = h[2 * q], hi = h[2 * q + 1], Rr = rh[2 * q], Ri = rh[2 * q + 1];
+        float ek = 1.0f / (av[q] + dk - r2 * ep[q]);
+        e[q] = ek;
+        b[2 * q] = (b[2 * q] + ruP * (hr * Rr + hi * Ri) + r * bp[2 * q]) * ek;
+        b[2 * q + 1] = (b[2 * q + 1] + ruP * (hr * Ri - hi * Rr) + r * bp[2 * q + 1]) * ek;
+        g[2 * q] = (hr + r * gp[2 * q]) * ek;
+        g[2 * q + 1] = (-hi + r * gp[2 * q + 1]) * ek;
+    }
+}
+
 SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
 {
     admm *a = data;
@@ -212,41 +234,20 @@ SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
     size_t n = op->n, ff = op->frame_floats;
     double Pd = (double)op->wp * (double)op->hp;
     float ruP = (float)(a->rho_u * Pd), ruP2 = (float)(a->rho_u * Pd * Pd), invP = (float)(1.0 / Pd);
-    float r = (float)a->rho_d, r2 = r * r;
+    float r = (float)a->rho_t, r2 = r * r;
     float *rhat = op->frame;
     float *es = a->solve_buf + sci_parallel_part(op->threads, op->fc, f0) * 3 * n * FBLOCK;
     float *gs = es + n * FBLOCK;
-    float av[FBLOCK], sr[FBLOCK], si[FBLOCK], sg[FBLOCK];
+    float av[FBLOCK], sr[FBLOCK], si[FBLOCK], sg[FBLOCK], zero[2 * FBLOCK] = {0};
     for (size_t fb = f0; fb < f1; fb += FBLOCK) {
         size_t m = f1 - fb < FBLOCK ? f1 - fb : FBLOCK;
         const float *rh = rhat + 2 * fb;
         for (size_t q = 0; q < m; q++) av[q] = (float)(a->rho_w + a->rho_d * a->lxy[fb + q]);
         for (size_t k = 0; k < n; k++) {
-            const float *h = op->table + k * ff + 2 * fb;
             float *b = op->work + k * ff + 2 * fb, *g = gs + 2 * k * FBLOCK, *e = es + k * FBLOCK;
             float dk = r * (float)((k > 0) + (k + 1 < n));
-            if (k == 0) {
-                for (size_t q = 0; q < m; q++) {
-                    float hr = h[2 * q], hi = h[2 * q + 1], Rr = rh[2 * q], Ri = rh[2 * q + 1];
-                    float ek = 1.0f / (av[q] + dk);
-                    e[q] = ek;
-                    b[2 * q] = (b[2 * q] + ruP * (hr * Rr + hi * Ri)) * ek;
-                    b[2 * q + 1] = (b[2 * q + 1] + ruP * (hr * Ri - hi * Rr)) * ek;
-                    g[2 * q] = hr * ek;
-                    g[2 * q + 1] = -hi * ek;
-                }
-                continue;
-            }
-            const float *bp = b - ff, *gp = g - 2 * FBLOCK, *ep = e - FBLOCK;
-            for (size_t q = 0; q < m; q++) {
-                float hr = h[2 * q], hi = h[2 * q + 1], Rr = rh[2 * q], Ri = rh[2 * q + 1];
-                float ek = 1.0f / (av[q] + dk - r2 * ep[q]);
-                e[q] = ek;
-                b[2 * q] = (b[2 * q] + ruP * (hr * Rr + hi * Ri) + r * bp[2 * q]) * ek;
-                b[2 * q + 1] = (b[2 * q + 1] + ruP * (hr * Ri - hi * Rr) + r * bp[2 * q + 1]) * ek;
-                g[2 * q] = (hr + r * gp[2 * q]) * ek;
-                g[2 * q + 1] = (-hi + r * gp[2 * q + 1]) * ek;
-            }
+            forward_step(op->table + k * ff + 2 * fb, rh, av, k ? b - ff : zero, k ? g - 2 * FBLOCK : zero,
+                         k ? e - FBLOCK : zero, b, g, e, m, dk, r, r2, ruP);
         }
         for (size_t q = 0; q < m; q++) sr[q] = si[q] = sg[q] = 0;
         for (size_t k = n; k-- > 0;) {
@@ -367,11 +368,16 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
      * (over-relaxed, s = 0.02), against all four at the base value: 100 iterations 32.13
      * dB (objective 0.5961) instead of 32.06 (0.5991), 200 iterations 32.19 dB (0.5922)
      * instead of 32.13 (0.5933); x 4 instead of x 2: 32.13 dB at 100; rho_d x 2 as well
-     * (the same as s = 0.04): 32.07 dB at 100. */
+     * (the same as s = 0.04): 32.07 dB at 100. The t differences (weight lambda_t N, a
+     * third of lambda_tv with the defaults) get half of rho_d: PSNR / objective at 80, 120
+     * and 140 iterations 32.114 / 0.599052, 32.177 / 0.594577, 32.185 / 0.59354 against
+     * 32.068 / 0.599327, 32.157 / 0.594586, 32.175 / 0.593573 with rho_d (a quarter: 32.137,
+     * 32.183, 32.187 dB but objective 0.594764 at 120, above; x 2: 32.11 dB at 120). */
     double scale = p->rho > 0 ? p->rho : 0.02; /* tuned with the scale-free default weights (tests/test_solve2d: 0.01..0.05 within 0.5 %) */
     a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
     a.rho_u = 2.0 * 2.0 * scale;
     a.rho_w = 2.0 * a.rho_d;
+    a.rho_t = RHO_T_SHARE * a.rho_d;
     out->rho = a.rho_d;
     a.alpha = (float)(p->relaxation > 0 ? p->relaxation : SC_SOLVE2D_RELAXATION);
     for (size_t y = 0; y < op->h; y++)
