@@ -250,7 +250,7 @@ static int scene(const char *png_psnr, const char *png_motion)
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
     render(&frame, truth, &dict, 0);
-    size_t ai[] = {10, 20, 30, 40, 60, 80, 100, 110, 120, 130, 140, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
+    size_t ai[] = {10, 20, 30, 40, 60, 70, 80, 90, 100, 110, 120, 130, 140, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
     size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0], npl = sizeof pi / sizeof pi[0];
     size_t np = na + nf + npl;
     point pts[32];

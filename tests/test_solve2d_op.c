@@ -29,7 +29,7 @@ static double dotf(const float *a, const float *b, size_t n)
     return s;
 }
 
-static void test_against_direct(int dct)
+static void test_against_direct(void)
 {
     size_t w = 23, h = 19, n = 5;
     sc_psfdict d;
@@ -37,7 +37,6 @@ static void test_against_direct(int dct)
     sc_video_op *op;
     sc_error err;
     CHECK(sc_video_op_create(w, h, &d, 1, &op, &err) == SC_OK, "op: %s", err.message);
-    if (dct) CHECK(sci_video_op_to_dct(op) == 0, "DCT mode: the block DCTs could not be planned");
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
     size_t vol = w * h * n;
     float *x = malloc(vol * sizeof(float)), *xt = malloc(vol * sizeof(float));
@@ -65,10 +64,10 @@ static void test_against_direct(int dct)
         amax = fmax(amax, fabs(xt[i] - xtd[i]));
         gmax = fmax(gmax, fabs(xtd[i]));
     }
-    CHECK(emax <= 1e-5 * fbig, "forward (dct %d) vs direct: max error %g of %g", dct, emax, fbig);
-    CHECK(amax <= 1e-5 * gmax, "adjoint (dct %d) vs direct: max error %g of %g", dct, amax, gmax);
+    CHECK(emax <= 1e-5 * fbig, "forward vs direct: max error %g of %g", emax, fbig);
+    CHECK(amax <= 1e-5 * gmax, "adjoint vs direct: max error %g of %g", amax, gmax);
     double lhs = dotf(mx, y, w * h), rhs = dotf(x, xt, vol);
-    CHECK(fabs(lhs - rhs) <= 1e-5 * fabs(lhs), "float adjoint (dct %d): %.9g vs %.9g", dct, lhs, rhs);
+    CHECK(fabs(lhs - rhs) <= 1e-5 * fabs(lhs), "float adjoint: %.9g vs %.9g", lhs, rhs);
     double ld = 0, rd = 0;
     for (size_t i = 0; i < w * h; i++) ld += fd[i] * yd[i];
     for (size_t i = 0; i < vol; i++) rd += xd[i] * xtd[i];
@@ -149,8 +148,7 @@ static void test_dictionary(void)
 
 int main(void)
 {
-    test_against_direct(0);
-    test_against_direct(1);
+    test_against_direct();
     test_lipschitz();
     test_dictionary();
     return test_report("test_solve2d_op");

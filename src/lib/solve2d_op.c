@@ -140,13 +140,6 @@ static fftwf_plan plan_many(sc_video_op *op, float *buf, int howmany, int forwar
                                    rembed, 1, rdist, flags);
 }
 
-static fftwf_plan plan_block(size_t n, float *scratch, fftwf_r2r_kind kind)
-{
-    int len = (int)n, cols = SC_VIDEO_DCT_COLS;
-    return fftwf_plan_many_r2r(1, &len, cols, scratch, NULL, cols, 1, scratch, NULL, cols, 1, &kind,
-                               FFTW_MEASURE);
-}
-
 sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict, size_t threads,
                              sc_video_op **out, sc_error *err)
 {
@@ -173,16 +166,10 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     op->table = fftwf_malloc(vol * sizeof(float));
     op->work = fftwf_malloc(vol * sizeof(float));
     op->frame = fftwf_malloc(op->frame_floats * sizeof(float));
-    op->dct_fwd_scale = malloc(op->n * sizeof(double));
-    op->dct_inv_scale = malloc(op->n * sizeof(double));
-    if (!op->table || !op->work || !op->frame || !op->dct_fwd_scale || !op->dct_inv_scale) {
+    if (!op->table || !op->work || !op->frame) {
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NOMEM, "video operator: cannot allocate %zu MB",
                             (2 * vol * sizeof(float)) >> 20);
-    }
-    for (size_t j = 0; j < op->n; j++) {
-        op->dct_fwd_scale[j] = sqrt(1.0 / ((j == 0 ? 4.0 : 2.0) * (double)op->n));
-        op->dct_inv_scale[j] = j == 0 ? 2.0 * op->dct_fwd_scale[0] : op->dct_fwd_scale[j];
     }
     int fftw_threads_ok = sci_lib_fftwf_threads();
     sci_fftw_lock();
@@ -233,87 +220,11 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     return SC_OK;
 }
 
-typedef struct dct_job {
-    sc_video_op *op;
-    float *vol;
-    fftwf_plan plan;
-} dct_job;
-
-/* DCT along t of column blocks [b0, b1) of a padded volume, each through scratch. */
-static void dct_range(size_t b0, size_t b1, void *data)
-{
-    dct_job *j = data;
-    size_t n = j->op->n, ff = j->op->frame_floats, cols = SC_VIDEO_DCT_COLS;
-    size_t blocks = (ff + cols - 1) / cols;
-    float *scratch = sci_video_op_dct_scratch(j->op, sci_parallel_part(j->op->threads, blocks, b0));
-    for (size_t b = b0; b < b1; b++) {
-        size_t c0 = b * cols, m = ff - c0 < cols ? ff - c0 : cols;
-        for (size_t k = 0; k < n; k++) memcpy(scratch + k * cols, j->vol + k * ff + c0, m * sizeof(float));
-        fftwf_execute_r2r(j->plan, scratch, scratch);
-        for (size_t k = 0; k < n; k++) memcpy(j->vol + k * ff + c0, scratch + k * cols, m * sizeof(float));
-    }
-}
-
-float *sci_video_op_dct_scratch(const sc_video_op *op, size_t part)
-{
-    return op->dct_scratch + part * op->n * SC_VIDEO_DCT_COLS;
-}
-
-void sci_video_op_dct_t(sc_video_op *op, float *vol, int inverse)
-{
-    dct_job job = {op, vol, inverse ? op->blk_idct : op->blk_dct};
-    size_t blocks = (op->frame_floats + SC_VIDEO_DCT_COLS - 1) / SC_VIDEO_DCT_COLS;
-    sci_parallel_for(op->threads, blocks, dct_range, &job);
-}
-
-int sci_video_op_to_dct(sc_video_op *op)
-{
-    if (op->dct_mode) return 0;
-    size_t workers = op->threads < MAX_THREADS ? op->threads : MAX_THREADS;
-    size_t block = op->n * SC_VIDEO_DCT_COLS;
-    float *buf = fftwf_malloc(block * sizeof(float));
-    op->dct_scratch = fftwf_malloc(workers * block * sizeof(float));
-    if (!buf || !op->dct_scratch) {
-        fftwf_free(buf);
-        fftwf_free(op->dct_scratch);
-        op->dct_scratch = NULL;
-        return -1;
-    }
-    /* columns past a partial block's end go through the DCT too: keep them finite */
-    memset(op->dct_scratch, 0, workers * block * sizeof(float));
-    /* small in-cache plans, run inside worker threads: single-threaded, measured */
-    sci_fftw_lock();
-    op->blk_dct = plan_block(op->n, buf, FFTW_REDFT10);
-    op->blk_idct = plan_block(op->n, buf, FFTW_REDFT01);
-    if (!op->blk_dct || !op->blk_idct) {
-        if (op->blk_dct) fftwf_destroy_plan(op->blk_dct);
-        if (op->blk_idct) fftwf_destroy_plan(op->blk_idct);
-        op->blk_dct = op->blk_idct = NULL;
-    }
-    sci_fftw_unlock();
-    fftwf_free(buf);
-    if (!op->blk_dct) {
-        fftwf_free(op->dct_scratch);
-        op->dct_scratch = NULL;
-        return -1;
-    }
-    size_t vol = op->n * op->frame_floats;
-    for (size_t i = 1; i < vol; i += 2) op->table[i] = -op->table[i]; /* conj */
-    sci_video_op_dct_t(op, op->table, 0);
-    for (size_t j = 0; j < op->n; j++) {
-        float c = (float)op->dct_fwd_scale[j];
-        float *t = op->table + j * op->frame_floats;
-        for (size_t i = 0; i < op->frame_floats; i++) t[i] *= c;
-    }
-    op->dct_mode = 1;
-    return 0;
-}
-
 typedef struct apply_job {
     sc_video_op *op;
 } apply_job;
 
-/* acc(w) = sum_k H_k X_k (plain) or sum_j conj(u_j) c_j Y_j (DCT mode, Y = REDFT10). */
+/* acc(w) = sum_k H_k X_k. */
 SCI_HOT_CLONES static void apply_range(size_t begin, size_t end, void *data)
 {
     sc_video_op *op = ((apply_job *)data)->op;
@@ -322,19 +233,10 @@ SCI_HOT_CLONES static void apply_range(size_t begin, size_t end, void *data)
     for (size_t k = 0; k < op->n; k++) {
         const float *t = op->table + k * op->frame_floats;
         const float *x = op->work + k * op->frame_floats;
-        if (!op->dct_mode) {
-            for (size_t f = begin; f < end; f++) {
-                float hr = t[2 * f], hi = t[2 * f + 1], xr = x[2 * f], xi = x[2 * f + 1];
-                acc[2 * f] += hr * xr - hi * xi;
-                acc[2 * f + 1] += hr * xi + hi * xr;
-            }
-        } else {
-            float c = (float)op->dct_fwd_scale[k];
-            for (size_t f = begin; f < end; f++) {
-                float hr = t[2 * f], hi = -t[2 * f + 1], xr = c * x[2 * f], xi = c * x[2 * f + 1];
-                acc[2 * f] += hr * xr - hi * xi;
-                acc[2 * f + 1] += hr * xi + hi * xr;
-            }
+        for (size_t f = begin; f < end; f++) {
+            float hr = t[2 * f], hi = t[2 * f + 1], xr = x[2 * f], xi = x[2 * f + 1];
+            acc[2 * f] += hr * xr - hi * xi;
+            acc[2 * f + 1] += hr * xi + hi * xr;
         }
     }
 }
@@ -478,7 +380,6 @@ void sc_video_op_forward(sc_video_op *op, const float *x, float *frame)
         return;
     }
     sci_video_pad(op, x, op->work, op->n);
-    if (op->dct_mode) sci_video_op_dct_t(op, op->work, 0);
     fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
     sci_video_op_apply_spectra(op);
     sci_video_crop(op, op->frame, frame, 1, 1.0f);
@@ -488,7 +389,7 @@ typedef struct adjoint_job {
     sc_video_op *op;
 } adjoint_job;
 
-/* X_k = conj(H_k) R (plain) or Z_j = s_j u_j R (DCT mode, s_j the REDFT01 pre-scale). */
+/* X_k = conj(H_k) R. */
 SCI_HOT_CLONES static void adjoint_range(size_t begin, size_t end, void *data)
 {
     sc_video_op *op = ((adjoint_job *)data)->op;
@@ -496,10 +397,8 @@ SCI_HOT_CLONES static void adjoint_range(size_t begin, size_t end, void *data)
     for (size_t k = 0; k < op->n; k++) {
         const float *t = op->table + k * op->frame_floats;
         float *x = op->work + k * op->frame_floats;
-        float sgn = op->dct_mode ? 1.0f : -1.0f;
-        float c = op->dct_mode ? (float)op->dct_inv_scale[k] : 1.0f;
         for (size_t f = begin; f < end; f++) {
-            float hr = c * t[2 * f], hi = c * sgn * t[2 * f + 1], rr = r[2 * f], ri = r[2 * f + 1];
+            float hr = t[2 * f], hi = -t[2 * f + 1], rr = r[2 * f], ri = r[2 * f + 1];
             x[2 * f] = hr * rr - hi * ri;
             x[2 * f + 1] = hr * ri + hi * rr;
         }
@@ -517,7 +416,6 @@ void sc_video_op_adjoint(sc_video_op *op, const float *frame, float *x)
     adjoint_job job = {op};
     sci_parallel_for(op->threads, op->fc, adjoint_range, &job);
     fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
-    if (op->dct_mode) sci_video_op_dct_t(op, op->work, 1);
     sci_video_crop(op, op->work, x, op->n, 1.0f);
 }
 
@@ -530,17 +428,13 @@ void sc_video_op_free(sc_video_op *op)
 {
     if (!op) return;
     sci_fftw_lock();
-    fftwf_plan plans[] = {op->r2c_many, op->c2r_many, op->r2c_frame, op->c2r_frame,
-                          op->blk_dct, op->blk_idct};
+    fftwf_plan plans[] = {op->r2c_many, op->c2r_many, op->r2c_frame, op->c2r_frame};
     for (size_t i = 0; i < sizeof plans / sizeof plans[0]; i++)
         if (plans[i]) fftwf_destroy_plan(plans[i]);
     sci_fftw_unlock();
     fftwf_free(op->table);
     fftwf_free(op->work);
     fftwf_free(op->frame);
-    fftwf_free(op->dct_scratch);
-    free(op->dct_fwd_scale);
-    free(op->dct_inv_scale);
     free(op->src_row);
     free(op->gate_w);
     free(op);

@@ -11,9 +11,7 @@
  * rows 0..h-1, columns 0..w-1. The spectrum of frame k is the same memory read as
  * hp x (wp / 2 + 1) complex numbers.
  *
- * table: in plain mode the kernel spectra H_k / (wp hp) (so c2r(H X) is the
- * convolution); in DCT mode (ADMM) u_j = orthonormal DCT-II along k of conj(H_k), so
- * that M x = sum_j conj(u_j) X~_j with X~ the DCT-II along t of the spatial spectra. */
+ * table: the kernel spectra H_k / (wp hp) (so c2r(H X) is the convolution). */
 struct sc_video_op {
     size_t w, h, n;         /* sensor width, height, frames */
     size_t wp, hp, wr, fc;  /* padded width, height, row stride (floats), complex per frame */
@@ -22,9 +20,6 @@ struct sc_video_op {
     float *table;           /* n * frame_floats */
     float *work;            /* n * frame_floats */
     float *frame;           /* frame_floats: one padded frame */
-    double *dct_fwd_scale;  /* n: orthonormal DCT-II factors c_j */
-    double *dct_inv_scale;  /* n: factors before FFTW's REDFT01 for the orthonormal inverse */
-    int dct_mode;
     /* row gate (NULL src_row: none, mh = h): frame row m = sum_k gate_w[k mh + m] x
      * (C_k x_k) row src_row[m] */
     size_t mh;              /* rows of the measured frame */
@@ -34,34 +29,19 @@ struct sc_video_op {
     double lipschitz;       /* 2 max_w sum_k |H_k(w)|^2 */
     double temporal_spread; /* share of the kernels' spectral energy that varies with angle */
     fftwf_plan r2c_many, c2r_many, r2c_frame, c2r_frame;
-    /* DCT-II (REDFT10) and DCT-III (REDFT01) along t of one block: n rows of
-     * SC_VIDEO_DCT_COLS floats in contiguous scratch (made by sci_video_op_to_dct) */
-    fftwf_plan blk_dct, blk_idct;
-    float *dct_scratch;     /* one n x SC_VIDEO_DCT_COLS block per worker (made with the plans) */
 };
-
-/* Columns (floats of a padded frame) per block of the DCT along t: a block's
- * n x 128 floats (16 KiB at n = 32) stay in cache. */
-enum { SC_VIDEO_DCT_COLS = 128 };
 
 /* Padded size for m = sensor pixels + kernel reach: the smallest 2^a 3^b 5^c >= m, even
  * when asked (the r2c dimension). Factors of 7 and odd r2c lengths run FFTW's slower
  * codelets: a 144 x 189 x 32 r2c/c2r pair takes 14.8 ms, 144 x 192 x 32 8.5 ms (FFTW 3.3.10,
  * FFTW_ESTIMATE, one thread). */
 size_t sci_solve2d_good_size(size_t m, int even);
-/* Switches the table to DCT mode (irreversible); plans the block DCTs. Returns 0, or -1
- * when FFTW cannot plan them (the operator is then unchanged). */
-int sci_video_op_to_dct(sc_video_op *op);
-/* In-place unnormalised DCT along t of a padded volume (n frames of frame_floats):
- * REDFT10 (inverse = 0) or REDFT01 (inverse = 1), block by block in cache-resident
- * scratch, the blocks split over op->threads. Needs DCT mode's plans. */
-void sci_video_op_dct_t(sc_video_op *op, float *vol, int inverse);
 /* Zero-pads n sensor frames into a padded volume (whole volume written). */
 void sci_video_pad(const sc_video_op *op, const float *x, float *vol, size_t n);
 /* Copies the sensor part of n padded frames out, multiplied by scale. */
 void sci_video_crop(const sc_video_op *op, const float *vol, float *x, size_t n, float scale);
-/* op->frame (padded, real) = M applied to the spectra in op->work (already transformed:
- * spatial r2c, and DCT-II along t in DCT mode); the frame is left in real form. */
+/* op->frame (padded, real) = M applied to the spectra in op->work (already r2c in space);
+ * the frame is left in real form. */
 void sci_video_op_apply_spectra(sc_video_op *op);
 /* Runs fn(begin, end, data) over [0, count) split into sci_parallel_parts(threads, count)
  * contiguous parts, part i = [count i / parts, count (i + 1) / parts). */
@@ -70,8 +50,6 @@ void sci_parallel_for(size_t threads, size_t count, void (*fn)(size_t, size_t, v
 size_t sci_parallel_parts(size_t threads, size_t count);
 /* The index of sci_parallel_for's part of count items that starts at begin. */
 size_t sci_parallel_part(size_t threads, size_t count, size_t begin);
-/* The block DCT scratch of worker part (n x SC_VIDEO_DCT_COLS floats, FFTW-aligned). */
-float *sci_video_op_dct_scratch(const sc_video_op *op, size_t part);
 #include "lib_init.h" /* sci_fftw_lock: every plan is made under it */
 double sci_now_seconds(void);
 
