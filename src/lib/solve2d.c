@@ -1,4 +1,5 @@
 /* The video solver's entry point: parameters, memory budget, objective, dispatch. */
+#include "internal/alloc_large.h"
 #include "internal/solve2d_internal.h"
 #include "internal/solve2d_solvers.h"
 
@@ -223,7 +224,7 @@ sc_status sc_solve2d_gated(const sc_image *frame, const sc_psfdict *dict, const 
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NODATA, "the PSF dictionary holds no light");
     }
-    out->video = calloc(frame->width * vh * dict->count, sizeof(float));
+    out->video = sci_calloc_large(frame->width * vh * dict->count, sizeof(float));
     if (!out->video) {
         sc_video_op_free(op);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the %zu-frame video", dict->count);

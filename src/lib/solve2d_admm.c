@@ -29,6 +29,7 @@
  * state the right-hand-side pass streams (it is memory-bound: 6 sensor volumes read and
  * written per iteration instead of 10, analysis/video.md "Speed"). v = 0 is d = z = 0. */
 #include "internal/hot_loops.h" /* first: its #pragma applies to the whole file */
+#include "internal/alloc_large.h"
 #include "internal/solve2d_solvers.h"
 
 #include <complex.h>
@@ -327,7 +328,7 @@ static void data_update(admm *a)
 
 static void admm_free(admm *a, float *mframe)
 {
-    fftwf_free(a->x);
+    free(a->x);
     free(a->dw), free(a->dx), free(a->u), free(a->lxy), free(a->qt_start);
     free(a->rhs_buf), free(a->solve_buf), free(mframe);
 }
@@ -337,9 +338,9 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
 {
     size_t n = op->n, s = op->w * op->h, ff = op->frame_floats;
     admm a = {.op = op, .p = p, .image = frame};
-    a.x = fftwf_malloc(n * ff * sizeof(float));
-    a.dw = calloc(n * ff, sizeof(float));
-    a.dx = calloc(3 * n * s, sizeof(float));
+    a.x = sci_alloc_large(n * ff, sizeof(float)); /* swapped with op->work: the same allocator */
+    a.dw = sci_calloc_large(n * ff, sizeof(float));
+    a.dx = sci_calloc_large(3 * n * s, sizeof(float));
     a.u = calloc(3 * ff, sizeof(float));
     a.lxy = malloc(op->fc * sizeof(double));
     a.solve_buf = malloc(sci_parallel_parts(op->threads, op->fc) * 3 * n * FBLOCK * sizeof(float));

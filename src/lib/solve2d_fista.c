@@ -1,6 +1,7 @@
 /* FISTA as the paper runs it: gradient step 1/L with the exact L, then the approximate
  * (Kamilov) anisotropic TV prox, the l1 soft threshold and the clamp to x >= 0. */
 #include "internal/hot_loops.h" /* first: its #pragma applies to the whole file */
+#include "internal/alloc_large.h"
 #include "internal/solve2d_solvers.h"
 
 #include <math.h>
@@ -35,9 +36,9 @@ sc_status sci_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2
     size_t w = op->w, h = op->h, n = op->n, vol = w * h * n;
     size_t s = w * op->mh; /* measured pixels (the sensor's unless a row gate reads fewer or more) */
     float *x = out->video; /* current iterate, returned */
-    float *x_old = calloc(vol, sizeof(float));
-    float *y = calloc(vol, sizeof(float));
-    float *g = calloc(vol, sizeof(float));
+    float *x_old = sci_calloc_large(vol, sizeof(float));
+    float *y = sci_calloc_large(vol, sizeof(float));
+    float *g = sci_calloc_large(vol, sizeof(float));
     float *r = calloc(s, sizeof(float));
     if (!x_old || !y || !g || !r) {
         free(x_old), free(y), free(g), free(r);

@@ -1,6 +1,7 @@
 /* The forward operator M of the video model in FFT form: batched r2c/c2r plans over the
  * N frames, made once per operator and reused. */
 #include "internal/hot_loops.h" /* first: its #pragma applies to the whole file */
+#include "internal/alloc_large.h"
 #include "internal/solve2d_internal.h"
 
 #include <complex.h>
@@ -163,8 +164,10 @@ sc_status sc_video_op_create(size_t width, size_t height, const sc_psfdict *dict
     op->fc = op->hp * (op->wp / 2 + 1);
     op->frame_floats = op->hp * op->wr;
     size_t vol = op->n * op->frame_floats;
-    op->table = fftwf_malloc(vol * sizeof(float));
-    op->work = fftwf_malloc(vol * sizeof(float));
+    /* volumes in huge pages where offered: a solve touches them first, and 4 KiB faults
+     * were a tenth of a short solve (analysis/video.md "Speed") */
+    op->table = sci_alloc_large(vol, sizeof(float));
+    op->work = sci_alloc_large(vol, sizeof(float));
     op->frame = fftwf_malloc(op->frame_floats * sizeof(float));
     if (!op->table || !op->work || !op->frame) {
         sc_video_op_free(op);
@@ -432,8 +435,8 @@ void sc_video_op_free(sc_video_op *op)
     for (size_t i = 0; i < sizeof plans / sizeof plans[0]; i++)
         if (plans[i]) fftwf_destroy_plan(plans[i]);
     sci_fftw_unlock();
-    fftwf_free(op->table);
-    fftwf_free(op->work);
+    free(op->table);
+    free(op->work);
     fftwf_free(op->frame);
     free(op->src_row);
     free(op->gate_w);
