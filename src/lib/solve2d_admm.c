@@ -195,23 +195,10 @@ enum { FBLOCK = 64 };
 /* rho_t / rho_d (see the penalties in sci_solve2d_admm) */
 #define RHO_T_SHARE 0.5
 
-/* The x-update over frequencies [f0, f1) of the spatial spectra in op->work (r2c in space).
- * Per spatial frequency the system along t is
- *   (A0 + ruP2 c c^H) x = b',   A0 = a I + rho_d T,   b'_k = B_k + ruP c_k R,
- * with a = rho_w + rho_d (Lx + Ly), T = D_t^T D_t the tridiagonal [1 2 ... 2 1] Laplacian of
- * the forward differences without wrap, c_k = conj(H_k) / P and R the data split's spectrum.
- * A0 is tridiagonal, real and diagonally dominant (a >= rho_w = 2 rho_d against 2 rho_d off
- * the diagonal), so Thomas' algorithm solves it in place in O(N) without pivoting, in float;
- * Sherman-Morrison adds the rank one: x = y - g ruP2 (c^H y) / (1 + ruP2 c^H g), y = A0^-1 b',
- * g = A0^-1 c. Solving along t directly replaces the DCT-II / DCT-III pair along t around a
- * diagonal solve (the same system, diagonalised), which cost a copy to scratch and two
- * transforms of the volume per iteration (analysis/video.md "Speed").
- * Pass 1 forms b' and runs the forward sweeps of y (in op->work) and g (scratch); pass 2
- * the back substitutions with c^H y and c^H g; pass 3 the rank-one correction, scaled 1/P
- * for the c2r. op->frame holds R on entry and c^H x (M x's spectrum, scaled) on return. */
 /* Pass 1 of the x-update at frame k for m frequencies: b' = B + ruP conj(H) R and the
- * forward sweeps y'_k = (b'_k + rho_d y'_{k-1}) e_k, g'_k = (c_k + rho_d g'_{k-1}) e_k with
- * e_k = 1 / (a + dk - rho_d^2 e_{k-1}) (previous rows zero at k = 0). */
+ * forward sweeps y'_k = (b'_k + rho_t y'_{k-1}) e_k, g'_k = (c_k + rho_t g'_{k-1}) e_k with
+ * e_k = 1 / (a + dk - rho_t^2 e_{k-1}), dk = rho_t x (the number of t neighbours), the
+ * previous rows zero at k = 0. */
 static inline void forward_step(const float *restrict h, const float *restrict rh, const float *restrict av,
                                 const float *restrict bp, const float *restrict gp, const float *restrict ep,
                                 float *restrict b, float *restrict g, float *restrict e, size_t m, float dk,
@@ -228,6 +215,21 @@ static inline void forward_step(const float *restrict h, const float *restrict r
     }
 }
 
+/* The x-update over frequencies [f0, f1) of the spatial spectra in op->work (r2c in space).
+ * Per spatial frequency the system along t is
+ *   (A0 + ruP2 c c^H) x = b',   A0 = a I + rho_t T,   b'_k = B_k + ruP c_k R,
+ * with a = rho_w + rho_d (Lx + Ly), T = D_t^T D_t the tridiagonal [1 2 ... 2 1] Laplacian of
+ * the forward differences without wrap, c_k = conj(H_k) / P and R the data split's spectrum.
+ * A0 is tridiagonal, real and diagonally dominant (a >= rho_w = 2 rho_d = 4 rho_t against
+ * 2 rho_t off the diagonal), so Thomas' algorithm solves it in place in O(N) without
+ * pivoting, in float; Sherman-Morrison adds the rank one: x = y - g ruP2 (c^H y) / (1 +
+ * ruP2 c^H g), y = A0^-1 b', g = A0^-1 c. Solving along t directly replaces the DCT-II /
+ * DCT-III pair along t around a diagonal solve (the same system, diagonalised), which cost
+ * a copy to scratch and two transforms of the volume per iteration (analysis/video.md
+ * "Speed").
+ * Pass 1 forms b' and runs the forward sweeps of y (in op->work) and g (scratch); pass 2
+ * the back substitutions with c^H y and c^H g; pass 3 the rank-one correction, scaled 1/P
+ * for the c2r. op->frame holds R on entry and c^H x (M x's spectrum, scaled) on return. */
 SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
 {
     admm *a = data;
