@@ -250,7 +250,7 @@ static int scene(const char *png_psnr, const char *png_motion)
     float *truth = malloc(W * H * N * sizeof(float));
     sc_psfdict dict;
     render(&frame, truth, &dict, 0);
-    size_t ai[] = {10, 20, 30, 40, 60, 80, 100, 110, 120, 130, 140, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
+    size_t ai[] = {10, 20, 30, 40, 60, 70, 80, 90, 100, 110, 120, 130, 140, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
     size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0], npl = sizeof pi / sizeof pi[0];
     size_t np = na + nf + npl;
     point pts[32];
@@ -410,7 +410,7 @@ static int profile(const char *solver, size_t iters, size_t threads)
     render(&frame, truth, &dict, 0);
     point pt = solve(&frame, &dict, truth, strcmp(solver, "fista") == 0 ? SC_SOLVER_FISTA : SC_SOLVER_ADMM,
                      iters, threads, 0);
-    printf("%s %zu iterations, %zu threads: %.3f s wall, %.3f CPU s (%.2f CPU ms per iteration), PSNR %.2f dB, "
+    printf("%s %zu iterations, %zu threads: %.3f s wall, %.3f CPU s (%.2f CPU ms per iteration), PSNR %.3f dB, "
            "objective %.6g\n",
            solver, iters, threads, pt.seconds, pt.cpu, 1e3 * pt.cpu / (double)iters, pt.psnr, pt.objective);
     free(truth), free(frame.data);
