@@ -206,6 +206,127 @@ static int parse(int argc, char **argv, recon_opts *o)
     return 0;
 }
 
+/* The log goes beside the video unless named: VIDEO.tif -> VIDEO.json (a video on
+ * standard output has no "beside": no log unless --log names one). buf holds the name. */
+static int log_path_default(recon_opts *o, char *buf, size_t size)
+{
+    if (o->log || sc_output_is_stdout(o->output))
+        return EXIT_OK;
+    size_t len = strlen(o->output);
+    const char *dot = strrchr(o->output, '.'), *slash = strrchr(o->output, '/');
+    if (dot && (!slash || dot > slash) && (strcmp(dot, ".tif") == 0 || strcmp(dot, ".tiff") == 0))
+        len = (size_t)(dot - o->output);
+    if (len + 6 > size)
+        return cli_usage_error(CMD, "-o '%s': name too long", o->output);
+    memcpy(buf, o->output, len);
+    strcpy(buf + len, ".json");
+    o->log = buf;
+    return EXIT_OK;
+}
+
+/* The frame (binned by --downsample) and the calibration, with the library's consistency
+ * checks as spincam flicker has them: a calibration image given as the frame, options
+ * whose sweep the arcs contradict, another lens. */
+static sc_status inputs_load(const recon_opts *o, const char *frame_path, sc_rotation *rot, sc_image *frame,
+                             sc_calibration *cal, sc_error *err)
+{
+    sc_image raw = {0};
+    sc_status st = sc_image_read(frame_path, &o->ropts, 0, &raw, err);
+    if (st)
+        return st;
+    if (o->calib) {
+        st = sc_calibration_load_limited(o->calib, &o->ropts, cal, err);
+    } else {
+        sc_image psf_img = {0};
+        sc_calibrate_options copts;
+        sc_calibrate_options_init(&copts);
+        st = sc_image_read(o->psf, &o->ropts, 0, &psf_img, err);
+        if (!st)
+            st = sc_calibrate(&psf_img, NULL, o->psf, &copts, cal, err);
+        sc_image_free(&psf_img);
+    }
+    rot->start_angle_deg = o->have_start ? o->start_angle : 0;
+    if (!st && (st = sc_frame_check(&raw, cal, rot, o->have_start, err)))
+        sc_error_prefix(err, "%s", frame_path);
+    if (!st && o->downsample > 1) {
+        if ((st = sc_solve2d_bin_frame(&raw, (size_t)o->downsample, frame, err)))
+            sc_error_prefix(err, "%s", frame_path);
+        sc_image_free(&raw);
+    } else if (!st) {
+        *frame = raw;
+        raw = (sc_image){0};
+    }
+    sc_image_free(&raw);
+    return st;
+}
+
+/* The start angle from the search (refused below SC_START_MIN_CONFIDENCE), into rot and
+ * info, said on standard error unless quiet. */
+static sc_status start_angle_search(recon_opts *o, const char *frame_path, const sc_image *frame, const sc_psf *psf,
+                                    double sweep, progress_state *ps, sc_rotation *rot, recon_info *info,
+                                    sc_error *err)
+{
+    sc_start_search ss;
+    sc_start_search_params sp;
+    sc_start_search_params_init(&sp);
+    sp.period_deg = psf->period_deg > 0 ? psf->period_deg : 90;
+    sp.sweep_deg = sweep;
+    sp.direction = o->direction;
+    ps->stage = "start angle search: period video";
+    sc_status st = sc_solve2d_find_start(frame, &psf->kernel, psf->kernel_cx, psf->kernel_cy, (size_t)o->downsample,
+                                         &sp, &o->p, &ss, err);
+    if (ps->active) fputc('\n', stderr);
+    ps->stage = "iteration";
+    if (st)
+        return st;
+    rot->start_angle_deg = ss.start_angle_deg;
+    info->start_angle_searched = 1;
+    info->start_confidence = ss.confidence;
+    info->start_uncertainty_deg = ss.uncertainty_deg;
+    sc_start_search_free(&ss);
+    if (info->start_confidence < SC_START_MIN_CONFIDENCE)
+        return sc_error_set(err, SC_ERR_NODATA,
+                            "%s: the start angle search is not confident (%.2f, below %.2f; best %.1f deg "
+                            "modulo %.0f): the frame does not show where the sweep starts, give --start-angle",
+                            frame_path, info->start_confidence, SC_START_MIN_CONFIDENCE, rot->start_angle_deg,
+                            sp.period_deg);
+    if (!o->quiet)
+        fprintf(stderr, "spincam reconstruct: start angle %.1f +- %.1f deg (modulo the PSF's %.0f-degree "
+                "period) from the start angle search, confidence %.2f\n", rot->start_angle_deg,
+                info->start_uncertainty_deg, sp.period_deg, info->start_confidence);
+    /* A bound this loose (a static scene's: only its sweep's ends place it) costs the
+     * video 1.0-1.7 dB on the tests' scenes against the true start: said, not refused. */
+    if (!o->quiet && info->start_uncertainty_deg > LOOSE_START_DEG)
+        fprintf(stderr, "spincam reconstruct: warning: the start angle is bound only to +- %.1f deg (a "
+                "scene that hardly moves shows no cut in time); give --start-angle for a sharper video\n",
+                info->start_uncertainty_deg);
+    return SC_OK;
+}
+
+/* One transaction: the video, the time image and the log (last) replace their files
+ * together or not at all. */
+static sc_status outputs_write(const recon_opts *o, const sc_solve2d_result *res, const recon_info *info,
+                               const double *angles, const sc_psfdict *dict, sc_atomic_file outs[3], sc_error *err)
+{
+    sc_status st = sc_atomic_begin(&outs[0], o->output, SC_OUTPUT_BINARY, err);
+    if (!st)
+        st = recon_write_video(&outs[0], res, info, angles, o->compression, err);
+    if (st)
+        return st;
+    if (o->time_image && (sc_atomic_begin(&outs[1], o->time_image, SC_OUTPUT_BINARY, err) ||
+                          recon_write_time_image(&outs[1], res, err))) {
+        if (err->status != SC_ERR_UNSUPPORTED)
+            return err->status;
+        cli_warn(CMD, "%s", err->message);
+        sc_atomic_abort(&outs[1]);
+    }
+    if (o->log && (st = sc_atomic_begin(&outs[2], o->log, SC_OUTPUT_TEXT, err)) == SC_OK)
+        st = recon_write_log(&outs[2], info, &o->p, dict, res, err);
+    if (st)
+        return st;
+    return sc_atomic_commit_all(outs, 3, err);
+}
+
 int sc_cli_reconstruct(int argc, char **argv)
 {
     recon_opts o = {0};
@@ -220,26 +341,15 @@ int sc_cli_reconstruct(int argc, char **argv)
     if (rc) return rc;
     const char *frame_path = argv[optind];
     sc_error err;
-    /* the log goes beside the video unless named: VIDEO.tif -> VIDEO.json (a video on
-     * standard output has no "beside": no log unless --log names one) */
     char log_default[4096];
-    if (!o.log && !sc_output_is_stdout(o.output)) {
-        size_t len = strlen(o.output);
-        const char *dot = strrchr(o.output, '.'), *slash = strrchr(o.output, '/');
-        if (dot && (!slash || dot > slash) && (strcmp(dot, ".tif") == 0 || strcmp(dot, ".tiff") == 0))
-            len = (size_t)(dot - o.output);
-        if (len + 6 > sizeof log_default) return cli_usage_error(CMD, "-o '%s': name too long", o.output);
-        memcpy(log_default, o.output, len);
-        strcpy(log_default + len, ".json");
-        o.log = log_default;
-    }
+    if ((rc = log_path_default(&o, log_default, sizeof log_default))) return rc;
     if (o.log && strcmp(o.log, o.output) == 0)
         return cli_usage_error(CMD, "--log and -o name the same file '%s'", o.log);
     const cli_output checked[] = {{"-o", o.output, SC_OUTPUT_BINARY}, {"--time-image", o.time_image, SC_OUTPUT_BINARY},
                                   {"--log", o.log, SC_OUTPUT_TEXT}};
     int to_stdout;
     if ((rc = cli_check_outputs(CMD, checked, sizeof checked / sizeof checked[0], &to_stdout))) return rc;
-    sc_image raw = {0}, frame = {0};
+    sc_image frame = {0};
     sc_calibration cal = {0};
     sc_psfdict dict = {0};
     sc_solve2d_result res = {0};
@@ -252,35 +362,7 @@ int sc_cli_reconstruct(int argc, char **argv)
         status = cli_usage_error(CMD, "%s", err.message);
         goto done;
     }
-    if (sc_image_read(frame_path, &o.ropts, 0, &raw, &err)) goto fail;
-    if (o.calib) {
-        if (sc_calibration_load_limited(o.calib, &o.ropts, &cal, &err)) goto fail;
-    } else {
-        sc_image psf_img = {0};
-        sc_calibrate_options copts;
-        sc_calibrate_options_init(&copts);
-        if (sc_image_read(o.psf, &o.ropts, 0, &psf_img, &err)) goto fail;
-        sc_status st = sc_calibrate(&psf_img, NULL, o.psf, &copts, &cal, &err);
-        sc_image_free(&psf_img);
-        if (st) goto fail;
-    }
-    /* The library's consistency checks, as spincam flicker has them: a calibration image
-     * given as the frame, options whose sweep the arcs contradict, another lens. */
-    rot.start_angle_deg = o.have_start ? o.start_angle : 0;
-    if (sc_frame_check(&raw, &cal, &rot, o.have_start, &err)) {
-        sc_error_prefix(&err, "%s", frame_path);
-        goto fail;
-    }
-    if (o.downsample > 1) {
-        if (sc_solve2d_bin_frame(&raw, (size_t)o.downsample, &frame, &err)) {
-            sc_error_prefix(&err, "%s", frame_path);
-            goto fail;
-        }
-        sc_image_free(&raw);
-    } else {
-        frame = raw;
-        raw = (sc_image){0};
-    }
+    if (inputs_load(&o, frame_path, &rot, &frame, &cal, &err)) goto fail;
     for (size_t i = 0; i < cal.notes.count; i++) cli_warn(CMD, "%s", cal.notes.items[i]);
     const sc_psf *psf = sc_calibration_for(&cal, (double)frame.width * o.downsample / 2.0,
                                            (double)frame.height * o.downsample / 2.0);
@@ -293,45 +375,10 @@ int sc_cli_reconstruct(int argc, char **argv)
     o.p.progress_data = &ps;
     recon_info info = {frame_path, o.psf, o.calib, frame.width, frame.height, (size_t)o.downsample,
                        o.exposure, o.rpm, 0, sweep, o.direction, 0, 0, 0, 0};
-    if (o.have_start) {
+    if (o.have_start)
         rot.start_angle_deg = o.start_angle;
-    } else {
-        sc_start_search ss;
-        sc_start_search_params sp;
-        sc_start_search_params_init(&sp);
-        sp.period_deg = psf->period_deg > 0 ? psf->period_deg : 90;
-        sp.sweep_deg = sweep;
-        sp.direction = o.direction;
-        ps.stage = "start angle search: period video";
-        sc_status st = sc_solve2d_find_start(&frame, &psf->kernel, psf->kernel_cx, psf->kernel_cy,
-                                             (size_t)o.downsample, &sp, &o.p, &ss, &err);
-        if (ps.active) fputc('\n', stderr);
-        ps.stage = "iteration";
-        if (st) goto fail;
-        rot.start_angle_deg = ss.start_angle_deg;
-        info.start_angle_searched = 1;
-        info.start_confidence = ss.confidence;
-        info.start_uncertainty_deg = ss.uncertainty_deg;
-        sc_start_search_free(&ss);
-        if (info.start_confidence < SC_START_MIN_CONFIDENCE) {
-            sc_error_set(&err, SC_ERR_NODATA,
-                         "%s: the start angle search is not confident (%.2f, below %.2f; best %.1f deg "
-                         "modulo %.0f): the frame does not show where the sweep starts, give --start-angle",
-                         frame_path, info.start_confidence, SC_START_MIN_CONFIDENCE, rot.start_angle_deg,
-                         sp.period_deg);
-            goto fail;
-        }
-        if (!o.quiet)
-            fprintf(stderr, "spincam reconstruct: start angle %.1f +- %.1f deg (modulo the PSF's %.0f-degree "
-                    "period) from the start angle search, confidence %.2f\n", rot.start_angle_deg,
-                    info.start_uncertainty_deg, sp.period_deg, info.start_confidence);
-        /* A bound this loose (a static scene's: only its sweep's ends place it) costs the
-         * video ~1.5 dB on the tests' scenes against the true start: said, not refused. */
-        if (!o.quiet && info.start_uncertainty_deg > LOOSE_START_DEG)
-            fprintf(stderr, "spincam reconstruct: warning: the start angle is bound only to +- %.1f deg (a "
-                    "scene that hardly moves shows no cut in time); give --start-angle for a sharper video\n",
-                    info.start_uncertainty_deg);
-    }
+    else if (start_angle_search(&o, frame_path, &frame, psf, sweep, &ps, &rot, &info, &err))
+        goto fail;
     info.start_angle_deg = rot.start_angle_deg;
     angles = malloc((size_t)o.frames * sizeof(double));
     if (!angles) {
@@ -343,29 +390,13 @@ int sc_cli_reconstruct(int argc, char **argv)
     if (sc_psfdict_build(&psf->kernel, psf->kernel_cx, psf->kernel_cy, angles, (size_t)o.frames,
                          (size_t)o.downsample, 4, 0, &dict, &err))
         goto fail;
-    if (sc_solve2d(&frame, &dict, &o.p, &res, &err)) {
-        if (ps.active) fputc('\n', stderr);
-        goto fail;
-    }
+    sc_status st = sc_solve2d(&frame, &dict, &o.p, &res, &err);
     if (ps.active) fputc('\n', stderr);
+    if (st) goto fail;
     struct rusage ru;
     if (getrusage(RUSAGE_SELF, &ru) == 0) info.peak_rss_kib = ru.ru_maxrss;
     for (size_t i = 0; i < res.notes.count; i++) cli_warn(CMD, "%s", res.notes.items[i]);
-    /* One transaction: the video, the time image and the log (last) replace their files
-     * together or not at all. */
-    if (sc_atomic_begin(&outs[0], o.output, SC_OUTPUT_BINARY, &err) ||
-        recon_write_video(&outs[0], &res, &info, angles, o.compression, &err))
-        goto fail;
-    if (o.time_image && (sc_atomic_begin(&outs[1], o.time_image, SC_OUTPUT_BINARY, &err) ||
-                         recon_write_time_image(&outs[1], &res, &err))) {
-        if (err.status != SC_ERR_UNSUPPORTED) goto fail;
-        cli_warn(CMD, "%s", err.message);
-        sc_atomic_abort(&outs[1]);
-    }
-    if (o.log && (sc_atomic_begin(&outs[2], o.log, SC_OUTPUT_TEXT, &err) ||
-                  recon_write_log(&outs[2], &info, &o.p, &dict, &res, &err)))
-        goto fail;
-    if (sc_atomic_commit_all(outs, 3, &err)) goto fail;
+    if (outputs_write(&o, &res, &info, angles, &dict, outs, &err)) goto fail;
     if (!o.quiet)
         fprintf(stderr, "spincam reconstruct: %zu frames of %zux%zu, %s, %zu iterations, objective %.6g, "
                 "residual %.3g DN rms, %.2f s\n", res.frames, res.width, res.height,
@@ -381,6 +412,5 @@ done:
     sc_psfdict_free(&dict);
     sc_calibration_free(&cal);
     sc_image_free(&frame);
-    sc_image_free(&raw);
     return status;
 }
