@@ -153,44 +153,69 @@ size_t sci_star_lattice_candidates(const sc_image *img, double bg, double sigma,
     return nc;
 }
 
-sc_status sci_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
-                       double peak, int clipped, double lattice_deg, sci_star *out, sc_error *err)
+/* A star's profile is lit when its dimmest ray rises this many of the profile's noise. */
+#define STAR_PEAK_SIGMAS 5.0
+/* Its band: radii where the dimmest ray stays this many noise sigmas up, across gaps of at
+ * most STAR_BAND_GAP px (a phosphor LED dips between its blue line and its broad band). */
+#define STAR_BAND_SIGMAS 3.0
+#define STAR_BAND_GAP 8
+/* The rays' brightest on-ray value is looked for within this many px of the star radius. */
+#define STAR_NEIGHBOUR_HALF 3
+/* A DC spot's first orders are alike: the brightest (bar one) within this factor of the
+ * dimmest. */
+#define STAR_ALIKE_FACTOR 3.0
+
+/* The four lattice rays about the spot from r_in, a sample per px: across-ray means (+-2
+ * px) R, on-ray values (+-1 px) C, on-image flags V, and the star profile S. */
+typedef struct star_rays {
+    size_t nr;
+    double r_in;
+    double *R, *C, *S;
+    unsigned char *V;
+} star_rays;
+
+static void star_rays_free(star_rays *sr)
 {
-    memset(out, 0, sizeof *out);
-    double W = (double)img->width - 1, H = (double)img->height - 1;
-    double r_in = fmax(12.0, 3.0 * hr + 6.0);
-    double r_out = fmax(fmax(hypot(cx, cy), hypot(W - cx, cy)), fmax(hypot(cx, H - cy), hypot(W - cx, H - cy)));
-    r_out = fmin(r_out, 6000.0);
-    if (r_out <= r_in + 8)
-        return SC_OK;
-    size_t nr = (size_t)(r_out - r_in);
-    double *R = sci_alloc_large(4 * nr, sizeof *R);      /* across-ray mean, +-2 px */
-    double *C = sci_alloc_large(4 * nr, sizeof *C);      /* on-ray value, +-1 px */
-    unsigned char *V = sci_alloc_large(4 * nr, 1);
-    double *S = sci_alloc_large(nr, sizeof *S);
-    if (!R || !C || !V || !S) {
-        free(R);
-        free(C);
-        free(V);
-        free(S);
+    free(sr->R);
+    free(sr->C);
+    free(sr->V);
+    free(sr->S);
+}
+
+static sc_status star_rays_read(const sc_image *img, double bg, double cx, double cy, double lattice_deg,
+                                star_rays *sr, sc_error *err)
+{
+    size_t nr = sr->nr;
+    sr->R = sci_alloc_large(4 * nr, sizeof *sr->R);
+    sr->C = sci_alloc_large(4 * nr, sizeof *sr->C);
+    sr->V = sci_alloc_large(4 * nr, 1);
+    sr->S = sci_alloc_large(nr, sizeof *sr->S);
+    if (!sr->R || !sr->C || !sr->V || !sr->S) {
+        star_rays_free(sr);
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     }
     for (int k = 0; k < 4; k++) {
         double a = (lattice_deg + 90.0 * k) * M_PI / 180.0, ca = cos(a), sa = sin(a);
         for (size_t i = 0; i < nr; i++) {
-            double r = r_in + (double)i;
-            V[k * nr + i] = (unsigned char)ray_mean(img, bg, cx, cy, ca, sa, r, 2, &R[k * nr + i]);
-            if (V[k * nr + i])
-                ray_mean(img, bg, cx, cy, ca, sa, r, 1, &C[k * nr + i]);
+            double r = sr->r_in + (double)i;
+            sr->V[k * nr + i] = (unsigned char)ray_mean(img, bg, cx, cy, ca, sa, r, 2, &sr->R[k * nr + i]);
+            if (sr->V[k * nr + i])
+                ray_mean(img, bg, cx, cy, ca, sa, r, 1, &sr->C[k * nr + i]);
             else
-                C[k * nr + i] = 0;
+                sr->C[k * nr + i] = 0;
         }
     }
-    /* Star profile: the dimmest lit ray at each radius (radially smoothed), so light that
-     * crosses one ray (another source's) cannot make a star, only all four together. */
-    double noise = sigma / sqrt(10.0); /* a 5 x 5 mean of bilinear samples */
+    return SC_OK;
+}
+
+/* Star profile: the dimmest lit ray at each radius (radially smoothed), so light that
+ * crosses one ray (another source's) cannot make a star, only all four together. Returns
+ * the profile's best radius index in *ib and its level. */
+static double star_profile(star_rays *sr, size_t *ib, sci_star *out)
+{
+    size_t nr = sr->nr;
     double best = -INFINITY;
-    size_t ib = 0;
+    *ib = 0;
     for (size_t i = 0; i < nr; i++) {
         double m = INFINITY;
         int lit = 0;
@@ -201,8 +226,8 @@ sc_status sci_star_test(const sc_image *img, double bg, double sigma, double cx,
                 long j = (long)i + d;
                 if (j < 0 || j >= (long)nr)
                     continue;
-                ok &= V[k * nr + (size_t)j];
-                s += R[k * nr + (size_t)j];
+                ok &= sr->V[k * nr + (size_t)j];
+                s += sr->R[k * nr + (size_t)j];
                 c++;
             }
             if (!ok || !c)
@@ -210,104 +235,138 @@ sc_status sci_star_test(const sc_image *img, double bg, double sigma, double cx,
             lit++;
             m = fmin(m, s / c);
         }
-        S[i] = lit ? m : -INFINITY;
+        sr->S[i] = lit ? m : -INFINITY;
         out->rays_on_image = lit > out->rays_on_image ? lit : out->rays_on_image;
-        if (lit && S[i] > best) {
-            best = S[i];
-            ib = i;
+        if (lit && sr->S[i] > best) {
+            best = sr->S[i];
+            *ib = i;
         }
     }
-    if (best > 5.0 * noise) {
-        double rs = r_in + (double)ib;
-        out->radius_px = rs;
-        out->level = best;
-        /* The brightest on-ray value near the star radius in each lit direction: one far
-         * brighter than the spot itself is the DC spot this spot is an order of. */
-        double v[4];
-        int nl = 0;
-        for (int k = 0; k < 4; k++) {
-            double m = -INFINITY;
-            int ok = 0;
-            for (long d = -3; d <= 3; d++) {
-                long j = (long)ib + d;
-                if (j < 0 || j >= (long)nr || !V[k * nr + (size_t)j])
-                    continue;
-                ok = 1;
-                m = fmax(m, C[k * nr + (size_t)j]);
-            }
-            if (ok)
-                v[nl++] = m;
+    return best;
+}
+
+/* The brightest on-ray value near the star radius in each lit direction, sorted
+ * descending into v; returns how many. */
+static int star_neighbours(const star_rays *sr, size_t ib, double v[4])
+{
+    size_t nr = sr->nr;
+    int nl = 0;
+    for (int k = 0; k < 4; k++) {
+        double m = -INFINITY;
+        int ok = 0;
+        for (long d = -STAR_NEIGHBOUR_HALF; d <= STAR_NEIGHBOUR_HALF; d++) {
+            long j = (long)ib + d;
+            if (j < 0 || j >= (long)nr || !sr->V[k * nr + (size_t)j])
+                continue;
+            ok = 1;
+            m = fmax(m, sr->C[k * nr + (size_t)j]);
         }
-        /* sorted descending: v[0] the brightest ray */
-        for (int a2 = 0; a2 < nl; a2++)
-            for (int b2 = a2 + 1; b2 < nl; b2++)
-                if (v[b2] > v[a2]) {
-                    double t = v[a2];
-                    v[a2] = v[b2];
-                    v[b2] = t;
-                }
+        if (ok)
+            v[nl++] = m;
+    }
+    for (int a2 = 0; a2 < nl; a2++)
+        for (int b2 = a2 + 1; b2 < nl; b2++)
+            if (v[b2] > v[a2]) {
+                double t = v[a2];
+                v[a2] = v[b2];
+                v[b2] = t;
+            }
+    return nl;
+}
+
+/* The band of the star about ib: [*a, *b], radii indices. */
+static void star_band(const star_rays *sr, size_t ib, double noise, size_t *a, size_t *b)
+{
+    size_t gap = 0;
+    *a = *b = ib;
+    for (size_t j = ib; j-- > 0;) {
+        if (sr->S[j] > STAR_BAND_SIGMAS * noise) {
+            *a = j;
+            gap = 0;
+        } else if (++gap > STAR_BAND_GAP) {
+            break;
+        }
+    }
+    gap = 0;
+    for (size_t j = ib + 1; j < sr->nr; j++) {
+        if (sr->S[j] > STAR_BAND_SIGMAS * noise) {
+            *b = j;
+            gap = 0;
+        } else if (++gap > STAR_BAND_GAP) {
+            break;
+        }
+    }
+}
+
+/* Each ray's brightest value in the band; the second brightest ray, so that another
+ * source's DC spot on one ray does not count as this one's order. */
+static double star_order_peak(const star_rays *sr, size_t a, size_t b)
+{
+    size_t nr = sr->nr;
+    double rp[4];
+    int nrp = 0;
+    for (int k = 0; k < 4; k++) {
+        double op = -INFINITY;
+        for (size_t j = a; j <= b; j++)
+            if (sr->V[k * nr + j])
+                op = fmax(op, sr->C[k * nr + j]);
+        if (isfinite(op))
+            rp[nrp++] = op;
+    }
+    double first = 0, second = 0;
+    for (int k = 0; k < nrp; k++) {
+        if (rp[k] > first) {
+            second = first;
+            first = rp[k];
+        } else if (rp[k] > second) {
+            second = rp[k];
+        }
+    }
+    return nrp >= 3 ? second : first;
+}
+
+sc_status sci_star_test(const sc_image *img, double bg, double sigma, double cx, double cy, double hr,
+                       double peak, int clipped, double lattice_deg, sci_star *out, sc_error *err)
+{
+    memset(out, 0, sizeof *out);
+    double W = (double)img->width - 1, H = (double)img->height - 1;
+    double r_in = fmax(12.0, 3.0 * hr + 6.0);
+    double r_out = fmax(fmax(hypot(cx, cy), hypot(W - cx, cy)), fmax(hypot(cx, H - cy), hypot(W - cx, H - cy)));
+    r_out = fmin(r_out, 6000.0);
+    if (r_out <= r_in + 8)
+        return SC_OK;
+    star_rays sr = {(size_t)(r_out - r_in), r_in, NULL, NULL, NULL, NULL};
+    sc_status st = star_rays_read(img, bg, cx, cy, lattice_deg, &sr, err);
+    if (st)
+        return st;
+    double noise = sigma / sqrt(10.0); /* a 5 x 5 mean of bilinear samples */
+    size_t ib;
+    double best = star_profile(&sr, &ib, out);
+    if (best > STAR_PEAK_SIGMAS * noise) {
+        out->radius_px = r_in + (double)ib;
+        out->level = best;
+        /* one far brighter than the spot itself is the DC spot this spot is an order of */
+        double v[4];
+        int nl = star_neighbours(&sr, ib, v);
         double hi = nl ? v[0] : 0, lo = nl ? v[nl - 1] : 0;
         /* one ray may hold another source's DC spot (a lamp on this one's lobe ray): the
          * brightness tests read the next brightest */
         double hi2 = nl >= 3 ? v[1] : hi;
         out->brightest_neighbour = hi;
-        /* Band of the star: radii around the best where the dimmest ray stays above the
-         * noise (gaps of a few px allowed: a phosphor LED dips between its blue line and
-         * its broad band). */
-        size_t a = ib, b = ib, gap = 0;
-        for (size_t j = ib; j-- > 0;) {
-            if (S[j] > 3.0 * noise) {
-                a = j;
-                gap = 0;
-            } else if (++gap > 8) {
-                break;
-            }
-        }
-        gap = 0;
-        for (size_t j = ib + 1; j < nr; j++) {
-            if (S[j] > 3.0 * noise) {
-                b = j;
-                gap = 0;
-            } else if (++gap > 8) {
-                break;
-            }
-        }
+        size_t a, b;
+        star_band(&sr, ib, noise, &a, &b);
         out->r_lo_px = r_in + (double)a;
         out->r_hi_px = r_in + (double)b;
-        /* each ray's brightest value in the band; the second brightest ray, so that
-         * another source's DC spot on one ray does not count as this one's order */
-        double rp[4];
-        int nrp = 0;
-        for (int k = 0; k < 4; k++) {
-            double op = -INFINITY;
-            for (size_t j = a; j <= b; j++)
-                if (V[k * nr + j])
-                    op = fmax(op, C[k * nr + j]);
-            if (isfinite(op))
-                rp[nrp++] = op;
-        }
-        double first = 0, second = 0;
-        for (int k = 0; k < nrp; k++) {
-            if (rp[k] > first) {
-                second = first;
-                first = rp[k];
-            } else if (rp[k] > second) {
-                second = rp[k];
-            }
-        }
-        out->order_peak = nrp >= 3 ? second : first;
+        out->order_peak = star_order_peak(&sr, a, b);
         /* A DC spot is the centre of its star: its first orders alike on every lit ray
          * (an order's neighbours are its DC spot, far brighter, and dimmer orders), or,
          * where another source's light lies on one ray, all much dimmer than itself. A
          * clipped spot's true peak is unknown (a saturated calibration with well-exposed
          * lobes): then only no neighbour may be clipped too. */
-        int alike = nl >= 2 && hi2 <= 3.0 * lo;
+        int alike = nl >= 2 && hi2 <= STAR_ALIKE_FACTOR * lo;
         out->is_dc = nl > 0 && (clipped ? hi2 < 0.98 * peak : alike || (hi2 < 0.5 * peak && best < 0.25 * peak));
     }
-    free(R);
-    free(C);
-    free(V);
-    free(S);
+    star_rays_free(&sr);
     return SC_OK;
 }
 
