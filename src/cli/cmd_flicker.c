@@ -132,6 +132,113 @@ static int parse_point(const char *text, sc_point *p)
     return end == s || *end || !isfinite(p->x) || !isfinite(p->y) ? -1 : 0;
 }
 
+/* The options of the rig, the time base and the recovery: 1 taken, 0 not one of them,
+ * -1 bad usage (reported). */
+static int analysis_option(flicker_args *a, int c, const char *arg)
+{
+    long lv;
+    sc_error err;
+    sc_analyser_options *o = &a->analyser;
+    switch (c) {
+    case 'e':
+        if (cli_quantity(CMD, "--exposure", arg, SC_UNIT_TIME, SC_POSITIVE, &a->option_exposure_s))
+            return -1;
+        a->have_exposure = 1;
+        return 1;
+    case 'r':
+        if (cli_quantity(CMD, "--rpm", arg, SC_UNIT_SPEED, SC_POSITIVE, &o->rotation.rpm))
+            return -1;
+        a->have_rpm = 1;
+        return 1;
+    case 'd':
+        if (sc_direction_parse(arg, &o->rotation.direction, &err)) {
+            cli_usage_error(CMD, "--direction: %s", err.message);
+            return -1;
+        }
+        a->have_direction = 1;
+        return 1;
+    case 's':
+        if (o->source_count == MAX_SOURCES) {
+            cli_usage_error(CMD, "at most %d --source options", MAX_SOURCES);
+            return -1;
+        }
+        if (parse_point(arg, &a->sources[o->source_count])) {
+            cli_usage_error(CMD, "--source: '%s': expected X,Y in pixels", arg);
+            return -1;
+        }
+        o->sources = a->sources;
+        o->source_count++;
+        return 1;
+    case 'a':
+        if (cli_quantity(CMD, "--start-angle", arg, SC_UNIT_ANGLE, SC_ANY_SIGN,
+                         &o->rotation.start_angle_deg))
+            return -1;
+        o->start_angle_given = 1;
+        return 1;
+    case 'm':
+        if (sc_method_parse(arg, &o->method, &err)) {
+            cli_usage_error(CMD, "--method: %s", err.message);
+            return -1;
+        }
+        o->method_given = 1;
+        return 1;
+    case 'n':
+        if (cli_integer(CMD, "--samples", arg, 8, 1 << 20, &lv))
+            return -1;
+        o->samples = (size_t)lv;
+        return 1;
+    case 'A':
+        if (sc_accuracy_parse(arg, &o->accuracy, &err)) {
+            cli_usage_error(CMD, "--accuracy: %s", err.message);
+            return -1;
+        }
+        return 1;
+    case 'U':
+        if (parse_relative("--rpm-uncertainty", arg, &o->rpm_uncertainty))
+            return -1;
+        return 1;
+    case 'E':
+        if (parse_relative("--exposure-uncertainty", arg, &o->exposure_uncertainty))
+            return -1;
+        return 1;
+    case 'R':
+        if (parse_reference(arg, o))
+            return -1;
+        return 1;
+    default:
+        return 0;
+    }
+}
+
+/* The combinations and ranges the options must satisfy, and the outputs' paths. */
+static int args_check(flicker_args *a)
+{
+    const sc_analyser_options *o = &a->analyser;
+    if (!a->psf == !a->calib)
+        return cli_usage_error(CMD, "give exactly one of --psf PSF.tif or --calib calib.json");
+    /* Only a --calib file can carry the rig's speed. */
+    if (!a->have_rpm && a->psf)
+        return cli_usage_error(CMD, "--rpm is required (e.g. --rpm 15000), or a --calib file made with "
+                                    "calibrate --rpm R");
+    if (a->have_exposure && a->option_exposure_s > MAX_EXPOSURE_S)
+        return cli_usage_error(CMD, "--exposure: %g s is absurd for a spinning-grating frame (at most %g s)",
+                               a->option_exposure_s, MAX_EXPOSURE_S);
+    if (o->rotation.rpm > MAX_RPM)
+        return cli_usage_error(CMD, "--rpm: %g rpm is absurd (at most %g)", o->rotation.rpm, MAX_RPM);
+#ifndef HAVE_CAIRO
+    if (a->plot)
+        return cli_usage_error(CMD, "--plot: spincam was built without cairo: install libcairo2-dev and "
+                                    "configure again");
+#endif
+    const cli_output outs[] = {{"--json", a->json, SC_OUTPUT_TEXT}, {"--csv", a->csv, SC_OUTPUT_TEXT},
+                               {"--series", a->series, SC_OUTPUT_TEXT}, {"--plot", a->plot, SC_OUTPUT_BINARY}};
+    int to_stdout, rc = cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
+    /* An output on standard output replaces the text report there. */
+    if (to_stdout)
+        a->quiet = 1;
+    return rc;
+}
+
 static int parse_args(int argc, char **argv, flicker_args *a, int *done)
 {
     static const struct option longopts[] = {
@@ -151,71 +258,19 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
         {"max-memory", required_argument, NULL, 'M'},
         {"help", no_argument, NULL, 'h'}, {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
-    long lv;
-    sc_error err;
     sc_analyser_options *o = &a->analyser;
     *done = 0;
     opterr = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, ":qhV", longopts, NULL)) != -1) {
+        int r = analysis_option(a, c, optarg);
+        if (r < 0)
+            return EXIT_USAGE;
+        if (r > 0)
+            continue;
         switch (c) {
         case 'p': a->psf = optarg; break;
         case 'C': a->calib = optarg; break;
-        case 'e':
-            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &a->option_exposure_s))
-                return EXIT_USAGE;
-            a->have_exposure = 1;
-            break;
-        case 'r':
-            if (cli_quantity(CMD, "--rpm", optarg, SC_UNIT_SPEED, SC_POSITIVE, &o->rotation.rpm))
-                return EXIT_USAGE;
-            a->have_rpm = 1;
-            break;
-        case 'd':
-            if (sc_direction_parse(optarg, &o->rotation.direction, &err))
-                return cli_usage_error(CMD, "--direction: %s", err.message);
-            a->have_direction = 1;
-            break;
-        case 's':
-            if (o->source_count == MAX_SOURCES)
-                return cli_usage_error(CMD, "at most %d --source options", MAX_SOURCES);
-            if (parse_point(optarg, &a->sources[o->source_count]))
-                return cli_usage_error(CMD, "--source: '%s': expected X,Y in pixels", optarg);
-            o->sources = a->sources;
-            o->source_count++;
-            break;
-        case 'a':
-            if (cli_quantity(CMD, "--start-angle", optarg, SC_UNIT_ANGLE, SC_ANY_SIGN,
-                             &o->rotation.start_angle_deg))
-                return EXIT_USAGE;
-            o->start_angle_given = 1;
-            break;
-        case 'm':
-            if (sc_method_parse(optarg, &o->method, &err))
-                return cli_usage_error(CMD, "--method: %s", err.message);
-            o->method_given = 1;
-            break;
-        case 'n':
-            if (cli_integer(CMD, "--samples", optarg, 8, 1 << 20, &lv))
-                return EXIT_USAGE;
-            o->samples = (size_t)lv;
-            break;
-        case 'A':
-            if (sc_accuracy_parse(optarg, &o->accuracy, &err))
-                return cli_usage_error(CMD, "--accuracy: %s", err.message);
-            break;
-        case 'U':
-            if (parse_relative("--rpm-uncertainty", optarg, &o->rpm_uncertainty))
-                return EXIT_USAGE;
-            break;
-        case 'E':
-            if (parse_relative("--exposure-uncertainty", optarg, &o->exposure_uncertainty))
-                return EXIT_USAGE;
-            break;
-        case 'R':
-            if (parse_reference(optarg, o))
-                return EXIT_USAGE;
-            break;
         case 'j': a->json = optarg; break;
         case 'v': a->csv = optarg; break;
         case 'S': a->series = optarg; break;
@@ -249,29 +304,7 @@ static int parse_args(int argc, char **argv, flicker_args *a, int *done)
     }
     if (optind == argc)
         return cli_usage_error(CMD, "no frame given");
-    if (!a->psf == !a->calib)
-        return cli_usage_error(CMD, "give exactly one of --psf PSF.tif or --calib calib.json");
-    /* Only a --calib file can carry the rig's speed. */
-    if (!a->have_rpm && a->psf)
-        return cli_usage_error(CMD, "--rpm is required (e.g. --rpm 15000), or a --calib file made with "
-                                    "calibrate --rpm R");
-    if (a->have_exposure && a->option_exposure_s > MAX_EXPOSURE_S)
-        return cli_usage_error(CMD, "--exposure: %g s is absurd for a spinning-grating frame (at most %g s)",
-                               a->option_exposure_s, MAX_EXPOSURE_S);
-    if (o->rotation.rpm > MAX_RPM)
-        return cli_usage_error(CMD, "--rpm: %g rpm is absurd (at most %g)", o->rotation.rpm, MAX_RPM);
-#ifndef HAVE_CAIRO
-    if (a->plot)
-        return cli_usage_error(CMD, "--plot: spincam was built without cairo: install libcairo2-dev and "
-                                    "configure again");
-#endif
-    const cli_output outs[] = {{"--json", a->json, SC_OUTPUT_TEXT}, {"--csv", a->csv, SC_OUTPUT_TEXT},
-                               {"--series", a->series, SC_OUTPUT_TEXT}, {"--plot", a->plot, SC_OUTPUT_BINARY}};
-    int to_stdout, rc = cli_check_outputs(CMD, outs, sizeof outs / sizeof outs[0], &to_stdout);
-    /* An output on standard output replaces the text report there. */
-    if (to_stdout)
-        a->quiet = 1;
-    return rc;
+    return args_check(a);
 }
 
 /* The calibration: loaded, or made from --psf (its notes printed). */
