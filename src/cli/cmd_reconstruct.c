@@ -94,10 +94,58 @@ typedef struct recon_opts {
     sc_image_read_options ropts;
 } recon_opts;
 
+/* The long options without a short form. */
+enum { O_PSF = 256, O_CALIB, O_EXP, O_RPM, O_FRAMES, O_START, O_DIR, O_SOLVER, O_ITER, O_TOL, O_LTV,
+       O_LT, O_LL1, O_RHO, O_DOWN, O_THREADS, O_MEM, O_LOG, O_TIME, O_CHAN, O_MAXPIX, O_COMP, O_RAW };
+
+/* The solver's options: 1 taken, 0 not one of them, -1 bad usage (reported). */
+static int solver_option(recon_opts *o, int c, const char *arg)
+{
+    long lv;
+    double dv;
+    sc_error err;
+    switch (c) {
+    case O_SOLVER:
+        if (sc_solver_parse(arg, &o->p.solver, &err)) {
+            cli_usage_error(CMD, "--solver: %s", err.message);
+            return -1;
+        }
+        return 1;
+    case O_ITER:
+        if (cli_integer(CMD, "--iterations", arg, 1, 1000000, &lv)) return -1;
+        o->p.max_iterations = (size_t)lv;
+        return 1;
+    case O_TOL:
+        if (cli_quantity(CMD, "--tolerance", arg, SC_UNIT_NONE, SC_NONNEGATIVE, &o->p.tolerance)) return -1;
+        return 1;
+    case O_LTV:
+        if (cli_quantity(CMD, "--lambda-tv", arg, SC_UNIT_NONE, SC_NONNEGATIVE, &dv)) return -1;
+        o->p.lambda_x = o->p.lambda_y = dv;
+        return 1;
+    case O_LT:
+        if (cli_quantity(CMD, "--lambda-t", arg, SC_UNIT_NONE, SC_NONNEGATIVE, &o->p.lambda_t)) return -1;
+        return 1;
+    case O_LL1:
+        if (cli_quantity(CMD, "--lambda-l1", arg, SC_UNIT_NONE, SC_NONNEGATIVE, &o->p.lambda_l1)) return -1;
+        return 1;
+    case O_RHO:
+        if (cli_quantity(CMD, "--rho", arg, SC_UNIT_NONE, SC_POSITIVE, &o->p.rho)) return -1;
+        return 1;
+    case O_DOWN:
+        if (cli_integer(CMD, "--downsample", arg, 1, 64, &o->downsample)) return -1;
+        return 1;
+    case O_THREADS:
+        if (cli_integer(CMD, "--threads", arg, 1, 64, &lv)) return -1;
+        o->p.threads = (size_t)lv;
+        return 1;
+    case O_RAW: o->p.scale_free = 0; return 1;
+    default:
+        return 0;
+    }
+}
+
 static int parse(int argc, char **argv, recon_opts *o)
 {
-    enum { O_PSF = 256, O_CALIB, O_EXP, O_RPM, O_FRAMES, O_START, O_DIR, O_SOLVER, O_ITER, O_TOL, O_LTV,
-           O_LT, O_LL1, O_RHO, O_DOWN, O_THREADS, O_MEM, O_LOG, O_TIME, O_CHAN, O_MAXPIX, O_COMP, O_RAW };
     static const struct option longopts[] = {
         {"output", required_argument, NULL, 'o'}, {"psf", required_argument, NULL, O_PSF},
         {"calib", required_argument, NULL, O_CALIB}, {"exposure", required_argument, NULL, O_EXP},
@@ -114,12 +162,15 @@ static int parse(int argc, char **argv, recon_opts *o)
         {"quiet", no_argument, NULL, 'q'}, {"help", no_argument, NULL, 'h'},
         {"version", no_argument, NULL, 'V'}, {NULL, 0, NULL, 0}};
     int c;
-    long lv;
-    double dv;
     sc_error err;
     opterr = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, ":o:qhV", longopts, NULL)) != -1) {
+        int r = solver_option(o, c, optarg);
+        if (r < 0)
+            return EXIT_USAGE;
+        if (r > 0)
+            continue;
         switch (c) {
         case 'o': o->output = optarg; break;
         case O_PSF: o->psf = optarg; break;
@@ -142,42 +193,11 @@ static int parse(int argc, char **argv, recon_opts *o)
         case O_DIR:
             if (sc_direction_parse(optarg, &o->direction, &err)) return cli_usage_error(CMD, "--direction: %s", err.message);
             break;
-        case O_SOLVER:
-            if (sc_solver_parse(optarg, &o->p.solver, &err)) return cli_usage_error(CMD, "--solver: %s", err.message);
-            break;
-        case O_ITER:
-            if (cli_integer(CMD, "--iterations", optarg, 1, 1000000, &lv)) return EXIT_USAGE;
-            o->p.max_iterations = (size_t)lv;
-            break;
-        case O_TOL:
-            if (cli_quantity(CMD, "--tolerance", optarg, SC_UNIT_NONE, SC_NONNEGATIVE, &o->p.tolerance)) return EXIT_USAGE;
-            break;
-        case O_LTV:
-            if (cli_quantity(CMD, "--lambda-tv", optarg, SC_UNIT_NONE, SC_NONNEGATIVE, &dv)) return EXIT_USAGE;
-            o->p.lambda_x = o->p.lambda_y = dv;
-            break;
-        case O_LT:
-            if (cli_quantity(CMD, "--lambda-t", optarg, SC_UNIT_NONE, SC_NONNEGATIVE, &o->p.lambda_t)) return EXIT_USAGE;
-            break;
-        case O_LL1:
-            if (cli_quantity(CMD, "--lambda-l1", optarg, SC_UNIT_NONE, SC_NONNEGATIVE, &o->p.lambda_l1)) return EXIT_USAGE;
-            break;
-        case O_RHO:
-            if (cli_quantity(CMD, "--rho", optarg, SC_UNIT_NONE, SC_POSITIVE, &o->p.rho)) return EXIT_USAGE;
-            break;
-        case O_DOWN:
-            if (cli_integer(CMD, "--downsample", optarg, 1, 64, &o->downsample)) return EXIT_USAGE;
-            break;
-        case O_THREADS:
-            if (cli_integer(CMD, "--threads", optarg, 1, 64, &lv)) return EXIT_USAGE;
-            o->p.threads = (size_t)lv;
-            break;
         case O_MEM:
             if (cli_max_memory(CMD, optarg, &o->p.max_memory_bytes)) return EXIT_USAGE;
             o->ropts.max_bytes = o->p.max_memory_bytes;
             break;
         case O_LOG: o->log = optarg; break;
-        case O_RAW: o->p.scale_free = 0; break;
         case O_COMP:
             if (sc_tiff_compression_parse(optarg, &o->compression, &err))
                 return cli_usage_error(CMD, "--compression: %s", err.message);
