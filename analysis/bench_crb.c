@@ -14,7 +14,10 @@
  * understate the noise the estimate actually carries.
  * Usage: bench_crb SCENE.json TRIALS OUT.md (BENCH_CRB_CLEAN_CALIBRATION=1: a noise-free
  * calibration image; BENCH_CRB_SCALES=0.1,0.01: only those brightnesses of the four, with
- * the seeds the full run gives them, so a row can be re-run with more trials) */
+ * the seeds the full run gives them, so a row can be re-run with more trials;
+ * BENCH_CRB_SECTORS="R0,R1,A0,A1;...": also print to stderr the bound of the pixels at
+ * R0..R1 px from the source and A0..A1 deg (the polar read's angle: x = sx + r cos a,
+ * y = sy - r sin a), e.g. the lobe, radii and window the recovery reads) */
 #include <spincam/flicker.h>
 #include <spincam/simulate.h>
 #include <spincam/solve1d.h>
@@ -284,6 +287,31 @@ int main(int argc, char **argv)
         double rmse = sqrt(se / (double)ok), rtv = sqrt(se_tv / (double)ok), old = sqrt(crb2 / (double)ok);
         double crb = true_crb(&scene.sensor, mu, dmu, npix, scales[si], NULL);
         double crb1 = true_crb(&scene.sensor, mu, dmu, npix, scales[si], band);
+        for (const char *sec = getenv("BENCH_CRB_SECTORS"); sec && *sec;) {
+            double rlo, rhi, alo, ahi;
+            int used = 0;
+            if (sscanf(sec, "%lf,%lf,%lf,%lf%n", &rlo, &rhi, &alo, &ahi, &used) != 4)
+                break;
+            size_t wd = scene.sensor.width;
+            double sx, sy;
+            sc_path_position(&scene.sources[0].path, 0, &sx, &sy);
+            unsigned char *m = wd ? malloc(npix) : NULL;
+            if (!m)
+                break;
+            for (size_t i = 0; i < npix; i++) {
+                double dx = (double)(i % wd) - sx, dy = -((double)(i / wd) - sy);
+                double r = hypot(dx, dy), a = atan2(dy, dx) * 180 / M_PI;
+                if (a < 0)
+                    a += 360;
+                m[i] = r >= rlo && r <= rhi && a >= alo && a <= ahi;
+            }
+            fprintf(stderr, "x%g: bound of r %g-%g px, %g-%g deg: %.5g Hz\n", scales[si], rlo, rhi, alo, ahi,
+                    true_crb(&scene.sensor, mu, dmu, npix, scales[si], m));
+            free(m);
+            sec += used;
+            if (*sec == ';')
+                sec++;
+        }
         fprintf(md, "| x%g | %.0f | %zu | %.1f | %zu | %.4g | %.4g | %.4g | %.4g | %.2f | %.4g | %.2f | %.2f | %+.3g |\n",
                 scales[si], 3000.0 * scales[si], ok, snr_db / (double)ok, N, crb, crb1, old, rmse, rmse / crb, rtv,
                 rtv / crb, rtv / crb1, sb / (double)ok);
