@@ -17,6 +17,7 @@
 
 #include "testutil.h"
 #include "acc1d.h"
+#include "raw_kernel.h"
 #include "internal/calib_internal.h"
 
 static int load(const char *path, sc_scene *sc)
@@ -114,28 +115,6 @@ static int detect(const char *path, int s0, int s1)
     return 0;
 }
 
-static void raw_crop(const sc_image *img, const sc_psf *p, sc_psf *out)
-{
-    sc_error err = {0};
-    *out = *p;
-    memset(&out->kernel, 0, sizeof out->kernel);
-    if (sc_image_alloc(&out->kernel, p->kernel.width, p->kernel.height, &err))
-        return;
-    long x0 = lround(p->x - p->kernel_cx), y0 = lround(p->y - p->kernel_cy);
-    double band = 0;
-    for (size_t y = 0; y < p->kernel.height; y++)
-        for (size_t x = 0; x < p->kernel.width; x++) {
-            double v = img->data[(size_t)(y0 + (long)y) * img->width + (size_t)(x0 + (long)x)] - p->background_dn;
-            out->kernel.data[y * p->kernel.width + x] = (float)v;
-            double r = hypot((double)x - p->kernel_cx, (double)y - p->kernel_cy);
-            if (v > 0 && r >= p->r_min_px && r <= p->r_max_px)
-                band += v;
-        }
-    for (size_t i = 0; i < p->kernel.width * p->kernel.height; i++)
-        out->kernel.data[i] = (float)(out->kernel.data[i] / band);
-    out->kernel_model_noise = 0;
-}
-
 static void read_one(const acc_run *run, const sc_psf *psf, const acc_result *at, const char *label)
 {
     sc_calibration c = *acc_sim_calibration(run);
@@ -178,8 +157,7 @@ static int read_seeds(const char *path, char **seeds, int n)
         else
             printf("  calibration's kernel: not read\n");
         sc_psf raw;
-        raw_crop(acc_sim_calibration_image(run), p, &raw);
-        if (raw.kernel.data) {
+        if (raw_kernel(acc_sim_calibration_image(run), p, &raw)) {
             read_one(run, &raw, &res, "raw crop");
             size_t rank = 0;
             sc_error err = {0};

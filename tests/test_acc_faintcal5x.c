@@ -17,6 +17,7 @@
  * the noise-only image. */
 #include "testutil.h"
 #include "acc1d.h"
+#include "raw_kernel.h"
 #include "internal/calib_internal.h"
 
 #include <gsl/gsl_randist.h>
@@ -41,31 +42,6 @@ static double pixel_noise_dn(double peak_dn)
     return sqrt((READ_NOISE_E * READ_NOISE_E / FRAMES + peak_dn * GAIN_E_PER_DN / FRAMES) /
                     (GAIN_E_PER_DN * GAIN_E_PER_DN) +
                 1.0 / 12.0);
-}
-
-/* The kernel as the raw background-subtracted crop (psf_lobes.c's kernel_extract before any
- * model): the same crop and band, normalised to a band sum of 1. */
-static int raw_kernel(const sc_image *img, const sc_psf *p, sc_psf *out)
-{
-    sc_error err = {0};
-    *out = *p;
-    memset(&out->kernel, 0, sizeof out->kernel);
-    if (sc_image_alloc(&out->kernel, p->kernel.width, p->kernel.height, &err))
-        return 0;
-    long x0 = lround(p->x - p->kernel_cx), y0 = lround(p->y - p->kernel_cy);
-    double band = 0;
-    for (size_t y = 0; y < p->kernel.height; y++)
-        for (size_t x = 0; x < p->kernel.width; x++) {
-            double v = img->data[(size_t)(y0 + (long)y) * img->width + (size_t)(x0 + (long)x)] - p->background_dn;
-            out->kernel.data[y * p->kernel.width + x] = (float)v;
-            double r = hypot((double)x - p->kernel_cx, (double)y - p->kernel_cy);
-            if (v > 0 && r >= p->r_min_px && r <= p->r_max_px)
-                band += v;
-        }
-    for (size_t i = 0; i < p->kernel.width * p->kernel.height; i++)
-        out->kernel.data[i] = (float)(out->kernel.data[i] / band);
-    out->kernel_model_noise = 0;
-    return band > 0;
 }
 
 /* The seed's frame read with calibration psf (one source): 1 when within the tolerances;

@@ -80,11 +80,10 @@ static int lobe_model(sc_psf *p, const unsigned char *zeroed, size_t q, double s
         return -1;
     }
     double tmax = SEP_SUPPORT_SIGMAS * sig + SEP_OFFSET_SPAN_PX, inv2 = 1.0 / (2.0 * sig * sig);
-    long x0 = 0, x1 = (long)w - 1, y0 = 0, y1 = (long)h - 1;
     /* pass 1: the streak's tangential offset t0, the matched filter over every radius */
-    for (long y = y0; y <= y1; y++)
-        for (long x = x0; x <= x1; x++) {
-            size_t i = (size_t)y * w + (size_t)x;
+    for (size_t y = 0; y < h; y++)
+        for (size_t x = 0; x < w; x++) {
+            size_t i = y * w + x;
             if (zeroed && zeroed[i])
                 continue;
             double dx = (double)x - p->kernel_cx, dy = (double)y - p->kernel_cy;
@@ -110,9 +109,9 @@ static int lobe_model(sc_psf *p, const unsigned char *zeroed, size_t q, double s
     free(score);
     /* pass 2: T(r), the least-squares amplitude of d(t - t0) at each radius (1 px bins) */
     double tsup = SEP_SUPPORT_SIGMAS * sig;
-    for (long y = y0; y <= y1; y++)
-        for (long x = x0; x <= x1; x++) {
-            size_t i = (size_t)y * w + (size_t)x;
+    for (size_t y = 0; y < h; y++)
+        for (size_t x = 0; x < w; x++) {
+            size_t i = y * w + x;
             if (zeroed && zeroed[i])
                 continue;
             double dx = (double)x - p->kernel_cx, dy = (double)y - p->kernel_cy;
@@ -132,9 +131,9 @@ static int lobe_model(sc_psf *p, const unsigned char *zeroed, size_t q, double s
         any |= num[b] > 0;
     }
     /* pass 3: written over the lobe's quarter of the band, the residual kept */
-    for (long y = y0; any && y <= y1; y++)
-        for (long x = x0; x <= x1; x++) {
-            size_t i = (size_t)y * w + (size_t)x;
+    for (size_t y = 0; any && y < h; y++)
+        for (size_t x = 0; x < w; x++) {
+            size_t i = y * w + x;
             if (zeroed && zeroed[i])
                 continue;
             double dx = (double)x - p->kernel_cx, dy = (double)y - p->kernel_cy, r = hypot(dx, dy);
