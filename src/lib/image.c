@@ -286,12 +286,9 @@ static sc_status cfa_plane(sc_image *img, const page_layout *L, sc_channel chann
     return SC_OK;
 }
 
-/* Reads and checks the tags of the current directory; nothing is allocated. */
-static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_read_options *opts,
-                             page_layout *L, sc_error *err)
+/* The size, sample and colour tags, and whether spincam can decode them. */
+static sc_status read_sample_tags(TIFF *tif, const char *ctx, page_layout *L, sc_error *err)
 {
-    TIFF *tif = r->tif;
-    memset(L, 0, sizeof *L);
     if (!TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &L->width) || !TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &L->height))
         return sc_error_set(err, SC_ERR_FORMAT, "%s: the image size tags are missing", ctx);
     TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &L->bits);
@@ -335,10 +332,15 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
                             (unsigned)L->samples, L->photometric == PHOTOMETRIC_RGB ? "RGB" : "grayscale");
     if (L->planar != PLANARCONFIG_CONTIG && L->planar != PLANARCONFIG_SEPARATE)
         return sc_error_set(err, SC_ERR_FORMAT, "%s: unknown planar configuration %u", ctx, (unsigned)L->planar);
+    return SC_OK;
+}
 
-    /* The pixel limit, before any allocation; the product of two uint32 fits uint64.
-     * Every sample counts: the decoder holds them all before reducing a pixel to one
-     * value, so 12000 samples per pixel cost what 12000 pixels do. */
+/* The pixel limit, before any allocation; the product of two uint32 fits uint64.
+ * Every sample counts: the decoder holds them all before reducing a pixel to one
+ * value, so 12000 samples per pixel cost what 12000 pixels do. */
+static sc_status check_pixel_limit(const char *ctx, const sc_image_read_options *opts, const page_layout *L,
+                                   sc_error *err)
+{
     size_t max = opts->max_pixels ? opts->max_pixels : SC_IMAGE_DEFAULT_MAX_PIXELS;
     uint64_t npix = (uint64_t)L->width * L->height;
     if (npix > (uint64_t)max)
@@ -351,7 +353,12 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
                             "%s: image is %" PRIu32 "x%" PRIu32 " pixels of %u samples = %.0f samples, over the "
                             "limit of %zu (--max-pixels counts every sample of a pixel; it raises the limit)",
                             ctx, L->width, L->height, (unsigned)L->samples, (double)npix * L->samples, max);
+    return SC_OK;
+}
 
+/* The strip or tile each decode step reads, and a tile size that fits the image. */
+static sc_status read_block_layout(TIFF *tif, const char *ctx, size_t max, page_layout *L, sc_error *err)
+{
     L->tiled = TIFFIsTiled(tif);
     if (L->tiled) {
         if (!TIFFGetField(tif, TIFFTAG_TILEWIDTH, &L->block_w) || !TIFFGetField(tif, TIFFTAG_TILELENGTH, &L->block_h)
@@ -372,9 +379,15 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
         L->block_w = L->width;
         L->block_h = rps < L->height ? rps : L->height;
     }
+    return SC_OK;
+}
 
-    /* What decoding holds at once: the float image and one block of raw samples (the
-     * bit depth and every sample counted), refused before anything is allocated. */
+/* What decoding holds at once: the float image and one block of raw samples (the
+ * bit depth and every sample counted), refused before anything is allocated. */
+static sc_status check_decode_memory(const char *ctx, const sc_image_read_options *opts, page_layout *L,
+                                     sc_error *err)
+{
+    uint64_t npix = (uint64_t)L->width * L->height;
     uint64_t per_pixel = L->planar == PLANARCONFIG_CONTIG ? L->samples : 1;
     L->block_bytes = (uint64_t)L->block_w * L->block_h * per_pixel * (L->bits / 8);
     uint64_t need = npix * sizeof(float) + L->block_bytes;
@@ -385,7 +398,12 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
                             ctx, L->width, L->height, (unsigned)L->bits, (unsigned)L->samples,
                             L->samples == 1 ? "" : "s", (double)need / 1048576.0,
                             (double)opts->max_bytes / 1048576.0);
+    return SC_OK;
+}
 
+/* The weights that reduce a pixel's samples to the channel asked for. */
+static void set_channel_weights(const sc_image_read_options *opts, page_layout *L)
+{
     if (L->photometric == PHOTOMETRIC_MINISBLACK || L->cfa) {
         L->weight[0] = 1;
     } else if (opts->channel == SC_CHANNEL_LUMINANCE) {
@@ -395,6 +413,19 @@ static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_rea
     } else {
         L->weight[opts->channel] = 1;
     }
+}
+
+/* Reads and checks the tags of the current directory; nothing is allocated. */
+static sc_status read_layout(tiff_reader *r, const char *ctx, const sc_image_read_options *opts,
+                             page_layout *L, sc_error *err)
+{
+    memset(L, 0, sizeof *L);
+    size_t max = opts->max_pixels ? opts->max_pixels : SC_IMAGE_DEFAULT_MAX_PIXELS;
+    sc_status st;
+    if ((st = read_sample_tags(r->tif, ctx, L, err)) || (st = check_pixel_limit(ctx, opts, L, err)) ||
+        (st = read_block_layout(r->tif, ctx, max, L, err)) || (st = check_decode_memory(ctx, opts, L, err)))
+        return st;
+    set_channel_weights(opts, L);
     return SC_OK;
 }
 

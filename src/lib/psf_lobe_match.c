@@ -68,14 +68,11 @@ static double ray_statistic(const sc_image *work, double bg, const unsigned char
     return best;
 }
 
-int sci_lobe_match(const sc_image *work, double bg, const unsigned char *others, double cx, double cy,
-                   double phi_deg, double ra, double rb, double sigma, sci_lobe_matched *out)
+/* The statistic of the control rays off the lattice, 2 * MATCH_CONTROLS of them: the
+ * null distribution a real lobe must stand out of. Returns the number of finite ones. */
+static int control_statistics(const sc_image *work, double bg, const unsigned char *others, double cx, double cy,
+                              double phi_deg, double ra, double rb, double sigma, double *mean, double *sd)
 {
-    memset(out, 0, sizeof *out);
-    if (!(rb > ra + 2) || !(sigma > 0))
-        return 0;
-    int col;
-    out->z = ray_statistic(work, bg, others, cx, cy, phi_deg, ra, rb, sigma, &col);
     double s1 = 0, s2 = 0;
     int nc = 0;
     for (int k = 1; k <= MATCH_CONTROLS; k++)
@@ -89,26 +86,19 @@ int sci_lobe_match(const sc_image *work, double bg, const unsigned char *others,
             s2 += z * z;
             nc++;
         }
-    if (!isfinite(out->z) || nc < 4)
-        return 0;
-    out->null_mean = s1 / nc;
-    out->null_sd = sqrt(fmax(s2 / nc - out->null_mean * out->null_mean, 0));
-    out->present = out->z >= MATCH_MIN_Z && out->z >= out->null_mean + MATCH_NULL_SIGMAS * out->null_sd;
-    if (!out->present)
-        return 1;
-    /* the radial profile of the best pair of columns, smoothed: its peak and extent */
-    double a = phi_deg * M_PI / 180.0, ca = cos(a), sa = sin(a);
-    double r0 = 0.55 * ra, r1 = 1.75 * rb;
-    size_t nr = (size_t)(r1 - r0) + 1;
-    double *P = calloc(nr, sizeof *P), *Q = calloc(nr, sizeof *Q);
-    unsigned char *v = calloc(nr, 1);
-    if (!P || !Q || !v) {
-        free(P);
-        free(Q);
-        free(v);
-        out->present = 0;
-        return 0;
+    if (nc > 0) {
+        *mean = s1 / nc;
+        *sd = sqrt(fmax(s2 / nc - *mean * *mean, 0));
     }
+    return nc;
+}
+
+/* The radial profile P of the pair of columns col, col + 1 along the ray, from r0 one
+ * pixel a step; v[i] says both columns' pixels were on the sensor and unmasked. */
+static void column_profile(const sc_image *work, double bg, const unsigned char *others, double cx, double cy,
+                           double phi_deg, int col, double r0, size_t nr, double *P, unsigned char *v)
+{
+    double a = phi_deg * M_PI / 180.0, ca = cos(a), sa = sin(a);
     for (size_t i = 0; i < nr; i++) {
         double r = r0 + (double)i;
         int n = 0;
@@ -125,6 +115,13 @@ int sci_lobe_match(const sc_image *work, double bg, const unsigned char *others,
         v[i] = n == 2;
         P[i] = n ? P[i] / n : 0;
     }
+}
+
+/* P smoothed over MATCH_SMOOTH_PX either side into Q; returns the index of Q's peak
+ * inside the band [ra, rb]. */
+static size_t smoothed_peak(const double *P, const unsigned char *v, size_t nr, double r0, double ra, double rb,
+                            double *Q)
+{
     double best = -INFINITY;
     size_t ib = 0;
     for (size_t i = 0; i < nr; i++) {
@@ -144,11 +141,19 @@ int sci_lobe_match(const sc_image *work, double bg, const unsigned char *others,
             ib = i;
         }
     }
-    double thr = MATCH_EXTENT_SIGMAS * sigma / sqrt(2.0 * (2 * MATCH_SMOOTH_PX + 1));
-    size_t lo = ib, hi = ib;
+    return ib;
+}
+
+/* The lobe's extent either side of the peak ib: the last samples over thr before a gap
+ * of more than MATCH_EXTENT_GAP_PX. */
+static void profile_extent(const double *Q, const unsigned char *v, size_t nr, size_t ib, double thr, size_t *lo,
+                           size_t *hi)
+{
+    *lo = ib;
+    *hi = ib;
     for (size_t i = ib, gap = 0; i-- > 0;) {
         if (v[i] && Q[i] > thr) {
-            lo = i;
+            *lo = i;
             gap = 0;
         } else if (++gap > MATCH_EXTENT_GAP_PX) {
             break;
@@ -156,12 +161,44 @@ int sci_lobe_match(const sc_image *work, double bg, const unsigned char *others,
     }
     for (size_t i = ib + 1, gap = 0; i < nr; i++) {
         if (v[i] && Q[i] > thr) {
-            hi = i;
+            *hi = i;
             gap = 0;
         } else if (++gap > MATCH_EXTENT_GAP_PX) {
             break;
         }
     }
+}
+
+int sci_lobe_match(const sc_image *work, double bg, const unsigned char *others, double cx, double cy,
+                   double phi_deg, double ra, double rb, double sigma, sci_lobe_matched *out)
+{
+    memset(out, 0, sizeof *out);
+    if (!(rb > ra + 2) || !(sigma > 0))
+        return 0;
+    int col;
+    out->z = ray_statistic(work, bg, others, cx, cy, phi_deg, ra, rb, sigma, &col);
+    int nc = control_statistics(work, bg, others, cx, cy, phi_deg, ra, rb, sigma, &out->null_mean, &out->null_sd);
+    if (!isfinite(out->z) || nc < 4)
+        return 0;
+    out->present = out->z >= MATCH_MIN_Z && out->z >= out->null_mean + MATCH_NULL_SIGMAS * out->null_sd;
+    if (!out->present)
+        return 1;
+    /* the radial profile of the best pair of columns, smoothed: its peak and extent */
+    double r0 = 0.55 * ra, r1 = 1.75 * rb;
+    size_t nr = (size_t)(r1 - r0) + 1;
+    double *P = calloc(nr, sizeof *P), *Q = calloc(nr, sizeof *Q);
+    unsigned char *v = calloc(nr, 1);
+    if (!P || !Q || !v) {
+        free(P);
+        free(Q);
+        free(v);
+        out->present = 0;
+        return 0;
+    }
+    column_profile(work, bg, others, cx, cy, phi_deg, col, r0, nr, P, v);
+    size_t ib = smoothed_peak(P, v, nr, r0, ra, rb, Q), lo, hi;
+    double thr = MATCH_EXTENT_SIGMAS * sigma / sqrt(2.0 * (2 * MATCH_SMOOTH_PX + 1));
+    profile_extent(Q, v, nr, ib, thr, &lo, &hi);
     out->column_px = col + 0.5;
     out->r_peak_px = r0 + (double)ib;
     out->r_lo_px = r0 + (double)lo;

@@ -294,63 +294,54 @@ static double wrap_deg(double a)
     return a - 180.0;
 }
 
-sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *rank_out, sc_error *err)
+/* The measured lobes' mean radius, 0 when none was measured. */
+static double mean_lobe_radius(const sc_psf *p)
 {
-    enum { L = SC_PSF_GRATING_LOBES };
-    *rank_out = 0;
-    if (p->lobe_count != L || !(p->period_deg > 0) || !p->kernel.data)
-        return SC_OK;
     double rpk = 0;
     int nm = 0;
-    for (size_t q = 0; q < L; q++)
+    for (size_t q = 0; q < SC_PSF_GRATING_LOBES; q++)
         if (p->lobe_measured[q]) {
             rpk += p->lobe_radius_px[q];
             nm++;
         }
-    if (nm == 0 || !(rpk > 0))
-        return SC_OK;
-    rpk /= nm;
-    unsigned char *bad = zeroed ? stencil_mask(&p->kernel, zeroed) : NULL;
-    if (zeroed && !bad)
-        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the kernel's model");
-    lobe_matrix M[L];
-    int have[L] = {0};
-    size_t rank_max = 0;
-    double resid2 = 0, dof = 0, kept_share = 0;
-    int fitted = 0;
+    return nm > 0 && rpk > 0 ? rpk / nm : 0;
+}
+
+/* What the low-rank fits of the measured lobes leave: the residual, its degrees of
+ * freedom and the share of the rows the kept factors span. */
+typedef struct {
+    int have[SC_PSF_GRATING_LOBES];
+    int fitted;
+    size_t rank_max;
+    double resid2, dof, kept_share;
+} lobe_fits;
+
+static void fit_lobes(const sc_psf *p, const unsigned char *bad, double rpk, lobe_matrix *M, lobe_fits *f)
+{
+    memset(f, 0, sizeof *f);
     gsl_error_handler_t *old = gsl_set_error_handler_off();
-    for (size_t q = 0; q < L; q++) {
+    for (size_t q = 0; q < SC_PSF_GRATING_LOBES; q++) {
         memset(&M[q], 0, sizeof M[q]);
         if (!p->lobe_measured[q])
             continue;
         if (!lobe_read(p, bad, q, rpk, &M[q]) || !lobe_fit(&M[q]) || M[q].rank == 0)
             continue;
-        have[q] = 1;
-        fitted++;
-        rank_max = M[q].rank > rank_max ? M[q].rank : rank_max;
+        f->have[q] = 1;
+        f->fitted++;
+        f->rank_max = M[q].rank > f->rank_max ? M[q].rank : f->rank_max;
         double k = (double)M[q].rank;
-        resid2 += M[q].resid2;
-        dof += (double)M[q].measured - k * ((double)M[q].nr + (double)M[q].n - k);
-        kept_share += k / (double)M[q].nr;
+        f->resid2 += M[q].resid2;
+        f->dof += (double)M[q].measured - k * ((double)M[q].nr + (double)M[q].n - k);
+        f->kept_share += k / (double)M[q].nr;
     }
     gsl_set_error_handler(old);
-    free(bad);
-    if (!fitted || !(dof > 0)) {
-        for (size_t q = 0; q < L; q++)
-            lobe_free(&M[q]);
-        return SC_OK;
-    }
-    /* write the model back over this source's pixels of the modelled lobes' band */
-    size_t w = p->kernel.width, h = p->kernel.height;
-    float *out = malloc(w * h * sizeof *out);
-    if (!out) {
-        for (size_t q = 0; q < L; q++)
-            lobe_free(&M[q]);
-        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the kernel's model");
-    }
-    memcpy(out, p->kernel.data, w * h * sizeof *out);
+}
+
+/* Writes each fitted lobe's model over its pixels of out; 0 when out of memory. */
+static int write_lobe_models(sc_psf *p, const lobe_matrix *M, const int *have, const unsigned char *zeroed, float *out)
+{
     int wrote = 1;
-    for (size_t q = 0; wrote && q < L; q++) {
+    for (size_t q = 0; wrote && q < SC_PSF_GRATING_LOBES; q++) {
         if (!have[q])
             continue;
         size_t nn = M[q].nr * M[q].n;
@@ -363,13 +354,13 @@ sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *
                 round_trip_fix(p, &M[q], grid, zeroed, p->lobe_angle_deg[q], out);
         free(grid);
     }
-    if (!wrote) {
-        free(out);
-        for (size_t q = 0; q < L; q++)
-            lobe_free(&M[q]);
-        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the kernel's model");
-    }
-    /* the band sums to 1 again, as kernel_extract left it */
+    return wrote;
+}
+
+/* The sum of out's positive pixels inside the kernel's band [r_min, r_max]. */
+static double band_sum(const sc_psf *p, const float *out)
+{
+    size_t w = p->kernel.width, h = p->kernel.height;
     double band = 0;
     const double rmin2 = p->r_min_px * p->r_min_px, rmax2 = p->r_max_px * p->r_max_px;
     for (size_t y = 0; y < h; y++)
@@ -378,6 +369,47 @@ sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *
             if (out[y * w + x] > 0 && r2 >= rmin2 && r2 <= rmax2)
                 band += out[y * w + x];
         }
+    return band;
+}
+
+static void free_lobes(lobe_matrix *M)
+{
+    for (size_t q = 0; q < SC_PSF_GRATING_LOBES; q++)
+        lobe_free(&M[q]);
+}
+
+sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *rank_out, sc_error *err)
+{
+    enum { L = SC_PSF_GRATING_LOBES };
+    *rank_out = 0;
+    if (p->lobe_count != L || !(p->period_deg > 0) || !p->kernel.data)
+        return SC_OK;
+    double rpk = mean_lobe_radius(p);
+    if (!(rpk > 0))
+        return SC_OK;
+    unsigned char *bad = zeroed ? stencil_mask(&p->kernel, zeroed) : NULL;
+    if (zeroed && !bad)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the kernel's model");
+    lobe_matrix M[L];
+    lobe_fits f;
+    fit_lobes(p, bad, rpk, M, &f);
+    free(bad);
+    if (!f.fitted || !(f.dof > 0)) {
+        free_lobes(M);
+        return SC_OK;
+    }
+    /* write the model back over this source's pixels of the modelled lobes' band */
+    size_t w = p->kernel.width, h = p->kernel.height;
+    float *out = malloc(w * h * sizeof *out);
+    if (out)
+        memcpy(out, p->kernel.data, w * h * sizeof *out);
+    if (!out || !write_lobe_models(p, M, f.have, zeroed, out)) {
+        free(out);
+        free_lobes(M);
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory for the kernel's model");
+    }
+    /* the band sums to 1 again, as kernel_extract left it */
+    double band = band_sum(p, out);
     int finite = isfinite(band) && band > 0;
     for (size_t i = 0; finite && i < w * h; i++)
         finite = isfinite(out[i]);
@@ -388,12 +420,11 @@ sc_status sci_psf_smooth_kernel(sc_psf *p, const unsigned char *zeroed, size_t *
          * the polar samples), times the share of it rank-k radial factors project back
          * into the rows (k / nr, white along the arc and common to all radii, so the
          * solver's second difference across radii cannot see it). */
-        double sigma2 = resid2 / dof;
-        p->kernel_model_noise = sqrt(sigma2 * kept_share / (double)fitted) / band;
-        *rank_out = rank_max;
+        double sigma2 = f.resid2 / f.dof;
+        p->kernel_model_noise = sqrt(sigma2 * f.kept_share / (double)f.fitted) / band;
+        *rank_out = f.rank_max;
     }
     free(out);
-    for (size_t q = 0; q < L; q++)
-        lobe_free(&M[q]);
+    free_lobes(M);
     return SC_OK;
 }

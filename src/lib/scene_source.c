@@ -350,6 +350,48 @@ void sc_path_position(const sc_path *p, double t, double *x, double *y)
 
 /* ---- sources ---- */
 
+/* A sprite's image, read relative to the scene file's folder; a black one is refused. */
+static sc_status parse_sprite(const sc_json_field *g, const char *dir, const sc_image_read_options *limits,
+                              sc_source *src, sc_error *err)
+{
+    const char *name;
+    if (src->kind != SC_SRC_SPRITE)
+        return sci_scene_fail(err, g, "only a sprite has an image");
+    SC_TRY(sc_json_string(g, &name, err));
+    char *file = sci_scene_join_path(dir, name);
+    if (!file)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    sc_status st = sc_image_read(file, limits, 0, &src->sprite, err);
+    free(file);
+    if (st != SC_OK)
+        return st;
+    double sum = 0;
+    for (size_t i = 0; i < src->sprite.width * src->sprite.height; i++)
+        sum += src->sprite.data[i];
+    if (!(sum > 0))
+        return sci_scene_fail(err, g, "the sprite image is black");
+    return SC_OK;
+}
+
+/* A text source's text: 1 to 256 characters the built-in font has, not all spaces. */
+static sc_status parse_text(const sc_json_field *g, sc_source *src, sc_error *err)
+{
+    const char *text;
+    char bad = 0;
+    if (src->kind != SC_SRC_TEXT)
+        return sci_scene_fail(err, g, "only a text source has a text");
+    SC_TRY(sc_json_string(g, &text, err));
+    if (!text[0] || strlen(text) > 256)
+        return sci_scene_fail(err, g, "must hold 1 to 256 characters");
+    if (strspn(text, " ") == strlen(text))
+        return sci_scene_fail(err, g, "holds no visible character");
+    if (!sci_text_supported(text, &bad))
+        return sci_scene_fail(err, g, "the built-in font has no '%c' (letters, digits, space, - . +)", bad);
+    if (!(src->text = strdup(text)))
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    return SC_OK;
+}
+
 static sc_status parse_source(const sc_json_field *f, const char *dir, const sc_image_read_options *limits,
                               sc_source *src, sc_error *err)
 {
@@ -409,40 +451,11 @@ static sc_status parse_source(const sc_json_field *f, const char *dir, const sc_
         SC_TRY(sc_json_number_in(&g, 0, 1, 1e4, 0, &src->radius_px, err));
     }
     SC_TRY(sc_json_member(f, "image", src->kind == SC_SRC_SPRITE, &g, err));
-    if (g.node) {
-        const char *name;
-        if (src->kind != SC_SRC_SPRITE)
-            return sci_scene_fail(err, &g, "only a sprite has an image");
-        SC_TRY(sc_json_string(&g, &name, err));
-        char *file = sci_scene_join_path(dir, name);
-        if (!file)
-            return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-        sc_status st = sc_image_read(file, limits, 0, &src->sprite, err);
-        free(file);
-        if (st != SC_OK)
-            return st;
-        double sum = 0;
-        for (size_t i = 0; i < src->sprite.width * src->sprite.height; i++)
-            sum += src->sprite.data[i];
-        if (!(sum > 0))
-            return sci_scene_fail(err, &g, "the sprite image is black");
-    }
+    if (g.node)
+        SC_TRY(parse_sprite(&g, dir, limits, src, err));
     SC_TRY(sc_json_member(f, "text", src->kind == SC_SRC_TEXT, &g, err));
-    if (g.node) {
-        const char *text;
-        char bad = 0;
-        if (src->kind != SC_SRC_TEXT)
-            return sci_scene_fail(err, &g, "only a text source has a text");
-        SC_TRY(sc_json_string(&g, &text, err));
-        if (!text[0] || strlen(text) > 256)
-            return sci_scene_fail(err, &g, "must hold 1 to 256 characters");
-        if (strspn(text, " ") == strlen(text))
-            return sci_scene_fail(err, &g, "holds no visible character");
-        if (!sci_text_supported(text, &bad))
-            return sci_scene_fail(err, &g, "the built-in font has no '%c' (letters, digits, space, - . +)", bad);
-        if (!(src->text = strdup(text)))
-            return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-    }
+    if (g.node)
+        SC_TRY(parse_text(&g, src, err));
     src->dot_px = 2;
     SC_TRY(sc_json_member(f, "dot_px", 0, &g, err));
     if (g.node) {

@@ -270,22 +270,12 @@ static sc_status write_video(const sc_scene *sc, const sci_render_source *rs, si
     return st;
 }
 
-static sc_status truth_write_to(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
-                                sc_atomic_file *json_out, sc_atomic_file *video_out, sc_error *err)
+/* The truth's header: schema, conventions, the time model and the capture. */
+static void add_header(cJSON *root, const sc_scene *sc, const sc_simulate_options *opts)
 {
-    memset(json_out, 0, sizeof *json_out);
-    memset(video_out, 0, sizeof *video_out);
-    if (sc_scene_is_video(sc) && sc_output_is_stdout(json_path))
-        return sc_error_set(err, SC_ERR_INVALID, "-: the truth of a video scene has its video beside its "
-                            "JSON; give a file name");
-    sci_render_source *rs = NULL;
-    sc_status st = sci_render_sources_prepare(sc, &rs, err);
-    if (st != SC_OK)
-        return st;
     const sc_rotation *rot = &sc->rotation.schedule;
     double E = rot->exposure_s;
     int model = opts && opts->time_model >= 0 ? opts->time_model : (int)sc->time_model;
-    cJSON *root = cJSON_CreateObject();
     cJSON_AddStringToObject(root, "schema", SC_TRUTH_SCHEMA);
     cJSON_AddStringToObject(root, "scene", sc->path);
     cJSON_AddNumberToObject(root, "seed", opts ? (double)opts->seed : 1);
@@ -301,19 +291,24 @@ static sc_status truth_write_to(const sc_scene *sc, const sc_simulate_options *o
     cJSON_AddNumberToObject(root, "time_steps", (double)steps);
     sc_json_add_number(root, "rotation_per_step_deg", steps ? sc_rotation_sweep_deg(rot) / (double)steps : NAN);
     sc_json_add_number(root, "exposure_s", E);
-    {
-        cJSON *cap = cJSON_AddObjectToObject(root, "capture");
-        cJSON_AddStringToObject(cap, "architecture", sc_architecture_name(sc->capture.arch));
-        sc_capture_gate g;
-        if (sc->capture.arch != SC_ARCH_SPINNING_GRATING && sc_capture_gate_build(sc, &g, NULL) == SC_OK) {
-            sc_json_add_number(cap, "row_time_s", sc->capture.row_time_s);
-            cJSON_AddNumberToObject(cap, "steps", (double)g.steps);
-            sc_json_add_number(cap, "step_s", g.step_s);
-            cJSON_AddNumberToObject(cap, "window_steps", (double)g.window_steps);
-            cJSON_AddNumberToObject(cap, "frame_rows", (double)g.rows_out);
-            sc_capture_gate_free(&g);
-        }
+    cJSON *cap = cJSON_AddObjectToObject(root, "capture");
+    cJSON_AddStringToObject(cap, "architecture", sc_architecture_name(sc->capture.arch));
+    sc_capture_gate g;
+    if (sc->capture.arch != SC_ARCH_SPINNING_GRATING && sc_capture_gate_build(sc, &g, NULL) == SC_OK) {
+        sc_json_add_number(cap, "row_time_s", sc->capture.row_time_s);
+        cJSON_AddNumberToObject(cap, "steps", (double)g.steps);
+        sc_json_add_number(cap, "step_s", g.step_s);
+        cJSON_AddNumberToObject(cap, "window_steps", (double)g.window_steps);
+        cJSON_AddNumberToObject(cap, "frame_rows", (double)g.rows_out);
+        sc_capture_gate_free(&g);
     }
+}
+
+/* The rotation, the sensor and the optics as simulated. */
+static void add_rig(cJSON *root, const sc_scene *sc)
+{
+    const sc_rotation *rot = &sc->rotation.schedule;
+    double E = rot->exposure_s;
     sc_json_add_number(root, "rpm", rot->rpm);
     cJSON_AddStringToObject(root, "direction", rot->direction == SC_CCW ? "ccw" : "cw");
     sc_json_add_number(root, "start_angle_deg", sc_scene_angle_at(&sc->rotation, 0));
@@ -331,6 +326,50 @@ static sc_status truth_write_to(const sc_scene *sc, const sc_simulate_options *o
         sc_json_add_number(root, "focal_length_mm", sc->optics.focal_length_m * 1e3);
         sc_json_add_number(root, "grating_lines_per_mm", sc->optics.lines_per_mm);
     }
+}
+
+/* A video scene's truth video, beside the JSON (NAME.json -> NAME.video.tif), and its
+ * entry in the JSON. */
+static sc_status write_truth_video(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
+                                   sci_render_source *rs, cJSON *root, sc_atomic_file *video_out, sc_error *err)
+{
+    size_t frames = sc->video_frames;
+    size_t len = strlen(json_path);
+    char *video = malloc(len + 16);
+    if (!video)
+        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+    memcpy(video, json_path, len + 1);
+    if (len > 5 && strcmp(video + len - 5, ".json") == 0)
+        video[len - 5] = '\0';
+    strcat(video, ".video.tif");
+    sc_status st = sc_atomic_begin(video_out, video, SC_OUTPUT_BINARY, err);
+    if (st == SC_OK)
+        st = write_video(sc, rs, frames, video_out, opts, err);
+    const char *base = strrchr(video, '/');
+    cJSON *v = cJSON_AddObjectToObject(root, "video");
+    cJSON_AddStringToObject(v, "file", base ? base + 1 : video);
+    cJSON_AddNumberToObject(v, "frames", (double)frames);
+    cJSON_AddStringToObject(v, "unit", "electrons per frame before the grating (page k covers [k, k+1) E / frames)");
+    free(video);
+    return st;
+}
+
+static sc_status truth_write_to(const sc_scene *sc, const sc_simulate_options *opts, const char *json_path,
+                                sc_atomic_file *json_out, sc_atomic_file *video_out, sc_error *err)
+{
+    memset(json_out, 0, sizeof *json_out);
+    memset(video_out, 0, sizeof *video_out);
+    if (sc_scene_is_video(sc) && sc_output_is_stdout(json_path))
+        return sc_error_set(err, SC_ERR_INVALID, "-: the truth of a video scene has its video beside its "
+                            "JSON; give a file name");
+    sci_render_source *rs = NULL;
+    sc_status st = sci_render_sources_prepare(sc, &rs, err);
+    if (st != SC_OK)
+        return st;
+    double E = sc->rotation.schedule.exposure_s;
+    cJSON *root = cJSON_CreateObject();
+    add_header(root, sc, opts);
+    add_rig(root, sc);
     cJSON *arr = cJSON_AddArrayToObject(root, "sources");
     for (size_t i = 0; i < sc->source_count; i++)
         cJSON_AddItemToArray(arr, source_json(sc, i, &rs[i]));
@@ -341,28 +380,8 @@ static sc_status truth_write_to(const sc_scene *sc, const sc_simulate_options *o
     double xy[2] = {sc->sources[0].path.start[0], sc->sources[0].path.start[1]};
     cJSON_AddItemToObject(root, "source_xy", cJSON_CreateDoubleArray(xy, 2));
     st = sc_atomic_begin(json_out, json_path, SC_OUTPUT_TEXT, err);
-    if (st == SC_OK && sc_scene_is_video(sc)) {
-        size_t frames = sc->video_frames;
-        size_t len = strlen(json_path);
-        char *video = malloc(len + 16);
-        if (!video) {
-            st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-        } else {
-            memcpy(video, json_path, len + 1);
-            if (len > 5 && strcmp(video + len - 5, ".json") == 0)
-                video[len - 5] = '\0';
-            strcat(video, ".video.tif");
-            st = sc_atomic_begin(video_out, video, SC_OUTPUT_BINARY, err);
-            if (st == SC_OK)
-                st = write_video(sc, rs, frames, video_out, opts, err);
-            const char *base = strrchr(video, '/');
-            cJSON *v = cJSON_AddObjectToObject(root, "video");
-            cJSON_AddStringToObject(v, "file", base ? base + 1 : video);
-            cJSON_AddNumberToObject(v, "frames", (double)frames);
-            cJSON_AddStringToObject(v, "unit", "electrons per frame before the grating (page k covers [k, k+1) E / frames)");
-            free(video);
-        }
-    }
+    if (st == SC_OK && sc_scene_is_video(sc))
+        st = write_truth_video(sc, opts, json_path, rs, root, video_out, err);
     if (st == SC_OK)
         st = sc_json_write_to(json_out, root, err);
     if (st != SC_OK) {

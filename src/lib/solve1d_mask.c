@@ -1,5 +1,6 @@
 /* Zero weight for the samples of the polar problem that lie on another source's light:
  * a least-squares fit to the clear samples alone, and the masked samples refilled with it. */
+#include <gsl/gsl_sort.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -248,63 +249,30 @@ sc_status polar_mask_refill(polar_problem *p, const double *x, masked_row *mr, s
 /* and on the quantile of those means (its brighter parts, not its average) */
 #define LEVEL_QUANTILE 0.9
 
-static int cmp_double(const void *a, const void *b)
+/* The brightest masked row's peak of the fitted signal x. */
+static double masked_peak(polar_problem *p, const fftw_complex *X, const masked_row *mr, size_t nm, double *kx)
 {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
-sc_status polar_mask_release(polar_problem *p, const double *x, const double *cov, masked_row *mr, size_t nm,
-                             double rel, double sigma, size_t *released, sc_error *err)
-{
-    size_t n = p->n;
-    *released = 0;
-    size_t total = 0;
-    for (size_t k = 0; k < nm; k++)
-        for (size_t j = 0; j < n; j++)
-            total += mr[k].who[j] != 0;
-    fftw_complex *X = fftw_alloc_complex(p->nf);
-    double *kx = fftw_alloc_real(n), *e = malloc(n * sizeof *e);
-    /* per sample judged: its code and its local misfit over the row's peak, less noise */
-    double *val = malloc((total ? total : 1) * sizeof *val);
-    unsigned char *code = malloc(total ? total : 1);
-    size_t *count = calloc(MASK_CODE_MANY + 1, sizeof *count), *start = calloc(MASK_CODE_MANY + 2, sizeof *start);
-    double *sorted = malloc((total ? total : 1) * sizeof *sorted);
-    if (!X || !kx || !e || !val || !code || !count || !start || !sorted) {
-        fftw_free(X);
-        fftw_free(kx);
-        free(e);
-        free(val);
-        free(code);
-        free(count);
-        free(start);
-        free(sorted);
-        return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
-    }
-    size_t nv = 0;
-    time_to_spectrum(p, x, X);
-    /* The scale a light is judged against: the brightest masked row's peak, not each
-     * row's own. In the least-squares fit light a on a row of peak k moves the signal by
-     * about a k / sum(k^2) <= a / k_max of its level, so a / k_max bounds the bias it can
-     * bring in. A row's own peak made the dim rows at a lobe band's edges (peaks a few
-     * thousandths of the brightest, where their weight is as small) judge any faint light
-     * as large: in scene (a) the red and white lamps' (2, 0) orders stayed masked on the
-     * green lamp's rows (90th percentiles 4.6 % and 4.8 % of the row peaks, 1.8 % and
-     * 1.1 % of the brightest), as did red's (1, 1) and blue's (2, 0) (60 % and 646 %;
-     * 1.1 % and 2.3 %), and 74 % of its sweep was lost (the CLI read 2978.9 Hz for
-     * 3 kHz; now the whole sweep, 2999.3 Hz). */
     double peak = 0;
     for (size_t k = 0; k < nm; k++) {
         spectrum_product_to_time(p, mr[k].K, X, kx);
-        for (size_t j = 0; j < n; j++)
+        for (size_t j = 0; j < p->n; j++)
             peak = fmax(peak, kx[j]);
     }
+    return peak;
+}
+
+/* Each masked, reliably covered sample's local misfit over `peak`, less what its noise
+ * alone would reach, into val[] with its mask code in code[] and counted per code.
+ * Returns the number of samples judged. */
+static size_t judge_masked_samples(polar_problem *p, const fftw_complex *X, const double *cov,
+                                   const masked_row *mr, size_t nm, double sigma, double peak, double *kx, double *e,
+                                   double *val, unsigned char *code, size_t *count)
+{
+    size_t n = p->n, nv = 0;
     for (size_t k = 0; k < nm; k++) {
         spectrum_product_to_time(p, mr[k].K, X, kx);
         for (size_t j = 0; j < n; j++)
             e[j] = mr[k].d[j] - kx[j];
-        if (!(peak > 0))
-            continue;
         for (size_t j = 0; j < n; j++) {
             unsigned c = mr[k].who[j];
             if (!c || cov[j] < MIN_RELIABLE_COVERAGE)
@@ -326,22 +294,72 @@ sc_status polar_mask_release(polar_problem *p, const double *x, const double *co
             nv++;
         }
     }
+    return nv;
+}
+
+/* Which lights to let in: those (not a DC spot, with 16 samples or more) whose samples'
+ * LEVEL_QUANTILE stays under rel. `sorted` has room for nv values, `start` for
+ * MASK_CODE_MANY + 2 offsets. Returns 0 when out of memory. */
+static int lights_to_release(const double *val, const unsigned char *code, size_t nv, const size_t *count,
+                             size_t *start, double *sorted, double rel, unsigned char *let_in)
+{
     for (unsigned c = 1; c <= MASK_CODE_MANY; c++)
         start[c + 1] = start[c] + count[c];
     size_t *fill = calloc(MASK_CODE_MANY + 1, sizeof *fill);
-    unsigned char let_in[MASK_CODE_MANY + 1] = {0};
-    if (fill) {
-        for (size_t i = 0; i < nv; i++)
-            sorted[start[code[i]] + fill[code[i]]++] = val[i];
-        for (unsigned c = 1; c <= MASK_CODE_MANY; c++) {
-            if (count[c] < 16 || MASK_CODE_IS_DC(c))
-                continue;
-            qsort(sorted + start[c], count[c], sizeof *sorted, cmp_double);
-            double qv = sorted[start[c] + (size_t)floor(LEVEL_QUANTILE * (double)(count[c] - 1))];
-            let_in[c] = qv < rel;
-        }
+    if (!fill)
+        return 0;
+    for (size_t i = 0; i < nv; i++)
+        sorted[start[code[i]] + fill[code[i]]++] = val[i];
+    for (unsigned c = 1; c <= MASK_CODE_MANY; c++) {
+        if (count[c] < 16 || MASK_CODE_IS_DC(c))
+            continue;
+        gsl_sort(sorted + start[c], 1, count[c]);
+        double qv = sorted[start[c] + (size_t)floor(LEVEL_QUANTILE * (double)(count[c] - 1))];
+        let_in[c] = qv < rel;
     }
     free(fill);
+    return 1;
+}
+
+sc_status polar_mask_release(polar_problem *p, const double *x, const double *cov, masked_row *mr, size_t nm,
+                             double rel, double sigma, size_t *released, sc_error *err)
+{
+    size_t n = p->n;
+    *released = 0;
+    size_t total = 0;
+    for (size_t k = 0; k < nm; k++)
+        for (size_t j = 0; j < n; j++)
+            total += mr[k].who[j] != 0;
+    fftw_complex *X = fftw_alloc_complex(p->nf);
+    double *kx = fftw_alloc_real(n), *e = malloc(n * sizeof *e);
+    /* per sample judged: its code and its local misfit over the row's peak, less noise */
+    double *val = malloc((total ? total : 1) * sizeof *val);
+    unsigned char *code = malloc(total ? total : 1);
+    size_t *count = calloc(MASK_CODE_MANY + 1, sizeof *count), *start = calloc(MASK_CODE_MANY + 2, sizeof *start);
+    double *sorted = malloc((total ? total : 1) * sizeof *sorted);
+    sc_status st = SC_OK;
+    if (!X || !kx || !e || !val || !code || !count || !start || !sorted) {
+        st = sc_error_set(err, SC_ERR_NOMEM, "out of memory");
+        goto done;
+    }
+    time_to_spectrum(p, x, X);
+    /* The scale a light is judged against: the brightest masked row's peak, not each
+     * row's own. In the least-squares fit light a on a row of peak k moves the signal by
+     * about a k / sum(k^2) <= a / k_max of its level, so a / k_max bounds the bias it can
+     * bring in. A row's own peak made the dim rows at a lobe band's edges (peaks a few
+     * thousandths of the brightest, where their weight is as small) judge any faint light
+     * as large: in scene (a) the red and white lamps' (2, 0) orders stayed masked on the
+     * green lamp's rows (90th percentiles 4.6 % and 4.8 % of the row peaks, 1.8 % and
+     * 1.1 % of the brightest), as did red's (1, 1) and blue's (2, 0) (60 % and 646 %;
+     * 1.1 % and 2.3 %), and 74 % of its sweep was lost (the CLI read 2978.9 Hz for
+     * 3 kHz; now the whole sweep, 2999.3 Hz). */
+    double peak = masked_peak(p, X, mr, nm, kx);
+    if (!(peak > 0))
+        goto done;
+    size_t nv = judge_masked_samples(p, X, cov, mr, nm, sigma, peak, kx, e, val, code, count);
+    unsigned char let_in[MASK_CODE_MANY + 1] = {0};
+    if (!lights_to_release(val, code, nv, count, start, sorted, rel, let_in))
+        goto done;
     for (size_t k = 0; k < nm; k++)
         for (size_t j = 0; j < n; j++)
             if (mr[k].who[j] && let_in[mr[k].who[j]]) {
@@ -349,6 +367,7 @@ sc_status polar_mask_release(polar_problem *p, const double *x, const double *co
                 mr[k].clear[j] = 1;
                 (*released)++;
             }
+done:
     fftw_free(X);
     fftw_free(kx);
     free(e);
@@ -357,5 +376,5 @@ sc_status polar_mask_release(polar_problem *p, const double *x, const double *co
     free(count);
     free(start);
     free(sorted);
-    return SC_OK;
+    return st;
 }

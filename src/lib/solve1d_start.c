@@ -136,29 +136,23 @@ static size_t harmonics_at(double f, double f_lim, size_t hmax)
     return h < 1 ? 1 : (h > hmax ? hmax : h);
 }
 
-/* The best comb for one record: coarse fundamentals from the periodogram's comb mean,
- * each refined on the least-squares residual itself. */
-static double record_fit(const double *x, double f_lim, comb_work *w, double *f_best, double *rel)
+/* The periodogram of the record less its mean, zero-padded to M, into w->power. */
+static void record_power(const double *x, double mean, comb_work *w)
 {
     size_t N = w->N, M = w->M;
-    double mean = 0, xx = 0, var = 0;
-    for (size_t j = 0; j < N; j++)
-        mean += x[j] / (double)N;
-    for (size_t j = 0; j < N; j++) {
-        xx += x[j] * x[j];
-        var += (x[j] - mean) * (x[j] - mean);
-    }
     memset(w->pad, 0, M * sizeof *w->pad);
     for (size_t j = 0; j < N; j++)
         w->pad[j] = x[j] - mean;
     fftw_execute_dft_r2c(w->plan, w->pad, w->spec);
-    size_t nb = M / 2 + 1;
-    for (size_t k = 0; k < nb; k++)
+    for (size_t k = 0; k < M / 2 + 1; k++)
         w->power[k] = creal(w->spec[k]) * creal(w->spec[k]) + cimag(w->spec[k]) * cimag(w->spec[k]);
-    size_t kmin = (size_t)ceil(MIN_PERIODS * (double)M / (double)N), kmax = (size_t)floor(f_lim * (double)M);
-    if (kmax >= nb)
-        kmax = nb - 1;
-    size_t picks[COARSE_PICKS] = {0};
+}
+
+/* The COARSE_PICKS bins in [kmin, kmax] whose comb mean of the periodogram (the peak
+ * within one bin of each harmonic) is highest, no two within one record bin. */
+static void coarse_picks(const comb_work *w, size_t kmin, size_t kmax, size_t *picks)
+{
+    size_t nb = w->M / 2 + 1;
     double pick_v[COARSE_PICKS] = {0};
     size_t sep = (size_t)(ZERO_PAD) + 1; /* one record bin: peaks closer are one */
     for (size_t k = kmin; k <= kmax; k++) {
@@ -192,6 +186,54 @@ static double record_fit(const double *x, double f_lim, comb_work *w, double *f_
             picks[worst] = k;
         }
     }
+}
+
+/* Golden section of the comb residual on [fb - step, fb + step] with h harmonics;
+ * returns the better of its end point and fb (whose residual is rb). */
+static double golden_refine(const double *x, double xx, double fb, double rb, double step, size_t h, comb_work *w)
+{
+    const double gr = 0.5 * (sqrt(5.0) - 1.0);
+    double rss;
+    double a = fb - step, b = fb + step, c = b - gr * (b - a), d = a + gr * (b - a);
+    double rc = comb_residual(x, xx, c, h, w, &rss), rd = comb_residual(x, xx, d, h, w, &rss);
+    for (int it = 0; it < REFINE_GOLDEN; it++) {
+        if (rc < rd) {
+            b = d;
+            d = c;
+            rd = rc;
+            c = b - gr * (b - a);
+            rc = comb_residual(x, xx, c, h, w, &rss);
+        } else {
+            a = c;
+            c = d;
+            rc = rd;
+            d = a + gr * (b - a);
+            rd = comb_residual(x, xx, d, h, w, &rss);
+        }
+    }
+    double fm = rc < rd ? c : d;
+    return fmin(rc, rd) < rb ? fm : fb;
+}
+
+/* The best comb for one record: coarse fundamentals from the periodogram's comb mean,
+ * each refined on the least-squares residual itself. */
+static double record_fit(const double *x, double f_lim, comb_work *w, double *f_best, double *rel)
+{
+    size_t N = w->N, M = w->M;
+    double mean = 0, xx = 0, var = 0;
+    for (size_t j = 0; j < N; j++)
+        mean += x[j] / (double)N;
+    for (size_t j = 0; j < N; j++) {
+        xx += x[j] * x[j];
+        var += (x[j] - mean) * (x[j] - mean);
+    }
+    record_power(x, mean, w);
+    size_t nb = M / 2 + 1;
+    size_t kmin = (size_t)ceil(MIN_PERIODS * (double)M / (double)N), kmax = (size_t)floor(f_lim * (double)M);
+    if (kmax >= nb)
+        kmax = nb - 1;
+    size_t picks[COARSE_PICKS] = {0};
+    coarse_picks(w, kmin, kmax, picks);
     /* each pick scanned, the best scanned point refined */
     double rss = 0, fb = 0, rb = INFINITY, step = 2.0 / (double)M / REFINE_SCAN;
     size_t h = 1;
@@ -214,28 +256,7 @@ static double record_fit(const double *x, double f_lim, comb_work *w, double *f_
         *rel = 1;
         return INFINITY;
     }
-    /* golden section on [fb - step, fb + step] */
-    const double gr = 0.5 * (sqrt(5.0) - 1.0);
-    double a = fb - step, b = fb + step, c = b - gr * (b - a), d = a + gr * (b - a);
-    double rc = comb_residual(x, xx, c, h, w, &rss), rd = comb_residual(x, xx, d, h, w, &rss);
-    for (int it = 0; it < REFINE_GOLDEN; it++) {
-        if (rc < rd) {
-            b = d;
-            d = c;
-            rd = rc;
-            c = b - gr * (b - a);
-            rc = comb_residual(x, xx, c, h, w, &rss);
-        } else {
-            a = c;
-            c = d;
-            rc = rd;
-            d = a + gr * (b - a);
-            rd = comb_residual(x, xx, d, h, w, &rss);
-        }
-    }
-    double fm = rc < rd ? c : d;
-    if (!(fmin(rc, rd) < rb))
-        fm = fb;
+    double fm = golden_refine(x, xx, fb, rb, step, h, w);
     double best = comb_residual(x, xx, fm, h, w, &rss), best_rss = rss;
     *f_best = fm;
     *rel = var > 0 ? best_rss / var : 0;
