@@ -103,6 +103,34 @@ typedef struct calib_args {
 
 /* Parses the command line into *a; returns EXIT_OK to go on, else the exit status
  * (*done set for --help and --version). */
+/* --rpm, --exposure and --direction: the rig's settings stored in the calibration. */
+static int parse_rig_option(int c, const char *arg, calib_args *a)
+{
+    sc_error err;
+    switch (c) {
+    case 'r':
+        if (cli_quantity(CMD, "--rpm", arg, SC_UNIT_SPEED, SC_POSITIVE, &a->rig.rpm))
+            return EXIT_USAGE;
+        if (a->rig.rpm > 1e6)
+            return cli_usage_error(CMD, "--rpm: %g rpm is absurd (at most 1e+06)", a->rig.rpm);
+        return EXIT_OK;
+    case 'e':
+        if (cli_quantity(CMD, "--exposure", arg, SC_UNIT_TIME, SC_POSITIVE, &a->rig.exposure_s))
+            return EXIT_USAGE;
+        if (a->rig.exposure_s > 10)
+            return cli_usage_error(CMD, "--exposure: %g s is absurd for a spinning-grating frame (at most "
+                                        "10 s)", a->rig.exposure_s);
+        return EXIT_OK;
+    default: {
+        sc_direction dir;
+        if (sc_direction_parse(arg, &dir, &err))
+            return cli_usage_error(CMD, "--direction: %s", err.message);
+        a->rig.direction = (int)dir;
+        return EXIT_OK;
+    }
+    }
+}
+
 static int parse_args(int argc, char **argv, calib_args *a, int *done)
 {
     static const struct option longopts[] = {
@@ -118,7 +146,6 @@ static int parse_args(int argc, char **argv, calib_args *a, int *done)
     memset(a, 0, sizeof *a);
     a->output = "calib.json";
     double focal_m = 0, pitch_m = 0;
-    sc_error err;
     *done = 0;
     sc_calibrate_options_init(&a->copts);
     sc_image_read_options_init(&a->ropts);
@@ -157,25 +184,11 @@ static int parse_args(int argc, char **argv, calib_args *a, int *done)
                 return EXIT_USAGE;
             break;
         case 'r':
-            if (cli_quantity(CMD, "--rpm", optarg, SC_UNIT_SPEED, SC_POSITIVE, &a->rig.rpm))
-                return EXIT_USAGE;
-            if (a->rig.rpm > 1e6)
-                return cli_usage_error(CMD, "--rpm: %g rpm is absurd (at most 1e+06)", a->rig.rpm);
-            break;
         case 'e':
-            if (cli_quantity(CMD, "--exposure", optarg, SC_UNIT_TIME, SC_POSITIVE, &a->rig.exposure_s))
+        case 'D':
+            if (parse_rig_option(c, optarg, a))
                 return EXIT_USAGE;
-            if (a->rig.exposure_s > 10)
-                return cli_usage_error(CMD, "--exposure: %g s is absurd for a spinning-grating frame (at most "
-                                            "10 s)", a->rig.exposure_s);
             break;
-        case 'D': {
-            sc_direction dir;
-            if (sc_direction_parse(optarg, &dir, &err))
-                return cli_usage_error(CMD, "--direction: %s", err.message);
-            a->rig.direction = (int)dir;
-            break;
-        }
         case 'q': a->quiet = 1; break;
         case 'c':
             if (cli_channel(CMD, optarg, &a->ropts))
