@@ -47,3 +47,29 @@ recon 0 "$tmp/star.tif" --psf "$tmp/star.psf.tif" --exposure 0.95ms --rpm 15000 
 # and the same frame with the rpm ten times too high is refused there too
 recon 1 "$tmp/star.tif" --psf "$tmp/star.psf.tif" --exposure 0.95ms --rpm 150000 --start-angle -4
 expect_err "past the PSF's 90 deg period"
+
+# A source that moved is no point at rest: the ball of bouncing-ball.json over an 88-deg
+# sweep from 70 deg streaks its DC spot (its axes 6:1), and the lobe ring about a point of
+# its path is lit over 17 deg only. That was refused as "the lobes in the frame are
+# stationary" before the start search; the arcs of a streak are not read about one point.
+cat >"$tmp/ball70.json" <<JSON
+{"sensor": {"width": 256, "height": 192},
+ "optics": {"psf": "star", "lobes": 4, "radius_px": 40, "width_px": 1.5, "dc_fraction": 0.4},
+ "rotation": {"rpm": 15000, "exposure": "0.9778ms", "direction": "ccw", "start_angle": "70deg"},
+ "video_frames": 16,
+ "sources": [{"type": "disk", "name": "ball", "radius_px": 6, "photons": 2e6,
+   "path": {"type": "bounce", "start": [90, 70], "velocity_px_s": [90000, 60000], "box": [70, 60, 186, 132]}}]}
+JSON
+cat >"$tmp/point.json" <<JSON
+{"sensor": {"width": 256, "height": 192},
+ "optics": {"psf": "star", "lobes": 4, "radius_px": 40, "width_px": 1.5, "dc_fraction": 0.4},
+ "rotation": {"rpm": 15000, "exposure": "0.95ms", "direction": "ccw"},
+ "sources": [{"position": [128, 96], "photons": 5e5}]}
+JSON
+"$SPINCAM" simulate "$tmp/ball70.json" -o "$tmp/ball70.tif" 2>"$tmp/sim.err" &&
+    "$SPINCAM" simulate "$tmp/point.json" -o "$tmp/point.tif" --psf-out "$tmp/point.psf.tif" 2>"$tmp/sim.err" ||
+    { cat "$tmp/sim.err" >&2; fail "simulate the moving ball"; }
+recon 0 "$tmp/ball70.tif" --psf "$tmp/point.psf.tif" --exposure 0.9778ms --rpm 15000 --start-angle 70 --iterations 1
+# while the point's own calibration image given as the frame is still refused
+recon 1 "$tmp/point.psf.tif" --psf "$tmp/point.psf.tif" --exposure 0.95ms --rpm 15000
+expect_err "the lobes in the frame are stationary"

@@ -9,6 +9,67 @@
 #include "internal/calib_internal.h"
 #include "internal/frame_check.h"
 
+/* The half-window, in px, over which a DC spot's shape is measured: past a saturated
+ * spot's plateau (radius 4.4 px on the default fixture) and a streak's first tens of px. */
+#define SPOT_SHAPE_HALF_WINDOW 24
+/* Longest / shortest axis of the pixels over half the spot's peak beyond which the spot is
+ * a streak: a point source's DC spot does not turn with the grating, so at rest it is the
+ * lens's round spot, saturated or not (1.00 on the default fixture, whose spot is a 4.4 px
+ * saturated disk); the simulator's ball, moving 106 px over an 88-degree sweep, 6.1. */
+#define STREAK_MIN_ELONGATION 3.0
+
+/* The brightest pixel within 2 px of (x, y). */
+static int brightest_near(const sc_image *im, double x, double y, size_t *bx, size_t *by)
+{
+    float best = -INFINITY;
+    for (long v = lround(y) - 2; v <= lround(y) + 2; v++)
+        for (long u = lround(x) - 2; u <= lround(x) + 2; u++)
+            if (u >= 0 && v >= 0 && u < (long)im->width && v < (long)im->height &&
+                im->data[(size_t)v * im->width + (size_t)u] > best) {
+                best = im->data[(size_t)v * im->width + (size_t)u];
+                *bx = (size_t)u;
+                *by = (size_t)v;
+            }
+    return best > -INFINITY;
+}
+
+/* Whether the DC spot at (x, y) is a streak: the light of a source that moved during the
+ * exposure. Its arcs are not swept about one point, so the checks that read them from the
+ * spot's centre (stationary lobes, the arcs' span against the sweep) do not apply: on a
+ * ball over 88 degrees the lobe ring about a point of its path was lit over 17 degrees,
+ * and it was refused as "stationary lobes". */
+static int spot_is_streak(const sc_image *frame, double bg, double x, double y)
+{
+    size_t fx = 0, fy = 0;
+    if (!brightest_near(frame, x, y, &fx, &fy))
+        return 0;
+    double thr = bg + 0.5 * (frame->data[fy * frame->width + fx] - bg);
+    double n = 0, mx = 0, my = 0, sxx = 0, syy = 0, sxy = 0;
+    const long h = SPOT_SHAPE_HALF_WINDOW;
+    for (long v = (long)fy - h; v <= (long)fy + h; v++)
+        for (long u = (long)fx - h; u <= (long)fx + h; u++)
+            if (u >= 0 && v >= 0 && u < (long)frame->width && v < (long)frame->height &&
+                frame->data[(size_t)v * frame->width + (size_t)u] > thr) {
+                n++;
+                mx += (double)u;
+                my += (double)v;
+                sxx += (double)u * (double)u;
+                syy += (double)v * (double)v;
+                sxy += (double)u * (double)v;
+            }
+    if (n < 3)
+        return 0;
+    mx /= n;
+    my /= n;
+    sxx = sxx / n - mx * mx;
+    syy = syy / n - my * my;
+    sxy = sxy / n - mx * my;
+    /* the second moments' principal axes */
+    double tr = sxx + syy, det = sxx * syy - sxy * sxy;
+    double l1 = 0.5 * tr + sqrt(fmax(0.25 * tr * tr - det, 0)), l2 = tr - l1;
+    return l1 > STREAK_MIN_ELONGATION * STREAK_MIN_ELONGATION * fmax(l2, 1.0 / 12.0);
+}
+
 sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const sc_rotation *rot,
                          int start_given, sc_error *err)
 {
@@ -45,8 +106,10 @@ sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const
     for (size_t i = 0; i < n && !st; i++) {
         double x = pts[i].x, y = pts[i].y;
         sc_notes notes = {0};
-        /* a spot the finder took that is no DC spot (no 30 sigma peak) is not checked */
-        if (sc_source_snap(frame, cal, bg, sigma, &x, &y, &notes, &none) == SC_OK)
+        /* a spot the finder took that is no DC spot (no 30 sigma peak), or the streak of a
+         * source that moved, is not checked */
+        if (sc_source_snap(frame, cal, bg, sigma, &x, &y, &notes, &none) == SC_OK &&
+            !spot_is_streak(frame, bg, x, y))
             st = sci_frame_check_source_among(frame, sc_calibration_for(cal, x, y), x, y, rot, start_given, bg,
                                               sigma, cal, pts, n, err);
         sc_notes_free(&notes);
