@@ -12,8 +12,10 @@
 
 /* VT_STILL: the ball held at its start position (a static scene); VT_RETURN: a ball
  * going across and back at constant speed, ending where it started (a time-symmetric
- * scene: no jump between its last and first states) */
-typedef enum { VT_BALL, VT_STROBE, VT_STILL, VT_RETURN } vt_scene_kind;
+ * scene: no jump between its last and first states). VT_SLOW: the ball over the first 35 %
+ * of its path (13.6 px, twice its diameter: its end still clear of its start); VT_BIG: a
+ * ball of radius 5.5 over the first half of the path (19 px) */
+typedef enum { VT_BALL, VT_STROBE, VT_STILL, VT_RETURN, VT_SLOW, VT_BIG } vt_scene_kind;
 
 /* Truth value of frame k (of n) at pixel (x, y) at sub-time u in [0, 1) within the frame. */
 static inline double vt_scene_value(vt_scene_kind kind, size_t w, size_t h, size_t n, size_t k,
@@ -25,13 +27,16 @@ static inline double vt_scene_value(vt_scene_kind kind, size_t w, size_t h, size
         double d = hypot((double)x - (8 + there * ((double)w - 16)), (double)y - 0.5 * (double)h);
         return d < 3.0 ? 1.0 : (d < 4.0 ? 4.0 - d : 0.0);
     }
-    if (kind == VT_BALL || kind == VT_STILL) {
+    double rad = 3.0; /* the ball's solid radius (a 1-px soft edge beyond) */
+    if (kind == VT_SLOW) t *= 0.35;
+    if (kind == VT_BIG) t *= 0.5, rad = 5.0;
+    if (kind == VT_BALL || kind == VT_STILL || kind == VT_SLOW || kind == VT_BIG) {
         /* a ball of radius 3.5 crossing the frame, bouncing off the bottom at t = 0.6 */
         double bx = 8 + t * ((double)w - 16), floor_y = (double)h - 8, top = 8;
         double by = t < 0.6 ? top + (floor_y - top) * (t / 0.6) * (t / 0.6)
                             : floor_y - (floor_y - top) * 0.5 * (1 - ((t - 0.6) / 0.4 - 1) * ((t - 0.6) / 0.4 - 1));
         double d = hypot((double)x - bx, (double)y - by);
-        return d < 3.0 ? 1.0 : (d < 4.0 ? 4.0 - d : 0.0);
+        return d < rad ? 1.0 : (d < rad + 1 ? rad + 1 - d : 0.0);
     }
     /* strobe: a dense bar and checker texture lit only during frames 2 and 5 */
     if (k != 2 && k != 5) return 0;

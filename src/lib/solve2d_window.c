@@ -52,10 +52,9 @@ static double wrap(double a, double period)
  * jump[j] = L1 norm of frame j + 1 - frame j (j = 0..m-2; jump[m-1], across the video's
  * own ends, is left unset). */
 static sc_status period_video(const sc_image *frame, const sc_image *kernel, double cx, double cy,
-                              size_t scale, const sc_start_search_params *sp, const sc_solve2d_params *p,
+                              size_t scale, const sc_start_search_params *sp, size_t m, const sc_solve2d_params *p,
                               double c0, double *light, double *jump, sc_error *err)
 {
-    size_t m = sp->candidates;
     double *ang = malloc(m * sizeof(double));
     if (!ang) return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     for (size_t k = 0; k < m; k++)
@@ -123,10 +122,17 @@ sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, 
                             sp->period_deg);
     if (!(sp->sweep_deg > 0) || !isfinite(sp->sweep_deg))
         return sc_error_set(err, SC_ERR_INVALID, "start search: sweep %.3g deg must be > 0", sp->sweep_deg);
-    size_t m = sp->candidates;
-    if (m < 8 || m > 720 || m % 2 || sp->iterations < 1)
+    size_t m = sp->candidates, iterations = sp->iterations;
+    if (m < 8 || m > 720 || m % 2 || iterations < 1)
         return sc_error_set(err, SC_ERR_INVALID,
                             "start search: need an even 8..720 frames per period and >= 1 iteration");
+    /* A gap under one period frame leaves no dark frame: only the jump tells the cut, and
+     * the jump needs a finer, better converged period video (see SC_START_NEAR_PERIOD_*) */
+    int near_period = sp->period_deg - sp->sweep_deg < sp->period_deg / (double)m;
+    if (near_period) {
+        m = m * SC_START_NEAR_PERIOD_FRAMES > 720 ? 720 : m * SC_START_NEAR_PERIOD_FRAMES;
+        iterations *= SC_START_NEAR_PERIOD_ITERATIONS;
+    }
     size_t bin = sp->bin;
     if (bin == 0) { /* about 128 px on the longer side: the search only needs the coarse light */
         size_t longer = frame0->width > frame0->height ? frame0->width : frame0->height;
@@ -154,15 +160,15 @@ sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, 
     out->bin = bin;
     sc_solve2d_params p = *pin;
     p.solver = SC_SOLVER_ADMM;
-    p.max_iterations = sp->iterations;
+    p.max_iterations = iterations;
     p.relaxation = 1; /* plain ADMM: the confidence threshold was set on its period videos */
     p.tolerance = 0;
     p.max_memory_bytes = 0;
     p.progress = NULL;
     double half = (double)sp->direction * sp->period_deg / 2, t0 = sci_now_seconds();
-    sc_status st = period_video(frame, kernel, cx, cy, scale * bin, sp, &p, 0, light_a, jump_a, err);
+    sc_status st = period_video(frame, kernel, cx, cy, scale * bin, sp, m, &p, 0, light_a, jump_a, err);
     if (!st && pin->progress) pin->progress(pin->progress_data, 1, 2, 0, sci_now_seconds() - t0);
-    if (!st) st = period_video(frame, kernel, cx, cy, scale * bin, sp, &p, half, light_b, jump_b, err);
+    if (!st) st = period_video(frame, kernel, cx, cy, scale * bin, sp, m, &p, half, light_b, jump_b, err);
     if (!st && pin->progress) pin->progress(pin->progress_data, 2, 2, 0, sci_now_seconds() - t0);
     sc_image_free(&binned);
     if (st) {
@@ -204,6 +210,8 @@ sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, 
     double conf = frame_light > 0 && isfinite(second) ? (second - f0) / (2 * frame_light) : 0;
     out->confidence = fmax(0, fmin(1, conf));
     out->uncertainty_deg = basin_half_width(out->objective, m, best, f0, second) * sp->period_deg / (double)m;
+    if (near_period) /* the cut read from a jump the period video smears over a few frames */
+        out->uncertainty_deg = fmax(out->uncertainty_deg, SC_START_JUMP_SMEAR * sp->period_deg);
     free(buf);
     return SC_OK;
 }

@@ -224,10 +224,22 @@ typedef struct sc_start_search {
                                 (cost within SC_START_BASIN_SHARE of the way to the best
                                 cut > P/4 away), plus half a candidate step: a moving scene's
                                 cut is sharp, a static scene's only its sweep's ends bound */
-    size_t candidates, bin;
+    size_t candidates, bin;  /* the frames per period used (sp->candidates, times
+                                SC_START_NEAR_PERIOD_FRAMES near the period) and binning */
     double *angles_deg;      /* candidates start angles, malloc'd */
     double *objective;       /* candidates cut costs (light units), malloc'd */
 } sc_start_search;
+
+/* Near the period (a gap under one candidate step: no dark frame, no light cue) the cut
+ * is read from the jump alone, which the default period video smears into the scene's own
+ * motion (analysis/video.md, "Start angle"): there the search uses
+ * SC_START_NEAR_PERIOD_FRAMES times the candidates (at most 720) and
+ * SC_START_NEAR_PERIOD_ITERATIONS times the iterations (about 4.5 times the cost), and
+ * states an uncertainty of at least SC_START_JUMP_SMEAR of the period (7.5 deg of 90):
+ * the jump's smear, the errors measured there reaching 5 deg. */
+#define SC_START_NEAR_PERIOD_FRAMES 2
+#define SC_START_NEAR_PERIOD_ITERATIONS 3
+#define SC_START_JUMP_SMEAR (1.0 / 12)
 
 /* The share of (second best - best) cost under which a cut counts as explaining the frame
  * about as well as the best (the uncertainty's basin). */
