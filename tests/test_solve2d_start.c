@@ -100,21 +100,32 @@ int main(void)
             CHECK(last_uncertainty > 8.0, "static scene, sweep %g start %g: stated +- %.2f deg, not flagged loose",
                   still_sweeps[i], starts[j], last_uncertainty);
         }
-    /* 88 deg, a gap of half a period frame: found (within 3.2 deg at these 8 starts) but
-     * with confidences 0.024-0.081 (analysis/video.md, "Start angle"), so refused; never a
-     * confident wrong start. */
+    /* 88 deg, a gap of half a period frame: no dark frame, only the jump between the last
+     * state and the first tells the cut. Where the ball's end is clear of its start and it
+     * moves slower than the jump's smear (the slow ball, 13.6 px; the big ball of radius
+     * 5.5, 19 px), found and confident from every start, within the stated bound (measured
+     * 0.21-0.62, off at most 5.0 deg, +- 7.5: analysis/video.md, "Start angle"). The
+     * fast ball (40 px) moves its own diameter within the smear (cut jump 1.48 frame lights
+     * against up to 1.15 for its own motion): it may be refused, but never confidently
+     * placed outside its bound. */
     const double s88[8] = {0, 10, 22, 32, 47, 55, 62, 78};
-    for (int j = 0; j < 8; j++) {
-        found = -1;
-        double conf = search(88, s88[j], VT_BALL, &found, &need, &jump);
-        double err = mod_dist(found, s88[j], 90);
-        if (getenv("VT_VERBOSE"))
-            fprintf(stderr, "sweep 88 start %g: found %.2f (off %.2f) confidence %.3f (needs %.3f)\n", s88[j], found,
-                    err, conf, need);
-        if (conf >= need)
-            CHECK(err <= 4.0, "sweep 88 start %g: found %.2f deg (off by %.2f) with confidence %.3f", s88[j], found,
-                  err, conf);
-    }
+    const vt_scene_kind moving[3] = {VT_SLOW, VT_BIG, VT_BALL};
+    const char *moving_name[3] = {"slow ball", "big ball", "fast ball"};
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 8; j++) {
+            found = -1;
+            double conf = search(88, s88[j], moving[i], &found, &need, &jump);
+            double err = mod_dist(found, s88[j], 90);
+            if (getenv("VT_VERBOSE"))
+                fprintf(stderr, "sweep 88 %s start %g: found %.2f (off %.2f) +- %.2f confidence %.3f (needs %.3f)\n",
+                        moving_name[i], s88[j], found, err, last_uncertainty, conf, need);
+            if (moving[i] != VT_BALL)
+                CHECK(conf >= need, "sweep 88 %s start %g refused (confidence %.3f, found %.2f)", moving_name[i],
+                      s88[j], conf, found);
+            if (conf >= need)
+                CHECK(err <= last_uncertainty, "sweep 88 %s start %g: found %.2f deg (off by %.2f, stated +- %.2f) "
+                      "with confidence %.3f", moving_name[i], s88[j], found, err, last_uncertainty, conf);
+        }
     /* a static scene over 88 deg holds no cue: refused from any start */
     const double sstill[3] = {0, 30, 62};
     for (int j = 0; j < 3; j++) {
