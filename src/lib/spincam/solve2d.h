@@ -234,7 +234,7 @@ typedef struct sc_start_search {
  * is read from the jump alone, which the default period video smears into the scene's own
  * motion (analysis/video.md, "Start angle"): there the search uses
  * SC_START_NEAR_PERIOD_FRAMES times the candidates (at most 720) and
- * SC_START_NEAR_PERIOD_ITERATIONS times the iterations (about 4.5 times the cost), and
+ * SC_START_NEAR_PERIOD_ITERATIONS times the iterations (4.6-6.5 times the cost), and
  * states an uncertainty of at least SC_START_JUMP_SMEAR of the period (7.5 deg of 90):
  * the jump's smear, the errors measured there reaching 5 deg. */
 #define SC_START_NEAR_PERIOD_FRAMES 2
