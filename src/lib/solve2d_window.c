@@ -10,7 +10,9 @@
  * and the jump outside. Temporal TV is not penalised across a video's own first/last
  * boundary, which could bias the jump there, so two period videos are made, offset by
  * P / 2, and each boundary's jump is read from the one where it lies farther from the
- * ends. */
+ * ends. When the gap is under one period frame only the jump is left, and the default
+ * video smears it into the scene's own motion: there the videos get more frames and
+ * iterations (SC_START_NEAR_PERIOD_*, measured in analysis/video.md). */
 #include "internal/solve2d_internal.h"
 
 #include <math.h>
