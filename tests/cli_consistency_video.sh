@@ -70,6 +70,12 @@ JSON
     "$SPINCAM" simulate "$tmp/point.json" -o "$tmp/point.tif" --psf-out "$tmp/point.psf.tif" 2>"$tmp/sim.err" ||
     { cat "$tmp/sim.err" >&2; fail "simulate the moving ball"; }
 recon 0 "$tmp/ball70.tif" --psf "$tmp/point.psf.tif" --exposure 0.9778ms --rpm 15000 --start-angle 70 --iterations 1
+# and without it the search finds the start from the jump (69.5 deg, confidence 0.21)
+expect_status 0 "$SPINCAM" reconstruct "$tmp/ball70.tif" --psf "$tmp/point.psf.tif" --exposure 0.9778ms \
+    --rpm 15000 --frames 16 --iterations 1 -o "$tmp/b70.tif" -q
+start=$(sed -n 's/.*"start_angle_deg":[[:space:]]*\([-0-9.e]*\).*/\1/p' "$tmp/b70.json")
+awk -v s="$start" 'BEGIN { d = s - 70; if (d < 0) d = -d; exit !(d <= 7.5) }' ||
+    fail "ball from 70 deg over 88: start angle $start, want 70 +- 7.5"
 # while the point's own calibration image given as the frame is still refused
 recon 1 "$tmp/point.psf.tif" --psf "$tmp/point.psf.tif" --exposure 0.95ms --rpm 15000
 expect_err "the lobes in the frame are stationary"
