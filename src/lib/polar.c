@@ -47,47 +47,63 @@ size_t sci_polar_resample(const sc_image *img, double cx, double cy, double r0, 
     return count;
 }
 
-/* cos and sin of pi k / 4 for the eight taps k = -3 .. 4 of the Lanczos-4 window (the
- * same expressions the weights used inline; computed once per resample, not per point),
- * k itself and the sign (-1)^k of sin(pi (t - k)). */
+/* The eight taps k = -3 .. 4 of the Lanczos-4 window: k itself, and cos and sin of pi k / 4
+ * times the sign (-1)^k of sin(pi (t - k)) (computed once per resample, not per point). */
 typedef struct lanczos4_taps {
-    double cos_ak[8], sin_ak[8], k[8], sign[8];
+    double k[8], cos_ak[8], sin_ak[8];
 } lanczos4_taps;
 
 static void lanczos4_taps_init(lanczos4_taps *t)
 {
     for (int k = -3; k <= 4; k++) {
-        double ak = M_PI * (double)k / 4.0;
-        t->cos_ak[k + 3] = cos(ak);
-        t->sin_ak[k + 3] = sin(ak);
+        double ak = M_PI * (double)k / 4.0, sign = (k & 1) ? -1.0 : 1.0;
         t->k[k + 3] = (double)k;
-        t->sign[k + 3] = (k & 1) ? -1.0 : 1.0;
+        t->cos_ak[k + 3] = sign * cos(ak);
+        t->sin_ak[k + 3] = sign * sin(ak);
     }
 }
 
+/* A point this close to a pixel (in pixels) takes that pixel's value: the window's other
+ * taps are below it there (they scale with sin(pi t) ~ pi t). */
+#define LANCZOS4_ON_PIXEL 1e-9
+
+/* sin and cos of a in [0, pi/4] by their Taylor series to a^15 and a^16: the first term
+ * left out is below 5e-17 of the value (a^17 / 17! at pi/4), i.e. within an ulp, and no
+ * libm call (sincos and its rounding-mode guard were a fifth of a batch's time). */
+static void sincos_quarter(double a, double *s, double *c)
+{
+    double a2 = a * a;
+    *s = a * (1 + a2 * (-1.0 / 6 + a2 * (1.0 / 120 + a2 * (-1.0 / 5040 + a2 * (1.0 / 362880 +
+            a2 * (-1.0 / 39916800 + a2 * (1.0 / 6227020800.0 + a2 * (-1.0 / 1307674368000.0))))))));
+    *c = 1 + a2 * (-1.0 / 2 + a2 * (1.0 / 24 + a2 * (-1.0 / 720 + a2 * (1.0 / 40320 + a2 * (-1.0 / 3628800 +
+            a2 * (1.0 / 479001600 + a2 * (-1.0 / 87178291200.0 + a2 * (1.0 / 20922789888000.0))))))));
+}
+
 /* Lanczos-4 weights (sinc windowed by a 4-lobe sinc, normalised to unit sum) of the eight
- * pixels floor(x) - 3 .. floor(x) + 4 for a point at fraction t past floor(x). sin(pi (t -
- * k)) alternates in sign with k, so two sines serve all eight taps. The taps are computed
- * without a branch (the compiler can then do two at once) and the tap at x = 0 set to 1
- * afterwards; the sum adds them in tap order: the weights are those of a tap-by-tap loop,
- * bit for bit (a sign flip by -1.0 is exact). */
+ * pixels floor(x) - 3 .. floor(x) + 4 for a point at fraction t in [0, 1) past floor(x):
+ * w_k ~ sin(pi x) sin(pi x / 4) / x^2 with x = t - k. sin(pi x) = (-1)^k sin(pi t) is a
+ * factor common to all eight taps, which the normalisation removes, so only sin(pi x / 4)
+ * is computed, by the angle difference from sin and cos of pi t / 4. On a pixel (t within
+ * LANCZOS4_ON_PIXEL of 0 or 1) the weights are that pixel's alone. */
 static void lanczos4_weights(const lanczos4_taps *taps, double t, double *w)
 {
-    double s1 = sin(M_PI * t), s4 = sin(M_PI * t / 4.0), c4 = cos(M_PI * t / 4.0), v[8], sum = 0;
+    if (t < LANCZOS4_ON_PIXEL || t > 1 - LANCZOS4_ON_PIXEL) {
+        for (int k = 0; k < 8; k++)
+            w[k] = 0;
+        w[t < LANCZOS4_ON_PIXEL ? 3 : 4] = 1;
+        return;
+    }
+    double s4, c4, v[8], sum = 0;
+    sincos_quarter(M_PI_4 * t, &s4, &c4);
     for (int k = 0; k < 8; k++) {
         double x = t - taps->k[k];
-        /* sin(pi x) = (-1)^k sin(pi t); sin(pi x / 4) by the angle difference */
-        double sp = taps->sign[k] * s1;
-        double sq = s4 * taps->cos_ak[k] - c4 * taps->sin_ak[k];
-        v[k] = 4.0 * sp * sq / (M_PI * M_PI * x * x);
-    }
-    for (int k = 0; k < 8; k++) {
-        if (fabs(t - taps->k[k]) < 1e-9)
-            v[k] = 1.0;
-        sum += v[k];
+        v[k] = (s4 * taps->cos_ak[k] - c4 * taps->sin_ak[k]) / (x * x);
     }
     for (int k = 0; k < 8; k++)
-        w[k] = v[k] / sum;
+        sum += v[k];
+    double inv = 1.0 / sum;
+    for (int k = 0; k < 8; k++)
+        w[k] = v[k] * inv;
 }
 
 static int sample_point_lanczos(const lanczos4_taps *taps, const sc_image *img, double x, double y, double *v)
