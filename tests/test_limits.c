@@ -92,6 +92,29 @@ static int recover(const sc_image *frame, const sc_calibration *cal, sc_method m
  * promises); at 1.4 x (below fs/2) the amplitude is off by more than that, or the limit
  * was not the highest such frequency. The limit itself must be a real cut: above 5 % and
  * below fs/2 of this rig, whose lobe blur (1.2 px at 150 px) is several samples wide. */
+/* tv's limit as five halvings of [0, fs/2] find it, the last bracket split by linear
+ * interpolation of the margin 0.1 - |T - 1| (the stated definition, written out here with
+ * the public transfer probe): the library's search must find the same. */
+static double halving_limit(const sc_signal *s)
+{
+    sc_error err;
+    double nyq = 0.5 * s->sample_rate_hz, t;
+    if (sc_signal_transfer(s, nyq, 1.0, &t, &err) || fabs(t - 1) <= 0.1)
+        return nyq;
+    double lo = 0, hi = nyq, mlo = 0.1, mhi = 0.1 - fabs(t - 1);
+    for (int i = 0; i < 5; i++) {
+        double mid = 0.5 * (lo + hi);
+        if (sc_signal_transfer(s, mid, 1.0, &t, &err))
+            return NAN;
+        double mm = 0.1 - fabs(t - 1);
+        if (mm >= 0)
+            lo = mid, mlo = mm;
+        else
+            hi = mid, mhi = mm;
+    }
+    return lo + (hi - lo) * mlo / (mlo - mhi);
+}
+
 static void test_limit_separates(const sc_calibration *cal)
 {
     const sc_method methods[] = {SC_METHOD_DIRECT, SC_METHOD_WIENER, SC_METHOD_TV};
@@ -106,6 +129,10 @@ static void test_limit_separates(const sc_calibration *cal)
         }
         double lim = 0, fs = s.sample_rate_hz;
         CHECK(sc_signal_resolvable(&s, 0.1, &lim, &err) == SC_OK, "limit: %s", err.message);
+        if (methods[mi] == SC_METHOD_TV) {
+            double want = halving_limit(&s);
+            CHECK(lim == want, "tv: limit %.17g Hz, halving finds %.17g Hz", lim, want);
+        }
         sc_signal_free(&s);
         sc_image_free(&frame);
         const char *name = sc_method_name(methods[mi]);

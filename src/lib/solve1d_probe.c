@@ -285,6 +285,80 @@ sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, do
     return sc_signal_transfer_waveform(sig, 1, &f_hz, &depth, &phase, transfer, err);
 }
 
+/* tv's limit is found on the grid of LIMIT_CELLS cells of fs/2 (what BISECTIONS halvings of
+ * [0, fs/2] reach) and interpolated inside its cell. */
+enum { BISECTIONS = 5, LIMIT_CELLS = 1 << BISECTIONS };
+
+/* The frequency of grid boundary g (0..LIMIT_CELLS) as halving [0, nyq] towards it gives
+ * it: the same double a bisection probes there, so that the probe is the same. */
+static double grid_hz(int g, double nyq)
+{
+    int lo = 0, hi = LIMIT_CELLS;
+    double flo = 0, fhi = nyq;
+    while (g != lo && g != hi) {
+        int mid = (lo + hi) / 2;
+        double fmid = 0.5 * (flo + fhi);
+        if (g >= mid)
+            lo = mid, flo = fmid;
+        else
+            hi = mid, fhi = fmid;
+    }
+    return g == lo ? flo : fhi;
+}
+
+/* The margin tolerance - |T - 1| of a full-depth probe at grid boundary g (>= 0 passes). */
+static sc_status grid_margin(const sc_signal *sig, int g, double nyq, double tolerance, double *margin,
+                             sc_error *err)
+{
+    double t;
+    sc_status st = sc_signal_transfer(sig, grid_hz(g, nyq), 1.0, &t, err);
+    *margin = tolerance - fabs(t - 1);
+    return st;
+}
+
+/* One probe at grid boundary g narrows the bracket lo (passes, margin *mlo) .. hi (fails). */
+static sc_status narrow(const sc_signal *sig, int g, double nyq, double tolerance, int *lo, int *hi,
+                        double *mlo, double *mhi, sc_error *err)
+{
+    double m;
+    sc_status st = grid_margin(sig, g, nyq, tolerance, &m, err);
+    if (st)
+        return st;
+    if (m >= 0)
+        *lo = g, *mlo = m;
+    else
+        *hi = g, *mhi = m;
+    return SC_OK;
+}
+
+/* Steps of one cell from the middle before halving what is left: tv's limit lies within
+ * two cells of fs/4 on every rig measured (0.46-0.58 of fs/2: the paper rig's 8 frames
+ * of bench-batch, the three samples), so the walk ends in 2-3 probes, against halving's 5. */
+#define LIMIT_WALK_STEPS 3
+
+/* The cell [lo, lo + 1] of the grid where the margin crosses from >= 0 to < 0, given the
+ * bracket 0 .. LIMIT_CELLS: a probe at the middle (halving's first), then up to
+ * LIMIT_WALK_STEPS one cell at a time towards the crossing, then halving of what is left.
+ * Where the margin falls with frequency (tv's transfer does: measured at every boundary
+ * on the paper rig and white40k_cw) the cell is the one halving finds, with the same probes
+ * at its ends (the same frequencies, grid_hz), so the limit is the same double. */
+static sc_status crossing_cell(const sc_signal *sig, double nyq, double tolerance, int *lo, int *hi,
+                               double *mlo, double *mhi, sc_error *err)
+{
+    int mid = (*lo + *hi) / 2;
+    sc_status st = narrow(sig, mid, nyq, tolerance, lo, hi, mlo, mhi, err);
+    int up = *lo == mid; /* the middle passed: the crossing is above it */
+    for (int step = 0; st == SC_OK && step < LIMIT_WALK_STEPS && *hi - *lo > 1; step++) {
+        int lo0 = *lo, hi0 = *hi;
+        st = narrow(sig, up ? *lo + 1 : *hi - 1, nyq, tolerance, lo, hi, mlo, mhi, err);
+        if (up ? *hi != hi0 : *lo != lo0)
+            break; /* the step crossed: the cell is found */
+    }
+    while (st == SC_OK && *hi - *lo > 1)
+        st = narrow(sig, (*lo + *hi) / 2, nyq, tolerance, lo, hi, mlo, mhi, err);
+    return st;
+}
+
 #define MODELLED_KERNEL_TOLERANCE_SHARE 0.5
 /* The limit: the first frequency from 0 up where the transfer leaves 1 +- tolerance. The
  * linear methods scan every bin; tv bisects on a few probes (its transfer falls with
@@ -292,7 +366,6 @@ sc_status sc_signal_transfer(const sc_signal *sig, double f_hz, double depth, do
 sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *limit_hz,
                                sc_error *err)
 {
-    enum { BISECTIONS = 5 };
     if (!sig || !sig->model)
         return sc_error_set(err, SC_ERR_INVALID, "the signal carries no recovery model to probe");
     struct sc_recovery_model *m = sig->model;
@@ -334,23 +407,14 @@ sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *l
         *limit_hz = nyq;
         return SC_OK;
     }
-    /* margins: tolerance - |T - 1|, >= 0 passes; the last bracket is split by linear
-     * interpolation of the margin */
-    double lo = 0, hi = nyq, mlo = tolerance, mhi = tolerance - fabs(t - 1);
-    for (int i = 0; i < BISECTIONS; i++) {
-        double mid = 0.5 * (lo + hi);
-        if ((st = sc_signal_transfer(sig, mid, 1.0, &t, err)))
-            return st;
-        double mm = tolerance - fabs(t - 1);
-        if (mm >= 0) {
-            lo = mid;
-            mlo = mm;
-        } else {
-            hi = mid;
-            mhi = mm;
-        }
-    }
-    *limit_hz = lo + (hi - lo) * mlo / (mlo - mhi);
+    /* margins: tolerance - |T - 1|, >= 0 passes (0 Hz does by definition); the last cell
+     * is split by linear interpolation of the margin */
+    int lo = 0, hi = LIMIT_CELLS;
+    double mlo = tolerance, mhi = tolerance - fabs(t - 1);
+    if ((st = crossing_cell(sig, nyq, tolerance, &lo, &hi, &mlo, &mhi, err)))
+        return st;
+    double flo = grid_hz(lo, nyq), fhi = grid_hz(hi, nyq);
+    *limit_hz = flo + (fhi - flo) * mlo / (mlo - mhi);
     return SC_OK;
 }
 
