@@ -7,6 +7,7 @@
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
+#include <gsl/gsl_machine.h>
 #include <gsl/gsl_min.h>
 #include <math.h>
 #include <stdlib.h>
@@ -223,6 +224,9 @@ static double fit_rss(double f, void *param)
     return fit_rss_qr(f, w);
 }
 
+/* The relative bracket width GSL's Brent reaches (its steps: sqrt(DBL_EPSILON) |x|). */
+#define BRENT_REACH (4.0 * GSL_SQRT_DBL_EPSILON)
+
 /* Minimises the RSS over [f0 - half, f0 + half]: a 17-point grid finds the basin (the
  * RSS of high orders has side minima about 1/(K T) apart), Brent polishes it. */
 static double fit_minimise(harmonic_fit *w, double f0, double half)
@@ -269,8 +273,11 @@ static double fit_minimise(harmonic_fit *w, double f0, double half)
                 break;
             double a = gsl_min_fminimizer_x_lower(m), b = gsl_min_fminimizer_x_upper(m);
             f = gsl_min_fminimizer_x_minimum(m);
-            /* 1e-7 of a bin: far below any CRB the data can reach. */
-            if (gsl_min_test_interval(a, b, 1e-7 * w->fs / (double)w->n, 0) == GSL_SUCCESS)
+            /* 1e-7 of a bin (far below any CRB the data can reach), or the bracket GSL's
+             * Brent can reach: it steps no closer than sqrt(eps) |f| to a point it has
+             * evaluated, so its bracket stalls at ~2 sqrt(eps) |f| (2.7e-6 bins at 96 kHz)
+             * and the next iterations (to the cap of 60) moved nothing the report prints. */
+            if (gsl_min_test_interval(a, b, 1e-7 * w->fs / (double)w->n, BRENT_REACH) == GSL_SUCCESS)
                 break;
         }
     }
