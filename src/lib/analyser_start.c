@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "internal/analyser_internal.h"
+#include "internal/flicker_internal.h"
 
 typedef struct spread {
     double lo[4], hi[4]; /* fundamental, percent flicker, flicker index, SVM */
@@ -87,7 +88,11 @@ void sci_analyser_start_spread(const sci_start_spread_in *in, sc_flicker_report 
         memset(&sig, 0, sizeof sig);
         if (sci_recover_signal_cached(in->frame, in->cal, in->at.x, in->at.y, &rot, &ro, in->kernels, &sig, &why))
             continue;
-        if (sc_flicker_analyze(in->ctx, &sig, in->method, in->flicker, &alt, &why) == SC_OK) {
+        /* the limit is the recovery's, not the cut's: the report's, not probed again */
+        double limit = report->resolvable_basis && !strcmp(report->resolvable_basis, "probed recovery")
+                           ? report->resolvable_hz
+                           : -1.0;
+        if (sci_flicker_analyze_at_limit(in->ctx, &sig, in->method, in->flicker, limit, &alt, &why) == SC_OK) {
             spread_add(&s, &alt);
             measured++;
             sc_flicker_report_free(&alt);

@@ -9,6 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "internal/flicker_internal.h"
+
 void sc_flicker_options_init(sc_flicker_options *opts)
 {
     memset(opts, 0, sizeof *opts);
@@ -133,7 +135,7 @@ static double noise_amplitude(const sc_spectrum *s)
  * the noise. A signal without a recovery model (made by a caller) keeps that form as its
  * limit. */
 static sc_status resolvable_limit(const sc_signal *sig, const sc_spectrum *spec,
-                                  const sc_flicker_options *opts, sc_flicker_report *r,
+                                  const sc_flicker_options *opts, double given_hz, sc_flicker_report *r,
                                   double *search_hz, sc_error *err)
 {
     r->resolvable_factor = opts->resolvable_factor > 0 ? opts->resolvable_factor
@@ -154,8 +156,8 @@ static sc_status resolvable_limit(const sc_signal *sig, const sc_spectrum *spec,
         return SC_OK;
     }
     r->resolvable_basis = "probed recovery";
-    double lim;
-    if ((st = sc_signal_resolvable(sig, r->resolvable_tolerance, &lim, err)))
+    double lim = given_hz;
+    if (!(given_hz >= 0) && (st = sc_signal_resolvable(sig, r->resolvable_tolerance, &lim, err)))
         return st;
     if (2.0 * spec->white_noise_amplitude > r->resolvable_tolerance * r->mean) {
         lim = 0;
@@ -373,7 +375,8 @@ static sc_status judge_residual(const sc_signal *sig, sc_flicker_report *r, doub
 }
 
 static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
-                               const sc_flicker_options *opts, sc_flicker_report *r, sc_error *err)
+                               const sc_flicker_options *opts, double given_limit_hz, sc_flicker_report *r,
+                               sc_error *err)
 {
     sc_spectrum spec;
     sc_status st = sc_spectrum_compute(ctx, r->value, r->samples, r->sample_rate_hz, r->noise_sigma,
@@ -381,7 +384,7 @@ static sc_status spectral_part(sc_spectrum_context *ctx, const sc_signal *sig,
     if (st != SC_OK)
         return st;
     double search_hz = 0;
-    st = resolvable_limit(sig, &spec, opts, r, &search_hz, err);
+    st = resolvable_limit(sig, &spec, opts, given_limit_hz, r, &search_hz, err);
     if (st == SC_OK)
         st = sc_spectrum_fundamental(r->value, r->samples, r->sample_rate_hz, &spec, search_hz,
                                      &r->fundamental, err);
@@ -639,6 +642,13 @@ static void periodic_metrics(sc_flicker_report *r)
 sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, const char *method,
                              const sc_flicker_options *opts, sc_flicker_report *out, sc_error *err)
 {
+    return sci_flicker_analyze_at_limit(ctx, sig, method, opts, -1.0, out, err);
+}
+
+sc_status sci_flicker_analyze_at_limit(sc_spectrum_context *ctx, const sc_signal *sig, const char *method,
+                                       const sc_flicker_options *opts, double limit_hz,
+                                       sc_flicker_report *out, sc_error *err)
+{
     memset(out, 0, sizeof *out);
     sc_flicker_options defaults;
     if (!opts) {
@@ -673,7 +683,7 @@ sc_status sc_flicker_analyze(sc_spectrum_context *ctx, const sc_signal *sig, con
     if (out->min < 0)
         sc_notes_add(&out->notes, "the recovered signal dips below zero (min %.3g): noise; Lmin is "
                                   "taken as at least 0", out->min);
-    if ((st = spectral_part(ctx, sig, opts, out, err)) != SC_OK)
+    if ((st = spectral_part(ctx, sig, opts, limit_hz, out, err)) != SC_OK)
         goto fail;
     check_unresolved(out);
     /* the error budget before the metrics: the SVM's 2 kHz cut needs it */
