@@ -337,7 +337,8 @@ static sc_status narrow(const sc_signal *sig, int g, double nyq, double toleranc
 #define LIMIT_WALK_STEPS 3
 
 /* The cell [lo, lo + 1] of the grid where the margin crosses from >= 0 to < 0, given the
- * bracket 0 .. LIMIT_CELLS: a probe at the middle (halving's first), then up to
+ * bracket 0 .. LIMIT_CELLS (LIMIT_CELLS taken as failing, not probed: *mhi NAN until a
+ * boundary below fails): a probe at the middle (halving's first), then up to
  * LIMIT_WALK_STEPS one cell at a time towards the crossing, then halving of what is left.
  * Where the margin falls with frequency (tv's transfer does: measured at every boundary
  * on the paper rig and white40k_cw) the cell is the one halving finds, with the same probes
@@ -399,20 +400,26 @@ sc_status sc_signal_resolvable(const sc_signal *sig, double tolerance, double *l
         *limit_hz = nyq;
         return SC_OK;
     }
-    double t;
-    sc_status st = sc_signal_transfer(sig, nyq, 1.0, &t, err);
+    /* margins: tolerance - |T - 1|, >= 0 passes (0 Hz does by definition); the last cell
+     * is split by linear interpolation of the margin. fs/2 is probed last, only when
+     * every boundary below passed: halving probed it first, to return fs/2 when it
+     * passes, but where the margin falls with frequency a boundary below that fails
+     * says it does not (and its tv solve, far off the signal, was the slowest probe). */
+    int lo = 0, hi = LIMIT_CELLS;
+    double mlo = tolerance, mhi = NAN;
+    sc_status st = crossing_cell(sig, nyq, tolerance, &lo, &hi, &mlo, &mhi, err);
     if (st)
         return st;
-    if (fabs(t - 1) <= tolerance) {
-        *limit_hz = nyq;
-        return SC_OK;
+    if (hi == LIMIT_CELLS) {
+        double t;
+        if ((st = sc_signal_transfer(sig, nyq, 1.0, &t, err)))
+            return st;
+        if (fabs(t - 1) <= tolerance) {
+            *limit_hz = nyq;
+            return SC_OK;
+        }
+        mhi = tolerance - fabs(t - 1);
     }
-    /* margins: tolerance - |T - 1|, >= 0 passes (0 Hz does by definition); the last cell
-     * is split by linear interpolation of the margin */
-    int lo = 0, hi = LIMIT_CELLS;
-    double mlo = tolerance, mhi = tolerance - fabs(t - 1);
-    if ((st = crossing_cell(sig, nyq, tolerance, &lo, &hi, &mlo, &mhi, err)))
-        return st;
     double flo = grid_hz(lo, nyq), fhi = grid_hz(hi, nyq);
     *limit_hz = flo + (fhi - flo) * mlo / (mlo - mhi);
     return SC_OK;
