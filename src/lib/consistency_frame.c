@@ -29,9 +29,7 @@ sc_status sc_frame_check(const sc_image *frame, const sc_calibration *cal, const
         return st;
     /* The weights the 1D recovery uses: quantisation noise at least, and a floor relative
      * to the peak for a noise-free frame. */
-    float peak = -INFINITY;
-    for (size_t i = 0; i < frame->width * frame->height; i++)
-        peak = frame->data[i] > peak ? frame->data[i] : peak;
+    float peak = sci_image_max(frame);
     double quant = (!frame->is_float && frame->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
     sigma = fmax(fmax(sigma, quant), 1e-6 * fabs(peak - bg));
     if (!(sigma > 0))

@@ -51,10 +51,7 @@ sc_status sc_source_snap(const sc_image *frame, const sc_calibration *cal, doubl
     if (brightest_near(frame, *x, *y, snap, &px, &py, &v) && v >= thr) {
         double cx, cy, hr;
         sci_spot_centroid(frame, px, py, background, &cx, &cy, &hr);
-        float fmaxv = -INFINITY;
-        for (size_t i = 0; i < frame->width * frame->height; i++)
-            fmaxv = frame->data[i] > fmaxv ? frame->data[i] : fmaxv;
-        sci_source_place(frame, psf, fmaxv, &cx, &cy);
+        sci_source_place(frame, psf, sci_image_max(frame), &cx, &cy);
         double moved = hypot(cx - *x, cy - *y);
         /* within a pixel the given position is as good as the centroid: keep it */
         if (moved > 1.0) {

@@ -133,3 +133,24 @@ sc_status sci_image_background(const sc_image *img, double *level, double *sigma
     free(buf);
     return SC_OK;
 }
+
+float sci_image_max(const sc_image *img)
+{
+    /* A plain comparison, not fmaxf: its NaN rules made it a libm call per pixel. Eight
+     * running maxima side by side (the compiler makes them maxps): one was a chain of
+     * dependent compares over the 3.2 M pixels of a frame. The same maximum either way. */
+    enum { LANES = 8 };
+    float lane[LANES];
+    for (size_t k = 0; k < LANES; k++)
+        lane[k] = -INFINITY;
+    size_t n = img->width * img->height, i = 0;
+    for (; i + LANES <= n; i += LANES)
+        for (size_t k = 0; k < LANES; k++)
+            lane[k] = img->data[i + k] > lane[k] ? img->data[i + k] : lane[k];
+    for (; i < n; i++)
+        lane[0] = img->data[i] > lane[0] ? img->data[i] : lane[0];
+    float m = lane[0];
+    for (size_t k = 1; k < LANES; k++)
+        m = lane[k] > m ? lane[k] : m;
+    return m;
+}

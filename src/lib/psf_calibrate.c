@@ -50,10 +50,7 @@ double sci_image_saturation_level(const sc_image *img, double requested, double 
                                  double sigma, size_t *count)
 {
     size_t n = img->width * img->height;
-    float maxv = -INFINITY;
-    for (size_t i = 0; i < n; i++)
-        if (img->data[i] > maxv)
-            maxv = img->data[i];
+    float maxv = sci_image_max(img);
     double level = requested;
     if (!(level > 0)) {
         /* A plateau of several pixels at exactly the maximum, well above the noise, is

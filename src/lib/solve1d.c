@@ -105,22 +105,7 @@ static sc_status frame_noise(const sc_image *frame, double *bg, double *sigma, s
     if (st)
         return st;
     double quant = (!frame->is_float && frame->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
-    /* A plain comparison, not fmaxf: its NaN rules made it a libm call per pixel (the
-     * reader refuses non-finite pixels). Eight running maxima side by side: one was a
-     * chain of dependent compares over the 3.2 M pixels (the same maximum either way). */
-    enum { LANES = 8 };
-    float lane[LANES];
-    for (size_t k = 0; k < LANES; k++)
-        lane[k] = -INFINITY;
-    size_t npix = frame->width * frame->height, i = 0;
-    for (; i + LANES <= npix; i += LANES)
-        for (size_t k = 0; k < LANES; k++)
-            lane[k] = frame->data[i + k] > lane[k] ? frame->data[i + k] : lane[k];
-    for (; i < npix; i++)
-        lane[0] = frame->data[i] > lane[0] ? frame->data[i] : lane[0];
-    float fmaxv = lane[0];
-    for (size_t k = 1; k < LANES; k++)
-        fmaxv = lane[k] > fmaxv ? lane[k] : fmaxv;
+    float fmaxv = sci_image_max(frame);
     /* A noise-free frame still needs a finite weight: a floor relative to its peak. */
     *sigma = fmax(fmax(*sigma, quant), 1e-6 * fabs(fmaxv - *bg));
     if (!(*sigma > 0))

@@ -209,11 +209,7 @@ static sc_status find_ctx_init(const sc_image *frame, const sc_calibration *cal,
         return st;
     c->frame = frame;
     c->cal = cal;
-    size_t n = frame->width * frame->height;
-    c->maxv = -INFINITY;
-    for (size_t i = 0; i < n; i++)
-        if (frame->data[i] > c->maxv)
-            c->maxv = frame->data[i];
+    c->maxv = sci_image_max(frame);
     c->floor_sigma = fmax(sigma, 1e-6 * fabs(c->maxv - c->bg) + 1e-30);
     /* Arcs of a colour the calibration lacks sit at its radii scaled by the wavelength
      * ratio: visible light spans under a factor 2. */
@@ -425,9 +421,7 @@ sc_status sc_sources_select(const sc_image *frame, const sc_calibration *cal, co
         return sc_error_set(err, SC_ERR_NOMEM, "out of memory");
     size_t found = 0;
     long win = (long)ceil(opts->max_shift_px);
-    float frame_max = -INFINITY;
-    for (size_t i = 0; i < frame->width * frame->height; i++)
-        frame_max = frame->data[i] > frame_max ? frame->data[i] : frame_max;
+    float frame_max = sci_image_max(frame);
     double thr = 30.0 * fmax(sigma, 1.0 / sqrt(12.0));
     for (size_t s = 0; s < cal->count; s++) {
         const sc_psf *p = &cal->psfs[s];

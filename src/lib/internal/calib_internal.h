@@ -7,6 +7,9 @@
 /* The image's background level (its densest level: the black level where the sources
  * cover most of the sensor) and robust (MAD) sigma, from a subsample (image_background.c). */
 sc_status sci_image_background(const sc_image *img, double *level, double *sigma, sc_error *err);
+/* The image's largest pixel (-INFINITY for no pixels; the reader refuses non-finite ones),
+ * by running maxima side by side (image_background.c). */
+float sci_image_max(const sc_image *img);
 /* Saturation level (requested if > 0, else a plateau at the maximum, else 0 = none) and
  * the number of pixels at or above it. */
 double sci_image_saturation_level(const sc_image *img, double requested, double background,
