@@ -81,6 +81,29 @@ static void check_sort(gsl_rng *rng)
     free(a), free(b);
 }
 
+/* sci_image_max against a plain scan: random pixels, the maximum placed in the middle, in
+ * the tail past the last whole group of eight, and in the first pixel. */
+static void check_max(gsl_rng *rng)
+{
+    const size_t widths[] = {1, 7, 13, 64};
+    for (size_t wi = 0; wi < sizeof widths / sizeof *widths; wi++) {
+        sc_image img;
+        sc_error err;
+        if (sc_image_alloc(&img, widths[wi], 3, &err) != SC_OK)
+            continue;
+        size_t n = img.width * img.height;
+        const size_t at[] = {n / 2, n - 1, 0};
+        for (size_t a = 0; a < 3; a++) {
+            for (size_t i = 0; i < n; i++)
+                img.data[i] = (float)(LIGHT_MAX * gsl_rng_uniform(rng) - 100.0);
+            img.data[at[a]] = (float)(2 * LIGHT_MAX);
+            CHECK(sci_image_max(&img) == (float)(2 * LIGHT_MAX), "max of %zu x 3 with the peak at %zu: %g",
+                  img.width, at[a], sci_image_max(&img));
+        }
+        sc_image_free(&img);
+    }
+}
+
 int main(void)
 {
     gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
@@ -94,6 +117,7 @@ int main(void)
     check_level("noise 1 DN, 80 % background", 0.80, BLACK, 1.0, 0, 0.05, rng);
     check_level("noise 2.5 DN, quantised, 95 % background", 0.95, BLACK, 2.5, 1, 0.1, rng);
     check_sort(rng);
+    check_max(rng);
     gsl_rng_free(rng);
     return test_report("test_image_background");
 }
