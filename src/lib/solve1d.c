@@ -105,11 +105,7 @@ static sc_status frame_noise(const sc_image *frame, double *bg, double *sigma, s
     if (st)
         return st;
     double quant = (!frame->is_float && frame->bits_per_sample) ? 1.0 / sqrt(12.0) : 0.0;
-    /* A plain comparison, not fmaxf: its NaN rules made it a libm call per pixel (the
-     * reader refuses non-finite pixels). */
-    float fmaxv = -INFINITY;
-    for (size_t i = 0; i < frame->width * frame->height; i++)
-        fmaxv = frame->data[i] > fmaxv ? frame->data[i] : fmaxv;
+    float fmaxv = sci_image_max(frame);
     /* A noise-free frame still needs a finite weight: a floor relative to its peak. */
     *sigma = fmax(fmax(*sigma, quant), 1e-6 * fabs(fmaxv - *bg));
     if (!(*sigma > 0))
