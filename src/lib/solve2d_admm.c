@@ -55,6 +55,9 @@ typedef struct admm {
     float *qt_start;           /* parts frames (hp x wp): q of the t edge entering each block */
     float *rhs_buf;            /* parts x (4 wr + hp wp) floats: row and t-edge buffers */
     float *solve_buf;          /* per part of the x-update: 3 n FBLOCK floats (Thomas factors, g) */
+    float *rhs_frames;         /* parts frames (frame_floats): the right-hand side of one frame */
+    fftwf_plan r2c_frame;      /* one rhs frame (rhs_frames) -> its spectrum in op->work */
+    fftwf_plan c2r_volume;     /* the spectra in op->work -> x, out of place */
 } admm;
 
 static inline float clampf(float v, float t)
@@ -101,7 +104,9 @@ static void t_edge_q(const admm *a, size_t k, float *q)
 }
 
 /* rhs = rho_w (w - dw') + rho_d (Dx^T qx + Dy^T qy + Dt^T qt) for frames [k0, k1), all
- * duals updated, in one pass over the volume. */
+ * duals updated, in one pass over the volume; each frame's rhs is built in a frame buffer
+ * (in cache) and transformed from there into its spectrum in op->work, so the rhs volume
+ * is never written to memory and read back (analysis/video.md "Speed"). */
 SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
 {
     admm *a = data;
@@ -111,7 +116,9 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
     float mu = (float)(a->p->lambda_l1 / a->rho_w), al = a->alpha;
     float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
     float tt = (float)(a->p->lambda_t / a->rho_t), rt = (float)a->rho_t;
-    float *buf = a->rhs_buf + sci_parallel_part(op->threads, n, k0) * (4 * wr + hp * wp);
+    size_t part = sci_parallel_part(op->threads, n, k0);
+    float *buf = a->rhs_buf + part * (4 * wr + hp * wp);
+    float *rhs = a->rhs_frames + part * op->frame_floats;
     float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
     float *qt = buf + 4 * wr; /* per row: q of the t edge entering the current frame */
     if (k0 == 0) memset(qt, 0, hp * wp * sizeof(float));
@@ -121,7 +128,6 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
     for (size_t k = k0; k < k1; k++) {
         const float *x = a->x + k * op->frame_floats;
         float *dw = a->dw + k * op->frame_floats;
-        float *rhs = op->work + k * op->frame_floats;
         /* y edges: the wrap edge (hp-1 -> 0) lies off the sensor: q = D x */
         for (size_t i = 0; i < wp; i++) qprev[i] = x[i] - x[(hp - 1) * wr + i];
         for (size_t y = 0; y < hp; y++) {
@@ -177,6 +183,7 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
                 qtr[i] = qrow[i];
             }
         }
+        fftwf_execute_dft_r2c(a->r2c_frame, rhs, (fftwf_complex *)(op->work + k * op->frame_floats));
     }
 }
 
@@ -330,9 +337,50 @@ static void data_update(admm *a)
 
 static void admm_free(admm *a, float *mframe)
 {
+    sci_fftw_lock();
+    if (a->r2c_frame) fftwf_destroy_plan(a->r2c_frame);
+    if (a->c2r_volume) fftwf_destroy_plan(a->c2r_volume);
+    sci_fftw_unlock();
+    fftwf_free(a->rhs_frames);
     free(a->x);
     free(a->dw), free(a->dx), free(a->u), free(a->lxy), free(a->qt_start);
     free(a->rhs_buf), free(a->solve_buf), free(mframe);
+}
+
+/* Whether base + k * step has base's SIMD alignment for k < count (FFTW may run a plan
+ * on other arrays only at the alignment it was made for). */
+static int same_alignment(float *base, size_t step, size_t count)
+{
+    for (size_t k = 1; k < count; k++)
+        if (fftwf_alignment_of(base + k * step) != fftwf_alignment_of(base)) return 0;
+    return 1;
+}
+
+/* ADMM's own plans, made once per solve (FFTW_ESTIMATE, as the operator's): one frame's rhs
+ * -> its spectrum (out of place, from the frame buffer), and all spectra -> x (out of
+ * place: the old x is dead once the rhs is built, and FFTW's in-place 2-d transforms copy
+ * through scratch, 3.4 ms for the pair against 2.8 out of place, analysis/video.md
+ * "Speed"). */
+static int make_plans(admm *a)
+{
+    sc_video_op *op = a->op;
+    int n2[2] = {(int)op->hp, (int)op->wp};
+    int rembed[2] = {(int)op->hp, (int)op->wr}, cembed[2] = {(int)op->hp, (int)(op->wp / 2 + 1)};
+    int rdist = (int)op->frame_floats, cdist = (int)op->fc;
+    unsigned flags = FFTW_ESTIMATE;
+    if (!same_alignment(op->work, op->frame_floats, op->n) ||
+        !same_alignment(a->rhs_frames, op->frame_floats, a->parts))
+        flags |= FFTW_UNALIGNED;
+    int threads_ok = sci_lib_fftwf_threads();
+    sci_fftw_lock();
+    a->r2c_frame = fftwf_plan_many_dft_r2c(2, n2, 1, a->rhs_frames, rembed, 1, rdist, (fftwf_complex *)op->work,
+                                           cembed, 1, cdist, flags);
+    if (threads_ok) fftwf_plan_with_nthreads((int)op->threads);
+    a->c2r_volume = fftwf_plan_many_dft_c2r(2, n2, (int)op->n, (fftwf_complex *)op->work, cembed, 1, cdist, a->x,
+                                            rembed, 1, rdist, FFTW_ESTIMATE);
+    if (threads_ok) fftwf_plan_with_nthreads(1);
+    sci_fftw_unlock();
+    return a->r2c_frame && a->c2r_volume;
 }
 
 sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
@@ -340,7 +388,7 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
 {
     size_t n = op->n, s = op->w * op->h, ff = op->frame_floats;
     admm a = {.op = op, .p = p, .image = frame};
-    a.x = sci_alloc_large(n * ff, sizeof(float)); /* swapped with op->work: the same allocator */
+    a.x = sci_alloc_large(n * ff, sizeof(float));
     a.dw = sci_calloc_large(n * ff, sizeof(float));
     a.dx = sci_calloc_large(3 * n * s, sizeof(float));
     a.u = calloc(3 * ff, sizeof(float));
@@ -349,10 +397,16 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     a.parts = sci_parallel_parts(op->threads, n);
     a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
     a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
+    a.rhs_frames = fftwf_malloc(a.parts * ff * sizeof(float));
     float *mframe = malloc(s * sizeof(float));
-    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.solve_buf || !a.qt_start || !a.rhs_buf || !mframe) {
+    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.solve_buf || !a.qt_start || !a.rhs_buf || !a.rhs_frames ||
+        !mframe) {
         admm_free(&a, mframe);
         return sc_error_set(err, SC_ERR_NOMEM, "ADMM: out of memory");
+    }
+    if (!make_plans(&a)) {
+        admm_free(&a, mframe);
+        return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not make a plan");
     }
     memset(a.x, 0, n * ff * sizeof(float));
     a.dy = a.dx + n * s;
@@ -395,17 +449,13 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     size_t it = 0;
     while (st == SC_OK && it < p->max_iterations) {
         it++;
-        rhs_all(&a);
-        fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
+        rhs_all(&a); /* and its spectra, in op->work */
         for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
         fftwf_execute(op->r2c_frame);
         sci_parallel_for(op->threads, op->fc, solve_range, &a);
         fftwf_execute(op->c2r_frame);
         memcpy(a.mx, op->frame, ff * sizeof(float));
-        fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
-        float *tmp = a.x;
-        a.x = op->work;
-        op->work = tmp;
+        fftwf_execute(a.c2r_volume); /* op->work -> x */
         data_update(&a);
         if (it % p->check_every == 0 || it == p->max_iterations) {
             current_w(&a, out->video);
