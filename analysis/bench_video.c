@@ -178,15 +178,15 @@ enum { REPS = 3 };
 static const char *solver_label(int s) { return s == 1 ? "fista" : s == 2 ? "admm (plain)" : "admm"; }
 
 /* The first point of the solver at or past the reference's PSNR minus tol (dB) and at or
- * below its objective: the first point, not an interpolated crossing (an upper bound of
- * the time). */
+ * below its objective: the first measured point (every iteration near the crossings, see
+ * fine_window), not an interpolated crossing. */
 static void report_reach(const char *what, const point *pts, size_t np, int solver, const point *ref, double tol)
 {
     int hit_psnr = 0, hit_obj = 0;
     for (size_t i = 0; i < np; i++) {
         if (pts[i].solver != solver) continue;
         if (!hit_psnr && pts[i].psnr >= ref->psnr - tol) {
-            printf("%s reaches FISTA 2000's PSNR%s at %zu iterations (%.2f dB) in %.3f CPU s: %.1fx sooner.\n",
+            printf("%s reaches FISTA 2000's PSNR%s at %zu iterations (%.3f dB) in %.3f CPU s: %.1fx sooner.\n",
                    what, tol > 0 ? " minus the tolerance" : "", pts[i].iterations, pts[i].psnr, pts[i].cpu,
                    ref->cpu / pts[i].cpu);
             hit_psnr = 1;
@@ -243,6 +243,34 @@ static void print_load(const char *when)
            sysconf(_SC_NPROCESSORS_ONLN));
 }
 
+static int cmp_point(const void *a, const void *b)
+{
+    const point *x = a, *y = b;
+    if (x->solver != y->solver) return x->solver < y->solver ? -1 : 1;
+    return x->iterations < y->iterations ? -1 : x->iterations > y->iterations;
+}
+
+/* Fine points: every iteration strictly inside each coarse bracket (lo, hi] where the
+ * ADMM curve (coarse points ai) first reaches a target, so that a crossing is the first
+ * iteration at or past it, not the next multiple of 10. Appends to it[] and returns the
+ * new count (no duplicates of coarse points). */
+static size_t fine_window(const point *coarse, size_t na, double target, int objective, size_t *it, size_t cnt,
+                          size_t cap)
+{
+    for (size_t i = 0; i < na; i++) {
+        int hit = objective ? coarse[i].objective <= target : coarse[i].psnr >= target;
+        if (!hit) continue;
+        size_t lo = i ? coarse[i - 1].iterations : 0;
+        for (size_t k = lo + 1; k < coarse[i].iterations && cnt < cap; k++) {
+            int dup = 0;
+            for (size_t j = 0; j < cnt; j++) dup |= it[j] == k;
+            if (!dup) it[cnt++] = k;
+        }
+        break;
+    }
+    return cnt;
+}
+
 static int scene(const char *png_psnr, const char *png_motion)
 {
     print_load("before the scene runs");
@@ -253,14 +281,17 @@ static int scene(const char *png_psnr, const char *png_motion)
     size_t ai[] = {10, 20, 30, 40, 60, 70, 80, 90, 100, 110, 120, 130, 140, 150, 200, 300}, fi[] = {100, 300, 1000, 2000}, pi[] = {40, 80, 200};
     size_t na = sizeof ai / sizeof ai[0], nf = sizeof fi / sizeof fi[0], npl = sizeof pi / sizeof pi[0];
     size_t np = na + nf + npl;
-    point pts[32];
-    double cpu[32][REPS], wall[32][REPS];
+    enum { MAXP = 160, FREPS = 2 * REPS };
+    point pts[MAXP];
+    double cpu[MAXP][REPS], wall[MAXP][REPS], fcpu[FREPS], fwall[FREPS];
+    size_t nfista = 0;
     for (int rep = 0; rep < REPS; rep++) {
         size_t longest = na > nf ? na : nf;
         for (size_t i = 0; i < longest; i++) {
             if (i < nf && (rep == 0 || i + 1 == nf)) {
                 point q = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[i], 1, 0);
                 pts[na + i] = q, cpu[na + i][rep] = q.cpu, wall[na + i][rep] = q.seconds;
+                if (i + 1 == nf) fcpu[nfista] = q.cpu, fwall[nfista++] = q.seconds;
             }
             if (i < na) {
                 point q = solve(&frame, &dict, truth, SC_SOLVER_ADMM, ai[i], 1, 0);
@@ -273,13 +304,46 @@ static int scene(const char *png_psnr, const char *png_motion)
             }
         }
     }
-    for (size_t i = 0; i < np; i++) {
+    double sd = noise_spread();
+    /* Fine points around the crossings of FISTA 2000's PSNR (exactly, minus one noise-draw
+     * sd, minus 0.1 dB) and its objective: every iteration, each a solve of its own whose
+     * CPU time is measured (the PSNR is computed after the timed solve), REPS times,
+     * interleaved with FISTA 2000 again (its time is the median of all its runs). The
+     * iterates do not depend on the run (one thread), so the coarse points place the
+     * windows. */
+    const point *fref = &pts[na + nf - 1];
+    size_t fit[MAXP], nfine = 0;
+    nfine = fine_window(pts, na, fref->psnr, 0, fit, nfine, MAXP - np);
+    nfine = fine_window(pts, na, fref->psnr - sd, 0, fit, nfine, MAXP - np);
+    nfine = fine_window(pts, na, fref->psnr - 0.1, 0, fit, nfine, MAXP - np);
+    nfine = fine_window(pts, na, fref->objective, 1, fit, nfine, MAXP - np);
+    for (int rep = 0; rep < REPS; rep++) {
+        for (size_t j = 0; j < nfine; j++) {
+            if (j == nfine / 2) {
+                point q = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[nf - 1], 1, 0);
+                fcpu[nfista] = q.cpu, fwall[nfista++] = q.seconds;
+            }
+            point q = solve(&frame, &dict, truth, SC_SOLVER_ADMM, fit[j], 1, 0);
+            pts[np + j] = q, cpu[np + j][rep] = q.cpu, wall[np + j][rep] = q.seconds;
+        }
+        if (nfine == 0) {
+            point q = solve(&frame, &dict, truth, SC_SOLVER_FISTA, fi[nf - 1], 1, 0);
+            fcpu[nfista] = q.cpu, fwall[nfista++] = q.seconds;
+        }
+    }
+    size_t nall = np + nfine;
+    for (size_t i = 0; i < nall; i++) {
         int once = pts[i].solver == 1 && i + 1 != na + nf;
         if (once) continue;
         qsort(cpu[i], REPS, sizeof(double), cmpd);
         qsort(wall[i], REPS, sizeof(double), cmpd);
         pts[i].cpu = cpu[i][REPS / 2], pts[i].seconds = wall[i][REPS / 2];
     }
+    qsort(fcpu, nfista, sizeof(double), cmpd);
+    qsort(fwall, nfista, sizeof(double), cmpd);
+    /* median of an even count: the mean of the middle two */
+    pts[na + nf - 1].cpu = 0.5 * (fcpu[(nfista - 1) / 2] + fcpu[nfista / 2]);
+    pts[na + nf - 1].seconds = 0.5 * (fwall[(nfista - 1) / 2] + fwall[nfista / 2]);
     float *flat = malloc(W * H * N * sizeof(float));
     for (size_t i = 0; i < W * H; i++) {
         double m = 0;
@@ -292,25 +356,35 @@ static int scene(const char *png_psnr, const char *png_motion)
     printf("| solver | iterations | CPU s (median of %d) | wall s | PSNR (dB) | motion corr. | objective |\n"
            "|---|---:|---:|---:|---:|---:|---:|\n", REPS);
     for (size_t i = 0; i < np; i++) {
-        int once = pts[i].solver == 1 && i + 1 != na + nf;
-        printf("| %s | %zu | %.3f%s | %.3f | %.2f | %.3f | %.6g |\n", solver_label(pts[i].solver), pts[i].iterations,
-               pts[i].cpu, once ? " (1 run)" : "", pts[i].seconds, pts[i].psnr, pts[i].motion, pts[i].objective);
+        int once = pts[i].solver == 1 && i + 1 != na + nf, f2k = i + 1 == na + nf;
+        char cpus[48];
+        if (f2k) snprintf(cpus, sizeof cpus, "%.3f (median of %zu)", pts[i].cpu, nfista);
+        else snprintf(cpus, sizeof cpus, "%.3f%s", pts[i].cpu, once ? " (1 run)" : "");
+        printf("| %s | %zu | %s | %.3f | %.2f | %.3f | %.6g |\n", solver_label(pts[i].solver), pts[i].iterations,
+               cpus, pts[i].seconds, pts[i].psnr, pts[i].motion, pts[i].objective);
     }
     point f2000 = pts[na + nf - 1];
-    printf("\nFISTA 2000 iterations: %.2f dB, motion correlation %.3f, objective %.6g, in %.2f CPU s.\n", f2000.psnr,
-           f2000.motion, f2000.objective, f2000.cpu);
-    report_reach("ADMM (relaxation 1.8)", pts, np, 0, &f2000, 0);
-    report_reach("Plain ADMM", pts, np, 2, &f2000, 0);
-    double sd = noise_spread();
+    qsort(pts + np, nfine, sizeof(point), cmp_point);
+    printf("\nFine points (ADMM, every iteration inside the coarse brackets of the crossings; CPU s the "
+           "median of %d solves of that many iterations):\n\n| iterations | CPU s | PSNR (dB) | objective |\n"
+           "|---:|---:|---:|---:|\n", REPS);
+    for (size_t i = np; i < nall; i++)
+        printf("| %zu | %.3f | %.3f | %.6f |\n", pts[i].iterations, pts[i].cpu, pts[i].psnr, pts[i].objective);
+    qsort(pts, nall, sizeof(point), cmp_point);
+    printf("\nFISTA 2000 iterations: %.3f dB, motion correlation %.3f, objective %.6g, in %.2f CPU s (median of "
+           "%zu runs: %.2f..%.2f).\n", f2000.psnr, f2000.motion, f2000.objective, f2000.cpu, nfista, fcpu[0],
+           fcpu[nfista - 1]);
+    report_reach("ADMM (relaxation 1.8)", pts, nall, 0, &f2000, 0);
+    report_reach("Plain ADMM", pts, nall, 2, &f2000, 0);
     double tols[2] = {sd, 0.1};
     for (int i = 0; i < 2; i++) {
         printf("Tolerance %.3f dB (%.1f standard deviations of the noise draws' PSNR):\n", tols[i], tols[i] / sd);
-        report_reach("ADMM (relaxation 1.8)", pts, np, 0, &f2000, tols[i]);
-        report_reach("Plain ADMM", pts, np, 2, &f2000, tols[i]);
+        report_reach("ADMM (relaxation 1.8)", pts, nall, 0, &f2000, tols[i]);
+        report_reach("Plain ADMM", pts, nall, 2, &f2000, tols[i]);
     }
     print_load("after the scene runs");
-    plot(png_psnr, pts, na + nf, 0);
-    plot(png_motion, pts, na + nf, 1);
+    plot(png_psnr, pts, nall, 0);
+    plot(png_motion, pts, nall, 1);
     free(truth), free(frame.data);
     sc_psfdict_free(&dict);
     return 0;

@@ -84,6 +84,8 @@ size_t sc_solve2d_memory_bytes(size_t width, size_t height, const sc_psfdict *di
     double op = 2 * n * pf * fl + 4 * pf * fl;          /* table + work + frame buffers */
     double extra = solver == SC_SOLVER_FISTA ? 4 * n * s * fl  /* x, x_prev, y, gradient */
                                              : 2 * n * pf * fl + 4 * n * s * fl; /* x, dw; 3 TV splits, w */
+    if (solver == SC_SOLVER_ADMM && sci_admm_transposed((size_t)pf))
+        extra += n * pf * fl + 2 * pf * fl; /* the transposed kernel spectra, two frame buffers */
     double total = op + extra + 2.0 * (double)n * (double)dict->size * (double)dict->size * fl;
     return total > (double)SIZE_MAX ? SIZE_MAX : (size_t)total;
 }

@@ -56,9 +56,45 @@ typedef struct admm {
     float *rhs_buf;            /* parts x (4 wr + hp wp) floats: row and t-edge buffers */
     float *solve_buf;          /* per part of the x-update: 3 n FBLOCK floats (Thomas factors, g) */
     float *rhs_frames;         /* parts frames (frame_floats): the right-hand side of one frame */
-    fftwf_plan r2c_frame;      /* one rhs frame (rhs_frames) -> its spectrum in op->work */
-    fftwf_plan c2r_volume;     /* the spectra in op->work -> x, out of place */
+    /* The x-update's spectra (op->work, the data frame's in rhat) in the standard r2c layout
+     * (frequency fy * (wp / 2 + 1) + fx) or transposed (fx * hp + fy, sci_admm_transposed):
+     * htab holds the kernels' spectra in the same layout (op->table, or htab_own). */
+    int transposed;
+    const float *htab;
+    float *htab_own;
+    float *rhat;               /* the data frame's spectrum (op->frame, or rframe) */
+    float *rframe, *dframe;    /* transposed: the data frame's spectrum and its real frame */
+    fftwf_plan r2c_frame;      /* standard: one rhs frame (rhs_frames) -> its spectrum in op->work */
+    fftwf_plan c2r_volume;     /* standard: the spectra in op->work -> x, out of place */
+    fftwf_plan rows_r2c, cols_fwd, cols_inv, rows_c2r; /* transposed: the 2-d pair as 1-d passes */
 } admm;
+
+/* The spectrum of one real padded frame (rows of wr floats) into out (frame_floats), in
+ * the x-update's layout. */
+static void spec_forward(const admm *a, float *in, float *out)
+{
+    if (!a->transposed) {
+        fftwf_execute_dft_r2c(a->r2c_frame, in, (fftwf_complex *)out);
+        return;
+    }
+    fftwf_execute_dft_r2c(a->rows_r2c, in, (fftwf_complex *)out);
+    fftwf_execute_dft(a->cols_fwd, (fftwf_complex *)out, (fftwf_complex *)out);
+}
+
+/* The inverse (unnormalised), spec destroyed. */
+static void spec_inverse(const admm *a, float *spec, float *out)
+{
+    fftwf_execute_dft(a->cols_inv, (fftwf_complex *)spec, (fftwf_complex *)spec);
+    fftwf_execute_dft_c2r(a->rows_c2r, (fftwf_complex *)spec, out);
+}
+
+/* x-update's inverse for frames [k0, k1) (transposed layout): op->work -> x. */
+static void inverse_range(size_t k0, size_t k1, void *data)
+{
+    admm *a = data;
+    size_t ff = a->op->frame_floats;
+    for (size_t k = k0; k < k1; k++) spec_inverse(a, a->op->work + k * ff, a->x + k * ff);
+}
 
 static inline float clampf(float v, float t)
 {
@@ -183,7 +219,7 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
                 qtr[i] = qrow[i];
             }
         }
-        fftwf_execute_dft_r2c(a->r2c_frame, rhs, (fftwf_complex *)(op->work + k * op->frame_floats));
+        spec_forward(a, rhs, op->work + k * op->frame_floats);
     }
 }
 
@@ -236,7 +272,7 @@ static inline void forward_step(const float *restrict h, const float *restrict r
  * "Speed").
  * Pass 1 forms b' and runs the forward sweeps of y (in op->work) and g (scratch); pass 2
  * the back substitutions with c^H y and c^H g; pass 3 the rank-one correction, scaled 1/P
- * for the c2r. op->frame holds R on entry and c^H x (M x's spectrum, scaled) on return. */
+ * for the c2r. a->rhat holds R on entry and c^H x (M x's spectrum, scaled) on return. */
 SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
 {
     admm *a = data;
@@ -245,7 +281,8 @@ SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
     double Pd = (double)op->wp * (double)op->hp;
     float ruP = (float)(a->rho_u * Pd), ruP2 = (float)(a->rho_u * Pd * Pd), invP = (float)(1.0 / Pd);
     float r = (float)a->rho_t, r2 = r * r;
-    float *rhat = op->frame;
+    float *rhat = a->rhat;
+    const float *table = a->htab;
     float *es = a->solve_buf + sci_parallel_part(op->threads, op->fc, f0) * 3 * n * FBLOCK;
     float *gs = es + n * FBLOCK;
     float av[FBLOCK], sr[FBLOCK], si[FBLOCK], sg[FBLOCK], zero[2 * FBLOCK] = {0};
@@ -256,12 +293,12 @@ SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
         for (size_t k = 0; k < n; k++) {
             float *b = op->work + k * ff + 2 * fb, *g = gs + 2 * k * FBLOCK, *e = es + k * FBLOCK;
             float dk = r * (float)((k > 0) + (k + 1 < n));
-            forward_step(op->table + k * ff + 2 * fb, rh, av, k ? b - ff : zero, k ? g - 2 * FBLOCK : zero,
+            forward_step(table + k * ff + 2 * fb, rh, av, k ? b - ff : zero, k ? g - 2 * FBLOCK : zero,
                          k ? e - FBLOCK : zero, b, g, e, m, dk, r, r2, ruP);
         }
         for (size_t q = 0; q < m; q++) sr[q] = si[q] = sg[q] = 0;
         for (size_t k = n; k-- > 0;) {
-            const float *h = op->table + k * ff + 2 * fb, *e = es + k * FBLOCK;
+            const float *h = table + k * ff + 2 * fb, *e = es + k * FBLOCK;
             float *b = op->work + k * ff + 2 * fb, *g = gs + 2 * k * FBLOCK;
             if (k + 1 < n) {
                 const float *bn = b + ff, *gn = g + 2 * FBLOCK;
@@ -337,11 +374,13 @@ static void data_update(admm *a)
 
 static void admm_free(admm *a, float *mframe)
 {
+    fftwf_plan plans[] = {a->r2c_frame, a->c2r_volume, a->rows_r2c, a->cols_fwd, a->cols_inv, a->rows_c2r};
     sci_fftw_lock();
-    if (a->r2c_frame) fftwf_destroy_plan(a->r2c_frame);
-    if (a->c2r_volume) fftwf_destroy_plan(a->c2r_volume);
+    for (size_t i = 0; i < sizeof plans / sizeof plans[0]; i++)
+        if (plans[i]) fftwf_destroy_plan(plans[i]);
     sci_fftw_unlock();
-    fftwf_free(a->rhs_frames);
+    fftwf_free(a->rhs_frames), fftwf_free(a->rframe), fftwf_free(a->dframe);
+    free(a->htab_own);
     free(a->x);
     free(a->dw), free(a->dx), free(a->u), free(a->lxy), free(a->qt_start);
     free(a->rhs_buf), free(a->solve_buf), free(mframe);
@@ -357,30 +396,71 @@ static int same_alignment(float *base, size_t step, size_t count)
 }
 
 /* ADMM's own plans, made once per solve (FFTW_ESTIMATE, as the operator's): one frame's rhs
- * -> its spectrum (out of place, from the frame buffer), and all spectra -> x (out of
- * place: the old x is dead once the rhs is built, and FFTW's in-place 2-d transforms copy
- * through scratch, 3.4 ms for the pair against 2.8 out of place, analysis/video.md
- * "Speed"). */
+ * -> its spectrum (out of place, from the frame buffer in cache), and all spectra -> x (out
+ * of place: the old x is dead once the rhs is built, and FFTW's in-place 2-d transforms
+ * copy through scratch, 3.4 ms for the pair against 2.8 out of place, analysis/video.md
+ * "Speed"). Transposed: rows r2c with their output scattered to columns, then the columns
+ * in place (contiguous), and back. */
 static int make_plans(admm *a)
 {
     sc_video_op *op = a->op;
+    size_t ff = op->frame_floats, wc = op->wp / 2 + 1;
     int n2[2] = {(int)op->hp, (int)op->wp};
-    int rembed[2] = {(int)op->hp, (int)op->wr}, cembed[2] = {(int)op->hp, (int)(op->wp / 2 + 1)};
-    int rdist = (int)op->frame_floats, cdist = (int)op->fc;
+    int rembed[2] = {(int)op->hp, (int)op->wr}, cembed[2] = {(int)op->hp, (int)wc};
+    int rdist = (int)ff, cdist = (int)op->fc;
     unsigned flags = FFTW_ESTIMATE;
-    if (!same_alignment(op->work, op->frame_floats, op->n) ||
-        !same_alignment(a->rhs_frames, op->frame_floats, a->parts))
+    int aw = fftwf_alignment_of(op->work);
+    if (!same_alignment(op->work, ff, op->n) || !same_alignment(a->x, ff, op->n) ||
+        !same_alignment(a->rhs_frames, ff, a->parts) || fftwf_alignment_of(a->x) != aw ||
+        fftwf_alignment_of(a->rhs_frames) != fftwf_alignment_of(op->work) ||
+        (a->transposed && (fftwf_alignment_of(a->rframe) != aw || fftwf_alignment_of(a->dframe) != aw)))
         flags |= FFTW_UNALIGNED;
     int threads_ok = sci_lib_fftwf_threads();
+    int ok;
     sci_fftw_lock();
-    a->r2c_frame = fftwf_plan_many_dft_r2c(2, n2, 1, a->rhs_frames, rembed, 1, rdist, (fftwf_complex *)op->work,
-                                           cembed, 1, cdist, flags);
-    if (threads_ok) fftwf_plan_with_nthreads((int)op->threads);
-    a->c2r_volume = fftwf_plan_many_dft_c2r(2, n2, (int)op->n, (fftwf_complex *)op->work, cembed, 1, cdist, a->x,
-                                            rembed, 1, rdist, FFTW_ESTIMATE);
-    if (threads_ok) fftwf_plan_with_nthreads(1);
+    if (!a->transposed) {
+        a->r2c_frame = fftwf_plan_many_dft_r2c(2, n2, 1, a->rhs_frames, rembed, 1, rdist,
+                                               (fftwf_complex *)op->work, cembed, 1, cdist, flags);
+        if (threads_ok) fftwf_plan_with_nthreads((int)op->threads);
+        a->c2r_volume = fftwf_plan_many_dft_c2r(2, n2, (int)op->n, (fftwf_complex *)op->work, cembed, 1, cdist,
+                                                a->x, rembed, 1, rdist, flags);
+        if (threads_ok) fftwf_plan_with_nthreads(1);
+        ok = a->r2c_frame && a->c2r_volume;
+    } else {
+        fftwf_iodim row = {(int)op->wp, 1, (int)op->hp}, rows = {(int)op->hp, (int)op->wr, 1};
+        fftwf_iodim col = {(int)op->hp, 1, 1}, cols = {(int)wc, (int)op->hp, (int)op->hp};
+        fftwf_iodim irow = {(int)op->wp, (int)op->hp, 1}, irows = {(int)op->hp, 1, (int)op->wr};
+        fftwf_complex *w = (fftwf_complex *)op->work;
+        a->rows_r2c = fftwf_plan_guru_dft_r2c(1, &row, 1, &rows, a->rhs_frames, w, flags);
+        a->cols_fwd = fftwf_plan_guru_dft(1, &col, 1, &cols, w, w, FFTW_FORWARD, flags);
+        a->cols_inv = fftwf_plan_guru_dft(1, &col, 1, &cols, w, w, FFTW_BACKWARD, flags);
+        a->rows_c2r = fftwf_plan_guru_dft_c2r(1, &irow, 1, &irows, w, a->x, flags);
+        ok = a->rows_r2c && a->cols_fwd && a->cols_inv && a->rows_c2r;
+    }
     sci_fftw_unlock();
-    return a->r2c_frame && a->c2r_volume;
+    return ok;
+}
+
+/* The kernels' spectra in the transposed layout, and every frequency's Lx + Ly in the
+ * layout used. */
+static void layout_tables(admm *a)
+{
+    const sc_video_op *op = a->op;
+    size_t wc = op->wp / 2 + 1, hp = op->hp, ff = op->frame_floats;
+    if (a->transposed)
+        for (size_t k = 0; k < op->n; k++)
+            for (size_t fy = 0; fy < hp; fy++)
+                for (size_t fx = 0; fx < wc; fx++) {
+                    const float *src = op->table + k * ff + 2 * (fy * wc + fx);
+                    float *dst = a->htab_own + k * ff + 2 * (fx * hp + fy);
+                    dst[0] = src[0], dst[1] = src[1];
+                }
+    for (size_t f = 0; f < op->fc; f++) {
+        size_t fx = a->transposed ? f / hp : f % wc, fy = a->transposed ? f % hp : f / wc;
+        double sx = sin(SC_PI * (double)fx / (double)op->wp);
+        double sy = sin(SC_PI * (double)fy / (double)op->hp);
+        a->lxy[f] = 4 * (sx * sx + sy * sy);
+    }
 }
 
 sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
@@ -398,9 +478,17 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
     a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
     a.rhs_frames = fftwf_malloc(a.parts * ff * sizeof(float));
+    a.transposed = sci_admm_transposed(ff);
+    if (a.transposed) {
+        a.htab_own = sci_alloc_large(n * ff, sizeof(float));
+        a.rframe = fftwf_malloc(ff * sizeof(float));
+        a.dframe = fftwf_malloc(ff * sizeof(float));
+    }
+    a.htab = a.transposed ? a.htab_own : op->table;
+    a.rhat = a.transposed ? a.rframe : op->frame;
     float *mframe = malloc(s * sizeof(float));
     if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.solve_buf || !a.qt_start || !a.rhs_buf || !a.rhs_frames ||
-        !mframe) {
+        !mframe || (a.transposed && (!a.htab_own || !a.rframe || !a.dframe))) {
         admm_free(&a, mframe);
         return sc_error_set(err, SC_ERR_NOMEM, "ADMM: out of memory");
     }
@@ -413,12 +501,7 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     a.dt = a.dy + n * s;
     a.eta = a.u + ff;
     a.mx = a.eta + ff;
-    size_t wc = op->wp / 2 + 1;
-    for (size_t f = 0; f < op->fc; f++) {
-        double sx = sin(SC_PI * (double)(f % wc) / (double)op->wp);
-        double sy = sin(SC_PI * (double)(f / wc) / (double)op->hp);
-        a.lxy[f] = 4 * (sx * sx + sy * sy);
-    }
+    layout_tables(&a);
     /* Penalties: rho_u on the data term's curvature (2) and rho_d on the mean per-frame
      * share of M^T M's largest eigenvalue, L / (2N), both times s; the data and the
      * non-negativity splits get twice that. Measured on analysis/video.md's scene
@@ -450,12 +533,21 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     while (st == SC_OK && it < p->max_iterations) {
         it++;
         rhs_all(&a); /* and its spectra, in op->work */
-        for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
-        fftwf_execute(op->r2c_frame);
-        sci_parallel_for(op->threads, op->fc, solve_range, &a);
-        fftwf_execute(op->c2r_frame);
-        memcpy(a.mx, op->frame, ff * sizeof(float));
-        fftwf_execute(a.c2r_volume); /* op->work -> x */
+        if (!a.transposed) {
+            for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
+            fftwf_execute(op->r2c_frame);
+            sci_parallel_for(op->threads, op->fc, solve_range, &a);
+            fftwf_execute(op->c2r_frame);
+            memcpy(a.mx, op->frame, ff * sizeof(float));
+            fftwf_execute(a.c2r_volume); /* op->work -> x */
+        } else {
+            for (size_t i = 0; i < ff; i++) a.dframe[i] = a.u[i] - a.eta[i];
+            spec_forward(&a, a.dframe, a.rframe);
+            sci_parallel_for(op->threads, op->fc, solve_range, &a);
+            spec_inverse(&a, a.rframe, a.dframe);
+            memcpy(a.mx, a.dframe, ff * sizeof(float));
+            sci_parallel_for(op->threads, n, inverse_range, &a); /* op->work -> x */
+        }
         data_update(&a);
         if (it % p->check_every == 0 || it == p->max_iterations) {
             current_w(&a, out->video);

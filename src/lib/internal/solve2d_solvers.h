@@ -10,6 +10,18 @@ sc_status sci_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2
 sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                           sc_solve2d_result *out, double t0, sc_error *err);
 
+/* ADMM keeps its spectra in a transposed layout (per frame, frequency fx * hp + fy: the
+ * columns contiguous, so FFTW's column pass needs no strided copies; the kernels' spectra
+ * copied the same way, one more padded volume) while a padded frame takes at most this
+ * many bytes: 1.9 against 2.8 ms per r2c + c2r of 144 x 192 x 32, 3.9 against 4.6 at
+ * 216 x 320 x 16, equal at 288 x 384, 40 % slower at the paper's 405 x 512, whose frame
+ * no longer stays in cache while its rows are scattered (analysis/video.md "Speed"). */
+#define SCI_ADMM_TRANSPOSED_MAX_FRAME_BYTES ((size_t)384 * 1024)
+static inline int sci_admm_transposed(size_t frame_floats)
+{
+    return frame_floats * sizeof(float) <= SCI_ADMM_TRANSPOSED_MAX_FRAME_BYTES;
+}
+
 /* l1 + TV part of the objective at x (sensor grid). */
 double sci_solve2d_regulariser(const sc_solve2d_params *p, const float *x, size_t w, size_t h, size_t n);
 /* Objective at x; mx (w * h) receives M x. Uses op->work. */
