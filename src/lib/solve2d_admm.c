@@ -466,6 +466,12 @@ static void layout_tables(admm *a)
 sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                           sc_solve2d_result *out, double t0, sc_error *err)
 {
+    return sci_solve2d_admm_layout(op, frame, p, out, t0, sci_admm_transposed(op->frame_floats), err);
+}
+
+sc_status sci_solve2d_admm_layout(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
+                                  sc_solve2d_result *out, double t0, int transposed, sc_error *err)
+{
     size_t n = op->n, s = op->w * op->h, ff = op->frame_floats;
     admm a = {.op = op, .p = p, .image = frame};
     a.x = sci_alloc_large(n * ff, sizeof(float));
@@ -478,7 +484,7 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
     a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
     a.rhs_frames = fftwf_malloc(a.parts * ff * sizeof(float));
-    a.transposed = sci_admm_transposed(ff);
+    a.transposed = transposed;
     if (a.transposed) {
         a.htab_own = sci_alloc_large(n * ff, sizeof(float));
         a.rframe = fftwf_malloc(ff * sizeof(float));

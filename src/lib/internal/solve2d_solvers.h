@@ -9,6 +9,10 @@ sc_status sci_solve2d_fista(sc_video_op *op, const float *frame, const sc_solve2
                            sc_solve2d_result *out, double t0, sc_error *err);
 sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                           sc_solve2d_result *out, double t0, sc_error *err);
+/* ADMM with the spectra's layout given (1: transposed, 0: the standard r2c layout);
+ * sci_solve2d_admm picks it by sci_admm_transposed. Both solve the same systems. */
+sc_status sci_solve2d_admm_layout(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
+                                  sc_solve2d_result *out, double t0, int transposed, sc_error *err);
 
 /* ADMM keeps its spectra in a transposed layout (per frame, frequency fx * hp + fy: the
  * columns contiguous, so FFTW's column pass needs no strided copies; the kernels' spectra
