@@ -27,7 +27,12 @@
  * it, d = v - prox(v) and z = prox(v) (for TV the clip and the soft threshold of v, for
  * w the l1 + non-negativity prox), so storing v instead of (d, z) halves the sensor-grid
  * state the right-hand-side pass streams (it is memory-bound: 6 sensor volumes read and
- * written per iteration instead of 10, analysis/video.md "Speed"). v = 0 is d = z = 0. */
+ * written per iteration instead of 10, analysis/video.md "Speed"). v = 0 is d = z = 0.
+ *
+ * The FFTs per iteration: each frame's rhs, built in a frame buffer, is transformed from
+ * there into op->work (never written as a volume); after the per-frequency solve the
+ * spectra go back into x out of place (the old x is dead by then). Small frames keep the
+ * spectra transposed (sci_admm_transposed), the kernels' spectra copied to match. */
 #include "internal/hot_loops.h" /* first: its #pragma applies to the whole file */
 #include "internal/alloc_large.h"
 #include "internal/solve2d_solvers.h"
@@ -67,6 +72,8 @@ typedef struct admm {
     fftwf_plan r2c_frame;      /* standard: one rhs frame (rhs_frames) -> its spectrum in op->work */
     fftwf_plan c2r_volume;     /* standard: the spectra in op->work -> x, out of place */
     fftwf_plan rows_r2c, cols_fwd, cols_inv, rows_c2r; /* transposed: the 2-d pair as 1-d passes */
+    int x_pending;             /* x still as spectra in op->work: the next rhs pass inverts each
+                                  frame just before it reads it (transposed, one part) */
 } admm;
 
 /* The spectrum of one real padded frame (rows of wr floats) into out (frame_floats), in
@@ -157,6 +164,7 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
     float *rhs = a->rhs_frames + part * op->frame_floats;
     float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
     float *qt = buf + 4 * wr; /* per row: q of the t edge entering the current frame */
+    if (a->x_pending) spec_inverse(a, op->work, a->x); /* one part: k0 = 0 */
     if (k0 == 0) memset(qt, 0, hp * wp * sizeof(float));
     else
         for (size_t i = 1; i < a->parts; i++)
@@ -164,6 +172,10 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
     for (size_t k = k0; k < k1; k++) {
         const float *x = a->x + k * op->frame_floats;
         float *dw = a->dw + k * op->frame_floats;
+        /* x_{k+1} from its spectrum, now, while it is read next (in cache); spectrum k
+         * (inverted before) is overwritten by the rhs' below */
+        if (a->x_pending && k + 1 < n)
+            spec_inverse(a, op->work + (k + 1) * op->frame_floats, a->x + (k + 1) * op->frame_floats);
         /* y edges: the wrap edge (hp-1 -> 0) lies off the sensor: q = D x */
         for (size_t i = 0; i < wp; i++) qprev[i] = x[i] - x[(hp - 1) * wr + i];
         for (size_t y = 0; y < hp; y++) {
@@ -229,6 +241,7 @@ static void rhs_all(admm *a)
     size_t n = a->op->n, plane = a->op->hp * a->op->wp;
     for (size_t i = 1; i < a->parts; i++) t_edge_q(a, n * i / a->parts, a->qt_start + i * plane);
     sci_parallel_for(a->op->threads, n, rhs_range, a);
+    a->x_pending = 0;
 }
 
 /* Frequencies per block of the x-update: a block's N x FBLOCK complex spectra (16 KiB at
@@ -552,7 +565,11 @@ sc_status sci_solve2d_admm_layout(sc_video_op *op, const float *frame, const sc_
             sci_parallel_for(op->threads, op->fc, solve_range, &a);
             spec_inverse(&a, a.rframe, a.dframe);
             memcpy(a.mx, a.dframe, ff * sizeof(float));
-            sci_parallel_for(op->threads, n, inverse_range, &a); /* op->work -> x */
+            /* op->work -> x, now where the objective is evaluated (it reads x), else within
+             * the next rhs pass (one part: the parts' t edges read x before it) */
+            int check = it % p->check_every == 0 || it == p->max_iterations;
+            if (check || a.parts > 1) sci_parallel_for(op->threads, n, inverse_range, &a);
+            else a.x_pending = 1;
         }
         data_update(&a);
         if (it % p->check_every == 0 || it == p->max_iterations) {

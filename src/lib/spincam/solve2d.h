@@ -16,15 +16,16 @@
  *    `monotone` a step that raises the objective is rejected instead (costs one more
  *    forward operator per iteration).
  *  - SC_SOLVER_ADMM (default): splits u = Mx (data), w = x (>= 0, l1, support), and
- *    z = Dx x, Dy x, Dt x. The x-update is exact: a DCT-II along t and an FFT in space
- *    make the normal matrix diagonal plus rank one per (spatial frequency), solved by
- *    Sherman-Morrison in O(N). Over-relaxed (alpha 1.8 by default). The answer returned
- *    is w (feasible: >= 0 exactly).
+ *    z = Dx x, Dy x, Dt x. The x-update is exact: an FFT in space makes the normal
+ *    matrix, per spatial frequency, tridiagonal along t plus rank one, solved by Thomas'
+ *    algorithm and Sherman-Morrison in O(N). Over-relaxed (alpha 1.8 by default). The
+ *    answer returned is w (feasible: >= 0 exactly).
  *
  * Memory (float32, P = padded frame pixels (width + 2r)(height + 2r) rounded up to an
  * FFT-friendly size, S = width * height, N frames; see sc_solve2d_memory_bytes):
  *   FISTA: 8 P N + 16 S N bytes;  ADMM: 16 P N + 32 S N bytes (plus O(P) per-frame buffers),
- *   P counting the padded frame as hp * 2 (wp / 2 + 1) floats (FFTW in-place layout). */
+ *   P counting the padded frame as hp * 2 (wp / 2 + 1) floats (FFTW in-place layout); ADMM
+ *   4 P N more while a padded frame takes at most 384 KiB (its spectra kept transposed). */
 #ifndef SPINCAM_SOLVE2D_H
 #define SPINCAM_SOLVE2D_H
 #include <spincam/export.h>
