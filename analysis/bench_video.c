@@ -1,6 +1,8 @@
 /* Accuracy vs time of the video solvers (analysis/video.md is made from its output).
  *   bench_video scene PSNR.png MOTION.png   PSNR, motion correlation and objective vs CPU
- *                                seconds, ADMM and FISTA side by side
+ *                                seconds, ADMM and FISTA side by side; ADMM at every
+ *                                iteration around the crossings of FISTA 2000's PSNR and
+ *                                objective (each a timed solve of its own)
  *   bench_video threads          1 vs 2 workers (ADMM), with the cores actually obtained
  *   bench_video paper [N]        the paper's 400x300x146 problem, N ADMM iterations (default
  *                                10): time and peak RSS

@@ -1,7 +1,9 @@
 /* ADMM's two layouts of the x-update's spectra (the standard r2c layout, used for large
  * frames, and the transposed one, sci_admm_transposed) solve the same systems: on a unit
- * scene both give the same objective trace and video to float rounding. The unit scenes
- * of the other tests are small and take the transposed layout only. */
+ * scene both give the same objective trace and video to float rounding, and so does the
+ * transposed layout with two worker threads (the rhs pass in two frame blocks, x's inverse
+ * not deferred). The unit scenes of the other tests are small and take the transposed
+ * layout only. */
 #include "internal/solve2d_solvers.h"
 #include "testutil.h"
 #include "video_scenes.h"
@@ -58,6 +60,18 @@ int main(void)
         vmax = fmax(vmax, fabs((double)rs.video[i]));
     }
     CHECK(dmax <= 1e-4 * vmax, "videos differ by %.3g (largest voxel %.3g)", dmax, vmax);
+    sc_video_op *op2;
+    CHECK(sc_video_op_create(w, h, &dict, 2, &op2, &err) == SC_OK, "operator: %s", err.message);
+    sc_solve2d_result r2;
+    solve(op2, &frame, &p, 1, &r2);
+    CHECK(r2.trace_count == rt.trace_count, "trace lengths %zu, %zu (2 threads)", r2.trace_count, rt.trace_count);
+    for (size_t i = 0; i < r2.trace_count && i < rt.trace_count; i++) {
+        double a = rt.trace[i].objective, b = r2.trace[i].objective;
+        CHECK(fabs(a - b) <= 1e-5 * a, "iteration %zu: objective %.9g (1 thread) vs %.9g (2 threads)",
+              rt.trace[i].iteration, a, b);
+    }
+    sc_solve2d_result_free(&r2);
+    sc_video_op_free(op2);
     if (getenv("VT_VERBOSE"))
         fprintf(stderr, "objective %.9g / %.9g, video max diff %.3g of %.3g\n", rs.objective, rt.objective, dmax,
                 vmax);
