@@ -44,6 +44,10 @@
 
 #define SC_PI 3.14159265358979323846
 
+/* Alignment classes: fftwf_alignment_of is a byte offset below FFTW's SIMD alignment (at
+ * most 64 bytes), and frames start at multiples of 8 bytes (frame_floats is even). */
+enum { ALIGN_CLASSES = 8 };
+
 typedef struct admm {
     sc_video_op *op;
     const sc_solve2d_params *p;
@@ -60,7 +64,8 @@ typedef struct admm {
     float *qt_start;           /* parts frames (hp x wp): q of the t edge entering each block */
     float *rhs_buf;            /* parts x (4 wr + hp wp) floats: row and t-edge buffers */
     float *solve_buf;          /* per part of the x-update: 3 n FBLOCK floats (Thomas factors, g) */
-    float *rhs_frames;         /* parts frames (frame_floats): the right-hand side of one frame */
+    float *rhs_frames;         /* parts frames (rhs_stride floats each): the rhs of one frame */
+    size_t rhs_stride;         /* frame_floats rounded up to 64 bytes: every part's buffer aligned alike */
     /* The x-update's spectra (op->work, the data frame's in rhat) in the standard r2c layout
      * (frequency fy * (wp / 2 + 1) + fx) or transposed (fx * hp + fy, sci_admm_transposed):
      * htab holds the kernels' spectra in the same layout (op->table, or htab_own). */
@@ -69,30 +74,43 @@ typedef struct admm {
     float *htab_own;
     float *rhat;               /* the data frame's spectrum (op->frame, or rframe) */
     float *rframe, *dframe;    /* transposed: the data frame's spectrum and its real frame */
-    fftwf_plan r2c_frame;      /* standard: one rhs frame (rhs_frames) -> its spectrum in op->work */
+    /* The per-frame plans, one set per alignment class of the frames in op->work (a frame
+     * is frame_floats floats, so frame k's start need not have frame 0's SIMD alignment,
+     * and FFTW runs a plan on new arrays only at the alignment it was made for; one
+     * FFTW_UNALIGNED plan instead would give up SIMD). Standard: r2c, one rhs frame -> its
+     * spectrum; transposed: the 2-d pair as 1-d passes. */
+    struct frame_plans {
+        fftwf_plan r2c, rows_r2c, cols_fwd, cols_inv, rows_c2r;
+    } fp[ALIGN_CLASSES];
     fftwf_plan c2r_volume;     /* standard: the spectra in op->work -> x, out of place */
-    fftwf_plan rows_r2c, cols_fwd, cols_inv, rows_c2r; /* transposed: the 2-d pair as 1-d passes */
     int x_pending;             /* x still as spectra in op->work: the next rhs pass inverts each
                                   frame just before it reads it (transposed, one part) */
 } admm;
 
 /* The spectrum of one real padded frame (rows of wr floats) into out (frame_floats), in
  * the x-update's layout. */
+static const struct frame_plans *plans_for(const admm *a, float *frame)
+{
+    return &a->fp[(size_t)fftwf_alignment_of(frame) / 8 % ALIGN_CLASSES];
+}
+
 static void spec_forward(const admm *a, float *in, float *out)
 {
+    const struct frame_plans *fp = plans_for(a, out);
     if (!a->transposed) {
-        fftwf_execute_dft_r2c(a->r2c_frame, in, (fftwf_complex *)out);
+        fftwf_execute_dft_r2c(fp->r2c, in, (fftwf_complex *)out);
         return;
     }
-    fftwf_execute_dft_r2c(a->rows_r2c, in, (fftwf_complex *)out);
-    fftwf_execute_dft(a->cols_fwd, (fftwf_complex *)out, (fftwf_complex *)out);
+    fftwf_execute_dft_r2c(fp->rows_r2c, in, (fftwf_complex *)out);
+    fftwf_execute_dft(fp->cols_fwd, (fftwf_complex *)out, (fftwf_complex *)out);
 }
 
 /* The inverse (unnormalised), spec destroyed. */
 static void spec_inverse(const admm *a, float *spec, float *out)
 {
-    fftwf_execute_dft(a->cols_inv, (fftwf_complex *)spec, (fftwf_complex *)spec);
-    fftwf_execute_dft_c2r(a->rows_c2r, (fftwf_complex *)spec, out);
+    const struct frame_plans *fp = plans_for(a, spec);
+    fftwf_execute_dft(fp->cols_inv, (fftwf_complex *)spec, (fftwf_complex *)spec);
+    fftwf_execute_dft_c2r(fp->rows_c2r, (fftwf_complex *)spec, out);
 }
 
 /* x-update's inverse for frames [k0, k1) (transposed layout): op->work -> x. */
@@ -161,7 +179,7 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
     float tt = (float)(a->p->lambda_t / a->rho_t), rt = (float)a->rho_t;
     size_t part = sci_parallel_part(op->threads, n, k0);
     float *buf = a->rhs_buf + part * (4 * wr + hp * wp);
-    float *rhs = a->rhs_frames + part * op->frame_floats;
+    float *rhs = a->rhs_frames + part * a->rhs_stride;
     float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
     float *qt = buf + 4 * wr; /* per row: q of the t edge entering the current frame */
     if (a->x_pending) spec_inverse(a, op->work, a->x); /* one part: k0 = 0 */
@@ -387,10 +405,13 @@ static void data_update(admm *a)
 
 static void admm_free(admm *a, float *mframe)
 {
-    fftwf_plan plans[] = {a->r2c_frame, a->c2r_volume, a->rows_r2c, a->cols_fwd, a->cols_inv, a->rows_c2r};
     sci_fftw_lock();
-    for (size_t i = 0; i < sizeof plans / sizeof plans[0]; i++)
-        if (plans[i]) fftwf_destroy_plan(plans[i]);
+    if (a->c2r_volume) fftwf_destroy_plan(a->c2r_volume);
+    for (size_t c = 0; c < ALIGN_CLASSES; c++) {
+        fftwf_plan pl[] = {a->fp[c].r2c, a->fp[c].rows_r2c, a->fp[c].cols_fwd, a->fp[c].cols_inv, a->fp[c].rows_c2r};
+        for (size_t i = 0; i < sizeof pl / sizeof pl[0]; i++)
+            if (pl[i]) fftwf_destroy_plan(pl[i]);
+    }
     sci_fftw_unlock();
     fftwf_free(a->rhs_frames), fftwf_free(a->rframe), fftwf_free(a->dframe);
     free(a->htab_own);
@@ -399,21 +420,13 @@ static void admm_free(admm *a, float *mframe)
     free(a->rhs_buf), free(a->solve_buf), free(mframe);
 }
 
-/* Whether base + k * step has base's SIMD alignment for k < count (FFTW may run a plan
- * on other arrays only at the alignment it was made for). */
-static int same_alignment(float *base, size_t step, size_t count)
-{
-    for (size_t k = 1; k < count; k++)
-        if (fftwf_alignment_of(base + k * step) != fftwf_alignment_of(base)) return 0;
-    return 1;
-}
-
 /* ADMM's own plans, made once per solve (FFTW_ESTIMATE, as the operator's): one frame's rhs
  * -> its spectrum (out of place, from the frame buffer in cache), and all spectra -> x (out
  * of place: the old x is dead once the rhs is built, and FFTW's in-place 2-d transforms
  * copy through scratch, 3.4 ms for the pair against 2.8 out of place, analysis/video.md
  * "Speed"). Transposed: rows r2c with their output scattered to columns, then the columns
- * in place (contiguous), and back. */
+ * in place (contiguous), and back. The per-frame plans once per alignment class present
+ * (the rhs buffers and the data frame's buffers are all of class 0, as op->work and x). */
 static int make_plans(admm *a)
 {
     sc_video_op *op = a->op;
@@ -423,32 +436,37 @@ static int make_plans(admm *a)
     int rdist = (int)ff, cdist = (int)op->fc;
     unsigned flags = FFTW_ESTIMATE;
     int aw = fftwf_alignment_of(op->work);
-    if (!same_alignment(op->work, ff, op->n) || !same_alignment(a->x, ff, op->n) ||
-        !same_alignment(a->rhs_frames, ff, a->parts) || fftwf_alignment_of(a->x) != aw ||
-        fftwf_alignment_of(a->rhs_frames) != fftwf_alignment_of(op->work) ||
+    if (aw != 0 || fftwf_alignment_of(a->x) != aw || fftwf_alignment_of(a->rhs_frames) != aw ||
         (a->transposed && (fftwf_alignment_of(a->rframe) != aw || fftwf_alignment_of(a->dframe) != aw)))
-        flags |= FFTW_UNALIGNED;
+        flags |= FFTW_UNALIGNED; /* not expected: all come from aligned allocators */
     int threads_ok = sci_lib_fftwf_threads();
-    int ok;
+    int ok = 1;
     sci_fftw_lock();
-    if (!a->transposed) {
-        a->r2c_frame = fftwf_plan_many_dft_r2c(2, n2, 1, a->rhs_frames, rembed, 1, rdist,
-                                               (fftwf_complex *)op->work, cembed, 1, cdist, flags);
+    for (size_t k = 0; k < op->n && ok; k++) {
+        float *wk = op->work + k * ff, *xk = a->x + k * ff;
+        struct frame_plans *fp = &a->fp[(size_t)fftwf_alignment_of(wk) / 8 % ALIGN_CLASSES];
+        if (fp->r2c || fp->rows_r2c) continue; /* this class has its plans */
+        fftwf_complex *w = (fftwf_complex *)wk;
+        if (!a->transposed) {
+            fp->r2c = fftwf_plan_many_dft_r2c(2, n2, 1, a->rhs_frames, rembed, 1, rdist, w, cembed, 1, cdist, flags);
+            ok = fp->r2c != NULL;
+        } else {
+            fftwf_iodim row = {(int)op->wp, 1, (int)op->hp}, rows = {(int)op->hp, (int)op->wr, 1};
+            fftwf_iodim col = {(int)op->hp, 1, 1}, cols = {(int)wc, (int)op->hp, (int)op->hp};
+            fftwf_iodim irow = {(int)op->wp, (int)op->hp, 1}, irows = {(int)op->hp, 1, (int)op->wr};
+            fp->rows_r2c = fftwf_plan_guru_dft_r2c(1, &row, 1, &rows, a->rhs_frames, w, flags);
+            fp->cols_fwd = fftwf_plan_guru_dft(1, &col, 1, &cols, w, w, FFTW_FORWARD, flags);
+            fp->cols_inv = fftwf_plan_guru_dft(1, &col, 1, &cols, w, w, FFTW_BACKWARD, flags);
+            fp->rows_c2r = fftwf_plan_guru_dft_c2r(1, &irow, 1, &irows, w, xk, flags);
+            ok = fp->rows_r2c && fp->cols_fwd && fp->cols_inv && fp->rows_c2r;
+        }
+    }
+    if (ok && !a->transposed) {
         if (threads_ok) fftwf_plan_with_nthreads((int)op->threads);
         a->c2r_volume = fftwf_plan_many_dft_c2r(2, n2, (int)op->n, (fftwf_complex *)op->work, cembed, 1, cdist,
                                                 a->x, rembed, 1, rdist, flags);
         if (threads_ok) fftwf_plan_with_nthreads(1);
-        ok = a->r2c_frame && a->c2r_volume;
-    } else {
-        fftwf_iodim row = {(int)op->wp, 1, (int)op->hp}, rows = {(int)op->hp, (int)op->wr, 1};
-        fftwf_iodim col = {(int)op->hp, 1, 1}, cols = {(int)wc, (int)op->hp, (int)op->hp};
-        fftwf_iodim irow = {(int)op->wp, (int)op->hp, 1}, irows = {(int)op->hp, 1, (int)op->wr};
-        fftwf_complex *w = (fftwf_complex *)op->work;
-        a->rows_r2c = fftwf_plan_guru_dft_r2c(1, &row, 1, &rows, a->rhs_frames, w, flags);
-        a->cols_fwd = fftwf_plan_guru_dft(1, &col, 1, &cols, w, w, FFTW_FORWARD, flags);
-        a->cols_inv = fftwf_plan_guru_dft(1, &col, 1, &cols, w, w, FFTW_BACKWARD, flags);
-        a->rows_c2r = fftwf_plan_guru_dft_c2r(1, &irow, 1, &irows, w, a->x, flags);
-        ok = a->rows_r2c && a->cols_fwd && a->cols_inv && a->rows_c2r;
+        ok = a->c2r_volume != NULL;
     }
     sci_fftw_unlock();
     return ok;
@@ -496,7 +514,8 @@ sc_status sci_solve2d_admm_layout(sc_video_op *op, const float *frame, const sc_
     a.parts = sci_parallel_parts(op->threads, n);
     a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
     a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
-    a.rhs_frames = fftwf_malloc(a.parts * ff * sizeof(float));
+    a.rhs_stride = (ff + 15) / 16 * 16;
+    a.rhs_frames = fftwf_malloc(a.parts * a.rhs_stride * sizeof(float));
     a.transposed = transposed;
     if (a.transposed) {
         a.htab_own = sci_alloc_large(n * ff, sizeof(float));
