@@ -27,7 +27,12 @@
  * it, d = v - prox(v) and z = prox(v) (for TV the clip and the soft threshold of v, for
  * w the l1 + non-negativity prox), so storing v instead of (d, z) halves the sensor-grid
  * state the right-hand-side pass streams (it is memory-bound: 6 sensor volumes read and
- * written per iteration instead of 10, analysis/video.md "Speed"). v = 0 is d = z = 0. */
+ * written per iteration instead of 10, analysis/video.md "Speed"). v = 0 is d = z = 0.
+ *
+ * The FFTs per iteration: each frame's rhs, built in a frame buffer, is transformed from
+ * there into op->work (never written as a volume); after the per-frequency solve the
+ * spectra go back into x out of place (the old x is dead by then). Small frames keep the
+ * spectra transposed (sci_admm_transposed), the kernels' spectra copied to match. */
 #include "internal/hot_loops.h" /* first: its #pragma applies to the whole file */
 #include "internal/alloc_large.h"
 #include "internal/solve2d_solvers.h"
@@ -38,6 +43,10 @@
 #include <string.h>
 
 #define SC_PI 3.14159265358979323846
+
+/* Alignment classes: fftwf_alignment_of is a byte offset below FFTW's SIMD alignment (at
+ * most 64 bytes), and frames start at multiples of 8 bytes (frame_floats is even). */
+enum { ALIGN_CLASSES = 8 };
 
 typedef struct admm {
     sc_video_op *op;
@@ -55,7 +64,62 @@ typedef struct admm {
     float *qt_start;           /* parts frames (hp x wp): q of the t edge entering each block */
     float *rhs_buf;            /* parts x (4 wr + hp wp) floats: row and t-edge buffers */
     float *solve_buf;          /* per part of the x-update: 3 n FBLOCK floats (Thomas factors, g) */
+    float *rhs_frames;         /* parts frames (rhs_stride floats each): the rhs of one frame */
+    size_t rhs_stride;         /* frame_floats rounded up to 64 bytes: every part's buffer aligned alike */
+    /* The x-update's spectra (op->work, the data frame's in rhat) in the standard r2c layout
+     * (frequency fy * (wp / 2 + 1) + fx) or transposed (fx * hp + fy, sci_admm_transposed):
+     * htab holds the kernels' spectra in the same layout (op->table, or htab_own). */
+    int transposed;
+    const float *htab;
+    float *htab_own;
+    float *rhat;               /* the data frame's spectrum (op->frame, or rframe) */
+    float *rframe, *dframe;    /* transposed: the data frame's spectrum and its real frame */
+    /* The per-frame plans, one set per alignment class of the frames in op->work (a frame
+     * is frame_floats floats, so frame k's start need not have frame 0's SIMD alignment,
+     * and FFTW runs a plan on new arrays only at the alignment it was made for; one
+     * FFTW_UNALIGNED plan instead would give up SIMD). Standard: r2c, one rhs frame -> its
+     * spectrum; transposed: the 2-d pair as 1-d passes. */
+    struct frame_plans {
+        fftwf_plan r2c, rows_r2c, cols_fwd, cols_inv, rows_c2r;
+    } fp[ALIGN_CLASSES];
+    fftwf_plan c2r_volume;     /* standard: the spectra in op->work -> x, out of place */
+    int x_pending;             /* x still as spectra in op->work: the next rhs pass inverts each
+                                  frame just before it reads it (transposed, one part) */
 } admm;
+
+/* The spectrum of one real padded frame (rows of wr floats) into out (frame_floats), in
+ * the x-update's layout. */
+static const struct frame_plans *plans_for(const admm *a, float *frame)
+{
+    return &a->fp[(size_t)fftwf_alignment_of(frame) / 8 % ALIGN_CLASSES];
+}
+
+static void spec_forward(const admm *a, float *in, float *out)
+{
+    const struct frame_plans *fp = plans_for(a, out);
+    if (!a->transposed) {
+        fftwf_execute_dft_r2c(fp->r2c, in, (fftwf_complex *)out);
+        return;
+    }
+    fftwf_execute_dft_r2c(fp->rows_r2c, in, (fftwf_complex *)out);
+    fftwf_execute_dft(fp->cols_fwd, (fftwf_complex *)out, (fftwf_complex *)out);
+}
+
+/* The inverse (unnormalised), spec destroyed. */
+static void spec_inverse(const admm *a, float *spec, float *out)
+{
+    const struct frame_plans *fp = plans_for(a, spec);
+    fftwf_execute_dft(fp->cols_inv, (fftwf_complex *)spec, (fftwf_complex *)spec);
+    fftwf_execute_dft_c2r(fp->rows_c2r, (fftwf_complex *)spec, out);
+}
+
+/* x-update's inverse for frames [k0, k1) (transposed layout): op->work -> x. */
+static void inverse_range(size_t k0, size_t k1, void *data)
+{
+    admm *a = data;
+    size_t ff = a->op->frame_floats;
+    for (size_t k = k0; k < k1; k++) spec_inverse(a, a->op->work + k * ff, a->x + k * ff);
+}
 
 static inline float clampf(float v, float t)
 {
@@ -101,7 +165,9 @@ static void t_edge_q(const admm *a, size_t k, float *q)
 }
 
 /* rhs = rho_w (w - dw') + rho_d (Dx^T qx + Dy^T qy + Dt^T qt) for frames [k0, k1), all
- * duals updated, in one pass over the volume. */
+ * duals updated, in one pass over the volume; each frame's rhs is built in a frame buffer
+ * (in cache) and transformed from there into its spectrum in op->work, so the rhs volume
+ * is never written to memory and read back (analysis/video.md "Speed"). */
 SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
 {
     admm *a = data;
@@ -111,9 +177,12 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
     float mu = (float)(a->p->lambda_l1 / a->rho_w), al = a->alpha;
     float tx = (float)(a->p->lambda_x / a->rho_d), ty = (float)(a->p->lambda_y / a->rho_d);
     float tt = (float)(a->p->lambda_t / a->rho_t), rt = (float)a->rho_t;
-    float *buf = a->rhs_buf + sci_parallel_part(op->threads, n, k0) * (4 * wr + hp * wp);
+    size_t part = sci_parallel_part(op->threads, n, k0);
+    float *buf = a->rhs_buf + part * (4 * wr + hp * wp);
+    float *rhs = a->rhs_frames + part * a->rhs_stride;
     float *qprev = buf, *qrow = buf + wr, *qx = buf + 2 * wr, *diff = buf + 3 * wr;
     float *qt = buf + 4 * wr; /* per row: q of the t edge entering the current frame */
+    if (a->x_pending) spec_inverse(a, op->work, a->x); /* one part: k0 = 0 */
     if (k0 == 0) memset(qt, 0, hp * wp * sizeof(float));
     else
         for (size_t i = 1; i < a->parts; i++)
@@ -121,7 +190,10 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
     for (size_t k = k0; k < k1; k++) {
         const float *x = a->x + k * op->frame_floats;
         float *dw = a->dw + k * op->frame_floats;
-        float *rhs = op->work + k * op->frame_floats;
+        /* x_{k+1} from its spectrum, now, while it is read next (in cache); spectrum k
+         * (inverted before) is overwritten by the rhs' below */
+        if (a->x_pending && k + 1 < n)
+            spec_inverse(a, op->work + (k + 1) * op->frame_floats, a->x + (k + 1) * op->frame_floats);
         /* y edges: the wrap edge (hp-1 -> 0) lies off the sensor: q = D x */
         for (size_t i = 0; i < wp; i++) qprev[i] = x[i] - x[(hp - 1) * wr + i];
         for (size_t y = 0; y < hp; y++) {
@@ -177,6 +249,7 @@ SCI_HOT_CLONES static void rhs_range(size_t k0, size_t k1, void *data)
                 qtr[i] = qrow[i];
             }
         }
+        spec_forward(a, rhs, op->work + k * op->frame_floats);
     }
 }
 
@@ -186,6 +259,7 @@ static void rhs_all(admm *a)
     size_t n = a->op->n, plane = a->op->hp * a->op->wp;
     for (size_t i = 1; i < a->parts; i++) t_edge_q(a, n * i / a->parts, a->qt_start + i * plane);
     sci_parallel_for(a->op->threads, n, rhs_range, a);
+    a->x_pending = 0;
 }
 
 /* Frequencies per block of the x-update: a block's N x FBLOCK complex spectra (16 KiB at
@@ -229,7 +303,7 @@ static inline void forward_step(const float *restrict h, const float *restrict r
  * "Speed").
  * Pass 1 forms b' and runs the forward sweeps of y (in op->work) and g (scratch); pass 2
  * the back substitutions with c^H y and c^H g; pass 3 the rank-one correction, scaled 1/P
- * for the c2r. op->frame holds R on entry and c^H x (M x's spectrum, scaled) on return. */
+ * for the c2r. a->rhat holds R on entry and c^H x (M x's spectrum, scaled) on return. */
 SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
 {
     admm *a = data;
@@ -238,7 +312,8 @@ SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
     double Pd = (double)op->wp * (double)op->hp;
     float ruP = (float)(a->rho_u * Pd), ruP2 = (float)(a->rho_u * Pd * Pd), invP = (float)(1.0 / Pd);
     float r = (float)a->rho_t, r2 = r * r;
-    float *rhat = op->frame;
+    float *rhat = a->rhat;
+    const float *table = a->htab;
     float *es = a->solve_buf + sci_parallel_part(op->threads, op->fc, f0) * 3 * n * FBLOCK;
     float *gs = es + n * FBLOCK;
     float av[FBLOCK], sr[FBLOCK], si[FBLOCK], sg[FBLOCK], zero[2 * FBLOCK] = {0};
@@ -249,12 +324,12 @@ SCI_HOT_CLONES static void solve_range(size_t f0, size_t f1, void *data)
         for (size_t k = 0; k < n; k++) {
             float *b = op->work + k * ff + 2 * fb, *g = gs + 2 * k * FBLOCK, *e = es + k * FBLOCK;
             float dk = r * (float)((k > 0) + (k + 1 < n));
-            forward_step(op->table + k * ff + 2 * fb, rh, av, k ? b - ff : zero, k ? g - 2 * FBLOCK : zero,
+            forward_step(table + k * ff + 2 * fb, rh, av, k ? b - ff : zero, k ? g - 2 * FBLOCK : zero,
                          k ? e - FBLOCK : zero, b, g, e, m, dk, r, r2, ruP);
         }
         for (size_t q = 0; q < m; q++) sr[q] = si[q] = sg[q] = 0;
         for (size_t k = n; k-- > 0;) {
-            const float *h = op->table + k * ff + 2 * fb, *e = es + k * FBLOCK;
+            const float *h = table + k * ff + 2 * fb, *e = es + k * FBLOCK;
             float *b = op->work + k * ff + 2 * fb, *g = gs + 2 * k * FBLOCK;
             if (k + 1 < n) {
                 const float *bn = b + ff, *gn = g + 2 * FBLOCK;
@@ -330,17 +405,107 @@ static void data_update(admm *a)
 
 static void admm_free(admm *a, float *mframe)
 {
+    sci_fftw_lock();
+    if (a->c2r_volume) fftwf_destroy_plan(a->c2r_volume);
+    for (size_t c = 0; c < ALIGN_CLASSES; c++) {
+        fftwf_plan pl[] = {a->fp[c].r2c, a->fp[c].rows_r2c, a->fp[c].cols_fwd, a->fp[c].cols_inv, a->fp[c].rows_c2r};
+        for (size_t i = 0; i < sizeof pl / sizeof pl[0]; i++)
+            if (pl[i]) fftwf_destroy_plan(pl[i]);
+    }
+    sci_fftw_unlock();
+    fftwf_free(a->rhs_frames), fftwf_free(a->rframe), fftwf_free(a->dframe);
+    free(a->htab_own);
     free(a->x);
     free(a->dw), free(a->dx), free(a->u), free(a->lxy), free(a->qt_start);
     free(a->rhs_buf), free(a->solve_buf), free(mframe);
 }
 
+/* ADMM's own plans, made once per solve (FFTW_ESTIMATE, as the operator's): one frame's rhs
+ * -> its spectrum (out of place, from the frame buffer in cache), and all spectra -> x (out
+ * of place: the old x is dead once the rhs is built, and FFTW's in-place 2-d transforms
+ * copy through scratch, 3.4 ms for the pair against 2.8 out of place, analysis/video.md
+ * "Speed"). Transposed: rows r2c with their output scattered to columns, then the columns
+ * in place (contiguous), and back. The per-frame plans once per alignment class present
+ * (the rhs buffers and the data frame's buffers are all of class 0, as op->work and x). */
+static int make_plans(admm *a)
+{
+    sc_video_op *op = a->op;
+    size_t ff = op->frame_floats, wc = op->wp / 2 + 1;
+    int n2[2] = {(int)op->hp, (int)op->wp};
+    int rembed[2] = {(int)op->hp, (int)op->wr}, cembed[2] = {(int)op->hp, (int)wc};
+    int rdist = (int)ff, cdist = (int)op->fc;
+    unsigned flags = FFTW_ESTIMATE;
+    int aw = fftwf_alignment_of(op->work);
+    if (aw != 0 || fftwf_alignment_of(a->x) != aw || fftwf_alignment_of(a->rhs_frames) != aw ||
+        (a->transposed && (fftwf_alignment_of(a->rframe) != aw || fftwf_alignment_of(a->dframe) != aw)))
+        flags |= FFTW_UNALIGNED; /* not expected: all come from aligned allocators */
+    int threads_ok = sci_lib_fftwf_threads();
+    int ok = 1;
+    sci_fftw_lock();
+    for (size_t k = 0; k < op->n && ok; k++) {
+        float *wk = op->work + k * ff, *xk = a->x + k * ff;
+        struct frame_plans *fp = &a->fp[(size_t)fftwf_alignment_of(wk) / 8 % ALIGN_CLASSES];
+        if (fp->r2c || fp->rows_r2c) continue; /* this class has its plans */
+        fftwf_complex *w = (fftwf_complex *)wk;
+        if (!a->transposed) {
+            fp->r2c = fftwf_plan_many_dft_r2c(2, n2, 1, a->rhs_frames, rembed, 1, rdist, w, cembed, 1, cdist, flags);
+            ok = fp->r2c != NULL;
+        } else {
+            fftwf_iodim row = {(int)op->wp, 1, (int)op->hp}, rows = {(int)op->hp, (int)op->wr, 1};
+            fftwf_iodim col = {(int)op->hp, 1, 1}, cols = {(int)wc, (int)op->hp, (int)op->hp};
+            fftwf_iodim irow = {(int)op->wp, (int)op->hp, 1}, irows = {(int)op->hp, 1, (int)op->wr};
+            fp->rows_r2c = fftwf_plan_guru_dft_r2c(1, &row, 1, &rows, a->rhs_frames, w, flags);
+            fp->cols_fwd = fftwf_plan_guru_dft(1, &col, 1, &cols, w, w, FFTW_FORWARD, flags);
+            fp->cols_inv = fftwf_plan_guru_dft(1, &col, 1, &cols, w, w, FFTW_BACKWARD, flags);
+            fp->rows_c2r = fftwf_plan_guru_dft_c2r(1, &irow, 1, &irows, w, xk, flags);
+            ok = fp->rows_r2c && fp->cols_fwd && fp->cols_inv && fp->rows_c2r;
+        }
+    }
+    if (ok && !a->transposed) {
+        if (threads_ok) fftwf_plan_with_nthreads((int)op->threads);
+        a->c2r_volume = fftwf_plan_many_dft_c2r(2, n2, (int)op->n, (fftwf_complex *)op->work, cembed, 1, cdist,
+                                                a->x, rembed, 1, rdist, flags);
+        if (threads_ok) fftwf_plan_with_nthreads(1);
+        ok = a->c2r_volume != NULL;
+    }
+    sci_fftw_unlock();
+    return ok;
+}
+
+/* The kernels' spectra in the transposed layout, and every frequency's Lx + Ly in the
+ * layout used. */
+static void layout_tables(admm *a)
+{
+    const sc_video_op *op = a->op;
+    size_t wc = op->wp / 2 + 1, hp = op->hp, ff = op->frame_floats;
+    if (a->transposed)
+        for (size_t k = 0; k < op->n; k++)
+            for (size_t fy = 0; fy < hp; fy++)
+                for (size_t fx = 0; fx < wc; fx++) {
+                    const float *src = op->table + k * ff + 2 * (fy * wc + fx);
+                    float *dst = a->htab_own + k * ff + 2 * (fx * hp + fy);
+                    dst[0] = src[0], dst[1] = src[1];
+                }
+    for (size_t f = 0; f < op->fc; f++) {
+        size_t fx = a->transposed ? f / hp : f % wc, fy = a->transposed ? f % hp : f / wc;
+        double sx = sin(SC_PI * (double)fx / (double)op->wp);
+        double sy = sin(SC_PI * (double)fy / (double)op->hp);
+        a->lxy[f] = 4 * (sx * sx + sy * sy);
+    }
+}
+
 sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
                           sc_solve2d_result *out, double t0, sc_error *err)
 {
+    return sci_solve2d_admm_layout(op, frame, p, out, t0, sci_admm_transposed(op->frame_floats), err);
+}
+
+sc_status sci_solve2d_admm_layout(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
+                                  sc_solve2d_result *out, double t0, int transposed, sc_error *err)
+{
     size_t n = op->n, s = op->w * op->h, ff = op->frame_floats;
     admm a = {.op = op, .p = p, .image = frame};
-    a.x = sci_alloc_large(n * ff, sizeof(float)); /* swapped with op->work: the same allocator */
+    a.x = sci_alloc_large(n * ff, sizeof(float));
     a.dw = sci_calloc_large(n * ff, sizeof(float));
     a.dx = sci_calloc_large(3 * n * s, sizeof(float));
     a.u = calloc(3 * ff, sizeof(float));
@@ -349,22 +514,32 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     a.parts = sci_parallel_parts(op->threads, n);
     a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
     a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
+    a.rhs_stride = (ff + 15) / 16 * 16;
+    a.rhs_frames = fftwf_malloc(a.parts * a.rhs_stride * sizeof(float));
+    a.transposed = transposed;
+    if (a.transposed) {
+        a.htab_own = sci_alloc_large(n * ff, sizeof(float));
+        a.rframe = fftwf_malloc(ff * sizeof(float));
+        a.dframe = fftwf_malloc(ff * sizeof(float));
+    }
+    a.htab = a.transposed ? a.htab_own : op->table;
+    a.rhat = a.transposed ? a.rframe : op->frame;
     float *mframe = malloc(s * sizeof(float));
-    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.solve_buf || !a.qt_start || !a.rhs_buf || !mframe) {
+    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.solve_buf || !a.qt_start || !a.rhs_buf || !a.rhs_frames ||
+        !mframe || (a.transposed && (!a.htab_own || !a.rframe || !a.dframe))) {
         admm_free(&a, mframe);
         return sc_error_set(err, SC_ERR_NOMEM, "ADMM: out of memory");
+    }
+    if (!make_plans(&a)) {
+        admm_free(&a, mframe);
+        return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not make a plan");
     }
     memset(a.x, 0, n * ff * sizeof(float));
     a.dy = a.dx + n * s;
     a.dt = a.dy + n * s;
     a.eta = a.u + ff;
     a.mx = a.eta + ff;
-    size_t wc = op->wp / 2 + 1;
-    for (size_t f = 0; f < op->fc; f++) {
-        double sx = sin(SC_PI * (double)(f % wc) / (double)op->wp);
-        double sy = sin(SC_PI * (double)(f / wc) / (double)op->hp);
-        a.lxy[f] = 4 * (sx * sx + sy * sy);
-    }
+    layout_tables(&a);
     /* Penalties: rho_u on the data term's curvature (2) and rho_d on the mean per-frame
      * share of M^T M's largest eigenvalue, L / (2N), both times s; the data and the
      * non-negativity splits get twice that. Measured on analysis/video.md's scene
@@ -395,17 +570,26 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     size_t it = 0;
     while (st == SC_OK && it < p->max_iterations) {
         it++;
-        rhs_all(&a);
-        fftwf_execute_dft_r2c(op->r2c_many, op->work, (fftwf_complex *)op->work);
-        for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
-        fftwf_execute(op->r2c_frame);
-        sci_parallel_for(op->threads, op->fc, solve_range, &a);
-        fftwf_execute(op->c2r_frame);
-        memcpy(a.mx, op->frame, ff * sizeof(float));
-        fftwf_execute_dft_c2r(op->c2r_many, (fftwf_complex *)op->work, op->work);
-        float *tmp = a.x;
-        a.x = op->work;
-        op->work = tmp;
+        rhs_all(&a); /* and its spectra, in op->work */
+        if (!a.transposed) {
+            for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
+            fftwf_execute(op->r2c_frame);
+            sci_parallel_for(op->threads, op->fc, solve_range, &a);
+            fftwf_execute(op->c2r_frame);
+            memcpy(a.mx, op->frame, ff * sizeof(float));
+            fftwf_execute(a.c2r_volume); /* op->work -> x */
+        } else {
+            for (size_t i = 0; i < ff; i++) a.dframe[i] = a.u[i] - a.eta[i];
+            spec_forward(&a, a.dframe, a.rframe);
+            sci_parallel_for(op->threads, op->fc, solve_range, &a);
+            spec_inverse(&a, a.rframe, a.dframe);
+            memcpy(a.mx, a.dframe, ff * sizeof(float));
+            /* op->work -> x, now where the objective is evaluated (it reads x), else within
+             * the next rhs pass (one part: the parts' t edges read x before it) */
+            int check = it % p->check_every == 0 || it == p->max_iterations;
+            if (check || a.parts > 1) sci_parallel_for(op->threads, n, inverse_range, &a);
+            else a.x_pending = 1;
+        }
         data_update(&a);
         if (it % p->check_every == 0 || it == p->max_iterations) {
             current_w(&a, out->video);
