@@ -500,46 +500,50 @@ sc_status sci_solve2d_admm(sc_video_op *op, const float *frame, const sc_solve2d
     return sci_solve2d_admm_layout(op, frame, p, out, t0, sci_admm_transposed(op->frame_floats), err);
 }
 
-sc_status sci_solve2d_admm_layout(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
-                                  sc_solve2d_result *out, double t0, int transposed, sc_error *err)
+/* The iteration's working blocks and plans; on failure they are freed. */
+static sc_status admm_alloc(admm *a, float **mframe_out, sc_error *err)
 {
+    sc_video_op *op = a->op;
     size_t n = op->n, s = op->w * op->h, ff = op->frame_floats;
-    admm a = {.op = op, .p = p, .image = frame};
-    a.x = sci_alloc_large(n * ff, sizeof(float));
-    a.dw = sci_calloc_large(n * ff, sizeof(float));
-    a.dx = sci_calloc_large(3 * n * s, sizeof(float));
-    a.u = calloc(3 * ff, sizeof(float));
-    a.lxy = malloc(op->fc * sizeof(double));
-    a.solve_buf = malloc(sci_parallel_parts(op->threads, op->fc) * 3 * n * FBLOCK * sizeof(float));
-    a.parts = sci_parallel_parts(op->threads, n);
-    a.qt_start = malloc(a.parts * op->hp * op->wp * sizeof(float));
-    a.rhs_buf = malloc(a.parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
-    a.rhs_stride = (ff + 15) / 16 * 16;
-    a.rhs_frames = fftwf_malloc(a.parts * a.rhs_stride * sizeof(float));
-    a.transposed = transposed;
-    if (a.transposed) {
-        a.htab_own = sci_alloc_large(n * ff, sizeof(float));
-        a.rframe = fftwf_malloc(ff * sizeof(float));
-        a.dframe = fftwf_malloc(ff * sizeof(float));
+    a->x = sci_alloc_large(n * ff, sizeof(float));
+    a->dw = sci_calloc_large(n * ff, sizeof(float));
+    a->dx = sci_calloc_large(3 * n * s, sizeof(float));
+    a->u = calloc(3 * ff, sizeof(float));
+    a->lxy = malloc(op->fc * sizeof(double));
+    a->solve_buf = malloc(sci_parallel_parts(op->threads, op->fc) * 3 * n * FBLOCK * sizeof(float));
+    a->parts = sci_parallel_parts(op->threads, n);
+    a->qt_start = malloc(a->parts * op->hp * op->wp * sizeof(float));
+    a->rhs_buf = malloc(a->parts * (4 * op->wr + op->hp * op->wp) * sizeof(float));
+    a->rhs_stride = (ff + 15) / 16 * 16;
+    a->rhs_frames = fftwf_malloc(a->parts * a->rhs_stride * sizeof(float));
+    if (a->transposed) {
+        a->htab_own = sci_alloc_large(n * ff, sizeof(float));
+        a->rframe = fftwf_malloc(ff * sizeof(float));
+        a->dframe = fftwf_malloc(ff * sizeof(float));
     }
-    a.htab = a.transposed ? a.htab_own : op->table;
-    a.rhat = a.transposed ? a.rframe : op->frame;
+    a->htab = a->transposed ? a->htab_own : op->table;
+    a->rhat = a->transposed ? a->rframe : op->frame;
     float *mframe = malloc(s * sizeof(float));
-    if (!a.x || !a.dw || !a.dx || !a.u || !a.lxy || !a.solve_buf || !a.qt_start || !a.rhs_buf || !a.rhs_frames ||
-        !mframe || (a.transposed && (!a.htab_own || !a.rframe || !a.dframe))) {
-        admm_free(&a, mframe);
+    if (!a->x || !a->dw || !a->dx || !a->u || !a->lxy || !a->solve_buf || !a->qt_start || !a->rhs_buf || !a->rhs_frames ||
+        !mframe || (a->transposed && (!a->htab_own || !a->rframe || !a->dframe))) {
+        admm_free(a, mframe);
+        *mframe_out = NULL;
         return sc_error_set(err, SC_ERR_NOMEM, "ADMM: out of memory");
     }
-    if (!make_plans(&a)) {
-        admm_free(&a, mframe);
+    if (!make_plans(a)) {
+        admm_free(a, mframe);
+        *mframe_out = NULL;
         return sc_error_set(err, SC_ERR_NUMERIC, "ADMM: FFTW could not make a plan");
     }
-    memset(a.x, 0, n * ff * sizeof(float));
-    a.dy = a.dx + n * s;
-    a.dt = a.dy + n * s;
-    a.eta = a.u + ff;
-    a.mx = a.eta + ff;
-    layout_tables(&a);
+    *mframe_out = mframe;
+    return SC_OK;
+}
+
+/* The penalties of the splits, scaled to the operator. */
+static void set_penalties(admm *a, const sc_solve2d_params *p, sc_solve2d_result *out)
+{
+    const sc_video_op *op = a->op;
+    size_t n = op->n;
     /* Penalties: rho_u on the data term's curvature (2) and rho_d on the mean per-frame
      * share of M^T M's largest eigenvalue, L / (2N), both times s; the data and the
      * non-negativity splits get twice that. Measured on analysis/video.md's scene
@@ -552,17 +556,61 @@ sc_status sci_solve2d_admm_layout(sc_video_op *op, const float *frame, const sc_
      * 32.068 / 0.599327, 32.157 / 0.594586, 32.175 / 0.593573 with rho_d (a quarter: 32.137,
      * 32.183, 32.187 dB but objective 0.594764 at 120, above; x 2: 32.11 dB at 120). */
     double scale = p->rho > 0 ? p->rho : 0.02; /* tuned with the scale-free default weights (tests/test_solve2d: 0.01..0.05 within 0.5 %) */
-    a.rho_d = scale * op->lipschitz / (2.0 * (double)n);
-    a.rho_u = 2.0 * 2.0 * scale;
-    a.rho_w = 2.0 * a.rho_d;
-    a.rho_t = RHO_T_SHARE * a.rho_d;
-    out->rho = a.rho_d;
-    a.alpha = (float)(p->relaxation > 0 ? p->relaxation : SC_SOLVE2D_RELAXATION);
+    a->rho_d = scale * op->lipschitz / (2.0 * (double)n);
+    a->rho_u = 2.0 * 2.0 * scale;
+    a->rho_w = 2.0 * a->rho_d;
+    a->rho_t = RHO_T_SHARE * a->rho_d;
+    out->rho = a->rho_d;
+    a->alpha = (float)(p->relaxation > 0 ? p->relaxation : SC_SOLVE2D_RELAXATION);
+}
+
+/* The x-update: FFT in space, per frequency the solve along t, back. */
+static void x_update(admm *a, size_t it)
+{
+    sc_video_op *op = a->op;
+    const sc_solve2d_params *p = a->p;
+    size_t n = op->n, ff = op->frame_floats;
+    if (!a->transposed) {
+        for (size_t i = 0; i < ff; i++) op->frame[i] = a->u[i] - a->eta[i];
+        fftwf_execute(op->r2c_frame);
+        sci_parallel_for(op->threads, op->fc, solve_range, a);
+        fftwf_execute(op->c2r_frame);
+        memcpy(a->mx, op->frame, ff * sizeof(float));
+        fftwf_execute(a->c2r_volume); /* op->work -> x */
+    } else {
+        for (size_t i = 0; i < ff; i++) a->dframe[i] = a->u[i] - a->eta[i];
+        spec_forward(a, a->dframe, a->rframe);
+        sci_parallel_for(op->threads, op->fc, solve_range, a);
+        spec_inverse(a, a->rframe, a->dframe);
+        memcpy(a->mx, a->dframe, ff * sizeof(float));
+        /* op->work -> x, now where the objective is evaluated (it reads x), else within
+         * the next rhs pass (one part: the parts' t edges read x before it) */
+        int check = it % p->check_every == 0 || it == p->max_iterations;
+        if (check || a->parts > 1) sci_parallel_for(op->threads, n, inverse_range, a);
+        else a->x_pending = 1;
+    }
+}
+
+sc_status sci_solve2d_admm_layout(sc_video_op *op, const float *frame, const sc_solve2d_params *p,
+                                  sc_solve2d_result *out, double t0, int transposed, sc_error *err)
+{
+    size_t n = op->n, s = op->w * op->h, ff = op->frame_floats;
+    admm a = {.op = op, .p = p, .image = frame, .transposed = transposed};
+    float *mframe;
+    sc_status st = admm_alloc(&a, &mframe, err);
+    if (st)
+        return st;
+    memset(a.x, 0, n * ff * sizeof(float));
+    a.dy = a.dx + n * s;
+    a.dt = a.dy + n * s;
+    a.eta = a.u + ff;
+    a.mx = a.eta + ff;
+    layout_tables(&a);
+    set_penalties(&a, p, out);
     for (size_t y = 0; y < op->h; y++)
         for (size_t i = 0; i < op->w; i++) a.u[y * op->wr + i] = frame[y * op->w + i];
 
     double prev_obj = INFINITY, data = 0, obj;
-    sc_status st = SC_OK;
     current_w(&a, out->video);
     obj = sci_solve2d_eval(op, frame, out->video, p, mframe, &data);
     st = sci_solve2d_trace_push(out, 0, obj, data, t0, err);
@@ -571,25 +619,7 @@ sc_status sci_solve2d_admm_layout(sc_video_op *op, const float *frame, const sc_
     while (st == SC_OK && it < p->max_iterations) {
         it++;
         rhs_all(&a); /* and its spectra, in op->work */
-        if (!a.transposed) {
-            for (size_t i = 0; i < ff; i++) op->frame[i] = a.u[i] - a.eta[i];
-            fftwf_execute(op->r2c_frame);
-            sci_parallel_for(op->threads, op->fc, solve_range, &a);
-            fftwf_execute(op->c2r_frame);
-            memcpy(a.mx, op->frame, ff * sizeof(float));
-            fftwf_execute(a.c2r_volume); /* op->work -> x */
-        } else {
-            for (size_t i = 0; i < ff; i++) a.dframe[i] = a.u[i] - a.eta[i];
-            spec_forward(&a, a.dframe, a.rframe);
-            sci_parallel_for(op->threads, op->fc, solve_range, &a);
-            spec_inverse(&a, a.rframe, a.dframe);
-            memcpy(a.mx, a.dframe, ff * sizeof(float));
-            /* op->work -> x, now where the objective is evaluated (it reads x), else within
-             * the next rhs pass (one part: the parts' t edges read x before it) */
-            int check = it % p->check_every == 0 || it == p->max_iterations;
-            if (check || a.parts > 1) sci_parallel_for(op->threads, n, inverse_range, &a);
-            else a.x_pending = 1;
-        }
+        x_update(&a, it);
         data_update(&a);
         if (it % p->check_every == 0 || it == p->max_iterations) {
             current_w(&a, out->video);

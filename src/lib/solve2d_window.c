@@ -114,20 +114,73 @@ static double basin_half_width(const double *cost, size_t m, size_t best, double
     return (double)(lo > hi ? lo : hi) + 0.5;
 }
 
-sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, double cx, double cy,
-                                size_t scale, const sc_start_search_params *sp, const sc_solve2d_params *pin,
-                                sc_start_search *out, sc_error *err)
+/* The search's parameters in range: period, sweep, candidates and iterations. */
+static sc_status check_search_params(const sc_start_search_params *sp, sc_error *err)
 {
-    memset(out, 0, sizeof *out);
     if (!(sp->period_deg > 0) || !(sp->period_deg <= 360))
         return sc_error_set(err, SC_ERR_INVALID, "start search: PSF period %.3g deg must be in (0, 360]",
                             sp->period_deg);
     if (!(sp->sweep_deg > 0) || !isfinite(sp->sweep_deg))
         return sc_error_set(err, SC_ERR_INVALID, "start search: sweep %.3g deg must be > 0", sp->sweep_deg);
-    size_t m = sp->candidates, iterations = sp->iterations;
-    if (m < 8 || m > 720 || m % 2 || iterations < 1)
+    size_t m = sp->candidates;
+    if (m < 8 || m > 720 || m % 2 || sp->iterations < 1)
         return sc_error_set(err, SC_ERR_INVALID,
                             "start search: need an even 8..720 frames per period and >= 1 iteration");
+    return SC_OK;
+}
+
+/* The cut's cost at each of the m boundaries from the two period videos (B offset by
+ * m / 2 frames), the best cut refined by a parabola, its confidence and uncertainty. */
+static void score_cuts(const sc_start_search_params *sp, size_t m, int near_period, const double *light_a,
+                       const double *jump_a, const double *light_b, const double *jump_b, double *light,
+                       double *jump, sc_start_search *out)
+{
+    /* in A's numbering (B's frame j is A's frame j + m/2): light averaged, each jump read
+     * from the video where it lies at least m/4 frames from the ends */
+    double total = 0;
+    for (size_t j = 0; j < m; j++) {
+        light[j] = 0.5 * (light_a[j] + light_b[(j + m / 2) % m]);
+        total += light[j];
+        size_t from_end = j + 1 < m - 1 - j ? j + 1 : m - 1 - j;
+        jump[j] = 4 * from_end >= m ? jump_a[j] : jump_b[(j + m / 2) % m];
+    }
+    double win = fmin(sp->sweep_deg / sp->period_deg, 1.0) * (double)m;
+    size_t best = 0;
+    for (size_t b = 0; b < m; b++) {
+        out->objective[b] = cut_cost(light, jump, m, total, win, b);
+        out->angles_deg[b] = wrap((double)sp->direction * sp->period_deg * (double)b / (double)m, sp->period_deg);
+        if (out->objective[b] < out->objective[best]) best = b;
+    }
+    double fm = out->objective[(best + m - 1) % m], f0 = out->objective[best], fp = out->objective[(best + 1) % m];
+    double den = fm - 2 * f0 + fp, delta = den > 0 ? 0.5 * (fm - fp) / den : 0;
+    delta = fmax(-0.5, fmin(0.5, delta));
+    out->start_angle_deg =
+        wrap((double)sp->direction * sp->period_deg * ((double)best + delta) / (double)m, sp->period_deg);
+    /* the best start more than P/4 away, against twice the light of one frame (the jump
+     * of a scene whose last and first states do not overlap) */
+    double second = INFINITY;
+    for (size_t j = 0; j < m; j++) {
+        size_t d = j > best ? j - best : best - j;
+        if (m - d < d) d = m - d;
+        if (4 * d > m) second = fmin(second, out->objective[j]);
+    }
+    double frame_light = win > 0 ? total / win : 0;
+    double conf = frame_light > 0 && isfinite(second) ? (second - f0) / (2 * frame_light) : 0;
+    out->confidence = fmax(0, fmin(1, conf));
+    out->uncertainty_deg = basin_half_width(out->objective, m, best, f0, second) * sp->period_deg / (double)m;
+    if (near_period) /* the cut read from a jump the period video smears over a few frames */
+        out->uncertainty_deg = fmax(out->uncertainty_deg, SC_START_JUMP_SMEAR * sp->period_deg);
+}
+
+sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, double cx, double cy,
+                                size_t scale, const sc_start_search_params *sp, const sc_solve2d_params *pin,
+                                sc_start_search *out, sc_error *err)
+{
+    memset(out, 0, sizeof *out);
+    sc_status vst = check_search_params(sp, err);
+    if (vst)
+        return vst;
+    size_t m = sp->candidates, iterations = sp->iterations;
     /* A gap under one period frame leaves no dark frame: only the jump tells the cut, and
      * the jump needs a finer, better converged period video (see SC_START_NEAR_PERIOD_*) */
     int near_period = sp->period_deg - sp->sweep_deg < sp->period_deg / (double)m;
@@ -179,41 +232,7 @@ sc_status sc_solve2d_find_start(const sc_image *frame0, const sc_image *kernel, 
         sc_start_search_free(out);
         return st;
     }
-    /* in A's numbering (B's frame j is A's frame j + m/2): light averaged, each jump read
-     * from the video where it lies at least m/4 frames from the ends */
-    double total = 0;
-    for (size_t j = 0; j < m; j++) {
-        light[j] = 0.5 * (light_a[j] + light_b[(j + m / 2) % m]);
-        total += light[j];
-        size_t from_end = j + 1 < m - 1 - j ? j + 1 : m - 1 - j;
-        jump[j] = 4 * from_end >= m ? jump_a[j] : jump_b[(j + m / 2) % m];
-    }
-    double win = fmin(sp->sweep_deg / sp->period_deg, 1.0) * (double)m;
-    size_t best = 0;
-    for (size_t b = 0; b < m; b++) {
-        out->objective[b] = cut_cost(light, jump, m, total, win, b);
-        out->angles_deg[b] = wrap((double)sp->direction * sp->period_deg * (double)b / (double)m, sp->period_deg);
-        if (out->objective[b] < out->objective[best]) best = b;
-    }
-    double fm = out->objective[(best + m - 1) % m], f0 = out->objective[best], fp = out->objective[(best + 1) % m];
-    double den = fm - 2 * f0 + fp, delta = den > 0 ? 0.5 * (fm - fp) / den : 0;
-    delta = fmax(-0.5, fmin(0.5, delta));
-    out->start_angle_deg =
-        wrap((double)sp->direction * sp->period_deg * ((double)best + delta) / (double)m, sp->period_deg);
-    /* the best start more than P/4 away, against twice the light of one frame (the jump
-     * of a scene whose last and first states do not overlap) */
-    double second = INFINITY;
-    for (size_t j = 0; j < m; j++) {
-        size_t d = j > best ? j - best : best - j;
-        if (m - d < d) d = m - d;
-        if (4 * d > m) second = fmin(second, out->objective[j]);
-    }
-    double frame_light = win > 0 ? total / win : 0;
-    double conf = frame_light > 0 && isfinite(second) ? (second - f0) / (2 * frame_light) : 0;
-    out->confidence = fmax(0, fmin(1, conf));
-    out->uncertainty_deg = basin_half_width(out->objective, m, best, f0, second) * sp->period_deg / (double)m;
-    if (near_period) /* the cut read from a jump the period video smears over a few frames */
-        out->uncertainty_deg = fmax(out->uncertainty_deg, SC_START_JUMP_SMEAR * sp->period_deg);
+    score_cuts(sp, m, near_period, light_a, jump_a, light_b, jump_b, light, jump, out);
     free(buf);
     return SC_OK;
 }
