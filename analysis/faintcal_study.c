@@ -117,13 +117,10 @@ static int detect(const char *path, int s0, int s1)
 
 static void read_one(const acc_run *run, const sc_psf *psf, const acc_result *at, const char *label)
 {
-    sc_calibration c = *acc_sim_calibration(run);
-    c.count = 1;
-    c.psfs = (sc_psf *)psf;
     const acc_facts *f = acc_sim_facts(run);
     sc_signal s;
     sc_error err = {0};
-    if (sc_recover_signal(acc_sim_frame(run), &c, at->x, at->y, &f->user_rotation, NULL, &s, &err)) {
+    if (acc_sim_recover_with(run, psf, at->x, at->y, &s, &err)) {
         printf("  %-22s refused: %.100s\n", label, err.message);
         return;
     }

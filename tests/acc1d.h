@@ -57,6 +57,10 @@ const sc_image *acc_sim_frame(const acc_run *r);
 const sc_image *acc_sim_calibration_image(const acc_run *r);
 const sc_calibration *acc_sim_calibration(const acc_run *r);
 const sc_point *acc_sim_points(const acc_run *r, size_t *count);
+/* The frame's source at (x, y) recovered with psf as the whole calibration, under the
+ * rotation a user states (a kernel under study against the calibration's own). */
+sc_status acc_sim_recover_with(const acc_run *r, const sc_psf *psf, double x, double y, sc_signal *s,
+                               sc_error *err);
 void acc_sim_truth(const acc_run *r, size_t index, acc_truth *t);
 /* RMS of (recovered - g truth) over g times the truth's mean, g the least-squares gain;
  * the truth of a sample is the waveform's average over the sample's interval. */

@@ -101,6 +101,15 @@ const sc_image *acc_sim_frame(const acc_run *r) { return &r->frame; }
 const sc_image *acc_sim_calibration_image(const acc_run *r) { return &r->calib_image; }
 const sc_calibration *acc_sim_calibration(const acc_run *r) { return &r->cal; }
 
+sc_status acc_sim_recover_with(const acc_run *r, const sc_psf *psf, double x, double y, sc_signal *s,
+                               sc_error *err)
+{
+    sc_calibration c = r->cal;
+    c.count = 1;
+    c.psfs = (sc_psf *)psf;
+    return sc_recover_signal(&r->frame, &c, x, y, &r->facts.user_rotation, NULL, s, err);
+}
+
 const sc_point *acc_sim_points(const acc_run *r, size_t *count)
 {
     *count = r->point_count;

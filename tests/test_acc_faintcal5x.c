@@ -49,13 +49,10 @@ static double pixel_noise_dn(double peak_dn)
 static int read_with(const acc_run *run, const sc_psf *psf, const acc_result *at, double *f0, double *pf, int *refused,
                      char *why, size_t why_size)
 {
-    sc_calibration c = *acc_sim_calibration(run);
-    c.count = 1;
-    c.psfs = (sc_psf *)psf;
     const acc_facts *f = acc_sim_facts(run);
     sc_signal s;
     sc_error err = {0};
-    *refused = sc_recover_signal(acc_sim_frame(run), &c, at->x, at->y, &f->user_rotation, NULL, &s, &err) != SC_OK;
+    *refused = acc_sim_recover_with(run, psf, at->x, at->y, &s, &err) != SC_OK;
     *f0 = *pf = NAN;
     snprintf(why, why_size, "%s", *refused ? err.message : "");
     if (*refused)

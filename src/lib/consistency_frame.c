@@ -17,21 +17,9 @@
  * lens's round spot, saturated or not (1.00 on the default fixture, whose spot is a 4.4 px
  * saturated disk); the simulator's ball, moving 106 px over an 88-degree sweep, 6.1. */
 #define STREAK_MIN_ELONGATION 3.0
-
-/* The brightest pixel within 2 px of (x, y). */
-static int brightest_near(const sc_image *im, double x, double y, size_t *bx, size_t *by)
-{
-    float best = -INFINITY;
-    for (long v = lround(y) - 2; v <= lround(y) + 2; v++)
-        for (long u = lround(x) - 2; u <= lround(x) + 2; u++)
-            if (u >= 0 && v >= 0 && u < (long)im->width && v < (long)im->height &&
-                im->data[(size_t)v * im->width + (size_t)u] > best) {
-                best = im->data[(size_t)v * im->width + (size_t)u];
-                *bx = (size_t)u;
-                *by = (size_t)v;
-            }
-    return best > -INFINITY;
-}
+/* The spot's peak is sought within this of the snapped centre (a saturated plateau's
+ * centre need not be its brightest pixel). */
+#define SPOT_PEAK_SEARCH_PX 2.0
 
 /* Whether the DC spot at (x, y) is a streak: the light of a source that moved during the
  * exposure. Its arcs are not swept about one point, so the checks that read them from the
@@ -41,9 +29,10 @@ static int brightest_near(const sc_image *im, double x, double y, size_t *bx, si
 static int spot_is_streak(const sc_image *frame, double bg, double x, double y)
 {
     size_t fx = 0, fy = 0;
-    if (!brightest_near(frame, x, y, &fx, &fy))
+    float peak = 0;
+    if (!sci_brightest_near(frame, x, y, SPOT_PEAK_SEARCH_PX, &fx, &fy, &peak))
         return 0;
-    double thr = bg + 0.5 * (frame->data[fy * frame->width + fx] - bg);
+    double thr = bg + 0.5 * (peak - bg);
     double n = 0, mx = 0, my = 0, sxx = 0, syy = 0, sxy = 0;
     const long h = SPOT_SHAPE_HALF_WINDOW;
     for (long v = (long)fy - h; v <= (long)fy + h; v++)

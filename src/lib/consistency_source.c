@@ -12,8 +12,7 @@
 #define DETECT_SIGMA 30.0
 
 /* Brightest pixel within radius rad of (x, y); returns 0 when the disc misses the frame. */
-static int brightest_near(const sc_image *f, double x, double y, double rad, size_t *bx, size_t *by,
-                          float *bv)
+int sci_brightest_near(const sc_image *f, double x, double y, double rad, size_t *bx, size_t *by, float *bv)
 {
     long x0 = (long)floor(x - rad), x1 = (long)ceil(x + rad);
     long y0 = (long)floor(y - rad), y1 = (long)ceil(y + rad);
@@ -48,7 +47,7 @@ sc_status sc_source_snap(const sc_image *frame, const sc_calibration *cal, doubl
     double thr = background + DETECT_SIGMA * sigma;
     size_t px = 0, py = 0;
     float v = 0;
-    if (brightest_near(frame, *x, *y, snap, &px, &py, &v) && v >= thr) {
+    if (sci_brightest_near(frame, *x, *y, snap, &px, &py, &v) && v >= thr) {
         double cx, cy, hr;
         sci_spot_centroid(frame, px, py, background, &cx, &cy, &hr);
         sci_source_place(frame, psf, sci_image_max(frame), &cx, &cy);

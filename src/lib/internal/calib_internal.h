@@ -23,6 +23,9 @@ typedef struct sci_peak {
  * brightest first, in a malloc'd array. */
 sc_status sci_image_local_maxima(const sc_image *img, float thr, sci_peak **peaks, size_t *count,
                                 sc_error *err);
+/* The brightest pixel within rad of (x, y), into (*bx, *by) and its value *bv; 0 when no
+ * pixel of the image lies there. */
+int sci_brightest_near(const sc_image *f, double x, double y, double rad, size_t *bx, size_t *by, float *bv);
 /* Sub-pixel centre and half-maximum radius of the spot whose brightest pixel is (px, py). */
 void sci_spot_centroid(const sc_image *img, size_t px, size_t py, double background,
                       double *cx, double *cy, double *half_radius);
